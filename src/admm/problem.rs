@@ -1,0 +1,311 @@
+//! Builds the ADMM constraints of a scenario: C1-C4, sensor observations and the reachability
+//! constraints of every interval between consecutive observations.
+
+use crate::constraints::{
+    coobservation::CoObservation,
+    reachability::{FocalReachability, PaperReachability},
+    region::{InsideBoundary, OutsideObstacle},
+    sensor::SensorObservation,
+    sets::{InsideRegion, OutsideZone},
+    velocity::Velocity,
+    waypoint::WaypointVisit,
+    ConstraintMap, Layout, PointRef, WindowChoice,
+};
+use crate::geometry::Vec3;
+use crate::scenario::{Boundary, Formulation, Scenario};
+
+/// An observation of one agent at a step, by whom (agent name or `sensor:K`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Observation {
+    pub agent: usize,
+    pub by: String,
+    pub step: usize,
+}
+
+/// Consecutive observation steps of an agent (start and goal included).
+pub fn observation_steps(s: &Scenario, observations: &[Observation], agent: usize) -> Vec<usize> {
+    let mut steps: Vec<usize> = vec![0, s.steps];
+    steps.extend(
+        observations
+            .iter()
+            .filter(|o| o.agent == agent)
+            .map(|o| o.step),
+    );
+    steps.sort_unstable();
+    steps.dedup();
+    steps
+}
+
+fn window_points(agent: usize, range: (usize, usize)) -> Vec<PointRef> {
+    (range.0..=range.1)
+        .map(|step| PointRef { agent, step })
+        .collect()
+}
+
+fn nearest_block(points: &[Vec3], target: &dyn Fn(usize) -> f64) -> usize {
+    (0..points.len())
+        .min_by(|a, b| target(*a).total_cmp(&target(*b)))
+        .unwrap_or(0)
+}
+
+/// The non-reachability constraints (fixed for a solve) and the windowed ones' initial choices,
+/// made from the trajectory `x` (agent-major points).
+pub fn base_constraints(s: &Scenario, positions: &[Vec3]) -> Vec<Box<dyn ConstraintMap>> {
+    let layout = layout(s);
+    let n = s.steps + 1;
+    let margin = s.security.margin;
+    let mut out: Vec<Box<dyn ConstraintMap>> = Vec::new();
+    let boundary_exact = match &s.boundary {
+        Boundary::Polygon(p) => InsideRegion::Polygon(p.clone()),
+        Boundary::Box { min, max } => InsideRegion::Box {
+            min: *min,
+            max: *max,
+        },
+    };
+    let boundary_tight = match &s.boundary {
+        Boundary::Polygon(p) => InsideRegion::shrunk_polygon(p, margin),
+        Boundary::Box { min, max } => {
+            let m = Vec3::repeat(margin);
+            let m = if s.dim == 2 {
+                Vec3::new(margin, margin, 0.0)
+            } else {
+                m
+            };
+            InsideRegion::Box {
+                min: min + m,
+                max: max - m,
+            }
+        }
+    };
+    for (a, agent) in s.agents.iter().enumerate() {
+        let limit = agent.vmax * s.dt;
+        for j in 0..s.steps {
+            let pts = [
+                PointRef { agent: a, step: j },
+                PointRef {
+                    agent: a,
+                    step: j + 1,
+                },
+            ];
+            if pts.iter().all(|p| layout.column(*p).is_none()) {
+                continue;
+            }
+            out.push(Box::new(Velocity {
+                points: pts,
+                limit,
+                tightened: limit * (1.0 - 1e-4),
+                name: format!("velocity {} step {}-{}", agent.name, j, j + 1),
+            }));
+        }
+        for j in 1..s.steps {
+            let p = [PointRef { agent: a, step: j }];
+            out.push(Box::new(InsideBoundary {
+                point: p,
+                tightened: boundary_tight.clone(),
+                exact: boundary_exact.clone(),
+                name: format!("boundary {} step {j}", agent.name),
+            }));
+            for z in &s.obstacles {
+                out.push(Box::new(OutsideObstacle {
+                    point: p,
+                    tightened: OutsideZone {
+                        zone: z.zone.clone(),
+                        margin,
+                    },
+                    name: format!("obstacle {} {} step {j}", z.name, agent.name),
+                }));
+            }
+        }
+    }
+    let hyst = |r: f64| 0.05 * r;
+    for (i, w) in s.waypoints.iter().enumerate() {
+        let pts = window_points(w.agent, w.steps);
+        let pos: Vec<Vec3> = pts
+            .iter()
+            .map(|p| positions[p.agent * n + p.step])
+            .collect();
+        let chosen = nearest_block(&pos, &|b| (pos[b] - w.position).norm());
+        out.push(Box::new(WaypointVisit {
+            points: pts,
+            position: w.position,
+            radius: w.radius,
+            tightened: w.radius * 0.5,
+            choice: WindowChoice {
+                chosen,
+                locked: false,
+                hysteresis: hyst(w.radius),
+            },
+            name: format!("waypoints[{i}] {}", s.agents[w.agent].name),
+        }));
+    }
+    for (i, c) in s.schedule.iter().enumerate() {
+        let mut pts = Vec::new();
+        for step in c.steps.0..=c.steps.1 {
+            pts.push(PointRef {
+                agent: c.agents[0],
+                step,
+            });
+            pts.push(PointRef {
+                agent: c.agents[1],
+                step,
+            });
+        }
+        let diffs: Vec<Vec3> = (0..pts.len() / 2)
+            .map(|b| {
+                positions[pts[2 * b].agent * n + pts[2 * b].step]
+                    - positions[pts[2 * b + 1].agent * n + pts[2 * b + 1].step]
+            })
+            .collect();
+        let chosen = nearest_block(&diffs, &|b| diffs[b].norm());
+        let r = s.observation_radius;
+        out.push(Box::new(CoObservation {
+            points: pts,
+            agents: c.agents,
+            radius: r,
+            tightened: (r - margin).max(0.5 * r),
+            choice: WindowChoice {
+                chosen,
+                locked: false,
+                hysteresis: hyst(r),
+            },
+            name: format!(
+                "schedule[{i}] {} & {}",
+                s.agents[c.agents[0]].name, s.agents[c.agents[1]].name
+            ),
+        }));
+    }
+    for (k, sensor) in s.sensors.iter().enumerate() {
+        for &a in &sensor.agents {
+            let pts = window_points(a, sensor.steps);
+            let pos: Vec<Vec3> = pts
+                .iter()
+                .map(|p| positions[p.agent * n + p.step])
+                .collect();
+            let chosen = nearest_block(&pos, &|b| (pos[b] - sensor.position).norm());
+            out.push(Box::new(SensorObservation {
+                points: pts,
+                sensor: k,
+                position: sensor.position,
+                radius: sensor.radius,
+                tightened: (sensor.radius - margin).max(0.5 * sensor.radius),
+                choice: WindowChoice {
+                    chosen,
+                    locked: false,
+                    hysteresis: hyst(sensor.radius),
+                },
+                name: format!("sensors[{k}] {}", s.agents[a].name),
+            }));
+        }
+    }
+    out
+}
+
+/// The observations realized by the windowed constraints' current choices.
+pub fn realized_observations(
+    s: &Scenario,
+    constraints: &[Box<dyn ConstraintMap>],
+) -> Vec<Observation> {
+    let mut out = Vec::new();
+    let mut ci = 0;
+    // the windowed constraints come last, in the order schedule (after waypoints), sensors
+    let windowed: Vec<&Box<dyn ConstraintMap>> = constraints
+        .iter()
+        .filter(|c| c.chosen_step().is_some())
+        .collect();
+    ci += s.waypoints.len();
+    for c in &s.schedule {
+        let step = windowed[ci].chosen_step().expect("windowed");
+        ci += 1;
+        out.push(Observation {
+            agent: c.agents[0],
+            by: s.agents[c.agents[1]].name.clone(),
+            step,
+        });
+        out.push(Observation {
+            agent: c.agents[1],
+            by: s.agents[c.agents[0]].name.clone(),
+            step,
+        });
+    }
+    for (k, sensor) in s.sensors.iter().enumerate() {
+        for &a in &sensor.agents {
+            let step = windowed[ci].chosen_step().expect("windowed");
+            ci += 1;
+            out.push(Observation {
+                agent: a,
+                by: format!("sensor:{k}"),
+                step,
+            });
+        }
+    }
+    out
+}
+
+/// One reachability constraint per agent, interval and forbidden zone.
+pub fn reachability_constraints(
+    s: &Scenario,
+    observations: &[Observation],
+    formulation: Formulation,
+) -> Vec<Box<dyn ConstraintMap>> {
+    let mut out: Vec<Box<dyn ConstraintMap>> = Vec::new();
+    let layout = layout(s);
+    for (a, agent) in s.agents.iter().enumerate() {
+        let steps = observation_steps(s, observations, a);
+        for w in steps.windows(2) {
+            let pts = [
+                PointRef {
+                    agent: a,
+                    step: w[0],
+                },
+                PointRef {
+                    agent: a,
+                    step: w[1],
+                },
+            ];
+            if pts.iter().all(|p| layout.column(*p).is_none()) {
+                continue;
+            }
+            let semi = agent.vmax * (w[1] - w[0]) as f64 * s.dt / 2.0;
+            for z in &s.forbidden {
+                let name = format!("reachability {} {}-{} {}", agent.name, w[0], w[1], z.name);
+                out.push(match formulation {
+                    Formulation::Focal => Box::new(FocalReachability {
+                        points: pts,
+                        zone: z.zone.clone(),
+                        semi_major: semi,
+                        margin: s.security.margin,
+                        name,
+                    }),
+                    Formulation::Paper => Box::new(PaperReachability::new(
+                        pts,
+                        z.zone.clone(),
+                        semi,
+                        s.security.margin,
+                        name,
+                    )),
+                });
+            }
+        }
+    }
+    out
+}
+
+pub fn layout(s: &Scenario) -> Layout {
+    Layout {
+        n_agents: s.agents.len(),
+        steps: s.steps,
+        dim: s.dim,
+    }
+}
+
+/// Straight lines at constant speed from start to goal.
+pub fn straight_lines(s: &Scenario) -> Vec<Vec3> {
+    let mut out = Vec::with_capacity(s.agents.len() * (s.steps + 1));
+    for a in &s.agents {
+        for j in 0..=s.steps {
+            let t = j as f64 / s.steps as f64;
+            out.push(a.start + (a.goal - a.start) * t);
+        }
+    }
+    out
+}

@@ -1,0 +1,194 @@
+//! Reachability constraints between two consecutive observations of one agent (paper §III-IV),
+//! in the two formulations of `[security] formulation`.
+
+use super::{ConstraintMap, PointRef};
+use crate::geometry::{focal::min_focal_sum, ReachabilityEllipse, Vec3, Zone};
+use crate::reachability::{
+    plane::plane_residual, point::point_residual, segment::segment_residual,
+};
+
+/// Focal formulation: `D = φ(x_{t1}, x_{t2}) − 2a` (one row), ζ = `[2·margin, ∞)`, with
+/// `φ = min_{p ∈ Z} |p − x1| + |p − x2|` and its envelope gradient
+/// ([`crate::geometry::focal`]). Exact: the zone is unreachable iff `D ≥ 0`.
+pub struct FocalReachability {
+    pub points: [PointRef; 2],
+    pub zone: Zone,
+    pub semi_major: f64,
+    pub margin: f64,
+    pub name: String,
+}
+
+impl ConstraintMap for FocalReachability {
+    fn points(&self) -> &[PointRef] {
+        &self.points
+    }
+    fn rows(&self) -> usize {
+        1
+    }
+    fn evaluate(&self, pts: &[Vec3], dim: usize, value: &mut [f64], jac: &mut [f64]) {
+        let f = min_focal_sum(&self.zone, &pts[0], &pts[1]);
+        value[0] = f.phi - 2.0 * self.semi_major;
+        for k in 0..dim {
+            jac[k] = f.gradient[k];
+            jac[dim + k] = f.gradient[3 + k];
+        }
+    }
+    fn project(&mut self, v: &mut [f64]) {
+        v[0] = v[0].max(2.0 * self.margin);
+    }
+    fn violation(&self, v: &[f64]) -> f64 {
+        // φ − 2a < 0 is an overlap; express it in metres of the zone's depth bound
+        (-0.5 * v[0]).max(0.0)
+    }
+    fn label(&self) -> String {
+        self.name.clone()
+    }
+}
+
+/// Paper formulation: the stacked residuals of §IV for the ellipse grown by the margin
+/// (semi-major `a + margin`), each projected onto `{0}`; plus, for halfspaces and polygons, both
+/// foci outside the zone grown by the margin (design.md item 9, §IV-D). 3-D boxes, which have no
+/// map in the paper, use the focal row instead.
+pub struct PaperReachability {
+    pub points: [PointRef; 2],
+    pub zone: Zone,
+    pub semi_major: f64,
+    pub margin: f64,
+    pub name: String,
+    rows: usize,
+}
+
+impl PaperReachability {
+    pub fn new(
+        points: [PointRef; 2],
+        zone: Zone,
+        semi_major: f64,
+        margin: f64,
+        name: String,
+    ) -> Self {
+        let rows = match &zone {
+            Zone::Point(_) => 3,
+            Zone::Halfspace { .. } => 3 + 2,
+            Zone::Polygon(p) => 3 * p.vertices().len() + 2,
+            Zone::Box { .. } => 1,
+        };
+        Self {
+            points,
+            zone,
+            semi_major,
+            margin,
+            name,
+            rows,
+        }
+    }
+
+    /// Rows of the §IV residuals; the last rows (if any) are the two foci-outside rows.
+    fn residual_rows(&self) -> usize {
+        match self.zone {
+            Zone::Halfspace { .. } | Zone::Polygon(_) => self.rows - 2,
+            _ => self.rows,
+        }
+    }
+
+    fn residuals(&self, e: &ReachabilityEllipse) -> Vec<crate::reachability::ReachabilityResidual> {
+        match &self.zone {
+            Zone::Point(q) => vec![point_residual(e, q)],
+            Zone::Halfspace { normal, offset } => vec![plane_residual(e, normal, *offset)],
+            Zone::Polygon(poly) => poly
+                .edges()
+                .map(|(a, b)| segment_residual(e, &a, &b))
+                .collect(),
+            Zone::Box { .. } => Vec::new(),
+        }
+    }
+}
+
+impl ConstraintMap for PaperReachability {
+    fn points(&self) -> &[PointRef] {
+        &self.points
+    }
+    fn rows(&self) -> usize {
+        self.rows
+    }
+    fn evaluate(&self, pts: &[Vec3], dim: usize, value: &mut [f64], jac: &mut [f64]) {
+        let cols = 2 * dim;
+        jac.iter_mut().for_each(|v| *v = 0.0);
+        if let Zone::Box { .. } = self.zone {
+            let f = min_focal_sum(&self.zone, &pts[0], &pts[1]);
+            value[0] = f.phi - 2.0 * (self.semi_major + self.margin);
+            for k in 0..dim {
+                jac[k] = f.gradient[k];
+                jac[dim + k] = f.gradient[3 + k];
+            }
+            return;
+        }
+        let e = ReachabilityEllipse::new(pts[0], pts[1], self.semi_major + self.margin);
+        let res = self.residuals(&e);
+        for (r, rr) in res.iter().enumerate() {
+            for k in 0..3 {
+                value[3 * r + k] = rr.value[k];
+                for c in 0..dim {
+                    jac[(3 * r + k) * cols + c] = rr.jacobian[(k, c)];
+                    jac[(3 * r + k) * cols + dim + c] = rr.jacobian[(k, 3 + c)];
+                }
+            }
+        }
+        // foci outside: signed distance to the zone (one row per focus)
+        let base = 3 * res.len();
+        if base < self.rows {
+            for f in 0..2 {
+                let p = pts[f];
+                let (sd, grad) = signed_distance_gradient(&self.zone, &p);
+                value[base + f] = sd;
+                for c in 0..dim {
+                    jac[(base + f) * cols + f * dim + c] = grad[c];
+                }
+            }
+        }
+    }
+    fn project(&mut self, v: &mut [f64]) {
+        if let Zone::Box { .. } = self.zone {
+            v[0] = v[0].max(0.0);
+            return;
+        }
+        let base = self.residual_rows();
+        for x in v[..base].iter_mut() {
+            *x = 0.0;
+        }
+        for x in v[base..].iter_mut() {
+            *x = x.max(self.margin);
+        }
+    }
+    fn violation(&self, v: &[f64]) -> f64 {
+        if let Zone::Box { .. } = self.zone {
+            return (-0.5 * v[0]).max(0.0);
+        }
+        let base = self.residual_rows();
+        let res = v[..base].iter().map(|x| x * x).sum::<f64>().sqrt();
+        let foci = v[base..].iter().map(|x| (-x).max(0.0)).fold(0.0, f64::max);
+        res.max(foci)
+    }
+    fn label(&self) -> String {
+        self.name.clone()
+    }
+}
+
+/// Signed distance of `p` to a halfspace or polygon (negative inside) and its gradient.
+fn signed_distance_gradient(zone: &Zone, p: &Vec3) -> (f64, Vec3) {
+    match zone {
+        Zone::Halfspace { normal, offset } => (offset - normal.dot(p), -normal),
+        Zone::Polygon(poly) => {
+            let sd = poly.signed_distance(p);
+            let q = poly.nearest_boundary_point(p);
+            let d = Vec3::new(p.x - q.x, p.y - q.y, 0.0);
+            let n = d.norm();
+            let g = if n > 1e-15 {
+                d / n * sd.signum()
+            } else {
+                Vec3::zeros()
+            };
+            (sd, g)
+        }
+        _ => (0.0, Vec3::zeros()),
+    }
+}

@@ -1,0 +1,229 @@
+//! Sets ζ that ADMM projects onto (3b). Each projection is the exact Euclidean nearest point.
+
+use crate::geometry::{ConvexPolygon, Vec3, Zone};
+
+/// A set you can project onto (OpEn's `Constraint`, Clarabel's cones).
+pub trait ProjectableSet: Send + Sync {
+    /// Replaces `v` by its nearest point in the set.
+    fn project(&self, v: &mut [f64]);
+    /// Euclidean distance from `v` to the set.
+    fn distance(&self, v: &[f64]) -> f64 {
+        let mut p = v.to_vec();
+        self.project(&mut p);
+        p.iter()
+            .zip(v)
+            .map(|(a, b)| (a - b) * (a - b))
+            .sum::<f64>()
+            .sqrt()
+    }
+}
+
+fn to_vec3(v: &[f64]) -> Vec3 {
+    Vec3::new(
+        v[0],
+        v.get(1).copied().unwrap_or(0.0),
+        v.get(2).copied().unwrap_or(0.0),
+    )
+}
+
+fn write(v: &mut [f64], p: &Vec3) {
+    for (k, x) in v.iter_mut().enumerate() {
+        *x = p[k];
+    }
+}
+
+/// The closed ball `{v : |v − c| ≤ r}`: `Π(v) = c + r (v − c)/|v − c|` when `|v − c| > r`, else `v`.
+/// Degenerate: `r = 0` projects onto `c`.
+#[derive(Clone, Debug)]
+pub struct Ball {
+    pub centre: Vec3,
+    pub radius: f64,
+}
+
+pub fn project_onto_ball(v: &Vec3, centre: &Vec3, radius: f64) -> Vec3 {
+    let d = v - centre;
+    let n = d.norm();
+    if n <= radius {
+        *v
+    } else if n == 0.0 {
+        *centre
+    } else {
+        centre + d * (radius / n)
+    }
+}
+
+impl ProjectableSet for Ball {
+    fn project(&self, v: &mut [f64]) {
+        let p = project_onto_ball(&to_vec3(v), &self.centre, self.radius);
+        write(v, &p);
+    }
+    fn distance(&self, v: &[f64]) -> f64 {
+        ((to_vec3(v) - self.centre).norm() - self.radius).max(0.0)
+    }
+}
+
+/// The half-line `[lower, ∞)` (scalar): `Π(v) = max(v, lower)`.
+#[derive(Clone, Debug)]
+pub struct HalfLine {
+    pub lower: f64,
+}
+
+impl ProjectableSet for HalfLine {
+    fn project(&self, v: &mut [f64]) {
+        v[0] = v[0].max(self.lower);
+    }
+    fn distance(&self, v: &[f64]) -> f64 {
+        (self.lower - v[0]).max(0.0)
+    }
+}
+
+/// The origin `{0}`: `Π(v) = 0` (the paper's (32), (53), (66)).
+#[derive(Clone, Debug)]
+pub struct Origin;
+
+impl ProjectableSet for Origin {
+    fn project(&self, v: &mut [f64]) {
+        v.iter_mut().for_each(|x| *x = 0.0);
+    }
+    fn distance(&self, v: &[f64]) -> f64 {
+        v.iter().map(|x| x * x).sum::<f64>().sqrt()
+    }
+}
+
+/// The inside of the workspace shrunk by a margin: a convex polygon (its edges moved inwards by
+/// `margin`) or a box (`[min + m, max − m]`). Projection onto a convex polygon: the point itself
+/// if inside, else the nearest point of its boundary. Degenerate: if the margin empties the
+/// polygon, the unshrunk one is used.
+#[derive(Clone, Debug)]
+pub enum InsideRegion {
+    Polygon(ConvexPolygon),
+    Box { min: Vec3, max: Vec3 },
+}
+
+impl InsideRegion {
+    pub fn shrunk_polygon(poly: &ConvexPolygon, margin: f64) -> Self {
+        let n = poly.vertices().len();
+        let lines: Vec<(Vec3, f64)> = (0..n)
+            .map(|i| {
+                let (nrm, d) = poly.edge_halfplane(i);
+                (nrm, d - margin)
+            })
+            .collect();
+        let mut pts = Vec::with_capacity(n);
+        for i in 0..n {
+            let (n0, d0) = lines[(i + n - 1) % n];
+            let (n1, d1) = lines[i];
+            let det = n0.x * n1.y - n0.y * n1.x;
+            if det.abs() < 1e-14 {
+                continue;
+            }
+            pts.push([(d0 * n1.y - d1 * n0.y) / det, (n0.x * d1 - n1.x * d0) / det]);
+        }
+        match ConvexPolygon::new(&pts) {
+            Ok(p) if margin > 0.0 => InsideRegion::Polygon(p),
+            _ => InsideRegion::Polygon(poly.clone()),
+        }
+    }
+}
+
+impl ProjectableSet for InsideRegion {
+    fn project(&self, v: &mut [f64]) {
+        let p = to_vec3(v);
+        let q = match self {
+            InsideRegion::Polygon(poly) => {
+                let q = poly.nearest_point(&p);
+                Vec3::new(q.x, q.y, p.z)
+            }
+            InsideRegion::Box { min, max } => p.sup(min).inf(max),
+        };
+        write(v, &q);
+    }
+}
+
+/// The outside of a convex obstacle grown by `margin` (its Minkowski sum with a ball): with `q` the
+/// nearest point of the obstacle's boundary, `Π(p) = q + m n`, `n = (p − q)/|p − q|` when `p` is
+/// outside, the outward normal of the nearest face when `p` is inside or on it. Nonconvex set;
+/// the projection is a nearest point (not unique on the medial axis, where the first face wins).
+#[derive(Clone, Debug)]
+pub struct OutsideZone {
+    pub zone: Zone,
+    pub margin: f64,
+}
+
+impl OutsideZone {
+    fn nearest_boundary_and_normal(&self, p: &Vec3) -> (Vec3, Vec3) {
+        match &self.zone {
+            Zone::Polygon(poly) => {
+                let mut best = (f64::INFINITY, Vec3::zeros(), Vec3::zeros());
+                for (i, (a, b)) in poly.edges().enumerate() {
+                    let q = crate::geometry::polygon::closest_on_segment(
+                        &Vec3::new(p.x, p.y, 0.0),
+                        &a,
+                        &b,
+                    );
+                    let d = (q - Vec3::new(p.x, p.y, 0.0)).norm();
+                    if d < best.0 {
+                        best = (d, q, poly.edge_halfplane(i).0);
+                    }
+                }
+                (Vec3::new(best.1.x, best.1.y, p.z), best.2)
+            }
+            Zone::Box { min, max } => {
+                let inside = (0..3).all(|k| p[k] >= min[k] && p[k] <= max[k]);
+                if !inside {
+                    let q = p.sup(min).inf(max);
+                    return (q, (p - q).normalize());
+                }
+                let mut best = (f64::INFINITY, 0, 1.0);
+                for k in 0..3 {
+                    for (s, d) in [(-1.0, p[k] - min[k]), (1.0, max[k] - p[k])] {
+                        if d < best.0 {
+                            best = (d, k, s);
+                        }
+                    }
+                }
+                let mut q = *p;
+                let mut n = Vec3::zeros();
+                q[best.1] = if best.2 > 0.0 {
+                    max[best.1]
+                } else {
+                    min[best.1]
+                };
+                n[best.1] = best.2;
+                (q, n)
+            }
+            Zone::Point(z) => {
+                let d = p - z;
+                let n = if d.norm() > 0.0 {
+                    d.normalize()
+                } else {
+                    Vec3::x()
+                };
+                (*z, n)
+            }
+            Zone::Halfspace { normal, offset } => {
+                let g = normal.dot(p) - offset;
+                (p - g * normal, -normal)
+            }
+        }
+    }
+}
+
+impl ProjectableSet for OutsideZone {
+    fn project(&self, v: &mut [f64]) {
+        let p = to_vec3(v);
+        if self.zone.signed_distance(&p) >= self.margin {
+            return;
+        }
+        let (q, mut n) = self.nearest_boundary_and_normal(&p);
+        let outside = !self.zone.contains(&p);
+        if outside && (p - q).norm() > 1e-15 {
+            n = (p - q).normalize();
+        }
+        let r = q + self.margin * n;
+        write(v, &r);
+    }
+    fn distance(&self, v: &[f64]) -> f64 {
+        (self.margin - self.zone.signed_distance(&to_vec3(v))).max(0.0)
+    }
+}

@@ -1,0 +1,245 @@
+//! Convex polygons in the plane (stored as 3-D points with `z = 0`).
+
+use super::Vec3;
+
+/// Why a vertex list is not a usable convex polygon.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum PolygonError {
+    #[error("a polygon needs at least 3 vertices, got {0}")]
+    TooFewVertices(usize),
+    #[error("vertices {0} and {1} coincide")]
+    RepeatedVertex(usize, usize),
+    #[error("the polygon has zero area")]
+    ZeroArea,
+    #[error("the polygon is not convex (turns the other way at vertex {0})")]
+    NotConvex(usize),
+    #[error("the polygon intersects itself (it winds around more than once)")]
+    SelfIntersecting,
+}
+
+/// A convex polygon with counter-clockwise vertices (input in either orientation is accepted).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ConvexPolygon {
+    vertices: Vec<Vec3>,
+}
+
+fn cross2(a: &Vec3, b: &Vec3) -> f64 {
+    a.x * b.y - a.y * b.x
+}
+
+impl ConvexPolygon {
+    /// Validates and orients the polygon: at least 3 distinct vertices, non-zero area, every turn
+    /// in the same direction (collinear vertices are allowed) and a total turning of exactly one
+    /// full turn (which rejects star-shaped, self-intersecting vertex orders).
+    pub fn new(points: &[[f64; 2]]) -> Result<Self, PolygonError> {
+        let n = points.len();
+        if n < 3 {
+            return Err(PolygonError::TooFewVertices(n));
+        }
+        let mut v: Vec<Vec3> = points.iter().map(|p| Vec3::new(p[0], p[1], 0.0)).collect();
+        let scale = v.iter().map(|p| p.norm()).fold(1.0, f64::max);
+        for i in 0..n {
+            for j in i + 1..n {
+                if (v[i] - v[j]).norm() <= 1e-12 * scale {
+                    return Err(PolygonError::RepeatedVertex(i, j));
+                }
+            }
+        }
+        let area2: f64 = (0..n).map(|i| cross2(&v[i], &v[(i + 1) % n])).sum();
+        if area2.abs() <= 1e-12 * scale * scale {
+            return Err(PolygonError::ZeroArea);
+        }
+        if area2 < 0.0 {
+            v.reverse();
+        }
+        let mut turning = 0.0;
+        for i in 0..n {
+            let e0 = v[(i + 1) % n] - v[i];
+            let e1 = v[(i + 2) % n] - v[(i + 1) % n];
+            let cr = cross2(&e0, &e1);
+            if cr < -1e-12 * e0.norm() * e1.norm() {
+                return Err(PolygonError::NotConvex((i + 1) % n));
+            }
+            turning += cr.atan2(e0.dot(&e1));
+        }
+        if (turning - std::f64::consts::TAU).abs() > 1e-6 {
+            return Err(PolygonError::SelfIntersecting);
+        }
+        Ok(Self { vertices: v })
+    }
+
+    /// The axis-aligned rectangle `[min, max]` as a polygon.
+    pub fn rectangle(min: [f64; 2], max: [f64; 2]) -> Result<Self, PolygonError> {
+        Self::new(&[
+            [min[0], min[1]],
+            [max[0], min[1]],
+            [max[0], max[1]],
+            [min[0], max[1]],
+        ])
+    }
+
+    pub fn vertices(&self) -> &[Vec3] {
+        &self.vertices
+    }
+
+    /// The edges `(v_i, v_{i+1})`, counter-clockwise.
+    pub fn edges(&self) -> impl Iterator<Item = (Vec3, Vec3)> + '_ {
+        let n = self.vertices.len();
+        (0..n).map(move |i| (self.vertices[i], self.vertices[(i + 1) % n]))
+    }
+
+    /// Outward unit normal and offset of edge `i`: the polygon is `∩_i { p : n_iᵀ p ≤ d_i }`.
+    pub fn edge_halfplane(&self, i: usize) -> (Vec3, f64) {
+        let n = self.vertices.len();
+        let (a, b) = (self.vertices[i], self.vertices[(i + 1) % n]);
+        let e = b - a;
+        let normal = Vec3::new(e.y, -e.x, 0.0) / e.norm();
+        (normal, normal.dot(&a))
+    }
+
+    /// Signed distance to the boundary: negative inside, positive outside (2-D, `z` ignored).
+    pub fn signed_distance(&self, p: &Vec3) -> f64 {
+        let p = Vec3::new(p.x, p.y, 0.0);
+        let boundary = self
+            .edges()
+            .map(|(a, b)| (closest_on_segment(&p, &a, &b) - p).norm())
+            .fold(f64::INFINITY, f64::min);
+        if self.contains(&p) {
+            -boundary
+        } else {
+            boundary
+        }
+    }
+
+    /// Whether `p` is in the closed polygon.
+    pub fn contains(&self, p: &Vec3) -> bool {
+        (0..self.vertices.len()).all(|i| {
+            let (n, d) = self.edge_halfplane(i);
+            n.x * p.x + n.y * p.y <= d
+        })
+    }
+
+    /// The nearest point of the polygon's boundary to `p`.
+    pub fn nearest_boundary_point(&self, p: &Vec3) -> Vec3 {
+        let p = Vec3::new(p.x, p.y, 0.0);
+        self.edges()
+            .map(|(a, b)| closest_on_segment(&p, &a, &b))
+            .min_by(|u, v| (u - p).norm().total_cmp(&(v - p).norm()))
+            .expect("a polygon has edges")
+    }
+
+    /// The nearest point of the closed polygon to `p` (`p` itself when inside).
+    pub fn nearest_point(&self, p: &Vec3) -> Vec3 {
+        if self.contains(p) {
+            Vec3::new(p.x, p.y, 0.0)
+        } else {
+            self.nearest_boundary_point(p)
+        }
+    }
+
+    /// Whether the segment `[p, q]` meets the closed polygon (Cyrus-Beck clipping).
+    pub fn segment_intersects(&self, p: &Vec3, q: &Vec3) -> bool {
+        clip_segment(
+            p,
+            q,
+            (0..self.vertices.len()).map(|i| self.edge_halfplane(i)),
+        )
+        .is_some()
+    }
+
+    /// Axis-aligned bounding box `(min, max)`.
+    pub fn bounding_box(&self) -> (Vec3, Vec3) {
+        let mut lo = Vec3::repeat(f64::INFINITY);
+        let mut hi = Vec3::repeat(f64::NEG_INFINITY);
+        for v in &self.vertices {
+            lo = lo.inf(v);
+            hi = hi.sup(v);
+        }
+        (lo, hi)
+    }
+}
+
+/// The nearest point of the segment `[a, b]` to `p`.
+pub fn closest_on_segment(p: &Vec3, a: &Vec3, b: &Vec3) -> Vec3 {
+    let d = b - a;
+    let len2 = d.norm_squared();
+    if len2 == 0.0 {
+        return *a;
+    }
+    let t = ((p - a).dot(&d) / len2).clamp(0.0, 1.0);
+    a + t * d
+}
+
+/// Clips the segment `[p, q]` against `∩ {x : nᵀx ≤ d}`; returns the parameter range kept.
+pub fn clip_segment(
+    p: &Vec3,
+    q: &Vec3,
+    halfspaces: impl Iterator<Item = (Vec3, f64)>,
+) -> Option<(f64, f64)> {
+    let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
+    let dir = q - p;
+    for (n, d) in halfspaces {
+        let num = d - n.dot(p);
+        let den = n.dot(&dir);
+        if den == 0.0 {
+            if num < 0.0 {
+                return None;
+            }
+        } else {
+            let t = num / den;
+            if den > 0.0 {
+                t1 = t1.min(t);
+            } else {
+                t0 = t0.max(t);
+            }
+            if t0 > t1 {
+                return None;
+            }
+        }
+    }
+    Some((t0, t1))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rejects_bad_polygons() {
+        assert_eq!(
+            ConvexPolygon::new(&[[0.0, 0.0], [1.0, 0.0]]),
+            Err(PolygonError::TooFewVertices(2))
+        );
+        assert!(matches!(
+            ConvexPolygon::new(&[[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]]),
+            Err(PolygonError::ZeroArea)
+        ));
+        assert!(matches!(
+            ConvexPolygon::new(&[[0.0, 0.0], [2.0, 0.0], [1.0, 0.5], [2.0, 2.0], [0.0, 2.0]]),
+            Err(PolygonError::NotConvex(_))
+        ));
+        // A pentagram: every turn the same way, but it winds twice.
+        let star: Vec<[f64; 2]> = (0..5)
+            .map(|k| {
+                let a = (k as f64) * 4.0 * std::f64::consts::PI / 5.0;
+                [a.cos(), a.sin()]
+            })
+            .collect();
+        assert_eq!(
+            ConvexPolygon::new(&star),
+            Err(PolygonError::SelfIntersecting)
+        );
+        assert!(matches!(
+            ConvexPolygon::new(&[[0.0, 0.0], [1.0, 0.0], [1.0, 0.0], [0.0, 1.0]]),
+            Err(PolygonError::RepeatedVertex(1, 2))
+        ));
+    }
+
+    #[test]
+    fn clockwise_input_is_reoriented() {
+        let p = ConvexPolygon::new(&[[0.0, 0.0], [0.0, 1.0], [1.0, 1.0], [1.0, 0.0]]).unwrap();
+        assert!(p.contains(&Vec3::new(0.5, 0.5, 0.0)));
+        assert!(!p.contains(&Vec3::new(1.5, 0.5, 0.0)));
+        assert!((p.signed_distance(&Vec3::new(0.5, 0.25, 0.0)) + 0.25).abs() < 1e-15);
+    }
+}

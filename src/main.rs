@@ -1,0 +1,320 @@
+//! The `coplan` command line: parses arguments, calls the library, maps outcomes to exit codes
+//! (0 success, 2 bad input, 3 no secure plan / attack or violation found, 4 not implemented yet).
+
+use clap::{Parser, Subcommand};
+use coplan::admm::Settings;
+use coplan::plan::{write_atomic, PlanFile};
+use coplan::scenario::{Formulation, InputError, Scenario};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "coplan",
+    version,
+    about = "Secure multi-robot trajectory planning with co-observations and reachability constraints (Yang & Tron)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Optimize the trajectories of a scenario, verify them, write the plan.
+    #[command(
+        after_help = "Examples:\n  coplan plan scenarios/paper.toml -o plan.json --figure plan.svg\n  coplan plan scenarios/paper.toml --no-reachability -o attackable.json"
+    )]
+    Plan {
+        scenario: PathBuf,
+        /// Where to write the plan (JSON); `-` for standard output.
+        #[arg(short, long, default_value = "plan.json")]
+        output: String,
+        /// Also write an SVG figure of the plan.
+        #[arg(long)]
+        figure: Option<PathBuf>,
+        /// Start from this plan's (or schedule's) trajectories instead of straight lines.
+        #[arg(long)]
+        init: Option<PathBuf>,
+        /// Drop the reachability constraints (for comparison).
+        #[arg(long)]
+        no_reachability: bool,
+        /// Override `[security] formulation`: `paper` or `focal`.
+        #[arg(long)]
+        formulation: Option<String>,
+        /// Constraint tolerance of the final audit, metres.
+        #[arg(long, default_value_t = 1e-4)]
+        tol: f64,
+        /// Wall-clock limit of the optimizer, seconds.
+        #[arg(long)]
+        time_limit: Option<f64>,
+        /// ADMM iteration limit.
+        #[arg(long, default_value_t = 2000)]
+        max_iterations: usize,
+        /// Print nothing but the summary.
+        #[arg(short, long)]
+        quiet: bool,
+        /// Print the residuals of every iteration (to standard error).
+        #[arg(short, long)]
+        verbose: bool,
+    },
+    /// Check every constraint of a plan and search for undetected attacks (free-space model).
+    #[command(after_help = "Example:\n  coplan verify scenarios/paper.toml plan.json")]
+    Verify {
+        scenario: PathBuf,
+        plan: PathBuf,
+        #[arg(long, default_value_t = 1e-4)]
+        tol: f64,
+        /// Machine-readable report on standard output.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The grid co-observation schedule planner (not implemented yet: issue 5).
+    Schedule {
+        scenario: PathBuf,
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+    },
+    /// Draw a plan: SVG now (PNG and HTML: issue 6).
+    #[command(after_help = "Example:\n  coplan render scenarios/paper.toml plan.json -o plan.svg")]
+    Render {
+        scenario: PathBuf,
+        plan: PathBuf,
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+}
+
+fn input_error(e: &InputError) -> ExitCode {
+    eprintln!("error: {e}");
+    ExitCode::from(2)
+}
+
+fn load(path: &Path) -> Result<Scenario, ExitCode> {
+    Scenario::from_file(path).map_err(|e| input_error(&e))
+}
+
+fn write_output(path: &Path, data: &[u8]) -> Result<(), ExitCode> {
+    write_atomic(path, data).map_err(|e| {
+        eprintln!("error: {}: cannot write: {e}", path.display());
+        ExitCode::from(2)
+    })
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Plan {
+            scenario,
+            output,
+            figure,
+            init,
+            no_reachability,
+            formulation,
+            tol,
+            time_limit,
+            max_iterations,
+            quiet,
+            verbose,
+        } => {
+            let s = match load(&scenario) {
+                Ok(s) => s,
+                Err(c) => return c,
+            };
+            let mut settings = Settings::for_scenario(&s);
+            settings.reachability = s.security.reachability && !no_reachability;
+            settings.time_limit = time_limit;
+            settings.max_iterations = max_iterations;
+            settings.tolerance = tol;
+            if let Some(f) = formulation {
+                settings.formulation = match f.as_str() {
+                    "paper" => Formulation::Paper,
+                    "focal" => Formulation::Focal,
+                    other => {
+                        eprintln!("error: --formulation: unknown formulation `{other}` (expected `paper` or `focal`)");
+                        return ExitCode::from(2);
+                    }
+                };
+            }
+            if let Err(e) = settings.validate() {
+                eprintln!("error: {e}");
+                return ExitCode::from(2);
+            }
+            let init_points = match &init {
+                Some(p) => match PlanFile::load(p, &s) {
+                    Ok(l) => Some(l.trajectories.concat()),
+                    Err(e) => return input_error(&e),
+                },
+                None => None,
+            };
+            let show = !quiet && std::io::stderr().is_terminal();
+            if s.schedule.is_empty() && !quiet {
+                eprintln!("note: {} has no [[schedule]]; the grid schedule planner is not implemented yet (issue 5), so the agents are observed only at start and goal", scenario.display());
+            }
+            let sol = coplan::pipeline::optimize(&s, &settings, init_points.as_deref(), |p| {
+                if verbose {
+                    eprintln!("{:>6} {:>5} primal {:.2e} dual {:.2e} violation {:.2e} rho {:.1e} objective {:.4}", p.phase, p.iteration, p.primal, p.dual, p.violation, p.rho, p.objective);
+                } else if show && p.iteration % 25 == 0 {
+                    eprint!(
+                        "\r{} iteration {:>5}  violation {:.2e}  objective {:.4}   ",
+                        p.phase, p.iteration, p.violation, p.objective
+                    );
+                }
+            });
+            if show && !verbose {
+                eprint!("\r{:70}\r", "");
+            }
+            let sol = match sol {
+                Ok(s) => s,
+                Err(e) => {
+                    eprintln!("error: the optimizer failed: {e}");
+                    return ExitCode::from(3);
+                }
+            };
+            let (file, report) = coplan::pipeline::plan_file(&s, &sol, &settings, tol);
+            let json = file.to_json();
+            if output == "-" {
+                print!("{json}");
+            } else if let Err(c) = write_output(Path::new(&output), json.as_bytes()) {
+                return c;
+            }
+            if let Some(fig) = &figure {
+                let svg = coplan::render::svg::render(&s, &file);
+                if let Err(c) = write_output(fig, svg.as_bytes()) {
+                    return c;
+                }
+            }
+            let block = file.solver.as_ref().expect("written above");
+            let ok = report.constraints_ok() && report.secure();
+            let summary = format!(
+                "{}: {} ({}), objective {:.4}, {} iterations ({} polishing), {:.3} s, max violation {:.1e} m, worst reachability margin {:.4} m{}{}",
+                s.name, block.verdict, block.status, block.objective, block.iterations, block.polish_iterations, block.seconds, block.max_violation,
+                report.worst_margin(),
+                if output == "-" { String::new() } else { format!(", plan: {output}") },
+                figure.as_ref().map(|f| format!(", figure: {}", f.display())).unwrap_or_default(),
+            );
+            eprintln!("{summary}");
+            if !ok {
+                for c in report.failures() {
+                    eprintln!("  violated: {} by {:.2e} m", c.label, -c.margin);
+                }
+                for i in report.intervals.iter().filter(|i| i.focal_margin < 0.0) {
+                    eprintln!(
+                        "  attackable: {} between steps {} and {} can reach {} (margin {:.3} m)",
+                        s.agents[i.agent].name,
+                        i.from_step,
+                        i.to_step,
+                        i.nearest_zone
+                            .map(|z| s.forbidden[z].name.as_str())
+                            .unwrap_or("?"),
+                        i.focal_margin
+                    );
+                }
+                return ExitCode::from(3);
+            }
+            ExitCode::SUCCESS
+        }
+        Command::Verify {
+            scenario,
+            plan,
+            tol,
+            json,
+        } => {
+            let s = match load(&scenario) {
+                Ok(s) => s,
+                Err(c) => return c,
+            };
+            let loaded = match PlanFile::load(&plan, &s) {
+                Ok(l) => l,
+                Err(e) => return input_error(&e),
+            };
+            let report = coplan::verify::audit(&s, &loaded, tol);
+            if json {
+                let checks: Vec<serde_json::Value> = report.checks.iter().map(|c| serde_json::json!({"kind": c.kind, "label": c.label, "margin": c.margin, "ok": c.ok})).collect();
+                let intervals: Vec<serde_json::Value> = report.intervals.iter().map(|i| serde_json::json!({"agent": s.agents[i.agent].name, "from_step": i.from_step, "to_step": i.to_step, "model": "free", "margin": i.focal_margin, "secure": i.focal_margin >= 0.0})).collect();
+                println!("{}", serde_json::to_string_pretty(&serde_json::json!({"constraints_ok": report.constraints_ok(), "secure": report.secure(), "checks": checks, "intervals": intervals})).expect("serializes"));
+            } else {
+                for c in &report.checks {
+                    println!(
+                        "{} {:<16} {:<50} margin {:+.3e}",
+                        if c.ok { "ok  " } else { "FAIL" },
+                        c.kind,
+                        c.label,
+                        c.margin
+                    );
+                }
+                for i in &report.intervals {
+                    println!(
+                        "{} reachability     {} steps {}-{} (free space)  margin {:+.4}",
+                        if i.focal_margin >= 0.0 {
+                            "ok  "
+                        } else {
+                            "FAIL"
+                        },
+                        s.agents[i.agent].name,
+                        i.from_step,
+                        i.to_step,
+                        i.focal_margin
+                    );
+                }
+            }
+            if report.constraints_ok() && report.secure() {
+                eprintln!("secure: every constraint holds and no interval is attackable in free space (worst margin {:.4} m)", report.worst_margin());
+                ExitCode::SUCCESS
+            } else {
+                eprintln!(
+                    "not secure: {} constraint(s) violated, {} attackable interval(s)",
+                    report.failures().count(),
+                    report
+                        .intervals
+                        .iter()
+                        .filter(|i| i.focal_margin < 0.0)
+                        .count()
+                );
+                ExitCode::from(3)
+            }
+        }
+        Command::Schedule { scenario, .. } => {
+            if let Err(c) = load(&scenario) {
+                return c;
+            }
+            eprintln!("error: the grid co-observation schedule planner is not implemented yet (issue 5); give a [[schedule]] in the scenario");
+            ExitCode::from(4)
+        }
+        Command::Render {
+            scenario,
+            plan,
+            output,
+        } => {
+            let s = match load(&scenario) {
+                Ok(s) => s,
+                Err(c) => return c,
+            };
+            let loaded = match PlanFile::load(&plan, &s) {
+                Ok(l) => l,
+                Err(e) => return input_error(&e),
+            };
+            match output.extension().and_then(|e| e.to_str()) {
+                Some("svg") => match write_output(
+                    &output,
+                    coplan::render::svg::render(&s, &loaded.file).as_bytes(),
+                ) {
+                    Ok(()) => ExitCode::SUCCESS,
+                    Err(c) => c,
+                },
+                Some("png") | Some("html") => {
+                    eprintln!("error: {}: PNG and HTML output are not implemented yet (issue 6); use .svg", output.display());
+                    ExitCode::from(4)
+                }
+                _ => {
+                    eprintln!(
+                        "error: {}: unknown output type (expected .svg, .png or .html)",
+                        output.display()
+                    );
+                    ExitCode::from(2)
+                }
+            }
+        }
+    }
+}

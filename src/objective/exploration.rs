@@ -1,0 +1,167 @@
+//! The `exploration` objective: field uncertainty after a Kalman filter per cell (docs/objective.md).
+//!
+//! The workspace's bounding box (its `x, y` extent) is cut into square cells of edge `cell`; the
+//! cells whose centre is inside the boundary and outside every obstacle carry an unknown scalar
+//! field value (for 3-D scenarios the field lies on the ground plane `z = z_min`). Each cell has
+//! an independent scalar Kalman filter with prior variance `P0`. At every step `j` (time `j dt`)
+//! the variance is predicted, `P⁻ = P_{j−1} + q dt` (process noise `q` per second; not before
+//! step 0), then every agent `i` measures every cell `c` within the cut-off radius `r_c` with
+//! information (inverse noise variance)
+//!
+//! `w(d) = τ(d) / (σ0² + g d²)`, `τ(d) = (1 − d²/r_c²)²` for `d < r_c`, else 0,
+//!
+//! `d = |x_ij − c|`: noise grows with distance (`σ0²` = `noise_floor`, `g` = `noise_growth`) and
+//! the taper `τ` makes the information vanish smoothly at the cut-off. In information form
+//! `1/P_j = 1/P⁻ + Σ_i w(d_ijc)`. The objective is the A-optimal criterion, the total posterior
+//! variance at the horizon, as an area: `Φ = (A_cell / P0) Σ_c P_c(T)` (m²: the area still
+//! "unknown").
+//!
+//! Gradient by back-propagation through the recursion: `λ_T = ∂P_T/∂I_T = −P_T²`,
+//! `λ_{j−1} = λ_j P_{j−1}² / (P_{j−1} + q dt)²`, and `∂Φ/∂x_ij = (A_cell/P0) Σ_c λ_j w'(d) (x_ij − c)/d`,
+//! `w'(d) = τ'(d)/(σ0² + g d²) − 2 g d τ(d)/(σ0² + g d²)²`, `τ'(d) = −4 d (1 − d²/r_c²)/r_c²`.
+//! The cost is proportional to agents × steps × cells within `r_c`, not to all cells.
+
+use super::Objective;
+use crate::geometry::Vec3;
+use crate::scenario::{Boundary, Scenario};
+
+pub struct FieldUncertainty {
+    cells: Vec<Vec3>,
+    /// Grid lookup: cell index (or usize::MAX) for each grid square.
+    grid: Vec<usize>,
+    nx: usize,
+    ny: usize,
+    origin: Vec3,
+    cell: f64,
+    prior: f64,
+    q_dt: f64,
+    noise_floor: f64,
+    noise_growth: f64,
+    cutoff: f64,
+    n_agents: usize,
+    steps: usize,
+    scale: f64,
+}
+
+impl FieldUncertainty {
+    pub fn new(s: &Scenario) -> Self {
+        let o = &s.objective;
+        let (lo, hi) = s.boundary.bounding_box();
+        let nx = (((hi.x - lo.x) / o.cell).ceil() as usize).max(1);
+        let ny = (((hi.y - lo.y) / o.cell).ceil() as usize).max(1);
+        let mut cells = Vec::new();
+        let mut grid = vec![usize::MAX; nx * ny];
+        for iy in 0..ny {
+            for ix in 0..nx {
+                let c = Vec3::new(
+                    lo.x + (ix as f64 + 0.5) * o.cell,
+                    lo.y + (iy as f64 + 0.5) * o.cell,
+                    lo.z,
+                );
+                let inside = match &s.boundary {
+                    Boundary::Polygon(p) => p.contains(&c),
+                    Boundary::Box { .. } => true,
+                };
+                if inside && !s.obstacles.iter().any(|z| z.zone.contains(&c)) {
+                    grid[iy * nx + ix] = cells.len();
+                    cells.push(c);
+                }
+            }
+        }
+        Self {
+            cells,
+            grid,
+            nx,
+            ny,
+            origin: lo,
+            cell: o.cell,
+            prior: o.prior_variance,
+            q_dt: o.process_noise * s.dt,
+            noise_floor: o.noise_floor,
+            noise_growth: o.noise_growth,
+            cutoff: o.cutoff,
+            n_agents: s.agents.len(),
+            steps: s.steps,
+            scale: o.cell * o.cell / o.prior_variance,
+        }
+    }
+
+    pub fn n_cells(&self) -> usize {
+        self.cells.len()
+    }
+
+    /// The cells within the cut-off of `p`, with `(index, d, w, w')`.
+    fn near(&self, p: &Vec3, mut f: impl FnMut(usize, Vec3, f64, f64)) {
+        let r = self.cutoff;
+        let ix0 = (((p.x - r - self.origin.x) / self.cell).floor().max(0.0)) as usize;
+        let iy0 = (((p.y - r - self.origin.y) / self.cell).floor().max(0.0)) as usize;
+        let ix1 = ((((p.x + r - self.origin.x) / self.cell).ceil()).max(0.0) as usize).min(self.nx);
+        let iy1 = ((((p.y + r - self.origin.y) / self.cell).ceil()).max(0.0) as usize).min(self.ny);
+        for iy in iy0..iy1 {
+            for ix in ix0..ix1 {
+                let c = self.grid[iy * self.nx + ix];
+                if c == usize::MAX {
+                    continue;
+                }
+                let diff = p - self.cells[c];
+                let d2 = diff.norm_squared();
+                if d2 >= r * r {
+                    continue;
+                }
+                let t = 1.0 - d2 / (r * r);
+                let tau = t * t;
+                let den = self.noise_floor + self.noise_growth * d2;
+                let w = tau / den;
+                // dw/d(d) / d, so that ∇_p w = (dw/dd / d) (p − c)
+                let dtau_over_d = -4.0 * t / (r * r);
+                let dw_over_d = dtau_over_d / den - 2.0 * self.noise_growth * tau / (den * den);
+                f(c, diff, w, dw_over_d);
+            }
+        }
+    }
+}
+
+impl Objective for FieldUncertainty {
+    fn value_gradient(&self, points: &[Vec3], gradient: &mut [Vec3]) -> f64 {
+        let n = self.steps + 1;
+        let nc = self.cells.len();
+        gradient.iter_mut().for_each(|g| *g = Vec3::zeros());
+        // information gathered per cell and step
+        let mut w = vec![0.0; nc * n];
+        for a in 0..self.n_agents {
+            for j in 0..n {
+                self.near(&points[a * n + j], |c, _, wv, _| w[c * n + j] += wv);
+            }
+        }
+        // forward recursion, then the adjoint λ_j = ∂P_T/∂W_j
+        let mut lambda = vec![0.0; nc * n];
+        let mut total = 0.0;
+        let mut p = vec![0.0; n];
+        for c in 0..nc {
+            let mut prev = self.prior;
+            for j in 0..n {
+                let pred = if j == 0 { prev } else { prev + self.q_dt };
+                p[j] = 1.0 / (1.0 / pred + w[c * n + j]);
+                prev = p[j];
+            }
+            total += p[n - 1];
+            let mut l = -p[n - 1] * p[n - 1];
+            lambda[c * n + n - 1] = l;
+            for j in (1..n).rev() {
+                let pred = p[j - 1] + self.q_dt;
+                l *= p[j - 1] * p[j - 1] / (pred * pred);
+                lambda[c * n + j - 1] = l;
+            }
+        }
+        for a in 0..self.n_agents {
+            for j in 0..n {
+                let mut g = Vec3::zeros();
+                self.near(&points[a * n + j], |c, diff, _, dw| {
+                    g += lambda[c * n + j] * dw * diff
+                });
+                gradient[a * n + j] = self.scale * g;
+            }
+        }
+        self.scale * total
+    }
+}

@@ -1,0 +1,33 @@
+//! The `length` objective: `Φ = w Σ_i Σ_j |x_{i,j+1} − x_{i,j}|²` (sum of squared step lengths).
+
+use super::Objective;
+use crate::geometry::Vec3;
+
+pub struct SquaredLength {
+    pub weight: f64,
+    pub n_agents: usize,
+    pub steps: usize,
+}
+
+impl Objective for SquaredLength {
+    /// `∂Φ/∂x_{ij} = 2w (2 x_{ij} − x_{i,j−1} − x_{i,j+1})` (one-sided at the ends).
+    fn value_gradient(&self, points: &[Vec3], gradient: &mut [Vec3]) -> f64 {
+        let n = self.steps + 1;
+        let mut v = 0.0;
+        gradient.iter_mut().for_each(|g| *g = Vec3::zeros());
+        for a in 0..self.n_agents {
+            for j in 0..self.steps {
+                let d = points[a * n + j + 1] - points[a * n + j];
+                v += d.norm_squared();
+                gradient[a * n + j + 1] += 2.0 * self.weight * d;
+                gradient[a * n + j] -= 2.0 * self.weight * d;
+            }
+        }
+        self.weight * v
+    }
+    /// Exact Hessian: `2w (2 on the diagonal, −1 between consecutive steps)` (the diagonal is
+    /// `2w` at the ends, which are fixed anyway; `4w` is an upper bound there too).
+    fn hessian_model(&self) -> Vec<(f64, usize)> {
+        vec![(4.0 * self.weight, 0), (-2.0 * self.weight, 1)]
+    }
+}

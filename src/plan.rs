@@ -1,0 +1,268 @@
+//! The plan file (`formats.md`, `coplan-plan/1`): what `coplan plan` writes and `coplan verify`,
+//! `coplan render` and `coplan plan --init` read.
+
+use crate::geometry::Vec3;
+use crate::scenario::{InputError, Scenario};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+pub const PLAN_FORMAT: &str = "coplan-plan/1";
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct AgentTrajectory {
+    pub name: String,
+    /// `steps + 1` points, point `j` at time `j dt`.
+    pub trajectory: Vec<Vec<f64>>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct RealizedObservation {
+    pub agent: String,
+    /// An agent name or `sensor:K`.
+    pub by: String,
+    pub step: usize,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct ReachabilityInterval {
+    pub agent: String,
+    pub from_step: usize,
+    pub to_step: usize,
+    pub foci: [Vec<f64>; 2],
+    pub semi_major: f64,
+    /// Distance from the ellipse to the nearest forbidden zone; negative on overlap (then
+    /// `−(2a − φ)/2`, a lower bound on how far the zone reaches into the ellipse).
+    pub min_clearance: f64,
+    /// The zone that attains `min_clearance` (added field).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub nearest_zone: Option<String>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Default)]
+pub struct SolverBlock {
+    pub converged: bool,
+    pub iterations: usize,
+    pub seconds: f64,
+    pub objective: f64,
+    pub max_violation: f64,
+    /// `converged`, `iteration_limit`, `time_limit` or `stalled` (added field).
+    #[serde(default)]
+    pub status: String,
+    #[serde(default)]
+    pub primal_residual: f64,
+    #[serde(default)]
+    pub dual_residual: f64,
+    /// Iterations of the polishing phase, included in `iterations` (added field).
+    #[serde(default)]
+    pub polish_iterations: usize,
+    #[serde(default)]
+    pub formulation: String,
+    #[serde(default)]
+    pub reachability: bool,
+    /// `secure`, `attackable` or `violated` (added field: the verifier's verdict).
+    #[serde(default)]
+    pub verdict: String,
+    /// Worst margin of the free-space model, metres (added field).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub margin_free: Option<f64>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct PlanFile {
+    pub format: String,
+    pub scenario: String,
+    pub dt: f64,
+    pub agents: Vec<AgentTrajectory>,
+    #[serde(default)]
+    pub observations: Vec<RealizedObservation>,
+    #[serde(default)]
+    pub reachability: Vec<ReachabilityInterval>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub solver: Option<SolverBlock>,
+}
+
+/// A plan read back and checked against its scenario: trajectories as 3-D points, in the
+/// scenario's agent order.
+#[derive(Clone, Debug)]
+pub struct LoadedPlan {
+    pub file: PlanFile,
+    pub trajectories: Vec<Vec<Vec3>>,
+}
+
+pub fn point_to_vec(p: &Vec3, dim: usize) -> Vec<f64> {
+    p.iter().take(dim).copied().collect()
+}
+
+impl PlanFile {
+    /// Reads a plan (or a schedule file, which has the same `agents` block) and checks it against
+    /// the scenario: every agent present once, `steps + 1` finite points of the right dimension.
+    pub fn load(path: &Path, scenario: &Scenario) -> Result<LoadedPlan, InputError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| InputError::new(&file, "-", format!("cannot read the file: {e}")))?;
+        Self::parse(&text, &file, scenario)
+    }
+
+    pub fn parse(text: &str, file: &str, scenario: &Scenario) -> Result<LoadedPlan, InputError> {
+        let value: serde_json::Value = serde_json::from_str(text)
+            .map_err(|e| InputError::new(file, "-", format!("JSON syntax error: {e}")))?;
+        #[derive(Deserialize)]
+        struct Lenient {
+            #[serde(default)]
+            format: Option<String>,
+            #[serde(default)]
+            scenario: Option<String>,
+            #[serde(default)]
+            dt: Option<f64>,
+            agents: Vec<AgentTrajectory>,
+            #[serde(default)]
+            observations: Vec<RealizedObservation>,
+            #[serde(default)]
+            reachability: Vec<ReachabilityInterval>,
+            #[serde(default)]
+            solver: Option<SolverBlock>,
+        }
+        let raw: Lenient = serde_path_to_error::deserialize(value).map_err(|e| {
+            let p = e.path().to_string();
+            InputError::new(
+                file,
+                if p == "." { "-".into() } else { p },
+                e.into_inner().to_string(),
+            )
+        })?;
+        if let Some(dt) = raw.dt {
+            if (dt - scenario.dt).abs() > 1e-9 * scenario.dt {
+                return Err(InputError::new(
+                    file,
+                    "dt",
+                    format!("is {dt}, the scenario's dt is {}", scenario.dt),
+                ));
+            }
+        }
+        let mut trajectories = vec![Vec::new(); scenario.agents.len()];
+        let mut seen = vec![false; scenario.agents.len()];
+        for (i, a) in raw.agents.iter().enumerate() {
+            let Some(k) = scenario.agent_index(&a.name) else {
+                return Err(InputError::new(
+                    file,
+                    format!("agents[{i}].name"),
+                    format!("unknown agent `{}`", a.name),
+                ));
+            };
+            if seen[k] {
+                return Err(InputError::new(
+                    file,
+                    format!("agents[{i}].name"),
+                    format!("agent `{}` appears twice", a.name),
+                ));
+            }
+            seen[k] = true;
+            if a.trajectory.len() != scenario.steps + 1 {
+                return Err(InputError::new(
+                    file,
+                    format!("agents[{i}].trajectory"),
+                    format!(
+                        "has {} points, the scenario needs steps + 1 = {}",
+                        a.trajectory.len(),
+                        scenario.steps + 1
+                    ),
+                ));
+            }
+            for (j, p) in a.trajectory.iter().enumerate() {
+                if p.len() != scenario.dim {
+                    return Err(InputError::new(
+                        file,
+                        format!("agents[{i}].trajectory[{j}]"),
+                        format!(
+                            "has {} coordinates, the scenario is {}-D",
+                            p.len(),
+                            scenario.dim
+                        ),
+                    ));
+                }
+                if p.iter().any(|v| !v.is_finite()) {
+                    return Err(InputError::new(
+                        file,
+                        format!("agents[{i}].trajectory[{j}]"),
+                        "must be finite numbers",
+                    ));
+                }
+                trajectories[k].push(Vec3::new(p[0], p[1], if p.len() == 3 { p[2] } else { 0.0 }));
+            }
+        }
+        if let Some(k) = seen.iter().position(|s| !s) {
+            return Err(InputError::new(
+                file,
+                "agents",
+                format!("agent `{}` is missing", scenario.agents[k].name),
+            ));
+        }
+        for (i, o) in raw.observations.iter().enumerate() {
+            if scenario.agent_index(&o.agent).is_none() {
+                return Err(InputError::new(
+                    file,
+                    format!("observations[{i}].agent"),
+                    format!("unknown agent `{}`", o.agent),
+                ));
+            }
+            if o.step > scenario.steps {
+                return Err(InputError::new(
+                    file,
+                    format!("observations[{i}].step"),
+                    format!("step {} is past the last step {}", o.step, scenario.steps),
+                ));
+            }
+            let by_ok = match o.by.strip_prefix("sensor:") {
+                Some(k) => k
+                    .parse::<usize>()
+                    .map(|k| k < scenario.sensors.len())
+                    .unwrap_or(false),
+                None => scenario.agent_index(&o.by).is_some(),
+            };
+            if !by_ok {
+                return Err(InputError::new(
+                    file,
+                    format!("observations[{i}].by"),
+                    format!("unknown observer `{}`", o.by),
+                ));
+            }
+        }
+        Ok(LoadedPlan {
+            file: PlanFile {
+                format: raw.format.unwrap_or_else(|| PLAN_FORMAT.into()),
+                scenario: raw.scenario.unwrap_or_else(|| scenario.name.clone()),
+                dt: scenario.dt,
+                agents: raw.agents,
+                observations: raw.observations,
+                reachability: raw.reachability,
+                solver: raw.solver,
+            },
+            trajectories,
+        })
+    }
+
+    /// Serializes with a trailing newline.
+    pub fn to_json(&self) -> String {
+        let mut s = serde_json::to_string_pretty(self).expect("plan serializes");
+        s.push('\n');
+        s
+    }
+}
+
+/// Writes `contents` to `path` atomically (temporary file in the same folder, then rename), so a
+/// failed run never leaves a partial file.
+pub fn write_atomic(path: &Path, contents: &[u8]) -> std::io::Result<()> {
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().to_string())
+        .unwrap_or_else(|| "out".into());
+    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
+    std::fs::write(&tmp, contents)?;
+    std::fs::rename(&tmp, path).inspect_err(|_| {
+        let _ = std::fs::remove_file(&tmp);
+    })
+}

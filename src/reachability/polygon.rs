@@ -1,0 +1,26 @@
+//! Convex-region-ellipse constraint, §IV-D.
+
+use super::{segment::segment_residual, ReachabilityResidual};
+use crate::geometry::{ConvexPolygon, ReachabilityEllipse};
+
+/// One segment residual per edge (counter-clockwise order). The foci-outside part of §IV-D is
+/// the obstacle constraint C2 applied to the two foci (in the optimizer,
+/// [`crate::constraints::region`]).
+pub fn polygon_residuals(
+    e: &ReachabilityEllipse,
+    poly: &ConvexPolygon,
+) -> Vec<ReachabilityResidual> {
+    poly.edges()
+        .map(|(a, b)| segment_residual(e, &a, &b))
+        .collect()
+}
+
+/// §IV-D: a convex polygon is clear of the ellipse iff every edge is clear and both foci are
+/// outside it (an ellipse strictly inside the polygon touches no edge).
+pub fn polygon_clear(e: &ReachabilityEllipse, poly: &ConvexPolygon) -> bool {
+    !poly.contains(&e.x1)
+        && !poly.contains(&e.x2)
+        && poly
+            .edges()
+            .all(|(a, b)| segment_residual(e, &a, &b).is_zero())
+}

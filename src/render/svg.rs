@@ -1,0 +1,274 @@
+//! A self-contained SVG of a plan: boundary, obstacles, forbidden zones, sensors, trajectories,
+//! observation links and reachability ellipses coloured by margin (top view for 3-D).
+
+use crate::geometry::{ReachabilityEllipse, Vec3, Zone};
+use crate::plan::PlanFile;
+use crate::scenario::{Boundary, Scenario};
+use std::fmt::Write;
+
+const COLOURS: [&str; 10] = [
+    "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf", "#8c564b", "#e377c2",
+    "#7f7f7f", "#bcbd22",
+];
+
+fn vec_of(p: &[f64]) -> Vec3 {
+    Vec3::new(p[0], p[1], p.get(2).copied().unwrap_or(0.0))
+}
+
+/// Renders the plan as SVG text.
+pub fn render(s: &Scenario, plan: &PlanFile) -> String {
+    let (lo, hi) = s.boundary.bounding_box();
+    let (w, h) = (hi.x - lo.x, hi.y - lo.y);
+    let px = 640.0 / w.max(h);
+    let pad = 50.0;
+    let (width, height) = (w * px + 2.0 * pad + 150.0, h * px + 2.0 * pad);
+    let tx = |p: &Vec3| (pad + (p.x - lo.x) * px, pad + (hi.y - p.y) * px);
+    let mut o = String::new();
+    let _ = writeln!(
+        o,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0}" height="{height:.0}" viewBox="0 0 {width:.0} {height:.0}" font-family="sans-serif" font-size="12">"#
+    );
+    let _ = writeln!(o, r#"<rect width="100%" height="100%" fill="white"/>"#);
+    let verdict = plan
+        .solver
+        .as_ref()
+        .map(|b| b.verdict.as_str())
+        .unwrap_or("unverified");
+    let _ = writeln!(
+        o,
+        r#"<text x="{pad}" y="20" font-size="15">{} — {:?} — {}</text>"#,
+        xml(&s.name),
+        s.objective.kind,
+        verdict
+    );
+    let poly = |o: &mut String, pts: &[Vec3], style: &str| {
+        let d: Vec<String> = pts
+            .iter()
+            .map(|p| {
+                let (x, y) = tx(p);
+                format!("{x:.1},{y:.1}")
+            })
+            .collect();
+        let _ = writeln!(o, r#"<polygon points="{}" {style}/>"#, d.join(" "));
+    };
+    let zone_pts = |z: &Zone| -> Vec<Vec3> {
+        match z {
+            Zone::Polygon(p) => p.vertices().to_vec(),
+            Zone::Box { min, max } => vec![
+                Vec3::new(min.x, min.y, 0.0),
+                Vec3::new(max.x, min.y, 0.0),
+                Vec3::new(max.x, max.y, 0.0),
+                Vec3::new(min.x, max.y, 0.0),
+            ],
+            _ => Vec::new(),
+        }
+    };
+    match &s.boundary {
+        Boundary::Polygon(p) => poly(
+            &mut o,
+            p.vertices(),
+            r##"fill="none" stroke="#222" stroke-width="2""##,
+        ),
+        Boundary::Box { min, max } => poly(
+            &mut o,
+            &zone_pts(&Zone::Box {
+                min: *min,
+                max: *max,
+            }),
+            r##"fill="none" stroke="#222" stroke-width="2""##,
+        ),
+    }
+    // axes ticks every metre (or coarser)
+    let step = (w.max(h) / 8.0).ceil().max(1.0);
+    let mut t = (lo.x / step).ceil() * step;
+    while t <= hi.x + 1e-9 {
+        let (x, y) = tx(&Vec3::new(t, lo.y, 0.0));
+        let _ = writeln!(
+            o,
+            r##"<text x="{x:.1}" y="{:.1}" text-anchor="middle" fill="#444">{t}</text>"##,
+            y + 16.0
+        );
+        t += step;
+    }
+    let mut t = (lo.y / step).ceil() * step;
+    while t <= hi.y + 1e-9 {
+        let (x, y) = tx(&Vec3::new(lo.x, t, 0.0));
+        let _ = writeln!(
+            o,
+            r##"<text x="{:.1}" y="{:.1}" text-anchor="end" fill="#444">{t}</text>"##,
+            x - 6.0,
+            y + 4.0
+        );
+        t += step;
+    }
+    for z in &s.obstacles {
+        let pts = zone_pts(&z.zone);
+        poly(
+            &mut o,
+            &pts,
+            r##"fill="#888" fill-opacity="0.6" stroke="#444""##,
+        );
+        label(&mut o, &pts, &z.name, &tx);
+    }
+    for z in &s.forbidden {
+        match &z.zone {
+            Zone::Point(q) => {
+                let (x, y) = tx(q);
+                let _ = writeln!(
+                    o,
+                    r##"<circle cx="{x:.1}" cy="{y:.1}" r="5" fill="#e6550d"/><text x="{:.1}" y="{y:.1}">{}</text>"##,
+                    x + 7.0,
+                    xml(&z.name)
+                );
+            }
+            Zone::Halfspace { normal, offset } => {
+                let _ = writeln!(
+                    o,
+                    r##"<text x="{pad}" y="{:.1}" fill="#e6550d">forbidden halfspace {}: n = [{:.2}, {:.2}], offset {:.2}</text>"##,
+                    height - 10.0,
+                    xml(&z.name),
+                    normal.x,
+                    normal.y,
+                    offset
+                );
+            }
+            _ => {
+                let pts = zone_pts(&z.zone);
+                poly(
+                    &mut o,
+                    &pts,
+                    r##"fill="#fdae6b" fill-opacity="0.7" stroke="#e6550d" stroke-dasharray="4 2""##,
+                );
+                label(&mut o, &pts, &z.name, &tx);
+            }
+        }
+    }
+    for (k, sen) in s.sensors.iter().enumerate() {
+        let (x, y) = tx(&sen.position);
+        let _ = writeln!(
+            o,
+            r##"<circle cx="{x:.1}" cy="{y:.1}" r="{:.1}" fill="#6baed6" fill-opacity="0.2" stroke="#3182bd"/><text x="{x:.1}" y="{y:.1}" text-anchor="middle">sensor:{k}</text>"##,
+            sen.radius * px
+        );
+    }
+    for r in &plan.reachability {
+        let (f1, f2) = (vec_of(&r.foci[0]), vec_of(&r.foci[1]));
+        let e = ReachabilityEllipse::new(f1, f2, r.semi_major);
+        let colour = if r.min_clearance < 0.0 {
+            "#d62728"
+        } else if r.min_clearance < 0.05 * s.world_size() {
+            "#ff9900"
+        } else {
+            "#333"
+        };
+        let (cx, cy) = tx(&e.centre);
+        let ang = -(f2.y - f1.y).atan2(f2.x - f1.x).to_degrees();
+        let _ = writeln!(
+            o,
+            r#"<ellipse cx="{cx:.1}" cy="{cy:.1}" rx="{:.1}" ry="{:.1}" transform="rotate({ang:.2} {cx:.1} {cy:.1})" fill="none" stroke="{colour}" stroke-width="1"><title>{} {}-{} clearance {:.3}</title></ellipse>"#,
+            e.a * px,
+            e.b * px,
+            xml(&r.agent),
+            r.from_step,
+            r.to_step,
+            r.min_clearance
+        );
+    }
+    for (i, a) in plan.agents.iter().enumerate() {
+        let c = COLOURS[i % COLOURS.len()];
+        let pts: Vec<String> = a
+            .trajectory
+            .iter()
+            .map(|p| {
+                let (x, y) = tx(&vec_of(p));
+                format!("{x:.1},{y:.1}")
+            })
+            .collect();
+        let _ = writeln!(
+            o,
+            r#"<polyline points="{}" fill="none" stroke="{c}" stroke-width="2"/>"#,
+            pts.join(" ")
+        );
+        let (sx, sy) = tx(&vec_of(&a.trajectory[0]));
+        let (gx, gy) = tx(&vec_of(a.trajectory.last().expect("non-empty")));
+        let _ = writeln!(
+            o,
+            r#"<circle cx="{sx:.1}" cy="{sy:.1}" r="5" fill="{c}"/><rect x="{:.1}" y="{:.1}" width="9" height="9" fill="{c}"/>"#,
+            gx - 4.5,
+            gy - 4.5
+        );
+        let _ = writeln!(
+            o,
+            r#"<text x="{:.1}" y="{:.1}" fill="{c}" font-weight="bold">{}</text>"#,
+            sx + 7.0,
+            sy - 6.0,
+            xml(&a.name)
+        );
+        let (lx, ly) = (width - 140.0, pad + 20.0 * i as f64);
+        let _ = writeln!(
+            o,
+            r#"<line x1="{lx}" y1="{ly}" x2="{}" y2="{ly}" stroke="{c}" stroke-width="3"/><text x="{}" y="{}">{}</text>"#,
+            lx + 20.0,
+            lx + 26.0,
+            ly + 4.0,
+            xml(&a.name)
+        );
+    }
+    for ob in &plan.observations {
+        let Some(a) = plan.agents.iter().find(|x| x.name == ob.agent) else {
+            continue;
+        };
+        let p = vec_of(&a.trajectory[ob.step]);
+        let q = if let Some(k) = ob.by.strip_prefix("sensor:") {
+            k.parse::<usize>()
+                .ok()
+                .and_then(|k| s.sensors.get(k))
+                .map(|sen| sen.position)
+        } else {
+            plan.agents
+                .iter()
+                .find(|x| x.name == ob.by)
+                .map(|b| vec_of(&b.trajectory[ob.step]))
+        };
+        if let Some(q) = q {
+            let ((x1, y1), (x2, y2)) = (tx(&p), tx(&q));
+            let _ = writeln!(
+                o,
+                r##"<line x1="{x1:.1}" y1="{y1:.1}" x2="{x2:.1}" y2="{y2:.1}" stroke="#000" stroke-dasharray="2 2"/><text x="{:.1}" y="{:.1}" font-size="10">t={}</text>"##,
+                (x1 + x2) / 2.0 + 3.0,
+                (y1 + y2) / 2.0 - 3.0,
+                ob.step as f64 * s.dt
+            );
+        }
+    }
+    let ly = pad + 20.0 * plan.agents.len() as f64 + 10.0;
+    let lx = width - 140.0;
+    let _ = writeln!(
+        o,
+        r##"<text x="{lx}" y="{ly}">ellipses: clear</text><text x="{lx}" y="{}" fill="#ff9900">tight</text><text x="{lx}" y="{}" fill="#d62728">overlap</text>"##,
+        ly + 16.0,
+        ly + 32.0
+    );
+    o.push_str("</svg>\n");
+    o
+}
+
+fn label(o: &mut String, pts: &[Vec3], name: &str, tx: &dyn Fn(&Vec3) -> (f64, f64)) {
+    if pts.is_empty() {
+        return;
+    }
+    let c = pts.iter().fold(Vec3::zeros(), |a, b| a + b) / pts.len() as f64;
+    let (x, y) = tx(&c);
+    let _ = writeln!(
+        o,
+        r#"<text x="{x:.1}" y="{y:.1}" text-anchor="middle">{}</text>"#,
+        xml(name)
+    );
+}
+
+fn xml(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}

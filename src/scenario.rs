@@ -1,0 +1,942 @@
+//! Scenario files (`formats.md`, TOML or JSON): serde types of the file and their validation into
+//! a [`Scenario`], with one error naming the file, the field and the problem.
+
+use crate::geometry::{polygon::PolygonError, ConvexPolygon, Vec3, Zone};
+use serde::Deserialize;
+use std::path::Path;
+
+/// A problem with an input file: which file, which field, what is wrong.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{file}: {field}: {message}")]
+pub struct InputError {
+    pub file: String,
+    /// The field path, e.g. `agents[2].start` (`-` when the problem is the file as a whole).
+    pub field: String,
+    pub message: String,
+}
+
+impl InputError {
+    pub fn new(file: &str, field: impl Into<String>, message: impl Into<String>) -> Self {
+        Self {
+            file: file.to_string(),
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+}
+
+// ------------------------------------------------------------------ the file, as written
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct RawScenario {
+    name: String,
+    #[serde(default)]
+    description: Option<String>,
+    time: RawTime,
+    motion: RawMotion,
+    #[serde(default)]
+    sensing: Option<RawSensing>,
+    world: RawWorld,
+    agents: Vec<RawAgent>,
+    #[serde(default)]
+    waypoints: Vec<RawWaypoint>,
+    #[serde(default)]
+    schedule: Vec<RawSchedule>,
+    #[serde(default)]
+    sensors: Vec<RawSensor>,
+    #[serde(default)]
+    objective: Option<RawObjective>,
+    #[serde(default)]
+    security: Option<RawSecurity>,
+    #[serde(default)]
+    grid: Option<RawGrid>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct RawTime {
+    horizon: f64,
+    steps: i64,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct RawMotion {
+    vmax: f64,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct RawSensing {
+    observation_radius: f64,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct RawBox {
+    min: Vec<f64>,
+    max: Vec<f64>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct RawWorld {
+    #[serde(default)]
+    boundary: Option<Vec<Vec<f64>>>,
+    #[serde(default)]
+    boundary_box: Option<RawBox>,
+    #[serde(default)]
+    obstacles: Vec<RawZone>,
+    #[serde(default)]
+    forbidden: Vec<RawZone>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct RawHalfspace {
+    normal: Vec<f64>,
+    offset: f64,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct RawZone {
+    name: String,
+    #[serde(default)]
+    polygon: Option<Vec<Vec<f64>>>,
+    #[serde(default)]
+    point: Option<Vec<f64>>,
+    #[serde(default)]
+    halfspace: Option<RawHalfspace>,
+    #[serde(rename = "box", default)]
+    box_: Option<RawBox>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct RawAgent {
+    name: String,
+    start: Vec<f64>,
+    goal: Vec<f64>,
+    #[serde(default)]
+    vmax: Option<f64>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct RawWaypoint {
+    agent: String,
+    position: Vec<f64>,
+    window: [f64; 2],
+    #[serde(default)]
+    radius: Option<f64>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct RawSchedule {
+    agents: [String; 2],
+    window: [f64; 2],
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct RawSensor {
+    position: Vec<f64>,
+    radius: f64,
+    window: [f64; 2],
+    #[serde(default)]
+    agents: Option<Vec<String>>,
+}
+
+#[derive(Deserialize, Debug, Default)]
+#[serde(deny_unknown_fields)]
+struct RawObjective {
+    #[serde(default)]
+    kind: Option<String>,
+    #[serde(default)]
+    cell: Option<f64>,
+    #[serde(default)]
+    prior_variance: Option<f64>,
+    #[serde(default)]
+    process_noise: Option<f64>,
+    #[serde(default)]
+    noise_floor: Option<f64>,
+    #[serde(default)]
+    noise_growth: Option<f64>,
+    #[serde(default)]
+    cutoff: Option<f64>,
+    #[serde(default)]
+    length_weight: Option<f64>,
+}
+
+#[derive(Deserialize, Debug, Default)]
+#[serde(deny_unknown_fields)]
+struct RawSecurity {
+    #[serde(default)]
+    reachability: Option<bool>,
+    #[serde(default)]
+    formulation: Option<String>,
+    #[serde(default)]
+    margin: Option<f64>,
+}
+
+#[derive(Deserialize, Debug, Default)]
+#[serde(deny_unknown_fields)]
+struct RawGrid {
+    #[serde(default)]
+    cell: Option<f64>,
+    #[serde(default)]
+    collisions: Option<bool>,
+}
+
+// ------------------------------------------------------------------ the validated scenario
+
+/// The workspace boundary (C2: every agent stays inside).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Boundary {
+    Polygon(ConvexPolygon),
+    Box { min: Vec3, max: Vec3 },
+}
+
+impl Boundary {
+    pub fn contains(&self, p: &Vec3) -> bool {
+        match self {
+            Boundary::Polygon(poly) => poly.contains(p),
+            Boundary::Box { min, max } => (0..3).all(|k| p[k] >= min[k] && p[k] <= max[k]),
+        }
+    }
+
+    /// Axis-aligned bounding box.
+    pub fn bounding_box(&self) -> (Vec3, Vec3) {
+        match self {
+            Boundary::Polygon(poly) => poly.bounding_box(),
+            Boundary::Box { min, max } => (*min, *max),
+        }
+    }
+
+    /// Signed distance to the boundary's edge: negative inside.
+    pub fn signed_distance(&self, p: &Vec3) -> f64 {
+        match self {
+            Boundary::Polygon(poly) => poly.signed_distance(p),
+            Boundary::Box { min, max } => Zone::Box {
+                min: *min,
+                max: *max,
+            }
+            .signed_distance(p),
+        }
+    }
+}
+
+/// A named convex zone: an obstacle or a forbidden ("safe") zone.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NamedZone {
+    pub name: String,
+    pub zone: Zone,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Agent {
+    pub name: String,
+    pub start: Vec3,
+    pub goal: Vec3,
+    pub vmax: f64,
+}
+
+/// C3: `agent` is within `radius` of `position` at some step of `steps`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Waypoint {
+    pub agent: usize,
+    pub position: Vec3,
+    pub window: [f64; 2],
+    pub steps: (usize, usize),
+    pub radius: f64,
+}
+
+/// C4: the two agents are within the observation radius at some step of `steps`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ScheduledObservation {
+    pub agents: [usize; 2],
+    pub window: [f64; 2],
+    pub steps: (usize, usize),
+}
+
+/// A trusted static observer.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sensor {
+    pub position: Vec3,
+    pub radius: f64,
+    pub window: [f64; 2],
+    pub steps: (usize, usize),
+    /// The agents it is scheduled to observe (each must come within `radius` in the window).
+    /// A sensor without a list observes opportunistically and constrains nothing.
+    pub agents: Vec<usize>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ObjectiveKind {
+    Exploration,
+    Length,
+}
+
+/// The objective and the exploration model's parameters (documented in `docs/objective.md`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Objective {
+    pub kind: ObjectiveKind,
+    /// Edge of the field's cells, metres (default: world size / 16).
+    pub cell: f64,
+    /// Prior variance of every cell at t = 0.
+    pub prior_variance: f64,
+    /// Process noise variance added per second.
+    pub process_noise: f64,
+    /// Measurement noise variance at zero distance.
+    pub noise_floor: f64,
+    /// Growth of the measurement noise variance with squared distance (per m²).
+    pub noise_growth: f64,
+    /// Cut-off radius beyond which an agent measures nothing, metres.
+    pub cutoff: f64,
+    /// Weight of the smoothing `length` term added to `exploration`.
+    pub length_weight: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Formulation {
+    /// The paper's projections (§IV).
+    Paper,
+    /// The exact focal-sum map (design.md).
+    Focal,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Security {
+    pub reachability: bool,
+    pub formulation: Formulation,
+    /// Safety margin (metres) by which constraints are tightened inside the optimizer.
+    pub margin: f64,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct GridSettings {
+    pub cell: Option<f64>,
+    pub collisions: bool,
+}
+
+/// A validated scenario. Points are 3-D; `dim` says whether the file was 2-D (z = 0) or 3-D.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scenario {
+    pub name: String,
+    pub description: Option<String>,
+    pub dim: usize,
+    pub horizon: f64,
+    pub steps: usize,
+    pub dt: f64,
+    pub vmax: f64,
+    pub observation_radius: f64,
+    pub boundary: Boundary,
+    pub obstacles: Vec<NamedZone>,
+    pub forbidden: Vec<NamedZone>,
+    pub agents: Vec<Agent>,
+    pub waypoints: Vec<Waypoint>,
+    pub schedule: Vec<ScheduledObservation>,
+    pub sensors: Vec<Sensor>,
+    pub objective: Objective,
+    pub security: Security,
+    pub grid: GridSettings,
+}
+
+impl Scenario {
+    /// Reads and validates a scenario file (`.json` is JSON, anything else TOML).
+    pub fn from_file(path: &Path) -> Result<Self, InputError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| InputError::new(&file, "-", format!("cannot read the file: {e}")))?;
+        let json = path
+            .extension()
+            .map(|e| e.eq_ignore_ascii_case("json"))
+            .unwrap_or(false);
+        Self::from_str(&text, &file, json)
+    }
+
+    /// Parses and validates scenario text; `file` names it in errors.
+    pub fn from_str(text: &str, file: &str, json: bool) -> Result<Self, InputError> {
+        let value: serde_json::Value = if json {
+            serde_json::from_str(text)
+                .map_err(|e| InputError::new(file, "-", format!("JSON syntax error: {e}")))?
+        } else {
+            let table: toml::Table = toml::from_str(text).map_err(|e| {
+                InputError::new(
+                    file,
+                    "-",
+                    format!("TOML syntax error: {}", e.to_string().trim_end()),
+                )
+            })?;
+            let tv = toml::Value::Table(table);
+            if let Some(path) = find_non_finite(&tv, String::new()) {
+                return Err(InputError::new(
+                    file,
+                    path,
+                    "must be a finite number (NaN or infinity given)",
+                ));
+            }
+            serde_json::to_value(&tv)
+                .map_err(|e| InputError::new(file, "-", format!("unsupported TOML value: {e}")))?
+        };
+        let raw: RawScenario = serde_path_to_error::deserialize(value).map_err(|e| {
+            let path = e.path().to_string();
+            let field = if path == "." { "-".to_string() } else { path };
+            InputError::new(file, field, e.into_inner().to_string())
+        })?;
+        Validator { file }.validate(raw)
+    }
+
+    /// The length of the world's bounding-box diagonal.
+    pub fn world_size(&self) -> f64 {
+        let (lo, hi) = self.boundary.bounding_box();
+        (hi - lo).norm()
+    }
+
+    pub fn agent_index(&self, name: &str) -> Option<usize> {
+        self.agents.iter().position(|a| a.name == name)
+    }
+
+    /// The step range `[first, last]` whose times `j dt` lie in `window` (inclusive, with a
+    /// tolerance of 1e-9 dt), or `None` when it holds none.
+    pub fn window_steps(window: [f64; 2], dt: f64, steps: usize) -> Option<(usize, usize)> {
+        let lo = (window[0] / dt - 1e-9).ceil().max(0.0) as usize;
+        let hi_f = (window[1] / dt + 1e-9).floor();
+        if hi_f < 0.0 {
+            return None;
+        }
+        let hi = (hi_f as usize).min(steps);
+        (lo <= hi).then_some((lo, hi))
+    }
+}
+
+fn find_non_finite(v: &toml::Value, path: String) -> Option<String> {
+    match v {
+        toml::Value::Float(f) if !f.is_finite() => {
+            Some(if path.is_empty() { "-".into() } else { path })
+        }
+        toml::Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .find_map(|(i, x)| find_non_finite(x, format!("{path}[{i}]"))),
+        toml::Value::Table(t) => t.iter().find_map(|(k, x)| {
+            let p = if path.is_empty() {
+                k.clone()
+            } else {
+                format!("{path}.{k}")
+            };
+            find_non_finite(x, p)
+        }),
+        _ => None,
+    }
+}
+
+struct Validator<'a> {
+    file: &'a str,
+}
+
+impl Validator<'_> {
+    fn err(&self, field: impl Into<String>, msg: impl Into<String>) -> InputError {
+        InputError::new(self.file, field, msg)
+    }
+
+    fn positive(&self, field: &str, v: f64) -> Result<f64, InputError> {
+        if !v.is_finite() {
+            Err(self.err(field, "must be a finite number"))
+        } else if v <= 0.0 {
+            Err(self.err(field, format!("must be positive, got {v}")))
+        } else {
+            Ok(v)
+        }
+    }
+
+    fn point(
+        &self,
+        field: &str,
+        p: &[f64],
+        dim: &mut Option<(usize, String)>,
+    ) -> Result<Vec3, InputError> {
+        if p.len() != 2 && p.len() != 3 {
+            return Err(self.err(
+                field,
+                format!("a point has 2 or 3 coordinates, got {}", p.len()),
+            ));
+        }
+        if let Some(i) = p.iter().position(|v| !v.is_finite()) {
+            return Err(self.err(format!("{field}[{i}]"), "must be a finite number"));
+        }
+        match dim {
+            None => *dim = Some((p.len(), field.to_string())),
+            Some((d, first)) if *d != p.len() => {
+                return Err(self.err(
+                    field,
+                    format!(
+                    "is {}-D but `{first}` is {d}-D: every point of a file has the same dimension",
+                    p.len()
+                ),
+                ))
+            }
+            _ => {}
+        }
+        Ok(Vec3::new(p[0], p[1], if p.len() == 3 { p[2] } else { 0.0 }))
+    }
+
+    fn polygon(
+        &self,
+        field: &str,
+        pts: &[Vec<f64>],
+        dim: &mut Option<(usize, String)>,
+    ) -> Result<ConvexPolygon, InputError> {
+        let mut v2 = Vec::with_capacity(pts.len());
+        for (i, p) in pts.iter().enumerate() {
+            let q = self.point(&format!("{field}[{i}]"), p, dim)?;
+            if p.len() != 2 {
+                return Err(self.err(
+                    format!("{field}[{i}]"),
+                    "polygons are 2-D: use `box` in 3-D",
+                ));
+            }
+            v2.push([q.x, q.y]);
+        }
+        ConvexPolygon::new(&v2).map_err(|e| {
+            let msg = match e {
+                PolygonError::RepeatedVertex(i, j) => {
+                    format!("degenerate polygon: vertices {i} and {j} coincide")
+                }
+                other => format!("invalid polygon: {other}"),
+            };
+            self.err(field, msg)
+        })
+    }
+
+    fn boxed(
+        &self,
+        field: &str,
+        b: &RawBox,
+        dim: &mut Option<(usize, String)>,
+    ) -> Result<(Vec3, Vec3), InputError> {
+        let lo = self.point(&format!("{field}.min"), &b.min, dim)?;
+        let hi = self.point(&format!("{field}.max"), &b.max, dim)?;
+        for k in 0..b.min.len() {
+            if lo[k] >= hi[k] {
+                return Err(self.err(
+                    field,
+                    format!(
+                        "empty box: min[{k}] = {} is not below max[{k}] = {}",
+                        lo[k], hi[k]
+                    ),
+                ));
+            }
+        }
+        Ok((lo, hi))
+    }
+
+    fn zone(
+        &self,
+        field: &str,
+        z: &RawZone,
+        dim: &mut Option<(usize, String)>,
+        allow_open: bool,
+    ) -> Result<Zone, InputError> {
+        let count = [
+            z.polygon.is_some(),
+            z.point.is_some(),
+            z.halfspace.is_some(),
+            z.box_.is_some(),
+        ]
+        .iter()
+        .filter(|b| **b)
+        .count();
+        if count != 1 {
+            return Err(self.err(
+                field,
+                format!(
+                    "needs exactly one of `polygon`, `box`{}, got {count}",
+                    if allow_open {
+                        ", `point`, `halfspace`"
+                    } else {
+                        ""
+                    }
+                ),
+            ));
+        }
+        if let Some(p) = &z.polygon {
+            return Ok(Zone::Polygon(self.polygon(
+                &format!("{field}.polygon"),
+                p,
+                dim,
+            )?));
+        }
+        if let Some(b) = &z.box_ {
+            let (lo, hi) = self.boxed(&format!("{field}.box"), b, dim)?;
+            return Ok(if b.min.len() == 2 {
+                Zone::Polygon(
+                    ConvexPolygon::rectangle([lo.x, lo.y], [hi.x, hi.y])
+                        .map_err(|e| self.err(format!("{field}.box"), e.to_string()))?,
+                )
+            } else {
+                Zone::Box { min: lo, max: hi }
+            });
+        }
+        if !allow_open {
+            return Err(self.err(field, "an obstacle is a `polygon` or a `box`"));
+        }
+        if let Some(p) = &z.point {
+            return Ok(Zone::Point(self.point(
+                &format!("{field}.point"),
+                p,
+                dim,
+            )?));
+        }
+        let h = z.halfspace.as_ref().expect("counted above");
+        let n = self.point(&format!("{field}.halfspace.normal"), &h.normal, dim)?;
+        if !h.offset.is_finite() {
+            return Err(self.err(
+                format!("{field}.halfspace.offset"),
+                "must be a finite number",
+            ));
+        }
+        let len = n.norm();
+        if len == 0.0 {
+            return Err(self.err(
+                format!("{field}.halfspace.normal"),
+                "must not be the zero vector",
+            ));
+        }
+        Ok(Zone::Halfspace {
+            normal: n / len,
+            offset: h.offset / len,
+        })
+    }
+
+    fn window(
+        &self,
+        field: &str,
+        w: [f64; 2],
+        horizon: f64,
+        dt: f64,
+        steps: usize,
+    ) -> Result<(usize, usize), InputError> {
+        if !w[0].is_finite() || !w[1].is_finite() {
+            return Err(self.err(field, "must be finite numbers"));
+        }
+        if w[0] > w[1] {
+            return Err(self.err(field, format!("reversed window [{}, {}]", w[0], w[1])));
+        }
+        if w[0] < 0.0 || w[1] > horizon + 1e-9 * horizon {
+            return Err(self.err(
+                field,
+                format!(
+                    "window [{}, {}] is outside [0, horizon = {horizon}]",
+                    w[0], w[1]
+                ),
+            ));
+        }
+        Scenario::window_steps(w, dt, steps).ok_or_else(|| {
+            self.err(field, format!(
+                "window [{}, {}] contains no step time j*dt (dt = {dt}); widen it or put it on the step grid",
+                w[0], w[1]
+            ))
+        })
+    }
+
+    fn agent_ref(&self, field: &str, name: &str, agents: &[Agent]) -> Result<usize, InputError> {
+        agents.iter().position(|a| a.name == name).ok_or_else(|| {
+            let known: Vec<&str> = agents.iter().map(|a| a.name.as_str()).collect();
+            self.err(
+                field,
+                format!("unknown agent `{name}` (agents: {})", known.join(", ")),
+            )
+        })
+    }
+
+    fn validate(&self, raw: RawScenario) -> Result<Scenario, InputError> {
+        if raw.name.trim().is_empty() {
+            return Err(self.err("name", "must not be empty"));
+        }
+        let horizon = self.positive("time.horizon", raw.time.horizon)?;
+        if raw.time.steps <= 0 {
+            return Err(self.err(
+                "time.steps",
+                format!("must be a positive integer, got {}", raw.time.steps),
+            ));
+        }
+        if raw.time.steps > 100_000 {
+            return Err(self.err(
+                "time.steps",
+                format!(
+                    "{} steps is more than coplan plans (100000)",
+                    raw.time.steps
+                ),
+            ));
+        }
+        let steps = raw.time.steps as usize;
+        let dt = horizon / steps as f64;
+        let vmax = self.positive("motion.vmax", raw.motion.vmax)?;
+        let observation_radius = match &raw.sensing {
+            Some(s) => self.positive("sensing.observation_radius", s.observation_radius)?,
+            None => 1.0,
+        };
+        let mut dim: Option<(usize, String)> = None;
+        let boundary = match (&raw.world.boundary, &raw.world.boundary_box) {
+            (Some(_), Some(_)) => {
+                return Err(self.err("world", "give `boundary` or `boundary_box`, not both"))
+            }
+            (None, None) => {
+                return Err(self.err(
+                    "world",
+                    "missing the workspace: `boundary` (polygon) or `boundary_box`",
+                ))
+            }
+            (Some(p), None) => Boundary::Polygon(self.polygon("world.boundary", p, &mut dim)?),
+            (None, Some(b)) => {
+                let (lo, hi) = self.boxed("world.boundary_box", b, &mut dim)?;
+                Boundary::Box { min: lo, max: hi }
+            }
+        };
+        let mut obstacles = Vec::new();
+        for (i, z) in raw.world.obstacles.iter().enumerate() {
+            let f = format!("world.obstacles[{i}]");
+            obstacles.push(NamedZone {
+                name: z.name.clone(),
+                zone: self.zone(&f, z, &mut dim, false)?,
+            });
+        }
+        let mut forbidden = Vec::new();
+        for (i, z) in raw.world.forbidden.iter().enumerate() {
+            let f = format!("world.forbidden[{i}]");
+            forbidden.push(NamedZone {
+                name: z.name.clone(),
+                zone: self.zone(&f, z, &mut dim, true)?,
+            });
+        }
+        let mut names = std::collections::HashMap::new();
+        for (i, z) in obstacles.iter().enumerate() {
+            if let Some(prev) = names.insert(z.name.clone(), format!("world.obstacles[{i}]")) {
+                return Err(self.err(
+                    format!("world.obstacles[{i}].name"),
+                    format!("duplicate zone name `{}` (also {prev})", z.name),
+                ));
+            }
+        }
+        for (i, z) in forbidden.iter().enumerate() {
+            if let Some(prev) = names.insert(z.name.clone(), format!("world.forbidden[{i}]")) {
+                return Err(self.err(
+                    format!("world.forbidden[{i}].name"),
+                    format!("duplicate zone name `{}` (also {prev})", z.name),
+                ));
+            }
+        }
+        if raw.agents.is_empty() {
+            return Err(self.err("agents", "at least one agent is needed"));
+        }
+        let mut agents: Vec<Agent> = Vec::new();
+        for (i, a) in raw.agents.iter().enumerate() {
+            let f = format!("agents[{i}]");
+            if a.name.trim().is_empty() || a.name.starts_with("sensor:") {
+                return Err(self.err(
+                    format!("{f}.name"),
+                    "must be a non-empty name not starting with `sensor:`",
+                ));
+            }
+            if let Some(j) = agents.iter().position(|b| b.name == a.name) {
+                return Err(self.err(
+                    format!("{f}.name"),
+                    format!("duplicate agent name `{}` (also agents[{j}])", a.name),
+                ));
+            }
+            let start = self.point(&format!("{f}.start"), &a.start, &mut dim)?;
+            let goal = self.point(&format!("{f}.goal"), &a.goal, &mut dim)?;
+            for (what, p) in [("start", start), ("goal", goal)] {
+                if !boundary.contains(&p) {
+                    return Err(self.err(
+                        format!("{f}.{what}"),
+                        format!("[{}, {}, {}] is outside the world boundary", p.x, p.y, p.z),
+                    ));
+                }
+                for z in &obstacles {
+                    if z.zone.contains(&p) {
+                        return Err(self.err(
+                            format!("{f}.{what}"),
+                            format!("is inside obstacle `{}`", z.name),
+                        ));
+                    }
+                }
+            }
+            let v = match a.vmax {
+                Some(v) => self.positive(&format!("{f}.vmax"), v)?,
+                None => vmax,
+            };
+            let reach = v * horizon;
+            if (goal - start).norm() > reach * (1.0 + 1e-12) {
+                return Err(self.err(
+                    format!("{f}.goal"),
+                    format!(
+                        "is {:.3} m from the start, more than vmax * horizon = {reach:.3} m",
+                        (goal - start).norm()
+                    ),
+                ));
+            }
+            agents.push(Agent {
+                name: a.name.clone(),
+                start,
+                goal,
+                vmax: v,
+            });
+        }
+        let mut waypoints = Vec::new();
+        for (i, w) in raw.waypoints.iter().enumerate() {
+            let f = format!("waypoints[{i}]");
+            let agent = self.agent_ref(&format!("{f}.agent"), &w.agent, &agents)?;
+            let position = self.point(&format!("{f}.position"), &w.position, &mut dim)?;
+            let steps_range = self.window(&format!("{f}.window"), w.window, horizon, dt, steps)?;
+            let radius = match w.radius {
+                Some(r) => self.positive(&format!("{f}.radius"), r)?,
+                None => 0.0, // set below, once the world size is known
+            };
+            waypoints.push(Waypoint {
+                agent,
+                position,
+                window: w.window,
+                steps: steps_range,
+                radius,
+            });
+        }
+        let mut schedule = Vec::new();
+        for (i, s) in raw.schedule.iter().enumerate() {
+            let f = format!("schedule[{i}]");
+            let a0 = self.agent_ref(&format!("{f}.agents[0]"), &s.agents[0], &agents)?;
+            let a1 = self.agent_ref(&format!("{f}.agents[1]"), &s.agents[1], &agents)?;
+            if a0 == a1 {
+                return Err(self.err(format!("{f}.agents"), "an agent cannot observe itself"));
+            }
+            let steps_range = self.window(&format!("{f}.window"), s.window, horizon, dt, steps)?;
+            schedule.push(ScheduledObservation {
+                agents: [a0, a1],
+                window: s.window,
+                steps: steps_range,
+            });
+        }
+        let mut sensors = Vec::new();
+        for (i, s) in raw.sensors.iter().enumerate() {
+            let f = format!("sensors[{i}]");
+            let position = self.point(&format!("{f}.position"), &s.position, &mut dim)?;
+            let radius = self.positive(&format!("{f}.radius"), s.radius)?;
+            let steps_range = self.window(&format!("{f}.window"), s.window, horizon, dt, steps)?;
+            let mut list = Vec::new();
+            for (k, n) in s.agents.iter().flatten().enumerate() {
+                let idx = self.agent_ref(&format!("{f}.agents[{k}]"), n, &agents)?;
+                if list.contains(&idx) {
+                    return Err(self.err(
+                        format!("{f}.agents[{k}]"),
+                        format!("agent `{n}` is listed twice"),
+                    ));
+                }
+                list.push(idx);
+            }
+            sensors.push(Sensor {
+                position,
+                radius,
+                window: s.window,
+                steps: steps_range,
+                agents: list,
+            });
+        }
+        let dim = dim.map(|d| d.0).unwrap_or(2);
+        if let (3, Boundary::Polygon(_)) = (dim, &boundary) {
+            return Err(self.err("world.boundary", "a 3-D scenario needs `boundary_box`"));
+        }
+        let (lo, hi) = boundary.bounding_box();
+        let world_size = (hi - lo).norm();
+        // Default waypoint radius: 1e-3 of the world size.
+        for (w, raw_w) in waypoints.iter_mut().zip(&raw.waypoints) {
+            if raw_w.radius.is_none() {
+                w.radius = 1e-3 * world_size;
+            }
+        }
+        let ro = raw.objective.unwrap_or_default();
+        let kind = match ro.kind.as_deref() {
+            None | Some("exploration") => ObjectiveKind::Exploration,
+            Some("length") => ObjectiveKind::Length,
+            Some(k) => {
+                return Err(self.err(
+                    "objective.kind",
+                    format!("unknown objective `{k}` (expected `exploration` or `length`)"),
+                ))
+            }
+        };
+        let opt_pos = |field: &str, v: Option<f64>, default: f64| -> Result<f64, InputError> {
+            match v {
+                Some(v) => self.positive(field, v),
+                None => Ok(default),
+            }
+        };
+        let nonneg = |field: &str, v: Option<f64>, default: f64| -> Result<f64, InputError> {
+            match v {
+                Some(v) if !(v >= 0.0) || !v.is_finite() => {
+                    Err(self.err(field, format!("must be a non-negative number, got {v}")))
+                }
+                Some(v) => Ok(v),
+                None => Ok(default),
+            }
+        };
+        let extent = (hi - lo).xy().amax();
+        let objective = Objective {
+            kind,
+            cell: opt_pos("objective.cell", ro.cell, extent / 16.0)?,
+            prior_variance: opt_pos("objective.prior_variance", ro.prior_variance, 1.0)?,
+            process_noise: nonneg("objective.process_noise", ro.process_noise, 0.0)?,
+            noise_floor: opt_pos("objective.noise_floor", ro.noise_floor, 0.1)?,
+            noise_growth: opt_pos("objective.noise_growth", ro.noise_growth, 1.0)?,
+            cutoff: opt_pos("objective.cutoff", ro.cutoff, extent / 4.0)?,
+            length_weight: nonneg("objective.length_weight", ro.length_weight, 0.05)?,
+        };
+        let rs = raw.security.unwrap_or_default();
+        let formulation = match rs.formulation.as_deref() {
+            None | Some("focal") => Formulation::Focal,
+            Some("paper") => Formulation::Paper,
+            Some(f) => {
+                return Err(self.err(
+                    "security.formulation",
+                    format!("unknown formulation `{f}` (expected `paper` or `focal`)"),
+                ))
+            }
+        };
+        let security = Security {
+            reachability: rs.reachability.unwrap_or(true),
+            formulation,
+            margin: nonneg("security.margin", rs.margin, 2e-3 * world_size)?,
+        };
+        let rg = raw.grid.unwrap_or_default();
+        let grid = GridSettings {
+            cell: match rg.cell {
+                Some(c) => Some(self.positive("grid.cell", c)?),
+                None => None,
+            },
+            collisions: rg.collisions.unwrap_or(true),
+        };
+        Ok(Scenario {
+            name: raw.name,
+            description: raw.description,
+            dim,
+            horizon,
+            steps,
+            dt,
+            vmax,
+            observation_radius,
+            boundary,
+            obstacles,
+            forbidden,
+            agents,
+            waypoints,
+            schedule,
+            sensors,
+            objective,
+            security,
+            grid,
+        })
+    }
+}
