@@ -216,6 +216,15 @@ fn to_vars(s: &Scenario, positions: &[Vec3]) -> Vec<f64> {
     x
 }
 
+/// `|D − z + u|²` with `D` as last evaluated.
+fn augmented_residual(st: &State) -> f64 {
+    st.d.iter()
+        .zip(&st.z)
+        .zip(&st.u)
+        .map(|((d, z), u)| (d - z + u) * (d - z + u))
+        .sum()
+}
+
 /// Merit `Φ(x) + ρ/2 |D(x) − z + u|²` at `positions` (evaluates the constraints into `st.d`).
 fn merit(
     st: &mut State,
@@ -292,7 +301,10 @@ pub fn solve(
     let mut best_violation = f64::INFINITY;
     let mut polishing = false;
     let total_limit = settings.max_iterations + settings.max_polish_iterations;
-    let mut objective_value = 0.0;
+    let mut objective_value = objective.value_gradient(&positions, &mut grad);
+    let mut grad_trial = grad.clone();
+    let mut g = vec![0.0; nv];
+    let mut xt = x.clone();
     let mut primal_10 = f64::INFINITY;
     while iterations < total_limit {
         if let Some(limit) = settings.time_limit {
@@ -305,12 +317,13 @@ pub fn solve(
         if polishing {
             polish_iterations += 1;
         }
-        // ---- x-update (3a): one accepted LM step
-        let l0 = merit(&mut st, objective, &positions, &mut grad, rho);
+        // ---- x-update (3a): one accepted LM step. Invariant: `st.d` and the scratch Jacobians
+        // are at `positions`, and so are `objective_value` and `grad`.
+        let l0 = objective_value + 0.5 * rho * augmented_residual(&st);
         for (i, v) in r.iter_mut().enumerate() {
             *v = st.d[i] - st.z[i] + st.u[i];
         }
-        let mut g = vec![0.0; nv];
+        g.iter_mut().for_each(|v| *v = 0.0);
         st.ws.jacobian_transpose_times(&r, &mut g);
         for gi in g.iter_mut() {
             *gi *= rho;
@@ -325,30 +338,33 @@ pub fn solve(
         }
         let mut accepted = false;
         for _ in 0..8 {
-            // st.ws holds the Jacobians at `positions` (evaluated by `merit` above)
             for (i, v) in rhs.iter_mut().enumerate() {
                 *v = -g[i];
             }
             st.ws.solve(rho, lambda, &mut rhs)?;
-            let xt: Vec<f64> = x.iter().zip(&rhs).map(|(a, b)| a + b).collect();
+            for i in 0..nv {
+                xt[i] = x[i] + rhs[i];
+            }
             to_positions(s, &xt, &mut trial);
-            let l1 = merit(&mut st, objective, &trial, &mut grad, rho);
+            let phi_t = objective.value_gradient(&trial, &mut grad_trial);
+            st.ws.evaluate(&st.constraints, &trial, &mut st.d);
+            let l1 = phi_t + 0.5 * rho * augmented_residual(&st);
             if l1 <= l0 {
-                x = xt;
+                std::mem::swap(&mut x, &mut xt);
                 positions.copy_from_slice(&trial);
+                std::mem::swap(&mut grad, &mut grad_trial);
+                objective_value = phi_t;
                 lambda = (lambda / 3.0).max(1e-9);
                 accepted = true;
                 break;
             }
             lambda *= 4.0;
             // restore the Jacobians at the current point
-            merit(&mut st, objective, &positions, &mut grad, rho);
+            st.ws.evaluate(&st.constraints, &positions, &mut st.d);
         }
         if !accepted {
             stall += 1;
         }
-        objective_value = objective.value_gradient(&positions, &mut grad);
-        st.ws.evaluate(&st.constraints, &positions, &mut st.d);
         // ---- z-update (3b) and u-update (3c)
         z_old.copy_from_slice(&st.z);
         if polishing {

@@ -126,6 +126,26 @@ impl Objective for FieldUncertainty {
         let n = self.steps + 1;
         let nc = self.cells.len();
         gradient.iter_mut().for_each(|g| *g = Vec3::zeros());
+        if self.q_dt == 0.0 {
+            // No process noise: P_T = 1/(1/P0 + Σ_j W_j) and λ_j = −P_T² for every step, so
+            // one accumulator per cell suffices.
+            let mut w = vec![0.0; nc];
+            for p in points.iter().take(self.n_agents * n) {
+                self.near(p, |c, _, wv, _| w[c] += wv);
+            }
+            let mut total = 0.0;
+            for wc in w.iter_mut() {
+                let p = 1.0 / (1.0 / self.prior + *wc);
+                total += p;
+                *wc = -p * p; // λ_c
+            }
+            for (k, p) in points.iter().take(self.n_agents * n).enumerate() {
+                let mut g = Vec3::zeros();
+                self.near(p, |c, diff, _, dw| g += w[c] * dw * diff);
+                gradient[k] = self.scale * g;
+            }
+            return self.scale * total;
+        }
         // information gathered per cell and step
         let mut w = vec![0.0; nc * n];
         for a in 0..self.n_agents {
