@@ -136,10 +136,8 @@ fn constraint_jacobians_match_finite_differences() {
                     .all(|(x, y)| (*x == 0.0) == (*y == 0.0) && (x - y).abs() < 1e-2)
             });
             let e = coplan::geometry::ReachabilityEllipse::new(a, b, semi);
-            if stable && e.b > 0.1 * e.a {
-                if check_map(&pr, &[a, b], 2) {
-                    nonzero[1 + i] += 1;
-                }
+            if stable && e.b > 0.1 * e.a && check_map(&pr, &[a, b], 2) {
+                nonzero[1 + i] += 1;
             }
         }
     }
