@@ -124,7 +124,7 @@ pub fn plan_file(
     (file, report)
 }
 
-/// Runs the optimizer from `init` (or straight lines).
+/// Runs the optimizer from `init` (or [`problem::initial_guess`]).
 pub fn optimize(
     s: &Scenario,
     settings: &Settings,
@@ -134,7 +134,7 @@ pub fn optimize(
     let objective = objective_for(s);
     let initial = match init {
         Some(p) => p.to_vec(),
-        None => problem::straight_lines(s),
+        None => problem::initial_guess(s),
     };
     admm::solve(s, settings, objective.as_ref(), &initial, progress)
 }

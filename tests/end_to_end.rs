@@ -38,25 +38,40 @@ fn run_plan(name: &str, extra: &[&str]) -> (Option<i32>, PathBuf, String) {
     )
 }
 
-/// An audit written here, from the plan file: speed, boundary, obstacles, observations and the
-/// focal test of every interval by dense sampling of each forbidden polygon's edges.
+/// An audit written here, from the plan file and the scenario only: speed, boundary, obstacles,
+/// and the focal test of every interval by dense sampling of each forbidden zone (polygon edges,
+/// points, a grid on halfspace planes).
 fn independent_audit(s: &Scenario, plan_path: &Path) -> (bool, f64) {
+    use coplan::geometry::{Vec3, Zone};
     let text = std::fs::read_to_string(plan_path).unwrap();
     let v: serde_json::Value = serde_json::from_str(&text).unwrap();
-    let pts = |a: usize| -> Vec<[f64; 2]> {
+    let pts = |a: usize| -> Vec<Vec3> {
         v["agents"][a]["trajectory"]
             .as_array()
             .unwrap()
             .iter()
-            .map(|p| [p[0].as_f64().unwrap(), p[1].as_f64().unwrap()])
+            .map(|p| {
+                Vec3::new(
+                    p[0].as_f64().unwrap(),
+                    p[1].as_f64().unwrap(),
+                    p.get(2).and_then(|z| z.as_f64()).unwrap_or(0.0),
+                )
+            })
             .collect()
     };
-    let dist = |a: [f64; 2], b: [f64; 2]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
     let mut ok = true;
     for (i, ag) in s.agents.iter().enumerate() {
         let t = pts(i);
+        assert_eq!(t.len(), s.steps + 1);
+        ok &= (t[0] - ag.start).norm() < 1e-9 && (t[s.steps] - ag.goal).norm() < 1e-9;
         for j in 0..s.steps {
-            ok &= dist(t[j], t[j + 1]) <= ag.vmax * s.dt + 1e-4;
+            ok &= (t[j + 1] - t[j]).norm() <= ag.vmax * s.dt + 1e-4;
+        }
+        for p in &t {
+            ok &= s.boundary.signed_distance(p) < 1e-4;
+            for o in &s.obstacles {
+                ok &= !o.zone.contains(p) || o.zone.signed_distance(p) > -1e-4;
+            }
         }
     }
     let mut worst = f64::INFINITY;
@@ -68,19 +83,62 @@ fn independent_audit(s: &Scenario, plan_path: &Path) -> (bool, f64) {
             t[r["to_step"].as_u64().unwrap() as usize],
         );
         let semi = r["semi_major"].as_f64().unwrap();
+        let mut test = |q: Vec3| worst = worst.min((q - f1).norm() + (q - f2).norm() - 2.0 * semi);
         for z in &s.forbidden {
-            if let coplan::geometry::Zone::Polygon(p) = &z.zone {
-                for (e1, e2) in p.edges() {
-                    for k in 0..=2000 {
-                        let q = e1 + (e2 - e1) * (k as f64 / 2000.0);
-                        let m = dist([q.x, q.y], f1) + dist([q.x, q.y], f2) - 2.0 * semi;
-                        worst = worst.min(m);
+            match &z.zone {
+                Zone::Polygon(p) => {
+                    for (e1, e2) in p.edges() {
+                        for k in 0..=2000 {
+                            test(e1 + (e2 - e1) * (k as f64 / 2000.0));
+                        }
                     }
                 }
+                Zone::Point(q) => test(*q),
+                Zone::Halfspace { normal, offset } => {
+                    let n = normal.normalize();
+                    let base = f1 - n * (n.dot(&f1) - offset);
+                    let u = (if n.x.abs() < 0.9 {
+                        Vec3::x()
+                    } else {
+                        Vec3::y()
+                    } - n * n.x)
+                        .normalize();
+                    let u = (u - n * n.dot(&u)).normalize();
+                    let w = n.cross(&u);
+                    for i in -200..=200 {
+                        for j in -200..=200 {
+                            test(base + u * (i as f64 * 0.05) + w * (j as f64 * 0.05));
+                        }
+                    }
+                }
+                Zone::Box { .. } => panic!("no bundled scenario has a 3-D box zone"),
             }
         }
     }
     (ok, worst)
+}
+
+#[test]
+fn every_bundled_scenario_plans_secure_and_passes_an_independent_audit() {
+    let mut names: Vec<String> =
+        std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios"))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+            .filter(|n| n.ends_with(".toml"))
+            .collect();
+    names.sort();
+    assert!(names.len() >= 4, "{names:?}");
+    for name in names {
+        let s = Scenario::from_file(&scenario(&name)).unwrap();
+        let (code, path, err) = run_plan(&name, &[]);
+        assert_eq!(code, Some(0), "{name}: {err}");
+        let (ok, worst) = independent_audit(&s, &path);
+        assert!(ok, "{name}: constraints hold");
+        assert!(
+            worst > 0.0,
+            "{name}: every ellipse clear of the forbidden zones: {worst}"
+        );
+    }
 }
 
 #[test]

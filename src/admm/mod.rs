@@ -7,7 +7,8 @@
 //! u-update (3c): `u += D(x) − z`. ρ by residual balancing every 10 iterations (×2 or ÷2, `u`
 //! rescaled). Windowed choices are locked after `lock_after` iterations; when they change before
 //! that, the reachability intervals follow and the workspace is rebuilt. A polishing phase
-//! (quadratic-penalty continuation: `u = 0`, `ρ ×= 4`) runs when ADMM stops above tolerance.
+//! (Gauss-Newton on `min |D(x) − Π(D(x))|²`, objective dropped) runs when ADMM stops above
+//! tolerance.
 
 pub mod problem;
 pub mod workspace;
@@ -346,7 +347,11 @@ pub fn solve(
                 xt[i] = x[i] + rhs[i];
             }
             to_positions(s, &xt, &mut trial);
-            let phi_t = objective.value_gradient(&trial, &mut grad_trial);
+            let phi_t = if polishing {
+                0.0
+            } else {
+                objective.value_gradient(&trial, &mut grad_trial)
+            };
             st.ws.evaluate(&st.constraints, &trial, &mut st.d);
             let l1 = phi_t + 0.5 * rho * augmented_residual(&st);
             if l1 <= l0 {
@@ -450,16 +455,21 @@ pub fn solve(
                 primal_10 = primal;
             }
             if iterations >= settings.max_iterations || stall > 200 {
-                polishing = true;
-                stall = 0;
-                best_violation = f64::INFINITY;
                 if viol <= settings.tolerance {
                     status = SolverStatus::Converged;
                     break;
                 }
+                // Polishing: Gauss-Newton on the feasibility problem min |D(x) − Π(D(x))|²
+                // (objective dropped, u = 0, z re-projected every iteration): quadratic
+                // convergence onto the active constraints from where ADMM stalled.
+                polishing = true;
+                stall = 0;
+                best_violation = f64::INFINITY;
+                rho = rho.max(1e6);
+                objective_value = 0.0;
+                grad.iter_mut().for_each(|g| *g = Vec3::zeros());
+                st.u.iter_mut().for_each(|u| *u = 0.0);
             }
-        } else if polish_iterations % 10 == 0 {
-            rho = (rho * 4.0).min(1e9);
         }
         if polishing && polish_iterations >= settings.max_polish_iterations {
             status = if stall > 50 {
@@ -471,6 +481,7 @@ pub fn solve(
         }
     }
     st.ws.evaluate(&st.constraints, &positions, &mut st.d);
+    objective_value = objective.value_gradient(&positions, &mut grad);
     let (v, k) = max_violation(&st);
     if status != SolverStatus::Converged
         && v <= settings.tolerance

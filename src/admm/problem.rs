@@ -6,7 +6,7 @@ use crate::constraints::{
     reachability::{FocalReachability, PaperReachability},
     region::{InsideBoundary, OutsideObstacle},
     sensor::SensorObservation,
-    sets::{InsideRegion, OutsideZone},
+    sets::InsideRegion,
     velocity::Velocity,
     waypoint::WaypointVisit,
     ConstraintMap, Layout, PointRef, WindowChoice,
@@ -106,14 +106,13 @@ pub fn base_constraints(s: &Scenario, positions: &[Vec3]) -> Vec<Box<dyn Constra
                 name: format!("boundary {} step {j}", agent.name),
             }));
             for z in &s.obstacles {
-                out.push(Box::new(OutsideObstacle {
-                    point: p,
-                    tightened: OutsideZone {
-                        zone: z.zone.clone(),
-                        margin,
-                    },
-                    name: format!("obstacle {} {} step {j}", z.name, agent.name),
-                }));
+                out.push(Box::new(OutsideObstacle::new(
+                    p[0],
+                    z.zone.clone(),
+                    &positions[a * n + j],
+                    margin,
+                    format!("obstacle {} {} step {j}", z.name, agent.name),
+                )));
             }
         }
     }
@@ -296,6 +295,75 @@ pub fn layout(s: &Scenario) -> Layout {
         steps: s.steps,
         dim: s.dim,
     }
+}
+
+/// The default initial trajectories: for each agent, the shortest obstacle-avoiding route (2-D,
+/// visibility graph around the obstacles grown by twice the margin; straight lines in 3-D) from
+/// its start through its waypoints, each reached at the middle of its window, to its goal,
+/// travelled at constant speed on each leg. Without waypoints or obstacles this is the straight
+/// line at constant speed.
+pub fn initial_guess(s: &Scenario) -> Vec<Vec3> {
+    use crate::geometry::{visibility::VisibilityGraph, Zone};
+    let polys: Vec<crate::geometry::ConvexPolygon> = s
+        .obstacles
+        .iter()
+        .filter_map(|z| match &z.zone {
+            Zone::Polygon(p) => Some(p.clone()),
+            _ => None,
+        })
+        .collect();
+    let graph = (s.dim == 2 && !polys.is_empty())
+        .then(|| VisibilityGraph::new(&polys, 2.0 * s.security.margin + 1e-6));
+    let mut out = Vec::with_capacity(s.agents.len() * (s.steps + 1));
+    for (a, agent) in s.agents.iter().enumerate() {
+        let mut targets: Vec<(f64, Vec3)> = vec![(0.0, agent.start)];
+        let mut wps: Vec<(f64, Vec3)> = s
+            .waypoints
+            .iter()
+            .filter(|w| w.agent == a)
+            .map(|w| (0.5 * (w.window[0] + w.window[1]), w.position))
+            .collect();
+        wps.sort_by(|x, y| x.0.total_cmp(&y.0));
+        targets.extend(wps);
+        targets.push((s.horizon, agent.goal));
+        // one polyline per leg
+        let legs: Vec<(f64, f64, Vec<Vec3>, f64)> = targets
+            .windows(2)
+            .map(|w| {
+                let (path, len) = graph
+                    .as_ref()
+                    .and_then(|g| g.shortest_path(&w[0].1, &w[1].1))
+                    .unwrap_or_else(|| (vec![w[0].1, w[1].1], (w[1].1 - w[0].1).norm()));
+                (w[0].0, w[1].0, path, len)
+            })
+            .collect();
+        for j in 0..=s.steps {
+            let t = j as f64 * s.dt;
+            let leg = legs
+                .iter()
+                .find(|l| t <= l.1 + 1e-12)
+                .unwrap_or(legs.last().expect("a leg"));
+            let frac = if leg.1 > leg.0 {
+                ((t - leg.0) / (leg.1 - leg.0)).clamp(0.0, 1.0)
+            } else {
+                1.0
+            };
+            out.push(point_along(&leg.2, leg.3 * frac));
+        }
+    }
+    out
+}
+
+/// The point at arc length `d` along a polyline.
+fn point_along(path: &[Vec3], mut d: f64) -> Vec3 {
+    for w in path.windows(2) {
+        let l = (w[1] - w[0]).norm();
+        if d <= l && l > 0.0 {
+            return w[0] + (w[1] - w[0]) * (d / l);
+        }
+        d -= l;
+    }
+    *path.last().expect("non-empty")
 }
 
 /// Straight lines at constant speed from start to goal.

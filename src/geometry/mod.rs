@@ -10,6 +10,7 @@ pub mod ellipse;
 pub mod focal;
 pub mod householder;
 pub mod polygon;
+pub mod visibility;
 pub mod zone;
 
 pub use ellipse::{EllipseProjection, ReachabilityEllipse};

@@ -1,0 +1,169 @@
+//! Shortest paths in the plane around convex polygonal obstacles, on the visibility graph.
+//!
+//! The shortest path between two points avoiding the interiors of convex polygons is a polyline
+//! whose inner vertices are obstacle vertices; it is found by Dijkstra's algorithm on the graph
+//! whose nodes are the two endpoints and every obstacle vertex, with an edge wherever the segment
+//! between two nodes does not enter an obstacle's interior. Used for the obstacle-aware initial
+//! guess and by the verifier's obstacle-aware model.
+
+use super::{ConvexPolygon, Vec3};
+
+/// Whether the open segment `(p, q)` enters the interior of `poly` (touching its boundary or
+/// running along an edge does not count).
+pub fn segment_enters_interior(poly: &ConvexPolygon, p: &Vec3, q: &Vec3) -> bool {
+    let n = poly.vertices().len();
+    let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
+    let dir = q - p;
+    let scale = 1e-12 * (1.0 + dir.norm());
+    for i in 0..n {
+        let (nrm, d) = poly.edge_halfplane(i);
+        // strict interior: nᵀx < d − tiny
+        let num = d - scale - nrm.x * p.x - nrm.y * p.y;
+        let den = nrm.x * dir.x + nrm.y * dir.y;
+        if den.abs() < 1e-300 {
+            if num <= 0.0 {
+                return false;
+            }
+        } else {
+            let t = num / den;
+            if den > 0.0 {
+                t1 = t1.min(t);
+            } else {
+                t0 = t0.max(t);
+            }
+        }
+        if t0 >= t1 {
+            return false;
+        }
+    }
+    t1 - t0 > 1e-12
+}
+
+/// A visibility graph over a fixed set of obstacles, reusable for many queries.
+pub struct VisibilityGraph {
+    obstacles: Vec<ConvexPolygon>,
+    nodes: Vec<Vec3>,
+    /// Adjacency among obstacle vertices: (neighbour, length).
+    adjacency: Vec<Vec<(usize, f64)>>,
+}
+
+impl VisibilityGraph {
+    /// `inflate` pushes every vertex outwards (along its bisector) so that paths keep a small
+    /// clearance; 0 gives the exact shortest paths.
+    pub fn new(obstacles: &[ConvexPolygon], inflate: f64) -> Self {
+        let mut nodes = Vec::new();
+        for poly in obstacles {
+            let v = poly.vertices();
+            let k = v.len();
+            let c = v.iter().fold(Vec3::zeros(), |a, b| a + b) / k as f64;
+            for i in 0..k {
+                let out = (v[i] - c).normalize();
+                nodes.push(v[i] + inflate * out);
+            }
+        }
+        let mut g = Self {
+            obstacles: obstacles.to_vec(),
+            nodes,
+            adjacency: Vec::new(),
+        };
+        let n = g.nodes.len();
+        g.adjacency = vec![Vec::new(); n];
+        for i in 0..n {
+            for j in i + 1..n {
+                if g.visible(&g.nodes[i], &g.nodes[j]) {
+                    let d = (g.nodes[i] - g.nodes[j]).norm();
+                    g.adjacency[i].push((j, d));
+                    g.adjacency[j].push((i, d));
+                }
+            }
+        }
+        g
+    }
+
+    pub fn visible(&self, p: &Vec3, q: &Vec3) -> bool {
+        !self
+            .obstacles
+            .iter()
+            .any(|o| segment_enters_interior(o, p, q))
+    }
+
+    /// The shortest path from `a` to `b` (both included) and its length; `None` if `b` cannot
+    /// be reached.
+    pub fn shortest_path(&self, a: &Vec3, b: &Vec3) -> Option<(Vec<Vec3>, f64)> {
+        if self.visible(a, b) {
+            return Some((vec![*a, *b], (a - b).norm()));
+        }
+        let n = self.nodes.len();
+        // node n = a, n + 1 = b
+        let from_a: Vec<(usize, f64)> = (0..n)
+            .filter(|&i| self.visible(a, &self.nodes[i]))
+            .map(|i| (i, (a - self.nodes[i]).norm()))
+            .collect();
+        let to_b: Vec<Option<f64>> = (0..n)
+            .map(|i| {
+                self.visible(&self.nodes[i], b)
+                    .then(|| (b - self.nodes[i]).norm())
+            })
+            .collect();
+        let mut dist = vec![f64::INFINITY; n + 2];
+        let mut prev = vec![usize::MAX; n + 2];
+        let mut done = vec![false; n + 2];
+        dist[n] = 0.0;
+        loop {
+            let Some(u) = (0..n + 2)
+                .filter(|&i| !done[i] && dist[i].is_finite())
+                .min_by(|&i, &j| dist[i].total_cmp(&dist[j]))
+            else {
+                break;
+            };
+            done[u] = true;
+            if u == n + 1 {
+                break;
+            }
+            let edges: Vec<(usize, f64)> = if u == n {
+                from_a.clone()
+            } else {
+                let mut e = self.adjacency[u].clone();
+                if let Some(d) = to_b[u] {
+                    e.push((n + 1, d));
+                }
+                e
+            };
+            for (v, w) in edges {
+                if dist[u] + w < dist[v] {
+                    dist[v] = dist[u] + w;
+                    prev[v] = u;
+                }
+            }
+        }
+        if !dist[n + 1].is_finite() {
+            return None;
+        }
+        let mut path = vec![*b];
+        let mut u = prev[n + 1];
+        while u != n {
+            path.push(self.nodes[u]);
+            u = prev[u];
+        }
+        path.push(*a);
+        path.reverse();
+        Some((path, dist[n + 1]))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn goes_around_a_square() {
+        let sq = ConvexPolygon::rectangle([1.0, -1.0], [2.0, 1.0]).unwrap();
+        let g = VisibilityGraph::new(&[sq], 0.0);
+        let (path, len) = g
+            .shortest_path(&Vec3::new(0.0, 0.0, 0.0), &Vec3::new(3.0, 0.0, 0.0))
+            .unwrap();
+        assert_eq!(path.len(), 4);
+        let expected = 2.0 * 2f64.sqrt() + 1.0;
+        assert!((len - expected).abs() < 1e-12, "{len}");
+    }
+}
