@@ -109,13 +109,10 @@ impl VisibilityGraph {
         let mut prev = vec![usize::MAX; n + 2];
         let mut done = vec![false; n + 2];
         dist[n] = 0.0;
-        loop {
-            let Some(u) = (0..n + 2)
-                .filter(|&i| !done[i] && dist[i].is_finite())
-                .min_by(|&i, &j| dist[i].total_cmp(&dist[j]))
-            else {
-                break;
-            };
+        while let Some(u) = (0..n + 2)
+            .filter(|&i| !done[i] && dist[i].is_finite())
+            .min_by(|&i, &j| dist[i].total_cmp(&dist[j]))
+        {
             done[u] = true;
             if u == n + 1 {
                 break;
