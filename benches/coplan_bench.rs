@@ -32,7 +32,7 @@ fn main() {
             let x1 = Vec3::new((f * 0.37).sin() * 2.0, (f * 0.91).cos() * 2.0, 0.0);
             let x2 = Vec3::new((f * 0.53).cos() * 2.0 + 1.0, (f * 0.17).sin() * 2.0, 0.0);
             let a = 0.5 * (x2 - x1).norm() * 1.3 + 0.2;
-            let e = ReachabilityEllipse::new(x1, x2, a);
+            let e = ReachabilityEllipse::new(x1, x2, a).with_jacobian_dim(2);
             let q = e.centre + Vec3::new((f * 1.3).sin() * a * 0.8, (f * 0.7).cos() * a * 0.5, 0.0);
             (e, q)
         })

@@ -633,3 +633,25 @@ fn degenerate_inputs_stay_finite() {
     assert!((res.value - Vec3::new(1.5, 0.0, 0.0)).norm() < 1e-12);
     assert!(res.jacobian.iter().all(|v| v.is_finite()));
 }
+
+#[test]
+fn planar_jacobians_equal_the_full_ones_in_the_plane() {
+    let mut r = rng(8);
+    for _ in 0..200 {
+        let e = rand_ellipse(&mut r, 2);
+        let q = e.centre + rand_vec(&mut r, 2, e.a);
+        let planar = e.with_jacobian_dim(2);
+        let full = point_residual(&e, &q).jacobian;
+        let part = point_residual(&planar, &q).jacobian;
+        let n = Vec3::new(0.3, 0.9, 0.0).normalize();
+        let pf = plane_residual(&e, &n, n.dot(&e.centre) + 0.1).jacobian;
+        let pp = plane_residual(&planar, &n, n.dot(&e.centre) + 0.1).jacobian;
+        for k in [0, 1, 3, 4] {
+            assert!((full.column(k) - part.column(k)).norm() < 1e-12);
+            assert!((pf.column(k) - pp.column(k)).norm() < 1e-12);
+        }
+        for k in [2, 5] {
+            assert_eq!(part.column(k).norm(), 0.0);
+        }
+    }
+}

@@ -122,7 +122,8 @@ impl ConstraintMap for PaperReachability {
             }
             return;
         }
-        let e = ReachabilityEllipse::new(pts[0], pts[1], self.semi_major + self.margin);
+        let e = ReachabilityEllipse::new(pts[0], pts[1], self.semi_major + self.margin)
+            .with_jacobian_dim(dim);
         let res = self.residuals(&e);
         for (r, rr) in res.iter().enumerate() {
             for k in 0..3 {

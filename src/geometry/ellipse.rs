@@ -47,6 +47,8 @@ pub struct ReachabilityEllipse {
     rotation: HouseholderRotation,
     /// `M` of (14) for this ellipse, zero when `c = 0`.
     m: Mat3,
+    /// Coordinates of each focus that Jacobians are computed for (2 for planar problems).
+    jacobian_dim: usize,
 }
 
 /// The result of projecting a point onto the boundary of a [`ReachabilityEllipse`].
@@ -114,7 +116,20 @@ impl ReachabilityEllipse {
             sigma,
             rotation,
             m,
+            jacobian_dim: 3,
         }
+    }
+
+    /// Restricts the Jacobians to the first `dim` coordinates of each focus (2 for a planar
+    /// problem: the `z` columns are left zero and not computed).
+    pub fn with_jacobian_dim(mut self, dim: usize) -> Self {
+        self.jacobian_dim = dim.clamp(1, 3);
+        self
+    }
+
+    /// The coordinates per focus that Jacobians cover.
+    pub fn jacobian_dim(&self) -> usize {
+        self.jacobian_dim
     }
 
     /// The rotation `H` of (20).
@@ -244,7 +259,12 @@ impl ReachabilityEllipse {
             query_canonical: qe,
             point_canonical: pe,
             s,
-            inside: self.contains(q),
+            // the quadric test equals the focal test for a true ellipse and is cheaper
+            inside: if self.b_clamped {
+                self.contains(q)
+            } else {
+                self.canonical_level(&qe) < 0.0
+            },
             branch,
         }
     }
@@ -319,9 +339,60 @@ impl ReachabilityEllipse {
     /// (Proposition 3), column by column from [`Self::projection_rate`].
     pub fn projection_jacobian(&self, proj: &EllipseProjection, q: &Vec3) -> FociJacobian {
         let mut j = FociJacobian::zeros();
-        for k in 0..6 {
-            let (d1, d2) = foci_direction(k);
-            j.set_column(k, &self.projection_rate(proj, q, &d1, &d2, &Vec3::zeros()));
+        if proj.branch != ProjectionBranch::Multiplier {
+            for k in 0..6 {
+                let (d1, d2) = foci_direction(k);
+                j.set_column(k, &self.projection_rate(proj, q, &d1, &d2, &Vec3::zeros()));
+            }
+            return j;
+        }
+        // The same formulas as `projection_rate`, with everything that does not depend on the
+        // direction computed once, and `Ḣ v = H (w × v)` instead of forming `Ḣ`.
+        let h = self.rotation();
+        let qt = proj.query_canonical;
+        let qp = proj.point_canonical;
+        let qmo = q - self.centre;
+        let (a, b, s) = (self.a, self.b, proj.s);
+        let d = [a * a, b * b, b * b];
+        let inv = [1.0 / (s + d[0]), 1.0 / (s + d[1]), 1.0 / (s + d[2])];
+        let mut f_s = 0.0;
+        let mut cq = [0.0; 3];
+        let mut cb = 0.0;
+        for i in 0..3 {
+            f_s -= 2.0 * d[i] * qt[i] * qt[i] * inv[i] * inv[i] * inv[i];
+            cq[i] = 2.0 * d[i] * qt[i] * inv[i] * inv[i];
+            if i > 0 {
+                cb += qt[i] * qt[i] * (s - d[i]) * inv[i] * inv[i] * inv[i] * 2.0 * b;
+            }
+        }
+        let sep = self.x2 - self.x1;
+        for k in 0..self.jacobian_dim {
+            let mk = self.m.column(k).into_owned() * (2.0 * self.sigma);
+            let bd = if self.b_clamped {
+                0.0
+            } else {
+                sep[k] / (4.0 * b)
+            };
+            let mut o_dot = Vec3::zeros();
+            o_dot[k] = 0.5;
+            // x1 direction: w = +2σ M e_k, ḃ = +bd; x2 direction: w = −2σ M e_k, ḃ = −bd
+            for (col, sign) in [(k, 1.0), (3 + k, -1.0)] {
+                let w = sign * mk;
+                let b_dot = sign * bd;
+                let qt_dot = h * (w.cross(&qmo) - o_dot);
+                let mut num = cb * b_dot;
+                for i in 0..3 {
+                    num += cq[i] * qt_dot[i];
+                }
+                let s_dot = if f_s != 0.0 { -num / f_s } else { 0.0 };
+                let mut qp_dot = Vec3::zeros();
+                for i in 0..3 {
+                    let dd = if i == 0 { 0.0 } else { 2.0 * b * b_dot };
+                    qp_dot[i] = qt[i] * (dd * s - d[i] * s_dot) * inv[i] * inv[i]
+                        + d[i] * qt_dot[i] * inv[i];
+                }
+                j.set_column(col, &(h * (w.cross(&qp) + qp_dot) + o_dot));
+            }
         }
         j
     }
@@ -353,9 +424,11 @@ impl ReachabilityEllipse {
 ///
 /// In Eberly's scaling `σ = s/b²`, `r0 = (a/b)²`, `z = (y0/a, y1/b)`,
 /// `G(σ) = (r0 z0/(σ + r0))² + (z1/(σ + 1))² − 1`, decreasing and convex on `(−1, ∞)`, with the
-/// root in `[z1 − 1, |(r0 z0, z1)| − 1]` (outside) or `[z1 − 1, 0]` (inside). Newton from the left
-/// end stays left of the root; any step that leaves the bracket or stalls is replaced by
-/// bisection, and the loop ends when the bracket stops shrinking.
+/// root in `[z1 − 1, |(r0 z0, z1)| − 1]` (outside) or `[z1 − 1, 0]` (inside); the left end is
+/// raised to `|(r0 z0, z1)| − r0` when larger (also a lower bound, since `G(σ) ≥
+/// (r0² z0² + z1²)/(σ + r0)² − 1`). Newton from the left end stays left of the root; any step that
+/// leaves the bracket is replaced by bisection, and the loop ends when a step changes `σ` by a
+/// few ulps or the bracket stops shrinking.
 fn eberly_root(a: f64, b: f64, y0: f64, y1: f64) -> f64 {
     let z0 = y0 / a;
     let z1 = y1 / b;
@@ -365,12 +438,14 @@ fn eberly_root(a: f64, b: f64, y0: f64, y1: f64) -> f64 {
     }
     let r0 = (a / b) * (a / b);
     let n0 = r0 * z0;
-    let mut lo = z1 - 1.0;
-    let mut hi = if g < 0.0 {
-        0.0
-    } else {
-        (n0 * n0 + z1 * z1).sqrt() - 1.0
-    };
+    // G(σ) ≥ (n0² + z1²)/(σ + r0)² − 1 (as r0 ≥ 1), so the root is at least √(n0² + z1²) − r0:
+    // a tighter left end than Eberly's z1 − 1 when the point is far out along the major axis.
+    let norm = (n0 * n0 + z1 * z1).sqrt();
+    let mut lo = (z1 - 1.0).max(norm - r0);
+    let mut hi = if g < 0.0 { 0.0 } else { norm - 1.0 };
+    if lo > hi {
+        lo = hi;
+    }
     let mut sigma = lo;
     for _ in 0..200 {
         let r0s = n0 / (sigma + r0);
@@ -391,7 +466,11 @@ fn eberly_root(a: f64, b: f64, y0: f64, y1: f64) -> f64 {
         if next == sigma || next == lo || next == hi || lo >= hi {
             break;
         }
+        let converged = (next - sigma).abs() <= 4.0 * f64::EPSILON * (1.0 + next.abs());
         sigma = next;
+        if converged {
+            break;
+        }
     }
     sigma * b * b
 }

@@ -38,7 +38,7 @@ pub fn plane_residual(e: &ReachabilityEllipse, normal: &Vec3, offset: f64) -> Re
     let alpha = (sigma * d_et - d_e) / (d_et * d_et);
     let pi = alpha * w;
     let mut jac = FociJacobian::zeros();
-    for k in 0..6 {
+    for k in (0..6).filter(|k| k % 3 < e.jacobian_dim()) {
         let (x1d, x2d) = foci_direction(k);
         let h_dot = e.rotation_dot(&x1d, &x2d);
         let b_dot = e.b_dot(&x1d, &x2d);
