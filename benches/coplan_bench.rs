@@ -89,4 +89,83 @@ fn main() {
         let m = median(times);
         println!("paper scenario, {label} formulation, plan + audit: {m:8.1} ms ({iters} iterations, {:.3} ms/iteration)", m / iters as f64);
     }
+
+    // the ten-agent scenario (10 agents, 80 steps, 3 forbidden zones, exploration)
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/ten_agents.toml");
+    let s = coplan::scenario::Scenario::from_file(&path).unwrap();
+    let settings = coplan::admm::Settings::for_scenario(&s);
+    let mut times = Vec::new();
+    let mut iters = 0;
+    for _ in 0..5 {
+        let t = Instant::now();
+        let sol = coplan::pipeline::optimize(&s, &settings, None, |_| {}).unwrap();
+        black_box(coplan::pipeline::plan_file(&s, &sol, &settings, 1e-4));
+        iters = sol.iterations;
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    println!(
+        "ten-agent scenario, plan + audit: {:8.1} ms ({iters} iterations)",
+        median(times)
+    );
+
+    // time per ADMM iteration against agents x steps (generated scenarios, 40 iterations each)
+    println!("\nagents steps  ms/iteration");
+    let mut xs = Vec::new();
+    let mut ys = Vec::new();
+    for &agents in &[3usize, 10, 25, 50] {
+        for &steps in &[40usize, 100, 200, 400] {
+            let s = generated(agents, steps);
+            let mut settings = coplan::admm::Settings::for_scenario(&s);
+            settings.max_iterations = 40;
+            settings.max_polish_iterations = 0;
+            let mut per = Vec::new();
+            for _ in 0..3 {
+                let t = Instant::now();
+                let sol = coplan::pipeline::optimize(&s, &settings, None, |_| {}).unwrap();
+                per.push(t.elapsed().as_secs_f64() * 1e3 / sol.iterations.max(1) as f64);
+            }
+            let m = median(per);
+            println!("{agents:>6} {steps:>5}  {m:10.3}");
+            xs.push(((agents * steps) as f64).ln());
+            ys.push(m.ln());
+        }
+    }
+    let n = xs.len() as f64;
+    let (mx, my) = (xs.iter().sum::<f64>() / n, ys.iter().sum::<f64>() / n);
+    let slope = xs
+        .iter()
+        .zip(&ys)
+        .map(|(x, y)| (x - mx) * (y - my))
+        .sum::<f64>()
+        / xs.iter().map(|x| (x - mx) * (x - mx)).sum::<f64>();
+    println!("fitted exponent of ms/iteration vs agents x steps: {slope:.3}");
+}
+
+/// `agents` agents sweeping northwards, neighbours meeting at mid-horizon, three forbidden
+/// squares between columns, exploration objective.
+fn generated(agents: usize, steps: usize) -> coplan::scenario::Scenario {
+    let width = 2.0 * agents as f64;
+    let horizon = steps as f64 * 0.5;
+    let height = 10.0;
+    let mut t = format!(
+        "name = \"gen\"\n[time]\nhorizon = {horizon}\nsteps = {steps}\n[motion]\nvmax = 0.5\n[world]\nboundary = [[0,0],[{width},0],[{width},{height}],[0,{height}]]\n"
+    );
+    for k in 0..3 {
+        let x = 2.0 * ((k * agents) / 3) as f64 + 2.0;
+        let y = 2.5 + 2.5 * k as f64;
+        t += &format!("[[world.forbidden]]\nname = \"z{k}\"\npolygon = [[{x},{y}],[{},{y}],[{},{}],[{x},{}]]\n", x + 0.4, x + 0.4, y + 0.4, y + 0.4);
+    }
+    for i in 0..agents {
+        let x = 1.0 + 2.0 * i as f64;
+        t += &format!("[[agents]]\nname = \"a{i}\"\nstart = [{x}, 0.5]\ngoal = [{x}, 9.5]\n");
+    }
+    for i in 0..agents.saturating_sub(1) {
+        t += &format!(
+            "[[schedule]]\nagents = [\"a{i}\", \"a{}\"]\nwindow = [{}, {}]\n",
+            i + 1,
+            horizon / 2.0 - 1.0,
+            horizon / 2.0
+        );
+    }
+    coplan::scenario::Scenario::from_str(&t, "generated.toml", false).unwrap()
 }
