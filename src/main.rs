@@ -59,8 +59,10 @@ enum Command {
         #[arg(short, long)]
         verbose: bool,
     },
-    /// Check every constraint of a plan and search for undetected attacks (free-space model).
-    #[command(after_help = "Example:\n  coplan verify scenarios/paper.toml plan.json")]
+    /// Check every constraint of a plan and search for undetected attacks in three models.
+    #[command(
+        after_help = "Examples:\n  coplan verify scenarios/paper.toml plan.json\n  coplan verify scenarios/paper.toml plan.json --strict --attacks attacks.json\n\nThe verdict uses the free-space model (the paper's) and, with --strict, the strict sensing\nmodel too; the obstacle-aware model is reported (it can only be more permissive)."
+    )]
     Verify {
         scenario: PathBuf,
         plan: PathBuf,
@@ -69,6 +71,16 @@ enum Command {
         /// Machine-readable report on standard output.
         #[arg(long)]
         json: bool,
+        /// Also require security when an observation only proves the agent within the
+        /// observer's radius.
+        #[arg(long)]
+        strict: bool,
+        /// Treat straight segments between steps that cut an obstacle as errors (default: warnings).
+        #[arg(long)]
+        segments: bool,
+        /// Write every attack found, with its witness path, to this JSON file.
+        #[arg(long)]
+        attacks: Option<PathBuf>,
     },
     /// The grid co-observation schedule planner (not implemented yet: issue 5).
     Schedule {
@@ -220,6 +232,9 @@ fn main() -> ExitCode {
             plan,
             tol,
             json,
+            strict,
+            segments,
+            attacks,
         } => {
             let s = match load(&scenario) {
                 Ok(s) => s,
@@ -230,10 +245,57 @@ fn main() -> ExitCode {
                 Err(e) => return input_error(&e),
             };
             let report = coplan::verify::audit(&s, &loaded, tol);
+            let attack_json = |a: &coplan::verify::Attack| {
+                serde_json::json!({
+                    "agent": s.agents[a.agent].name, "zone": s.forbidden[a.zone].name, "model": a.model.as_str(),
+                    "from_step": a.from_step, "to_step": a.to_step,
+                    "witness": a.witness.iter().map(|(t, p)| serde_json::json!({"t": t, "position": coplan::plan::point_to_vec(p, s.dim)})).collect::<Vec<_>>(),
+                })
+            };
+            if let Some(path) = &attacks {
+                let body = serde_json::json!({"attacks": report.attacks.iter().map(attack_json).collect::<Vec<_>>()});
+                let text = serde_json::to_string_pretty(&body).expect("serializes") + "\n";
+                if let Err(c) = write_output(path, text.as_bytes()) {
+                    return c;
+                }
+            }
+            let crossings: Vec<String> = report
+                .segment_crossings
+                .iter()
+                .map(|(a, j, k)| {
+                    format!(
+                        "{} segment {}-{} cuts obstacle {}",
+                        s.agents[*a].name,
+                        j,
+                        j + 1,
+                        s.obstacles[*k].name
+                    )
+                })
+                .collect();
+            let constraints_ok = report.constraints_ok() && (!segments || crossings.is_empty());
+            let secure = report.secure() && (!strict || report.secure_strict());
             if json {
                 let checks: Vec<serde_json::Value> = report.checks.iter().map(|c| serde_json::json!({"kind": c.kind, "label": c.label, "margin": c.margin, "ok": c.ok})).collect();
-                let intervals: Vec<serde_json::Value> = report.intervals.iter().map(|i| serde_json::json!({"agent": s.agents[i.agent].name, "from_step": i.from_step, "to_step": i.to_step, "model": "free", "margin": i.focal_margin, "secure": i.focal_margin >= 0.0})).collect();
-                println!("{}", serde_json::to_string_pretty(&serde_json::json!({"constraints_ok": report.constraints_ok(), "secure": report.secure(), "checks": checks, "intervals": intervals})).expect("serializes"));
+                let intervals: Vec<serde_json::Value> = report
+                    .intervals
+                    .iter()
+                    .map(|i| serde_json::json!({
+                        "agent": s.agents[i.agent].name, "from_step": i.from_step, "to_step": i.to_step,
+                        "margin_free": i.focal_margin, "margin_obstacles": i.obstacle_margin, "obstacles_proven": i.obstacle_proven,
+                        "margin_strict": i.strict_margin, "min_clearance": i.min_clearance,
+                        "safe_only_thanks_to_obstacles": i.focal_margin <= 0.0 && i.obstacle_margin > 0.0 && i.obstacle_proven,
+                    }))
+                    .collect();
+                let body = serde_json::json!({
+                    "constraints_ok": constraints_ok, "secure": secure,
+                    "secure_free": report.secure(), "secure_obstacles": report.secure_around_obstacles(), "secure_strict": report.secure_strict(),
+                    "checks": checks, "intervals": intervals, "segment_crossings": crossings,
+                    "attacks": report.attacks.iter().map(attack_json).collect::<Vec<_>>(),
+                });
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&body).expect("serializes")
+                );
             } else {
                 for c in &report.checks {
                     println!(
@@ -245,32 +307,72 @@ fn main() -> ExitCode {
                     );
                 }
                 for i in &report.intervals {
-                    println!(
-                        "{} reachability     {} steps {}-{} (free space)  margin {:+.4}",
-                        if i.focal_margin >= 0.0 {
-                            "ok  "
+                    let note =
+                        if i.focal_margin <= 0.0 && i.obstacle_margin > 0.0 && i.obstacle_proven {
+                            "  (safe only thanks to obstacles)"
                         } else {
-                            "FAIL"
-                        },
-                        s.agents[i.agent].name,
-                        i.from_step,
-                        i.to_step,
-                        i.focal_margin
+                            ""
+                        };
+                    println!(
+                        "{} reachability     {} steps {}-{}  margin free {:+.4}  obstacles {:+.4}{}  strict {:+.4}{}",
+                        if i.focal_margin > 0.0 && (!strict || i.strict_margin > 0.0) { "ok  " } else { "FAIL" },
+                        s.agents[i.agent].name, i.from_step, i.to_step, i.focal_margin, i.obstacle_margin,
+                        if i.obstacle_proven { "" } else { " (unproven)" }, i.strict_margin, note
                     );
                 }
+                for a in &report.attacks {
+                    let pts: Vec<String> = a
+                        .witness
+                        .iter()
+                        .map(|(t, p)| {
+                            format!(
+                                "t={t:.2} ({:.3}, {:.3}{})",
+                                p.x,
+                                p.y,
+                                if s.dim == 3 {
+                                    format!(", {:.3}", p.z)
+                                } else {
+                                    String::new()
+                                }
+                            )
+                        })
+                        .collect();
+                    println!(
+                        "ATTACK [{}] {} reaches {} between steps {} and {}: {}",
+                        a.model.as_str(),
+                        s.agents[a.agent].name,
+                        s.forbidden[a.zone].name,
+                        a.from_step,
+                        a.to_step,
+                        pts.join(" -> ")
+                    );
+                }
+                for c in &crossings {
+                    println!("{} {c}", if segments { "FAIL" } else { "warn" });
+                }
             }
-            if report.constraints_ok() && report.secure() {
-                eprintln!("secure: every constraint holds and no interval is attackable in free space (worst margin {:.4} m)", report.worst_margin());
+            if constraints_ok && secure {
+                eprintln!(
+                    "secure: every constraint holds, no undetected attack in free space{} (worst margins: free {:.4} m, obstacles {:.4} m, strict {:.4} m)",
+                    if strict { " nor in the strict model" } else { "" },
+                    report.worst_margin(), report.worst_obstacle_margin(), report.worst_strict_margin()
+                );
                 ExitCode::SUCCESS
             } else {
                 eprintln!(
-                    "not secure: {} constraint(s) violated, {} attackable interval(s)",
-                    report.failures().count(),
+                    "not secure: {} constraint(s) violated, {} attack(s) found{}",
+                    report.failures().count() + if segments { crossings.len() } else { 0 },
                     report
-                        .intervals
+                        .attacks
                         .iter()
-                        .filter(|i| i.focal_margin < 0.0)
-                        .count()
+                        .filter(|a| a.model == coplan::verify::attack::Model::Free
+                            || (strict && a.model == coplan::verify::attack::Model::Strict))
+                        .count(),
+                    if attacks.is_some() {
+                        ""
+                    } else {
+                        " (--attacks FILE writes the witnesses)"
+                    }
                 );
                 ExitCode::from(3)
             }

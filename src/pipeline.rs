@@ -120,6 +120,8 @@ pub fn plan_file(
         reachability: settings.reachability,
         verdict: verdict.into(),
         margin_free: worst.is_finite().then_some(worst),
+        margin_obstacles: Some(report.worst_obstacle_margin()).filter(|m| m.is_finite()),
+        margin_strict: Some(report.worst_strict_margin()).filter(|m| m.is_finite()),
     });
     (file, report)
 }

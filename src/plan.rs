@@ -65,6 +65,12 @@ pub struct SolverBlock {
     /// Worst margin of the free-space model, metres (added field).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub margin_free: Option<f64>,
+    /// Worst margin around obstacles (visibility-graph shortest paths), metres (added field).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub margin_obstacles: Option<f64>,
+    /// Worst margin of the strict sensing model, metres (added field).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub margin_strict: Option<f64>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]

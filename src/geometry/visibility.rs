@@ -148,6 +148,78 @@ impl VisibilityGraph {
     }
 }
 
+/// Shortest distances from one source point to every node of a [`VisibilityGraph`].
+pub struct GeodesicTree {
+    pub source: Vec3,
+    pub dist: Vec<f64>,
+    prev: Vec<usize>,
+}
+
+impl VisibilityGraph {
+    pub fn nodes(&self) -> &[Vec3] {
+        &self.nodes
+    }
+
+    /// Dijkstra from `a` to every node.
+    pub fn tree_from(&self, a: &Vec3) -> GeodesicTree {
+        let n = self.nodes.len();
+        let mut dist = vec![f64::INFINITY; n];
+        let mut prev = vec![usize::MAX; n];
+        let mut done = vec![false; n];
+        for i in 0..n {
+            if self.visible(a, &self.nodes[i]) {
+                dist[i] = (a - self.nodes[i]).norm();
+            }
+        }
+        while let Some(u) = (0..n)
+            .filter(|&i| !done[i] && dist[i].is_finite())
+            .min_by(|&i, &j| dist[i].total_cmp(&dist[j]))
+        {
+            done[u] = true;
+            for &(v, w) in &self.adjacency[u] {
+                if dist[u] + w < dist[v] {
+                    dist[v] = dist[u] + w;
+                    prev[v] = u;
+                }
+            }
+        }
+        GeodesicTree {
+            source: *a,
+            dist,
+            prev,
+        }
+    }
+}
+
+impl GeodesicTree {
+    /// The path from the source to node `i` (source first).
+    pub fn path_to_node(&self, graph: &VisibilityGraph, i: usize) -> Vec<Vec3> {
+        let mut path = vec![graph.nodes[i]];
+        let mut u = self.prev[i];
+        while u != usize::MAX {
+            path.push(graph.nodes[u]);
+            u = self.prev[u];
+        }
+        path.push(self.source);
+        path.reverse();
+        path
+    }
+
+    /// The geodesic distance from the source to any point `p` and the path (source first).
+    pub fn path_to_point(&self, graph: &VisibilityGraph, p: &Vec3) -> Option<(f64, Vec<Vec3>)> {
+        if graph.visible(&self.source, p) {
+            return Some(((p - self.source).norm(), vec![self.source, *p]));
+        }
+        let best = (0..graph.nodes.len())
+            .filter(|&i| self.dist[i].is_finite() && graph.visible(&graph.nodes[i], p))
+            .map(|i| (i, self.dist[i] + (graph.nodes[i] - p).norm()))
+            .min_by(|a, b| a.1.total_cmp(&b.1))?;
+        let mut path = self.path_to_node(graph, best.0);
+        path.push(*p);
+        Some((best.1, path))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -4,9 +4,12 @@
 //! (the paper's): an attack exists on an interval iff some point of a forbidden zone has focal sum
 //! `< vmax (t2 − t1)`, which the exact focal minimum `φ` decides.
 //!
-//! Not yet built (issue 4): the obstacle-aware and strict sensing models, witness paths, segment
-//! crossing checks.
+//! Three attacker models ([`attack`]): free space (the paper's, exact), around obstacles
+//! (visibility graph), strict sensing (observation radius charged to the attacker); every attack
+//! found comes with a witness path. Straight segments between steps that cut an obstacle are
+//! reported too.
 
+pub mod attack;
 pub mod clearance;
 
 use crate::geometry::{focal::min_focal_sum, ReachabilityEllipse, Vec3};
@@ -33,22 +36,63 @@ pub struct Interval {
     pub semi_major: f64,
     /// `(φ − 2a)/2` for the tightest zone: positive means no undetected attack (free space).
     pub focal_margin: f64,
+    /// The same in the obstacle-aware model (a 3-D scenario: the free-space value).
+    pub obstacle_margin: f64,
+    /// The same in the strict sensing model.
+    pub strict_margin: f64,
+    /// Whether the obstacle-aware bounds decided (false: not secure, no witness found).
+    pub obstacle_proven: bool,
     pub min_clearance: f64,
     pub nearest_zone: Option<usize>,
+}
+
+/// An undetected attack with its witness path.
+#[derive(Clone, Debug)]
+pub struct Attack {
+    pub agent: usize,
+    pub zone: usize,
+    pub model: attack::Model,
+    pub from_step: usize,
+    pub to_step: usize,
+    pub witness: attack::Witness,
 }
 
 #[derive(Clone, Debug)]
 pub struct Report {
     pub checks: Vec<Check>,
     pub intervals: Vec<Interval>,
+    pub attacks: Vec<Attack>,
+    /// Straight segments between consecutive steps that cut an obstacle: (agent, step, obstacle).
+    pub segment_crossings: Vec<(usize, usize, usize)>,
 }
 
 impl Report {
     pub fn constraints_ok(&self) -> bool {
         self.checks.iter().all(|c| c.ok)
     }
+    /// Secure in the free-space model (the paper's guarantee, what the optimizer enforces).
     pub fn secure(&self) -> bool {
-        self.intervals.iter().all(|i| i.focal_margin >= 0.0)
+        self.intervals.iter().all(|i| i.focal_margin > 0.0)
+    }
+    pub fn secure_around_obstacles(&self) -> bool {
+        self.intervals
+            .iter()
+            .all(|i| i.obstacle_margin > 0.0 && i.obstacle_proven)
+    }
+    pub fn secure_strict(&self) -> bool {
+        self.intervals.iter().all(|i| i.strict_margin > 0.0)
+    }
+    pub fn worst_obstacle_margin(&self) -> f64 {
+        self.intervals
+            .iter()
+            .map(|i| i.obstacle_margin)
+            .fold(f64::INFINITY, f64::min)
+    }
+    pub fn worst_strict_margin(&self) -> f64 {
+        self.intervals
+            .iter()
+            .map(|i| i.strict_margin)
+            .fold(f64::INFINITY, f64::min)
     }
     pub fn worst_margin(&self) -> f64 {
         self.intervals
@@ -195,63 +239,144 @@ pub fn audit(s: &Scenario, plan: &LoadedPlan, tol: f64) -> Report {
             );
         }
     }
-    // observations that the trajectories actually realize: listed ones that hold
-    let mut obs_steps: Vec<Vec<usize>> = vec![vec![0, s.steps]; s.agents.len()];
+    // observations that the trajectories actually realize: listed ones that hold, with the
+    // observer's position and radius (for the strict model; the base sees exactly)
+    let mut observed: Vec<Vec<(usize, Vec3, f64)>> = (0..s.agents.len())
+        .map(|a| vec![(0, tr[a][0], 0.0), (s.steps, tr[a][s.steps], 0.0)])
+        .collect();
     for o in listed {
         let Some(a) = s.agent_index(&o.agent) else {
             continue;
         };
-        let holds = match o.by.strip_prefix("sensor:") {
+        let observer = match o.by.strip_prefix("sensor:") {
             Some(k) => k
                 .parse::<usize>()
                 .ok()
                 .and_then(|k| s.sensors.get(k))
-                .map(|sen| (tr[a][o.step] - sen.position).norm() <= sen.radius + tol)
-                .unwrap_or(false),
+                .map(|sen| (sen.position, sen.radius)),
             None => s
                 .agent_index(&o.by)
-                .map(|b| (tr[a][o.step] - tr[b][o.step]).norm() <= s.observation_radius + tol)
-                .unwrap_or(false),
+                .map(|b| (tr[b][o.step], s.observation_radius)),
         };
-        if holds {
-            obs_steps[a].push(o.step);
+        if let Some((pos, r)) = observer {
+            if (tr[a][o.step] - pos).norm() <= r + tol {
+                observed[a].push((o.step, pos, r));
+            }
         }
     }
+    let polys: Vec<crate::geometry::ConvexPolygon> = s
+        .obstacles
+        .iter()
+        .filter_map(|z| match &z.zone {
+            crate::geometry::Zone::Polygon(p) => Some(p.clone()),
+            _ => None,
+        })
+        .collect();
+    let graph =
+        (s.dim == 2).then(|| crate::geometry::visibility::VisibilityGraph::new(&polys, 0.0));
     let mut intervals = Vec::new();
+    let mut attacks = Vec::new();
     for (a, agent) in s.agents.iter().enumerate() {
-        let steps = &mut obs_steps[a];
-        steps.sort_unstable();
-        steps.dedup();
-        for w in steps.windows(2) {
-            let (x1, x2) = (tr[a][w[0]], tr[a][w[1]]);
-            let semi = agent.vmax * (w[1] - w[0]) as f64 * s.dt / 2.0;
-            let mut focal_margin = f64::INFINITY;
-            let mut nearest = None;
-            let mut clearance = f64::INFINITY;
-            for (zi, z) in s.forbidden.iter().enumerate() {
-                let f = min_focal_sum(&z.zone, &x1, &x2);
-                let m = 0.5 * (f.phi - 2.0 * semi);
-                let e = ReachabilityEllipse::new(x1, x2, semi);
-                let c = clearance::min_clearance(&e, &z.zone, f.phi);
-                if m < focal_margin {
-                    focal_margin = m;
-                }
-                if c < clearance {
-                    clearance = c;
-                    nearest = Some(zi);
-                }
-            }
-            intervals.push(Interval {
+        let obs = &mut observed[a];
+        // one entry per step, the most precise observer (smallest radius)
+        obs.sort_by(|x, y| x.0.cmp(&y.0).then(x.2.total_cmp(&y.2)));
+        obs.dedup_by_key(|o| o.0);
+        for w in obs.windows(2) {
+            let ((j1, o1, r1), (j2, o2, r2)) = (w[0], w[1]);
+            let (x1, x2) = (tr[a][j1], tr[a][j2]);
+            let semi = agent.vmax * (j2 - j1) as f64 * s.dt / 2.0;
+            let t = (j1 as f64 * s.dt, j2 as f64 * s.dt);
+            let mut iv = Interval {
                 agent: a,
-                from_step: w[0],
-                to_step: w[1],
+                from_step: j1,
+                to_step: j2,
                 foci: [x1, x2],
                 semi_major: semi,
-                focal_margin,
-                min_clearance: clearance,
-                nearest_zone: nearest,
-            });
+                focal_margin: f64::INFINITY,
+                obstacle_margin: f64::INFINITY,
+                strict_margin: f64::INFINITY,
+                obstacle_proven: true,
+                min_clearance: f64::INFINITY,
+                nearest_zone: None,
+            };
+            for (zi, z) in s.forbidden.iter().enumerate() {
+                let free = attack::free_space(&x1, &x2, 2.0 * semi, t, agent.vmax, &z.zone);
+                let e = ReachabilityEllipse::new(x1, x2, semi);
+                let f = min_focal_sum(&z.zone, &x1, &x2);
+                let c = clearance::min_clearance(&e, &z.zone, f.phi);
+                if c < iv.min_clearance {
+                    iv.min_clearance = c;
+                    iv.nearest_zone = Some(zi);
+                }
+                let around = match &graph {
+                    Some(g) => attack::around_obstacles(
+                        g,
+                        &x1,
+                        &x2,
+                        2.0 * semi,
+                        t,
+                        agent.vmax,
+                        &z.zone,
+                        &free,
+                    ),
+                    None => free.clone(),
+                };
+                let strict =
+                    attack::strict((&o1, r1), (&o2, r2), 2.0 * semi, t, agent.vmax, &z.zone);
+                iv.focal_margin = iv.focal_margin.min(free.margin);
+                iv.obstacle_margin = iv.obstacle_margin.min(around.margin);
+                iv.obstacle_proven &= around.proven;
+                iv.strict_margin = iv.strict_margin.min(strict.margin);
+                for (model, out) in [
+                    (attack::Model::Free, free),
+                    (attack::Model::Obstacles, around),
+                    (attack::Model::Strict, strict),
+                ] {
+                    if let Some(witness) = out.witness {
+                        attacks.push(Attack {
+                            agent: a,
+                            zone: zi,
+                            model,
+                            from_step: j1,
+                            to_step: j2,
+                            witness,
+                        });
+                    }
+                }
+            }
+            intervals.push(iv);
         }
     }
-    Report { checks, intervals }
+    let mut segment_crossings = Vec::new();
+    for (a, t) in tr.iter().enumerate() {
+        for j in 0..s.steps {
+            for (k, o) in s.obstacles.iter().enumerate() {
+                if segment_cuts(&o.zone, &t[j], &t[j + 1]) {
+                    segment_crossings.push((a, j, k));
+                }
+            }
+        }
+    }
+    Report {
+        checks,
+        intervals,
+        attacks,
+        segment_crossings,
+    }
+}
+
+/// Whether the segment `[p, q]` passes through the interior of a convex obstacle.
+fn segment_cuts(zone: &crate::geometry::Zone, p: &Vec3, q: &Vec3) -> bool {
+    use crate::geometry::{
+        polygon::clip_segment, visibility::segment_enters_interior, zone::box_halfspaces, Zone,
+    };
+    match zone {
+        Zone::Polygon(poly) => segment_enters_interior(poly, p, q),
+        Zone::Box { min, max } => {
+            let eps = 1e-12 * (1.0 + (max - min).norm());
+            clip_segment(p, q, box_halfspaces(min, max).map(|(n, d)| (n, d - eps)))
+                .is_some_and(|(t0, t1)| t1 - t0 > 1e-12)
+        }
+        _ => false,
+    }
 }

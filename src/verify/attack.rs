@@ -1,0 +1,263 @@
+//! Undetected-attack search for one interval and one forbidden zone, in three models.
+//!
+//! Between observations at `(t1, x1)` and `(t2, x2)` a compromised agent with speed `≤ vmax`
+//! reaches exactly the points `p` with `g(x1, p) + g(p, x2) ≤ vmax (t2 − t1) = 2a`, `g` the
+//! shortest-path distance. A zone `Z` is attackable iff `min_{p ∈ Z} g(x1, p) + g(p, x2) ≤ 2a`
+//! (touching counts as reaching, the conservative side). The margin reported is
+//! `(min − 2a)/2`: positive is secure.
+//! - free space (the paper's): `g` Euclidean, the minimum is the focal `φ`, exact;
+//! - obstacles: `g` around the convex polygonal obstacles (visibility graph). With `G1`, `G2` the
+//!   geodesic distances from `x1`, `x2` to every obstacle vertex (and the foci themselves),
+//!   `min_{u,w} G1(u) + φ(u, w) + G2(w)` is a lower bound (it ignores that `p` must be visible
+//!   from `u` and `w`); a pair whose focal minimizer is visible from both gives a real path, an
+//!   upper bound. Secure when the lower bound exceeds `2a`; attackable, with that path as
+//!   witness, when a real path fits; otherwise the zone boundary is sampled for a real path and,
+//!   failing one, the interval is reported *unproven* (counted as not secure);
+//! - strict: an observation proves only that the agent was within `r` of its observer `o`, so
+//!   the attacker may start anywhere in `B(o1, r1)` and end anywhere in `B(o2, r2)`: attackable
+//!   iff `φ(o1, o2) ≤ 2a + r1 + r2`.
+
+use crate::geometry::{focal::min_focal_sum, visibility::VisibilityGraph, Vec3, Zone};
+
+/// Which attacker model.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Model {
+    Free,
+    Obstacles,
+    Strict,
+}
+
+impl Model {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Model::Free => "free",
+            Model::Obstacles => "obstacles",
+            Model::Strict => "strict",
+        }
+    }
+}
+
+/// Timed points of an attack: leaves the first observation, touches the zone, is back at the
+/// second observation in time, never faster than `vmax`.
+pub type Witness = Vec<(f64, Vec3)>;
+
+/// The outcome in one model.
+#[derive(Clone, Debug)]
+pub struct Outcome {
+    pub margin: f64,
+    /// False when the obstacle-aware bounds could not decide (not secure, no witness).
+    pub proven: bool,
+    pub witness: Option<Witness>,
+}
+
+/// Times a polyline `path` (length `≤ vmax (t2 − t1)`) at full speed from `t1`, then waits at its
+/// end until `t2`.
+pub fn time_path(path: &[Vec3], t1: f64, t2: f64, vmax: f64) -> Witness {
+    let mut out = vec![(t1, path[0])];
+    let mut t = t1;
+    for w in path.windows(2) {
+        t += (w[1] - w[0]).norm() / vmax;
+        out.push((t.min(t2), w[1]));
+    }
+    if t < t2 {
+        out.push((t2, *path.last().expect("non-empty")));
+    }
+    out
+}
+
+pub fn free_space(
+    x1: &Vec3,
+    x2: &Vec3,
+    reach: f64,
+    t: (f64, f64),
+    vmax: f64,
+    zone: &Zone,
+) -> Outcome {
+    let f = min_focal_sum(zone, x1, x2);
+    let margin = 0.5 * (f.phi - reach);
+    let witness = (margin <= 0.0).then(|| time_path(&[*x1, f.nearest, *x2], t.0, t.1, vmax));
+    Outcome {
+        margin,
+        proven: true,
+        witness,
+    }
+}
+
+pub fn strict(
+    o1: (&Vec3, f64),
+    o2: (&Vec3, f64),
+    reach: f64,
+    t: (f64, f64),
+    vmax: f64,
+    zone: &Zone,
+) -> Outcome {
+    // h(p) = (|o1 − p| − r1)⁺ + (|o2 − p| − r2)⁺ is the shortest attack through p; φ(o1, o2) − r1 − r2
+    // is a lower bound of min h (secure when it exceeds the reach); candidates give real attacks.
+    let f = min_focal_sum(zone, o1.0, o2.0);
+    let lower = f.phi - o1.1 - o2.1;
+    if lower > reach {
+        return Outcome {
+            margin: 0.5 * (lower - reach),
+            proven: true,
+            witness: None,
+        };
+    }
+    let toward = |o: &Vec3, r: f64, p: &Vec3| {
+        let d = p - o;
+        let n = d.norm();
+        if n > r {
+            o + d * (r / n)
+        } else {
+            *p
+        }
+    };
+    let h = |p: &Vec3| ((p - o1.0).norm() - o1.1).max(0.0) + ((p - o2.0).norm() - o2.1).max(0.0);
+    let mut candidates = vec![f.nearest];
+    candidates.extend(zone_samples(zone));
+    let best = candidates
+        .iter()
+        .map(|p| (h(p), *p))
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .expect("a candidate");
+    if best.0 <= reach {
+        let p = best.1;
+        let path = [toward(o1.0, o1.1, &p), p, toward(o2.0, o2.1, &p)];
+        Outcome {
+            margin: 0.5 * (best.0 - reach),
+            proven: true,
+            witness: Some(time_path(&path, t.0, t.1, vmax)),
+        }
+    } else {
+        Outcome {
+            margin: 0.5 * (lower - reach),
+            proven: false,
+            witness: None,
+        }
+    }
+}
+
+/// Samples per polygon edge.
+const SAMPLES: usize = 256;
+
+/// Points of a zone's boundary to try as touch points (polygons: edges sampled).
+fn zone_samples(zone: &Zone) -> Vec<Vec3> {
+    match zone {
+        Zone::Point(q) => vec![*q],
+        Zone::Polygon(p) => p
+            .edges()
+            .flat_map(|(a, b)| (0..SAMPLES).map(move |k| a + (b - a) * (k as f64 / SAMPLES as f64)))
+            .collect(),
+        _ => Vec::new(),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+pub fn around_obstacles(
+    graph: &VisibilityGraph,
+    x1: &Vec3,
+    x2: &Vec3,
+    reach: f64,
+    t: (f64, f64),
+    vmax: f64,
+    zone: &Zone,
+    free: &Outcome,
+) -> Outcome {
+    if free.margin > 0.0 {
+        // geodesic ≥ Euclidean: secure in free space is secure here
+        return Outcome {
+            margin: free.margin,
+            proven: true,
+            witness: None,
+        };
+    }
+    let g1 = graph.tree_from(x1);
+    let g2 = graph.tree_from(x2);
+    let nodes = graph.nodes();
+    // Real attack paths: through a sampled boundary point (geodesics to it from both foci), or a
+    // taut path x1 → … → u → w → … → x2 whose straight piece u–w crosses the zone. The minimum of
+    // g1 + g2 over the zone lies on its boundary or on such a taut path; on the boundary the
+    // samples are within `2δ` of it (g1 + g2 is 2-Lipschitz; δ the sample spacing), which gives
+    // the lower bound.
+    let mut best: Option<(f64, Vec<Vec3>)> = None;
+    fn consider(best: &mut Option<(f64, Vec<Vec3>)>, len: f64, path: Vec<Vec3>) {
+        if best.as_ref().is_none_or(|b| len < b.0) {
+            *best = Some((len, path));
+        }
+    }
+    let samples = zone_samples(zone);
+    let mut boundary_min = f64::INFINITY;
+    for p in &samples {
+        if let (Some((d1, p1)), Some((d2, p2))) =
+            (g1.path_to_point(graph, p), g2.path_to_point(graph, p))
+        {
+            boundary_min = boundary_min.min(d1 + d2);
+            let mut path = p1;
+            let mut back = p2;
+            back.reverse();
+            path.extend(back.into_iter().skip(1));
+            consider(&mut best, d1 + d2, path);
+        }
+    }
+    let mut ends1: Vec<(Vec3, f64, Option<usize>)> = vec![(*x1, 0.0, None)];
+    let mut ends2: Vec<(Vec3, f64, Option<usize>)> = vec![(*x2, 0.0, None)];
+    for i in 0..nodes.len() {
+        if g1.dist[i].is_finite() {
+            ends1.push((nodes[i], g1.dist[i], Some(i)));
+        }
+        if g2.dist[i].is_finite() {
+            ends2.push((nodes[i], g2.dist[i], Some(i)));
+        }
+    }
+    for (u, du, ui) in &ends1 {
+        for (w, dw, wi) in &ends2 {
+            if du + dw + (u - w).norm() >= best.as_ref().map(|b| b.0).unwrap_or(f64::INFINITY)
+                || !zone.segment_intersects(u, w)
+                || !graph.visible(u, w)
+            {
+                continue;
+            }
+            let mut path = match ui {
+                Some(i) => g1.path_to_node(graph, *i),
+                None => vec![*x1],
+            };
+            // the touch point: where u–w enters the zone
+            let hit = (0..=1000)
+                .map(|k| u + (w - u) * (k as f64 / 1000.0))
+                .find(|q| zone.contains(q))
+                .unwrap_or(*u);
+            path.push(hit);
+            let mut back = match wi {
+                Some(i) => g2.path_to_node(graph, *i),
+                None => vec![*x2],
+            };
+            back.reverse();
+            path.extend(back);
+            consider(&mut best, du + dw + (u - w).norm(), path);
+        }
+    }
+    let spacing = match zone {
+        Zone::Polygon(p) => {
+            p.edges().map(|(a, b)| (b - a).norm()).fold(0.0, f64::max) / SAMPLES as f64
+        }
+        _ => 0.0,
+    };
+    let real = best.as_ref().map(|b| b.0).unwrap_or(f64::INFINITY);
+    let lower = (boundary_min - 2.0 * spacing).min(real);
+    match best {
+        Some((len, path)) if len <= reach => Outcome {
+            margin: 0.5 * (len - reach),
+            proven: true,
+            witness: Some(time_path(&path, t.0, t.1, vmax)),
+        },
+        _ if lower > reach => Outcome {
+            margin: 0.5 * (lower - reach),
+            proven: true,
+            witness: None,
+        },
+        _ => Outcome {
+            margin: 0.5 * (lower - reach),
+            proven: false,
+            witness: None,
+        },
+    }
+}

@@ -1,0 +1,294 @@
+//! `coplan verify` on hand-built plans with known answers, every witness path checked, and a
+//! randomized comparison with a sampled attacker search.
+#![allow(clippy::needless_range_loop)]
+
+use coplan::geometry::{visibility::segment_enters_interior, Vec3, Zone};
+use coplan::plan::PlanFile;
+use coplan::scenario::Scenario;
+use coplan::verify::{attack::Model, audit, Report};
+use rand::{Rng, SeedableRng};
+
+fn scenario(body: &str) -> Scenario {
+    Scenario::from_str(body, "case.toml", false).unwrap()
+}
+
+fn plan(
+    s: &Scenario,
+    trajectories: &[Vec<[f64; 2]>],
+    observations: &[(&str, &str, usize)],
+) -> coplan::plan::LoadedPlan {
+    let agents: Vec<serde_json::Value> = s
+        .agents
+        .iter()
+        .zip(trajectories)
+        .map(|(a, t)| serde_json::json!({"name": a.name, "trajectory": t}))
+        .collect();
+    let obs: Vec<serde_json::Value> = observations
+        .iter()
+        .map(|(a, b, j)| serde_json::json!({"agent": a, "by": b, "step": j}))
+        .collect();
+    let text = serde_json::json!({"format": "coplan-plan/1", "scenario": s.name, "dt": s.dt, "agents": agents, "observations": obs}).to_string();
+    PlanFile::parse(&text, "plan.json", s).unwrap()
+}
+
+fn line(from: [f64; 2], to: [f64; 2], steps: usize) -> Vec<[f64; 2]> {
+    (0..=steps)
+        .map(|j| {
+            let t = j as f64 / steps as f64;
+            [
+                from[0] + (to[0] - from[0]) * t,
+                from[1] + (to[1] - from[1]) * t,
+            ]
+        })
+        .collect()
+}
+
+/// Every witness: starts at the first observation (strict: within the observer's radius), ends
+/// at the second, touches the zone, never faster than vmax, and (obstacles) stays out of them.
+fn check_witnesses(s: &Scenario, p: &coplan::plan::LoadedPlan, r: &Report) {
+    for a in &r.attacks {
+        let w = &a.witness;
+        let vmax = s.agents[a.agent].vmax;
+        let (t1, t2) = (a.from_step as f64 * s.dt, a.to_step as f64 * s.dt);
+        assert!((w[0].0 - t1).abs() < 1e-9 && (w.last().unwrap().0 - t2).abs() < 1e-9);
+        let (x1, x2) = (
+            p.trajectories[a.agent][a.from_step],
+            p.trajectories[a.agent][a.to_step],
+        );
+        let slack = if a.model == Model::Strict {
+            s.observation_radius
+                .max(s.sensors.iter().map(|x| x.radius).fold(0.0, f64::max))
+                * 2.0
+                + 1e-9
+        } else {
+            1e-9
+        };
+        assert!(
+            (w[0].1 - x1).norm() <= slack,
+            "{:?} starts at the observation",
+            a.model
+        );
+        assert!(
+            (w.last().unwrap().1 - x2).norm() <= slack,
+            "{:?} ends at the observation",
+            a.model
+        );
+        let zone = &s.forbidden[a.zone].zone;
+        assert!(
+            w.iter().any(|(_, q)| zone.distance(q) < 1e-9),
+            "touches the zone"
+        );
+        for k in 0..w.len() - 1 {
+            let (dt, d) = (w[k + 1].0 - w[k].0, (w[k + 1].1 - w[k].1).norm());
+            assert!(
+                dt >= -1e-12 && d <= vmax * dt * (1.0 + 1e-9) + 1e-9,
+                "speed {d} in {dt}"
+            );
+            if a.model == Model::Obstacles {
+                for o in &s.obstacles {
+                    if let Zone::Polygon(poly) = &o.zone {
+                        assert!(
+                            !segment_enters_interior(poly, &w[k].1, &w[k + 1].1),
+                            "witness enters {}",
+                            o.name
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
+
+const BASE: &str = "name = \"case\"\n[time]\nhorizon = 8.0\nsteps = 8\n[motion]\nvmax = 1.0\n[world]\nboundary = [[-2,-2],[6,-2],[6,4],[-2,4]]\n";
+
+fn has_attack(r: &Report, model: Model) -> bool {
+    r.attacks.iter().any(|a| a.model == model)
+}
+
+#[test]
+fn attackable_in_free_space_and_around_obstacles() {
+    let s = scenario(&format!("{BASE}[[world.forbidden]]\nname = \"z\"\npoint = [2.0, 1.0]\n[[world.obstacles]]\nname = \"rock\"\npolygon = [[4.5,2.5],[5,2.5],[5,3],[4.5,3]]\n[[agents]]\nname = \"r\"\nstart = [0, 0]\ngoal = [4, 0]\n"));
+    let p = plan(&s, &[line([0.0, 0.0], [4.0, 0.0], 8)], &[]);
+    let r = audit(&s, &p, 1e-4);
+    assert!(r.constraints_ok());
+    assert!(!r.secure() && !r.secure_around_obstacles());
+    assert!(has_attack(&r, Model::Free) && has_attack(&r, Model::Obstacles));
+    check_witnesses(&s, &p, &r);
+}
+
+#[test]
+fn a_wall_shields_the_zone_only_in_the_obstacle_aware_model() {
+    let body = "name = \"wall\"\n[time]\nhorizon = 5.0\nsteps = 10\n[motion]\nvmax = 1.0\n[world]\nboundary = [[-3,-2],[7,-2],[7,4],[-3,4]]\n[[world.obstacles]]\nname = \"wall\"\npolygon = [[-1,0.5],[5,0.5],[5,0.9],[-1,0.9]]\n[[world.forbidden]]\nname = \"z\"\npoint = [2.0, 1.4]\n[[agents]]\nname = \"r\"\nstart = [0, 0]\ngoal = [4, 0]\n";
+    let s = scenario(body);
+    let p = plan(&s, &[line([0.0, 0.0], [4.0, 0.0], 10)], &[]);
+    let r = audit(&s, &p, 1e-4);
+    assert!(!r.secure(), "the ellipse reaches the zone");
+    assert!(
+        r.secure_around_obstacles(),
+        "but no path around the wall is short enough"
+    );
+    assert!(r.intervals[0].focal_margin < 0.0 && r.intervals[0].obstacle_margin > 0.0);
+    check_witnesses(&s, &p, &r);
+}
+
+#[test]
+fn secure_only_in_the_non_strict_model() {
+    let body = "name = \"strict\"\n[time]\nhorizon = 4.0\nsteps = 4\n[motion]\nvmax = 0.5\n[sensing]\nobservation_radius = 1.5\n[world]\nboundary = [[-2,-2],[3,-2],[3,3],[-2,3]]\n[[world.forbidden]]\nname = \"z\"\npoint = [0.0, 0.9]\n[[agents]]\nname = \"a\"\nstart = [0, 0]\ngoal = [0, 0]\n[[agents]]\nname = \"b\"\nstart = [0.8, 0]\ngoal = [0.8, 0]\n[[schedule]]\nagents = [\"a\", \"b\"]\nwindow = [2.0, 2.0]\n";
+    let s = scenario(body);
+    let p = plan(
+        &s,
+        &[vec![[0.0, 0.0]; 5], vec![[0.8, 0.0]; 5]],
+        &[("a", "b", 2), ("b", "a", 2)],
+    );
+    let r = audit(&s, &p, 1e-4);
+    assert!(r.constraints_ok());
+    assert!(r.secure() && r.secure_around_obstacles());
+    assert!(!r.secure_strict() && has_attack(&r, Model::Strict));
+    check_witnesses(&s, &p, &r);
+}
+
+#[test]
+fn secure_in_every_model() {
+    let s = scenario(&format!("{BASE}[[world.forbidden]]\nname = \"far\"\npolygon = [[5,3],[5.5,3],[5.5,3.5],[5,3.5]]\n[[agents]]\nname = \"r\"\nstart = [0, 0]\ngoal = [1, 0]\n"));
+    let mut t = vec![[0.0, 0.0]; 9];
+    t[8] = [1.0, 0.0];
+    for j in 1..8 {
+        t[j] = [j as f64 / 8.0, 0.0];
+    }
+    let p = plan(&s, &[t], &[]);
+    let r = audit(&s, &p, 1e-4);
+    assert!(r.constraints_ok() && r.secure() && r.secure_around_obstacles() && r.secure_strict());
+    assert!(r.attacks.is_empty());
+}
+
+fn two_agents(extra: &str) -> Scenario {
+    scenario(&format!("{BASE}[[agents]]\nname = \"a\"\nstart = [0, 0]\ngoal = [4, 0]\n[[agents]]\nname = \"b\"\nstart = [0, 2]\ngoal = [4, 2]\n{extra}"))
+}
+
+#[test]
+fn a_scheduled_observation_that_does_not_hold_or_is_not_listed_fails() {
+    let s = two_agents("[[schedule]]\nagents = [\"a\", \"b\"]\nwindow = [4.0, 4.0]\n");
+    let trajs = [
+        line([0.0, 0.0], [4.0, 0.0], 8),
+        line([0.0, 2.0], [4.0, 2.0], 8),
+    ];
+    // listed, but the agents are 2 m apart with radius 1
+    let r = audit(&s, &plan(&s, &trajs, &[("a", "b", 4)]), 1e-4);
+    assert!(r.failures().any(|c| c.kind == "co-observation"));
+    // not listed at all
+    let r = audit(&s, &plan(&s, &trajs, &[]), 1e-4);
+    assert!(r
+        .failures()
+        .any(|c| c.kind == "co-observation" && c.label.contains("not listed")));
+}
+
+#[test]
+fn a_speed_violation_of_one_percent_is_caught() {
+    let s = two_agents("");
+    let mut t = line([0.0, 0.0], [4.0, 0.0], 8);
+    t[1] = [1.01, 0.0]; // 1.01 m in 1 s at vmax 1
+    let r = audit(
+        &s,
+        &plan(&s, &[t, line([0.0, 2.0], [4.0, 2.0], 8)], &[]),
+        1e-4,
+    );
+    let bad: Vec<_> = r.failures().collect();
+    assert_eq!(bad.len(), 1, "{bad:?}");
+    assert_eq!(bad[0].kind, "speed");
+    assert!((bad[0].margin + 0.01).abs() < 1e-9);
+}
+
+#[test]
+fn a_step_inside_an_obstacle_and_a_segment_cutting_a_corner() {
+    let s = two_agents("[[world.obstacles]]\nname = \"box\"\npolygon = [[1.5,-0.5],[2.5,-0.5],[2.5,0.5],[1.5,0.5]]\n");
+    let r = audit(
+        &s,
+        &plan(
+            &s,
+            &[
+                line([0.0, 0.0], [4.0, 0.0], 8),
+                line([0.0, 2.0], [4.0, 2.0], 8),
+            ],
+            &[],
+        ),
+        1e-4,
+    );
+    assert!(
+        r.failures().any(|c| c.kind == "obstacle"),
+        "step 4 at (2, 0) is inside"
+    );
+    // all steps outside, but the segment from (1.4, 0.3) to (1.9, 0.8) cuts the corner (1.5, 0.5)
+    let mut t = vec![
+        [0.0, 0.0],
+        [0.7, 0.15],
+        [1.4, 0.3],
+        [1.9, 0.8],
+        [2.6, 0.8],
+        [3.0, 0.6],
+        [3.4, 0.4],
+        [3.7, 0.2],
+        [4.0, 0.0],
+    ];
+    t[0] = [0.0, 0.0];
+    let r = audit(
+        &s,
+        &plan(&s, &[t, line([0.0, 2.0], [4.0, 2.0], 8)], &[]),
+        1e-4,
+    );
+    assert!(r.constraints_ok(), "{:?}", r.failures().collect::<Vec<_>>());
+    assert_eq!(r.segment_crossings, vec![(0, 2, 0)]);
+}
+
+#[test]
+fn a_dense_sampled_attacker_never_beats_a_secure_verdict() {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(21);
+    let mut secure_cases = 0;
+    for case in 0..300 {
+        let zx: f64 = rng.random_range(0.5..3.5);
+        let zy: f64 = rng.random_range(0.5..3.5);
+        let h: f64 = rng.random_range(0.1..0.6);
+        let body = format!(
+            "name = \"rand{case}\"\n[time]\nhorizon = 8.0\nsteps = 8\n[motion]\nvmax = 0.6\n[world]\nboundary = [[0,0],[4,0],[4,4],[0,4]]\n[[world.forbidden]]\nname = \"z\"\npolygon = [[{},{}],[{},{}],[{},{}],[{},{}]]\n[[agents]]\nname = \"r\"\nstart = [0.2, 0.2]\ngoal = [3.8, 0.2]\n",
+            zx - h, zy - h, zx + h, zy - h, zx + h, zy + h, zx - h, zy + h
+        );
+        let s = scenario(&body);
+        // a bowed trajectory within the speed limit: y = 0.2 + A sin(π j / 8)
+        let amp: f64 = rng.random_range(0.0..0.8);
+        let t: Vec<[f64; 2]> = (0..=8)
+            .map(|j| {
+                [
+                    0.2 + 3.6 * j as f64 / 8.0,
+                    0.2 + amp * (std::f64::consts::PI * j as f64 / 8.0).sin(),
+                ]
+            })
+            .collect();
+        let p = plan(&s, std::slice::from_ref(&t), &[]);
+        let r = audit(&s, &p, 1e-4);
+        if !r.constraints_ok() {
+            continue;
+        }
+        check_witnesses(&s, &p, &r);
+        if r.secure() {
+            secure_cases += 1;
+            // sampled attacker: leave x(0), touch a sampled zone point, be at x(8) by t = 8
+            let (x1, x2) = (Vec3::new(0.2, 0.2, 0.0), Vec3::new(3.8, 0.2, 0.0));
+            // (one interval: start to goal, 8 s at 0.6 m/s)
+            for i in 0..=40 {
+                for j in 0..=40 {
+                    let q = Vec3::new(
+                        zx - h + 2.0 * h * i as f64 / 40.0,
+                        zy - h + 2.0 * h * j as f64 / 40.0,
+                        0.0,
+                    );
+                    assert!(
+                        (q - x1).norm() + (q - x2).norm() > 0.6 * 8.0,
+                        "sampled attack on a secure verdict"
+                    );
+                }
+            }
+        } else {
+            assert!(has_attack(&r, Model::Free));
+        }
+    }
+    assert!(secure_cases > 30, "{secure_cases}");
+}
