@@ -139,6 +139,31 @@ fn main() {
         .sum::<f64>()
         / xs.iter().map(|x| (x - mx) * (x - mx)).sum::<f64>();
     println!("fitted exponent of ms/iteration vs agents x steps: {slope:.3}");
+
+    // the verifier: the paper plan, and a 50-agent / 400-step plan with 5 zones and 10 obstacles
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper.toml");
+    let s = coplan::scenario::Scenario::from_file(&path).unwrap();
+    let settings = coplan::admm::Settings::for_scenario(&s);
+    let sol = coplan::pipeline::optimize(&s, &settings, None, |_| {}).unwrap();
+    let (file, _) = coplan::pipeline::plan_file(&s, &sol, &settings, 1e-4);
+    let text = file.to_json();
+    let v = per_call(20, |_| {
+        let loaded = coplan::plan::PlanFile::parse(&text, "plan.json", &s).unwrap();
+        black_box(coplan::verify::audit(&s, &loaded, 1e-4));
+    });
+    println!(
+        "\nverify paper plan (parse + three models): {:8.3} ms",
+        v / 1e6
+    );
+    let big = big_verifier_case();
+    let v = per_call(3, |_| {
+        let loaded = coplan::plan::PlanFile::parse(&big.1, "plan.json", &big.0).unwrap();
+        black_box(coplan::verify::audit(&big.0, &loaded, 1e-4));
+    });
+    println!(
+        "verify 50 agents x 400 steps, 5 zones, 10 obstacles: {:8.1} ms",
+        v / 1e6
+    );
 }
 
 /// `agents` agents sweeping northwards, neighbours meeting at mid-horizon, three forbidden
@@ -168,4 +193,55 @@ fn generated(agents: usize, steps: usize) -> coplan::scenario::Scenario {
         );
     }
     coplan::scenario::Scenario::from_str(&t, "generated.toml", false).unwrap()
+}
+
+/// A 50-agent, 400-step scenario with 5 forbidden zones and 10 obstacles, and a plan for it:
+/// agents go straight north in lanes, neighbours meet every 20 s (the plan is not optimized:
+/// the verifier's cost does not depend on it).
+fn big_verifier_case() -> (coplan::scenario::Scenario, String) {
+    let agents = 50;
+    let steps = 400;
+    let width = 2.0 * agents as f64;
+    let mut t = format!("name = \"big\"\n[time]\nhorizon = 200.0\nsteps = {steps}\n[motion]\nvmax = 0.5\n[sensing]\nobservation_radius = 2.5\n[world]\nboundary = [[0,0],[{width},0],[{width},60],[0,60]]\n");
+    for k in 0..10 {
+        let x = 2.0 + 10.0 * k as f64;
+        t += &format!(
+            "[[world.obstacles]]\nname = \"o{k}\"\npolygon = [[{x},20],[{},20],[{},21],[{x},21]]\n",
+            x + 1.0,
+            x + 1.0
+        );
+    }
+    for k in 0..5 {
+        let x = 5.0 + 20.0 * k as f64;
+        t += &format!(
+            "[[world.forbidden]]\nname = \"z{k}\"\npolygon = [[{x},40],[{},40],[{},41],[{x},41]]\n",
+            x + 1.0,
+            x + 1.0
+        );
+    }
+    for i in 0..agents {
+        let x = 1.0 + 2.0 * i as f64;
+        t += &format!("[[agents]]\nname = \"a{i}\"\nstart = [{x}, 1]\ngoal = [{x}, 59]\n");
+    }
+    let mut obs = Vec::new();
+    for round in 1..10 {
+        let time = 20.0 * round as f64;
+        for i in (round % 2..agents - 1).step_by(2) {
+            t += &format!(
+                "[[schedule]]\nagents = [\"a{i}\", \"a{}\"]\nwindow = [{time}, {time}]\n",
+                i + 1
+            );
+            obs.push(serde_json::json!({"agent": format!("a{i}"), "by": format!("a{}", i + 1), "step": (time / 0.5) as usize}));
+            obs.push(serde_json::json!({"agent": format!("a{}", i + 1), "by": format!("a{i}"), "step": (time / 0.5) as usize}));
+        }
+    }
+    let s = coplan::scenario::Scenario::from_str(&t, "big.toml", false).unwrap();
+    let trajectories: Vec<serde_json::Value> = (0..agents)
+        .map(|i| {
+            let x = 1.0 + 2.0 * i as f64;
+            serde_json::json!({"name": format!("a{i}"), "trajectory": (0..=steps).map(|j| vec![x, 1.0 + 58.0 * j as f64 / steps as f64]).collect::<Vec<_>>()})
+        })
+        .collect();
+    let plan = serde_json::json!({"format": "coplan-plan/1", "scenario": "big", "dt": 0.5, "agents": trajectories, "observations": obs});
+    (s, plan.to_string())
 }

@@ -292,3 +292,21 @@ fn a_dense_sampled_attacker_never_beats_a_secure_verdict() {
     }
     assert!(secure_cases > 30, "{secure_cases}");
 }
+
+#[test]
+fn the_paper_plan_without_reachability_has_a_checked_witness_and_with_it_none() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper.toml");
+    let s = Scenario::from_file(&path).unwrap();
+    for reachability in [false, true] {
+        let mut settings = coplan::admm::Settings::for_scenario(&s);
+        settings.reachability = reachability;
+        let sol = coplan::pipeline::optimize(&s, &settings, None, |_| {}).unwrap();
+        let (file, _) = coplan::pipeline::plan_file(&s, &sol, &settings, 1e-4);
+        let loaded = PlanFile::parse(&file.to_json(), "plan.json", &s).unwrap();
+        let r = audit(&s, &loaded, 1e-4);
+        assert!(r.constraints_ok());
+        assert_eq!(has_attack(&r, Model::Free), !reachability);
+        assert_eq!(r.secure(), reachability);
+        check_witnesses(&s, &loaded, &r);
+    }
+}
