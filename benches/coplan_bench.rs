@@ -42,6 +42,11 @@ fn main() {
         let p = e.project(q);
         black_box(e.projection_jacobian(&p, q));
     });
+    let proj_only = per_call(200_000, |i| {
+        let (e, q) = &inputs[i % inputs.len()];
+        black_box(e.project(q));
+    });
+    println!("2-D point projection alone:                   {proj_only:8.1} ns/call");
     let point = per_call(200_000, |i| {
         let (e, q) = &inputs[i % inputs.len()];
         black_box(point_residual(e, q));
@@ -62,7 +67,7 @@ fn main() {
         let (e, _) = &inputs[i % inputs.len()];
         black_box(min_focal_sum(&zone, &e.x1, &e.x2));
     });
-    println!("2-D point projection + Jacobian (3x6):        {proj:8.1} ns/call");
+    println!("2-D point projection + Jacobian (planar):     {proj:8.1} ns/call");
     println!("2-D point constraint (31) value + Jacobian:   {point:8.1} ns/call");
     println!("8-edge polygon, paper maps value + Jacobian:  {paper:8.1} ns/call");
     println!("8-edge polygon, focal value + gradient:       {focal:8.1} ns/call");
