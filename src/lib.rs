@@ -12,4 +12,5 @@ pub mod plan;
 pub mod reachability;
 pub mod render;
 pub mod scenario;
+pub mod schedule;
 pub mod verify;

@@ -82,11 +82,18 @@ enum Command {
         #[arg(long)]
         attacks: Option<PathBuf>,
     },
-    /// The grid co-observation schedule planner (not implemented yet: issue 5).
+    /// The grid co-observation schedule planner alone (SAT): paths and a secure schedule.
+    #[command(
+        after_help = "Examples:\n  coplan schedule scenarios/paper_unscheduled.toml -o schedule.json\n  coplan schedule scenarios/paper_unscheduled.toml --suggest-sensors\n  coplan plan scenarios/paper.toml --init schedule.json\n\nExit status: 0 a secure schedule was found, 3 none exists within the horizon (with\n--suggest-sensors the fewest extra sensor observations that would make one are printed), 2 bad input."
+    )]
     Schedule {
         scenario: PathBuf,
+        /// Where to write the schedule (JSON); standard output when absent.
         #[arg(short, long)]
         output: Option<PathBuf>,
+        /// When no secure schedule exists, search for the fewest extra sensor observations.
+        #[arg(long)]
+        suggest_sensors: bool,
     },
     /// Draw a plan: SVG now (PNG and HTML: issue 6).
     #[command(after_help = "Example:\n  coplan render scenarios/paper.toml plan.json -o plan.svg")]
@@ -161,8 +168,32 @@ fn main() -> ExitCode {
                 None => None,
             };
             let show = !quiet && std::io::stderr().is_terminal();
-            if s.schedule.is_empty() && !quiet {
-                eprintln!("note: {} has no [[schedule]]; the grid schedule planner is not implemented yet (issue 5), so the agents are observed only at start and goal", scenario.display());
+            let mut s = s;
+            let mut init_points = init_points;
+            if s.schedule.is_empty() {
+                match coplan::schedule::plan_schedule(&s, &Default::default()) {
+                    Ok(coplan::schedule::ScheduleOutcome::Found(gp)) => {
+                        if !quiet {
+                            eprintln!("note: no [[schedule]] in {}: the grid planner found one ({} co-observations, {} sensor observations, {} x {} grid, cell {} m) in {:.3} s", scenario.display(), gp.co_observations.len(), gp.sensor_observations.len(), gp.grid.nx, gp.grid.ny, gp.grid.cell, gp.seconds);
+                        }
+                        coplan::schedule::apply(&mut s, &gp);
+                        if init_points.is_none() {
+                            init_points = Some(gp.trajectories(&s));
+                        }
+                    }
+                    Ok(coplan::schedule::ScheduleOutcome::Infeasible(inf)) => {
+                        eprintln!("no secure plan: the scenario has no [[schedule]] and the grid planner proves none exists within the horizon (arrival ticks {:?} infeasible); `coplan schedule {} --suggest-sensors` proposes extra sensors", inf.infeasible, scenario.display());
+                        for (a, _) in &inf.culprits {
+                            eprintln!("  {} cannot be secured", s.agents[*a].name);
+                        }
+                        return ExitCode::from(3);
+                    }
+                    Err(e) => {
+                        if !quiet {
+                            eprintln!("note: no [[schedule]] and no grid plan ({e}); the agents are observed only at start and goal");
+                        }
+                    }
+                }
             }
             let sol = coplan::pipeline::optimize(&s, &settings, init_points.as_deref(), |p| {
                 if verbose {
@@ -377,12 +408,63 @@ fn main() -> ExitCode {
                 ExitCode::from(3)
             }
         }
-        Command::Schedule { scenario, .. } => {
-            if let Err(c) = load(&scenario) {
-                return c;
+        Command::Schedule {
+            scenario,
+            output,
+            suggest_sensors,
+        } => {
+            let s = match load(&scenario) {
+                Ok(s) => s,
+                Err(c) => return c,
+            };
+            let options = coplan::schedule::PlannerOptions {
+                suggest_sensors,
+                ..Default::default()
+            };
+            match coplan::schedule::plan_schedule(&s, &options) {
+                Err(e) => {
+                    eprintln!("error: {}: {e}", scenario.display());
+                    ExitCode::from(2)
+                }
+                Ok(coplan::schedule::ScheduleOutcome::Infeasible(inf)) => {
+                    eprintln!("no secure schedule exists within the horizon on the {} x {} grid (cell {} m, tick {} s); arrival ticks {:?} proven infeasible ({:.3} s)", inf.grid.nx, inf.grid.ny, inf.grid.cell, inf.grid.tick, inf.infeasible, inf.seconds);
+                    for (a, iv) in &inf.culprits {
+                        match iv {
+                            Some((k1, k2)) => eprintln!("  {} cannot be secured: e.g. between ticks {k1} and {k2} ({} s to {} s) it could reach a forbidden zone", s.agents[*a].name, *k1 as f64 * inf.grid.tick, *k2 as f64 * inf.grid.tick),
+                            None => eprintln!("  {} cannot be secured", s.agents[*a].name),
+                        }
+                    }
+                    if !suggest_sensors {
+                        eprintln!("hint: --suggest-sensors searches for the fewest extra sensor observations that make it secure");
+                    }
+                    ExitCode::from(3)
+                }
+                Ok(coplan::schedule::ScheduleOutcome::Found(plan)) => {
+                    let text =
+                        serde_json::to_string_pretty(&coplan::schedule::schedule_json(&s, &plan))
+                            .expect("serializes")
+                            + "\n";
+                    match &output {
+                        Some(p) => {
+                            if let Err(c) = write_output(p, text.as_bytes()) {
+                                return c;
+                            }
+                        }
+                        None => print!("{text}"),
+                    }
+                    if plan.extra_sensors.is_empty() {
+                        eprintln!("secure schedule: {} co-observation(s), {} sensor observation(s), all at goal by tick {} of {} ({} x {} grid, cell {} m, tick {} s; arrival ticks {:?} proven infeasible) in {:.3} s", plan.co_observations.len(), plan.sensor_observations.len(), plan.arrival, plan.grid.ticks, plan.grid.nx, plan.grid.ny, plan.grid.cell, plan.grid.tick, plan.infeasible, plan.seconds);
+                        ExitCode::SUCCESS
+                    } else {
+                        eprintln!("no secure schedule exists as given; it becomes secure with {} extra sensor observation(s):", plan.extra_sensors.len());
+                        for &(c, k) in &plan.extra_sensors {
+                            let p = plan.grid.centre(c);
+                            eprintln!("  a sensor observing cell ({:.2}, {:.2}) (radius {:.2} m) at t = {} s", p.x, p.y, plan.grid.cell / 2.0, plan.time(k));
+                        }
+                        ExitCode::from(3)
+                    }
+                }
             }
-            eprintln!("error: the grid co-observation schedule planner is not implemented yet (issue 5); give a [[schedule]] in the scenario");
-            ExitCode::from(4)
         }
         Command::Render {
             scenario,

@@ -343,6 +343,9 @@ pub struct Scenario {
     pub objective: Objective,
     pub security: Security,
     pub grid: GridSettings,
+    /// Sensor observations `(agent, sensor, step)` chosen by the grid planner for sensors that
+    /// list no agents (not in the file; filled in by the pipeline).
+    pub planned_sensor_observations: Vec<(usize, usize, usize)>,
 }
 
 impl Scenario {
@@ -937,6 +940,7 @@ impl Validator<'_> {
             objective,
             security,
             grid,
+            planned_sensor_observations: Vec::new(),
         })
     }
 }

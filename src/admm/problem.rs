@@ -196,6 +196,22 @@ pub fn base_constraints(s: &Scenario, positions: &[Vec3]) -> Vec<Box<dyn Constra
             }));
         }
     }
+    for &(a, k, step) in &s.planned_sensor_observations {
+        let sensor = &s.sensors[k];
+        out.push(Box::new(SensorObservation {
+            points: vec![PointRef { agent: a, step }],
+            sensor: k,
+            position: sensor.position,
+            radius: sensor.radius,
+            tightened: (sensor.radius - margin).max(0.5 * sensor.radius),
+            choice: WindowChoice {
+                chosen: 0,
+                locked: true,
+                hysteresis: 0.0,
+            },
+            name: format!("sensors[{k}] {} (planned)", s.agents[a].name),
+        }));
+    }
     out
 }
 
@@ -236,6 +252,13 @@ pub fn realized_observations(
                 step,
             });
         }
+    }
+    for &(a, k, step) in &s.planned_sensor_observations {
+        out.push(Observation {
+            agent: a,
+            by: format!("sensor:{k}"),
+            step,
+        });
     }
     out
 }

@@ -1,0 +1,167 @@
+//! A brute-force checker of grid plans, independent of the SAT encoding: moves, collisions,
+//! observations, waypoints and the security condition recomputed from the paths.
+
+use super::grid::Grid;
+use crate::geometry::focal::min_focal_sum;
+use crate::scenario::Scenario;
+
+/// The observation ticks of agent `a` implied by the lists (start and end included).
+pub fn observation_ticks(
+    g: &Grid,
+    paths: &[Vec<usize>],
+    a: usize,
+    co: &[(usize, usize, usize)],
+    sensors: &[(usize, usize, usize)],
+    extra: &[(usize, usize)],
+) -> Vec<usize> {
+    let mut t: Vec<usize> = vec![0, g.ticks];
+    t.extend(co.iter().filter(|o| o.0 == a || o.1 == a).map(|o| o.2));
+    t.extend(sensors.iter().filter(|o| o.0 == a).map(|o| o.2));
+    t.extend(
+        extra
+            .iter()
+            .filter(|(c, k)| paths[a][*k] == *c)
+            .map(|(_, k)| *k),
+    );
+    t.sort_unstable();
+    t.dedup();
+    t
+}
+
+/// Consecutive observation pairs of agent `a` (on `path`) that a forbidden zone is reachable in.
+pub fn insecure_intervals(
+    s: &Scenario,
+    g: &Grid,
+    path: &[usize],
+    obs: &[usize],
+    a: usize,
+) -> Vec<(usize, usize)> {
+    let mut out = Vec::new();
+    for w in obs.windows(2) {
+        let (c1, c2) = (g.centre(path[w[0]]), g.centre(path[w[1]]));
+        let reach = (w[1] - w[0]) as f64 * s.agents[a].vmax * g.tick + 2.0 * s.security.margin;
+        if s.forbidden
+            .iter()
+            .any(|z| min_focal_sum(&z.zone, &c1, &c2).phi <= reach)
+        {
+            out.push((w[0], w[1]));
+        }
+    }
+    out
+}
+
+/// Every violation of the grid plan, as text (empty: the plan is valid and secure).
+pub fn check(
+    s: &Scenario,
+    g: &Grid,
+    paths: &[Vec<usize>],
+    co: &[(usize, usize, usize)],
+    sensors: &[(usize, usize, usize)],
+    extra: &[(usize, usize)],
+) -> Vec<String> {
+    let mut bad = Vec::new();
+    let n = s.agents.len();
+    for (a, agent) in s.agents.iter().enumerate() {
+        let p = &paths[a];
+        if p.len() != g.ticks + 1 {
+            bad.push(format!("{}: {} ticks", agent.name, p.len()));
+            continue;
+        }
+        if p[0] != g.cell_of(&agent.start) || p[g.ticks] != g.cell_of(&agent.goal) {
+            bad.push(format!(
+                "{}: does not go from its start cell to its goal cell",
+                agent.name
+            ));
+        }
+        for k in 0..=g.ticks {
+            if !g.free[p[k]] {
+                bad.push(format!("{}: blocked cell at tick {k}", agent.name));
+            }
+            if k < g.ticks {
+                let (x0, y0) = ((p[k] % g.nx) as i64, (p[k] / g.nx) as i64);
+                let (x1, y1) = ((p[k + 1] % g.nx) as i64, (p[k + 1] / g.nx) as i64);
+                if (x0 - x1).abs() + (y0 - y1).abs() > 1 {
+                    bad.push(format!("{}: jumps at tick {k}", agent.name));
+                }
+                let (a0, a1) = (g.centre(p[k]), g.centre(p[k + 1]));
+                for o in &s.obstacles {
+                    if let crate::geometry::Zone::Polygon(poly) = &o.zone {
+                        if crate::geometry::visibility::segment_enters_interior(poly, &a0, &a1) {
+                            bad.push(format!(
+                                "{}: the move at tick {k} cuts obstacle {}",
+                                agent.name, o.name
+                            ));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    if s.grid.collisions {
+        for k in 0..=g.ticks {
+            for a in 0..n {
+                for b in a + 1..n {
+                    if paths[a][k] == paths[b][k] {
+                        bad.push(format!(
+                            "{} and {} share a cell at tick {k}",
+                            s.agents[a].name, s.agents[b].name
+                        ));
+                    }
+                }
+            }
+        }
+    }
+    for &(a, b, k) in co {
+        if (g.centre(paths[a][k]) - g.centre(paths[b][k])).norm() > s.observation_radius + 1e-9 {
+            bad.push(format!(
+                "{} and {} do not see each other at tick {k}",
+                s.agents[a].name, s.agents[b].name
+            ));
+        }
+    }
+    for &(a, si, k) in sensors {
+        let sen = &s.sensors[si];
+        let t = k as f64 * g.tick;
+        if (g.centre(paths[a][k]) - sen.position).norm() > sen.radius + 1e-9
+            || t < sen.window[0] - 1e-9
+            || t > sen.window[1] + 1e-9
+        {
+            bad.push(format!(
+                "sensors[{si}] does not see {} at tick {k}",
+                s.agents[a].name
+            ));
+        }
+    }
+    for (si, sen) in s.sensors.iter().enumerate() {
+        for &a in &sen.agents {
+            if !sensors.iter().any(|o| o.0 == a && o.1 == si) {
+                bad.push(format!("sensors[{si}] never observes {}", s.agents[a].name));
+            }
+        }
+    }
+    for (i, w) in s.waypoints.iter().enumerate() {
+        let c = g.cell_of(&w.position);
+        let mut ks: Vec<usize> = (0..=g.ticks)
+            .filter(|&k| {
+                let t = k as f64 * g.tick;
+                t >= w.window[0] - 1e-9 && t <= w.window[1] + 1e-9
+            })
+            .collect();
+        if ks.is_empty() {
+            ks.push(((0.5 * (w.window[0] + w.window[1]) / g.tick).round() as usize).min(g.ticks));
+        }
+        if !ks.iter().any(|&k| paths[w.agent][k] == c) {
+            bad.push(format!("waypoints[{i}] is not visited"));
+        }
+    }
+    for a in 0..n {
+        let obs = observation_ticks(g, paths, a, co, sensors, extra);
+        for (k1, k2) in insecure_intervals(s, g, &paths[a], &obs, a) {
+            bad.push(format!(
+                "{} can reach a forbidden zone between ticks {k1} and {k2}",
+                s.agents[a].name
+            ));
+        }
+    }
+    bad
+}

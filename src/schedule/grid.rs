@@ -1,0 +1,213 @@
+//! The planner's grid: square cells over the workspace, a tick per move.
+
+use crate::geometry::{focal::min_focal_sum, Vec3};
+use crate::scenario::{Boundary, Scenario};
+
+/// Square cells of edge `cell`; agents move to a 4-neighbour or wait once per tick of `tick`
+/// seconds (`steps_per_tick` optimizer steps).
+///
+/// Default cell (no `[grid] cell`): the largest multiple `m` of `vmax dt` not above the
+/// observation radius, with `m` dividing `steps` — a grid move at full speed takes one tick, and
+/// two agents in 4-adjacent cells (centres `cell` apart) see each other. With `[grid] cell` the
+/// tick is the smallest multiple of `dt` (dividing `steps`) in which `cell` can be covered at the
+/// slowest agent's speed.
+///
+/// A cell is free when its centre is inside the boundary and outside every obstacle by the
+/// security margin; a move between two free 4-neighbours is allowed when the straight segment
+/// between their centres does not enter an obstacle.
+#[derive(Clone, Debug)]
+pub struct Grid {
+    pub origin: Vec3,
+    pub cell: f64,
+    pub nx: usize,
+    pub ny: usize,
+    pub free: Vec<bool>,
+    pub tick: f64,
+    pub steps_per_tick: usize,
+    /// Ticks in the horizon (`steps / steps_per_tick`).
+    pub ticks: usize,
+    /// Allowed moves from each cell (free 4-neighbours whose connecting segment is clear).
+    adjacency: Vec<Vec<usize>>,
+}
+
+impl Grid {
+    pub fn new(s: &Scenario) -> Result<Self, String> {
+        if s.dim != 2 {
+            return Err(
+                "the grid schedule planner is 2-D; give a [[schedule]] for 3-D scenarios".into(),
+            );
+        }
+        let vmin = s
+            .agents
+            .iter()
+            .map(|a| a.vmax)
+            .fold(f64::INFINITY, f64::min);
+        let step_len = vmin * s.dt;
+        let divisors = |limit: usize| {
+            (1..=limit.max(1))
+                .rev()
+                .find(|m| s.steps % m == 0)
+                .unwrap_or(1)
+        };
+        let (cell, m) = match s.grid.cell {
+            None => {
+                let m = divisors(((s.observation_radius / step_len) + 1e-9).floor() as usize);
+                (step_len * m as f64, m)
+            }
+            Some(c) => {
+                let need = ((c / step_len) - 1e-9).ceil().max(1.0) as usize;
+                let m = (need..=s.steps)
+                    .find(|m| s.steps % m == 0)
+                    .unwrap_or(s.steps);
+                (c, m)
+            }
+        };
+        let (lo, hi) = s.boundary.bounding_box();
+        let nx = (((hi.x - lo.x) / cell) - 1e-9).ceil().max(1.0) as usize;
+        let ny = (((hi.y - lo.y) / cell) - 1e-9).ceil().max(1.0) as usize;
+        if nx * ny > 200_000 {
+            return Err(format!(
+                "{nx} x {ny} cells is more than the planner handles; set a larger [grid] cell"
+            ));
+        }
+        let mut g = Grid {
+            origin: lo,
+            cell,
+            nx,
+            ny,
+            free: vec![false; nx * ny],
+            tick: m as f64 * s.dt,
+            steps_per_tick: m,
+            ticks: s.steps / m,
+            adjacency: Vec::new(),
+        };
+        for i in 0..nx * ny {
+            let c = g.centre(i);
+            let inside = match &s.boundary {
+                Boundary::Polygon(p) => p.contains(&c),
+                Boundary::Box { .. } => s.boundary.contains(&c),
+            };
+            g.free[i] = inside
+                && s.obstacles
+                    .iter()
+                    .all(|o| o.zone.signed_distance(&c) > s.security.margin);
+        }
+        let polys: Vec<&crate::geometry::ConvexPolygon> = s
+            .obstacles
+            .iter()
+            .filter_map(|o| match &o.zone {
+                crate::geometry::Zone::Polygon(p) => Some(p),
+                _ => None,
+            })
+            .collect();
+        g.adjacency = (0..nx * ny)
+            .map(|i| {
+                if !g.free[i] {
+                    return Vec::new();
+                }
+                g.grid_neighbours(i)
+                    .into_iter()
+                    .filter(|&j| {
+                        g.free[j]
+                            && !polys.iter().any(|p| {
+                                crate::geometry::visibility::segment_enters_interior(
+                                    p,
+                                    &g.centre(i),
+                                    &g.centre(j),
+                                )
+                            })
+                    })
+                    .collect()
+            })
+            .collect();
+        Ok(g)
+    }
+
+    pub fn len(&self) -> usize {
+        self.nx * self.ny
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    pub fn centre(&self, i: usize) -> Vec3 {
+        let (ix, iy) = (i % self.nx, i / self.nx);
+        Vec3::new(
+            self.origin.x + (ix as f64 + 0.5) * self.cell,
+            self.origin.y + (iy as f64 + 0.5) * self.cell,
+            0.0,
+        )
+    }
+
+    /// The cell containing `p` (clamped to the grid).
+    pub fn cell_of(&self, p: &Vec3) -> usize {
+        let ix = (((p.x - self.origin.x) / self.cell).floor().max(0.0) as usize).min(self.nx - 1);
+        let iy = (((p.y - self.origin.y) / self.cell).floor().max(0.0) as usize).min(self.ny - 1);
+        iy * self.nx + ix
+    }
+
+    /// The cells an agent in `i` may move to in one tick (besides waiting).
+    pub fn neighbours(&self, i: usize) -> Vec<usize> {
+        self.adjacency[i].clone()
+    }
+
+    /// The 4-neighbours of a cell inside the grid.
+    fn grid_neighbours(&self, i: usize) -> Vec<usize> {
+        let (ix, iy) = (i % self.nx, i / self.nx);
+        let mut out = Vec::with_capacity(4);
+        if ix > 0 {
+            out.push(i - 1);
+        }
+        if ix + 1 < self.nx {
+            out.push(i + 1);
+        }
+        if iy > 0 {
+            out.push(i - self.nx);
+        }
+        if iy + 1 < self.ny {
+            out.push(i + self.nx);
+        }
+        out
+    }
+
+    /// Moves from `from` to every free cell (breadth-first; `usize::MAX` when unreachable).
+    pub fn distances(&self, from: usize) -> Vec<usize> {
+        let mut d = vec![usize::MAX; self.len()];
+        if !self.free[from] {
+            return d;
+        }
+        d[from] = 0;
+        let mut queue = std::collections::VecDeque::from([from]);
+        while let Some(u) = queue.pop_front() {
+            for v in self.neighbours(u) {
+                if d[v] == usize::MAX {
+                    d[v] = d[u] + 1;
+                    queue.push_back(v);
+                }
+            }
+        }
+        d
+    }
+
+    /// `min over forbidden zones of φ(centre(i), centre(j))`, the focal minimum of the
+    /// continuous model at the cell centres: an agent observed in `i` and then in `j`, `Δ` ticks
+    /// later, is secure iff this exceeds `vmax Δ tick` (plus the margin).
+    pub fn focal_table(&self, s: &Scenario, cells: &[usize]) -> Vec<f64> {
+        let n = cells.len();
+        let mut t = vec![f64::INFINITY; n * n];
+        for (a, &i) in cells.iter().enumerate() {
+            for (b, &j) in cells.iter().enumerate().skip(a) {
+                let (ci, cj) = (self.centre(i), self.centre(j));
+                let v = s
+                    .forbidden
+                    .iter()
+                    .map(|z| min_focal_sum(&z.zone, &ci, &cj).phi)
+                    .fold(f64::INFINITY, f64::min);
+                t[a * n + b] = v;
+                t[b * n + a] = v;
+            }
+        }
+        t
+    }
+}
