@@ -169,6 +169,63 @@ fn main() {
         "verify 50 agents x 400 steps, 5 zones, 10 obstacles: {:8.1} ms",
         v / 1e6
     );
+
+    // the grid schedule planner
+    println!("\ngrid planner (median of 3)");
+    for (label, size, robots, zones, obstacles, ticks) in [
+        (
+            "8x8, 2 robots, 5 obstacles, 2 protected cells",
+            8usize,
+            2usize,
+            2usize,
+            5usize,
+            20usize,
+        ),
+        ("8x8, 3 robots, 2 zones", 8, 3, 2, 0, 20),
+        (
+            "16x16, 6 robots, 3 zones, 20 obstacle cells",
+            16,
+            6,
+            3,
+            20,
+            32,
+        ),
+        (
+            "24x24, 8 robots, 4 zones, 30 obstacle cells",
+            24,
+            8,
+            4,
+            30,
+            48,
+        ),
+        (
+            "32x32, 10 robots, 5 zones, 40 obstacle cells",
+            32,
+            10,
+            5,
+            40,
+            64,
+        ),
+    ] {
+        let s = grid_case(size, robots, zones, obstacles, ticks);
+        let mut times = Vec::new();
+        let mut what = String::new();
+        for _ in 0..3 {
+            let t = Instant::now();
+            let out = coplan::schedule::plan_schedule(&s, &Default::default()).unwrap();
+            times.push(t.elapsed().as_secs_f64());
+            what = match out {
+                coplan::schedule::ScheduleOutcome::Found(p) => format!(
+                    "found, arrival tick {} of {}, arrival ticks {:?} proven infeasible",
+                    p.arrival, p.grid.ticks, p.infeasible
+                ),
+                coplan::schedule::ScheduleOutcome::Infeasible(i) => {
+                    format!("infeasible at every arrival tick {:?}", i.infeasible)
+                }
+            };
+        }
+        println!("{label}: {:8.3} s ({what})", median(times));
+    }
 }
 
 /// `agents` agents sweeping northwards, neighbours meeting at mid-horizon, three forbidden
@@ -249,4 +306,57 @@ fn big_verifier_case() -> (coplan::scenario::Scenario, String) {
         .collect();
     let plan = serde_json::json!({"format": "coplan-plan/1", "scenario": "big", "dt": 0.5, "agents": trajectories, "observations": obs});
     (s, plan.to_string())
+}
+
+/// A square grid world of `size` 1-m cells: robots start along the bottom edge and cross to the
+/// top, single-cell obstacles and protected (forbidden) cells scattered by a fixed rule.
+fn grid_case(
+    size: usize,
+    robots: usize,
+    zones: usize,
+    obstacles: usize,
+    ticks: usize,
+) -> coplan::scenario::Scenario {
+    let n = size as f64;
+    let horizon = 2.0 * ticks as f64;
+    let mut t = format!("name = \"grid{size}\"\n[time]\nhorizon = {horizon}\nsteps = {}\n[motion]\nvmax = 0.5\n[sensing]\nobservation_radius = 1.0\n[world]\nboundary = [[0,0],[{n},0],[{n},{n}],[0,{n}]]\n", ticks * 4);
+    let mut taken = std::collections::HashSet::new();
+    let mut pick = |seed: usize| {
+        let mut k = seed;
+        loop {
+            let (x, y) = ((k * 7 + 3) % size, (k * 5 + 2) % (size - 2) + 1);
+            if taken.insert((x, y)) {
+                return (x, y);
+            }
+            k += 1;
+        }
+    };
+    for o in 0..obstacles {
+        let (x, y) = pick(o * 3 + 1);
+        t += &format!(
+            "[[world.obstacles]]\nname = \"o{o}\"\nbox = {{ min = [{x}, {y}], max = [{}, {}] }}\n",
+            x + 1,
+            y + 1
+        );
+    }
+    for z in 0..zones {
+        let (x, y) = pick(z * 11 + 5);
+        t += &format!(
+            "[[world.forbidden]]\nname = \"z{z}\"\nbox = {{ min = [{}, {}], max = [{}, {}] }}\n",
+            x as f64 + 0.3,
+            y as f64 + 0.3,
+            x as f64 + 0.7,
+            y as f64 + 0.7
+        );
+    }
+    for r in 0..robots {
+        let x = (r * size) / robots;
+        t += &format!(
+            "[[agents]]\nname = \"r{r}\"\nstart = [{}, 0.5]\ngoal = [{}, {}]\n",
+            x as f64 + 0.5,
+            (size - 1 - x) as f64 + 0.5,
+            n - 0.5
+        );
+    }
+    coplan::scenario::Scenario::from_str(&t, "grid.toml", false).unwrap()
 }

@@ -31,7 +31,7 @@ enum Command {
         /// Where to write the plan (JSON); `-` for standard output.
         #[arg(short, long, default_value = "plan.json")]
         output: String,
-        /// Also write an SVG figure of the plan.
+        /// Also write a figure of the plan (.svg, .png or .html).
         #[arg(long)]
         figure: Option<PathBuf>,
         /// Start from this plan's (or schedule's) trajectories instead of straight lines.
@@ -95,14 +95,59 @@ enum Command {
         #[arg(long)]
         suggest_sensors: bool,
     },
-    /// Draw a plan: SVG now (PNG and HTML: issue 6).
-    #[command(after_help = "Example:\n  coplan render scenarios/paper.toml plan.json -o plan.svg")]
+    /// Draw a plan: SVG, PNG (rasterized with an embedded font) or animated HTML.
+    #[command(
+        after_help = "Examples:\n  coplan render scenarios/paper.toml plan.json -o plan.svg\n  coplan render scenarios/paper.toml plan.json -o plan.png\n  coplan verify scenarios/paper.toml plan.json --attacks attacks.json; coplan render scenarios/paper.toml plan.json --attacks attacks.json -o attacks.html"
+    )]
     Render {
         scenario: PathBuf,
         plan: PathBuf,
+        /// The figure: .svg, .png or .html.
         #[arg(short, long)]
         output: PathBuf,
+        /// Draw the witness paths of this attacks file (from `coplan verify --attacks`).
+        #[arg(long)]
+        attacks: Option<PathBuf>,
     },
+}
+
+/// Witness paths of an attacks file (`formats.md`).
+fn read_attacks(path: &Path, dim: usize) -> Result<Vec<Vec<coplan::geometry::Vec3>>, InputError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| InputError::new(&file, "-", format!("cannot read the file: {e}")))?;
+    let v: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| InputError::new(&file, "-", format!("JSON syntax error: {e}")))?;
+    let list = v["attacks"]
+        .as_array()
+        .ok_or_else(|| InputError::new(&file, "attacks", "missing list"))?;
+    let mut out = Vec::new();
+    for (i, a) in list.iter().enumerate() {
+        let w = a["witness"].as_array().ok_or_else(|| {
+            InputError::new(&file, format!("attacks[{i}].witness"), "missing list")
+        })?;
+        let mut pts = Vec::new();
+        for (k, p) in w.iter().enumerate() {
+            let c: Vec<f64> = p["position"]
+                .as_array()
+                .map(|c| c.iter().filter_map(|x| x.as_f64()).collect())
+                .unwrap_or_default();
+            if c.len() != dim {
+                return Err(InputError::new(
+                    &file,
+                    format!("attacks[{i}].witness[{k}].position"),
+                    format!("needs {dim} numbers"),
+                ));
+            }
+            pts.push(coplan::geometry::Vec3::new(
+                c[0],
+                c[1],
+                c.get(2).copied().unwrap_or(0.0),
+            ));
+        }
+        out.push(pts);
+    }
+    Ok(out)
 }
 
 fn input_error(e: &InputError) -> ExitCode {
@@ -223,9 +268,21 @@ fn main() -> ExitCode {
                 return c;
             }
             if let Some(fig) = &figure {
-                let svg = coplan::render::svg::render(&s, &file);
-                if let Err(c) = write_output(fig, svg.as_bytes()) {
-                    return c;
+                let ext = fig
+                    .extension()
+                    .and_then(|e| e.to_str())
+                    .unwrap_or("")
+                    .to_ascii_lowercase();
+                match coplan::render::figure(&s, &file, &[], &ext) {
+                    Ok(bytes) => {
+                        if let Err(c) = write_output(fig, &bytes) {
+                            return c;
+                        }
+                    }
+                    Err(e) => {
+                        eprintln!("error: {}: {e}", fig.display());
+                        return ExitCode::from(2);
+                    }
                 }
             }
             let block = file.solver.as_ref().expect("written above");
@@ -470,6 +527,7 @@ fn main() -> ExitCode {
             scenario,
             plan,
             output,
+            attacks,
         } => {
             let s = match load(&scenario) {
                 Ok(s) => s,
@@ -479,23 +537,28 @@ fn main() -> ExitCode {
                 Ok(l) => l,
                 Err(e) => return input_error(&e),
             };
-            match output.extension().and_then(|e| e.to_str()) {
-                Some("svg") => match write_output(
-                    &output,
-                    coplan::render::svg::render(&s, &loaded.file).as_bytes(),
-                ) {
-                    Ok(()) => ExitCode::SUCCESS,
+            let witnesses = match &attacks {
+                Some(p) => match read_attacks(p, s.dim) {
+                    Ok(w) => w,
+                    Err(e) => return input_error(&e),
+                },
+                None => Vec::new(),
+            };
+            let ext = output
+                .extension()
+                .and_then(|e| e.to_str())
+                .unwrap_or("")
+                .to_ascii_lowercase();
+            match coplan::render::figure(&s, &loaded.file, &witnesses, &ext) {
+                Ok(bytes) => match write_output(&output, &bytes) {
+                    Ok(()) => {
+                        eprintln!("wrote {}", output.display());
+                        ExitCode::SUCCESS
+                    }
                     Err(c) => c,
                 },
-                Some("png") | Some("html") => {
-                    eprintln!("error: {}: PNG and HTML output are not implemented yet (issue 6); use .svg", output.display());
-                    ExitCode::from(4)
-                }
-                _ => {
-                    eprintln!(
-                        "error: {}: unknown output type (expected .svg, .png or .html)",
-                        output.display()
-                    );
+                Err(e) => {
+                    eprintln!("error: {}: {e}", output.display());
                     ExitCode::from(2)
                 }
             }

@@ -1,4 +1,29 @@
-//! Figures. For now an SVG of the map, trajectories, observation links and reachability ellipses
-//! (top view); PNG and animated HTML are issue 6.
+//! Figures of a plan: SVG (the map to scale, zones, trajectories, observation links, reachability
+//! ellipses coloured by margin, attack witnesses), PNG rasterized from it with an embedded font,
+//! and a self-contained animated HTML page.
 
+pub mod html;
+pub mod png;
 pub mod svg;
+
+use crate::geometry::Vec3;
+use crate::plan::PlanFile;
+use crate::scenario::Scenario;
+
+/// The figure for an output path, chosen by its extension (`svg`, `png`, `html`); `attacks` are
+/// witness paths drawn dashed.
+pub fn figure(
+    s: &Scenario,
+    plan: &PlanFile,
+    attacks: &[Vec<Vec3>],
+    extension: &str,
+) -> Result<Vec<u8>, String> {
+    match extension {
+        "svg" => Ok(svg::render_with_attacks(s, plan, attacks).into_bytes()),
+        "png" => png::svg_to_png(&svg::render_with_attacks(s, plan, attacks), 2.0),
+        "html" => Ok(html::render(s, plan).into_bytes()),
+        other => Err(format!(
+            "unknown figure type `.{other}` (expected .svg, .png or .html)"
+        )),
+    }
+}

@@ -17,12 +17,77 @@ fn vec_of(p: &[f64]) -> Vec3 {
 
 /// Renders the plan as SVG text.
 pub fn render(s: &Scenario, plan: &PlanFile) -> String {
-    let (lo, hi) = s.boundary.bounding_box();
+    render_with_attacks(s, plan, &[])
+}
+
+/// Renders the plan and attack witness paths (dashed). A 3-D scenario gets the top view and,
+/// below it, the side view (x, z).
+pub fn render_with_attacks(s: &Scenario, plan: &PlanFile, attacks: &[Vec<Vec3>]) -> String {
+    if s.dim == 3 {
+        let top = render_view(s, plan, attacks, View::Top);
+        let side = render_view(s, plan, attacks, View::Side);
+        return stack(&top, &side);
+    }
+    render_view(s, plan, attacks, View::Top)
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum View {
+    Top,
+    Side,
+}
+
+/// Two SVG documents one above the other.
+fn stack(top: &str, bottom: &str) -> String {
+    let size = |d: &str| -> (f64, f64) {
+        let w = d
+            .split("width=\"")
+            .nth(1)
+            .and_then(|r| r.split('"').next())
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(800.0);
+        let h = d
+            .split("height=\"")
+            .nth(1)
+            .and_then(|r| r.split('"').next())
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(600.0);
+        (w, h)
+    };
+    let ((w1, h1), (w2, h2)) = (size(top), size(bottom));
+    let (w, h) = (w1.max(w2), h1 + h2);
+    format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w:.0}\" height=\"{h:.0}\" viewBox=\"0 0 {w:.0} {h:.0}\">\n<g>{}</g>\n<g transform=\"translate(0 {h1:.0})\">{}</g>\n</svg>\n",
+        inner(top),
+        inner(bottom)
+    )
+}
+
+fn inner(doc: &str) -> &str {
+    let start = doc.find('>').map(|i| i + 1).unwrap_or(0);
+    let end = doc.rfind("</svg>").unwrap_or(doc.len());
+    &doc[start..end]
+}
+
+fn render_view(s: &Scenario, plan: &PlanFile, attacks: &[Vec<Vec3>], view: View) -> String {
+    // the drawn plane: (x, y) seen from above, or (x, z) seen from the side
+    let flat = move |p: &Vec3| {
+        if view == View::Side {
+            Vec3::new(p.x, p.z, 0.0)
+        } else {
+            Vec3::new(p.x, p.y, 0.0)
+        }
+    };
+    let (blo, bhi) = s.boundary.bounding_box();
+    let (lo, hi) = (flat(&blo), flat(&bhi));
     let (w, h) = (hi.x - lo.x, hi.y - lo.y);
     let px = 640.0 / w.max(h);
     let pad = 50.0;
     let (width, height) = (w * px + 2.0 * pad + 150.0, h * px + 2.0 * pad);
-    let tx = |p: &Vec3| (pad + (p.x - lo.x) * px, pad + (hi.y - p.y) * px);
+    let tx = |p: &Vec3| {
+        let q = flat(p);
+        (pad + (q.x - lo.x) * px, pad + (hi.y - q.y) * px)
+    };
     let mut o = String::new();
     let _ = writeln!(
         o,
@@ -55,10 +120,10 @@ pub fn render(s: &Scenario, plan: &PlanFile) -> String {
         match z {
             Zone::Polygon(p) => p.vertices().to_vec(),
             Zone::Box { min, max } => vec![
-                Vec3::new(min.x, min.y, 0.0),
-                Vec3::new(max.x, min.y, 0.0),
-                Vec3::new(max.x, max.y, 0.0),
-                Vec3::new(min.x, max.y, 0.0),
+                Vec3::new(min.x, min.y, min.z),
+                Vec3::new(max.x, min.y, min.z),
+                Vec3::new(max.x, max.y, max.z),
+                Vec3::new(min.x, max.y, max.z),
             ],
             _ => Vec::new(),
         }
@@ -161,12 +226,22 @@ pub fn render(s: &Scenario, plan: &PlanFile) -> String {
         } else {
             "#333"
         };
+        // orthographic outline of the spheroid: semi-axes √(a²(1 − (u·d)²) + b²(u·d)²) along the
+        // projected major axis and b across it (d the viewing direction)
+        let d = if view == View::Side {
+            Vec3::y()
+        } else {
+            Vec3::z()
+        };
+        let ud = e.nu_f.dot(&d);
+        let major = (e.a * e.a * (1.0 - ud * ud) + e.b * e.b * ud * ud).sqrt();
         let (cx, cy) = tx(&e.centre);
-        let ang = -(f2.y - f1.y).atan2(f2.x - f1.x).to_degrees();
+        let pu = flat(&e.nu_f);
+        let ang = -pu.y.atan2(pu.x).to_degrees();
         let _ = writeln!(
             o,
             r#"<ellipse cx="{cx:.1}" cy="{cy:.1}" rx="{:.1}" ry="{:.1}" transform="rotate({ang:.2} {cx:.1} {cy:.1})" fill="none" stroke="{colour}" stroke-width="1"><title>{} {}-{} clearance {:.3}</title></ellipse>"#,
-            e.a * px,
+            major * px,
             e.b * px,
             xml(&r.agent),
             r.from_step,
@@ -240,6 +315,45 @@ pub fn render(s: &Scenario, plan: &PlanFile) -> String {
                 ob.step as f64 * s.dt
             );
         }
+    }
+    // time ticks: a dot every second along each trajectory, labelled every 5 s
+    let every = (1.0 / s.dt).round().max(1.0) as usize;
+    for (i, a) in plan.agents.iter().enumerate() {
+        let c = COLOURS[i % COLOURS.len()];
+        for (j, p) in a.trajectory.iter().enumerate().step_by(every) {
+            let (x, y) = tx(&vec_of(p));
+            let t = j as f64 * s.dt;
+            let _ = writeln!(o, r#"<circle cx="{x:.1}" cy="{y:.1}" r="1.8" fill="{c}"/>"#);
+            if j > 0 && (t / 5.0 - (t / 5.0).round()).abs() < 1e-9 {
+                let _ = writeln!(
+                    o,
+                    r##"<text x="{:.1}" y="{:.1}" font-size="9" fill="#555">{t}s</text>"##,
+                    x + 3.0,
+                    y + 10.0
+                );
+            }
+        }
+    }
+    for w in attacks {
+        let pts: Vec<String> = w
+            .iter()
+            .map(|p| {
+                let (x, y) = tx(p);
+                format!("{x:.1},{y:.1}")
+            })
+            .collect();
+        let _ = writeln!(
+            o,
+            r##"<polyline points="{}" fill="none" stroke="#d62728" stroke-width="2" stroke-dasharray="6 3"><title>attack witness</title></polyline>"##,
+            pts.join(" ")
+        );
+    }
+    if view == View::Side {
+        let _ = writeln!(
+            o,
+            r##"<text x="{pad}" y="{:.1}" fill="#444">side view (x, z)</text>"##,
+            height - 8.0
+        );
     }
     let ly = pad + 20.0 * plan.agents.len() as f64 + 10.0;
     let lx = width - 140.0;

@@ -37,13 +37,26 @@ pub fn insecure_intervals(
     a: usize,
 ) -> Vec<(usize, usize)> {
     let mut out = Vec::new();
+    let reach_per_tick = s.agents[a].vmax * g.tick;
+    let slack = 2.0 * s.security.margin;
+    let q = g.level_unit(s);
     for w in obs.windows(2) {
         let (c1, c2) = (g.centre(path[w[0]]), g.centre(path[w[1]]));
-        let reach = (w[1] - w[0]) as f64 * s.agents[a].vmax * g.tick + 2.0 * s.security.margin;
-        if s.forbidden
-            .iter()
-            .any(|z| min_focal_sum(&z.zone, &c1, &c2).phi <= reach)
-        {
+        // the grid's metric, recomputed here from the zones (not from the encoder's tables)
+        let insecure = s.forbidden.iter().any(|z| {
+            let l1 = (z.zone.distance(&c1) / q).floor() as usize;
+            let l2 = (z.zone.distance(&c2) / q).floor() as usize;
+            super::grid::insecure(l1, l2, w[1] - w[0], reach_per_tick, slack, q)
+        });
+        // the grid metric is conservative: secure on the grid is secure by the focal test
+        debug_assert!(
+            insecure
+                || s.forbidden
+                    .iter()
+                    .all(|z| min_focal_sum(&z.zone, &c1, &c2).phi
+                        > (w[1] - w[0]) as f64 * reach_per_tick + slack)
+        );
+        if insecure {
             out.push((w[0], w[1]));
         }
     }

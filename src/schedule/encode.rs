@@ -294,56 +294,56 @@ fn build(
         }
         inst.observed.push(obs);
     }
-    // security, guarded by a selector per agent (assumed true)
-    let dist_all: Vec<Vec<usize>> = (0..cells).map(|c| g.distances(c)).collect();
-    let free_cells: Vec<usize> = (0..cells).filter(|&c| g.free[c]).collect();
-    let mut pos = vec![usize::MAX; cells];
-    for (i, &c) in free_cells.iter().enumerate() {
-        pos[c] = i;
-    }
-    let table = g.focal_table(s, &free_cells);
-    let nf = free_cells.len();
+    // security, guarded by a selector per agent (assumed true). Order encoding of each
+    // agent's distance level to each zone at each tick: le[j] ⇐ "level ≤ j".
+    let levels = g.zone_levels(s);
+    let q = g.level_unit(s);
+    let slack = 2.0 * s.security.margin;
     for a in 0..n {
         let sel = inst.enc.var();
         inst.security.push(sel);
         let reach_per_tick = s.agents[a].vmax * g.tick;
-        let slack = 2.0 * s.security.margin;
-        for k1 in 0..ticks {
-            for k2 in k1 + 1..=ticks {
-                let delta = k2 - k1;
-                let reach = delta as f64 * reach_per_tick + slack;
-                let mut bad = Vec::new();
-                let mut total = 0usize;
-                for c1 in 0..cells {
-                    let Some(x1) = inst.x(a, k1, c1) else {
-                        continue;
-                    };
-                    for c2 in 0..cells {
-                        let Some(x2) = inst.x(a, k2, c2) else {
-                            continue;
-                        };
-                        if dist_all[c1][c2] > delta {
-                            continue;
-                        }
-                        total += 1;
-                        if table[pos[c1] * nf + pos[c2]] <= reach {
-                            bad.push((x1, x2));
-                        }
+        for lv in &levels {
+            let max_level = (0..cells)
+                .filter(|&c| g.free[c])
+                .map(|c| lv[c])
+                .max()
+                .unwrap_or(0);
+            // le[k][j] for j in 0..=max_level
+            let mut le: Vec<Vec<Lit>> = Vec::with_capacity(ticks + 1);
+            for k in 0..=ticks {
+                let row: Vec<Lit> = (0..=max_level).map(|_| inst.enc.var()).collect();
+                for j in 0..max_level {
+                    inst.enc.clause(&[!row[j], row[j + 1]])?;
+                }
+                for c in 0..cells {
+                    if let Some(xc) = inst.x(a, k, c) {
+                        inst.enc.clause(&[!xc, row[lv[c]]])?;
                     }
                 }
-                if bad.is_empty() {
-                    continue;
-                }
-                let (o1, o2) = (inst.observed[a][k1], inst.observed[a][k2]);
-                let gl = inst.enc.var();
-                let mut cl = vec![!o1, !o2, gl];
-                cl.extend((k1 + 1..k2).map(|k| inst.observed[a][k]));
-                inst.enc.clause(&cl)?;
-                if bad.len() == total {
-                    inst.enc.clause(&[!sel, !gl])?;
-                } else {
-                    for (x1, x2) in bad {
-                        inst.enc.clause(&[!sel, !gl, !x1, !x2])?;
+                le.push(row);
+            }
+            for k1 in 0..ticks {
+                for k2 in k1 + 1..=ticks {
+                    let delta = k2 - k1;
+                    // pairs (j1, J(j1)) with j1 + J(j1) the largest insecure level sum
+                    let budget = ((delta as f64 * reach_per_tick + slack) / q + 1e-9).floor();
+                    if budget < 0.0 {
+                        continue;
+                    }
+                    let budget = budget as usize;
+                    let gl = inst.enc.var();
+                    let (o1, o2) = (inst.observed[a][k1], inst.observed[a][k2]);
+                    let mut cl = vec![!o1, !o2, gl];
+                    cl.extend((k1 + 1..k2).map(|k| inst.observed[a][k]));
+                    inst.enc.clause(&cl)?;
+                    if budget >= 2 * max_level {
+                        inst.enc.clause(&[!sel, !gl])?;
+                        continue;
+                    }
+                    for j1 in 0..=max_level.min(budget) {
+                        let j2 = (budget - j1).min(max_level);
+                        inst.enc.clause(&[!sel, !gl, !le[k1][j1], !le[k2][j2]])?;
                     }
                 }
             }

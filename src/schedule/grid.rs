@@ -1,6 +1,6 @@
 //! The planner's grid: square cells over the workspace, a tick per move.
 
-use crate::geometry::{focal::min_focal_sum, Vec3};
+use crate::geometry::Vec3;
 use crate::scenario::{Boundary, Scenario};
 
 /// Square cells of edge `cell`; agents move to a 4-neighbour or wait once per tick of `tick`
@@ -190,24 +190,44 @@ impl Grid {
         d
     }
 
-    /// `min over forbidden zones of φ(centre(i), centre(j))`, the focal minimum of the
-    /// continuous model at the cell centres: an agent observed in `i` and then in `j`, `Δ` ticks
-    /// later, is secure iff this exceeds `vmax Δ tick` (plus the margin).
-    pub fn focal_table(&self, s: &Scenario, cells: &[usize]) -> Vec<f64> {
-        let n = cells.len();
-        let mut t = vec![f64::INFINITY; n * n];
-        for (a, &i) in cells.iter().enumerate() {
-            for (b, &j) in cells.iter().enumerate().skip(a) {
-                let (ci, cj) = (self.centre(i), self.centre(j));
-                let v = s
-                    .forbidden
-                    .iter()
-                    .map(|z| min_focal_sum(&z.zone, &ci, &cj).phi)
-                    .fold(f64::INFINITY, f64::min);
-                t[a * n + b] = v;
-                t[b * n + a] = v;
-            }
-        }
-        t
+    /// The distance unit of the security metric, `q = vmin tick / 2` (half a tick of travel).
+    pub fn level_unit(&self, s: &Scenario) -> f64 {
+        0.5 * self.tick
+            * s.agents
+                .iter()
+                .map(|a| a.vmax)
+                .fold(f64::INFINITY, f64::min)
     }
+
+    /// `levels[z][c] = ⌊d(centre(c), Z_z) / q⌋`: each cell's distance to each forbidden zone,
+    /// rounded down to the unit of [`Grid::level_unit`].
+    pub fn zone_levels(&self, s: &Scenario) -> Vec<Vec<usize>> {
+        let q = self.level_unit(s);
+        s.forbidden
+            .iter()
+            .map(|z| {
+                (0..self.len())
+                    .map(|c| (z.zone.distance(&self.centre(c)) / q).floor() as usize)
+                    .collect()
+            })
+            .collect()
+    }
+}
+
+/// The grid's security condition for one zone: observed in cells at levels `l1`, `l2` (see
+/// [`Grid::zone_levels`]) `delta` ticks apart, the agent is insecure iff
+/// `(l1 + l2) q ≤ vmax delta tick + slack`.
+///
+/// `(l1 + l2) q ≤ d(c1, Z) + d(c2, Z) ≤ φ(c1, c2; Z)`, so this declares insecure every interval
+/// that the continuous focal test (at the cell centres) would, and possibly more: conservative,
+/// and linear in the number of levels to encode (order encoding) instead of quadratic in cells.
+pub fn insecure(
+    l1: usize,
+    l2: usize,
+    delta: usize,
+    reach_per_tick: f64,
+    slack: f64,
+    q: f64,
+) -> bool {
+    (l1 + l2) as f64 * q <= delta as f64 * reach_per_tick + slack
 }

@@ -1,0 +1,151 @@
+//! A self-contained HTML animation (no network): the agents moving over time on a canvas, a
+//! time slider, play/pause, the reachability ellipse of each agent's current interval, hover
+//! details (agent, step, position, margin). 3-D plans get a rotatable view (drag).
+
+use crate::geometry::Zone;
+use crate::plan::PlanFile;
+use crate::scenario::{Boundary, Scenario};
+
+fn zone_json(z: &Zone) -> serde_json::Value {
+    match z {
+        Zone::Point(p) => serde_json::json!({"kind": "point", "p": [p.x, p.y, p.z]}),
+        Zone::Halfspace { normal, offset } => {
+            serde_json::json!({"kind": "halfspace", "n": [normal.x, normal.y, normal.z], "d": offset})
+        }
+        Zone::Polygon(poly) => {
+            serde_json::json!({"kind": "polygon", "v": poly.vertices().iter().map(|v| [v.x, v.y, 0.0]).collect::<Vec<_>>()})
+        }
+        Zone::Box { min, max } => {
+            serde_json::json!({"kind": "box", "min": [min.x, min.y, min.z], "max": [max.x, max.y, max.z]})
+        }
+    }
+}
+
+/// The HTML page for a plan.
+pub fn render(s: &Scenario, plan: &PlanFile) -> String {
+    let (lo, hi) = s.boundary.bounding_box();
+    let boundary = match &s.boundary {
+        Boundary::Polygon(p) => p.vertices().iter().map(|v| [v.x, v.y]).collect::<Vec<_>>(),
+        Boundary::Box { min, max } => vec![
+            [min.x, min.y],
+            [max.x, min.y],
+            [max.x, max.y],
+            [min.x, max.y],
+        ],
+    };
+    let data = serde_json::json!({
+        "name": s.name, "dim": s.dim, "dt": s.dt, "steps": s.steps,
+        "bbox": [[lo.x, lo.y, lo.z], [hi.x, hi.y, hi.z]], "boundary": boundary,
+        "obstacles": s.obstacles.iter().map(|o| serde_json::json!({"name": o.name, "zone": zone_json(&o.zone)})).collect::<Vec<_>>(),
+        "forbidden": s.forbidden.iter().map(|o| serde_json::json!({"name": o.name, "zone": zone_json(&o.zone)})).collect::<Vec<_>>(),
+        "sensors": s.sensors.iter().map(|x| serde_json::json!({"p": [x.position.x, x.position.y, x.position.z], "r": x.radius})).collect::<Vec<_>>(),
+        "plan": plan,
+        "verdict": plan.solver.as_ref().map(|b| b.verdict.clone()).unwrap_or_else(|| "unverified".into()),
+    });
+    TEMPLATE
+        .replace("__TITLE__", &s.name.replace('<', "&lt;"))
+        .replace("__DATA__", &data.to_string().replace("</", "<\\/"))
+}
+
+const TEMPLATE: &str = r##"<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>coplan — __TITLE__</title>
+<style>
+body{font-family:sans-serif;margin:12px;color:#222}
+#bar{display:flex;gap:12px;align-items:center;margin:8px 0}
+#t{width:420px}
+canvas{border:1px solid #ccc;background:#fff}
+#tip{position:absolute;pointer-events:none;background:#fffbe6;border:1px solid #aaa;padding:4px 6px;font-size:12px;display:none}
+</style></head><body>
+<h3 id="title"></h3>
+<div id="bar"><button id="play">play</button><input id="t" type="range" min="0" value="0" step="1"><span id="time"></span><span id="hint"></span></div>
+<canvas id="c" width="760" height="640"></canvas><div id="tip"></div>
+<script>
+"use strict";
+const D = __DATA__;
+const P = D.plan, cv = document.getElementById("c"), ctx = cv.getContext("2d");
+const slider = document.getElementById("t"), tip = document.getElementById("tip");
+const colours = ["#1f77b4","#d62728","#2ca02c","#9467bd","#ff7f0e","#17becf","#8c564b","#e377c2","#7f7f7f","#bcbd22"];
+document.getElementById("title").textContent = D.name + " — " + D.verdict + " — " + P.agents.length + " agents";
+slider.max = D.steps;
+let yaw = 0, pitch = 0, playing = false, drag = null;
+if (D.dim === 3) { yaw = 0.6; pitch = 0.5; document.getElementById("hint").textContent = "drag to rotate"; }
+const lo = D.bbox[0], hi = D.bbox[1];
+const ctr = [(lo[0]+hi[0])/2, (lo[1]+hi[1])/2, (lo[2]+hi[2])/2];
+const span = Math.max(hi[0]-lo[0], hi[1]-lo[1], (hi[2]-lo[2]) || 0) || 1;
+const scale = 0.8 * Math.min(cv.width, cv.height) / span;
+function p3(p) { return [p[0], p[1], p.length > 2 ? p[2] : 0]; }
+function proj(p) {
+  const q = p3(p); let x = q[0]-ctr[0], y = q[1]-ctr[1], z = q[2]-ctr[2];
+  const cy = Math.cos(yaw), sy = Math.sin(yaw); let x1 = cy*x - sy*y, y1 = sy*x + cy*y;
+  const cp = Math.cos(pitch), sp = Math.sin(pitch); let y2 = cp*y1 - sp*z;
+  return [cv.width/2 + scale*x1, cv.height/2 - scale*y2];
+}
+function poly(pts, fill, stroke) {
+  ctx.beginPath(); pts.forEach((p, i) => { const q = proj(p); i ? ctx.lineTo(q[0], q[1]) : ctx.moveTo(q[0], q[1]); });
+  ctx.closePath(); if (fill) { ctx.fillStyle = fill; ctx.fill(); } if (stroke) { ctx.strokeStyle = stroke; ctx.stroke(); }
+}
+function zonePts(z) {
+  if (z.kind === "polygon") return z.v;
+  if (z.kind === "box") { const a = z.min, b = z.max; return [[a[0],a[1],a[2]],[b[0],a[1],a[2]],[b[0],b[1],a[2]],[a[0],b[1],a[2]]]; }
+  return [];
+}
+function drawZone(o, fill, stroke) {
+  const z = o.zone;
+  if (z.kind === "point") { const q = proj(z.p); ctx.fillStyle = stroke; ctx.beginPath(); ctx.arc(q[0], q[1], 5, 0, 7); ctx.fill(); ctx.fillText(o.name, q[0]+6, q[1]); return; }
+  if (z.kind === "halfspace") { ctx.fillStyle = stroke; ctx.fillText(o.name + ": halfspace n=[" + z.n.map(v => v.toFixed(2)) + "], d=" + z.d.toFixed(2), 10, cv.height - 10); return; }
+  const pts = zonePts(z); poly(pts, fill, stroke);
+  const c = pts.reduce((a, p) => [a[0]+p[0]/pts.length, a[1]+p[1]/pts.length, a[2]+(p[2]||0)/pts.length], [0,0,0]);
+  const q = proj(c); ctx.fillStyle = "#222"; ctx.fillText(o.name, q[0]-10, q[1]);
+}
+function ellipse(r, colour) {
+  const f1 = p3(r.foci[0]), f2 = p3(r.foci[1]), a = r.semi_major;
+  const c = Math.hypot(f2[0]-f1[0], f2[1]-f1[1], f2[2]-f1[2]) / 2, b = Math.sqrt(Math.max(a*a - c*c, 0));
+  const o = [(f1[0]+f2[0])/2, (f1[1]+f2[1])/2, (f1[2]+f2[2])/2];
+  let u = [f2[0]-f1[0], f2[1]-f1[1], f2[2]-f1[2]]; const n = Math.hypot(...u) || 1; u = u.map(v => v/n);
+  if (!c) u = [1,0,0];
+  const v = Math.abs(u[2]) < 0.9 ? [-u[1], u[0], 0] : [0, -u[2], u[1]]; const vn = Math.hypot(...v); const w = v.map(x => x/vn);
+  ctx.beginPath();
+  for (let i = 0; i <= 64; i++) { const t = i/64*2*Math.PI; const p = [0,1,2].map(k => o[k] + a*Math.cos(t)*u[k] + b*Math.sin(t)*w[k]); const q = proj(p); i ? ctx.lineTo(q[0], q[1]) : ctx.moveTo(q[0], q[1]); }
+  ctx.strokeStyle = colour; ctx.stroke();
+}
+function draw() {
+  const j = +slider.value;
+  document.getElementById("time").textContent = "t = " + (j*D.dt).toFixed(2) + " s (step " + j + ")";
+  ctx.clearRect(0, 0, cv.width, cv.height); ctx.font = "12px sans-serif"; ctx.lineWidth = 1;
+  poly(D.boundary.map(p => [p[0], p[1], lo[2]]), null, "#222");
+  D.obstacles.forEach(o => drawZone(o, "rgba(120,120,120,0.6)", "#444"));
+  D.forbidden.forEach(o => drawZone(o, "rgba(253,174,107,0.7)", "#e6550d"));
+  D.sensors.forEach((s, k) => { const q = proj(s.p); ctx.strokeStyle = "#3182bd"; ctx.beginPath(); ctx.arc(q[0], q[1], s.r*scale, 0, 7); ctx.stroke(); ctx.fillStyle = "#3182bd"; ctx.fillText("sensor:" + k, q[0], q[1]); });
+  (P.reachability || []).forEach(r => { if (r.from_step <= j && j <= r.to_step) ellipse(r, r.min_clearance < 0 ? "#d62728" : "#333"); });
+  P.agents.forEach((a, i) => {
+    const col = colours[i % colours.length]; ctx.strokeStyle = col; ctx.globalAlpha = 0.35; ctx.lineWidth = 2;
+    ctx.beginPath(); a.trajectory.forEach((p, k) => { const q = proj(p); k ? ctx.lineTo(q[0], q[1]) : ctx.moveTo(q[0], q[1]); }); ctx.stroke();
+    ctx.globalAlpha = 1; ctx.beginPath(); a.trajectory.slice(0, j+1).forEach((p, k) => { const q = proj(p); k ? ctx.lineTo(q[0], q[1]) : ctx.moveTo(q[0], q[1]); }); ctx.stroke();
+    const q = proj(a.trajectory[j]); ctx.fillStyle = col; ctx.beginPath(); ctx.arc(q[0], q[1], 6, 0, 7); ctx.fill(); ctx.fillText(a.name, q[0]+8, q[1]-8);
+    ctx.lineWidth = 1;
+  });
+  (P.observations || []).forEach(o => {
+    if (o.step !== j) return; const a = P.agents.find(x => x.name === o.agent); if (!a) return;
+    let q = null; if (o.by.startsWith("sensor:")) { const s = D.sensors[+o.by.slice(7)]; if (s) q = s.p; } else { const b = P.agents.find(x => x.name === o.by); if (b) q = b.trajectory[j]; }
+    if (!q) return; const p1 = proj(a.trajectory[j]), p2 = proj(q); ctx.setLineDash([3, 3]); ctx.strokeStyle = "#000"; ctx.beginPath(); ctx.moveTo(p1[0], p1[1]); ctx.lineTo(p2[0], p2[1]); ctx.stroke(); ctx.setLineDash([]);
+  });
+}
+slider.addEventListener("input", draw);
+document.getElementById("play").addEventListener("click", () => { playing = !playing; document.getElementById("play").textContent = playing ? "pause" : "play"; });
+setInterval(() => { if (playing) { slider.value = (+slider.value + 1) % (D.steps + 1); draw(); } }, 120);
+cv.addEventListener("mousedown", e => { if (D.dim === 3) drag = [e.clientX, e.clientY]; });
+window.addEventListener("mouseup", () => { drag = null; });
+cv.addEventListener("mousemove", e => {
+  if (drag) { yaw += (e.clientX - drag[0]) * 0.01; pitch += (e.clientY - drag[1]) * 0.01; drag = [e.clientX, e.clientY]; draw(); return; }
+  const r = cv.getBoundingClientRect(), mx = e.clientX - r.left, my = e.clientY - r.top, j = +slider.value; let best = null;
+  P.agents.forEach(a => { const q = proj(a.trajectory[j]); const d = Math.hypot(q[0]-mx, q[1]-my); if (d < 12 && (!best || d < best.d)) best = {d, a}; });
+  if (!best) { tip.style.display = "none"; return; }
+  const a = best.a, p = a.trajectory[j];
+  const iv = (P.reachability || []).find(x => x.agent === a.name && x.from_step <= j && j <= x.to_step);
+  tip.innerHTML = a.name + "<br>step " + j + " (t = " + (j*D.dt).toFixed(2) + " s)<br>position [" + p.map(v => v.toFixed(3)).join(", ") + "]" + (iv ? "<br>interval " + iv.from_step + "-" + iv.to_step + ", margin " + iv.min_clearance.toFixed(3) + " m" : "");
+  tip.style.left = (e.pageX + 12) + "px"; tip.style.top = (e.pageY + 12) + "px"; tip.style.display = "block";
+});
+draw();
+window.coplanReady = true;
+</script></body></html>
+"##;
