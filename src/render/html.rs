@@ -146,6 +146,7 @@ cv.addEventListener("mousemove", e => {
   tip.style.left = (e.pageX + 12) + "px"; tip.style.top = (e.pageY + 12) + "px"; tip.style.display = "block";
 });
 draw();
-window.coplanReady = true;
+document.body.dataset.ready = "1";
+document.body.dataset.agents = String(P.agents.length);
 </script></body></html>
 "##;

@@ -1,0 +1,168 @@
+//! Figures of the bundled scenarios: well-formed SVG (parsed back), a PNG of the expected size
+//! that is not blank, and an HTML page that runs in headless Chromium without errors and draws
+//! the agents. `.ci/run` installs Debian's `chromium`; without it the browser test fails unless
+//! `COPLAN_SKIP_BROWSER=1` is set.
+
+use coplan::scenario::Scenario;
+use std::path::Path;
+
+fn plans() -> Vec<(String, Scenario, coplan::plan::PlanFile)> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let mut names: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    names.sort();
+    names
+        .into_iter()
+        .map(|p| {
+            let s = Scenario::from_file(&p).unwrap();
+            let settings = coplan::admm::Settings::for_scenario(&s);
+            let sol = coplan::pipeline::optimize(&s, &settings, None, |_| {}).unwrap();
+            let (file, _) = coplan::pipeline::plan_file(&s, &sol, &settings, 1e-4);
+            (
+                p.file_name().unwrap().to_string_lossy().to_string(),
+                s,
+                file,
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn svg_parses_back_and_png_is_sized_and_not_blank() {
+    use resvg::{tiny_skia::Pixmap, usvg};
+    for (name, s, plan) in plans() {
+        let svg =
+            String::from_utf8(coplan::render::figure(&s, &plan, &[], "svg").unwrap()).unwrap();
+        let tree = usvg::Tree::from_str(&svg, &usvg::Options::default())
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert!(
+            svg.matches("<polyline").count() >= plan.agents.len(),
+            "{name}: one path per agent"
+        );
+        let png = coplan::render::figure(&s, &plan, &[], "png").unwrap();
+        let img = Pixmap::decode_png(&png).unwrap();
+        assert_eq!(
+            (img.width(), img.height()),
+            (
+                (tree.size().width() * 2.0).ceil() as u32,
+                (tree.size().height() * 2.0).ceil() as u32
+            ),
+            "{name}"
+        );
+        let px = img.pixels();
+        let non_white = px
+            .iter()
+            .filter(|p| p.red() < 250 || p.green() < 250 || p.blue() < 250)
+            .count();
+        let blueish = px
+            .iter()
+            .filter(|p| p.blue() > 150 && p.red() < 80 && p.green() < 160)
+            .count();
+        assert!(
+            non_white * 100 > px.len(),
+            "{name}: {non_white} of {} pixels drawn",
+            px.len()
+        );
+        assert!(
+            blueish > 100,
+            "{name}: the first agent's blue path is drawn ({blueish})"
+        );
+    }
+}
+
+fn chromium() -> Option<String> {
+    ["chromium", "chromium-browser", "google-chrome"]
+        .iter()
+        .find_map(|c| {
+            std::process::Command::new("which")
+                .arg(c)
+                .output()
+                .ok()
+                .filter(|o| o.status.success())
+                .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        })
+}
+
+#[test]
+fn html_runs_in_headless_chromium_and_draws_the_agents() {
+    let Some(browser) = chromium() else {
+        if std::env::var("COPLAN_SKIP_BROWSER").is_ok() {
+            return;
+        }
+        panic!(
+            "headless Chromium is needed (apt-get install chromium), or set COPLAN_SKIP_BROWSER=1"
+        );
+    };
+    let dir = std::env::temp_dir().join(format!("coplan-html-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (name, s, plan) in plans().into_iter().take(2) {
+        let page = dir.join(format!("{name}.html"));
+        std::fs::write(
+            &page,
+            coplan::render::figure(&s, &plan, &[], "html").unwrap(),
+        )
+        .unwrap();
+        let flags = [
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+        ];
+        let profile = dir.join(format!("profile-{name}"));
+        let url = format!("file://{}", page.display());
+        let dom = std::process::Command::new(&browser)
+            .args(flags)
+            .arg(format!("--user-data-dir={}", profile.display()))
+            .args([
+                "--enable-logging=stderr",
+                "--v=0",
+                "--virtual-time-budget=2000",
+                "--dump-dom",
+            ])
+            .arg(&url)
+            .output()
+            .unwrap();
+        let html = String::from_utf8_lossy(&dom.stdout);
+        let log = String::from_utf8_lossy(&dom.stderr);
+        assert!(
+            html.contains("data-ready=\"1\""),
+            "{name}: the script ran to the end\n{log}"
+        );
+        assert!(
+            html.contains(&format!("data-agents=\"{}\"", plan.agents.len())),
+            "{name}"
+        );
+        assert!(!log.contains("Uncaught"), "{name}: console errors:\n{log}");
+        let shot = dir.join(format!("{name}.png"));
+        let out = std::process::Command::new(&browser)
+            .args(flags)
+            .arg(format!("--user-data-dir={}", profile.display()))
+            .args(["--window-size=800,760", "--virtual-time-budget=2000"])
+            .arg(format!("--screenshot={}", shot.display()))
+            .arg(&url)
+            .output()
+            .unwrap();
+        assert!(
+            shot.exists(),
+            "{name}: screenshot taken: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let img = resvg::tiny_skia::Pixmap::load_png(&shot).unwrap();
+        let coloured = img
+            .pixels()
+            .iter()
+            .filter(|p| (p.red() as i32 - p.blue() as i32).abs() > 60)
+            .count();
+        assert!(
+            coloured > 200,
+            "{name}: the canvas shows coloured agents and zones ({coloured} pixels)"
+        );
+    }
+}
