@@ -25,6 +25,11 @@ fn per_call(n: usize, mut f: impl FnMut(usize)) -> f64 {
 }
 
 fn main() {
+    // `COPLAN_BENCH_ONLY=grid cargo bench --bench coplan_bench` runs the grid planner part alone
+    if std::env::var("COPLAN_BENCH_ONLY").is_ok_and(|v| v == "grid") {
+        grid_planner();
+        return;
+    }
     // random-ish inputs, fixed
     let inputs: Vec<(ReachabilityEllipse, Vec3)> = (0..1024)
         .map(|i| {
@@ -170,62 +175,7 @@ fn main() {
         v / 1e6
     );
 
-    // the grid schedule planner
-    println!("\ngrid planner (median of 3)");
-    for (label, size, robots, zones, obstacles, ticks) in [
-        (
-            "8x8, 2 robots, 5 obstacles, 2 protected cells",
-            8usize,
-            2usize,
-            2usize,
-            5usize,
-            20usize,
-        ),
-        ("8x8, 3 robots, 2 zones", 8, 3, 2, 0, 20),
-        (
-            "16x16, 6 robots, 3 zones, 20 obstacle cells",
-            16,
-            6,
-            3,
-            20,
-            32,
-        ),
-        (
-            "24x24, 8 robots, 4 zones, 30 obstacle cells",
-            24,
-            8,
-            4,
-            30,
-            48,
-        ),
-        (
-            "32x32, 10 robots, 5 zones, 40 obstacle cells",
-            32,
-            10,
-            5,
-            40,
-            64,
-        ),
-    ] {
-        let s = grid_case(size, robots, zones, obstacles, ticks);
-        let mut times = Vec::new();
-        let mut what = String::new();
-        for _ in 0..3 {
-            let t = Instant::now();
-            let out = coplan::schedule::plan_schedule(&s, &Default::default()).unwrap();
-            times.push(t.elapsed().as_secs_f64());
-            what = match out {
-                coplan::schedule::ScheduleOutcome::Found(p) => format!(
-                    "found, arrival tick {} of {}, arrival ticks {:?} proven infeasible",
-                    p.arrival, p.grid.ticks, p.infeasible
-                ),
-                coplan::schedule::ScheduleOutcome::Infeasible(i) => {
-                    format!("infeasible at every arrival tick {:?}", i.infeasible)
-                }
-            };
-        }
-        println!("{label}: {:8.3} s ({what})", median(times));
-    }
+    grid_planner();
 }
 
 /// `agents` agents sweeping northwards, neighbours meeting at mid-horizon, three forbidden
@@ -359,4 +309,63 @@ fn grid_case(
         );
     }
     coplan::scenario::Scenario::from_str(&t, "grid.toml", false).unwrap()
+}
+
+/// The grid schedule planner on generated grid worlds (median of 3).
+fn grid_planner() {
+    println!("\ngrid planner (median of 3)");
+    for (label, size, robots, zones, obstacles, ticks) in [
+        (
+            "8x8, 2 robots, 5 obstacles, 2 protected cells",
+            8usize,
+            2usize,
+            2usize,
+            5usize,
+            20usize,
+        ),
+        ("8x8, 3 robots, 2 zones", 8, 3, 2, 0, 20),
+        (
+            "16x16, 6 robots, 3 zones, 20 obstacle cells",
+            16,
+            6,
+            3,
+            20,
+            32,
+        ),
+        (
+            "24x24, 8 robots, 4 zones, 30 obstacle cells",
+            24,
+            8,
+            4,
+            30,
+            48,
+        ),
+        (
+            "32x32, 10 robots, 5 zones, 40 obstacle cells",
+            32,
+            10,
+            5,
+            40,
+            64,
+        ),
+    ] {
+        let s = grid_case(size, robots, zones, obstacles, ticks);
+        let mut times = Vec::new();
+        let mut what = String::new();
+        for _ in 0..3 {
+            let t = Instant::now();
+            let out = coplan::schedule::plan_schedule(&s, &Default::default()).unwrap();
+            times.push(t.elapsed().as_secs_f64());
+            what = match out {
+                coplan::schedule::ScheduleOutcome::Found(p) => format!(
+                    "found, arrival tick {} of {}, arrival ticks {:?} proven infeasible",
+                    p.arrival, p.grid.ticks, p.infeasible
+                ),
+                coplan::schedule::ScheduleOutcome::Infeasible(i) => {
+                    format!("infeasible at every arrival tick {:?}", i.infeasible)
+                }
+            };
+        }
+        println!("{label}: {:8.3} s ({what})", median(times));
+    }
 }
