@@ -108,6 +108,9 @@ enum Command {
         /// Draw the witness paths of this attacks file (from `coplan verify --attacks`).
         #[arg(long)]
         attacks: Option<PathBuf>,
+        /// Width of a PNG in pixels (default: twice the SVG's width).
+        #[arg(long)]
+        width: Option<u32>,
     },
 }
 
@@ -528,6 +531,7 @@ fn main() -> ExitCode {
             plan,
             output,
             attacks,
+            width,
         } => {
             let s = match load(&scenario) {
                 Ok(s) => s,
@@ -549,7 +553,7 @@ fn main() -> ExitCode {
                 .and_then(|e| e.to_str())
                 .unwrap_or("")
                 .to_ascii_lowercase();
-            match coplan::render::figure(&s, &loaded.file, &witnesses, &ext) {
+            match coplan::render::figure_sized(&s, &loaded.file, &witnesses, &ext, width) {
                 Ok(bytes) => match write_output(&output, &bytes) {
                     Ok(()) => {
                         eprintln!("wrote {}", output.display());

@@ -18,9 +18,20 @@ pub fn figure(
     attacks: &[Vec<Vec3>],
     extension: &str,
 ) -> Result<Vec<u8>, String> {
+    figure_sized(s, plan, attacks, extension, None)
+}
+
+/// [`figure`] with the PNG's width in pixels (default: twice the SVG's width).
+pub fn figure_sized(
+    s: &Scenario,
+    plan: &PlanFile,
+    attacks: &[Vec<Vec3>],
+    extension: &str,
+    png_width: Option<u32>,
+) -> Result<Vec<u8>, String> {
     match extension {
         "svg" => Ok(svg::render_with_attacks(s, plan, attacks).into_bytes()),
-        "png" => png::svg_to_png(&svg::render_with_attacks(s, plan, attacks), 2.0),
+        "png" => png::svg_to_png_width(&svg::render_with_attacks(s, plan, attacks), png_width),
         "html" => Ok(html::render(s, plan).into_bytes()),
         other => Err(format!(
             "unknown figure type `.{other}` (expected .svg, .png or .html)"

@@ -3,6 +3,27 @@
 /// DejaVu Sans (Bitstream Vera license, `assets/DejaVuSans-LICENSE.txt`).
 static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
 
+/// Rasterizes `svg` to PNG bytes `width` pixels wide (default: twice the SVG's width), the
+/// height in proportion.
+pub fn svg_to_png_width(svg: &str, width: Option<u32>) -> Result<Vec<u8>, String> {
+    let w = svg_width(svg).ok_or("the SVG has no width")?;
+    let scale = match width {
+        Some(px) if px > 0 => px as f32 / w,
+        Some(_) => return Err("the PNG width must be positive".into()),
+        None => 2.0,
+    };
+    svg_to_png(svg, scale)
+}
+
+fn svg_width(svg: &str) -> Option<f32> {
+    svg.split("width=\"")
+        .nth(1)?
+        .split('"')
+        .next()?
+        .parse()
+        .ok()
+}
+
 /// Rasterizes `svg` to PNG bytes, `scale` pixels per SVG unit.
 pub fn svg_to_png(svg: &str, scale: f32) -> Result<Vec<u8>, String> {
     use resvg::{tiny_skia, usvg};
