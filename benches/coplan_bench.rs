@@ -332,27 +332,25 @@ fn grid_planner() {
             20,
             32,
         ),
-        (
-            "24x24, 8 robots, 4 zones, 30 obstacle cells",
-            24,
-            8,
-            4,
-            30,
-            48,
-        ),
-        (
-            "32x32, 10 robots, 5 zones, 40 obstacle cells",
-            32,
-            10,
-            5,
-            40,
-            64,
-        ),
+        ("16x16, 8 robots, 3 zones, 20 obstacles", 16, 8, 3, 20, 32),
+        ("20x20, 6 robots, 3 zones, 25 obstacles", 20, 6, 3, 25, 40),
+        ("20x20, 8 robots, 3 zones, 25 obstacles", 20, 8, 3, 25, 40),
+        ("24x24, 6 robots, 4 zones, 30 obstacles", 24, 6, 4, 30, 48),
+        ("32x32, 6 robots, 4 zones, 40 obstacles", 32, 6, 4, 40, 64),
     ] {
+        if let Ok(only) = std::env::var("COPLAN_GRID_CASE") {
+            if only != format!("{size}x{robots}") {
+                continue;
+            }
+        }
         let s = grid_case(size, robots, zones, obstacles, ticks);
         let mut times = Vec::new();
         let mut what = String::new();
-        for _ in 0..3 {
+        let runs = std::env::var("COPLAN_GRID_RUNS")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(3);
+        for _ in 0..runs {
             let t = Instant::now();
             let out = coplan::schedule::plan_schedule(&s, &Default::default()).unwrap();
             times.push(t.elapsed().as_secs_f64());

@@ -243,18 +243,19 @@ fn main() -> ExitCode {
                     }
                 }
             }
+            let started = std::time::Instant::now();
             let sol = coplan::pipeline::optimize(&s, &settings, init_points.as_deref(), |p| {
                 if verbose {
                     eprintln!("{:>6} {:>5} primal {:.2e} dual {:.2e} violation {:.2e} rho {:.1e} objective {:.4}", p.phase, p.iteration, p.primal, p.dual, p.violation, p.rho, p.objective);
                 } else if show && p.iteration % 25 == 0 {
                     eprint!(
-                        "\r{} iteration {:>5}  violation {:.2e}  objective {:.4}   ",
-                        p.phase, p.iteration, p.violation, p.objective
+                        "\r{} iteration {:>5}  primal {:.1e}  dual {:.1e}  violation {:.1e}  objective {:.4}  {:.1} s   ",
+                        p.phase, p.iteration, p.primal, p.dual, p.violation, p.objective, started.elapsed().as_secs_f64()
                     );
                 }
             });
             if show && !verbose {
-                eprint!("\r{:70}\r", "");
+                eprint!("\r{:110}\r", "");
             }
             let sol = match sol {
                 Ok(s) => s,
