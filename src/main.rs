@@ -292,9 +292,12 @@ fn main() -> ExitCode {
             let block = file.solver.as_ref().expect("written above");
             let ok = report.constraints_ok() && report.secure();
             let summary = format!(
-                "{}: {} ({}), objective {:.4}, {} iterations ({} polishing), {:.3} s, max violation {:.1e} m, worst reachability margin {:.4} m{}{}",
+                "{}: {} ({}), objective {:.4}, {} iterations ({} polishing), {:.3} s, max violation {:.1e} m, worst reachability margin {}{}{}",
                 s.name, block.verdict, block.status, block.objective, block.iterations, block.polish_iterations, block.seconds, block.max_violation,
-                report.worst_margin(),
+                match report.worst_margin() {
+                    m if m.is_finite() => format!("{m:.4} m"),
+                    _ => "n/a (no forbidden zone)".to_string(),
+                },
                 if output == "-" { String::new() } else { format!(", plan: {output}") },
                 figure.as_ref().map(|f| format!(", figure: {}", f.display())).unwrap_or_default(),
             );
