@@ -183,7 +183,6 @@ pub fn base_constraints(s: &Scenario, positions: &[Vec3]) -> Vec<Box<dyn Constra
             let chosen = nearest_block(&pos, &|b| (pos[b] - sensor.position).norm());
             out.push(Box::new(SensorObservation {
                 points: pts,
-                sensor: k,
                 position: sensor.position,
                 radius: sensor.radius,
                 tightened: (sensor.radius - margin).max(0.5 * sensor.radius),
@@ -200,7 +199,6 @@ pub fn base_constraints(s: &Scenario, positions: &[Vec3]) -> Vec<Box<dyn Constra
         let sensor = &s.sensors[k];
         out.push(Box::new(SensorObservation {
             points: vec![PointRef { agent: a, step }],
-            sensor: k,
             position: sensor.position,
             radius: sensor.radius,
             tightened: (sensor.radius - margin).max(0.5 * sensor.radius),

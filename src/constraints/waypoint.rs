@@ -7,8 +7,9 @@ use crate::geometry::Vec3;
 ///
 /// ζ is a union of balls (nonconvex): the projection moves the chosen block onto its ball and
 /// leaves the others, which is the nearest point of ζ when the chosen block is the nearest one;
-/// the choice is kept stable ([`WindowChoice`]).
-pub struct WaypointVisit {
+/// the choice is kept stable ([`WindowChoice`]). Sensor observations are the same map with the
+/// sensor's position and radius ([`super::sensor::SensorObservation`]).
+pub struct WindowedVisit {
     pub points: Vec<PointRef>,
     pub position: Vec3,
     pub radius: f64,
@@ -19,6 +20,9 @@ pub struct WaypointVisit {
 
 /// Shared by the windowed constraints: `D` is the stack of one 3-vector per point of the window,
 /// each an affine function `x_j − c` of one point (or of a pair, for co-observations).
+/// C3: a waypoint visit.
+pub type WaypointVisit = WindowedVisit;
+
 pub(crate) fn windowed_project(
     v: &mut [f64],
     centre: &Vec3,
@@ -49,7 +53,7 @@ pub(crate) fn windowed_violation(v: &[f64], centre: &Vec3, radius: f64) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
-impl ConstraintMap for WaypointVisit {
+impl ConstraintMap for WindowedVisit {
     fn points(&self) -> &[PointRef] {
         &self.points
     }
