@@ -76,6 +76,9 @@ fn main() {
     println!("2-D point constraint (31) value + Jacobian:   {point:8.1} ns/call");
     println!("8-edge polygon, paper maps value + Jacobian:  {paper:8.1} ns/call");
     println!("8-edge polygon, focal value + gradient:       {focal:8.1} ns/call");
+    if std::env::var("COPLAN_BENCH_ONLY").is_ok_and(|v| v == "geometry") {
+        return;
+    }
 
     // the whole pipeline on the paper scenario (in-process; the CLI adds process start-up)
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper.toml");

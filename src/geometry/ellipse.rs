@@ -446,7 +446,24 @@ fn eberly_root(a: f64, b: f64, y0: f64, y1: f64) -> f64 {
     if lo > hi {
         lo = hi;
     }
+    // Start from the multiplier of the radial point y/|y|_Q (on the ellipse, along the ray from
+    // the centre) when that lies left of the root (G > 0 there), which is usually close to it;
+    // otherwise it bounds the root from the right and Newton starts from `lo`.
     let mut sigma = lo;
+    let radial = 1.0 / (z0 * z0 + z1 * z1).sqrt();
+    let guess = (r0 * (1.0 / radial - 1.0)).min(1.0 / radial - 1.0);
+    if guess > lo && guess < hi {
+        let (g0, g1) = (n0 / (guess + r0), z1 / (guess + 1.0));
+        let gg = g0 * g0 + g1 * g1 - 1.0;
+        if gg > 0.0 {
+            lo = guess;
+            sigma = guess;
+        } else if gg < 0.0 {
+            hi = guess;
+        } else {
+            return guess * b * b;
+        }
+    }
     for _ in 0..200 {
         let r0s = n0 / (sigma + r0);
         let r1s = z1 / (sigma + 1.0);
