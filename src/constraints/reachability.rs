@@ -3,9 +3,7 @@
 
 use super::{ConstraintMap, PointRef};
 use crate::geometry::{focal::min_focal_sum, ReachabilityEllipse, Vec3, Zone};
-use crate::reachability::{
-    plane::plane_residual, point::point_residual, segment::segment_residual,
-};
+use crate::reachability::{plane::plane_residual, point::point_residual};
 
 /// Focal formulation: `D = φ(x_{t1}, x_{t2}) − 2a` (one row), ζ = `[2·margin, ∞)`, with
 /// `φ = min_{p ∈ Z} |p − x1| + |p − x2|` and its envelope gradient
@@ -94,10 +92,7 @@ impl PaperReachability {
         match &self.zone {
             Zone::Point(q) => vec![point_residual(e, q)],
             Zone::Halfspace { normal, offset } => vec![plane_residual(e, normal, *offset)],
-            Zone::Polygon(poly) => poly
-                .edges()
-                .map(|(a, b)| segment_residual(e, &a, &b))
-                .collect(),
+            Zone::Polygon(poly) => crate::reachability::polygon::polygon_residuals(e, poly),
             Zone::Box { .. } => Vec::new(),
         }
     }

@@ -188,9 +188,12 @@ impl ReachabilityEllipse {
     /// The rate of change `Ḣ` for foci rates `(ẋ1, ẋ2)`: `Ḣ = H [−2 M ν̇'_F]×` (13), with
     /// `ν̇'_F = σ (ẋ2 − ẋ1)`. Zero when `c = 0`.
     pub fn rotation_dot(&self, x1_dot: &Vec3, x2_dot: &Vec3) -> Mat3 {
-        let nu_prime_dot = self.sigma * (x2_dot - x1_dot);
-        let w = -2.0 * self.m * nu_prime_dot;
-        self.rotation() * super::cross_matrix(&w)
+        self.rotation() * super::cross_matrix(&self.rotation_rate(x1_dot, x2_dot))
+    }
+
+    /// The vector `w = −2 M ν̇'_F` of (13), so that `Ḣ v = H (w × v)` without forming `Ḣ`.
+    pub fn rotation_rate(&self, x1_dot: &Vec3, x2_dot: &Vec3) -> Vec3 {
+        -2.0 * self.m * (self.sigma * (x2_dot - x1_dot))
     }
 
     /// The nearest point of the ellipse's boundary to `q` (21), by Eberly's robust method
@@ -366,33 +369,38 @@ impl ReachabilityEllipse {
             }
         }
         let sep = self.x2 - self.x1;
+        let inv_fs = if f_s != 0.0 { 1.0 / f_s } else { 0.0 };
+        let inv_4b = if self.b_clamped { 0.0 } else { 0.25 / b };
+        // q̇_p,i = α_i (ḋ_i s − d_i ṡ) + β_i q̃̇_i
+        let alpha = [
+            qt[0] * inv[0] * inv[0],
+            qt[1] * inv[1] * inv[1],
+            qt[2] * inv[2] * inv[2],
+        ];
+        let beta = [d[0] * inv[0], d[1] * inv[1], d[2] * inv[2]];
+        let rate = |qt_dot: &Vec3, b_dot: f64| -> Vec3 {
+            let num = cb * b_dot + cq[0] * qt_dot[0] + cq[1] * qt_dot[1] + cq[2] * qt_dot[2];
+            let s_dot = -num * inv_fs;
+            let dd = 2.0 * b * b_dot;
+            Vec3::new(
+                alpha[0] * (-d[0] * s_dot) + beta[0] * qt_dot[0],
+                alpha[1] * (dd * s - d[1] * s_dot) + beta[1] * qt_dot[1],
+                alpha[2] * (dd * s - d[2] * s_dot) + beta[2] * qt_dot[2],
+            )
+        };
         for k in 0..self.jacobian_dim {
-            let mk = self.m.column(k).into_owned() * (2.0 * self.sigma);
-            let bd = if self.b_clamped {
-                0.0
-            } else {
-                sep[k] / (4.0 * b)
-            };
-            let mut o_dot = Vec3::zeros();
-            o_dot[k] = 0.5;
-            // x1 direction: w = +2σ M e_k, ḃ = +bd; x2 direction: w = −2σ M e_k, ḃ = −bd
-            for (col, sign) in [(k, 1.0), (3 + k, -1.0)] {
-                let w = sign * mk;
-                let b_dot = sign * bd;
-                let qt_dot = h * (w.cross(&qmo) - o_dot);
-                let mut num = cb * b_dot;
-                for i in 0..3 {
-                    num += cq[i] * qt_dot[i];
-                }
-                let s_dot = if f_s != 0.0 { -num / f_s } else { 0.0 };
-                let mut qp_dot = Vec3::zeros();
-                for i in 0..3 {
-                    let dd = if i == 0 { 0.0 } else { 2.0 * b * b_dot };
-                    qp_dot[i] = qt[i] * (dd * s - d[i] * s_dot) * inv[i] * inv[i]
-                        + d[i] * qt_dot[i] * inv[i];
-                }
-                j.set_column(col, &(h * (w.cross(&qp) + qp_dot) + o_dot));
-            }
+            // The rate is linear in (w, ḃ, ȯ); moving x1 by e_k gives (w, ḃ, ȯ) = (+2σ M e_k,
+            // +bd, e_k/2) and moving x2 gives (−2σ M e_k, −bd, e_k/2): compute the part odd in
+            // the sign once and the even part (the translation) once.
+            let w = self.m.column(k).into_owned() * (2.0 * self.sigma);
+            let bd = sep[k] * inv_4b;
+            let odd_qt = h * w.cross(&qmo);
+            let odd = h * (w.cross(&qp) + rate(&odd_qt, bd));
+            let even_qt = -0.5 * h.column(k).into_owned();
+            let mut even = h * rate(&even_qt, 0.0);
+            even[k] += 0.5;
+            j.set_column(k, &(odd + even));
+            j.set_column(3 + k, &(even - odd));
         }
         j
     }

@@ -40,11 +40,12 @@ pub fn plane_residual(e: &ReachabilityEllipse, normal: &Vec3, offset: f64) -> Re
     let mut jac = FociJacobian::zeros();
     for k in (0..6).filter(|k| k % 3 < e.jacobian_dim()) {
         let (x1d, x2d) = foci_direction(k);
-        let h_dot = e.rotation_dot(&x1d, &x2d);
+        // Ḣ v = H (w × v), w from (13)
+        let rot = e.rotation_rate(&x1d, &x2d);
         let b_dot = e.b_dot(&x1d, &x2d);
         let o_dot = 0.5 * (x1d + x2d);
         let qi_dot = Vec3::new(0.0, 2.0 * e.b * b_dot, 2.0 * e.b * b_dot);
-        let n_e_dot = h_dot * n;
+        let n_e_dot = h * rot.cross(&n);
         let d_e_dot = -n.dot(&o_dot);
         let w_dot = qi_dot.component_mul(&n_e) + qi.component_mul(&n_e_dot);
         let d_et_dot =
@@ -52,7 +53,7 @@ pub fn plane_residual(e: &ReachabilityEllipse, normal: &Vec3, offset: f64) -> Re
         let alpha_dot = (sigma * d_et_dot - d_e_dot) / (d_et * d_et)
             - 2.0 * (sigma * d_et - d_e) * d_et_dot / (d_et * d_et * d_et);
         let pi_dot = alpha_dot * w + alpha * w_dot;
-        jac.set_column(k, &(h_dot * pi + h * pi_dot));
+        jac.set_column(k, &(h * (rot.cross(&pi) + pi_dot)));
     }
     ReachabilityResidual {
         value: h * pi,

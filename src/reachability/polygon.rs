@@ -1,6 +1,7 @@
 //! Convex-region-ellipse constraint, §IV-D.
 
-use super::{segment::segment_residual, ReachabilityResidual};
+use super::segment::{piece_in_canonical, residual_of_piece, segment_residual};
+use super::ReachabilityResidual;
 use crate::geometry::{ConvexPolygon, ReachabilityEllipse};
 
 /// One segment residual per edge (counter-clockwise order). The foci-outside part of §IV-D is
@@ -10,8 +11,20 @@ pub fn polygon_residuals(
     e: &ReachabilityEllipse,
     poly: &ConvexPolygon,
 ) -> Vec<ReachabilityResidual> {
+    // the vertices in the canonical frame and Q once for all edges
+    let q = e.q_inverse().map(|v| 1.0 / v);
+    let canonical: Vec<_> = poly.vertices().iter().map(|v| e.to_canonical(v)).collect();
+    let n = canonical.len();
     poly.edges()
-        .map(|(a, b)| segment_residual(e, &a, &b))
+        .enumerate()
+        .map(|(i, (a, b))| {
+            residual_of_piece(
+                e,
+                &a,
+                &b,
+                piece_in_canonical(&q, &canonical[i], &canonical[(i + 1) % n]),
+            )
+        })
         .collect()
 }
 

@@ -27,22 +27,18 @@ pub enum SegmentPiece {
 /// equals (49) for the line and is defined for a segment in any dimension. The line's normal is the
 /// in-plane perpendicular of `p2 − p1`. Degenerate: a zero-length segment is a point.
 pub fn segment_residual(e: &ReachabilityEllipse, p1: &Vec3, p2: &Vec3) -> ReachabilityResidual {
-    match segment_piece(e, p1, p2) {
-        SegmentPiece::Start => point_residual(e, p1),
-        SegmentPiece::End => point_residual(e, p2),
-        SegmentPiece::Interior => {
-            let dir = p2 - p1;
-            let normal = Vec3::new(-dir.y, dir.x, 0.0);
-            plane_residual(e, &normal, normal.dot(p1))
-        }
-    }
+    residual_of_piece(e, p1, p2, segment_piece(e, p1, p2))
 }
 
 /// Which piece of the segment is nearest the ellipse in its own metric (the case split of (64)).
 pub fn segment_piece(e: &ReachabilityEllipse, p1: &Vec3, p2: &Vec3) -> SegmentPiece {
     let q = e.q_inverse().map(|v| 1.0 / v);
-    let a = e.to_canonical(p1);
-    let d = e.to_canonical(p2) - a;
+    piece_in_canonical(&q, &e.to_canonical(p1), &e.to_canonical(p2))
+}
+
+/// The case split of (64) for canonical endpoints `a`, `b` and `q = diag(Q)`.
+pub(crate) fn piece_in_canonical(q: &Vec3, a: &Vec3, b: &Vec3) -> SegmentPiece {
+    let d = b - a;
     let den = d.dot(&q.component_mul(&d));
     if den <= 0.0 {
         return SegmentPiece::Start;
@@ -54,5 +50,23 @@ pub fn segment_piece(e: &ReachabilityEllipse, p1: &Vec3, p2: &Vec3) -> SegmentPi
         SegmentPiece::End
     } else {
         SegmentPiece::Interior
+    }
+}
+
+/// The segment map for a known piece (see [`segment_residual`]).
+pub(crate) fn residual_of_piece(
+    e: &ReachabilityEllipse,
+    p1: &Vec3,
+    p2: &Vec3,
+    piece: SegmentPiece,
+) -> ReachabilityResidual {
+    match piece {
+        SegmentPiece::Start => point_residual(e, p1),
+        SegmentPiece::End => point_residual(e, p2),
+        SegmentPiece::Interior => {
+            let dir = p2 - p1;
+            let normal = Vec3::new(-dir.y, dir.x, 0.0);
+            plane_residual(e, &normal, normal.dot(p1))
+        }
     }
 }
