@@ -11,32 +11,13 @@ use super::{ConvexPolygon, Vec3};
 /// Whether the open segment `(p, q)` enters the interior of `poly` (touching its boundary or
 /// running along an edge does not count).
 pub fn segment_enters_interior(poly: &ConvexPolygon, p: &Vec3, q: &Vec3) -> bool {
-    let n = poly.vertices().len();
-    let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
-    let dir = q - p;
-    let scale = 1e-12 * (1.0 + dir.norm());
-    for i in 0..n {
-        let (nrm, d) = poly.edge_halfplane(i);
-        // strict interior: nᵀx < d − tiny
-        let num = d - scale - nrm.x * p.x - nrm.y * p.y;
-        let den = nrm.x * dir.x + nrm.y * dir.y;
-        if den.abs() < 1e-300 {
-            if num <= 0.0 {
-                return false;
-            }
-        } else {
-            let t = num / den;
-            if den > 0.0 {
-                t1 = t1.min(t);
-            } else {
-                t0 = t0.max(t);
-            }
-        }
-        if t0 >= t1 {
-            return false;
-        }
-    }
-    t1 - t0 > 1e-12
+    // clip against the polygon shrunk by a hair: what is left lies in the strict interior
+    let eps = 1e-12 * (1.0 + (q - p).norm());
+    let halfplanes = (0..poly.vertices().len()).map(|i| {
+        let (n, d) = poly.edge_halfplane(i);
+        (n, d - eps)
+    });
+    super::polygon::clip_segment(p, q, halfplanes).is_some_and(|(t0, t1)| t1 - t0 > 1e-12)
 }
 
 /// A visibility graph over a fixed set of obstacles, reusable for many queries.
