@@ -10,6 +10,19 @@ fn scenario(text: &str) -> Scenario {
     Scenario::from_str(text, "case.toml", false).unwrap()
 }
 
+/// The independent checker accepts the plan as returned (with its extra sensors).
+fn assert_valid(s: &Scenario, p: &coplan::schedule::GridPlan) {
+    let bad = check::check(
+        s,
+        &p.grid,
+        &p.paths,
+        &p.co_observations,
+        &p.sensor_observations,
+        &p.extra_sensors,
+    );
+    assert!(bad.is_empty(), "{bad:?}");
+}
+
 fn found(s: &Scenario, options: &PlannerOptions) -> coplan::schedule::GridPlan {
     match plan_schedule(s, options).unwrap() {
         ScheduleOutcome::Found(p) => p,
@@ -29,15 +42,7 @@ fn the_paper_scenario_without_schedule_has_a_secure_one_that_the_checker_accepts
         (p.grid.nx, p.grid.ny, p.grid.cell, p.grid.tick),
         (8, 8, 1.0, 2.0)
     );
-    assert!(check::check(
-        &s,
-        &p.grid,
-        &p.paths,
-        &p.co_observations,
-        &p.sensor_observations,
-        &p.extra_sensors
-    )
-    .is_empty());
+    assert_valid(&s, &p);
     assert!(
         p.sensor_observations.iter().any(|o| o.1 == 0),
         "the scheduled sensor observes r3"
@@ -81,15 +86,7 @@ fn one_extra_sensor_makes_the_lone_agent_secure_and_the_suggestion_finds_it() {
         },
     );
     assert_eq!(p.extra_sensors.len(), 1, "{:?}", p.extra_sensors);
-    assert!(check::check(
-        &s,
-        &p.grid,
-        &p.paths,
-        &p.co_observations,
-        &p.sensor_observations,
-        &p.extra_sensors
-    )
-    .is_empty());
+    assert_valid(&s, &p);
     assert!(
         !check::check(
             &s,

@@ -386,15 +386,3 @@ fn point_along(path: &[Vec3], mut d: f64) -> Vec3 {
     }
     *path.last().expect("non-empty")
 }
-
-/// Straight lines at constant speed from start to goal.
-pub fn straight_lines(s: &Scenario) -> Vec<Vec3> {
-    let mut out = Vec::with_capacity(s.agents.len() * (s.steps + 1));
-    for a in &s.agents {
-        for j in 0..=s.steps {
-            let t = j as f64 / s.steps as f64;
-            out.push(a.start + (a.goal - a.start) * t);
-        }
-    }
-    out
-}

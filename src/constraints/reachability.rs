@@ -1,7 +1,10 @@
 //! Reachability constraints between two consecutive observations of one agent (paper §III-IV),
 //! in the two formulations of `[security] formulation`.
 
-use super::{ConstraintMap, PointRef};
+use super::{
+    sets::{HalfLine, Origin, ProjectableSet},
+    ConstraintMap, PointRef,
+};
 use crate::geometry::{focal::min_focal_sum, ReachabilityEllipse, Vec3, Zone};
 use crate::reachability::{plane::plane_residual, point::point_residual};
 
@@ -32,7 +35,10 @@ impl ConstraintMap for FocalReachability {
         }
     }
     fn project(&mut self, v: &mut [f64]) {
-        v[0] = v[0].max(2.0 * self.margin);
+        HalfLine {
+            lower: 2.0 * self.margin,
+        }
+        .project(v)
     }
     fn violation(&self, v: &[f64]) -> f64 {
         // φ − 2a < 0 is an overlap; express it in metres of the zone's depth bound
@@ -144,15 +150,12 @@ impl ConstraintMap for PaperReachability {
     }
     fn project(&mut self, v: &mut [f64]) {
         if let Zone::Box { .. } = self.zone {
-            v[0] = v[0].max(0.0);
-            return;
+            return HalfLine { lower: 0.0 }.project(v);
         }
         let base = self.residual_rows();
-        for x in v[..base].iter_mut() {
-            *x = 0.0;
-        }
-        for x in v[base..].iter_mut() {
-            *x = x.max(self.margin);
+        Origin.project(&mut v[..base]);
+        for x in v[base..].chunks_mut(1) {
+            HalfLine { lower: self.margin }.project(x);
         }
     }
     fn violation(&self, v: &[f64]) -> f64 {

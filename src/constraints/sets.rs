@@ -1,6 +1,6 @@
 //! Sets ζ that ADMM projects onto (3b). Each projection is the exact Euclidean nearest point.
 
-use crate::geometry::{ConvexPolygon, Vec3, Zone};
+use crate::geometry::{ConvexPolygon, Vec3};
 
 /// A set you can project onto (OpEn's `Constraint`, Clarabel's cones).
 pub trait ProjectableSet: Send + Sync {
@@ -137,93 +137,5 @@ impl ProjectableSet for InsideRegion {
             InsideRegion::Box { min, max } => p.sup(min).inf(max),
         };
         write(v, &q);
-    }
-}
-
-/// The outside of a convex obstacle grown by `margin` (its Minkowski sum with a ball): with `q` the
-/// nearest point of the obstacle's boundary, `Π(p) = q + m n`, `n = (p − q)/|p − q|` when `p` is
-/// outside, the outward normal of the nearest face when `p` is inside or on it. Nonconvex set;
-/// the projection is a nearest point (not unique on the medial axis, where the first face wins).
-#[derive(Clone, Debug)]
-pub struct OutsideZone {
-    pub zone: Zone,
-    pub margin: f64,
-}
-
-impl OutsideZone {
-    fn nearest_boundary_and_normal(&self, p: &Vec3) -> (Vec3, Vec3) {
-        match &self.zone {
-            Zone::Polygon(poly) => {
-                let mut best = (f64::INFINITY, Vec3::zeros(), Vec3::zeros());
-                for (i, (a, b)) in poly.edges().enumerate() {
-                    let q = crate::geometry::polygon::closest_on_segment(
-                        &Vec3::new(p.x, p.y, 0.0),
-                        &a,
-                        &b,
-                    );
-                    let d = (q - Vec3::new(p.x, p.y, 0.0)).norm();
-                    if d < best.0 {
-                        best = (d, q, poly.edge_halfplane(i).0);
-                    }
-                }
-                (Vec3::new(best.1.x, best.1.y, p.z), best.2)
-            }
-            Zone::Box { min, max } => {
-                let inside = (0..3).all(|k| p[k] >= min[k] && p[k] <= max[k]);
-                if !inside {
-                    let q = p.sup(min).inf(max);
-                    return (q, (p - q).normalize());
-                }
-                let mut best = (f64::INFINITY, 0, 1.0);
-                for k in 0..3 {
-                    for (s, d) in [(-1.0, p[k] - min[k]), (1.0, max[k] - p[k])] {
-                        if d < best.0 {
-                            best = (d, k, s);
-                        }
-                    }
-                }
-                let mut q = *p;
-                let mut n = Vec3::zeros();
-                q[best.1] = if best.2 > 0.0 {
-                    max[best.1]
-                } else {
-                    min[best.1]
-                };
-                n[best.1] = best.2;
-                (q, n)
-            }
-            Zone::Point(z) => {
-                let d = p - z;
-                let n = if d.norm() > 0.0 {
-                    d.normalize()
-                } else {
-                    Vec3::x()
-                };
-                (*z, n)
-            }
-            Zone::Halfspace { normal, offset } => {
-                let g = normal.dot(p) - offset;
-                (p - g * normal, -normal)
-            }
-        }
-    }
-}
-
-impl ProjectableSet for OutsideZone {
-    fn project(&self, v: &mut [f64]) {
-        let p = to_vec3(v);
-        if self.zone.signed_distance(&p) >= self.margin {
-            return;
-        }
-        let (q, mut n) = self.nearest_boundary_and_normal(&p);
-        let outside = !self.zone.contains(&p);
-        if outside && (p - q).norm() > 1e-15 {
-            n = (p - q).normalize();
-        }
-        let r = q + self.margin * n;
-        write(v, &r);
-    }
-    fn distance(&self, v: &[f64]) -> f64 {
-        (self.margin - self.zone.signed_distance(&to_vec3(v))).max(0.0)
     }
 }

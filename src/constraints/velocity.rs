@@ -1,6 +1,9 @@
 //! C1: velocity limits.
 
-use super::{sets::project_onto_ball, ConstraintMap, PointRef};
+use super::{
+    sets::{Ball, ProjectableSet},
+    ConstraintMap, PointRef,
+};
 use crate::geometry::Vec3;
 
 /// `D = x_{j+1} − x_j`, ζ = the ball of radius `vmax dt (1 − ε)` (ε a tiny tightening so that a
@@ -32,8 +35,11 @@ impl ConstraintMap for Velocity {
         }
     }
     fn project(&mut self, v: &mut [f64]) {
-        let p = project_onto_ball(&Vec3::new(v[0], v[1], v[2]), &Vec3::zeros(), self.tightened);
-        v.copy_from_slice(p.as_slice());
+        Ball {
+            centre: Vec3::zeros(),
+            radius: self.tightened,
+        }
+        .project(v)
     }
     fn violation(&self, v: &[f64]) -> f64 {
         (Vec3::new(v[0], v[1], v[2]).norm() - self.limit).max(0.0)

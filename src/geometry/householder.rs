@@ -63,13 +63,6 @@ impl HouseholderRotation {
         cross_matrix(&self.u) * (i - self.u * self.u.transpose()) * (i - nu_f * nu_f.transpose())
             / (self.u_prime_norm * nu_f_prime_norm)
     }
-
-    /// `Ḣ` for a rate of change `ν̇_F` of the *unit* vector `ν_F` (tangent to the sphere):
-    /// `Ḣ = −2 H [u × u̇]×`, `u̇ = (I − u uᵀ) ν̇_F / |u'|` (proof of Proposition 2, eq. 17).
-    pub fn differential_unit(&self, nu_f_dot: &Vec3) -> Mat3 {
-        let u_dot = (nu_f_dot - self.u * self.u.dot(nu_f_dot)) / self.u_prime_norm;
-        -2.0 * self.matrix * cross_matrix(&self.u.cross(&u_dot))
-    }
 }
 
 #[cfg(test)]

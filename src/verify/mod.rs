@@ -12,7 +12,7 @@
 pub mod attack;
 pub mod clearance;
 
-use crate::geometry::{focal::min_focal_sum, ReachabilityEllipse, Vec3};
+use crate::geometry::{ReachabilityEllipse, Vec3};
 use crate::plan::LoadedPlan;
 use crate::scenario::Scenario;
 
@@ -302,8 +302,8 @@ pub fn audit(s: &Scenario, plan: &LoadedPlan, tol: f64) -> Report {
             for (zi, z) in s.forbidden.iter().enumerate() {
                 let free = attack::free_space(&x1, &x2, 2.0 * semi, t, agent.vmax, &z.zone);
                 let e = ReachabilityEllipse::new(x1, x2, semi);
-                let f = min_focal_sum(&z.zone, &x1, &x2);
-                let c = clearance::min_clearance(&e, &z.zone, f.phi);
+                // φ = 2 margin + 2a: the focal minimum the free-space model just computed
+                let c = clearance::min_clearance(&e, &z.zone, 2.0 * free.margin + 2.0 * semi);
                 if c < iv.min_clearance {
                     iv.min_clearance = c;
                     iv.nearest_zone = Some(zi);

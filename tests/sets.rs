@@ -1,0 +1,149 @@
+//! Every projection of the ADMM sets lands in its set and is the nearest point (brute force on
+//! random inputs), and the obstacle constraint's face projection leaves the grown obstacle.
+
+use coplan::constraints::region::OutsideObstacle;
+use coplan::constraints::sets::{Ball, HalfLine, InsideRegion, Origin, ProjectableSet};
+use coplan::constraints::{ConstraintMap, PointRef};
+use coplan::geometry::{ConvexPolygon, Vec3, Zone};
+use rand::{Rng, SeedableRng};
+
+fn rng() -> rand_chacha::ChaCha8Rng {
+    rand_chacha::ChaCha8Rng::seed_from_u64(41)
+}
+
+fn projected(set: &dyn ProjectableSet, v: &[f64]) -> Vec<f64> {
+    let mut p = v.to_vec();
+    set.project(&mut p);
+    p
+}
+
+fn dist(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt()
+}
+
+#[test]
+fn ball_halfline_and_origin_projections_are_nearest() {
+    let mut r = rng();
+    for _ in 0..2000 {
+        let c = Vec3::new(
+            r.random_range(-1.0..1.0),
+            r.random_range(-1.0..1.0),
+            r.random_range(-1.0..1.0),
+        );
+        let radius = r.random_range(0.0..2.0);
+        let ball = Ball { centre: c, radius };
+        let v: Vec<f64> = (0..3).map(|_| r.random_range(-4.0..4.0)).collect();
+        let p = projected(&ball, &v);
+        let pv = Vec3::new(p[0], p[1], p[2]);
+        assert!((pv - c).norm() <= radius + 1e-12, "in the ball");
+        assert!(ball.distance(&p) <= 1e-12);
+        // no sampled point of the ball is nearer
+        for _ in 0..200 {
+            let dir = Vec3::new(
+                r.random_range(-1.0..1.0),
+                r.random_range(-1.0..1.0),
+                r.random_range(-1.0..1.0),
+            );
+            if dir.norm() > 1.0 {
+                continue;
+            }
+            let q = c + dir * radius;
+            assert!(dist(&v, q.as_slice()) >= dist(&v, &p) - 1e-12);
+        }
+        let lower = r.random_range(-1.0..1.0);
+        let x = [r.random_range(-3.0..3.0)];
+        let h = projected(&HalfLine { lower }, &x);
+        assert_eq!(h[0], x[0].max(lower), "the nearest point of [lower, ∞)");
+        assert_eq!(projected(&Origin, &v), vec![0.0; 3]);
+    }
+}
+
+#[test]
+fn inside_region_projection_is_nearest_point_of_the_polygon_or_box() {
+    let mut r = rng();
+    for _ in 0..500 {
+        let k = r.random_range(3..8);
+        let mut ang: Vec<f64> = (0..k)
+            .map(|_| r.random_range(0.0..std::f64::consts::TAU))
+            .collect();
+        ang.sort_by(f64::total_cmp);
+        let pts: Vec<[f64; 2]> = ang.iter().map(|t| [2.0 * t.cos(), 1.5 * t.sin()]).collect();
+        let Ok(poly) = ConvexPolygon::new(&pts) else {
+            continue;
+        };
+        let region = InsideRegion::Polygon(poly.clone());
+        let v = [r.random_range(-4.0..4.0), r.random_range(-4.0..4.0), 0.0];
+        let p = projected(&region, &v);
+        let pv = Vec3::new(p[0], p[1], 0.0);
+        assert!(poly.signed_distance(&pv) <= 1e-12, "in the polygon");
+        // brute force: a grid over the polygon's bounding box
+        let mut best = f64::INFINITY;
+        for i in 0..=120 {
+            for j in 0..=120 {
+                let q = Vec3::new(
+                    -2.0 + 4.0 * i as f64 / 120.0,
+                    -1.5 + 3.0 * j as f64 / 120.0,
+                    0.0,
+                );
+                if poly.contains(&q) {
+                    best = best.min(dist(&v, q.as_slice()));
+                }
+            }
+        }
+        assert!(
+            dist(&v, &p) <= best + 1e-12,
+            "nearest: {} vs sampled {best}",
+            dist(&v, &p)
+        );
+        let boxed = InsideRegion::Box {
+            min: Vec3::new(-1.0, -1.0, 0.0),
+            max: Vec3::new(1.0, 2.0, 3.0),
+        };
+        let w = [
+            r.random_range(-3.0..3.0),
+            r.random_range(-3.0..3.0),
+            r.random_range(-3.0..3.0),
+        ];
+        let b = projected(&boxed, &w);
+        let expected = [
+            w[0].clamp(-1.0, 1.0),
+            w[1].clamp(-1.0, 2.0),
+            w[2].clamp(0.0, 3.0),
+        ];
+        assert_eq!(b, expected);
+    }
+}
+
+#[test]
+fn the_obstacle_face_projection_leaves_the_grown_obstacle() {
+    let mut r = rng();
+    let square = ConvexPolygon::rectangle([0.0, 0.0], [1.0, 1.0]).unwrap();
+    let zone = Zone::Polygon(square);
+    for _ in 0..1000 {
+        let at = Vec3::new(r.random_range(-2.0..3.0), r.random_range(-2.0..3.0), 0.0);
+        if zone.contains(&at) {
+            continue;
+        }
+        let margin = r.random_range(0.0..0.2);
+        let mut c = OutsideObstacle::new(
+            PointRef { agent: 0, step: 1 },
+            zone.clone(),
+            &at,
+            margin,
+            "o".into(),
+        );
+        let mut v = [r.random_range(-1.0..2.0), r.random_range(-1.0..2.0), 0.0];
+        c.project(&mut v);
+        let p = Vec3::new(v[0], v[1], 0.0);
+        assert!(
+            zone.signed_distance(&p) >= margin - 1e-12,
+            "outside the grown obstacle: {}",
+            zone.signed_distance(&p)
+        );
+        assert_eq!(c.violation(&v), 0.0);
+    }
+}
