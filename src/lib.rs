@@ -5,11 +5,14 @@
 
 pub mod admm;
 pub mod constraints;
+pub mod corpus;
+pub mod generate;
 pub mod geometry;
 pub mod objective;
 pub mod pipeline;
 pub mod plan;
 pub mod reachability;
+pub mod refine;
 pub mod render;
 pub mod scenario;
 pub mod schedule;

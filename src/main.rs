@@ -3,6 +3,7 @@
 
 use clap::{Parser, Subcommand};
 use coplan::admm::Settings;
+use coplan::pipeline::{ScheduleResult, ScheduleStep};
 use coplan::plan::{write_atomic, PlanFile};
 use coplan::scenario::{Formulation, InputError, Scenario};
 use std::io::IsTerminal;
@@ -75,9 +76,13 @@ enum Command {
         /// observer's radius.
         #[arg(long)]
         strict: bool,
-        /// Treat straight segments between steps that cut an obstacle as errors (default: warnings).
-        #[arg(long)]
+        /// Straight segments between steps that cut an obstacle are errors (the default; kept
+        /// for scripts that pass it).
+        #[arg(long, conflicts_with = "allow_segments")]
         segments: bool,
+        /// Report straight segments through obstacles as warnings only (check the steps alone).
+        #[arg(long)]
+        allow_segments: bool,
         /// Write every attack found, with its witness path, to this JSON file.
         #[arg(long)]
         attacks: Option<PathBuf>,
@@ -94,6 +99,24 @@ enum Command {
         /// When no secure schedule exists, search for the fewest extra sensor observations.
         #[arg(long)]
         suggest_sensors: bool,
+    },
+    /// Generate a scenario around a planted plan that meets every constraint (feasible by
+    /// construction).
+    #[command(
+        after_help = "Families: corridor, lanes, patrol, sensors, passage, drones3d, exploration,\nfixed-windows, wide-windows. The same family and seed give the same scenario everywhere.\n\nExamples:\n  coplan generate lanes --seed 7 -o lanes7.toml --planted lanes7-planted.json\n  coplan verify lanes7.toml lanes7-planted.json\n  coplan plan lanes7.toml -o lanes7-plan.json"
+    )]
+    Generate {
+        /// The family of scenarios.
+        family: String,
+        /// The seed (any unsigned integer).
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Where to write the scenario (TOML); standard output when absent.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Also write the planted plan (trajectories only) to this file.
+        #[arg(long)]
+        planted: Option<PathBuf>,
     },
     /// Draw a plan: SVG, PNG (rasterized with an embedded font) or animated HTML.
     #[command(
@@ -191,6 +214,9 @@ fn main() -> ExitCode {
             };
             let mut settings = Settings::for_scenario(&s);
             settings.reachability = s.security.reachability && !no_reachability;
+            // the balanced window steps are part of the security machinery: the baseline of ref. [9]
+            // starts from the plain routes
+            settings.timed_initial_guess = settings.reachability;
             settings.time_limit = time_limit;
             settings.max_iterations = max_iterations;
             settings.tolerance = tol;
@@ -218,30 +244,40 @@ fn main() -> ExitCode {
             let show = !quiet && std::io::stderr().is_terminal();
             let mut s = s;
             let mut init_points = init_points;
-            if s.schedule.is_empty() {
-                match coplan::schedule::plan_schedule(&s, &Default::default()) {
-                    Ok(coplan::schedule::ScheduleOutcome::Found(gp)) => {
-                        if !quiet {
-                            eprintln!("note: no [[schedule]] in {}: the grid planner found one ({} co-observations, {} sensor observations, {} x {} grid, cell {} m) in {:.3} s", scenario.display(), gp.co_observations.len(), gp.sensor_observations.len(), gp.grid.nx, gp.grid.ny, gp.grid.cell, gp.seconds);
-                        }
-                        coplan::schedule::apply(&mut s, &gp);
-                        if init_points.is_none() {
-                            init_points = Some(gp.trajectories(&s));
-                        }
+            match coplan::pipeline::schedule_if_needed(&mut s) {
+                ScheduleResult {
+                    step: ScheduleStep::Planned(gp),
+                    trajectories,
+                } => {
+                    if !quiet {
+                        eprintln!("note: no [[schedule]] in {}: the grid planner found one ({} co-observations, {} sensor observations, {} x {} grid, cell {} m) in {:.3} s", scenario.display(), gp.co_observations.len(), gp.sensor_observations.len(), gp.grid.nx, gp.grid.ny, gp.grid.cell, gp.seconds);
                     }
-                    Ok(coplan::schedule::ScheduleOutcome::Infeasible(inf)) => {
-                        eprintln!("no secure plan: the scenario has no [[schedule]] and the grid planner proves none exists within the horizon (arrival ticks {:?} infeasible); `coplan schedule {} --suggest-sensors` proposes extra sensors", inf.infeasible, scenario.display());
-                        for (a, _) in &inf.culprits {
-                            eprintln!("  {} cannot be secured", s.agents[*a].name);
-                        }
-                        return ExitCode::from(3);
-                    }
-                    Err(e) => {
-                        if !quiet {
-                            eprintln!("note: no [[schedule]] and no grid plan ({e}); the agents are observed only at start and goal");
-                        }
+                    if init_points.is_none() {
+                        init_points = trajectories;
                     }
                 }
+                ScheduleResult {
+                    step: ScheduleStep::Infeasible(inf),
+                    ..
+                } => {
+                    eprintln!("no secure plan: the scenario has no [[schedule]] and the grid planner proves none exists within the horizon (arrival ticks {:?} infeasible); `coplan schedule {} --suggest-sensors` proposes extra sensors", inf.infeasible, scenario.display());
+                    for (a, _) in &inf.culprits {
+                        eprintln!("  {} cannot be secured", s.agents[*a].name);
+                    }
+                    return ExitCode::from(3);
+                }
+                ScheduleResult {
+                    step: ScheduleStep::Unavailable(e),
+                    ..
+                } => {
+                    if !quiet {
+                        eprintln!("note: no [[schedule]] and no grid plan ({e}); the agents are observed only at start and goal");
+                    }
+                }
+                ScheduleResult {
+                    step: ScheduleStep::Given,
+                    ..
+                } => {}
             }
             let started = std::time::Instant::now();
             let sol = coplan::pipeline::optimize(&s, &settings, init_points.as_deref(), |p| {
@@ -292,8 +328,8 @@ fn main() -> ExitCode {
             let block = file.solver.as_ref().expect("written above");
             let ok = report.constraints_ok() && report.secure();
             let summary = format!(
-                "{}: {} ({}), objective {:.4}, {} iterations ({} polishing), {:.3} s, max violation {:.1e} m, worst reachability margin {}{}{}",
-                s.name, block.verdict, block.status, block.objective, block.iterations, block.polish_iterations, block.seconds, block.max_violation,
+                "{}: {} ({}), objective {:.4}, {} iterations ({} polishing, {} refinement rounds), {:.3} s, max violation {:.1e} m, worst reachability margin {}{}{}",
+                s.name, block.verdict, block.status, block.objective, block.iterations, block.polish_iterations, block.refine_rounds, block.seconds, block.max_violation,
                 match report.worst_margin() {
                     m if m.is_finite() => format!("{m:.4} m"),
                     _ => "n/a (no forbidden zone)".to_string(),
@@ -328,13 +364,29 @@ fn main() -> ExitCode {
             tol,
             json,
             strict,
-            segments,
+            segments: _,
+            allow_segments,
             attacks,
         } => {
-            let s = match load(&scenario) {
+            let mut s = match load(&scenario) {
                 Ok(s) => s,
                 Err(c) => return c,
             };
+            // a scenario without [[schedule]]: the same grid planner run as `coplan plan`
+            // (deterministic) reconstructs the schedule, so the verdict stays derived from the
+            // scenario alone
+            if let ScheduleResult {
+                step: ScheduleStep::Planned(gp),
+                ..
+            } = coplan::pipeline::schedule_if_needed(&mut s)
+            {
+                eprintln!(
+                    "note: no [[schedule]] in {}: verifying against the grid planner's schedule ({} co-observations, {} sensor observations), as `coplan plan` uses it",
+                    scenario.display(),
+                    gp.co_observations.len(),
+                    gp.sensor_observations.len()
+                );
+            }
             let loaded = match PlanFile::load(&plan, &s) {
                 Ok(l) => l,
                 Err(e) => return input_error(&e),
@@ -367,7 +419,11 @@ fn main() -> ExitCode {
                     )
                 })
                 .collect();
-            let constraints_ok = report.constraints_ok() && (!segments || crossings.is_empty());
+            let constraints_ok = if allow_segments {
+                report.constraints_ok_at_steps()
+            } else {
+                report.constraints_ok()
+            };
             let secure = report.secure() && (!strict || report.secure_strict());
             if json {
                 let checks: Vec<serde_json::Value> = report.checks.iter().map(|c| serde_json::json!({"kind": c.kind, "label": c.label, "margin": c.margin, "ok": c.ok})).collect();
@@ -442,8 +498,10 @@ fn main() -> ExitCode {
                         pts.join(" -> ")
                     );
                 }
-                for c in &crossings {
-                    println!("{} {c}", if segments { "FAIL" } else { "warn" });
+                if allow_segments {
+                    for c in &crossings {
+                        println!("warn {c} (allowed by --allow-segments)");
+                    }
                 }
             }
             if constraints_ok && secure {
@@ -456,7 +514,10 @@ fn main() -> ExitCode {
             } else {
                 eprintln!(
                     "not secure: {} constraint(s) violated, {} attack(s) found{}",
-                    report.failures().count() + if segments { crossings.len() } else { 0 },
+                    report
+                        .failures()
+                        .filter(|c| !allow_segments || c.kind != "segment")
+                        .count(),
                     report
                         .attacks
                         .iter()
@@ -529,6 +590,46 @@ fn main() -> ExitCode {
                     }
                 }
             }
+        }
+        Command::Generate {
+            family,
+            seed,
+            output,
+            planted,
+        } => {
+            let Some(f) = coplan::generate::Family::from_name(&family) else {
+                let names: Vec<&str> = coplan::generate::Family::ALL
+                    .iter()
+                    .map(|f| f.name())
+                    .collect();
+                eprintln!(
+                    "error: FAMILY: unknown family {family:?} (expected one of {})",
+                    names.join(", ")
+                );
+                return ExitCode::from(2);
+            };
+            let g = coplan::generate::generate(f, seed);
+            let s = match Scenario::from_str(&g.toml, "generated", false) {
+                Ok(s) => s,
+                Err(e) => {
+                    eprintln!("error: the generated scenario does not load (a generator bug): {e}");
+                    return ExitCode::from(1);
+                }
+            };
+            if let Some(p) = &planted {
+                if let Err(c) = write_output(p, g.planted_plan_json(s.dt).as_bytes()) {
+                    return c;
+                }
+            }
+            match &output {
+                Some(p) => {
+                    if let Err(c) = write_output(p, g.toml.as_bytes()) {
+                        return c;
+                    }
+                }
+                None => print!("{}", g.toml),
+            }
+            ExitCode::SUCCESS
         }
         Command::Render {
             scenario,

@@ -122,21 +122,172 @@ pub fn plan_file(
         margin_free: worst.is_finite().then_some(worst),
         margin_obstacles: Some(report.worst_obstacle_margin()).filter(|m| m.is_finite()),
         margin_strict: Some(report.worst_strict_margin()).filter(|m| m.is_finite()),
+        refine_rounds: sol.refine_rounds,
+        objective_admm: Some(sol.objective_admm).filter(|v| v.is_finite()),
+        diagnosis: Vec::new(),
     });
     (file, report)
 }
 
-/// Runs the optimizer from `init` (or [`problem::initial_guess`]).
+/// Where an optimizer attempt starts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Start {
+    /// The caller's trajectories (`--init`, or the grid planner's).
+    Given,
+    /// The obstacle-aware routes of [`problem::initial_guess`].
+    Routes,
+    /// [`crate::refine::timed_initial_guess`] from the routes.
+    Timed,
+}
+
+/// Runs the optimizer: ADMM, then the convex-concave refinement ([`crate::refine`]).
+///
+/// Without `init`, up to two starts are tried, the second only when the first ends short of
+/// the tolerance: for the `length` objective the timed initial guess first, then the plain
+/// routes; for exploration the other way round (the timed guess is a shortest-path one, a
+/// poor start for covering the field). The refinement always runs: it enforces the straight
+/// segments' clearance of obstacles (ADMM constrains the steps only), repairs an ADMM result
+/// short of the tolerance, and reaches the local optimum ADMM only approaches (exactly for
+/// `length`; eight rounds of a trust-region polish for exploration).
 pub fn optimize(
     s: &Scenario,
     settings: &Settings,
     init: Option<&[Vec3]>,
-    progress: impl FnMut(&Progress),
+    mut progress: impl FnMut(&Progress),
 ) -> Result<Solution, String> {
     let objective = objective_for(s);
-    let initial = match init {
-        Some(p) => p.to_vec(),
-        None => problem::initial_guess(s),
+    let t0 = std::time::Instant::now();
+    let starts = match (
+        init.is_some(),
+        settings.timed_initial_guess,
+        s.objective.kind,
+    ) {
+        (true, _, _) => vec![Start::Given],
+        (false, false, _) => vec![Start::Routes],
+        (false, true, ObjectiveKind::Length) => vec![Start::Timed, Start::Routes],
+        (false, true, ObjectiveKind::Exploration) => vec![Start::Routes, Start::Timed],
     };
-    admm::solve(s, settings, objective.as_ref(), &initial, progress)
+    let mut best: Option<Solution> = None;
+    for start in starts {
+        let initial = match start {
+            Start::Given => init.expect("given").to_vec(),
+            Start::Routes => problem::initial_guess(s),
+            Start::Timed => {
+                let ch = crate::refine::balanced_choices(s);
+                crate::refine::timed_initial_guess(s, &problem::initial_guess(s), &ch)
+            }
+        };
+        let mut sol = admm::solve(s, settings, objective.as_ref(), &initial, &mut progress)?;
+        refine_solution(s, settings, objective.as_ref(), &mut sol)?;
+        let better = match &best {
+            None => true,
+            Some(b) => {
+                let ok = |x: &Solution| x.status == admm::SolverStatus::Converged;
+                (ok(&sol) && !ok(b)) || (ok(&sol) == ok(b) && sol.max_violation < b.max_violation)
+            }
+        };
+        let done = sol.status == admm::SolverStatus::Converged
+            || sol.status == admm::SolverStatus::TimeLimit;
+        if better {
+            best = Some(sol);
+        }
+        if done {
+            break;
+        }
+    }
+    let mut sol = best.expect("at least one start");
+    sol.seconds = t0.elapsed().as_secs_f64();
+    Ok(sol)
+}
+
+/// The refinement step of [`optimize`], in place.
+fn refine_solution(
+    s: &Scenario,
+    settings: &Settings,
+    objective: &dyn Objective,
+    sol: &mut Solution,
+) -> Result<(), String> {
+    if !settings.refine || sol.status == admm::SolverStatus::TimeLimit {
+        return Ok(());
+    }
+    let refine_settings = crate::refine::RefineSettings {
+        reachability: settings.reachability,
+        ..match s.objective.kind {
+            ObjectiveKind::Length => Default::default(),
+            // the exploration objective's quadratic model is only its length part: a few
+            // rounds (segments, feasibility, a polish), with a looser stopping test
+            ObjectiveKind::Exploration => crate::refine::RefineSettings {
+                max_rounds: 8,
+                rel_tol: 1e-4,
+                ..Default::default()
+            },
+        }
+    };
+    let refined =
+        crate::refine::refine(s, objective, &sol.positions, &sol.choices, &refine_settings)
+            .map_err(|e| e.to_string())?;
+    if refined.max_slack.is_finite() {
+        sol.positions = refined.positions;
+        sol.objective = refined.objective;
+        sol.refine_rounds = refined.rounds;
+        sol.max_violation = refined.max_slack;
+        sol.status = if refined.max_slack <= settings.tolerance {
+            admm::SolverStatus::Converged
+        } else {
+            admm::SolverStatus::Stalled
+        };
+    }
+    Ok(())
+}
+
+/// What the schedule step of `coplan plan` did.
+#[derive(Clone, Debug)]
+pub enum ScheduleStep {
+    /// The scenario has its own `[[schedule]]`.
+    Given,
+    /// The grid planner found a schedule; it is now in the scenario.
+    Planned(crate::schedule::GridPlan),
+    /// The grid planner proved that none exists within the horizon.
+    Infeasible(crate::schedule::Infeasible),
+    /// The grid planner could not run (e.g. a 3-D scenario); the agents are observed at start
+    /// and goal only.
+    Unavailable(String),
+}
+
+/// The schedule step's outcome and the initial trajectories it proposes.
+#[derive(Clone, Debug)]
+pub struct ScheduleResult {
+    /// What happened.
+    pub step: ScheduleStep,
+    /// The grid plan's trajectories (agent-major), when it found one.
+    pub trajectories: Option<Vec<Vec3>>,
+}
+
+/// The schedule step of `coplan plan`: when `s` has no `[[schedule]]`, run the grid planner and
+/// put its schedule into `s`.
+pub fn schedule_if_needed(s: &mut Scenario) -> ScheduleResult {
+    if !s.schedule.is_empty() {
+        return ScheduleResult {
+            step: ScheduleStep::Given,
+            trajectories: None,
+        };
+    }
+    match crate::schedule::plan_schedule(s, &Default::default()) {
+        Ok(crate::schedule::ScheduleOutcome::Found(gp)) => {
+            crate::schedule::apply(s, &gp);
+            let trajectories = Some(gp.trajectories(s));
+            ScheduleResult {
+                step: ScheduleStep::Planned(gp),
+                trajectories,
+            }
+        }
+        Ok(crate::schedule::ScheduleOutcome::Infeasible(inf)) => ScheduleResult {
+            step: ScheduleStep::Infeasible(inf),
+            trajectories: None,
+        },
+        Err(e) => ScheduleResult {
+            step: ScheduleStep::Unavailable(e),
+            trajectories: None,
+        },
+    }
 }

@@ -71,6 +71,15 @@ pub struct SolverBlock {
     /// Worst margin of the strict sensing model, metres (added field).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub margin_strict: Option<f64>,
+    /// SOCP rounds of the convex-concave refinement after ADMM (added field).
+    #[serde(default)]
+    pub refine_rounds: usize,
+    /// The objective where ADMM stopped, before the refinement (added field).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub objective_admm: Option<f64>,
+    /// When the plan falls short: what blocks it, where, and what would help (added field).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub diagnosis: Vec<String>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]

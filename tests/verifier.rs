@@ -175,11 +175,74 @@ fn a_scheduled_observation_that_does_not_hold_or_is_not_listed_fails() {
     // listed, but the agents are 2 m apart with radius 1
     let r = audit(&s, &plan(&s, &trajs, &[("a", "b", 4)]), 1e-4);
     assert!(r.failures().any(|c| c.kind == "co-observation"));
-    // not listed at all
+    // not listed at all: the verifier looks for the observation itself and finds none
     let r = audit(&s, &plan(&s, &trajs, &[]), 1e-4);
     assert!(r
         .failures()
-        .any(|c| c.kind == "co-observation" && c.label.contains("not listed")));
+        .any(|c| c.kind == "co-observation" && c.label.contains("never within range")));
+}
+
+/// Two agents that meet at t = 4 s (step 4) and a forbidden zone that only the long interval
+/// 0-8 can reach.
+fn meeting_case() -> (Scenario, [Vec<[f64; 2]>; 2]) {
+    let s = two_agents("[[schedule]]\nagents = [\"a\", \"b\"]\nwindow = [3.0, 5.0]\n[[world.forbidden]]\nname = \"z\"\npoint = [2.0, -1.55]\n");
+    let mut a = line([0.0, 0.0], [4.0, 0.0], 8);
+    let mut b = line([0.0, 2.0], [4.0, 2.0], 8);
+    a[4] = [2.0, 0.6];
+    b[4] = [2.0, 1.4];
+    a[3] = [1.5, 0.3];
+    a[5] = [2.5, 0.3];
+    b[3] = [1.5, 1.7];
+    b[5] = [2.5, 1.7];
+    (s, [a, b])
+}
+
+#[test]
+fn a_plan_with_trajectories_alone_gets_its_observations_from_the_scenario() {
+    let (s, trajs) = meeting_case();
+    let r = audit(&s, &plan(&s, &trajs, &[]), 1e-4);
+    assert!(r.constraints_ok(), "{:?}", r.failures().collect::<Vec<_>>());
+    assert!(r.secure(), "the meeting at step 4 splits the interval");
+    assert!(r.intervals.iter().any(|i| i.agent == 0 && i.to_step == 4));
+}
+
+#[test]
+fn forged_observations_are_violations_and_never_counted() {
+    let (s, trajs) = meeting_case();
+    // without the meeting step (window moved off it) the plan is attackable...
+    let s_late = two_agents("[[schedule]]\nagents = [\"a\", \"b\"]\nwindow = [7.0, 7.0]\n[[world.forbidden]]\nname = \"z\"\npoint = [2.0, -1.55]\n");
+    let r = audit(&s_late, &plan(&s_late, &trajs, &[]), 1e-4);
+    assert!(!r.secure() || !r.constraints_ok());
+    // ...and claiming "observed by itself" at every step changes nothing but adds violations
+    let forged: Vec<(&str, &str, usize)> = (1..8).map(|j| ("a", "a", j)).collect();
+    let r2 = audit(&s_late, &plan(&s_late, &trajs, &forged), 1e-4);
+    assert_eq!(r2.secure(), r.secure());
+    assert!(r2
+        .failures()
+        .any(|c| c.kind == "claimed observation" && c.label.contains("not backed")));
+    // a claim at the real meeting step is checked and used
+    let r3 = audit(&s, &plan(&s, &trajs, &[("a", "b", 4), ("b", "a", 4)]), 1e-4);
+    assert!(r3.constraints_ok() && r3.secure());
+}
+
+#[test]
+fn a_sensor_claimed_outside_its_window_or_for_another_agent_is_not_counted() {
+    let s = two_agents("[[sensors]]\nposition = [2.0, 0.0]\nradius = 0.5\nwindow = [1.0, 1.0]\nagents = [\"a\"]\n[[world.forbidden]]\nname = \"z\"\npoint = [2.0, -1.55]\n");
+    let trajs = [
+        line([0.0, 0.0], [4.0, 0.0], 8),
+        line([0.0, 2.0], [4.0, 2.0], 8),
+    ];
+    // a is at the sensor at step 4 (t = 4 s), outside the sensor's window [1, 1]
+    let r = audit(&s, &plan(&s, &trajs, &[("a", "sensor:0", 4)]), 1e-4);
+    assert!(r.failures().any(|c| c.kind == "claimed observation"));
+    assert!(
+        r.failures().any(|c| c.kind == "sensor"),
+        "a is not in range at t = 1 s"
+    );
+    assert!(
+        !r.intervals.iter().any(|i| i.to_step == 4),
+        "the claim is never counted"
+    );
 }
 
 #[test]
@@ -235,8 +298,16 @@ fn a_step_inside_an_obstacle_and_a_segment_cutting_a_corner() {
         &plan(&s, &[t, line([0.0, 2.0], [4.0, 2.0], 8)], &[]),
         1e-4,
     );
-    assert!(r.constraints_ok(), "{:?}", r.failures().collect::<Vec<_>>());
+    assert!(
+        r.constraints_ok_at_steps(),
+        "{:?}",
+        r.failures().collect::<Vec<_>>()
+    );
     assert_eq!(r.segment_crossings, vec![(0, 2, 0)]);
+    // continuous safety is a constraint: the crossing is a violation
+    let bad: Vec<_> = r.failures().collect();
+    assert_eq!(bad.len(), 1, "{bad:?}");
+    assert_eq!(bad[0].kind, "segment");
 }
 
 #[test]

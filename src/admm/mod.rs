@@ -61,6 +61,12 @@ pub struct Settings {
     /// Enforce the reachability constraints. Default: the scenario's `[security] reachability`.
     pub reachability: bool,
     pub formulation: Formulation,
+    /// Run the convex-concave refinement ([`crate::refine`]) after ADMM. Default true.
+    pub refine: bool,
+    /// Start from [`crate::refine::timed_initial_guess`] (meetings, waypoints and sensor
+    /// observations at balanced steps of their windows) when no initial plan is given.
+    /// Default true.
+    pub timed_initial_guess: bool,
 }
 
 impl Settings {
@@ -75,6 +81,8 @@ impl Settings {
             lock_after: 50,
             reachability: s.security.reachability,
             formulation: s.security.formulation,
+            refine: true,
+            timed_initial_guess: true,
         }
     }
 
@@ -128,6 +136,12 @@ pub struct Solution {
     pub dual_residual: f64,
     /// The constraint with the largest violation and its amount.
     pub worst: Option<(String, f64)>,
+    /// The step chosen in every window (what the refinement keeps).
+    pub choices: crate::refine::Choices,
+    /// SOCP rounds of the refinement after ADMM (0 when it did not run).
+    pub refine_rounds: usize,
+    /// The objective ADMM (with polishing) stopped at, before the refinement.
+    pub objective_admm: f64,
 }
 
 struct State {
@@ -269,6 +283,9 @@ pub fn solve(
         let obj = merit(&mut st, objective, &positions, &mut g, 0.0);
         let (v, k) = max_violation(&st);
         return Ok(Solution {
+            choices: problem::choices(s, &st.constraints),
+            refine_rounds: 0,
+            objective_admm: obj,
             observations: problem::realized_observations(s, &st.constraints),
             positions,
             status: SolverStatus::Converged,
@@ -490,6 +507,9 @@ pub fn solve(
         status = SolverStatus::Converged;
     }
     Ok(Solution {
+        choices: problem::choices(s, &st.constraints),
+        refine_rounds: 0,
+        objective_admm: objective_value,
         observations: problem::realized_observations(s, &st.constraints),
         positions,
         status,

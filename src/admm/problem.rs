@@ -261,6 +261,26 @@ pub fn realized_observations(
     out
 }
 
+/// The step chosen by every windowed constraint, for the refinement (which keeps them).
+pub fn choices(s: &Scenario, constraints: &[Box<dyn ConstraintMap>]) -> crate::refine::Choices {
+    let steps: Vec<usize> = constraints.iter().filter_map(|c| c.chosen_step()).collect();
+    let (nw, ns) = (s.waypoints.len(), s.schedule.len());
+    let mut sensors = Vec::new();
+    let mut i = nw + ns;
+    for (k, sensor) in s.sensors.iter().enumerate() {
+        for &a in &sensor.agents {
+            sensors.push((a, k, steps[i]));
+            i += 1;
+        }
+    }
+    sensors.extend(s.planned_sensor_observations.iter().copied());
+    crate::refine::Choices {
+        waypoints: steps[..nw].to_vec(),
+        schedule: steps[nw..nw + ns].to_vec(),
+        sensors,
+    }
+}
+
 /// One reachability constraint per agent, interval and forbidden zone.
 pub fn reachability_constraints(
     s: &Scenario,

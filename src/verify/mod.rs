@@ -11,6 +11,7 @@
 
 pub mod attack;
 pub mod clearance;
+pub mod observations;
 
 use crate::geometry::{ReachabilityEllipse, Vec3};
 use crate::plan::LoadedPlan;
@@ -69,6 +70,10 @@ pub struct Report {
 impl Report {
     pub fn constraints_ok(&self) -> bool {
         self.checks.iter().all(|c| c.ok)
+    }
+    /// Every constraint met except, possibly, straight segments through obstacles.
+    pub fn constraints_ok_at_steps(&self) -> bool {
+        self.checks.iter().all(|c| c.ok || c.kind == "segment")
     }
     /// Secure in the free-space model (the paper's guarantee, what the optimizer enforces).
     pub fn secure(&self) -> bool {
@@ -193,77 +198,9 @@ pub fn audit(s: &Scenario, plan: &LoadedPlan, tol: f64) -> Report {
             best,
         );
     }
-    // scheduled observations: as listed in the plan, and as they hold in the trajectories
-    let listed = &plan.file.observations;
-    for (i, c) in s.schedule.iter().enumerate() {
-        let (na, nb) = (&s.agents[c.agents[0]].name, &s.agents[c.agents[1]].name);
-        let entry = listed
-            .iter()
-            .find(|o| &o.agent == na && &o.by == nb && o.step >= c.steps.0 && o.step <= c.steps.1);
-        let margin = match entry {
-            Some(o) => {
-                s.observation_radius - (tr[c.agents[0]][o.step] - tr[c.agents[1]][o.step]).norm()
-            }
-            None => f64::NEG_INFINITY,
-        };
-        push(
-            "co-observation",
-            format!(
-                "schedule[{i}] {na} & {nb}{}",
-                if entry.is_none() {
-                    " (not listed in the plan)"
-                } else {
-                    ""
-                }
-            ),
-            margin,
-        );
-    }
-    for (k, sensor) in s.sensors.iter().enumerate() {
-        for &a in &sensor.agents {
-            let by = format!("sensor:{k}");
-            let entry = listed.iter().find(|o| {
-                o.agent == s.agents[a].name
-                    && o.by == by
-                    && o.step >= sensor.steps.0
-                    && o.step <= sensor.steps.1
-            });
-            let margin = match entry {
-                Some(o) => sensor.radius - (tr[a][o.step] - sensor.position).norm(),
-                None => f64::NEG_INFINITY,
-            };
-            push(
-                "sensor",
-                format!("sensors[{k}] observes {}", s.agents[a].name),
-                margin,
-            );
-        }
-    }
-    // observations that the trajectories actually realize: listed ones that hold, with the
-    // observer's position and radius (for the strict model; the base sees exactly)
-    let mut observed: Vec<Vec<(usize, Vec3, f64)>> = (0..s.agents.len())
-        .map(|a| vec![(0, tr[a][0], 0.0), (s.steps, tr[a][s.steps], 0.0)])
-        .collect();
-    for o in listed {
-        let Some(a) = s.agent_index(&o.agent) else {
-            continue;
-        };
-        let observer = match o.by.strip_prefix("sensor:") {
-            Some(k) => k
-                .parse::<usize>()
-                .ok()
-                .and_then(|k| s.sensors.get(k))
-                .map(|sen| (sen.position, sen.radius)),
-            None => s
-                .agent_index(&o.by)
-                .map(|b| (tr[b][o.step], s.observation_radius)),
-        };
-        if let Some((pos, r)) = observer {
-            if (tr[a][o.step] - pos).norm() <= r + tol {
-                observed[a].push((o.step, pos, r));
-            }
-        }
-    }
+    // the observations counted: derived from the scenario and the trajectories, never taken
+    // from the plan's claims (see `observations`)
+    let observed = observations::derive(s, plan, tol, &mut checks);
     let polys: Vec<crate::geometry::ConvexPolygon> = s
         .obstacles
         .iter()
@@ -277,12 +214,9 @@ pub fn audit(s: &Scenario, plan: &LoadedPlan, tol: f64) -> Report {
     let mut intervals = Vec::new();
     let mut attacks = Vec::new();
     for (a, agent) in s.agents.iter().enumerate() {
-        let obs = &mut observed[a];
-        // one entry per step, the most precise observer (smallest radius)
-        obs.sort_by(|x, y| x.0.cmp(&y.0).then(x.2.total_cmp(&y.2)));
-        obs.dedup_by_key(|o| o.0);
-        for w in obs.windows(2) {
-            let ((j1, o1, r1), (j2, o2, r2)) = (w[0], w[1]);
+        for w in observed[a].windows(2) {
+            let (j1, o1, r1) = (w[0].step, w[0].observer, w[0].radius);
+            let (j2, o2, r2) = (w[1].step, w[1].observer, w[1].radius);
             let (x1, x2) = (tr[a][j1], tr[a][j2]);
             let semi = agent.vmax * (j2 - j1) as f64 * s.dt / 2.0;
             let t = (j1 as f64 * s.dt, j2 as f64 * s.dt);
@@ -353,6 +287,20 @@ pub fn audit(s: &Scenario, plan: &LoadedPlan, tol: f64) -> Report {
             for (k, o) in s.obstacles.iter().enumerate() {
                 if segment_cuts(&o.zone, &t[j], &t[j + 1]) {
                     segment_crossings.push((a, j, k));
+                    // continuous safety is a constraint: the depth the segment reaches
+                    let depth = segment_depth(&o.zone, &t[j], &t[j + 1]);
+                    checks.push(Check {
+                        kind: "segment",
+                        label: format!(
+                            "{} segment {}-{} outside obstacle {}",
+                            s.agents[a].name,
+                            j,
+                            j + 1,
+                            o.name
+                        ),
+                        margin: -depth,
+                        ok: depth <= tol,
+                    });
                 }
             }
         }
@@ -363,6 +311,15 @@ pub fn audit(s: &Scenario, plan: &LoadedPlan, tol: f64) -> Report {
         attacks,
         segment_crossings,
     }
+}
+
+/// How deep the segment `[p, q]` reaches into a convex zone: the largest depth of 65 points
+/// spread along it (metres; the depth is concave along a segment in a convex zone, so this is
+/// within `|q − p|/64` of the exact value).
+fn segment_depth(zone: &crate::geometry::Zone, p: &Vec3, q: &Vec3) -> f64 {
+    (0..=64)
+        .map(|i| -zone.signed_distance(&(p + (q - p) * (i as f64 / 64.0))))
+        .fold(0.0, f64::max)
 }
 
 /// Whether the segment `[p, q]` passes through the interior of a convex obstacle.

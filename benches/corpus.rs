@@ -1,0 +1,56 @@
+//! The robustness benchmark (issue 9): every family of generated scenarios with planted
+//! solutions, both formulations, judged by the independent verifier.
+//!
+//! `cargo bench --bench corpus` runs 34 seeds per family (306 scenarios) in both formulations
+//! and prints the per-family table of `BENCHMARKS.md`. `COPLAN_CORPUS_SEEDS=N` changes the seeds
+//! per family, `COPLAN_CORPUS_FORMULATIONS=focal` runs one formulation, `COPLAN_CORPUS_FAILURES=1`
+//! lists every failure with its reason.
+
+use coplan::corpus::{planted_is_secure, run_case, table};
+use coplan::generate::corpus;
+use coplan::scenario::Formulation;
+
+fn main() {
+    let seeds: usize = std::env::var("COPLAN_CORPUS_SEEDS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(34);
+    let formulations: Vec<Formulation> =
+        match std::env::var("COPLAN_CORPUS_FORMULATIONS").as_deref() {
+            Ok("focal") => vec![Formulation::Focal],
+            Ok("paper") => vec![Formulation::Paper],
+            _ => vec![Formulation::Focal, Formulation::Paper],
+        };
+    let show_failures = std::env::var("COPLAN_CORPUS_FAILURES").is_ok();
+    let cases = corpus(seeds);
+    let bad_planted = cases
+        .iter()
+        .filter(|g| !matches!(planted_is_secure(g), Ok(true)))
+        .count();
+    eprintln!(
+        "{} generated scenarios; planted plans the verifier rejects: {bad_planted}",
+        cases.len()
+    );
+    let mut results = Vec::new();
+    for &f in &formulations {
+        for (i, g) in cases.iter().enumerate() {
+            let r = run_case(g, f);
+            if show_failures && !r.success {
+                eprintln!(
+                    "FAIL {:?} {}-{} ({} agent-steps, {:.2} s): {}",
+                    f,
+                    g.family.name(),
+                    g.seed,
+                    r.size,
+                    r.seconds,
+                    r.failure
+                );
+            }
+            if (i + 1) % 50 == 0 {
+                eprintln!("{:?}: {}/{}", f, i + 1, cases.len());
+            }
+            results.push(r);
+        }
+    }
+    println!("{}", table(&results));
+}

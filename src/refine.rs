@@ -1,0 +1,792 @@
+//! Convex-concave refinement after ADMM: from the point and the discrete choices ADMM found
+//! (the step used in every window, the side of every obstacle), a sequence of second-order cone
+//! programs (SOCPs, solved by Clarabel's interior-point method) that reaches a local optimum
+//! with every constraint met to the solver's precision.
+//!
+//! # Why it is exact and monotone
+//! With the window steps fixed, every constraint but the reachability ones is convex in the
+//! trajectory: speed (`|x_{j+1} − x_j| ≤ vmax dt`, a second-order cone), the boundary (linear),
+//! waypoints, co-observations and sensors (cones), and an obstacle once a separating face is
+//! chosen for each straight segment (both endpoints beyond that face's line or plane: linear,
+//! and the whole segment is then outside, which is the continuous safety the audit checks).
+//! The reachability constraint `φ(x1, x2) ≥ 2a + 2m` is *reverse convex*: the focal minimum
+//! `φ(x1, x2) = min_{p∈Z} |p − x1| + |p − x2|` is jointly convex in the foci (a partial
+//! minimization of a jointly convex function over a convex set). Its linearization
+//! `φ(x⁰) + ∇φ(x⁰)ᵀ(x − x⁰)` is therefore a lower bound of `φ`, and asking it to be
+//! `≥ 2a + 2m` is an *inner* approximation: every solution of the SOCP is feasible for the true
+//! constraint (the convex-concave procedure). The current point is feasible for the next SOCP
+//! (each face is re-chosen as the most separating one at the current point), so the objective
+//! never increases; the iteration stops when it decreases by less than `rel_tol`.
+//!
+//! # The subproblem
+//! Variables `d = x − x⁰` (free points only) and a slack `σ ≥ 0` per constraint with a choice in
+//! it (obstacle faces, windows, reachability), penalized by `slack_weight · σ` (an exact
+//! penalty: when ADMM stopped infeasible, or a straight segment cuts an obstacle corner, the
+//! first SOCPs repair it). A round is accepted when the exact-penalty merit
+//! `Φ + slack_weight · Σ violations` of the true constraints decreases. Objective: the
+//! scenario's objective's quadratic model `gᵀd + ½ dᵀB d` (exact for `length`; for exploration a
+//! step is accepted only when the true objective decreases, else the trust region halves). A
+//! trust region `|d_i| ≤ Δ` keeps the linearization honest and lets far-away obstacles and
+//! zones drop out of the subproblem: a segment whose obstacle is farther than `Δ√dim + m`
+//! cannot reach it, an interval whose focal margin exceeds `2Δ√dim` cannot lose it.
+
+use crate::constraints::{Layout, PointRef};
+use crate::geometry::{focal::min_focal_sum, zone::box_halfspaces, Vec3, Zone};
+use crate::objective::Objective;
+use crate::scenario::{Boundary, Scenario};
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus as IpStatus, SupportedConeT,
+};
+
+/// Settings of the refinement, with validated defaults.
+#[derive(Clone, Debug)]
+pub struct RefineSettings {
+    /// Most SOCP rounds. Default 30.
+    pub max_rounds: usize,
+    /// Stop when a round lowers the objective by less than this fraction. Default 1e-7.
+    pub rel_tol: f64,
+    /// Penalty per metre of slack. Default 1e4.
+    pub slack_weight: f64,
+    /// Initial trust-region half-width, as a fraction of the world size. Default 0.1.
+    pub trust_fraction: f64,
+    /// Enforce the reachability constraints. Default true.
+    pub reachability: bool,
+}
+
+impl Default for RefineSettings {
+    fn default() -> Self {
+        Self {
+            max_rounds: 30,
+            rel_tol: 1e-7,
+            slack_weight: 1e4,
+            trust_fraction: 0.1,
+            reachability: true,
+        }
+    }
+}
+
+/// Why the refinement could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum RefineError {
+    /// The interior-point solver rejected the subproblem's data.
+    #[error("the SOCP solver rejected the subproblem: {0}")]
+    Solver(String),
+}
+
+/// The discrete choices ADMM made, which the refinement keeps.
+#[derive(Clone, Debug)]
+pub struct Choices {
+    /// The step used by each waypoint, in scenario order.
+    pub waypoints: Vec<usize>,
+    /// The step used by each `[[schedule]]` entry.
+    pub schedule: Vec<usize>,
+    /// `(agent, sensor, step)` of every sensor observation (scheduled and planned).
+    pub sensors: Vec<(usize, usize, usize)>,
+}
+
+/// What the refinement did.
+#[derive(Clone, Debug)]
+pub struct Refined {
+    /// The refined trajectories (agent-major, start and goal included).
+    pub positions: Vec<Vec3>,
+    /// SOCP rounds solved.
+    pub rounds: usize,
+    /// The objective before and after.
+    pub objective_before: f64,
+    /// The objective after.
+    pub objective: f64,
+    /// The largest violation of the refinement's (tightened) constraints at the result, in
+    /// metres (a focal shortfall for reachability): zero when every constraint is met.
+    pub max_slack: f64,
+    /// Whether the stopping test was met (the last round changed the objective by less than
+    /// `rel_tol`).
+    pub stationary: bool,
+}
+
+/// A sparse SOCP under construction: `min ½ vᵀPv + qᵀv` s.t. `Av + s = b`, `s ∈ K`.
+struct Socp {
+    n: usize,
+    rows: usize,
+    ai: Vec<usize>,
+    aj: Vec<usize>,
+    av: Vec<f64>,
+    b: Vec<f64>,
+    cones: Vec<SupportedConeT<f64>>,
+    q: Vec<f64>,
+}
+
+/// A linear expression `Σ coef · v[col] + constant`.
+#[derive(Clone, Default)]
+struct Affine {
+    terms: Vec<(usize, f64)>,
+    constant: f64,
+}
+
+impl Socp {
+    fn new(n_vars: usize) -> Self {
+        Socp {
+            n: n_vars,
+            rows: 0,
+            ai: Vec::new(),
+            aj: Vec::new(),
+            av: Vec::new(),
+            b: Vec::new(),
+            cones: Vec::new(),
+            q: vec![0.0; n_vars],
+        }
+    }
+
+    fn slack(&mut self, weight: f64) -> usize {
+        self.n += 1;
+        self.q.push(weight);
+        self.n - 1
+    }
+
+    fn row(&mut self, a: &[(usize, f64)], b: f64) {
+        for &(j, v) in a {
+            self.ai.push(self.rows);
+            self.aj.push(j);
+            self.av.push(v);
+        }
+        self.b.push(b);
+        self.rows += 1;
+    }
+
+    /// `e ≤ 0`.
+    fn nonpositive(&mut self, e: &Affine) {
+        self.row(&e.terms, -e.constant);
+        match self.cones.last_mut() {
+            Some(SupportedConeT::NonnegativeConeT(k)) => *k += 1,
+            _ => self.cones.push(SupportedConeT::NonnegativeConeT(1)),
+        }
+    }
+
+    /// `|(e_1, …, e_k)| ≤ t`.
+    fn cone(&mut self, t: &Affine, es: &[Affine]) {
+        let neg = |e: &Affine| e.terms.iter().map(|&(j, v)| (j, -v)).collect::<Vec<_>>();
+        self.row(&neg(t), t.constant);
+        for e in es {
+            self.row(&neg(e), e.constant);
+        }
+        self.cones
+            .push(SupportedConeT::SecondOrderConeT(1 + es.len()));
+    }
+}
+
+/// The refinement's view of the scenario at the current point.
+struct Model<'a> {
+    s: &'a Scenario,
+    layout: Layout,
+    x0: &'a [Vec3],
+    delta: f64,
+    slack_weight: f64,
+}
+
+impl Model<'_> {
+    /// Coordinate `k` of point `p` as an affine expression of `d`.
+    fn coord(&self, p: PointRef, k: usize) -> Affine {
+        let x = self.x0[p.agent * (self.s.steps + 1) + p.step][k];
+        match self.layout.column(p) {
+            Some(c) => Affine {
+                terms: vec![(c + k, 1.0)],
+                constant: x,
+            },
+            None => Affine {
+                terms: Vec::new(),
+                constant: x,
+            },
+        }
+    }
+
+    fn point(&self, p: PointRef) -> Vec3 {
+        self.x0[p.agent * (self.s.steps + 1) + p.step]
+    }
+
+    fn free(&self, p: PointRef) -> bool {
+        self.layout.column(p).is_some()
+    }
+
+    /// `nᵀx_p` as an affine expression.
+    fn dot(&self, n: &Vec3, p: PointRef) -> Affine {
+        let mut e = Affine::default();
+        for k in 0..self.s.dim {
+            let c = self.coord(p, k);
+            e.constant += n[k] * c.constant;
+            e.terms.extend(c.terms.iter().map(|&(j, v)| (j, v * n[k])));
+        }
+        e
+    }
+
+    fn reach(&self) -> f64 {
+        self.delta * (self.s.dim as f64).sqrt()
+    }
+
+    /// `|x_p − x_q| ≤ limit (+ σ)` (q a point, or a fixed position).
+    fn distance_cone(
+        &self,
+        socp: &mut Socp,
+        p: PointRef,
+        q: Result<PointRef, Vec3>,
+        limit: f64,
+        slack: bool,
+    ) {
+        let es: Vec<Affine> = (0..self.s.dim)
+            .map(|k| {
+                let mut e = self.coord(p, k);
+                match q {
+                    Ok(q) => {
+                        let c = self.coord(q, k);
+                        e.constant -= c.constant;
+                        e.terms.extend(c.terms.iter().map(|&(j, v)| (j, -v)));
+                    }
+                    Err(pos) => e.constant -= pos[k],
+                }
+                e
+            })
+            .collect();
+        let mut t = Affine {
+            terms: Vec::new(),
+            constant: limit,
+        };
+        if slack {
+            t.terms.push((socp.slack(self.slack_weight), 1.0));
+        }
+        socp.cone(&t, &es);
+    }
+
+    fn velocity(&self, socp: &mut Socp) {
+        for (a, agent) in self.s.agents.iter().enumerate() {
+            let limit = agent.vmax * self.s.dt * (1.0 - 1e-4);
+            for j in 0..self.s.steps {
+                let (p, q) = (
+                    PointRef {
+                        agent: a,
+                        step: j + 1,
+                    },
+                    PointRef { agent: a, step: j },
+                );
+                if self.free(p) || self.free(q) {
+                    self.distance_cone(socp, p, Ok(q), limit, false);
+                }
+            }
+        }
+    }
+
+    fn boundary(&self, socp: &mut Socp) {
+        let m = self.s.security.margin;
+        let faces: Vec<(Vec3, f64)> = match &self.s.boundary {
+            Boundary::Polygon(poly) => (0..poly.vertices().len())
+                .map(|i| poly.edge_halfplane(i))
+                .collect(),
+            Boundary::Box { min, max } => box_halfspaces(min, max)
+                .filter(|(n, _)| n.z == 0.0 || self.s.dim == 3)
+                .collect(),
+        };
+        for (a, _) in self.s.agents.iter().enumerate() {
+            for step in 1..self.s.steps {
+                let p = PointRef { agent: a, step };
+                let x = self.point(p);
+                for (n, d) in &faces {
+                    // inside: nᵀx ≤ d − m; rows only where the trust region can reach the face
+                    if d - m - n.dot(&x) <= self.reach() + 1e-9 {
+                        let mut e = self.dot(n, p);
+                        e.constant -= d - m;
+                        socp.nonpositive(&e);
+                    }
+                }
+            }
+        }
+    }
+
+    /// One separating face per straight segment and obstacle (the most separating at `x⁰`).
+    fn obstacles(&self, socp: &mut Socp) {
+        let m = self.s.security.margin;
+        for o in &self.s.obstacles {
+            let faces: Vec<(Vec3, f64)> = match &o.zone {
+                Zone::Polygon(p) => (0..p.vertices().len())
+                    .map(|i| p.edge_halfplane(i))
+                    .collect(),
+                Zone::Box { min, max } => box_halfspaces(min, max).collect(),
+                _ => Vec::new(),
+            };
+            for (a, _) in self.s.agents.iter().enumerate() {
+                for j in 0..self.s.steps {
+                    let pts = [
+                        PointRef { agent: a, step: j },
+                        PointRef {
+                            agent: a,
+                            step: j + 1,
+                        },
+                    ];
+                    if !pts.iter().any(|p| self.free(*p)) {
+                        continue;
+                    }
+                    let (x, y) = (self.point(pts[0]), self.point(pts[1]));
+                    let far = o.zone.distance(&x).min(o.zone.distance(&y)) - 0.5 * (y - x).norm();
+                    if far > self.reach() + m + 1e-9 {
+                        continue;
+                    }
+                    let Some((n, d)) = faces
+                        .iter()
+                        .max_by(|f, g| {
+                            let sf = (f.0.dot(&x) - f.1).min(f.0.dot(&y) - f.1);
+                            let sg = (g.0.dot(&x) - g.1).min(g.0.dot(&y) - g.1);
+                            sf.total_cmp(&sg)
+                        })
+                        .copied()
+                    else {
+                        continue;
+                    };
+                    let slack = socp.slack(self.slack_weight);
+                    for p in pts.iter().filter(|p| self.free(**p)) {
+                        // nᵀx ≥ d + m − σ  ⇔  −nᵀx − σ + d + m ≤ 0
+                        let mut e = self.dot(&(-n), p.to_owned());
+                        e.constant += d + m;
+                        e.terms.push((slack, -1.0));
+                        socp.nonpositive(&e);
+                    }
+                }
+            }
+        }
+    }
+
+    fn windows(&self, socp: &mut Socp, ch: &Choices) {
+        let (s, m) = (self.s, self.s.security.margin);
+        for (w, &step) in s.waypoints.iter().zip(&ch.waypoints) {
+            let p = PointRef {
+                agent: w.agent,
+                step,
+            };
+            if self.free(p) {
+                self.distance_cone(socp, p, Err(w.position), 0.5 * w.radius, true);
+            }
+        }
+        for (c, &step) in s.schedule.iter().zip(&ch.schedule) {
+            let p = PointRef {
+                agent: c.agents[0],
+                step,
+            };
+            let q = PointRef {
+                agent: c.agents[1],
+                step,
+            };
+            let r = s.observation_radius;
+            if self.free(p) || self.free(q) {
+                self.distance_cone(socp, p, Ok(q), (r - m).max(0.5 * r), true);
+            }
+        }
+        for &(a, k, step) in &ch.sensors {
+            let p = PointRef { agent: a, step };
+            let sen = &s.sensors[k];
+            if self.free(p) {
+                let limit = (sen.radius - m).max(0.5 * sen.radius);
+                self.distance_cone(socp, p, Err(sen.position), limit, true);
+            }
+        }
+    }
+
+    /// Linearized `φ ≥ 2a + 2m` per interval and zone (an inner approximation: φ is convex).
+    fn reachability(&self, socp: &mut Socp, ch: &Choices) {
+        let s = self.s;
+        for (a, agent) in s.agents.iter().enumerate() {
+            let steps = observation_steps(s, ch, a);
+            for w in steps.windows(2) {
+                let (p, q) = (
+                    PointRef {
+                        agent: a,
+                        step: w[0],
+                    },
+                    PointRef {
+                        agent: a,
+                        step: w[1],
+                    },
+                );
+                if !self.free(p) && !self.free(q) {
+                    continue;
+                }
+                let need = agent.vmax * (w[1] - w[0]) as f64 * s.dt + 2.0 * s.security.margin;
+                for z in &s.forbidden {
+                    let f = min_focal_sum(&z.zone, &self.point(p), &self.point(q));
+                    if f.phi - need > 2.0 * self.reach() + 1e-9 {
+                        continue;
+                    }
+                    // φ0 + g·d ≥ need − σ  ⇔  need − φ0 − g·d − σ ≤ 0
+                    let mut e = Affine {
+                        terms: Vec::new(),
+                        constant: need - f.phi,
+                    };
+                    for (i, pt) in [p, q].iter().enumerate() {
+                        if let Some(c) = self.layout.column(*pt) {
+                            for k in 0..s.dim {
+                                e.terms.push((c + k, -f.gradient[3 * i + k]));
+                            }
+                        }
+                    }
+                    e.terms.push((socp.slack(self.slack_weight), -1.0));
+                    socp.nonpositive(&e);
+                }
+            }
+        }
+    }
+}
+
+/// The quadratic model's matrix `B` (upper triangle, CSC) over the first `nv` variables, of an
+/// objective whose model is banded per agent and coordinate.
+fn hessian(layout: &Layout, model: &[(f64, usize)], n_total: usize) -> CscMatrix<f64> {
+    let (mut i, mut j, mut v) = (Vec::new(), Vec::new(), Vec::new());
+    for a in 0..layout.n_agents {
+        for step in 1..layout.steps {
+            let Some(c) = layout.column(PointRef { agent: a, step }) else {
+                continue;
+            };
+            for &(coef, lag) in model {
+                let Some(c2) = layout.column(PointRef {
+                    agent: a,
+                    step: step + lag,
+                }) else {
+                    continue;
+                };
+                for k in 0..layout.dim {
+                    i.push(c + k);
+                    j.push(c2 + k);
+                    v.push(coef);
+                }
+            }
+        }
+    }
+    CscMatrix::new_from_triplets(n_total, n_total, i, j, v)
+}
+
+fn objective_at(objective: &dyn Objective, x: &[Vec3], grad: &mut [Vec3]) -> f64 {
+    objective.value_gradient(x, grad)
+}
+
+/// Solves one SOCP round from `x0`; returns the step `d`, the largest slack and the model
+/// decrease, or `None` when the solver did not solve it.
+fn round(
+    s: &Scenario,
+    x0: &[Vec3],
+    grad: &[Vec3],
+    objective: &dyn Objective,
+    ch: &Choices,
+    delta: f64,
+    settings: &RefineSettings,
+) -> Result<Option<(Vec<f64>, f64)>, RefineError> {
+    let with_reachability = settings.reachability;
+    let layout = crate::admm::problem::layout(s);
+    let nv = layout.n_vars();
+    let model = Model {
+        s,
+        layout: layout.clone(),
+        x0,
+        delta,
+        slack_weight: settings.slack_weight,
+    };
+    let mut socp = Socp::new(nv);
+    for a in 0..s.agents.len() {
+        for step in 1..s.steps {
+            let c = layout.column(PointRef { agent: a, step }).expect("free");
+            for k in 0..s.dim {
+                socp.q[c + k] = grad[a * (s.steps + 1) + step][k];
+            }
+        }
+    }
+    model.velocity(&mut socp);
+    model.boundary(&mut socp);
+    model.obstacles(&mut socp);
+    model.windows(&mut socp, ch);
+    if with_reachability {
+        model.reachability(&mut socp, ch);
+    }
+    // trust region |d_i| ≤ Δ, slacks ≥ 0
+    for c in 0..socp.n {
+        if c < nv {
+            socp.nonpositive(&Affine {
+                terms: vec![(c, 1.0)],
+                constant: -delta,
+            });
+            socp.nonpositive(&Affine {
+                terms: vec![(c, -1.0)],
+                constant: -delta,
+            });
+        } else {
+            socp.nonpositive(&Affine {
+                terms: vec![(c, -1.0)],
+                constant: 0.0,
+            });
+        }
+    }
+    let p = hessian(&layout, &objective.hessian_model(), socp.n);
+    let a = CscMatrix::new_from_triplets(socp.rows, socp.n, socp.ai, socp.aj, socp.av);
+    let ip = DefaultSettingsBuilder::default()
+        .verbose(false)
+        .max_iter(100)
+        .build()
+        .map_err(|e| RefineError::Solver(e.to_string()))?;
+    let mut solver = DefaultSolver::new(&p, &socp.q, &a, &socp.b, &socp.cones, ip)
+        .map_err(|e| RefineError::Solver(e.to_string()))?;
+    solver.solve();
+    match solver.solution.status {
+        IpStatus::Solved | IpStatus::AlmostSolved => {}
+        _ => return Ok(None),
+    }
+    let v = &solver.solution.x;
+    let max_slack = v[nv..].iter().copied().fold(0.0, f64::max);
+    Ok(Some((v[..nv].to_vec(), max_slack)))
+}
+
+/// Refines `positions` (agent-major, start and goal included) under the choices `ch`.
+pub fn refine(
+    s: &Scenario,
+    objective: &dyn Objective,
+    positions: &[Vec3],
+    ch: &Choices,
+    settings: &RefineSettings,
+) -> Result<Refined, RefineError> {
+    let n = s.steps + 1;
+    let layout = crate::admm::problem::layout(s);
+    let mut x = positions.to_vec();
+    let mut grad = vec![Vec3::zeros(); x.len()];
+    let mut value = objective_at(objective, &x, &mut grad);
+    let mut viol = violations(s, &x, ch, settings.reachability);
+    let mut delta = settings.trust_fraction * s.world_size();
+    let mut out = Refined {
+        positions: x.clone(),
+        rounds: 0,
+        objective_before: value,
+        objective: value,
+        max_slack: viol.max,
+        stationary: false,
+    };
+    if s.steps < 2 {
+        out.stationary = true;
+        return Ok(out);
+    }
+    let mut trial = x.clone();
+    let mut grad_trial = grad.clone();
+    let mut failures = 0;
+    while out.rounds < settings.max_rounds && failures < 3 {
+        out.rounds += 1;
+        let Some((d, slack)) = round(s, &x, &grad, objective, ch, delta, settings)? else {
+            // the interior-point solver gave up (e.g. a start that breaks a constraint without
+            // slack by more than the trust region can repair): try a smaller step
+            failures += 1;
+            delta *= 0.5;
+            continue;
+        };
+        failures = 0;
+        for a in 0..s.agents.len() {
+            for step in 1..s.steps {
+                let c = layout.column(PointRef { agent: a, step }).expect("free");
+                for k in 0..s.dim {
+                    trial[a * n + step][k] = x[a * n + step][k] + d[c + k];
+                }
+            }
+        }
+        let new_value = objective_at(objective, &trial, &mut grad_trial);
+        let new_viol = violations(s, &trial, ch, settings.reachability);
+        // exact-penalty merit on the true constraints (not the model's slack)
+        let merit_old = value + settings.slack_weight * viol.sum;
+        let merit_new = new_value + settings.slack_weight * new_viol.sum;
+        if merit_new > merit_old + 1e-12 * merit_old.abs().max(1.0) {
+            // the model overestimated the decrease (a nonquadratic objective): shrink
+            delta *= 0.5;
+            if delta < 1e-6 * s.world_size() {
+                out.stationary = true;
+                break;
+            }
+            continue;
+        }
+        let decrease = merit_old - merit_new;
+        if std::env::var_os("COPLAN_TRACE_REFINE").is_some() {
+            eprintln!(
+                "refine round {}: objective {new_value:.6} (merit decrease {decrease:.2e}), model slack {slack:.1e}, violation {:.1e}, trust {delta:.3}",
+                out.rounds, new_viol.max
+            );
+        }
+        std::mem::swap(&mut x, &mut trial);
+        std::mem::swap(&mut grad, &mut grad_trial);
+        value = new_value;
+        viol = new_viol;
+        if viol.max <= 1e-7 && decrease.abs() <= settings.rel_tol * value.abs().max(1e-12) {
+            out.stationary = true;
+            break;
+        }
+    }
+    out.positions = x;
+    out.objective = value;
+    out.max_slack = viol.max;
+    Ok(out)
+}
+
+/// Sum and largest of the constraints' true violations, in the refinement's units (metres; a
+/// focal shortfall `2a + 2m − φ` for reachability), with the same tightening as the SOCP.
+struct Violations {
+    sum: f64,
+    max: f64,
+}
+
+fn violations(s: &Scenario, x: &[Vec3], ch: &Choices, reachability: bool) -> Violations {
+    let n = s.steps + 1;
+    let m = s.security.margin;
+    let at = |a: usize, j: usize| x[a * n + j];
+    let mut v = Violations { sum: 0.0, max: 0.0 };
+    let mut add = |e: f64| {
+        if e > 0.0 {
+            v.sum += e;
+            v.max = v.max.max(e);
+        }
+    };
+    for (a, agent) in s.agents.iter().enumerate() {
+        let limit = agent.vmax * s.dt * (1.0 - 1e-4);
+        for j in 0..s.steps {
+            let (p, q) = (at(a, j), at(a, j + 1));
+            add((q - p).norm() - limit);
+            if j > 0 {
+                add(s.boundary.signed_distance(&p) + m);
+            }
+            for o in &s.obstacles {
+                add(m - best_separation(&o.zone, &p, &q));
+            }
+        }
+    }
+    for (w, &j) in s.waypoints.iter().zip(&ch.waypoints) {
+        add((at(w.agent, j) - w.position).norm() - 0.5 * w.radius);
+    }
+    let r = s.observation_radius;
+    for (c, &j) in s.schedule.iter().zip(&ch.schedule) {
+        add((at(c.agents[0], j) - at(c.agents[1], j)).norm() - (r - m).max(0.5 * r));
+    }
+    for &(a, k, j) in &ch.sensors {
+        let sen = &s.sensors[k];
+        add((at(a, j) - sen.position).norm() - (sen.radius - m).max(0.5 * sen.radius));
+    }
+    if reachability {
+        for (a, agent) in s.agents.iter().enumerate() {
+            let steps = observation_steps(s, ch, a);
+            for w in steps.windows(2) {
+                let need = agent.vmax * (w[1] - w[0]) as f64 * s.dt + 2.0 * m;
+                for z in &s.forbidden {
+                    add(need - min_focal_sum(&z.zone, &at(a, w[0]), &at(a, w[1])).phi);
+                }
+            }
+        }
+    }
+    v
+}
+
+/// The largest separation `min(nᵀp − d, nᵀq − d)` of the segment `[p, q]` over the obstacle's
+/// faces (positive: the whole segment is beyond one face, so outside the obstacle).
+fn best_separation(zone: &Zone, p: &Vec3, q: &Vec3) -> f64 {
+    let sep = |n: &Vec3, d: f64| (n.dot(p) - d).min(n.dot(q) - d);
+    match zone {
+        Zone::Polygon(poly) => (0..poly.vertices().len())
+            .map(|i| {
+                let (n, d) = poly.edge_halfplane(i);
+                sep(&n, d)
+            })
+            .fold(f64::NEG_INFINITY, f64::max),
+        Zone::Box { min, max } => box_halfspaces(min, max)
+            .map(|(n, d)| sep(&n, d))
+            .fold(f64::NEG_INFINITY, f64::max),
+        _ => f64::INFINITY,
+    }
+}
+
+/// An agent's observation steps under the choices (start and goal included), sorted.
+fn observation_steps(s: &Scenario, ch: &Choices, a: usize) -> Vec<usize> {
+    let mut steps = vec![0, s.steps];
+    steps.extend(
+        s.schedule
+            .iter()
+            .zip(&ch.schedule)
+            .filter(|(c, _)| c.agents.contains(&a))
+            .map(|(_, &j)| j),
+    );
+    steps.extend(ch.sensors.iter().filter(|o| o.0 == a).map(|o| o.2));
+    steps.sort_unstable();
+    steps.dedup();
+    steps
+}
+
+/// Window steps that balance each agent's observation gaps: every `[[schedule]]` entry and
+/// scheduled sensor starts at its window's middle, then (three passes, entries in order) moves
+/// to the step of its window that minimizes the longest gap between consecutive observations of
+/// the agents it involves, weighted by their `vmax` (the reachability ellipses' size). Waypoints
+/// keep their window's middle.
+pub fn balanced_choices(s: &Scenario) -> Choices {
+    let mid = |w: (usize, usize)| (w.0 + w.1) / 2;
+    let mut ch = Choices {
+        waypoints: s.waypoints.iter().map(|w| mid(w.steps)).collect(),
+        schedule: s.schedule.iter().map(|c| mid(c.steps)).collect(),
+        sensors: Vec::new(),
+    };
+    for (k, sensor) in s.sensors.iter().enumerate() {
+        for &a in &sensor.agents {
+            ch.sensors.push((a, k, mid(sensor.steps)));
+        }
+    }
+    let n_scheduled = ch.sensors.len();
+    ch.sensors
+        .extend(s.planned_sensor_observations.iter().copied());
+    let longest_gap = |ch: &Choices, a: usize| {
+        observation_steps(s, ch, a)
+            .windows(2)
+            .map(|w| w[1] - w[0])
+            .max()
+            .unwrap_or(0) as f64
+            * s.agents[a].vmax
+    };
+    for _ in 0..3 {
+        for i in 0..s.schedule.len() {
+            let c = &s.schedule[i];
+            let mut best = (f64::INFINITY, ch.schedule[i]);
+            for j in c.steps.0..=c.steps.1 {
+                ch.schedule[i] = j;
+                let cost = longest_gap(&ch, c.agents[0]).max(longest_gap(&ch, c.agents[1]));
+                if cost < best.0 {
+                    best = (cost, j);
+                }
+            }
+            ch.schedule[i] = best.1;
+        }
+        for i in 0..n_scheduled {
+            let (a, k, _) = ch.sensors[i];
+            let w = s.sensors[k].steps;
+            let mut best = (f64::INFINITY, ch.sensors[i].2);
+            for j in w.0..=w.1 {
+                ch.sensors[i].2 = j;
+                let cost = longest_gap(&ch, a);
+                if cost < best.0 {
+                    best = (cost, j);
+                }
+            }
+            ch.sensors[i].2 = best.1;
+        }
+    }
+    ch
+}
+
+/// An initial guess that respects the time structure: from `positions` (e.g. the obstacle-aware
+/// straight routes), the SOCP rounds without the reachability constraints, with the length
+/// objective, under the choices `ch`: every meeting, waypoint and sensor observation at its
+/// chosen step, reachable at the agents' speeds (slack where that is impossible).
+pub fn timed_initial_guess(s: &Scenario, positions: &[Vec3], ch: &Choices) -> Vec<Vec3> {
+    let length = crate::objective::length::SquaredLength {
+        weight: 1.0,
+        n_agents: s.agents.len(),
+        steps: s.steps,
+    };
+    let settings = RefineSettings {
+        max_rounds: 4,
+        rel_tol: 1e-3,
+        trust_fraction: 1.0,
+        reachability: false,
+        ..Default::default()
+    };
+    match refine(s, &length, positions, ch, &settings) {
+        Ok(r) if r.max_slack.is_finite() => r.positions,
+        _ => positions.to_vec(),
+    }
+}

@@ -1,0 +1,219 @@
+//! The observations the verifier counts, derived from the scenario and the trajectories alone.
+//!
+//! Every observation comes from an entry of the scenario: a `[[schedule]]` entry (its two agents
+//! within `observation_radius` at a step of its window), a sensor (an agent it is scheduled to
+//! watch within its radius at a step of its window) or a sensor observation the grid planner put
+//! into the scenario (one exact step). One observation is counted per entry and agent, at one
+//! step:
+//! - the step the plan claims for that entry, when the claim is in the window and the
+//!   observation holds there in the trajectories;
+//! - otherwise the step of the window where it holds with the largest margin (a plan written by
+//!   another planner may list trajectories alone).
+//!
+//! A sensor without an `agents` list schedules nobody: an agent it sees in range during its
+//! window is counted as observed (the camera saw it), but nobody is required to pass.
+//!
+//! The plan's `observations` list is a set of claims: a claim that no entry backs at the step
+//! used (an agent "observed by itself", a sensor outside its window or watching an agent it is
+//! not scheduled for, agents out of range) is reported as a violated check and never counted.
+
+use super::Check;
+use crate::geometry::Vec3;
+use crate::plan::LoadedPlan;
+use crate::scenario::Scenario;
+
+/// An observation the verifier counts: `agent` seen at `step` by an observer at `observer`
+/// whose sensing radius is `radius` (0 for the base at start and goal).
+#[derive(Clone, Debug, PartialEq)]
+pub struct CountedObservation {
+    /// The observed agent.
+    pub agent: usize,
+    /// The step.
+    pub step: usize,
+    /// Where the observer was.
+    pub observer: Vec3,
+    /// The observer's radius (what the strict model charges to the attacker).
+    pub radius: f64,
+    /// Who observed: an agent name, `sensor:K` or `base`.
+    pub by: String,
+}
+
+/// One scheduled entry: the observed agents, who observes, the steps allowed.
+struct Entry {
+    label: String,
+    /// Whether the scenario requires it (a sensor without an `agents` list sees whoever passes
+    /// in range during its window, but requires nobody).
+    required: bool,
+    kind: &'static str,
+    /// (observed agent, observer: `Ok(agent)` or `Err(sensor index)`)
+    pairs: Vec<(usize, Result<usize, usize>)>,
+    steps: (usize, usize),
+}
+
+fn entries(s: &Scenario) -> Vec<Entry> {
+    let mut out = Vec::new();
+    for (i, c) in s.schedule.iter().enumerate() {
+        let [a, b] = c.agents;
+        out.push(Entry {
+            label: format!("schedule[{i}] {} & {}", s.agents[a].name, s.agents[b].name),
+            kind: "co-observation",
+            required: true,
+            pairs: vec![(a, Ok(b)), (b, Ok(a))],
+            steps: c.steps,
+        });
+    }
+    for (k, sensor) in s.sensors.iter().enumerate() {
+        let required = !sensor.agents.is_empty();
+        let watched: Vec<usize> = if required {
+            sensor.agents.clone()
+        } else {
+            (0..s.agents.len()).collect()
+        };
+        for a in watched {
+            out.push(Entry {
+                label: format!("sensors[{k}] observes {}", s.agents[a].name),
+                kind: "sensor",
+                required,
+                pairs: vec![(a, Err(k))],
+                steps: sensor.steps,
+            });
+        }
+    }
+    for &(a, k, step) in &s.planned_sensor_observations {
+        out.push(Entry {
+            label: format!("sensors[{k}] observes {} (planned)", s.agents[a].name),
+            kind: "sensor",
+            required: true,
+            pairs: vec![(a, Err(k))],
+            steps: (step, step),
+        });
+    }
+    out
+}
+
+fn observer_name(s: &Scenario, o: Result<usize, usize>) -> String {
+    match o {
+        Ok(b) => s.agents[b].name.clone(),
+        Err(k) => format!("sensor:{k}"),
+    }
+}
+
+/// `(position, radius)` of the observer at `step`, and the margin `radius − distance`.
+fn margin_at(
+    s: &Scenario,
+    tr: &[Vec<Vec3>],
+    a: usize,
+    o: Result<usize, usize>,
+    step: usize,
+) -> (Vec3, f64, f64) {
+    let (pos, r) = match o {
+        Ok(b) => (tr[b][step], s.observation_radius),
+        Err(k) => (s.sensors[k].position, s.sensors[k].radius),
+    };
+    (pos, r, r - (tr[a][step] - pos).norm())
+}
+
+/// The counted observations per agent (start and goal first) and the checks of the schedule,
+/// the sensors and the plan's claims.
+pub fn derive(
+    s: &Scenario,
+    plan: &LoadedPlan,
+    tol: f64,
+    checks: &mut Vec<Check>,
+) -> Vec<Vec<CountedObservation>> {
+    let tr = &plan.trajectories;
+    let claimed = &plan.file.observations;
+    let base = |a: usize, step: usize| CountedObservation {
+        agent: a,
+        step,
+        observer: tr[a][step],
+        radius: 0.0,
+        by: "base".into(),
+    };
+    let mut counted: Vec<Vec<CountedObservation>> = (0..s.agents.len())
+        .map(|a| vec![base(a, 0), base(a, s.steps)])
+        .collect();
+    let mut backed = vec![false; claimed.len()];
+    for e in entries(s) {
+        // the entry's margin at each step: the worst over its pairs (a co-observation holds for
+        // both agents at once)
+        let margin = |j: usize| {
+            e.pairs
+                .iter()
+                .map(|&(a, o)| margin_at(s, tr, a, o, j).2)
+                .fold(f64::INFINITY, f64::min)
+        };
+        let window = e.steps.0..=e.steps.1.min(s.steps);
+        // the first claim of this entry not used by an earlier entry (two entries of the same
+        // pair may have overlapping windows)
+        let claimed_step = claimed.iter().enumerate().find_map(|(i, c)| {
+            let ok = !backed[i]
+                && window.contains(&c.step)
+                && margin(c.step) >= -tol
+                && e.pairs
+                    .iter()
+                    .any(|&(a, o)| c.agent == s.agents[a].name && c.by == observer_name(s, o));
+            ok.then_some(c.step)
+        });
+        let best = window
+            .clone()
+            .max_by(|&i, &j| margin(i).total_cmp(&margin(j)).then(j.cmp(&i)));
+        let step = claimed_step.or(best).filter(|&j| margin(j) >= -tol);
+        let m = best.map(margin).unwrap_or(f64::NEG_INFINITY);
+        let Some(step) = step else {
+            if !e.required {
+                continue;
+            }
+            checks.push(Check {
+                kind: e.kind,
+                label: format!("{} (never within range in its window)", e.label),
+                margin: m,
+                ok: false,
+            });
+            continue;
+        };
+        if e.required {
+            checks.push(Check {
+                kind: e.kind,
+                label: format!("{} at step {step}", e.label),
+                margin: margin(step),
+                ok: true,
+            });
+        }
+        for &(a, o) in &e.pairs {
+            let by = observer_name(s, o);
+            if let Some(i) = claimed.iter().enumerate().position(|(i, c)| {
+                !backed[i] && c.step == step && c.agent == s.agents[a].name && c.by == by
+            }) {
+                backed[i] = true;
+            }
+            let (observer, radius, _) = margin_at(s, tr, a, o, step);
+            counted[a].push(CountedObservation {
+                agent: a,
+                step,
+                observer,
+                radius,
+                by,
+            });
+        }
+    }
+    for (i, c) in claimed.iter().enumerate() {
+        if !backed[i] {
+            checks.push(Check {
+                kind: "claimed observation",
+                label: format!(
+                    "observations[{i}] ({:?} by {:?} at step {}) is not backed by the scenario's schedule or sensors",
+                    c.agent, c.by, c.step
+                ),
+                margin: f64::NEG_INFINITY,
+                ok: false,
+            });
+        }
+    }
+    for obs in counted.iter_mut() {
+        // one entry per step, the most precise observer (smallest radius)
+        obs.sort_by(|x, y| x.step.cmp(&y.step).then(x.radius.total_cmp(&y.radius)));
+        obs.dedup_by_key(|o| o.step);
+    }
+    counted
+}
