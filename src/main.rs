@@ -339,20 +339,8 @@ fn main() -> ExitCode {
             );
             eprintln!("{summary}");
             if !ok {
-                for c in report.failures() {
-                    eprintln!("  violated: {} by {:.2e} m", c.label, -c.margin);
-                }
-                for i in report.intervals.iter().filter(|i| i.focal_margin < 0.0) {
-                    eprintln!(
-                        "  attackable: {} between steps {} and {} can reach {} (margin {:.3} m)",
-                        s.agents[i.agent].name,
-                        i.from_step,
-                        i.to_step,
-                        i.nearest_zone
-                            .map(|z| s.forbidden[z].name.as_str())
-                            .unwrap_or("?"),
-                        i.focal_margin
-                    );
+                for line in &block.diagnosis {
+                    eprintln!("  why: {line}");
                 }
                 return ExitCode::from(3);
             }

@@ -124,7 +124,7 @@ pub fn plan_file(
         margin_strict: Some(report.worst_strict_margin()).filter(|m| m.is_finite()),
         refine_rounds: sol.refine_rounds,
         objective_admm: Some(sol.objective_admm).filter(|v| v.is_finite()),
-        diagnosis: Vec::new(),
+        diagnosis: diagnose(s, &report),
     });
     (file, report)
 }
@@ -138,6 +138,45 @@ enum Start {
     Routes,
     /// [`crate::refine::timed_initial_guess`] from the routes.
     Timed,
+}
+
+/// What blocks a plan that falls short, in words a user can act on: which constraint, which
+/// agent, at what time, and what would help. Empty for a secure plan.
+pub fn diagnose(s: &Scenario, report: &Report) -> Vec<String> {
+    let t = |j: usize| j as f64 * s.dt;
+    let mut out: Vec<String> = report
+        .failures()
+        .map(|c| {
+            let hint = match c.kind {
+                "speed" => "the agent cannot keep up: a wider window, a later or nearer waypoint, or a higher vmax would help",
+                "co-observation" => "the two agents never come within observation_radius in the window: widen the window, raise observation_radius, or start them nearer",
+                "sensor" => "the agent never passes within the sensor's radius in its window: widen the window or move the sensor",
+                "waypoint" => "the waypoint is not reached in its window: widen the window or give it a radius",
+                "obstacle" | "segment" => "the path is squeezed against an obstacle: more steps (shorter segments), a wider passage, or a smaller margin would help",
+                "boundary" => "the path is pushed out of the boundary: check that the windows' meeting points are inside it",
+                "claimed observation" => "the plan claims an observation the scenario does not schedule: it is not counted",
+                "start" | "goal" => "the trajectory does not start or end where the scenario says",
+                _ => "",
+            };
+            format!("{} (short by {:.2e} m): {hint}", c.label, -c.margin)
+        })
+        .collect();
+    for i in report.intervals.iter().filter(|i| i.focal_margin <= 0.0) {
+        let zone = i
+            .nearest_zone
+            .map(|z| s.forbidden[z].name.as_str())
+            .unwrap_or("a forbidden zone");
+        out.push(format!(
+            "{} can reach {zone} unobserved between t = {:.2} s and t = {:.2} s (steps {}-{}, margin {:.3} m): an extra co-observation or sensor window between those times, shorter windows, or a lower vmax would close it",
+            s.agents[i.agent].name,
+            t(i.from_step),
+            t(i.to_step),
+            i.from_step,
+            i.to_step,
+            i.focal_margin
+        ));
+    }
+    out
 }
 
 /// Runs the optimizer: ADMM, then the convex-concave refinement ([`crate::refine`]).
@@ -223,9 +262,23 @@ fn refine_solution(
             },
         }
     };
-    let refined =
+    let mut refined =
         crate::refine::refine(s, objective, &sol.positions, &sol.choices, &refine_settings)
             .map_err(|e| e.to_string())?;
+    if refined.max_slack > settings.tolerance && settings.reachability {
+        let (r, ch) = crate::refine::repair_windows(
+            s,
+            objective,
+            refined,
+            &sol.choices,
+            &refine_settings,
+            40,
+        )
+        .map_err(|e| e.to_string())?;
+        refined = r;
+        sol.observations = problem::observations_of(s, &ch);
+        sol.choices = ch;
+    }
     if refined.max_slack.is_finite() {
         sol.positions = refined.positions;
         sol.objective = refined.objective;

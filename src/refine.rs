@@ -99,6 +99,8 @@ pub struct Refined {
     /// The largest violation of the refinement's (tightened) constraints at the result, in
     /// metres (a focal shortfall for reachability): zero when every constraint is met.
     pub max_slack: f64,
+    /// The sum of those violations (the merit's penalty term).
+    pub violation_sum: f64,
     /// Whether the stopping test was met (the last round changed the objective by less than
     /// `rel_tol`).
     pub stationary: bool,
@@ -557,6 +559,7 @@ pub fn refine(
         objective_before: value,
         objective: value,
         max_slack: viol.max,
+        violation_sum: viol.sum,
         stationary: false,
     };
     if s.steps < 2 {
@@ -617,7 +620,107 @@ pub fn refine(
     out.positions = x;
     out.objective = value;
     out.max_slack = viol.max;
+    out.violation_sum = viol.sum;
     Ok(out)
+}
+
+/// The reachability intervals `(agent, from_step, to_step)` that `x` does not clear under `ch`.
+fn blocking_intervals(s: &Scenario, x: &[Vec3], ch: &Choices) -> Vec<(usize, usize, usize)> {
+    let n = s.steps + 1;
+    let mut out = Vec::new();
+    for (a, agent) in s.agents.iter().enumerate() {
+        for w in observation_steps(s, ch, a).windows(2) {
+            let need = agent.vmax * (w[1] - w[0]) as f64 * s.dt + 2.0 * s.security.margin;
+            let short = s.forbidden.iter().any(|z| {
+                min_focal_sum(&z.zone, &x[a * n + w[0]], &x[a * n + w[1]]).phi < need - 1e-7
+            });
+            if short {
+                out.push((a, w[0], w[1]));
+            }
+        }
+    }
+    out
+}
+
+/// Window-step repair, for a refinement that stops with a reachability interval it cannot clear
+/// (its length, fixed by the window steps chosen, is the problem: e.g. a meeting placed at the
+/// goal step leaves the whole horizon unobserved). The co-observations and scheduled sensor
+/// observations at the ends of a blocking interval are moved to other steps of their windows,
+/// the candidates tried in order of the longest observation gap they leave (as
+/// [`balanced_choices`] scores them), each with a few refinement rounds; a candidate is kept when
+/// it lowers the sum of violations. At most `budget` candidates are tried.
+pub fn repair_windows(
+    s: &Scenario,
+    objective: &dyn Objective,
+    start: Refined,
+    ch: &Choices,
+    settings: &RefineSettings,
+    budget: usize,
+) -> Result<(Refined, Choices), RefineError> {
+    let n_scheduled: usize = s.sensors.iter().map(|k| k.agents.len()).sum();
+    let (mut best, mut best_ch) = (start, ch.clone());
+    let mut tries = 0;
+    let gap = |c: &Choices, a: usize| {
+        observation_steps(s, c, a)
+            .windows(2)
+            .map(|w| w[1] - w[0])
+            .max()
+            .unwrap_or(0)
+    };
+    while best.max_slack > 1e-7 && tries < budget {
+        let mut candidates: Vec<(usize, Choices)> = Vec::new();
+        for (a, j1, j2) in blocking_intervals(s, &best.positions, &best_ch) {
+            for (i, c) in s.schedule.iter().enumerate() {
+                let now = best_ch.schedule[i];
+                if c.agents.contains(&a) && (now == j1 || now == j2) {
+                    for j in (c.steps.0..=c.steps.1).filter(|&j| j != now) {
+                        let mut cand = best_ch.clone();
+                        cand.schedule[i] = j;
+                        let score = gap(&cand, c.agents[0]).max(gap(&cand, c.agents[1]));
+                        candidates.push((score, cand));
+                    }
+                }
+            }
+            for i in 0..n_scheduled {
+                let (b, k, now) = best_ch.sensors[i];
+                if b == a && (now == j1 || now == j2) {
+                    let w = s.sensors[k].steps;
+                    for j in (w.0..=w.1).filter(|&j| j != now) {
+                        let mut cand = best_ch.clone();
+                        cand.sensors[i].2 = j;
+                        candidates.push((gap(&cand, a), cand));
+                    }
+                }
+            }
+        }
+        candidates.sort_by_key(|c| c.0);
+        let mut improved = false;
+        for (_, cand) in candidates.into_iter().take(8) {
+            if tries >= budget {
+                break;
+            }
+            tries += 1;
+            let short = RefineSettings {
+                max_rounds: 6,
+                ..settings.clone()
+            };
+            let r = refine(s, objective, &best.positions, &cand, &short)?;
+            if r.violation_sum < 0.9 * best.violation_sum {
+                best = r;
+                best_ch = cand;
+                improved = true;
+                break;
+            }
+        }
+        if !improved {
+            break;
+        }
+    }
+    if best.max_slack <= 1e-7 {
+        // polish the repaired structure to a stationary point
+        best = refine(s, objective, &best.positions, &best_ch, settings)?;
+    }
+    Ok((best, best_ch))
 }
 
 /// Sum and largest of the constraints' true violations, in the refinement's units (metres; a

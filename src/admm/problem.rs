@@ -281,6 +281,32 @@ pub fn choices(s: &Scenario, constraints: &[Box<dyn ConstraintMap>]) -> crate::r
     }
 }
 
+/// The observations the choices realize (what the plan lists).
+pub fn observations_of(s: &Scenario, ch: &crate::refine::Choices) -> Vec<Observation> {
+    let mut out = Vec::new();
+    for (c, &step) in s.schedule.iter().zip(&ch.schedule) {
+        let [a, b] = c.agents;
+        out.push(Observation {
+            agent: a,
+            by: s.agents[b].name.clone(),
+            step,
+        });
+        out.push(Observation {
+            agent: b,
+            by: s.agents[a].name.clone(),
+            step,
+        });
+    }
+    for &(a, k, step) in &ch.sensors {
+        out.push(Observation {
+            agent: a,
+            by: format!("sensor:{k}"),
+            step,
+        });
+    }
+    out
+}
+
 /// One reachability constraint per agent, interval and forbidden zone.
 pub fn reachability_constraints(
     s: &Scenario,
