@@ -46,6 +46,19 @@ fn main() {
                     r.failure
                 );
             }
+            if show_failures
+                && r.success
+                && r.objective_ratio.partial_cmp(&1.0) != Some(std::cmp::Ordering::Less)
+                && r.objective_ratio != 1.0
+            {
+                eprintln!(
+                    "WORSE {:?} {}-{}: objective {:.4} x the planted plan's",
+                    f,
+                    g.family.name(),
+                    g.seed,
+                    r.objective_ratio
+                );
+            }
             if (i + 1) % 50 == 0 {
                 eprintln!("{:?}: {}/{}", f, i + 1, cases.len());
             }

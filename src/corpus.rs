@@ -77,7 +77,12 @@ pub fn run_case(g: &Generated, formulation: Formulation) -> CaseResult {
     result.seconds = t0.elapsed().as_secs_f64();
     result.iterations = sol.iterations;
     let planted = planted_objective(&s, &g.planted);
-    result.objective_ratio = sol.objective / planted;
+    // a planted plan that stands still (one agent, goal = start) has objective 0
+    result.objective_ratio = if planted.abs() <= 1e-12 && sol.objective.abs() <= 1e-9 {
+        1.0
+    } else {
+        sol.objective / planted
+    };
     let block = plan
         .solver
         .as_ref()

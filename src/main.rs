@@ -6,6 +6,7 @@ use coplan::admm::Settings;
 use coplan::pipeline::{ScheduleResult, ScheduleStep};
 use coplan::plan::{write_atomic, PlanFile};
 use coplan::scenario::{Formulation, InputError, Scenario};
+use std::fmt::Write as _;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -185,6 +186,60 @@ fn load(path: &Path) -> Result<Scenario, ExitCode> {
     Scenario::from_file(path).map_err(|e| input_error(&e))
 }
 
+/// Whether two paths name the same file (after resolving both, when they exist).
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => a == b,
+    }
+}
+
+/// Refuses an output path that would overwrite one of the inputs.
+fn refuse_overwrite(flag: &str, out: &Path, inputs: &[&Path]) -> Result<(), ExitCode> {
+    match inputs.iter().find(|i| same_file(out, i)) {
+        Some(i) => {
+            eprintln!(
+                "error: {}: {flag}: would overwrite the input {}; choose another output file",
+                out.display(),
+                i.display()
+            );
+            Err(ExitCode::from(2))
+        }
+        None => Ok(()),
+    }
+}
+
+/// Checks a figure path's extension before any work is done.
+fn figure_extension(flag: &str, path: &Path) -> Result<String, ExitCode> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    if ["svg", "png", "html"].contains(&ext.as_str()) {
+        Ok(ext)
+    } else {
+        eprintln!(
+            "error: {}: {flag}: unsupported figure type {:?} (expected .svg, .png or .html)",
+            path.display(),
+            ext
+        );
+        Err(ExitCode::from(2))
+    }
+}
+
+/// Writes to standard output; a closed or full output is an error (exit 2), not a panic.
+fn emit(text: &str) -> Result<(), ExitCode> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    out.write_all(text.as_bytes())
+        .and_then(|_| out.flush())
+        .map_err(|e| {
+            eprintln!("error: standard output: cannot write: {e}");
+            ExitCode::from(2)
+        })
+}
+
 fn write_output(path: &Path, data: &[u8]) -> Result<(), ExitCode> {
     write_atomic(path, data).map_err(|e| {
         eprintln!("error: {}: cannot write: {e}", path.display());
@@ -208,6 +263,28 @@ fn main() -> ExitCode {
             quiet,
             verbose,
         } => {
+            // every output path is checked before the optimization, not after
+            if let Some(fig) = &figure {
+                if let Err(c) = figure_extension("--figure", fig) {
+                    return c;
+                }
+                let mut inputs = vec![scenario.as_path()];
+                if output != "-" {
+                    inputs.push(Path::new(&output));
+                }
+                if let Err(c) = refuse_overwrite("--figure", fig, &inputs) {
+                    return c;
+                }
+            }
+            if output != "-" {
+                let mut inputs = vec![scenario.as_path()];
+                if let Some(i) = &init {
+                    inputs.push(i.as_path());
+                }
+                if let Err(c) = refuse_overwrite("--output", Path::new(&output), &inputs) {
+                    return c;
+                }
+            }
             let s = match load(&scenario) {
                 Ok(s) => s,
                 Err(c) => return c,
@@ -303,7 +380,9 @@ fn main() -> ExitCode {
             let (file, report) = coplan::pipeline::plan_file(&s, &sol, &settings, tol);
             let json = file.to_json();
             if output == "-" {
-                print!("{json}");
+                if let Err(c) = emit(&json) {
+                    return c;
+                }
             } else if let Err(c) = write_output(Path::new(&output), json.as_bytes()) {
                 return c;
             }
@@ -356,6 +435,13 @@ fn main() -> ExitCode {
             allow_segments,
             attacks,
         } => {
+            if let Some(a) = &attacks {
+                if let Err(c) =
+                    refuse_overwrite("--attacks", a, &[scenario.as_path(), plan.as_path()])
+                {
+                    return c;
+                }
+            }
             let mut s = match load(&scenario) {
                 Ok(s) => s,
                 Err(c) => return c,
@@ -413,6 +499,7 @@ fn main() -> ExitCode {
                 report.constraints_ok()
             };
             let secure = report.secure() && (!strict || report.secure_strict());
+            let mut out = String::new();
             if json {
                 let checks: Vec<serde_json::Value> = report.checks.iter().map(|c| serde_json::json!({"kind": c.kind, "label": c.label, "margin": c.margin, "ok": c.ok})).collect();
                 let intervals: Vec<serde_json::Value> = report
@@ -431,13 +518,15 @@ fn main() -> ExitCode {
                     "checks": checks, "intervals": intervals, "segment_crossings": crossings,
                     "attacks": report.attacks.iter().map(attack_json).collect::<Vec<_>>(),
                 });
-                println!(
+                let _ = writeln!(
+                    out,
                     "{}",
                     serde_json::to_string_pretty(&body).expect("serializes")
                 );
             } else {
                 for c in &report.checks {
-                    println!(
+                    let _ = writeln!(
+                        out,
                         "{} {:<16} {:<50} margin {:+.3e}",
                         if c.ok { "ok  " } else { "FAIL" },
                         c.kind,
@@ -452,7 +541,8 @@ fn main() -> ExitCode {
                         } else {
                             ""
                         };
-                    println!(
+                    let _ = writeln!(
+ out,
                         "{} reachability     {} steps {}-{}  margin free {:+.4}  obstacles {:+.4}{}  strict {:+.4}{}",
                         if i.focal_margin > 0.0 && (!strict || i.strict_margin > 0.0) { "ok  " } else { "FAIL" },
                         s.agents[i.agent].name, i.from_step, i.to_step, i.focal_margin, i.obstacle_margin,
@@ -476,7 +566,8 @@ fn main() -> ExitCode {
                             )
                         })
                         .collect();
-                    println!(
+                    let _ = writeln!(
+                        out,
                         "ATTACK [{}] {} reaches {} between steps {} and {}: {}",
                         a.model.as_str(),
                         s.agents[a.agent].name,
@@ -488,9 +579,12 @@ fn main() -> ExitCode {
                 }
                 if allow_segments {
                     for c in &crossings {
-                        println!("warn {c} (allowed by --allow-segments)");
+                        let _ = writeln!(out, "warn {c} (allowed by --allow-segments)");
                     }
                 }
+            }
+            if let Err(c) = emit(&out) {
+                return c;
             }
             if constraints_ok && secure {
                 eprintln!(
@@ -526,6 +620,11 @@ fn main() -> ExitCode {
             output,
             suggest_sensors,
         } => {
+            if let Some(o) = &output {
+                if let Err(c) = refuse_overwrite("--output", o, &[scenario.as_path()]) {
+                    return c;
+                }
+            }
             let s = match load(&scenario) {
                 Ok(s) => s,
                 Err(c) => return c,
@@ -563,7 +662,11 @@ fn main() -> ExitCode {
                                 return c;
                             }
                         }
-                        None => print!("{text}"),
+                        None => {
+                            if let Err(c) = emit(&text) {
+                                return c;
+                            }
+                        }
                     }
                     if plan.extra_sensors.is_empty() {
                         eprintln!("secure schedule: {} co-observation(s), {} sensor observation(s), all at goal by tick {} of {} ({} x {} grid, cell {} m, tick {} s; arrival ticks {:?} proven infeasible) in {:.3} s", plan.co_observations.len(), plan.sensor_observations.len(), plan.arrival, plan.grid.ticks, plan.grid.nx, plan.grid.ny, plan.grid.cell, plan.grid.tick, plan.infeasible, plan.seconds);
@@ -615,7 +718,11 @@ fn main() -> ExitCode {
                         return c;
                     }
                 }
-                None => print!("{}", g.toml),
+                None => {
+                    if let Err(c) = emit(&g.toml) {
+                        return c;
+                    }
+                }
             }
             ExitCode::SUCCESS
         }
@@ -626,10 +733,29 @@ fn main() -> ExitCode {
             attacks,
             width,
         } => {
-            let s = match load(&scenario) {
+            let mut inputs = vec![scenario.as_path(), plan.as_path()];
+            if let Some(a) = &attacks {
+                inputs.push(a.as_path());
+            }
+            if let Err(c) = refuse_overwrite("--output", &output, &inputs) {
+                return c;
+            }
+            if let Err(c) = figure_extension("--output", &output) {
+                return c;
+            }
+            if width.is_some_and(|w| !(16..=8192).contains(&w)) {
+                eprintln!(
+                    "error: {}: --width: {} px is outside 16..=8192",
+                    output.display(),
+                    width.unwrap_or(0)
+                );
+                return ExitCode::from(2);
+            }
+            let mut s = match load(&scenario) {
                 Ok(s) => s,
                 Err(c) => return c,
             };
+            coplan::pipeline::schedule_if_needed(&mut s);
             let loaded = match PlanFile::load(&plan, &s) {
                 Ok(l) => l,
                 Err(e) => return input_error(&e),
@@ -646,7 +772,9 @@ fn main() -> ExitCode {
                 .and_then(|e| e.to_str())
                 .unwrap_or("")
                 .to_ascii_lowercase();
-            match coplan::render::figure_sized(&s, &loaded.file, &witnesses, &ext, width) {
+            // draw what the verifier computes now, never the file's own blocks
+            let (drawn, _) = coplan::pipeline::verified_plan(&s, &loaded, 1e-4);
+            match coplan::render::figure_sized(&s, &drawn, &witnesses, &ext, width) {
                 Ok(bytes) => match write_output(&output, &bytes) {
                     Ok(()) => {
                         eprintln!("wrote {}", output.display());

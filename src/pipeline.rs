@@ -30,6 +30,51 @@ pub fn objective_for(s: &Scenario) -> Box<dyn Objective> {
     }
 }
 
+/// The plan's `reachability` block as the verifier computed it.
+pub fn reachability_block(s: &Scenario, report: &Report) -> Vec<ReachabilityInterval> {
+    report
+        .intervals
+        .iter()
+        .map(|i| ReachabilityInterval {
+            agent: s.agents[i.agent].name.clone(),
+            from_step: i.from_step,
+            to_step: i.to_step,
+            foci: [
+                point_to_vec(&i.foci[0], s.dim),
+                point_to_vec(&i.foci[1], s.dim),
+            ],
+            semi_major: i.semi_major,
+            min_clearance: if i.min_clearance.is_finite() {
+                i.min_clearance
+            } else {
+                f64::MAX
+            },
+            nearest_zone: i.nearest_zone.map(|z| s.forbidden[z].name.clone()),
+        })
+        .collect()
+}
+
+/// A loaded plan with its `observations` and `reachability` replaced by what the verifier
+/// derives from the scenario and the trajectories (what `coplan render` draws: never a stale or
+/// forged block of the file).
+pub fn verified_plan(s: &Scenario, loaded: &LoadedPlan, tol: f64) -> (PlanFile, Report) {
+    let report = verify::audit(s, loaded, tol);
+    let mut file = loaded.file.clone();
+    file.reachability = reachability_block(s, &report);
+    file.observations = report
+        .observations
+        .iter()
+        .flatten()
+        .filter(|o| o.by != "base")
+        .map(|o| RealizedObservation {
+            agent: s.agents[o.agent].name.clone(),
+            by: o.by.clone(),
+            step: o.step,
+        })
+        .collect();
+    (file, report)
+}
+
 /// The plan file of a solution, with its reachability intervals and solver block (verdict from
 /// the independent audit).
 pub fn plan_file(
@@ -75,26 +120,7 @@ pub fn plan_file(
             .collect(),
     };
     let report = verify::audit(s, &loaded, tol);
-    file.reachability = report
-        .intervals
-        .iter()
-        .map(|i| ReachabilityInterval {
-            agent: s.agents[i.agent].name.clone(),
-            from_step: i.from_step,
-            to_step: i.to_step,
-            foci: [
-                point_to_vec(&i.foci[0], s.dim),
-                point_to_vec(&i.foci[1], s.dim),
-            ],
-            semi_major: i.semi_major,
-            min_clearance: if i.min_clearance.is_finite() {
-                i.min_clearance
-            } else {
-                f64::MAX
-            },
-            nearest_zone: i.nearest_zone.map(|z| s.forbidden[z].name.clone()),
-        })
-        .collect();
+    file.reachability = reachability_block(s, &report);
     let verdict = if !report.constraints_ok() {
         "violated"
     } else if report.secure() {

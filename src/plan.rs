@@ -267,17 +267,33 @@ impl PlanFile {
 /// Writes `contents` to `path` atomically (temporary file in the same folder, then rename), so a
 /// failed run never leaves a partial file.
 pub fn write_atomic(path: &Path, contents: &[u8]) -> std::io::Result<()> {
-    let dir = path
+    // anything that exists and is not a regular file (a device, a pipe) is written in place,
+    // never replaced; a symlink is followed (its target is what gets written)
+    match std::fs::metadata(path) {
+        Ok(m) if !m.is_file() => {
+            use std::io::Write;
+            let mut f = std::fs::OpenOptions::new().write(true).open(path)?;
+            return f.write_all(contents).and_then(|_| f.flush());
+        }
+        _ => {}
+    }
+    let target = match std::fs::symlink_metadata(path) {
+        Ok(m) if m.file_type().is_symlink() => std::fs::canonicalize(path)?,
+        _ => path.to_path_buf(),
+    };
+    let dir = target
         .parent()
         .filter(|d| !d.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
-    let name = path
+    let name = target
         .file_name()
         .map(|n| n.to_string_lossy().to_string())
         .unwrap_or_else(|| "out".into());
     let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    std::fs::write(&tmp, contents)?;
-    std::fs::rename(&tmp, path).inspect_err(|_| {
+    // the temporary file is removed on every error path (a full disk leaves nothing behind)
+    let written = std::fs::write(&tmp, contents).and_then(|_| std::fs::rename(&tmp, &target));
+    if written.is_err() {
         let _ = std::fs::remove_file(&tmp);
-    })
+    }
+    written
 }

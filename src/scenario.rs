@@ -16,13 +16,41 @@ pub struct InputError {
 }
 
 impl InputError {
+    /// A one-line error: control characters (a newline in an agent's name) are escaped.
     pub fn new(file: &str, field: impl Into<String>, message: impl Into<String>) -> Self {
         Self {
-            file: file.to_string(),
-            field: field.into(),
-            message: message.into(),
+            file: one_line(file),
+            field: one_line(&field.into()),
+            message: one_line(&message.into()),
         }
     }
+}
+
+/// `text` with its control characters escaped (`\n`, `\t`, `\u{1b}`), so that a message is
+/// one line whatever the input holds.
+fn one_line(text: &str) -> String {
+    text.chars()
+        .flat_map(|c| {
+            if c.is_control() {
+                c.escape_default().collect::<Vec<_>>()
+            } else {
+                vec![c]
+            }
+        })
+        .collect()
+}
+
+/// `line L, column C` of a byte offset.
+fn line_column(text: &str, offset: usize) -> String {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before
+        .rsplit('\n')
+        .next()
+        .map(|l| l.chars().count())
+        .unwrap_or(0)
+        + 1;
+    format!("line {line}, column {column}")
 }
 
 // ------------------------------------------------------------------ the file, as written
@@ -192,6 +220,19 @@ struct RawGrid {
 }
 
 // ------------------------------------------------------------------ the validated scenario
+
+/// Largest coordinate magnitude accepted, metres (the figures and the geometry's tolerances are
+/// built for it).
+pub const MAX_COORDINATE: f64 = 1e6;
+/// Most agents of a scenario.
+pub const MAX_AGENTS: usize = 10_000;
+/// Most agent-steps (`agents × steps`) of a scenario: about 4 GB of optimizer workspace.
+pub const MAX_AGENT_STEPS: usize = 2_000_000;
+
+/// Most cells of the exploration objective's field (`[objective] cell`).
+pub const MAX_FIELD_CELLS: f64 = 1e6;
+/// Most cells of the schedule planner's grid (`[grid] cell`).
+pub const MAX_GRID_CELLS: f64 = 2e5;
 
 /// The workspace boundary (C2: every agent stays inside).
 #[derive(Clone, Debug, PartialEq)]
@@ -368,10 +409,15 @@ impl Scenario {
                 .map_err(|e| InputError::new(file, "-", format!("JSON syntax error: {e}")))?
         } else {
             let table: toml::Table = toml::from_str(text).map_err(|e| {
+                // one line: the message and where, not the multi-line excerpt
+                let at = e
+                    .span()
+                    .map(|r| format!(" at {}", line_column(text, r.start)))
+                    .unwrap_or_default();
                 InputError::new(
                     file,
                     "-",
-                    format!("TOML syntax error: {}", e.to_string().trim_end()),
+                    format!("TOML syntax error{at}: {}", e.message().trim_end()),
                 )
             })?;
             let tv = toml::Value::Table(table);
@@ -470,6 +516,15 @@ impl Validator<'_> {
         }
         if let Some(i) = p.iter().position(|v| !v.is_finite()) {
             return Err(self.err(format!("{field}[{i}]"), "must be a finite number"));
+        }
+        if let Some(i) = p.iter().position(|v| v.abs() > MAX_COORDINATE) {
+            return Err(self.err(
+                format!("{field}[{i}]"),
+                format!(
+                    "{} m is beyond coplan's limit of {MAX_COORDINATE:e} m from the origin",
+                    p[i]
+                ),
+            ));
         }
         match dim {
             None => *dim = Some((p.len(), field.to_string())),
@@ -736,7 +791,17 @@ impl Validator<'_> {
         if raw.agents.is_empty() {
             return Err(self.err("agents", "at least one agent is needed"));
         }
+        if raw.agents.len() > MAX_AGENTS || raw.agents.len() * steps > MAX_AGENT_STEPS {
+            return Err(self.err(
+                "agents",
+                format!(
+                    "{} agents x {steps} steps is more than coplan plans ({MAX_AGENTS} agents, {MAX_AGENT_STEPS} agent-steps)",
+                    raw.agents.len()
+                ),
+            ));
+        }
         let mut agents: Vec<Agent> = Vec::new();
+        let mut agent_index: std::collections::HashMap<&str, usize> = Default::default();
         for (i, a) in raw.agents.iter().enumerate() {
             let f = format!("agents[{i}]");
             if a.name.trim().is_empty() || a.name.starts_with("sensor:") {
@@ -745,7 +810,8 @@ impl Validator<'_> {
                     "must be a non-empty name not starting with `sensor:`",
                 ));
             }
-            if let Some(j) = agents.iter().position(|b| b.name == a.name) {
+            // a hash map, not a scan: 10^4 agents load in linear time
+            if let Some(j) = agent_index.insert(a.name.as_str(), i) {
                 return Err(self.err(
                     format!("{f}.name"),
                     format!("duplicate agent name `{}` (also agents[{j}])", a.name),
@@ -897,6 +963,18 @@ impl Validator<'_> {
             cutoff: opt_pos("objective.cutoff", ro.cutoff, extent / 4.0)?,
             length_weight: nonneg("objective.length_weight", ro.length_weight, 0.05)?,
         };
+        // the field's cells: a limit on their number, counted in floating point
+        let field_cells =
+            ((hi.x - lo.x) / objective.cell).ceil() * ((hi.y - lo.y) / objective.cell).ceil();
+        if kind == ObjectiveKind::Exploration && !(field_cells <= MAX_FIELD_CELLS) {
+            return Err(self.err(
+                "objective.cell",
+                format!(
+                    "{} m cells make {field_cells:.3e} cells of the field, more than coplan handles ({MAX_FIELD_CELLS:e}); use a larger cell",
+                    objective.cell
+                ),
+            ));
+        }
         let rs = raw.security.unwrap_or_default();
         let formulation = match rs.formulation.as_deref() {
             None | Some("focal") => Formulation::Focal,
@@ -916,11 +994,45 @@ impl Validator<'_> {
         let rg = raw.grid.unwrap_or_default();
         let grid = GridSettings {
             cell: match rg.cell {
-                Some(c) => Some(self.positive("grid.cell", c)?),
+                Some(c) => {
+                    let c = self.positive("grid.cell", c)?;
+                    let n = ((hi.x - lo.x) / c).ceil() * ((hi.y - lo.y) / c).ceil();
+                    if !(n <= MAX_GRID_CELLS) {
+                        return Err(self.err(
+                            "grid.cell",
+                            format!("{c} m cells make {n:.3e} grid cells, more than the schedule planner handles ({MAX_GRID_CELLS:e}); use a larger cell"),
+                        ));
+                    }
+                    Some(c)
+                }
                 None => None,
             },
             collisions: rg.collisions.unwrap_or(true),
         };
+        // a protected zone that covers a start, a goal or a whole waypoint: no plan can be
+        // secure (the agent is seen there by the base, or must go there)
+        for (i, z) in forbidden.iter().enumerate() {
+            for ag in &agents {
+                for (what, p) in [("start", &ag.start), ("goal", &ag.goal)] {
+                    if z.zone.contains(p) {
+                        return Err(self.err(
+                            format!("world.forbidden[{i}]"),
+                            format!("zone {:?} covers the {what} of agent {:?}: no plan can keep it unreachable", z.name, ag.name),
+                        ));
+                    }
+                }
+            }
+            for (k, w) in waypoints.iter().enumerate() {
+                if z.zone.signed_distance(&w.position) < -w.radius
+                    || (w.radius == 0.0 && z.zone.contains(&w.position))
+                {
+                    return Err(self.err(
+                        format!("waypoints[{k}]"),
+                        format!("the waypoint lies inside forbidden zone {:?}: no plan can keep that zone unreachable", z.name),
+                    ));
+                }
+            }
+        }
         Ok(Scenario {
             name: raw.name,
             description: raw.description,

@@ -322,7 +322,10 @@ fn a_dense_sampled_attacker_never_beats_a_secure_verdict() {
             "name = \"rand{case}\"\n[time]\nhorizon = 8.0\nsteps = 8\n[motion]\nvmax = 0.6\n[world]\nboundary = [[0,0],[4,0],[4,4],[0,4]]\n[[world.forbidden]]\nname = \"z\"\npolygon = [[{},{}],[{},{}],[{},{}],[{},{}]]\n[[agents]]\nname = \"r\"\nstart = [0.2, 0.2]\ngoal = [3.8, 0.2]\n",
             zx - h, zy - h, zx + h, zy - h, zx + h, zy + h, zx - h, zy + h
         );
-        let s = scenario(&body);
+        // a zone over the start or goal is refused at load (no plan could be secure)
+        let Ok(s) = Scenario::from_str(&body, "case.toml", false) else {
+            continue;
+        };
         // a bowed trajectory within the speed limit: y = 0.2 + A sin(π j / 8)
         let amp: f64 = rng.random_range(0.0..0.8);
         let t: Vec<[f64; 2]> = (0..=8)

@@ -38,10 +38,18 @@ impl ConvexPolygon {
         }
         let mut v: Vec<Vec3> = points.iter().map(|p| Vec3::new(p[0], p[1], 0.0)).collect();
         let scale = v.iter().map(|p| p.norm()).fold(1.0, f64::max);
-        for i in 0..n {
-            for j in i + 1..n {
-                if (v[i] - v[j]).norm() <= 1e-12 * scale {
-                    return Err(PolygonError::RepeatedVertex(i, j));
+        // repeated vertices: sorted by x, each compared with the few that follow within the
+        // tolerance (O(n log n); a 10^5-vertex polygon loads at once)
+        let tol = 1e-12 * scale;
+        let mut order: Vec<usize> = (0..n).collect();
+        order.sort_by(|&a, &b| v[a].x.total_cmp(&v[b].x));
+        for (k, &i) in order.iter().enumerate() {
+            for &j in order[k + 1..]
+                .iter()
+                .take_while(|&&j| v[j].x - v[i].x <= tol)
+            {
+                if (v[i] - v[j]).norm() <= tol {
+                    return Err(PolygonError::RepeatedVertex(i.min(j), i.max(j)));
                 }
             }
         }

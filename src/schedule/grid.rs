@@ -43,8 +43,9 @@ impl Grid {
             .map(|a| a.vmax)
             .fold(f64::INFINITY, f64::min);
         let step_len = vmin * s.dt;
+        // a tick is at most the whole horizon (a huge observation radius asked for more)
         let divisors = |limit: usize| {
-            (1..=limit.max(1))
+            (1..=limit.clamp(1, s.steps.max(1)))
                 .rev()
                 .find(|m| s.steps % m == 0)
                 .unwrap_or(1)
@@ -63,13 +64,15 @@ impl Grid {
             }
         };
         let (lo, hi) = s.boundary.bounding_box();
-        let nx = (((hi.x - lo.x) / cell) - 1e-9).ceil().max(1.0) as usize;
-        let ny = (((hi.y - lo.y) / cell) - 1e-9).ceil().max(1.0) as usize;
-        if nx * ny > 200_000 {
+        // counted in floating point: a tiny cell must not overflow the product
+        let nx_f = (((hi.x - lo.x) / cell) - 1e-9).ceil().max(1.0);
+        let ny_f = (((hi.y - lo.y) / cell) - 1e-9).ceil().max(1.0);
+        if !(nx_f * ny_f <= 200_000.0) {
             return Err(format!(
-                "{nx} x {ny} cells is more than the planner handles; set a larger [grid] cell"
+                "grid.cell: {nx_f:.3e} x {ny_f:.3e} cells of {cell:e} m is more than the planner handles (200,000 cells); set a larger [grid] cell"
             ));
         }
+        let (nx, ny) = (nx_f as usize, ny_f as usize);
         let mut g = Grid {
             origin: lo,
             cell,

@@ -65,6 +65,9 @@ pub struct Report {
     pub attacks: Vec<Attack>,
     /// Straight segments between consecutive steps that cut an obstacle: (agent, step, obstacle).
     pub segment_crossings: Vec<(usize, usize, usize)>,
+    /// The observations counted, per agent (start and goal included), derived from the
+    /// scenario and the trajectories.
+    pub observations: Vec<Vec<observations::CountedObservation>>,
 }
 
 impl Report {
@@ -310,6 +313,7 @@ pub fn audit(s: &Scenario, plan: &LoadedPlan, tol: f64) -> Report {
         intervals,
         attacks,
         segment_crossings,
+        observations: observed,
     }
 }
 

@@ -1,0 +1,296 @@
+//! Hostile and careless inputs (issue 10): every one a clear error with exit status 2, never a
+//! panic (exit 101), a hang or a clobbered file.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+
+fn coplan(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_coplan"))
+        .args(args)
+        .stdin(Stdio::null())
+        .output()
+        .unwrap()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("coplan-hostile-{}-{name}", std::process::id()))
+}
+
+fn paper() -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios/paper.toml")
+        .display()
+        .to_string()
+}
+
+/// The paper scenario with `extra` appended (and `replace` substitutions applied).
+fn variant(name: &str, replace: &[(&str, &str)], extra: &str) -> PathBuf {
+    let mut text = std::fs::read_to_string(paper()).unwrap();
+    for (a, b) in replace {
+        assert!(text.contains(a), "{a}");
+        text = text.replacen(a, b, 1);
+    }
+    text.push_str(extra);
+    let p = tmp(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).to_string()
+}
+
+/// Exit 2 with one `error:` line naming `field`.
+fn assert_input_error(o: &Output, field: &str) {
+    let e = stderr(o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    let errors: Vec<&str> = e.lines().filter(|l| l.starts_with("error:")).collect();
+    assert_eq!(errors.len(), 1, "{e}");
+    assert!(errors[0].contains(field), "{e}");
+}
+
+#[test]
+fn tiny_cells_are_refused_at_load_not_a_panic_or_an_abort() {
+    let g = variant("grid.toml", &[], "\n[grid]\ncell = 1e-154\n");
+    assert_input_error(&coplan(&["schedule", g.to_str().unwrap()]), "grid.cell");
+    let o = variant(
+        "objective.toml",
+        &[("[objective]", "[objective]\ncell = 1e-300")],
+        "",
+    );
+    assert_input_error(
+        &coplan(&[
+            "plan",
+            o.to_str().unwrap(),
+            "-o",
+            tmp("o.json").to_str().unwrap(),
+        ]),
+        "objective.cell",
+    );
+    let o4 = variant(
+        "objective4.toml",
+        &[("[objective]", "[objective]\ncell = 1e-4")],
+        "",
+    );
+    assert_input_error(
+        &coplan(&["verify", o4.to_str().unwrap(), "x.json"]),
+        "objective.cell",
+    );
+}
+
+#[test]
+fn a_huge_observation_radius_does_not_hang_the_grid_planner() {
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper_unscheduled.toml"),
+    )
+    .unwrap();
+    let text = text.replace("observation_radius = 1.0", "observation_radius = 1e12");
+    assert!(text.contains("1e12"));
+    let p = tmp("radius.toml");
+    std::fs::write(&p, text).unwrap();
+    let o = coplan(&["schedule", p.to_str().unwrap()]);
+    assert!(
+        matches!(o.status.code(), Some(0) | Some(2) | Some(3)),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn coordinates_beyond_the_limit_are_refused() {
+    let p = variant(
+        "far.toml",
+        &[],
+        "\n[[sensors]]\nposition = [1e9, 1e9]\nradius = 1.0\nwindow = [4.0, 4.0]\n",
+    );
+    assert_input_error(
+        &coplan(&["plan", p.to_str().unwrap()]),
+        "sensors[1].position[0]",
+    );
+}
+
+#[test]
+fn a_forbidden_zone_over_a_start_is_refused_with_the_reason() {
+    let p = variant(
+        "cover.toml",
+        &[],
+        "\n[[world.forbidden]]\nname = \"base\"\npoint = [1.5, 1.0]\n",
+    );
+    let o = coplan(&[
+        "plan",
+        p.to_str().unwrap(),
+        "-o",
+        tmp("cover.json").to_str().unwrap(),
+    ]);
+    assert_input_error(&o, "world.forbidden[");
+    assert!(stderr(&o).contains("start"), "{}", stderr(&o));
+}
+
+#[test]
+fn messages_are_one_line() {
+    let p = tmp("syntax.toml");
+    std::fs::write(&p, "name = \"x\"\n[time\nhorizon = 1\n").unwrap();
+    let o = coplan(&["plan", p.to_str().unwrap()]);
+    assert_input_error(&o, "line 2");
+    assert_eq!(stderr(&o).lines().count(), 1, "{}", stderr(&o));
+    let n = tmp("newline.toml");
+    std::fs::write(&n, "name = \"x\"\n[time]\nhorizon = 1\nsteps = 2\n[motion]\nvmax = 1\n[world]\nboundary = [[0,0],[1,0],[1,1],[0,1]]\n[[agents]]\nname = \"a\\nb\"\nstart = [0.1,0.1]\ngoal = [0.1,0.1]\n[[agents]]\nname = \"a\\nb\"\nstart = [0.1,0.1]\ngoal = [0.1,0.1]\n").unwrap();
+    let o = coplan(&["plan", n.to_str().unwrap()]);
+    assert_input_error(&o, "agents[1].name");
+    assert_eq!(stderr(&o).lines().count(), 1, "{}", stderr(&o));
+}
+
+#[test]
+fn output_paths_are_checked_before_the_work_and_inputs_never_overwritten() {
+    let plan = tmp("fig.json");
+    let _ = std::fs::remove_file(&plan);
+    let o = coplan(&[
+        "plan",
+        &paper(),
+        "-o",
+        plan.to_str().unwrap(),
+        "--figure",
+        "x.txt",
+    ]);
+    assert_input_error(&o, "--figure");
+    assert!(!plan.exists(), "no plan is left behind by a refused figure");
+    let copy = tmp("self.toml");
+    std::fs::copy(paper(), &copy).unwrap();
+    let before = std::fs::read(&copy).unwrap();
+    let o = coplan(&["plan", copy.to_str().unwrap(), "-o", copy.to_str().unwrap()]);
+    assert_input_error(&o, "would overwrite");
+    assert_eq!(std::fs::read(&copy).unwrap(), before);
+    let good = tmp("good.json");
+    assert_eq!(
+        coplan(&["plan", &paper(), "-o", good.to_str().unwrap(), "--quiet"])
+            .status
+            .code(),
+        Some(0)
+    );
+    let plan_bytes = std::fs::read(&good).unwrap();
+    let o = coplan(&[
+        "verify",
+        &paper(),
+        good.to_str().unwrap(),
+        "--attacks",
+        good.to_str().unwrap(),
+    ]);
+    assert_input_error(&o, "--attacks");
+    assert_eq!(std::fs::read(&good).unwrap(), plan_bytes);
+    let o = coplan(&[
+        "render",
+        &paper(),
+        good.to_str().unwrap(),
+        "-o",
+        "big.png",
+        "--width",
+        "100000",
+    ]);
+    assert_input_error(&o, "--width");
+}
+
+#[test]
+fn render_never_trusts_the_plans_reachability_block() {
+    let good = tmp("render.json");
+    assert_eq!(
+        coplan(&["plan", &paper(), "-o", good.to_str().unwrap(), "--quiet"])
+            .status
+            .code(),
+        Some(0)
+    );
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&good).unwrap()).unwrap();
+    // a stale block: wrong foci and clearance; the figure shows what the verifier computes
+    v["reachability"][0]["foci"] = serde_json::json!([[0.0, 0.0], [7.9, 7.9]]);
+    v["reachability"][0]["min_clearance"] = serde_json::json!(-5.0);
+    let stale = tmp("stale.json");
+    std::fs::write(&stale, v.to_string()).unwrap();
+    let svg = tmp("stale.svg");
+    let o = coplan(&[
+        "render",
+        &paper(),
+        stale.to_str().unwrap(),
+        "-o",
+        svg.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let fresh = tmp("fresh.svg");
+    coplan(&[
+        "render",
+        &paper(),
+        good.to_str().unwrap(),
+        "-o",
+        fresh.to_str().unwrap(),
+    ]);
+    assert_eq!(std::fs::read(&svg).unwrap(), std::fs::read(&fresh).unwrap());
+    // a malformed block is a clear error, not a panic
+    v["reachability"][0]["foci"] = serde_json::json!([]);
+    std::fs::write(&stale, v.to_string()).unwrap();
+    let o = coplan(&[
+        "render",
+        &paper(),
+        stale.to_str().unwrap(),
+        "-o",
+        svg.to_str().unwrap(),
+    ]);
+    assert_input_error(&o, "reachability[0].foci");
+}
+
+#[cfg(target_os = "linux")]
+#[test]
+fn a_full_device_is_an_error_and_is_never_replaced() {
+    let full = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_coplan"))
+            .args(args)
+            .stdout(std::fs::File::create("/dev/full").unwrap())
+            .output()
+            .unwrap()
+    };
+    let o = full(&["plan", &paper(), "-o", "-", "--quiet"]);
+    assert_input_error(&o, "standard output");
+    let good = tmp("full.json");
+    coplan(&["plan", &paper(), "-o", good.to_str().unwrap(), "--quiet"]);
+    assert_input_error(
+        &full(&["verify", &paper(), good.to_str().unwrap()]),
+        "standard output",
+    );
+    // a symlink to a device: written through, left a symlink, no temporary file behind
+    let link = tmp("fulllink");
+    let _ = std::fs::remove_file(&link);
+    std::os::unix::fs::symlink("/dev/full", &link).unwrap();
+    let o = coplan(&["plan", &paper(), "-o", link.to_str().unwrap(), "--quiet"]);
+    assert_input_error(&o, "cannot write");
+    assert!(std::fs::symlink_metadata(&link)
+        .unwrap()
+        .file_type()
+        .is_symlink());
+    assert!(std::fs::metadata("/dev/full")
+        .unwrap()
+        .file_type()
+        .is_char_device_like());
+}
+
+trait CharDevice {
+    fn is_char_device_like(&self) -> bool;
+}
+
+impl CharDevice for std::fs::FileType {
+    fn is_char_device_like(&self) -> bool {
+        use std::os::unix::fs::FileTypeExt;
+        self.is_char_device()
+    }
+}
+
+#[test]
+fn a_large_polygon_loads() {
+    let n = 100_000;
+    let pts: Vec<String> = (0..n)
+        .map(|i| {
+            let a = std::f64::consts::TAU * i as f64 / n as f64;
+            format!("[{:.9},{:.9}]", 5.0 + 4.0 * a.cos(), 5.0 + 4.0 * a.sin())
+        })
+        .collect();
+    let text = format!("name=\"big\"\n[time]\nhorizon=10\nsteps=10\n[motion]\nvmax=1\n[world]\nboundary=[[0,0],[10,0],[10,10],[0,10]]\n[[world.forbidden]]\nname=\"z\"\npolygon=[{}]\n[[agents]]\nname=\"a\"\nstart=[0.1,0.1]\ngoal=[0.2,0.1]\n", pts.join(","));
+    let s = coplan::scenario::Scenario::from_str(&text, "big.toml", false).unwrap();
+    assert_eq!(s.forbidden.len(), 1);
+}
