@@ -1,7 +1,7 @@
 //! Figures of the bundled scenarios: well-formed SVG (parsed back), a PNG of the expected size
 //! that is not blank, and an HTML page that runs in headless Chromium without errors and draws
-//! the agents. `.ci/run` installs Debian's `chromium`; without it the browser test fails unless
-//! `COPLAN_SKIP_BROWSER=1` is set.
+//! the agents. `.ci/run` installs Debian's `chromium` and sets `COPLAN_REQUIRE_BROWSER=1`, so CI
+//! always runs the browser test; on a machine without Chromium it is skipped with a note.
 
 use coplan::scenario::Scenario;
 use std::path::Path;
@@ -89,12 +89,14 @@ fn chromium() -> Option<String> {
 #[test]
 fn html_runs_in_headless_chromium_and_draws_the_agents() {
     let Some(browser) = chromium() else {
-        if std::env::var("COPLAN_SKIP_BROWSER").is_ok() {
-            return;
-        }
-        panic!(
-            "headless Chromium is needed (apt-get install chromium), or set COPLAN_SKIP_BROWSER=1"
+        // a user's machine without Chromium skips it (and says so); `.ci/run` sets
+        // COPLAN_REQUIRE_BROWSER=1 after installing Chromium, so CI never skips it
+        assert!(
+            std::env::var("COPLAN_REQUIRE_BROWSER").is_err(),
+            "COPLAN_REQUIRE_BROWSER is set but headless Chromium is missing (apt-get install chromium)"
         );
+        eprintln!("skipped: headless Chromium not found (apt-get install chromium runs this test)");
+        return;
     };
     let dir = std::env::temp_dir().join(format!("coplan-html-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

@@ -2,8 +2,10 @@
 """A local NLP peer for coplan (issue 9): the same constraints and the `length` objective,
 solved by IPOPT through CasADi, started from coplan's own plan and window steps.
 
-It answers: is coplan's plan a local optimum (objective ratio coplan / NLP), and how does its
-whole-process time compare with a general NLP solver's? Not part of CI; run by hand:
+It answers: is coplan's plan a local optimum (objective ratio coplan / NLP, the NLP started from
+coplan's plan), and how does coplan's whole-process time compare with the NLP's from a cold start
+(straight lines; the same window steps, faces and separating planes, which a cold NLP user would
+also have to fix; model building included)? Not part of CI; run by hand:
 
     python3 -m venv /tmp/peer && /tmp/peer/bin/pip install casadi
     cargo build --release
@@ -88,7 +90,15 @@ def zone_vertices(z, dim):
     return None
 
 
-def solve(scn, plan):
+def add(opti, c):
+    """`add(opti, c)`, skipping a constraint between fixed points (start and goal)."""
+    if isinstance(c, (ca.DM, bool, float, int)) or (hasattr(c, "is_constant") and c.is_constant()):
+        return
+    opti.subject_to(c)
+
+
+def solve(scn, plan, cold=False):
+    t_build = time.perf_counter()
     dim = len(scn["agents"][0]["start"])
     T, N = scn["time"]["horizon"], scn["time"]["steps"]
     dt = T / N
@@ -121,16 +131,20 @@ def solve(scn, plan):
                 pts.append(ca.DM(a["goal"]))
             else:
                 v = opti.variable(dim)
-                opti.set_initial(v, traj[a["name"]][j])
+                if cold:  # straight line from start to goal at constant speed
+                    f = j / N
+                    opti.set_initial(v, [a["start"][k] + f * (a["goal"][k] - a["start"][k]) for k in range(dim)])
+                else:
+                    opti.set_initial(v, traj[a["name"]][j])
                 pts.append(v)
         X.append(pts)
         lim = (vmax_i * dt * (1 - 1e-4)) ** 2
         for j in range(N):
             d = pts[j + 1] - pts[j]
-            opti.subject_to(ca.dot(d, d) <= lim)
+            add(opti, ca.dot(d, d) <= lim)
         for j in range(1, N):
             for n, dd in bfaces:
-                opti.subject_to(ca.dot(ca.DM(list(n)[:dim]), pts[j]) <= dd - margin)
+                add(opti, ca.dot(ca.DM(list(n)[:dim]), pts[j]) <= dd - margin)
     # obstacles: one separating face per segment, chosen at the start point
     for o in world.get("obstacles", []):
         faces = polygon_faces(o["polygon"]) if "polygon" in o else box_faces(o["box"]["min"], o["box"]["max"])
@@ -145,7 +159,7 @@ def solve(scn, plan):
                     continue  # far: cannot be reached by a local step that keeps the rest
                 for jj in (j, j + 1):
                     if 0 < jj < N:
-                        opti.subject_to(ca.dot(ca.DM(list(n)[:dim]), X[i][jj]) >= dd + margin)
+                        add(opti, ca.dot(ca.DM(list(n)[:dim]), X[i][jj]) >= dd + margin)
     # observations at coplan's steps
     obs_steps = {n: {0, N} for n in names}
     claimed = plan.get("observations", [])
@@ -162,7 +176,7 @@ def solve(scn, plan):
                 used.add(k)
         d = X[idx[a]][step] - X[idx[b]][step]
         lim = max(r_obs - margin, 0.5 * r_obs)
-        opti.subject_to(ca.dot(d, d) <= lim ** 2)
+        add(opti, ca.dot(d, d) <= lim ** 2)
         obs_steps[a].add(step)
         obs_steps[b].add(step)
     for k, sen in enumerate(scn.get("sensors", [])):
@@ -171,7 +185,7 @@ def solve(scn, plan):
             step = min(range(lo_, hi_ + 1), key=lambda j: math.dist(traj[a][j], sen["position"]))
             d = X[idx[a]][step] - ca.DM(sen["position"])
             lim = max(sen["radius"] - margin, 0.5 * sen["radius"])
-            opti.subject_to(ca.dot(d, d) <= lim ** 2)
+            add(opti, ca.dot(d, d) <= lim ** 2)
             obs_steps[a].add(step)
     for w in scn.get("waypoints", []):
         lo_, hi_ = window_steps(w["window"], dt, N)
@@ -179,7 +193,7 @@ def solve(scn, plan):
         step = min(range(lo_, hi_ + 1), key=lambda j: math.dist(traj[a][j], w["position"]))
         rad = w.get("radius", 1e-3 * size)
         d = X[idx[a]][step] - ca.DM(w["position"])
-        opti.subject_to(ca.dot(d, d) <= (0.5 * rad) ** 2)
+        add(opti, ca.dot(d, d) <= (0.5 * rad) ** 2)
     # reachability
     for i, a in enumerate(scn["agents"]):
         vmax_i = a.get("vmax", vmax)
@@ -195,12 +209,12 @@ def solve(scn, plan):
                     ln = math.sqrt(sum(v * v for v in nn))
                     n = ca.DM([v / ln for v in nn])
                     h = ca.dot(n, c) + ca.sqrt(am ** 2 - ca.dot(e, e) / 4 + ca.dot(e, n) ** 2 / 4)
-                    opti.subject_to(h <= z["halfspace"]["offset"] / ln)
+                    add(opti, h <= z["halfspace"]["offset"] / ln)
                     continue
                 verts = zone_vertices(z, dim)
                 if len(verts) == 1:
                     p = ca.DM(verts[0])
-                    opti.subject_to(ca.norm_2(p - x1) + ca.norm_2(p - x2) >= 2 * am)
+                    add(opti, ca.norm_2(p - x1) + ca.norm_2(p - x2) >= 2 * am)
                     continue
                 n = opti.variable(dim)
                 t = traj[a["name"]]
@@ -209,10 +223,10 @@ def solve(scn, plan):
                 g = [zc[k] - cen[k] for k in range(dim)]
                 gl = math.sqrt(sum(v * v for v in g)) or 1.0
                 opti.set_initial(n, [v / gl for v in g])
-                opti.subject_to(ca.dot(n, n) == 1)
+                add(opti, ca.dot(n, n) == 1)
                 h = ca.dot(n, c) + ca.sqrt(ca.fmax(am ** 2 - ca.dot(e, e) / 4 + ca.dot(e, n) ** 2 / 4, 1e-12))
                 for v in verts:
-                    opti.subject_to(ca.dot(n, ca.DM(v)) >= h)
+                    add(opti, ca.dot(n, ca.DM(v)) >= h)
     obj = 0
     for pts in X:
         for j in range(N):
@@ -226,7 +240,8 @@ def solve(scn, plan):
         status, value = "solved", float(sol.value(obj))
     except RuntimeError:
         status, value = opti.stats().get("return_status", "failed"), float("nan")
-    return status, value, time.perf_counter() - t0
+    now = time.perf_counter()
+    return status, value, now - t0, now - t_build
 
 
 def length(plan):
@@ -249,9 +264,11 @@ def run(path, label):
     scn = tomllib.load(open(path, "rb"))
     if scn.get("objective", {}).get("kind", "exploration") != "length":
         return {"case": label, "coplan": "skipped (exploration objective)"}
-    status, value, t_nlp = solve(scn, plan)
+    status, value, t_nlp, _ = solve(scn, plan)
+    cold_status, cold_value, _, t_cold = solve(scn, plan, cold=True)
     return {"case": label, "coplan": "secure", "coplan_objective": length(plan), "coplan_s": t_coplan,
-            "nlp_status": status, "nlp_objective": value, "nlp_s": t_nlp}
+            "nlp_status": status, "nlp_objective": value, "nlp_s": t_nlp,
+            "cold_status": cold_status, "cold_objective": cold_value, "cold_s": t_cold}
 
 
 def main():
@@ -280,12 +297,14 @@ def main():
         if "nlp_objective" in r and r["nlp_status"] == "solved":
             fam = r["case"].rsplit("-", 1)[0]
             by_family.setdefault(fam, []).append(r)
-    print("\n| family | cases both solve | median coplan/NLP objective | max | median NLP s / coplan s |")
-    print("|---|---|---|---|---|")
+    print("\n| family | cases both solve | median coplan/NLP objective (NLP from coplan's plan) | max | cold NLP solved | median coplan/cold-NLP objective | median cold-NLP s / coplan s |")
+    print("|---|---|---|---|---|---|---|")
     for fam, rs in by_family.items():
         ratios = sorted(r["coplan_objective"] / r["nlp_objective"] for r in rs)
-        times = sorted(r["nlp_s"] / r["coplan_s"] for r in rs)
-        print(f"| {fam} | {len(rs)} | {ratios[len(ratios)//2]:.4f} | {ratios[-1]:.4f} | {times[len(times)//2]:.1f} |")
+        cold = [r for r in rs if r["cold_status"] == "solved"]
+        cratio = sorted(r["coplan_objective"] / r["cold_objective"] for r in cold) or [float("nan")]
+        times = sorted(r["cold_s"] / r["coplan_s"] for r in cold) or [float("nan")]
+        print(f"| {fam} | {len(rs)} | {ratios[len(ratios)//2]:.6f} | {ratios[-1]:.6f} | {len(cold)} | {cratio[len(cratio)//2]:.4f} | {times[len(times)//2]:.1f} |")
 
 
 if __name__ == "__main__":
