@@ -89,6 +89,19 @@ fn main() {
     ] {
         let mut settings = coplan::admm::Settings::for_scenario(&s);
         settings.formulation = formulation;
+        // without the refinement too: what it costs and what it gains
+        settings.refine = false;
+        let sol = coplan::pipeline::optimize(&s, &settings, None, |_| {}).unwrap();
+        let t = Instant::now();
+        for _ in 0..5 {
+            black_box(coplan::pipeline::optimize(&s, &settings, None, |_| {}).unwrap());
+        }
+        println!(
+            "paper scenario, {label} formulation, ADMM alone: {:8.1} ms, objective {:.3}",
+            t.elapsed().as_secs_f64() * 1e3 / 5.0,
+            sol.objective
+        );
+        settings.refine = true;
         let mut times = Vec::new();
         let mut iters = 0;
         for _ in 0..7 {
@@ -100,7 +113,10 @@ fn main() {
             times.push(t.elapsed().as_secs_f64() * 1e3);
         }
         let m = median(times);
-        println!("paper scenario, {label} formulation, plan + audit: {m:8.1} ms ({iters} iterations, {:.3} ms/iteration)", m / iters as f64);
+        let obj = coplan::pipeline::optimize(&s, &settings, None, |_| {})
+            .unwrap()
+            .objective;
+        println!("paper scenario, {label} formulation, plan + audit: {m:8.1} ms ({iters} iterations, {:.3} ms/iteration), objective {obj:.3}", m / iters as f64);
     }
 
     // the ten-agent scenario (10 agents, 80 steps, 3 forbidden zones, exploration)
@@ -120,6 +136,11 @@ fn main() {
         "ten-agent scenario, plan + audit: {:8.1} ms ({iters} iterations)",
         median(times)
     );
+
+    // `COPLAN_BENCH_ONLY=pipelines` stops here
+    if std::env::var("COPLAN_BENCH_ONLY").is_ok_and(|v| v == "pipelines") {
+        return;
+    }
 
     // time per ADMM iteration against agents x steps (generated scenarios, 40 iterations each)
     println!("\nagents steps  ms/iteration");

@@ -321,6 +321,7 @@ fn main() -> ExitCode {
             let show = !quiet && std::io::stderr().is_terminal();
             let mut s = s;
             let mut init_points = init_points;
+            let mut grid_infeasible = false;
             match coplan::pipeline::schedule_if_needed(&mut s) {
                 ScheduleResult {
                     step: ScheduleStep::Planned(gp),
@@ -341,7 +342,8 @@ fn main() -> ExitCode {
                     for (a, _) in &inf.culprits {
                         eprintln!("  {} cannot be secured", s.agents[*a].name);
                     }
-                    return ExitCode::from(3);
+                    eprintln!("  the plan is still written (observed at start and goal only), with its verdict");
+                    grid_infeasible = true;
                 }
                 ScheduleResult {
                     step: ScheduleStep::Unavailable(e),
@@ -405,7 +407,7 @@ fn main() -> ExitCode {
                 }
             }
             let block = file.solver.as_ref().expect("written above");
-            let ok = report.constraints_ok() && report.secure();
+            let ok = report.constraints_ok() && report.secure() && !grid_infeasible;
             let summary = format!(
                 "{}: {} ({}), objective {:.4}, {} iterations ({} polishing, {} refinement rounds), {:.3} s, max violation {:.1e} m, worst reachability margin {}{}{}",
                 s.name, block.verdict, block.status, block.objective, block.iterations, block.polish_iterations, block.refine_rounds, block.seconds, block.max_violation,

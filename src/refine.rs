@@ -46,7 +46,8 @@ pub struct RefineSettings {
     pub max_rounds: usize,
     /// Stop when a round lowers the objective by less than this fraction. Default 1e-7.
     pub rel_tol: f64,
-    /// Penalty per metre of slack. Default 1e4.
+    /// Penalty per metre of slack, relative to the objective's gradient scale (its largest
+    /// component, or objective / world size, at least 1). Default 1e4.
     pub slack_weight: f64,
     /// Initial trust-region half-width, as a fraction of the world size. Default 0.1.
     pub trust_fraction: f64,
@@ -553,6 +554,18 @@ pub fn refine(
     let mut value = objective_at(objective, &x, &mut grad);
     let mut viol = violations(s, &x, ch, settings.reachability);
     let mut delta = settings.trust_fraction * s.world_size();
+    // the exact penalty must outweigh the constraints' multipliers, which scale like the
+    // objective's gradient: the weight is relative to it (a 100 km world has gradients 10^5
+    // times a 1 m one's)
+    let grad_scale = grad
+        .iter()
+        .map(|g| g.amax())
+        .fold(value.abs() / s.world_size(), f64::max)
+        .max(1.0);
+    let settings = &RefineSettings {
+        slack_weight: settings.slack_weight * grad_scale,
+        ..settings.clone()
+    };
     let mut out = Refined {
         positions: x.clone(),
         rounds: 0,

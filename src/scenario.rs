@@ -224,6 +224,8 @@ struct RawGrid {
 /// Largest coordinate magnitude accepted, metres (the figures and the geometry's tolerances are
 /// built for it).
 pub const MAX_COORDINATE: f64 = 1e6;
+/// Most steps of a horizon.
+pub const MAX_STEPS: usize = 20_000;
 /// Most agents of a scenario.
 pub const MAX_AGENTS: usize = 10_000;
 /// Most agent-steps (`agents × steps`) of a scenario: about 4 GB of optimizer workspace.
@@ -722,11 +724,11 @@ impl Validator<'_> {
                 format!("must be a positive integer, got {}", raw.time.steps),
             ));
         }
-        if raw.time.steps > 100_000 {
+        if raw.time.steps > MAX_STEPS as i64 {
             return Err(self.err(
                 "time.steps",
                 format!(
-                    "{} steps is more than coplan plans (100000)",
+                    "{} steps is more than coplan plans ({MAX_STEPS})",
                     raw.time.steps
                 ),
             ));
