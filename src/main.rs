@@ -138,7 +138,7 @@ enum Command {
     },
 }
 
-/// Witness paths of an attacks file (`formats.md`).
+/// Witness paths of an attacks file (`docs/formats.md`).
 fn read_attacks(path: &Path, dim: usize) -> Result<Vec<Vec<coplan::geometry::Vec3>>, InputError> {
     let file = path.display().to_string();
     let text = std::fs::read_to_string(path)

@@ -1,4 +1,4 @@
-//! The plan file (`formats.md`, `coplan-plan/1`): what `coplan plan` writes and `coplan verify`,
+//! The plan file (`docs/formats.md`, `coplan-plan/1`): what `coplan plan` writes and `coplan verify`,
 //! `coplan render` and `coplan plan --init` read.
 
 use crate::geometry::Vec3;

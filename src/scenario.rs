@@ -1,4 +1,4 @@
-//! Scenario files (`formats.md`, TOML or JSON): serde types of the file and their validation into
+//! Scenario files (`docs/formats.md`, TOML or JSON): serde types of the file and their validation into
 //! a [`Scenario`], with one error naming the file, the field and the problem.
 
 use crate::geometry::{polygon::PolygonError, ConvexPolygon, Vec3, Zone};
@@ -224,6 +224,8 @@ struct RawGrid {
 /// Largest coordinate magnitude accepted, metres (the figures and the geometry's tolerances are
 /// built for it).
 pub const MAX_COORDINATE: f64 = 1e6;
+/// Most vertices of one polygon.
+pub const MAX_VERTICES: usize = 100_000;
 /// Most steps of a horizon.
 pub const MAX_STEPS: usize = 20_000;
 /// Most agents of a scenario.
@@ -347,7 +349,7 @@ pub struct Objective {
 pub enum Formulation {
     /// The paper's projections (§IV).
     Paper,
-    /// The exact focal-sum map (design.md).
+    /// The exact focal-sum map (docs/paper-errata.md, "Beyond the paper").
     Focal,
 }
 
@@ -550,6 +552,15 @@ impl Validator<'_> {
         pts: &[Vec<f64>],
         dim: &mut Option<(usize, String)>,
     ) -> Result<ConvexPolygon, InputError> {
+        if pts.len() > MAX_VERTICES {
+            return Err(self.err(
+                field,
+                format!(
+                    "{} vertices is more than coplan handles in one polygon ({MAX_VERTICES})",
+                    pts.len()
+                ),
+            ));
+        }
         let mut v2 = Vec::with_capacity(pts.len());
         for (i, p) in pts.iter().enumerate() {
             let q = self.point(&format!("{field}[{i}]"), p, dim)?;

@@ -294,3 +294,75 @@ fn a_large_polygon_loads() {
     let s = coplan::scenario::Scenario::from_str(&text, "big.toml", false).unwrap();
     assert_eq!(s.forbidden.len(), 1);
 }
+
+#[test]
+fn a_scenario_whose_grid_planner_finds_no_schedule_still_gets_its_plan_written() {
+    let p = tmp("lone.toml");
+    std::fs::write(&p, "name = \"lone\"\n[time]\nhorizon = 20.0\nsteps = 40\n[motion]\nvmax = 0.5\n[world]\nboundary = [[0,0],[6,0],[6,6],[0,6]]\n[[world.forbidden]]\nname = \"z\"\npoint = [3.0, 2.5]\n[[agents]]\nname = \"r\"\nstart = [0.5, 0.5]\ngoal = [5.5, 0.5]\n").unwrap();
+    let out = tmp("lone.json");
+    let _ = std::fs::remove_file(&out);
+    let o = coplan(&[
+        "plan",
+        p.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    let plan: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(plan["solver"]["verdict"], "attackable");
+    assert!(!plan["solver"]["diagnosis"].as_array().unwrap().is_empty());
+}
+
+#[test]
+fn a_sensor_far_out_still_renders_a_png() {
+    let text = std::fs::read_to_string(paper()).unwrap();
+    assert!(text.contains("position = [6.5, 1.5]"));
+    let text = text
+        .replace("position = [6.5, 1.5]", "position = [900000.0, 900000.0]")
+        .replace("agents = [\"r3\"]\n", "");
+    let p = tmp("farsensor.toml");
+    std::fs::write(&p, text).unwrap();
+    let (plan, png) = (tmp("farsensor.json"), tmp("farsensor.png"));
+    let o = coplan(&[
+        "plan",
+        p.to_str().unwrap(),
+        "-o",
+        plan.to_str().unwrap(),
+        "--figure",
+        png.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(
+        matches!(o.status.code(), Some(0) | Some(3)),
+        "{}",
+        stderr(&o)
+    );
+    assert!(std::fs::metadata(&png).unwrap().len() > 1000);
+}
+
+#[test]
+fn a_many_sided_obstacle_keeps_the_visibility_graph_linear_in_its_sides() {
+    // 1,000 sides: the graph joins a polygon's own vertices only along its edges
+    let polys = vec![coplan::geometry::ConvexPolygon::new(
+        &(0..1000)
+            .map(|i| {
+                let a = std::f64::consts::TAU * i as f64 / 1000.0;
+                [5.0 + 1.5 * a.cos(), 5.0 + 1.5 * a.sin()]
+            })
+            .collect::<Vec<_>>(),
+    )
+    .unwrap()];
+    let g = coplan::geometry::visibility::VisibilityGraph::new(&polys, 0.0);
+    let a = coplan::geometry::Vec3::new(2.0, 5.0, 0.0);
+    let b = coplan::geometry::Vec3::new(8.0, 5.0, 0.0);
+    let (_, len) = g.shortest_path(&a, &b).unwrap();
+    // around a radius-1.5 circle from 3.5 m either side: 2 tangents + an arc
+    let r: f64 = 1.5;
+    let d: f64 = 3.0;
+    let tangent = (d * d - r * r).sqrt();
+    let arc = r * (std::f64::consts::PI - 2.0 * (r / d).acos());
+    let exact = 2.0 * tangent + arc;
+    assert!((len - exact).abs() < 1e-3, "{len} vs {exact}");
+}

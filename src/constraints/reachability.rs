@@ -51,7 +51,7 @@ impl ConstraintMap for FocalReachability {
 
 /// Paper formulation: the stacked residuals of §IV for the ellipse grown by the margin
 /// (semi-major `a + margin`), each projected onto `{0}`; plus, for halfspaces and polygons, both
-/// foci outside the zone grown by the margin (design.md item 9, §IV-D). 3-D boxes, which have no
+/// foci outside the zone grown by the margin (docs/paper-errata.md item 9, §IV-D). 3-D boxes, which have no
 /// map in the paper, use the focal row instead.
 pub struct PaperReachability {
     pub points: [PointRef; 2],

@@ -4,7 +4,7 @@
 
 use super::{foci_direction, FociJacobian, HouseholderRotation, Mat3, Vec3};
 
-/// Lower bound on the minor semi-axis, relative to `a` (design.md item 4).
+/// Lower bound on the minor semi-axis, relative to `a` (docs/paper-errata.md item 4).
 ///
 /// While ADMM iterates, the velocity constraint may be violated and the foci may be farther
 /// apart than `2a`, so `b = √(a² − c²)` is not real. We clamp `b ≥ B_FLOOR · a`: the ellipse then
@@ -18,7 +18,7 @@ pub const B_FLOOR: f64 = 1e-6;
 /// Canonical frame (18)-(20): `p^E = H (p − o)`, `p = H p^E + o`, with `o = (x1 + x2)/2`,
 /// `H = H(ν_F, e_1)` and `ν_F = σ (x2 − x1)/|x2 − x1|` (the paper's (19) normalizes by `|ν_F|`; it
 /// means `|ν'_F|`). The sign `σ = ±1` makes the first component of `ν_F` non-negative, so that
-/// `|ν_F + e_1| ≥ √2` and `H` is well conditioned (design.md item 3); the ellipse is symmetric, so
+/// `|ν_F + e_1| ≥ √2` and `H` is well conditioned (docs/paper-errata.md item 3); the ellipse is symmetric, so
 /// the sign changes nothing but the labelling of the foci. In this frame the ellipse is
 /// `p^Eᵀ Q p^E < 1`, `Q = diag(a⁻², b⁻², b⁻²)` (24)-(25), with the foci at `∓σ c e_1` (the paper's
 /// (23) puts `x1` at `+c e_1`, which is the image of `x2`: another sign slip).
@@ -197,7 +197,7 @@ impl ReachabilityEllipse {
     }
 
     /// The nearest point of the ellipse's boundary to `q` (21), by Eberly's robust method
-    /// (design.md item 10).
+    /// (docs/paper-errata.md item 10).
     ///
     /// In the canonical frame the ellipsoid is a spheroid about `e_1`, so the problem reduces to
     /// the 2-D ellipse with semi-axes `(a, b)` in the half-plane spanned by `e_1` and the
@@ -276,7 +276,7 @@ impl ReachabilityEllipse {
     /// and `q̇` of the query (the semi-major axis `a` is fixed by the schedule).
     ///
     /// Derivation (implicit function theorem; replaces the paper's (33)-(43), which mix `∂_b Q`
-    /// with `s` and drop terms, design.md item 6). With `q̃ = H (q − o)`, `d = (a², b², b²)`:
+    /// with `s` and drop terms, docs/paper-errata.md item 6). With `q̃ = H (q − o)`, `d = (a², b², b²)`:
     /// - `q̃̇ = Ḣ (q − o) + H (q̇ − ȯ)`, `ȯ = (ẋ1 + ẋ2)/2`, `Ḣ` from (13), `ḃ` from [`Self::b_dot`];
     /// - `F(s, q̃, b) = Σ d_i q̃_i²/(s + d_i)² − 1 = 0` gives
     ///   `ṡ = −(Σ_i F_{q̃_i} q̃̇_i + F_b ḃ)/F_s`, with `F_{q̃_i} = 2 d_i q̃_i/(s + d_i)²`,

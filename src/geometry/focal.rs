@@ -1,4 +1,4 @@
-//! The exact focal-sum formulation of reachability (design.md, "an exact, simpler alternative").
+//! The exact focal-sum formulation of reachability (docs/paper-errata.md, "Beyond the paper").
 //!
 //! A point `p` is outside the reachability ellipse `E(x1, x2, a)` iff `|p − x1| + |p − x2| ≥ 2a`.
 //! For a convex zone `Z`, `φ(x1, x2) = min_{p ∈ Z} |p − x1| + |p − x2|`, and `Z` cannot be reached

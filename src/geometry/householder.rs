@@ -7,12 +7,12 @@ use super::{cross_matrix, Mat3, Vec3};
 ///
 /// Properties (Proposition 1, checked in the tests): `HᵀH = I`, `det H = +1`, `H ν_F = ν_E`.
 /// `H` is also symmetric and involutory (`H = Hᵀ = H⁻¹`), so the paper's `R`, `R⁻¹`, `H⁻¹` are
-/// all this one matrix (design.md item 5). Its eigenvalues are `(1, −1, −1)`: a half-turn about
+/// all this one matrix (docs/paper-errata.md item 5). Its eigenvalues are `(1, −1, −1)`: a half-turn about
 /// `u`. For 2-D problems embedded in `z = 0`, `u` lies in that plane and `H e_z = −e_z`, so the
 /// restriction of `H` to the plane is a *reflection* (det −1 in 2-D); harmless for ellipses, which
 /// are symmetric, and never relied upon.
 ///
-/// Degenerate case (design.md item 3): `ν_F = −ν_E` gives `u' = 0` and no rotation; near it `H` is
+/// Degenerate case (docs/paper-errata.md item 3): `ν_F = −ν_E` gives `u' = 0` and no rotation; near it `H` is
 /// ill-conditioned. [`HouseholderRotation::new`] returns `None` when `|u'| < 1e-12`; the
 /// reachability ellipse avoids the case altogether by orienting `ν_F` so that `ν_F · ν_E ≥ 0`,
 /// which gives `|u'| ≥ √2`.

@@ -1,6 +1,6 @@
 //! Geometry of the paper: Householder rotations (§II-C), reachability ellipses (§III),
 //! point-to-ellipse projection (Eberly), convex polygons and zones, and the exact focal-sum
-//! distance of `design.md`.
+//! distance of `docs/paper-errata.md`.
 //!
 //! Everything is computed in 3-D; a 2-D problem is embedded in the `z = 0` plane as in the
 //! paper (§IV-A, the map `P = [I 0]`). Since every rotation used here maps that plane onto itself,

@@ -23,7 +23,11 @@ pub fn segment_enters_interior(poly: &ConvexPolygon, p: &Vec3, q: &Vec3) -> bool
 /// A visibility graph over a fixed set of obstacles, reusable for many queries.
 pub struct VisibilityGraph {
     obstacles: Vec<ConvexPolygon>,
+    /// Each obstacle's bounding box, for a constant-time rejection before the clip.
+    boxes: Vec<(Vec3, Vec3)>,
     nodes: Vec<Vec3>,
+    /// The obstacle each node belongs to.
+    owner: Vec<usize>,
     /// Adjacency among obstacle vertices: (neighbour, length).
     adjacency: Vec<Vec<(usize, f64)>>,
 }
@@ -33,24 +37,41 @@ impl VisibilityGraph {
     /// clearance; 0 gives the exact shortest paths.
     pub fn new(obstacles: &[ConvexPolygon], inflate: f64) -> Self {
         let mut nodes = Vec::new();
-        for poly in obstacles {
+        let mut owner = Vec::new();
+        let mut first = Vec::new();
+        for (o, poly) in obstacles.iter().enumerate() {
             let v = poly.vertices();
             let k = v.len();
             let c = v.iter().fold(Vec3::zeros(), |a, b| a + b) / k as f64;
+            first.push(nodes.len());
             for i in 0..k {
                 let out = (v[i] - c).normalize();
                 nodes.push(v[i] + inflate * out);
+                owner.push(o);
             }
         }
         let mut g = Self {
             obstacles: obstacles.to_vec(),
+            boxes: obstacles.iter().map(|p| p.bounding_box()).collect(),
             nodes,
+            owner,
             adjacency: Vec::new(),
         };
         let n = g.nodes.len();
         g.adjacency = vec![Vec::new(); n];
         for i in 0..n {
             for j in i + 1..n {
+                // two vertices of one convex obstacle see each other only along an edge (a
+                // chord crosses the interior; collinear vertices are joined through the ones
+                // between): O(n) pairs instead of O(n²) for a many-sided obstacle
+                let (oi, oj) = (g.owner[i], g.owner[j]);
+                if oi == oj {
+                    let k = obstacles[oi].vertices().len();
+                    let (a, b) = (i - first[oi], j - first[oi]);
+                    if b != a + 1 && !(a == 0 && b == k - 1) {
+                        continue;
+                    }
+                }
                 if g.visible(&g.nodes[i], &g.nodes[j]) {
                     let d = (g.nodes[i] - g.nodes[j]).norm();
                     g.adjacency[i].push((j, d));
@@ -62,10 +83,15 @@ impl VisibilityGraph {
     }
 
     pub fn visible(&self, p: &Vec3, q: &Vec3) -> bool {
+        let (lo, hi) = (p.inf(q), p.sup(q));
         !self
             .obstacles
             .iter()
-            .any(|o| segment_enters_interior(o, p, q))
+            .zip(&self.boxes)
+            .any(|(o, (blo, bhi))| {
+                let apart = hi.x < blo.x || hi.y < blo.y || lo.x > bhi.x || lo.y > bhi.y;
+                !apart && segment_enters_interior(o, p, q)
+            })
     }
 
     /// The shortest path from `a` to `b` (both included) and its length; `None` if `b` cannot

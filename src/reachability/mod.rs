@@ -9,7 +9,7 @@
 //! | segment `[p1, p2]` | (63)-(64): point map at the nearer end or plane map of its line | [`segment`] |
 //! | convex polygon | §IV-D: every edge's segment map, and both foci outside | [`polygon`] |
 //!
-//! A halfspace zone `{nᵀp ≥ d}` is the plane map plus both foci outside (design.md item 9). The
+//! A halfspace zone `{nᵀp ≥ d}` is the plane map plus both foci outside (docs/paper-errata.md item 9). The
 //! 3-D box has no map in the paper; under `formulation = "paper"` coplan uses the exact focal map
 //! of [`crate::geometry::focal`] for it (see [`paper_clear`]).
 

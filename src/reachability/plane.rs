@@ -12,7 +12,7 @@ use crate::geometry::{foci_direction, FociJacobian, ReachabilityEllipse, Vec3};
 /// `L` meets the ellipse iff `|d_E| ≤ d_Et`; then (50)
 /// `π = p_t − p_L = (σ d_Et − d_E) Q⁻¹ n_E / d_Et²`, `σ = sign(d_E)` (`+1` at 0),
 /// and `π = 0` otherwise. The residual in the world frame is the displacement `D = H π`: the
-/// paper's (51) adds `o` to it, which would make `D ≠ 0` on a clear ellipse (design.md item 7).
+/// paper's (51) adds `o` to it, which would make `D ≠ 0` on a clear ellipse (docs/paper-errata.md item 7).
 ///
 /// Differential (replaces (54)-(62)): with `Ḣ` from (13), `ḃ`, `ȯ`:
 /// `ṅ_E = Ḣ n`, `ḋ_E = −nᵀȯ`, `ẇ = Q̇⁻¹ n_E + Q⁻¹ ṅ_E` (`w = Q⁻¹ n_E`,

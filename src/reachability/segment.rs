@@ -17,7 +17,7 @@ pub enum SegmentPiece {
 /// The segment map (64) for the segment `[p1, p2]` in the plane (2-D).
 ///
 /// `p_L` of (49) minimizes the quadric `pᵀQp` over the segment's line, so the segment meets the
-/// ellipse iff `p_L` *clamped to the segment* is inside it (design.md item 8: exact, not a
+/// ellipse iff `p_L` *clamped to the segment* is inside it (docs/paper-errata.md item 8: exact, not a
 /// heuristic; `pᵀQp` is convex along the line). Hence
 /// `D_seg = D_p(p1)` if `p_L` falls before `p1`, `D_p(p2)` if beyond `p2`, and the line's plane
 /// map otherwise. The paper's (64) pairs the conditions with the wrong endpoints

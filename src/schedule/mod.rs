@@ -5,7 +5,7 @@
 //! each other, a static sensor observes the cells within its radius during its window. The plan is
 //! secure when, for every agent and every two consecutive observations in cells `c1`, `c2`, `Δ`
 //! ticks apart, `min_Z φ(c1, c2) > vmax Δ tick + 2 margin` — the continuous model's focal test at
-//! the cell centres (design.md: Euclidean, not grid steps, so that the optimizer can keep it).
+//! the cell centres (docs/paper-errata.md: Euclidean, not grid steps, so that the optimizer can keep it).
 //!
 //! Encoding ([`encode`]): one-hot cells per agent and tick (sequential-counter at-most-one),
 //! move clauses, optional no-collision, observation literals justified by a nearby agent or a
@@ -140,7 +140,7 @@ pub fn apply(s: &mut Scenario, plan: &GridPlan) {
     }
 }
 
-/// The schedule file of `formats.md` (`coplan-schedule/1`), with added fields.
+/// The schedule file of `docs/formats.md` (`coplan-schedule/1`), with added fields.
 pub fn schedule_json(s: &Scenario, plan: &GridPlan) -> serde_json::Value {
     let m = plan.grid.steps_per_tick;
     let traj = plan.trajectories(s);
