@@ -637,7 +637,12 @@ fn main() -> ExitCode {
             };
             match coplan::schedule::plan_schedule(&s, &options) {
                 Err(e) => {
-                    eprintln!("error: {}: {e}", scenario.display());
+                    // `FIELD: what`, as every input error (the planner names the field)
+                    let (field, what) = match e.split_once(": ") {
+                        Some((f, w)) if !f.contains(' ') => (f.to_string(), w.to_string()),
+                        _ => ("-".to_string(), e.clone()),
+                    };
+                    eprintln!("error: {}: {field}: {what}", scenario.display());
                     ExitCode::from(2)
                 }
                 Ok(coplan::schedule::ScheduleOutcome::Infeasible(inf)) => {

@@ -224,6 +224,8 @@ struct RawGrid {
 /// Largest coordinate magnitude accepted, metres (the figures and the geometry's tolerances are
 /// built for it).
 pub const MAX_COORDINATE: f64 = 1e6;
+/// Largest scenario file read, bytes.
+pub const MAX_FILE_BYTES: u64 = 64 << 20;
 /// Most vertices of one polygon.
 pub const MAX_VERTICES: usize = 100_000;
 /// Most steps of a horizon.
@@ -397,6 +399,19 @@ impl Scenario {
     /// Reads and validates a scenario file (`.json` is JSON, anything else TOML).
     pub fn from_file(path: &Path) -> Result<Self, InputError> {
         let file = path.display().to_string();
+        // refused before it is read: a scenario beyond the limits cannot be this large
+        if let Ok(m) = std::fs::metadata(path) {
+            if m.is_file() && m.len() > MAX_FILE_BYTES {
+                return Err(InputError::new(
+                    &file,
+                    "-",
+                    format!(
+                        "{} bytes is more than a scenario within coplan's limits needs ({MAX_FILE_BYTES})",
+                        m.len()
+                    ),
+                ));
+            }
+        }
         let text = std::fs::read_to_string(path)
             .map_err(|e| InputError::new(&file, "-", format!("cannot read the file: {e}")))?;
         let json = path

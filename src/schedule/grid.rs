@@ -34,7 +34,7 @@ impl Grid {
     pub fn new(s: &Scenario) -> Result<Self, String> {
         if s.dim != 2 {
             return Err(
-                "the grid schedule planner is 2-D; give a [[schedule]] for 3-D scenarios".into(),
+                "world.boundary_box: the grid schedule planner is 2-D; give a [[schedule]] for 3-D scenarios".into(),
             );
         }
         let vmin = s
