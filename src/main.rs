@@ -26,9 +26,10 @@ struct Cli {
 enum Command {
     /// Optimize the trajectories of a scenario, verify them, write the plan.
     #[command(
-        after_help = "Examples:\n  coplan plan scenarios/paper.toml -o plan.json --figure plan.svg\n  coplan plan scenarios/paper.toml --no-reachability -o attackable.json"
+        after_help = "Examples:\n  coplan plan scenarios/paper.toml -o plan.json --figure plan.svg\n  coplan plan scenarios/paper.toml --no-reachability -o attackable.json\n\nExit status: 0 secure and every constraint met; 3 no secure plan found (the plan is\nwritten anyway, its solver block says why); 2 bad input (nothing is written)."
     )]
     Plan {
+        /// The scenario file (TOML, or JSON by its `.json` extension).
         scenario: PathBuf,
         /// Where to write the plan (JSON); `-` for standard output.
         #[arg(short, long, default_value = "plan.json")]
@@ -66,8 +67,11 @@ enum Command {
         after_help = "Examples:\n  coplan verify scenarios/paper.toml plan.json\n  coplan verify scenarios/paper.toml plan.json --strict --attacks attacks.json\n\nThe verdict uses the free-space model (the paper's) and, with --strict, the strict sensing\nmodel too; the obstacle-aware model is reported (it can only be more permissive)."
     )]
     Verify {
+        /// The scenario file (TOML, or JSON by its `.json` extension).
         scenario: PathBuf,
+        /// The plan file (JSON): `coplan plan`'s, or trajectories from another planner.
         plan: PathBuf,
+        /// Tolerance of every constraint check, metres.
         #[arg(long, default_value_t = 1e-4)]
         tol: f64,
         /// Machine-readable report on standard output.
@@ -93,6 +97,7 @@ enum Command {
         after_help = "Examples:\n  coplan schedule scenarios/paper_unscheduled.toml -o schedule.json\n  coplan schedule scenarios/paper_unscheduled.toml --suggest-sensors\n  coplan plan scenarios/paper.toml --init schedule.json\n\nExit status: 0 a secure schedule was found, 3 none exists within the horizon (with\n--suggest-sensors the fewest extra sensor observations that would make one are printed), 2 bad input."
     )]
     Schedule {
+        /// The scenario file (TOML, or JSON by its `.json` extension).
         scenario: PathBuf,
         /// Where to write the schedule (JSON); standard output when absent.
         #[arg(short, long)]
@@ -124,7 +129,9 @@ enum Command {
         after_help = "Examples:\n  coplan render scenarios/paper.toml plan.json -o plan.svg\n  coplan render scenarios/paper.toml plan.json -o plan.png\n  coplan verify scenarios/paper.toml plan.json --attacks attacks.json; coplan render scenarios/paper.toml plan.json --attacks attacks.json -o attacks.html"
     )]
     Render {
+        /// The scenario file (TOML, or JSON by its `.json` extension).
         scenario: PathBuf,
+        /// The plan file (JSON): `coplan plan`'s, or trajectories from another planner.
         plan: PathBuf,
         /// The figure: .svg, .png or .html.
         #[arg(short, long)]
@@ -533,7 +540,7 @@ fn main() -> ExitCode {
                         if c.ok { "ok  " } else { "FAIL" },
                         c.kind,
                         c.label,
-                        c.margin
+                        c.margin + 0.0 // never `-0.000e0`
                     );
                 }
                 for i in &report.intervals {
@@ -551,33 +558,50 @@ fn main() -> ExitCode {
                         if i.obstacle_proven { "" } else { " (unproven)" }, i.strict_margin, note
                     );
                 }
-                for a in &report.attacks {
-                    let pts: Vec<String> = a
-                        .witness
+                // the verdict's models first; the others under their own heading
+                let in_verdict = |m: coplan::verify::attack::Model| {
+                    m == coplan::verify::attack::Model::Free
+                        || (strict && m == coplan::verify::attack::Model::Strict)
+                };
+                let mut heading = false;
+                for pass in [true, false] {
+                    for a in report
+                        .attacks
                         .iter()
-                        .map(|(t, p)| {
-                            format!(
-                                "t={t:.2} ({:.3}, {:.3}{})",
-                                p.x,
-                                p.y,
-                                if s.dim == 3 {
-                                    format!(", {:.3}", p.z)
-                                } else {
-                                    String::new()
-                                }
-                            )
-                        })
-                        .collect();
-                    let _ = writeln!(
-                        out,
-                        "ATTACK [{}] {} reaches {} between steps {} and {}: {}",
-                        a.model.as_str(),
-                        s.agents[a.agent].name,
-                        s.forbidden[a.zone].name,
-                        a.from_step,
-                        a.to_step,
-                        pts.join(" -> ")
-                    );
+                        .filter(|a| in_verdict(a.model) == pass)
+                    {
+                        if !pass && !heading {
+                            heading = true;
+                            let _ = writeln!(out, "other models (not part of the verdict; --strict adds the strict one):");
+                        }
+                        let pts: Vec<String> = a
+                            .witness
+                            .iter()
+                            .map(|(t, p)| {
+                                format!(
+                                    "t={t:.2} ({:.3}, {:.3}{})",
+                                    p.x,
+                                    p.y,
+                                    if s.dim == 3 {
+                                        format!(", {:.3}", p.z)
+                                    } else {
+                                        String::new()
+                                    }
+                                )
+                            })
+                            .collect();
+                        let _ = writeln!(
+                            out,
+                            "{} [{}] {} reaches {} between steps {} and {}: {}",
+                            if pass { "ATTACK" } else { "  possible" },
+                            a.model.as_str(),
+                            s.agents[a.agent].name,
+                            s.forbidden[a.zone].name,
+                            a.from_step,
+                            a.to_step,
+                            pts.join(" -> ")
+                        );
+                    }
                 }
                 if allow_segments {
                     for c in &crossings {

@@ -414,10 +414,18 @@ impl Scenario {
         }
         let text = std::fs::read_to_string(path)
             .map_err(|e| InputError::new(&file, "-", format!("cannot read the file: {e}")))?;
-        let json = path
-            .extension()
-            .map(|e| e.eq_ignore_ascii_case("json"))
-            .unwrap_or(false);
+        let json = match path.extension().and_then(|e| e.to_str()) {
+            Some(e) if e.eq_ignore_ascii_case("json") => true,
+            None => false,
+            Some(e) if e.eq_ignore_ascii_case("toml") => false,
+            Some(e) => {
+                return Err(InputError::new(
+                    &file,
+                    "-",
+                    format!("unsupported scenario format `.{e}` (coplan reads TOML, or JSON by a `.json` extension)"),
+                ))
+            }
+        };
         Self::from_str(&text, &file, json)
     }
 

@@ -366,3 +366,38 @@ fn a_many_sided_obstacle_keeps_the_visibility_graph_linear_in_its_sides() {
     let exact = 2.0 * tangent + arc;
     assert!((len - exact).abs() < 1e-3, "{len} vs {exact}");
 }
+
+#[test]
+fn a_yaml_scenario_is_refused_not_read_as_toml_and_verify_separates_the_verdicts_models() {
+    let y = tmp("paper.yaml");
+    std::fs::copy(paper(), &y).unwrap();
+    assert_input_error(
+        &coplan(&["plan", y.to_str().unwrap()]),
+        "unsupported scenario format",
+    );
+    let plan = tmp("na.json");
+    coplan(&[
+        "plan",
+        &paper(),
+        "-o",
+        plan.to_str().unwrap(),
+        "--no-reachability",
+        "--quiet",
+    ]);
+    let o = coplan(&["verify", &paper(), plan.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&o.stdout).to_string();
+    let attacks = text.lines().filter(|l| l.starts_with("ATTACK")).count();
+    assert!(attacks > 0);
+    assert!(
+        text.lines()
+            .filter(|l| l.starts_with("ATTACK"))
+            .all(|l| l.contains("[free]")),
+        "{text}"
+    );
+    assert!(
+        stderr(&o).contains(&format!("{attacks} attack(s) found")),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!text.contains("-0.000e0"), "{text}");
+}
