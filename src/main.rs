@@ -88,6 +88,10 @@ enum Command {
         /// Report straight segments through obstacles as warnings only (check the steps alone).
         #[arg(long)]
         allow_segments: bool,
+        /// Every check and every interval (default: a summary per kind, every failure, every
+        /// attack).
+        #[arg(short, long)]
+        verbose: bool,
         /// Write every attack found, with its witness path, to this JSON file.
         #[arg(long)]
         attacks: Option<PathBuf>,
@@ -191,6 +195,51 @@ fn input_error(e: &InputError) -> ExitCode {
 
 fn load(path: &Path) -> Result<Scenario, ExitCode> {
     Scenario::from_file(path).map_err(|e| input_error(&e))
+}
+
+/// The default report of `coplan verify`: per constraint kind the count, the failures and the
+/// worst margin; the same for the reachability intervals in each model.
+fn summarize(out: &mut String, report: &coplan::verify::Report, strict: bool) {
+    let mut kinds: Vec<&str> = Vec::new();
+    for c in &report.checks {
+        if !kinds.contains(&c.kind) {
+            kinds.push(c.kind);
+        }
+    }
+    for k in kinds {
+        let of_kind: Vec<&coplan::verify::Check> =
+            report.checks.iter().filter(|c| c.kind == k).collect();
+        let failed = of_kind.iter().filter(|c| !c.ok).count();
+        let worst = of_kind
+            .iter()
+            .map(|c| c.margin)
+            .fold(f64::INFINITY, f64::min);
+        let _ = writeln!(
+            out,
+            "{} {k:<20} {:>6} checked, {failed} failed, worst margin {:+.3e} m",
+            if failed == 0 { "ok  " } else { "FAIL" },
+            of_kind.len(),
+            worst + 0.0
+        );
+    }
+    let n = report.intervals.len();
+    let bad = |m: fn(&coplan::verify::Interval) -> f64| {
+        report.intervals.iter().filter(|i| m(i) <= 0.0).count()
+    };
+    let (free, obst, strict_bad) = (
+        bad(|i| i.focal_margin),
+        bad(|i| i.obstacle_margin),
+        bad(|i| i.strict_margin),
+    );
+    let _ = writeln!(
+        out,
+        "{} reachability         {n:>6} intervals: free {free} reachable (worst {:+.4} m), obstacles {obst} (worst {:+.4} m), strict {strict_bad} (worst {:+.4} m{})",
+        if free == 0 && (!strict || strict_bad == 0) { "ok  " } else { "FAIL" },
+        report.worst_margin() + 0.0,
+        report.worst_obstacle_margin() + 0.0,
+        report.worst_strict_margin() + 0.0,
+        if strict { "" } else { ", not part of the verdict without --strict" }
+    );
 }
 
 /// Whether two paths name the same file (after resolving both, when they exist).
@@ -442,6 +491,7 @@ fn main() -> ExitCode {
             strict,
             segments: _,
             allow_segments,
+            verbose,
             attacks,
         } => {
             if let Some(a) = &attacks {
@@ -533,7 +583,10 @@ fn main() -> ExitCode {
                     serde_json::to_string_pretty(&body).expect("serializes")
                 );
             } else {
-                for c in &report.checks {
+                if !verbose {
+                    summarize(&mut out, &report, strict);
+                }
+                for c in report.checks.iter().filter(|c| verbose || !c.ok) {
                     let _ = writeln!(
                         out,
                         "{} {:<16} {:<50} margin {:+.3e}",
@@ -543,7 +596,9 @@ fn main() -> ExitCode {
                         c.margin + 0.0 // never `-0.000e0`
                     );
                 }
-                for i in &report.intervals {
+                for i in report.intervals.iter().filter(|i| {
+                    verbose || i.focal_margin <= 0.0 || (strict && i.strict_margin <= 0.0)
+                }) {
                     let note =
                         if i.focal_margin <= 0.0 && i.obstacle_margin > 0.0 && i.obstacle_proven {
                             "  (safe only thanks to obstacles)"

@@ -173,3 +173,28 @@ fn quiet_prints_only_the_summary_and_the_plan_on_stdout_stays_json() {
         "progress went to stderr"
     );
 }
+
+#[test]
+fn verify_prints_a_summary_by_default_and_every_check_with_verbose() {
+    let plan = tmp("summary.json");
+    let paper = scenario("paper.toml");
+    coplan(&["plan", &paper, "-o", plan.to_str().unwrap(), "--quiet"]);
+    let short = coplan(&["verify", &paper, plan.to_str().unwrap()]);
+    let long = coplan(&["verify", &paper, plan.to_str().unwrap(), "--verbose"]);
+    assert_eq!(short.status.code(), Some(0));
+    assert_eq!(long.status.code(), Some(0));
+    let (s, l) = (
+        String::from_utf8_lossy(&short.stdout).to_string(),
+        String::from_utf8_lossy(&long.stdout).to_string(),
+    );
+    assert!(s.lines().count() < l.lines().count(), "{s}\n---\n{l}");
+    assert!(
+        s.contains("speed") && s.contains("checked") && s.contains("intervals"),
+        "{s}"
+    );
+    assert!(
+        l.lines()
+            .any(|x| x.starts_with("ok   reachability     r1 steps")),
+        "{l}"
+    );
+}
