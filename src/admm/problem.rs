@@ -218,47 +218,7 @@ pub fn realized_observations(
     s: &Scenario,
     constraints: &[Box<dyn ConstraintMap>],
 ) -> Vec<Observation> {
-    let mut out = Vec::new();
-    let mut ci = 0;
-    // the windowed constraints come last, in the order schedule (after waypoints), sensors
-    let windowed: Vec<&Box<dyn ConstraintMap>> = constraints
-        .iter()
-        .filter(|c| c.chosen_step().is_some())
-        .collect();
-    ci += s.waypoints.len();
-    for c in &s.schedule {
-        let step = windowed[ci].chosen_step().expect("windowed");
-        ci += 1;
-        out.push(Observation {
-            agent: c.agents[0],
-            by: s.agents[c.agents[1]].name.clone(),
-            step,
-        });
-        out.push(Observation {
-            agent: c.agents[1],
-            by: s.agents[c.agents[0]].name.clone(),
-            step,
-        });
-    }
-    for (k, sensor) in s.sensors.iter().enumerate() {
-        for &a in &sensor.agents {
-            let step = windowed[ci].chosen_step().expect("windowed");
-            ci += 1;
-            out.push(Observation {
-                agent: a,
-                by: format!("sensor:{k}"),
-                step,
-            });
-        }
-    }
-    for &(a, k, step) in &s.planned_sensor_observations {
-        out.push(Observation {
-            agent: a,
-            by: format!("sensor:{k}"),
-            step,
-        });
-    }
-    out
+    observations_of(s, &choices(s, constraints))
 }
 
 /// The step chosen by every windowed constraint, for the refinement (which keeps them).
