@@ -44,7 +44,7 @@ use clarabel::solver::{
 pub struct RefineSettings {
     /// Most SOCP rounds. Default 30.
     pub max_rounds: usize,
-    /// Stop when a round lowers the objective by less than this fraction. Default 1e-7.
+    /// Stop when a round lowers the objective by less than this fraction. Default 1e-6.
     pub rel_tol: f64,
     /// Penalty per metre of slack, relative to the objective's gradient scale (its largest
     /// component, or objective / world size, at least 1). Default 1e4.
@@ -59,7 +59,7 @@ impl Default for RefineSettings {
     fn default() -> Self {
         Self {
             max_rounds: 30,
-            rel_tol: 1e-7,
+            rel_tol: 1e-6,
             slack_weight: 1e4,
             trust_fraction: 0.1,
             reachability: true,
@@ -582,9 +582,19 @@ pub fn refine(
     let mut trial = x.clone();
     let mut grad_trial = grad.clone();
     let mut failures = 0;
+    let trace = std::env::var_os("COPLAN_TRACE_REFINE").is_some();
     while out.rounds < settings.max_rounds && failures < 3 {
         out.rounds += 1;
-        let Some((d, slack)) = round(s, &x, &grad, objective, ch, delta, settings)? else {
+        let t_round = std::time::Instant::now();
+        let solved = round(s, &x, &grad, objective, ch, delta, settings)?;
+        if trace {
+            eprintln!(
+                "refine round {}: SOCP {:.1} ms",
+                out.rounds,
+                t_round.elapsed().as_secs_f64() * 1e3
+            );
+        }
+        let Some((d, slack)) = solved else {
             // the interior-point solver gave up (e.g. a start that breaks a constraint without
             // slack by more than the trust region can repair): try a smaller step
             failures += 1;
@@ -615,7 +625,7 @@ pub fn refine(
             continue;
         }
         let decrease = merit_old - merit_new;
-        if std::env::var_os("COPLAN_TRACE_REFINE").is_some() {
+        if trace {
             eprintln!(
                 "refine round {}: objective {new_value:.6} (merit decrease {decrease:.2e}), model slack {slack:.1e}, violation {:.1e}, trust {delta:.3}",
                 out.rounds, new_viol.max
@@ -895,7 +905,7 @@ pub fn timed_initial_guess(s: &Scenario, positions: &[Vec3], ch: &Choices) -> Ve
         steps: s.steps,
     };
     let settings = RefineSettings {
-        max_rounds: 4,
+        max_rounds: 2,
         rel_tol: 1e-3,
         trust_fraction: 1.0,
         reachability: false,

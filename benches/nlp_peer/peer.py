@@ -275,13 +275,14 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--scenario", action="append", default=[])
+    ap.add_argument("--families", help="comma-separated families (default: every length family)")
     ap.add_argument("--json", help="write the rows here")
     args = ap.parse_args()
     rows = []
     cases = [(s, os.path.basename(s)) for s in args.scenario]
     tmp = tempfile.mkdtemp()
     if not args.scenario:
-        for fam in FAMILIES:
+        for fam in (args.families.split(",") if args.families else FAMILIES):
             for seed in range(args.seeds):
                 path = os.path.join(tmp, f"{fam}-{seed}.toml")
                 subprocess.run([COPLAN, "generate", fam, "--seed", str(seed), "-o", path], check=True)
