@@ -92,6 +92,10 @@ struct RawTime {
 #[serde(deny_unknown_fields)]
 struct RawMotion {
     vmax: f64,
+    #[serde(default)]
+    radius: Option<f64>,
+    #[serde(default)]
+    separation: Option<f64>,
 }
 
 #[derive(Deserialize, Debug)]
@@ -519,6 +523,14 @@ impl Validator<'_> {
         InputError::new(self.file, field, msg)
     }
 
+    fn nonnegative_number(&self, field: &str, v: f64) -> Result<f64, InputError> {
+        if !v.is_finite() || v < 0.0 {
+            Err(self.err(field, format!("must be a non-negative number, got {v}")))
+        } else {
+            Ok(v)
+        }
+    }
+
     fn positive(&self, field: &str, v: f64) -> Result<f64, InputError> {
         if !v.is_finite() {
             Err(self.err(field, "must be a finite number"))
@@ -567,6 +579,72 @@ impl Validator<'_> {
             _ => {}
         }
         Ok(Vec3::new(p[0], p[1], if p.len() == 3 { p[2] } else { 0.0 }))
+    }
+
+    /// `[motion] radius`: the robot footprint. Robots stay points (their centres) in every
+    /// constraint; the boundary shrinks and every obstacle grows by the radius instead (a
+    /// polygon's edges move out, a box's faces: a superset of the obstacle's neighbourhood, so
+    /// conservative). `[motion] separation` is refused: not built yet.
+    fn footprint(
+        &self,
+        motion: &RawMotion,
+        boundary: Boundary,
+        obstacles: Vec<NamedZone>,
+    ) -> Result<(Boundary, Vec<NamedZone>), InputError> {
+        if motion.separation.is_some() {
+            return Err(self.err(
+                "motion.separation",
+                "a minimum distance between agents is not supported yet (README, Status); remove it",
+            ));
+        }
+        let r = match motion.radius {
+            None => return Ok((boundary, obstacles)),
+            Some(r) => self.nonnegative_number("motion.radius", r)?,
+        };
+        if r == 0.0 {
+            return Ok((boundary, obstacles));
+        }
+        let grow = |min: &Vec3, max: &Vec3, by: f64| {
+            let flat = min.z == max.z;
+            let v = Vec3::new(by, by, if flat { 0.0 } else { by });
+            (min - v, max + v)
+        };
+        let boundary = match boundary {
+            Boundary::Polygon(p) => Boundary::Polygon(p.offset(-r).map_err(|_| {
+                self.err(
+                    "motion.radius",
+                    format!("the boundary shrunk by the robot radius {r} m leaves no room"),
+                )
+            })?),
+            Boundary::Box { min, max } => {
+                let (lo, hi) = grow(&min, &max, -r);
+                if (0..3).any(|k| lo[k] > hi[k]) {
+                    return Err(self.err(
+                        "motion.radius",
+                        format!("the boundary box shrunk by the robot radius {r} m leaves no room"),
+                    ));
+                }
+                Boundary::Box { min: lo, max: hi }
+            }
+        };
+        let obstacles = obstacles
+            .into_iter()
+            .map(|o| {
+                let zone = match o.zone {
+                    Zone::Polygon(p) => Zone::Polygon(
+                        p.offset(r)
+                            .expect("growing a convex polygon keeps it convex"),
+                    ),
+                    Zone::Box { min, max } => {
+                        let (lo, hi) = grow(&min, &max, r);
+                        Zone::Box { min: lo, max: hi }
+                    }
+                    other => other,
+                };
+                NamedZone { name: o.name, zone }
+            })
+            .collect();
+        Ok((boundary, obstacles))
     }
 
     fn polygon(
@@ -799,6 +877,7 @@ impl Validator<'_> {
                 zone: self.zone(&f, z, &mut dim, false)?,
             });
         }
+        let (boundary, obstacles) = self.footprint(&raw.motion, boundary, obstacles)?;
         let mut forbidden = Vec::new();
         for (i, z) in raw.world.forbidden.iter().enumerate() {
             let f = format!("world.forbidden[{i}]");

@@ -175,3 +175,71 @@ fn one_agent_one_step_and_one_step_windows() {
         r.failures().collect::<Vec<_>>()
     );
 }
+
+#[test]
+fn an_offset_polygon_holds_the_disc_neighbourhood_and_a_shrunk_one_keeps_its_distance() {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+    let p = ConvexPolygon::new(&[[0.0, 0.0], [3.0, 0.0], [4.0, 2.0], [1.0, 3.0]]).unwrap();
+    let (grown, shrunk) = (p.offset(0.3).unwrap(), p.offset(-0.3).unwrap());
+    for _ in 0..5000 {
+        let q = Vec3::new(
+            rng.random_range(-1.0..5.0),
+            rng.random_range(-1.0..4.0),
+            0.0,
+        );
+        if p.signed_distance(&q) <= 0.3 {
+            assert!(
+                grown.signed_distance(&q) <= 1e-9,
+                "{q:?} within 0.3 m but outside the grown polygon"
+            );
+        }
+        if shrunk.contains(&q) {
+            assert!(
+                p.signed_distance(&q) <= -0.3 + 1e-9,
+                "{q:?} in the shrunk polygon, too near the edge"
+            );
+        }
+    }
+    assert!(p.offset(-5.0).is_err(), "shrunk past its inradius");
+}
+
+#[test]
+fn a_robot_radius_keeps_the_centres_away_from_obstacles_and_the_boundary() {
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper.toml"),
+    )
+    .unwrap()
+    .replace("vmax = 0.5", "vmax = 0.5\nradius = 0.2");
+    assert!(text.contains("radius = 0.2"));
+    let original = scenario(
+        &std::fs::read_to_string(
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper.toml"),
+        )
+        .unwrap(),
+    );
+    let (s, r) = run(&text);
+    assert!(
+        r.constraints_ok() && r.secure(),
+        "{:?}",
+        r.failures().collect::<Vec<_>>()
+    );
+    let settings = coplan::admm::Settings::for_scenario(&s);
+    let sol = coplan::pipeline::optimize(&s, &settings, None, |_| {}).unwrap();
+    for p in &sol.positions {
+        for o in &original.obstacles {
+            assert!(
+                o.zone.signed_distance(p) >= 0.2 - 1e-3,
+                "{p:?} within the footprint of {}",
+                o.name
+            );
+        }
+        assert!(
+            original.boundary.signed_distance(p) <= -0.2 + 1e-3,
+            "{p:?} too near the boundary"
+        );
+    }
+    let sep = text.replace("radius = 0.2", "separation = 0.4");
+    let e = Scenario::from_str(&sep, "sep.toml", false).unwrap_err();
+    assert_eq!(e.field, "motion.separation");
+}

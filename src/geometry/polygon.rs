@@ -96,6 +96,42 @@ impl ConvexPolygon {
         (0..n).map(move |i| (self.vertices[i], self.vertices[(i + 1) % n]))
     }
 
+    /// The polygon with every edge moved outward by `d` (inward for `d < 0`): the lines
+    /// `nᵢᵀp = dᵢ + d`, consecutive ones intersected. Grown (`d > 0`) it contains the Minkowski
+    /// sum with the disc of radius `d` (its corners are sharp, not rounded: conservative for a
+    /// robot footprint); shrunk it is exactly the points at least `−d` inside. An error when
+    /// shrinking leaves nothing.
+    pub fn offset(&self, d: f64) -> Result<ConvexPolygon, PolygonError> {
+        let n = self.vertices.len();
+        let lines: Vec<(Vec3, f64)> = (0..n)
+            .map(|i| {
+                let (nrm, off) = self.edge_halfplane(i);
+                (nrm, off + d)
+            })
+            .collect();
+        let mut pts = Vec::with_capacity(n);
+        for i in 0..n {
+            let (n0, d0) = lines[(i + n - 1) % n];
+            let (n1, d1) = lines[i];
+            let det = n0.x * n1.y - n0.y * n1.x;
+            if det.abs() < 1e-14 {
+                continue; // collinear edges: the vertex between them adds nothing
+            }
+            pts.push([(d0 * n1.y - d1 * n0.y) / det, (n0.x * d1 - n1.x * d0) / det]);
+        }
+        let out = ConvexPolygon::new(&pts)?;
+        // a shrink past the inradius turns the polygon inside out: its edges then face inward
+        if d < 0.0
+            && out
+                .vertices
+                .iter()
+                .any(|v| self.signed_distance(v) > d + 1e-9 * (1.0 + d.abs()))
+        {
+            return Err(PolygonError::ZeroArea);
+        }
+        Ok(out)
+    }
+
     /// Outward unit normal and offset of edge `i`: the polygon is `∩_i { p : n_iᵀ p ≤ d_i }`.
     pub fn edge_halfplane(&self, i: usize) -> (Vec3, f64) {
         let n = self.vertices.len();
