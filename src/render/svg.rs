@@ -175,6 +175,7 @@ fn render_view(s: &Scenario, plan: &PlanFile, attacks: &[Vec<Vec3>], view: View)
         );
         label(&mut o, &pts, &z.name, &tx);
     }
+    let mut halfspaces: Vec<String> = Vec::new();
     for z in &s.forbidden {
         match &z.zone {
             Zone::Point(q) => {
@@ -187,15 +188,14 @@ fn render_view(s: &Scenario, plan: &PlanFile, attacks: &[Vec<Vec3>], view: View)
                 );
             }
             Zone::Halfspace { normal, offset } => {
-                let _ = writeln!(
-                    o,
-                    r##"<text x="{pad}" y="{:.1}" fill="#e6550d">forbidden halfspace {}: n = [{:.2}, {:.2}], offset {:.2}</text>"##,
-                    height - 10.0,
+                // one line for all of them (separate lines at one place overlapped)
+                halfspaces.push(format!(
+                    "{}: n = [{:.2}, {:.2}], offset {:.2}",
                     xml(&z.name),
                     normal.x,
                     normal.y,
                     offset
-                );
+                ));
             }
             _ => {
                 let pts = zone_pts(&z.zone);
@@ -207,6 +207,19 @@ fn render_view(s: &Scenario, plan: &PlanFile, attacks: &[Vec<Vec3>], view: View)
                 label(&mut o, &pts, &z.name, &tx);
             }
         }
+    }
+    if !halfspaces.is_empty() {
+        let _ = writeln!(
+            o,
+            r##"<text x="{pad}" y="{:.1}" fill="#e6550d">forbidden {}: {}</text>"##,
+            height - 10.0,
+            if halfspaces.len() == 1 {
+                "halfspace"
+            } else {
+                "halfspaces"
+            },
+            halfspaces.join("; ")
+        );
     }
     for (k, sen) in s.sensors.iter().enumerate() {
         let (x, y) = tx(&sen.position);
@@ -309,7 +322,7 @@ fn render_view(s: &Scenario, plan: &PlanFile, attacks: &[Vec<Vec3>], view: View)
             let ((x1, y1), (x2, y2)) = (tx(&p), tx(&q));
             let _ = writeln!(
                 o,
-                r##"<line x1="{x1:.1}" y1="{y1:.1}" x2="{x2:.1}" y2="{y2:.1}" stroke="#000" stroke-dasharray="2 2"/><text x="{:.1}" y="{:.1}" font-size="10">t={}</text>"##,
+                r##"<line x1="{x1:.1}" y1="{y1:.1}" x2="{x2:.1}" y2="{y2:.1}" stroke="#000" stroke-dasharray="2 2"/><text x="{:.1}" y="{:.1}" font-size="10">t={:.1}</text>"##,
                 (x1 + x2) / 2.0 + 3.0,
                 (y1 + y2) / 2.0 - 3.0,
                 ob.step as f64 * s.dt
