@@ -102,24 +102,8 @@ pub enum InsideRegion {
 
 impl InsideRegion {
     pub fn shrunk_polygon(poly: &ConvexPolygon, margin: f64) -> Self {
-        let n = poly.vertices().len();
-        let lines: Vec<(Vec3, f64)> = (0..n)
-            .map(|i| {
-                let (nrm, d) = poly.edge_halfplane(i);
-                (nrm, d - margin)
-            })
-            .collect();
-        let mut pts = Vec::with_capacity(n);
-        for i in 0..n {
-            let (n0, d0) = lines[(i + n - 1) % n];
-            let (n1, d1) = lines[i];
-            let det = n0.x * n1.y - n0.y * n1.x;
-            if det.abs() < 1e-14 {
-                continue;
-            }
-            pts.push([(d0 * n1.y - d1 * n0.y) / det, (n0.x * d1 - n1.x * d0) / det]);
-        }
-        match ConvexPolygon::new(&pts) {
+        // the edge offset lives with the polygon (`ConvexPolygon::offset`)
+        match poly.offset(-margin) {
             Ok(p) if margin > 0.0 => InsideRegion::Polygon(p),
             _ => InsideRegion::Polygon(poly.clone()),
         }
