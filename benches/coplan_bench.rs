@@ -360,7 +360,9 @@ fn grid_planner() {
         ("20x20, 6 robots, 3 zones, 25 obstacles", 20, 6, 3, 25, 40),
         ("20x20, 8 robots, 3 zones, 25 obstacles", 20, 8, 3, 25, 40),
         ("24x24, 6 robots, 4 zones, 30 obstacles", 24, 6, 4, 30, 48),
+        ("24x24, 8 robots, 4 zones, 30 obstacles", 24, 8, 4, 30, 48),
         ("32x32, 6 robots, 4 zones, 40 obstacles", 32, 6, 4, 40, 64),
+        ("32x32, 10 robots, 5 zones, 40 obstacles", 32, 10, 5, 40, 64),
     ] {
         if let Ok(only) = std::env::var("COPLAN_GRID_CASE") {
             if only != format!("{size}x{robots}") {

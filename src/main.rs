@@ -716,16 +716,13 @@ fn main() -> ExitCode {
             };
             match coplan::schedule::plan_schedule(&s, &options) {
                 Err(e) => {
-                    // `FIELD: what`, as every input error (the planner names the field)
-                    let (field, what) = match e.split_once(": ") {
-                        Some((f, w)) if !f.contains(' ') => (f.to_string(), w.to_string()),
-                        _ => ("-".to_string(), e.clone()),
-                    };
-                    eprintln!("error: {}: {field}: {what}", scenario.display());
+                    // `FIELD: what`, as every input error
+                    eprintln!("error: {}: {}: {e}", scenario.display(), e.field());
                     ExitCode::from(2)
                 }
                 Ok(coplan::schedule::ScheduleOutcome::Infeasible(inf)) => {
-                    eprintln!("no secure schedule exists within the horizon on the {} x {} grid (cell {} m, tick {} s); arrival ticks {:?} proven infeasible ({:.3} s)", inf.grid.nx, inf.grid.ny, inf.grid.cell, inf.grid.tick, inf.infeasible, inf.seconds);
+                    eprintln!("no secure schedule exists on the {} x {} grid (cell {} m, one move per {} s tick, observations between cell centres within {} m), proven for every arrival tick {:?} of the {}-tick horizon by the exact focal test at the cell centres ({:.3} s)", inf.grid.nx, inf.grid.ny, inf.grid.cell, inf.grid.tick, s.observation_radius, inf.infeasible, inf.grid.ticks, inf.seconds);
+                    eprintln!("  the proof is for this grid and horizon: a smaller [grid] cell or a longer [time] horizon is another model and may have one");
                     for (a, iv) in &inf.culprits {
                         match iv {
                             Some((k1, k2)) => eprintln!("  {} cannot be secured: e.g. between ticks {k1} and {k2} ({} s to {} s) it could reach a forbidden zone", s.agents[*a].name, *k1 as f64 * inf.grid.tick, *k2 as f64 * inf.grid.tick),

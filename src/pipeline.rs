@@ -330,7 +330,7 @@ pub enum ScheduleStep {
     Infeasible(crate::schedule::Infeasible),
     /// The grid planner could not run (e.g. a 3-D scenario); the agents are observed at start
     /// and goal only.
-    Unavailable(String),
+    Unavailable(crate::schedule::ScheduleError),
 }
 
 /// The schedule step's outcome and the initial trajectories it proposes.

@@ -101,106 +101,327 @@ fn one_extra_sensor_makes_the_lone_agent_secure_and_the_suggestion_finds_it() {
     );
 }
 
-/// Exhaustive search: every joint path (moves or waits), observations wherever they can happen,
-/// the checker's security; returns the smallest arrival tick, or None.
-fn brute_force(s: &Scenario, g: &Grid) -> Option<usize> {
+/// The security predicate of the grid model, written here from its definition (not from
+/// `coplan::schedule::security`): observed in cells `c1` at `k1` and next in `c2` at `k2`, secure
+/// iff `min_Z φ(centre(c1), centre(c2); Z) > vmax (k2 - k1) tick + 2 margin` (the bundled cases
+/// put starts and goals at cell centres, so the end offsets are 0).
+fn secure_by_definition(
+    s: &Scenario,
+    g: &Grid,
+    a: usize,
+    (k1, c1): (usize, usize),
+    (k2, c2): (usize, usize),
+) -> bool {
+    let (x1, x2) = (g.centre(c1), g.centre(c2));
+    let phi = s
+        .forbidden
+        .iter()
+        .map(|z| coplan::geometry::focal::min_focal_sum(&z.zone, &x1, &x2).phi)
+        .fold(f64::INFINITY, f64::min);
+    let budget = s.agents[a].vmax * (k2 - k1) as f64 * g.tick + 2.0 * s.security.margin;
+    phi > budget + 1e-9 * (1.0 + budget)
+}
+
+/// Exhaustive search over joint moves (depth first, failed states remembered): every agent waits
+/// or moves each tick, every observation that can happen is used (more observations never make
+/// an interval insecure), and every interval is tested by [`secure_by_definition`]. Returns the
+/// smallest arrival tick (all at their goals from then on), or None.
+fn exhaustive(s: &Scenario, g: &Grid) -> Option<usize> {
     let n = s.agents.len();
-    let k = g.ticks;
-    let mut per_agent: Vec<Vec<Vec<usize>>> = Vec::new();
-    for a in 0..n {
-        let start = g.cell_of(&s.agents[a].start);
-        let goal = g.cell_of(&s.agents[a].goal);
-        let mut paths = vec![vec![start]];
-        for _ in 0..k {
-            let mut next = Vec::new();
-            for p in &paths {
-                let c = *p.last().unwrap();
-                for d in std::iter::once(c).chain(g.neighbours(c)) {
-                    let mut q = p.clone();
-                    q.push(d);
-                    next.push(q);
-                }
-            }
-            paths = next;
-        }
-        paths.retain(|p| *p.last().unwrap() == goal);
-        per_agent.push(paths);
+    let starts: Vec<usize> = s.agents.iter().map(|a| g.cell_of(&a.start)).collect();
+    let goals: Vec<usize> = s.agents.iter().map(|a| g.cell_of(&a.goal)).collect();
+    let to_goal: Vec<Vec<usize>> = goals.iter().map(|&c| g.distances(c)).collect();
+    let lower = (0..n).map(|a| to_goal[a][starts[a]]).max()?;
+    if lower == usize::MAX {
+        return None;
     }
-    let mut best: Option<usize> = None;
-    let mut idx = vec![0usize; n];
-    'outer: loop {
-        let paths: Vec<Vec<usize>> = (0..n).map(|a| per_agent[a][idx[a]].clone()).collect();
-        let mut co = Vec::new();
-        for t in 1..k {
-            for a in 0..n {
-                for b in a + 1..n {
-                    if (g.centre(paths[a][t]) - g.centre(paths[b][t])).norm()
-                        <= s.observation_radius + 1e-9
-                    {
-                        co.push((a, b, t));
-                    }
-                }
+    type State = (usize, Vec<usize>, Vec<(usize, usize)>);
+    struct Search<'a> {
+        s: &'a Scenario,
+        g: &'a Grid,
+        arrival: usize,
+        goals: Vec<usize>,
+        to_goal: Vec<Vec<usize>>,
+        /// (tick, cells, last observation (tick, cell) per agent) known to have no completion
+        failed: std::collections::HashSet<State>,
+    }
+    impl Search<'_> {
+        fn feasible(&mut self, k: usize, cells: Vec<usize>, last: Vec<(usize, usize)>) -> bool {
+            let (g, s, n) = (self.g, self.s, cells.len());
+            if k == g.ticks {
+                return true;
             }
-        }
-        if check::check(s, g, &paths, &co, &[], &[]).is_empty() {
-            let arrival = (0..=k)
-                .find(|&t| {
-                    (0..n).all(|a| (t..=k).all(|u| paths[a][u] == *paths[a].last().unwrap()))
+            let key = (k, cells.clone(), last.clone());
+            if self.failed.contains(&key) {
+                return false;
+            }
+            let options: Vec<Vec<usize>> = (0..n)
+                .map(|a| {
+                    std::iter::once(cells[a])
+                        .chain(g.neighbours(cells[a]).iter().copied())
+                        .filter(|&d| {
+                            let left = self.arrival.saturating_sub(k + 1);
+                            self.to_goal[a][d] <= left
+                                && (k + 1 < self.arrival || d == self.goals[a])
+                        })
+                        .collect()
                 })
-                .unwrap();
-            best = Some(best.map_or(arrival, |b| b.min(arrival)));
-        }
-        for a in 0..n {
-            idx[a] += 1;
-            if idx[a] < per_agent[a].len() {
-                continue 'outer;
+                .collect();
+            let mut idx = vec![0usize; n];
+            if options.iter().all(|o| !o.is_empty()) {
+                'joint: loop {
+                    let next: Vec<usize> = (0..n).map(|a| options[a][idx[a]]).collect();
+                    let distinct = (0..n).all(|a| (a + 1..n).all(|b| next[a] != next[b]));
+                    if !s.grid.collisions || distinct {
+                        let k2 = k + 1;
+                        let observed: Vec<bool> = (0..n)
+                            .map(|a| {
+                                k2 == g.ticks
+                                    || (0..n).any(|b| {
+                                        b != a
+                                            && (g.centre(next[a]) - g.centre(next[b])).norm()
+                                                <= s.observation_radius + 1e-9
+                                    })
+                            })
+                            .collect();
+                        let ok = (0..n).all(|a| {
+                            !observed[a] || secure_by_definition(s, g, a, last[a], (k2, next[a]))
+                        });
+                        if ok {
+                            let new_last: Vec<(usize, usize)> = (0..n)
+                                .map(|a| if observed[a] { (k2, next[a]) } else { last[a] })
+                                .collect();
+                            if self.feasible(k2, next, new_last) {
+                                return true;
+                            }
+                        }
+                    }
+                    for a in 0..n {
+                        idx[a] += 1;
+                        if idx[a] < options[a].len() {
+                            continue 'joint;
+                        }
+                        idx[a] = 0;
+                    }
+                    break;
+                }
             }
-            idx[a] = 0;
+            self.failed.insert(key);
+            false
         }
-        break;
     }
-    best
+    (lower..=g.ticks).find(|&arrival| {
+        let mut search = Search {
+            s,
+            g,
+            arrival,
+            goals: goals.clone(),
+            to_goal: to_goal.clone(),
+            failed: Default::default(),
+        };
+        search.feasible(0, starts.clone(), starts.iter().map(|&c| (0, c)).collect())
+    })
+}
+
+/// A random tiny grid world: `w x h` cells of 1 m, 2-3 robots between random cells, 1-2 point or
+/// small box zones, 0-2 obstacle cells, observation radius 1 m (4-neighbours) or 1.5 m (and
+/// diagonals), a horizon a few ticks above the shortest path. None when the draw does not load
+/// (a zone over a start, say).
+fn tiny_case(rng: &mut rand_chacha::ChaCha8Rng, case: usize) -> Option<Scenario> {
+    let (w, h) = (rng.random_range(4..=6usize), rng.random_range(4..=6usize));
+    let robots = rng.random_range(2..=3usize);
+    let cell = |rng: &mut rand_chacha::ChaCha8Rng| (rng.random_range(0..w), rng.random_range(0..h));
+    let mut used = std::collections::HashSet::new();
+    let mut agents = String::new();
+    let mut span = 0;
+    for r in 0..robots {
+        let (a, b) = (cell(rng), cell(rng));
+        if !used.insert(a) || !used.insert(b) {
+            return None;
+        }
+        span = span.max(a.0.abs_diff(b.0) + a.1.abs_diff(b.1));
+        agents += &format!(
+            "[[agents]]\nname = \"r{r}\"\nstart = [{}.5, {}.5]\ngoal = [{}.5, {}.5]\n",
+            a.0, a.1, b.0, b.1
+        );
+    }
+    let mut world = String::new();
+    for o in 0..rng.random_range(0..=2) {
+        let c = cell(rng);
+        if used.contains(&c) {
+            continue;
+        }
+        used.insert(c);
+        world += &format!(
+            "[[world.obstacles]]\nname = \"o{o}\"\nbox = {{ min = [{}, {}], max = [{}, {}] }}\n",
+            c.0,
+            c.1,
+            c.0 + 1,
+            c.1 + 1
+        );
+    }
+    for z in 0..rng.random_range(1..=3) {
+        let (x, y) = (
+            rng.random_range(0.1..w as f64 - 0.1),
+            rng.random_range(0.1..h as f64 - 0.1),
+        );
+        if rng.random_bool(0.5) {
+            world += &format!("[[world.forbidden]]\nname = \"z{z}\"\npoint = [{x}, {y}]\n");
+        } else {
+            world += &format!("[[world.forbidden]]\nname = \"z{z}\"\nbox = {{ min = [{x}, {y}], max = [{}, {}] }}\n", x + rng.random_range(0.1..0.8), y + rng.random_range(0.1..0.8));
+        }
+    }
+    let ticks = (span + rng.random_range(0..=3)).clamp(2, 9);
+    let radius = if rng.random_bool(0.5) { 1.0 } else { 1.5 };
+    let collisions = rng.random_bool(0.5);
+    let text = format!(
+        "name = \"tiny{case}\"\n[time]\nhorizon = {}\nsteps = {}\n[motion]\nvmax = 0.5\n[sensing]\nobservation_radius = {radius}\n[security]\nmargin = 0.01\n[world]\nboundary = [[0,0],[{w},0],[{w},{h}],[0,{h}]]\n{world}{agents}[grid]\ncell = 1.0\ncollisions = {collisions}\n",
+        2.0 * ticks as f64,
+        4 * ticks
+    );
+    Scenario::from_str(&text, "tiny.toml", false).ok()
+}
+
+/// The grid plan's trajectories, with its schedule put into the scenario, through the continuous
+/// verifier: secure in the free-space model.
+fn continuous_verdict_is_secure(s: &Scenario, p: &coplan::schedule::GridPlan) -> bool {
+    let mut with_schedule = s.clone();
+    coplan::schedule::apply(&mut with_schedule, p);
+    let text = coplan::schedule::schedule_json(s, p).to_string();
+    let loaded = coplan::plan::PlanFile::parse(&text, "schedule.json", &with_schedule).unwrap();
+    coplan::verify::audit(&with_schedule, &loaded, 1e-9).secure()
 }
 
 #[test]
-fn the_horizon_search_agrees_with_exhaustive_search_on_small_grids() {
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(31);
-    let mut outcomes = [0usize; 2];
-    for case in 0..24 {
-        let zx: f64 = rng.random_range(0.2..3.8);
-        let zy: f64 = rng.random_range(0.2..2.8);
-        let sx = rng.random_range(0..4) as f64 + 0.5;
-        let gx = rng.random_range(0..4) as f64 + 0.5;
-        // below 1 m only agents in the same cell see each other
-        let radius = if case % 2 == 0 { 1.0 } else { 0.6 };
-        let text = format!(
-            "name = \"small{case}\"\n[time]\nhorizon = 12.0\nsteps = 6\n[motion]\nvmax = 0.5\n[sensing]\nobservation_radius = {radius}\n[world]\nboundary = [[0,0],[4,0],[4,3],[0,3]]\n[[world.forbidden]]\nname = \"z\"\npoint = [{zx}, {zy}]\n[[agents]]\nname = \"a\"\nstart = [{sx}, 0.5]\ngoal = [{gx}, 2.5]\n[[agents]]\nname = \"b\"\nstart = [{gx}, 0.5]\ngoal = [{sx}, 2.5]\n[grid]\ncell = 1.0\ncollisions = false\n"
-        );
-        let s = scenario(&text);
-        let g = Grid::new(&s).unwrap();
-        assert_eq!((g.nx, g.ny, g.ticks), (4, 3, 6));
-        let expected = brute_force(&s, &g);
-        match plan_schedule(&s, &PlannerOptions::default()).unwrap() {
-            ScheduleOutcome::Found(p) => {
-                assert_eq!(Some(p.arrival), expected, "case {case}");
-                assert!(check::check(
-                    &s,
-                    &p.grid,
-                    &p.paths,
-                    &p.co_observations,
-                    &p.sensor_observations,
-                    &[]
-                )
-                .is_empty());
-                outcomes[1] += 1;
+fn the_planner_agrees_with_exhaustive_search_on_120_random_tiny_grids() {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2026);
+    let (mut found, mut none, mut case) = (0, 0, 0);
+    while found + none < 120 {
+        case += 1;
+        let Some(s) = tiny_case(&mut rng, case) else {
+            continue;
+        };
+        let Ok(g) = Grid::new(&s) else { continue };
+        let expected = exhaustive(&s, &g);
+        match plan_schedule(&s, &PlannerOptions::default()) {
+            Ok(ScheduleOutcome::Found(p)) => {
+                assert_eq!(
+                    Some(p.arrival),
+                    expected,
+                    "case {case}: the shortest secure arrival"
+                );
+                assert_valid(&s, &p);
+                assert!(
+                    continuous_verdict_is_secure(&s, &p),
+                    "case {case}: the continuous verifier finds an attack"
+                );
+                found += 1;
             }
-            ScheduleOutcome::Infeasible(_) => {
-                assert_eq!(expected, None, "case {case}");
-                outcomes[0] += 1;
+            Ok(ScheduleOutcome::Infeasible(_)) => {
+                assert_eq!(
+                    expected, None,
+                    "case {case}: a false \"no secure schedule\""
+                );
+                none += 1;
+            }
+            // an agent that cannot reach its goal in the horizon: no schedule either way
+            Err(_) => assert_eq!(expected, None, "case {case}"),
+        }
+    }
+    assert!(
+        found >= 20 && none >= 10,
+        "both answers occur: {found} found, {none} none"
+    );
+}
+
+/// Robot `edge` walks one cell per tick along a zone's edge (0.2 m from it), watched every tick
+/// by `guard` in the next row. Each interval is one tick: the exact focal minimum is
+/// `√(1 + 0.4²) = 1.077` > the budget `0.5 · 2 + 2 · 0.01 = 1.02`, so it is secure. The sum of the
+/// two distances to the zone (the earlier metric) is `0.4`: it called every such interval
+/// insecure, and the schedule impossible.
+#[test]
+fn only_the_exact_test_lets_a_watched_robot_walk_along_a_zone_edge() {
+    let s = scenario("name = \"edge\"\n[time]\nhorizon = 10.0\nsteps = 20\n[motion]\nvmax = 0.5\n[sensing]\nobservation_radius = 1.0\n[security]\nmargin = 0.01\n[world]\nboundary = [[0,0],[6,0],[6,2],[0,2]]\n[[world.forbidden]]\nname = \"strip\"\nbox = { min = [0.0, 1.7], max = [6.0, 2.0] }\n[[agents]]\nname = \"edge\"\nstart = [0.5, 1.5]\ngoal = [5.5, 1.5]\n[[agents]]\nname = \"guard\"\nstart = [0.5, 0.5]\ngoal = [5.5, 0.5]\n[grid]\ncell = 1.0\ncollisions = true\n");
+    let g = Grid::new(&s).unwrap();
+    let test = coplan::schedule::security::FocalTest::new(&s, &g);
+    let (c1, c2) = (
+        g.cell_of(&s.agents[0].start),
+        g.cell_of(&s.agents[0].start) + 1,
+    );
+    assert!((test.focal_minimum(c1, c2) - (1.0f64 + 0.16).sqrt()).abs() < 1e-9);
+    assert!(
+        test.secure(0, (1, c1), (2, c2)),
+        "one tick along the edge is secure"
+    );
+    assert!(
+        !test.secure(0, (1, c1), (2, c1)),
+        "waiting there is not: 0.4 < 1.02"
+    );
+    let p = found(&s, &PlannerOptions::default());
+    assert_eq!(p.arrival, 5);
+    assert_eq!(Some(5), exhaustive(&s, &g));
+    assert_valid(&s, &p);
+    assert!(continuous_verdict_is_secure(&s, &p));
+    // the earlier metric, d(c1, Z) + d(c2, Z), is 0.4 on every interval of `edge` at any length
+    // of it: below every budget, so it rejected all of them
+    let obs = check::observation_ticks(&g, &p.paths, 0, &p.co_observations, &[], &[]);
+    assert!(obs.len() >= 3, "edge is watched on the way: {obs:?}");
+    for w in obs.windows(2) {
+        let d = |k: usize| s.forbidden[0].zone.distance(&g.centre(p.paths[0][k]));
+        assert!(d(w[0]) + d(w[1]) <= test.budget(0, w[0], w[1]));
+    }
+}
+
+/// The exact test against brute force: on random cell pairs and zones, the focal minimum is the
+/// minimum of the focal sum over a dense sampling of the zone (up to the sampling's resolution),
+/// and the verdict agrees wherever the sampled minimum is clear of the budget.
+#[test]
+fn the_exact_test_matches_a_brute_force_minimum_over_the_zone() {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let mut decided = 0;
+    for case in 0..200 {
+        let (x, y): (f64, f64) = (rng.random_range(0.5..5.0), rng.random_range(0.5..5.0));
+        let (wx, wy): (f64, f64) = (rng.random_range(0.0..1.5), rng.random_range(0.0..1.5));
+        let text = format!("name = \"b{case}\"\n[time]\nhorizon = 40.0\nsteps = 80\n[motion]\nvmax = 0.5\n[security]\nmargin = 0.01\n[world]\nboundary = [[0,0],[7,0],[7,7],[0,7]]\n[[world.forbidden]]\nname = \"z\"\nbox = {{ min = [{x}, {y}], max = [{}, {}] }}\n[[agents]]\nname = \"r\"\nstart = [0.5, 0.5]\ngoal = [6.5, 6.5]\n[grid]\ncell = 1.0\n", x + wx, y + wy);
+        let Ok(s) = Scenario::from_str(&text, "b.toml", false) else {
+            continue;
+        };
+        let g = Grid::new(&s).unwrap();
+        let test = coplan::schedule::security::FocalTest::new(&s, &g);
+        let (c1, c2) = (rng.random_range(0..g.len()), rng.random_range(0..g.len()));
+        let (p1, p2) = (g.centre(c1), g.centre(c2));
+        let m = 200;
+        let mut brute = f64::INFINITY;
+        for i in 0..=m {
+            for j in 0..=m {
+                let p = coplan::geometry::Vec3::new(
+                    x + wx * i as f64 / m as f64,
+                    y + wy * j as f64 / m as f64,
+                    0.0,
+                );
+                brute = brute.min((p - p1).norm() + (p - p2).norm());
+            }
+        }
+        let phi = test.focal_minimum(c1, c2);
+        // a sample is within h/√2 of every zone point, and φ is 2-Lipschitz in the point
+        let h = wx.max(wy) / m as f64;
+        assert!(
+            phi <= brute + 1e-9 && brute <= phi + 2.0 * h + 1e-9,
+            "case {case}: φ {phi} vs brute force {brute}"
+        );
+        for delta in 1..8 {
+            let budget = test.budget(0, 1, 1 + delta);
+            if (brute - budget).abs() > 2.0 * h + 1e-6 {
+                assert_eq!(
+                    test.secure(0, (1, c1), (1 + delta, c2)),
+                    brute > budget,
+                    "case {case}, Δ {delta}"
+                );
+                decided += 1;
             }
         }
     }
-    assert!(outcomes[0] > 0 && outcomes[1] > 0, "{outcomes:?}");
+    assert!(decided > 500, "{decided}");
 }
 
 #[test]

@@ -1,8 +1,8 @@
 //! A brute-force checker of grid plans, independent of the SAT encoding: moves, collisions,
-//! observations, waypoints and the security condition recomputed from the paths.
+//! observations, waypoints and the exact focal test ([`FocalTest`]) recomputed from the paths.
 
 use super::grid::Grid;
-use crate::geometry::focal::min_focal_sum;
+use super::security::FocalTest;
 use crate::scenario::Scenario;
 
 /// The observation ticks of agent `a` implied by the lists (start and end included).
@@ -26,41 +26,6 @@ pub fn observation_ticks(
     t.sort_unstable();
     t.dedup();
     t
-}
-
-/// Consecutive observation pairs of agent `a` (on `path`) that a forbidden zone is reachable in.
-pub fn insecure_intervals(
-    s: &Scenario,
-    g: &Grid,
-    path: &[usize],
-    obs: &[usize],
-    a: usize,
-) -> Vec<(usize, usize)> {
-    let mut out = Vec::new();
-    let reach_per_tick = s.agents[a].vmax * g.tick;
-    let slack = 2.0 * s.security.margin;
-    let q = g.level_unit(s);
-    for w in obs.windows(2) {
-        let (c1, c2) = (g.centre(path[w[0]]), g.centre(path[w[1]]));
-        // the grid's metric, recomputed here from the zones (not from the encoder's tables)
-        let insecure = s.forbidden.iter().any(|z| {
-            let l1 = (z.zone.distance(&c1) / q).floor() as usize;
-            let l2 = (z.zone.distance(&c2) / q).floor() as usize;
-            super::grid::insecure(l1, l2, w[1] - w[0], reach_per_tick, slack, q)
-        });
-        // the grid metric is conservative: secure on the grid is secure by the focal test
-        debug_assert!(
-            insecure
-                || s.forbidden
-                    .iter()
-                    .all(|z| min_focal_sum(&z.zone, &c1, &c2).phi
-                        > (w[1] - w[0]) as f64 * reach_per_tick + slack)
-        );
-        if insecure {
-            out.push((w[0], w[1]));
-        }
-    }
-    out
 }
 
 /// Every violation of the grid plan, as text (empty: the plan is valid and secure).
@@ -167,9 +132,10 @@ pub fn check(
             bad.push(format!("waypoints[{i}] is not visited"));
         }
     }
+    let test = FocalTest::new(s, g);
     for a in 0..n {
         let obs = observation_ticks(g, paths, a, co, sensors, extra);
-        for (k1, k2) in insecure_intervals(s, g, &paths[a], &obs, a) {
+        for (k1, k2) in test.insecure_intervals(a, &paths[a], &obs) {
             bad.push(format!(
                 "{} can reach a forbidden zone between ticks {k1} and {k2}",
                 s.agents[a].name

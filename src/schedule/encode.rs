@@ -1,12 +1,20 @@
-//! The SAT encoding of the grid planner (see the module docs of [`super`]).
+//! The SAT encoding of the grid planner (see the module docs of [`super`]): the grid model's
+//! clauses ([`build`]) and the lazily added security cuts ([`solve_secure`]).
 
-use super::{check, grid::Grid, GridPlan, Infeasible, PlannerOptions, ScheduleOutcome};
+use super::security::FocalTest;
+use super::{
+    check, grid::Grid, GridPlan, Infeasible, PlannerOptions, ScheduleError, ScheduleOutcome,
+};
 use crate::scenario::Scenario;
 use rustsat::solvers::{Solve, SolveIncremental, SolverResult};
 use rustsat::types::{Clause, Lit, TernaryVal};
 use rustsat_batsat::BasicSolver;
+use std::collections::{HashMap, HashSet};
 
 const NONE: u32 = u32::MAX;
+
+/// How many literals of a positive cut clause one negative clause is worth (see [`add_cuts`]).
+const NEGATIVE_FORM_COST: usize = 1;
 
 struct Encoder {
     solver: BasicSolver,
@@ -19,13 +27,13 @@ impl Encoder {
         self.next += 1;
         l
     }
-    fn clause(&mut self, lits: &[Lit]) -> Result<(), String> {
+    fn clause(&mut self, lits: &[Lit]) -> Result<(), ScheduleError> {
         self.solver
             .add_clause(Clause::from(lits))
-            .map_err(|e| format!("SAT solver: {e}"))
+            .map_err(|e| ScheduleError::Solver(e.to_string()))
     }
     /// At most one of `lits` (sequential counter, Sinz 2005; pairwise for small sets).
-    fn at_most_one(&mut self, lits: &[Lit]) -> Result<(), String> {
+    fn at_most_one(&mut self, lits: &[Lit]) -> Result<(), ScheduleError> {
         if lits.len() <= 5 {
             for i in 0..lits.len() {
                 for j in i + 1..lits.len() {
@@ -50,7 +58,7 @@ impl Encoder {
     }
     /// Sequential counter over `lits` up to `bound + 1`: returns `c` with `c[j]` implied by
     /// "at least `j + 1` of `lits` are true" (assume `!c[m]` for "at most m").
-    fn counter(&mut self, lits: &[Lit], bound: usize) -> Result<Vec<Lit>, String> {
+    fn counter(&mut self, lits: &[Lit], bound: usize) -> Result<Vec<Lit>, ScheduleError> {
         let width = bound + 1;
         let mut prev: Vec<Lit> = Vec::new();
         for &x in lits {
@@ -70,6 +78,17 @@ impl Encoder {
         }
         Ok(prev)
     }
+    fn solve(&mut self, assumptions: &[Lit]) -> Result<bool, ScheduleError> {
+        match self
+            .solver
+            .solve_assumps(assumptions)
+            .map_err(|e| ScheduleError::Solver(e.to_string()))?
+        {
+            SolverResult::Sat => Ok(true),
+            SolverResult::Unsat => Ok(false),
+            SolverResult::Interrupted => Err(ScheduleError::Solver("interrupted".into())),
+        }
+    }
 }
 
 /// The built instance and what is needed to read a model back.
@@ -77,16 +96,25 @@ struct Instance {
     enc: Encoder,
     n_agents: usize,
     ticks: usize,
-    /// x[(a * (ticks + 1) + k) * cells + c]
+    /// x[(a * (ticks + 1) + k) * cells + c]: agent `a` is in cell `c` at tick `k`.
     x: Vec<u32>,
     cells: usize,
+    /// `observed[a][k]`: agent `a` counts as observed at tick `k` (true at 0 and at the end).
     observed: Vec<Vec<Lit>>,
     meet: Vec<(usize, usize, usize, Lit)>,
     sensed: Vec<(usize, usize, usize, Lit)>,
     virtual_sensors: Vec<(usize, usize, Lit)>,
     virtual_count: Vec<Lit>,
+    /// One selector per agent guarding its security cuts (assumed true, false to drop them).
     security: Vec<Lit>,
+    start_cells: Vec<usize>,
     goal_cells: Vec<usize>,
+    /// `gap[(a, k1, k2)]` ⇐ observed at `k1` and `k2` and not in between.
+    gaps: HashMap<(usize, usize, usize), Lit>,
+    /// The cut families already added.
+    cuts: HashSet<CutKey>,
+    /// Cut clauses added so far (for the statistics).
+    cut_clauses: usize,
 }
 
 impl Instance {
@@ -94,17 +122,78 @@ impl Instance {
         let v = self.x[(a * (self.ticks + 1) + k) * self.cells + c];
         (v != NONE).then(|| Lit::positive(v))
     }
+
+    fn value(&self, l: Lit) -> bool {
+        matches!(self.enc.solver.lit_val(l), Ok(TernaryVal::True))
+    }
+
+    /// The cell of every agent at every tick in the current model.
+    fn paths(&self) -> Vec<Vec<usize>> {
+        (0..self.n_agents)
+            .map(|a| {
+                (0..=self.ticks)
+                    .map(|k| {
+                        (0..self.cells)
+                            .find(|&c| self.x(a, k, c).is_some_and(|l| self.value(l)))
+                            .expect("one cell per tick")
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
+    /// The ticks at which agent `a` is observed in the current model.
+    fn observation_ticks(&self, a: usize) -> Vec<usize> {
+        (0..=self.ticks)
+            .filter(|&k| self.value(self.observed[a][k]))
+            .collect()
+    }
 }
 
+/// The grid model without security: positions, moves, collisions, observations, waypoints.
 fn build(
     s: &Scenario,
     g: &Grid,
     with_virtual: bool,
     max_virtual: usize,
-) -> Result<Instance, String> {
+) -> Result<Instance, ScheduleError> {
     let n = s.agents.len();
-    let ticks = g.ticks;
-    let cells = g.len();
+    let mut inst = positions(s, g)?;
+    moves(&mut inst, g)?;
+    if s.grid.collisions {
+        collisions(&mut inst)?;
+    }
+    let mut justifications: Vec<Vec<Vec<Lit>>> = vec![vec![Vec::new(); g.ticks + 1]; n];
+    co_observations(&mut inst, s, g, &mut justifications)?;
+    sensor_observations(&mut inst, s, g, &mut justifications)?;
+    if with_virtual {
+        virtual_sensors(&mut inst, g, max_virtual, &mut justifications)?;
+    }
+    for a in 0..n {
+        let mut obs = Vec::with_capacity(g.ticks + 1);
+        for k in 0..=g.ticks {
+            let o = inst.enc.var();
+            if k == 0 || k == g.ticks {
+                inst.enc.clause(&[o])?;
+            } else {
+                let mut cl = vec![!o];
+                cl.extend(justifications[a][k].iter().copied());
+                inst.enc.clause(&cl)?;
+            }
+            obs.push(o);
+        }
+        inst.observed.push(obs);
+        let sel = inst.enc.var();
+        inst.security.push(sel);
+    }
+    waypoints(&mut inst, s, g)?;
+    Ok(inst)
+}
+
+/// One-hot cell literals for the cells each agent can be in at each tick (reachable from its
+/// start by then, and able to reach its goal by the end).
+fn positions(s: &Scenario, g: &Grid) -> Result<Instance, ScheduleError> {
+    let (n, ticks, cells) = (s.agents.len(), g.ticks, g.len());
     let mut enc = Encoder {
         solver: BasicSolver::default(),
         next: 0,
@@ -114,7 +203,15 @@ fn build(
     for (a, ag) in s.agents.iter().enumerate() {
         for (what, c) in [("start", starts[a]), ("goal", goals[a])] {
             if !g.free[c] {
-                return Err(format!("agent {}: its {what} cell (centre {:?}) is blocked on the grid (cell {} m); set a smaller [grid] cell", ag.name, g.centre(c).xy(), g.cell));
+                let p = g.centre(c);
+                return Err(ScheduleError::BlockedCell {
+                    agent: a,
+                    name: ag.name.clone(),
+                    what,
+                    x: p.x,
+                    y: p.y,
+                    cell: g.cell,
+                });
             }
         }
     }
@@ -132,16 +229,16 @@ fn build(
                 }
             }
             if lits.is_empty() {
-                return Err(format!(
-                    "agent {} cannot reach its goal cell within the horizon on the grid",
-                    s.agents[a].name
-                ));
+                return Err(ScheduleError::GoalUnreachable {
+                    agent: a,
+                    name: s.agents[a].name.clone(),
+                });
             }
             enc.clause(&lits)?;
             enc.at_most_one(&lits)?;
         }
     }
-    let mut inst = Instance {
+    Ok(Instance {
         enc,
         n_agents: n,
         ticks,
@@ -153,15 +250,22 @@ fn build(
         virtual_sensors: Vec::new(),
         virtual_count: Vec::new(),
         security: Vec::new(),
-        goal_cells: goals.clone(),
-    };
-    // moves
-    for a in 0..n {
-        for k in 0..ticks {
-            for c in 0..cells {
+        start_cells: starts,
+        goal_cells: goals,
+        gaps: HashMap::new(),
+        cuts: HashSet::new(),
+        cut_clauses: 0,
+    })
+}
+
+/// Each tick an agent waits or moves to an allowed neighbour.
+fn moves(inst: &mut Instance, g: &Grid) -> Result<(), ScheduleError> {
+    for a in 0..inst.n_agents {
+        for k in 0..inst.ticks {
+            for c in 0..inst.cells {
                 let Some(xc) = inst.x(a, k, c) else { continue };
                 let mut cl = vec![!xc];
-                for d in std::iter::once(c).chain(g.neighbours(c)) {
+                for &d in std::iter::once(&c).chain(g.neighbours(c)) {
                     if let Some(l) = inst.x(a, k + 1, d) {
                         cl.push(l);
                     }
@@ -170,36 +274,47 @@ fn build(
             }
         }
     }
-    // no two agents in one cell
-    if s.grid.collisions {
-        for k in 0..=ticks {
-            for c in 0..cells {
-                let lits: Vec<Lit> = (0..n).filter_map(|a| inst.x(a, k, c)).collect();
-                for i in 0..lits.len() {
-                    for j in i + 1..lits.len() {
-                        inst.enc.clause(&[!lits[i], !lits[j]])?;
-                    }
+    Ok(())
+}
+
+/// No two agents in one cell at one tick (`[grid] collisions`).
+fn collisions(inst: &mut Instance) -> Result<(), ScheduleError> {
+    for k in 0..=inst.ticks {
+        for c in 0..inst.cells {
+            let lits: Vec<Lit> = (0..inst.n_agents).filter_map(|a| inst.x(a, k, c)).collect();
+            for i in 0..lits.len() {
+                for j in i + 1..lits.len() {
+                    inst.enc.clause(&[!lits[i], !lits[j]])?;
                 }
             }
         }
     }
-    let near: Vec<Vec<usize>> = (0..cells)
+    Ok(())
+}
+
+/// `meet(a, b, k)` ⇒ the two agents' cell centres are within the observation radius.
+fn co_observations(
+    inst: &mut Instance,
+    s: &Scenario,
+    g: &Grid,
+    justifications: &mut [Vec<Vec<Lit>>],
+) -> Result<(), ScheduleError> {
+    let near: Vec<Vec<usize>> = (0..g.len())
         .map(|c| {
-            (0..cells)
+            (0..g.len())
                 .filter(|&d| {
                     g.free[d] && (g.centre(c) - g.centre(d)).norm() <= s.observation_radius + 1e-9
                 })
                 .collect()
         })
         .collect();
-    // observations
-    let mut justifications: Vec<Vec<Vec<Lit>>> = vec![vec![Vec::new(); ticks + 1]; n];
-    for k in 1..ticks {
+    let n = inst.n_agents;
+    for k in 1..inst.ticks {
         for a in 0..n {
             for b in a + 1..n {
                 let m = inst.enc.var();
                 let mut any = false;
-                for c in 0..cells {
+                for c in 0..inst.cells {
                     let Some(xa) = inst.x(a, k, c) else { continue };
                     let mut cl = vec![!m, !xa];
                     for &d in &near[c] {
@@ -220,18 +335,29 @@ fn build(
             }
         }
     }
+    Ok(())
+}
+
+/// Sensor observations: an agent in a sensor's range during its window; a sensor with an
+/// `agents` list must observe each of them at least once.
+fn sensor_observations(
+    inst: &mut Instance,
+    s: &Scenario,
+    g: &Grid,
+    justifications: &mut [Vec<Vec<Lit>>],
+) -> Result<(), ScheduleError> {
     for (si, sensor) in s.sensors.iter().enumerate() {
-        let cover: Vec<usize> = (0..cells)
+        let cover: Vec<usize> = (0..g.len())
             .filter(|&c| (g.centre(c) - sensor.position).norm() <= sensor.radius + 1e-9)
             .collect();
         let agents: Vec<usize> = if sensor.agents.is_empty() {
-            (0..n).collect()
+            (0..inst.n_agents).collect()
         } else {
             sensor.agents.clone()
         };
         for &a in &agents {
             let mut options = Vec::new();
-            for k in 0..=ticks {
+            for k in 0..=inst.ticks {
                 let t = k as f64 * g.tick;
                 if t < sensor.window[0] - 1e-9 || t > sensor.window[1] + 1e-9 {
                     continue;
@@ -249,110 +375,56 @@ fn build(
                 options.push(o);
             }
             if !sensor.agents.is_empty() {
-                // a scheduled sensor observation must happen
                 if options.is_empty() {
-                    return Err(format!("sensors[{si}] cannot observe agent {} at any tick of its window on the grid (tick {} s)", s.agents[a].name, g.tick));
+                    return Err(ScheduleError::SensorOutOfReach {
+                        sensor: si,
+                        name: s.agents[a].name.clone(),
+                        tick: g.tick,
+                    });
                 }
                 inst.enc.clause(&options)?;
             }
         }
     }
-    if with_virtual {
-        let mut all = Vec::new();
-        for k in 1..ticks {
-            for c in 0..cells {
-                if !g.free[c] {
-                    continue;
-                }
-                let v = inst.enc.var();
-                inst.virtual_sensors.push((c, k, v));
-                all.push(v);
-                for a in 0..n {
-                    if let Some(xa) = inst.x(a, k, c) {
-                        let w = inst.enc.var();
-                        inst.enc.clause(&[!w, xa])?;
-                        inst.enc.clause(&[!w, v])?;
-                        justifications[a][k].push(w);
-                    }
-                }
+    Ok(())
+}
+
+/// `--suggest-sensors`: a virtual sensor per free cell and interior tick, counted.
+fn virtual_sensors(
+    inst: &mut Instance,
+    g: &Grid,
+    max_virtual: usize,
+    justifications: &mut [Vec<Vec<Lit>>],
+) -> Result<(), ScheduleError> {
+    let mut all = Vec::new();
+    for k in 1..inst.ticks {
+        for c in 0..inst.cells {
+            if !g.free[c] {
+                continue;
             }
-        }
-        inst.virtual_count = inst.enc.counter(&all, max_virtual)?;
-    }
-    for a in 0..n {
-        let mut obs = Vec::with_capacity(ticks + 1);
-        for k in 0..=ticks {
-            let o = inst.enc.var();
-            if k == 0 || k == ticks {
-                inst.enc.clause(&[o])?;
-            } else {
-                let mut cl = vec![!o];
-                cl.extend(justifications[a][k].iter().copied());
-                inst.enc.clause(&cl)?;
-            }
-            obs.push(o);
-        }
-        inst.observed.push(obs);
-    }
-    // security, guarded by a selector per agent (assumed true). Order encoding of each
-    // agent's distance level to each zone at each tick: le[j] ⇐ "level ≤ j".
-    let levels = g.zone_levels(s);
-    let q = g.level_unit(s);
-    let slack = 2.0 * s.security.margin;
-    for a in 0..n {
-        let sel = inst.enc.var();
-        inst.security.push(sel);
-        let reach_per_tick = s.agents[a].vmax * g.tick;
-        for lv in &levels {
-            let max_level = (0..cells)
-                .filter(|&c| g.free[c])
-                .map(|c| lv[c])
-                .max()
-                .unwrap_or(0);
-            // le[k][j] for j in 0..=max_level
-            let mut le: Vec<Vec<Lit>> = Vec::with_capacity(ticks + 1);
-            for k in 0..=ticks {
-                let row: Vec<Lit> = (0..=max_level).map(|_| inst.enc.var()).collect();
-                for j in 0..max_level {
-                    inst.enc.clause(&[!row[j], row[j + 1]])?;
-                }
-                for c in 0..cells {
-                    if let Some(xc) = inst.x(a, k, c) {
-                        inst.enc.clause(&[!xc, row[lv[c]]])?;
-                    }
-                }
-                le.push(row);
-            }
-            for k1 in 0..ticks {
-                for k2 in k1 + 1..=ticks {
-                    let delta = k2 - k1;
-                    // pairs (j1, J(j1)) with j1 + J(j1) the largest insecure level sum
-                    let budget = ((delta as f64 * reach_per_tick + slack) / q + 1e-9).floor();
-                    if budget < 0.0 {
-                        continue;
-                    }
-                    let budget = budget as usize;
-                    let gl = inst.enc.var();
-                    let (o1, o2) = (inst.observed[a][k1], inst.observed[a][k2]);
-                    let mut cl = vec![!o1, !o2, gl];
-                    cl.extend((k1 + 1..k2).map(|k| inst.observed[a][k]));
-                    inst.enc.clause(&cl)?;
-                    if budget >= 2 * max_level {
-                        inst.enc.clause(&[!sel, !gl])?;
-                        continue;
-                    }
-                    for j1 in 0..=max_level.min(budget) {
-                        let j2 = (budget - j1).min(max_level);
-                        inst.enc.clause(&[!sel, !gl, !le[k1][j1], !le[k2][j2]])?;
-                    }
+            let v = inst.enc.var();
+            inst.virtual_sensors.push((c, k, v));
+            all.push(v);
+            for a in 0..inst.n_agents {
+                if let Some(xa) = inst.x(a, k, c) {
+                    let w = inst.enc.var();
+                    inst.enc.clause(&[!w, xa])?;
+                    inst.enc.clause(&[!w, v])?;
+                    justifications[a][k].push(w);
                 }
             }
         }
     }
-    // waypoints
-    for w in &s.waypoints {
+    inst.virtual_count = inst.enc.counter(&all, max_virtual)?;
+    Ok(())
+}
+
+/// Each waypoint's agent is in its cell at a tick of its window (the nearest tick when the
+/// window holds none).
+fn waypoints(inst: &mut Instance, s: &Scenario, g: &Grid) -> Result<(), ScheduleError> {
+    for (i, w) in s.waypoints.iter().enumerate() {
         let c = g.cell_of(&w.position);
-        let mut ticks_in: Vec<usize> = (0..=ticks)
+        let mut ticks_in: Vec<usize> = (0..=inst.ticks)
             .filter(|&k| {
                 let t = k as f64 * g.tick;
                 t >= w.window[0] - 1e-9 && t <= w.window[1] + 1e-9
@@ -360,21 +432,231 @@ fn build(
             .collect();
         if ticks_in.is_empty() {
             let mid = 0.5 * (w.window[0] + w.window[1]);
-            ticks_in.push(((mid / g.tick).round() as usize).min(ticks));
+            ticks_in.push(((mid / g.tick).round() as usize).min(inst.ticks));
         }
         let lits: Vec<Lit> = ticks_in
             .iter()
             .filter_map(|&k| inst.x(w.agent, k, c))
             .collect();
         if lits.is_empty() {
-            return Err(format!(
-                "agent {} cannot be at its waypoint cell in its window on the grid",
-                s.agents[w.agent].name
-            ));
+            return Err(ScheduleError::WaypointOutOfReach {
+                waypoint: i,
+                name: s.agents[w.agent].name.clone(),
+            });
         }
         inst.enc.clause(&lits)?;
     }
-    Ok(inst)
+    Ok(())
+}
+
+/// A family of security cuts, each implied by the exact focal test (see [`add_cuts`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+enum CutKey {
+    /// Interior intervals of agents of one speed: observed in `c1`, next observed `delta` later.
+    Forward { speed: u64, c1: usize, delta: usize },
+    /// The mirror image: next observed in `c2`, observed `delta` earlier.
+    Backward { speed: u64, c2: usize, delta: usize },
+    /// Agent `agent` from its start (tick 0) to its next observation at `k2`.
+    FromStart { agent: usize, k2: usize },
+    /// Agent `agent` from an observation at `k1` to its goal (the last tick).
+    ToGoal { agent: usize, k1: usize },
+}
+
+/// `gap(a, k1, k2)`: created on first use with `o(k1) ∧ o(k2) ∧ ¬o(k1+1..k2) ⇒ gap`.
+fn gap(inst: &mut Instance, a: usize, k1: usize, k2: usize) -> Result<Lit, ScheduleError> {
+    if let Some(&l) = inst.gaps.get(&(a, k1, k2)) {
+        return Ok(l);
+    }
+    let l = inst.enc.var();
+    let mut cl = vec![!inst.observed[a][k1], !inst.observed[a][k2], l];
+    cl.extend((k1 + 1..k2).map(|k| inst.observed[a][k]));
+    inst.enc.clause(&cl)?;
+    inst.gaps.insert((a, k1, k2), l);
+    Ok(l)
+}
+
+/// The cut families that forbid the insecure interval `(k1, c1) → (k2, c2)` of agent `a`.
+fn cut_keys(
+    s: &Scenario,
+    ticks: usize,
+    a: usize,
+    (k1, c1): (usize, usize),
+    (k2, c2): (usize, usize),
+) -> Vec<CutKey> {
+    let speed = s.agents[a].vmax.to_bits();
+    let delta = k2 - k1;
+    if k1 == 0 {
+        vec![CutKey::FromStart { agent: a, k2 }]
+    } else if k2 == ticks {
+        vec![CutKey::ToGoal { agent: a, k1 }]
+    } else {
+        // longer gaps from the same cell are insecure for at least the same cells (the test's
+        // monotonicity, see `security`): cut them too, instead of one solver call each
+        (delta..ticks - 1)
+            .flat_map(|d| {
+                [
+                    CutKey::Forward {
+                        speed,
+                        c1,
+                        delta: d,
+                    },
+                    CutKey::Backward {
+                        speed,
+                        c2,
+                        delta: d,
+                    },
+                ]
+            })
+            .collect()
+    }
+}
+
+/// Adds the clauses of one cut family. Each clause reads "if agent `b` is at the fixed end of
+/// the interval and the two ticks are consecutive observations, its other end is a cell the
+/// exact test calls secure" — implied by the test, so no secure schedule is cut off. The
+/// interior families hold for every agent of the speed and every shift in time: the test there
+/// depends only on the two cells, the speed and `Δ`.
+fn add_cuts(
+    inst: &mut Instance,
+    test: &FocalTest,
+    s: &Scenario,
+    key: CutKey,
+) -> Result<(), ScheduleError> {
+    let ticks = inst.ticks;
+    // (agent, fixed tick, fixed cell or None for the start/goal, free tick, fixed-is-first)
+    let mut clauses: Vec<(usize, usize, Option<usize>, usize, bool)> = Vec::new();
+    match key {
+        CutKey::Forward { speed, c1, delta }
+        | CutKey::Backward {
+            speed,
+            c2: c1,
+            delta,
+        } => {
+            let forward = matches!(key, CutKey::Forward { .. });
+            for b in (0..inst.n_agents).filter(|&b| s.agents[b].vmax.to_bits() == speed) {
+                for k1 in 1..ticks.saturating_sub(delta) {
+                    let (fixed, free) = if forward {
+                        (k1, k1 + delta)
+                    } else {
+                        (k1 + delta, k1)
+                    };
+                    if inst.x(b, fixed, c1).is_some() {
+                        clauses.push((b, fixed, Some(c1), free, forward));
+                    }
+                }
+            }
+        }
+        CutKey::FromStart { agent, k2 } => clauses.push((agent, 0, None, k2, true)),
+        CutKey::ToGoal { agent, k1 } => clauses.push((agent, ticks, None, k1, false)),
+    }
+    for (b, fixed, cell, free, fixed_first) in clauses {
+        let (k1, k2) = if fixed_first {
+            (fixed, free)
+        } else {
+            (free, fixed)
+        };
+        let fixed_cell = match cell {
+            Some(c) => c,
+            None if fixed == 0 => inst.start_cells[b],
+            None => inst.goal_cells[b],
+        };
+        let mut cl = vec![!inst.security[b], gap(inst, b, k1, k2).map(|l| !l)?];
+        if let Some(c) = cell {
+            cl.push(!inst.x(b, fixed, c).expect("checked above"));
+        }
+        // the other end is within k2 - k1 moves of the fixed one (the move clauses say so)
+        let moves = test.moves_from(fixed_cell);
+        let (mut secure, mut insecure) = (Vec::new(), Vec::new());
+        for c in 0..inst.cells {
+            if moves[c] > k2 - k1 {
+                continue;
+            }
+            let Some(l) = inst.x(b, free, c) else {
+                continue;
+            };
+            let ends = if fixed_first {
+                (fixed_cell, c)
+            } else {
+                (c, fixed_cell)
+            };
+            if test.secure(b, (k1, ends.0), (k2, ends.1)) {
+                secure.push(l);
+            } else {
+                insecure.push(l);
+            }
+        }
+        // "one of the secure cells", or "none of the insecure ones" (stronger propagation,
+        // more clauses): the shorter, counting a clause per insecure cell as NEGATIVE_FORM_COST
+        if insecure.len() * NEGATIVE_FORM_COST <= secure.len() + NEGATIVE_FORM_COST {
+            for l in insecure {
+                let mut neg = cl.clone();
+                neg.push(!l);
+                inst.enc.clause(&neg)?;
+                inst.cut_clauses += 1;
+            }
+        } else {
+            cl.extend(secure);
+            inst.enc.clause(&cl)?;
+            inst.cut_clauses += 1;
+        }
+    }
+    Ok(())
+}
+
+/// Solves under `assumptions`, adding security cuts until the model is secure by the exact test
+/// for every agent with `enforced[a]`, or the instance (with every cut so far) is unsatisfiable.
+/// Returns whether a secure model was found; it stays in the solver for reading.
+fn solve_secure(
+    inst: &mut Instance,
+    test: &FocalTest,
+    s: &Scenario,
+    assumptions: &[Lit],
+    enforced: &[bool],
+) -> Result<bool, ScheduleError> {
+    let trace = std::env::var_os("COPLAN_TRACE_SCHEDULE").is_some();
+    loop {
+        let t = std::time::Instant::now();
+        let sat = inst.enc.solve(assumptions)?;
+        if trace {
+            eprintln!(
+                "schedule: SAT call {} in {:.3} s, {} cut families, {} cut clauses, {} gaps",
+                if sat { "sat" } else { "unsat" },
+                t.elapsed().as_secs_f64(),
+                inst.cuts.len(),
+                inst.cut_clauses,
+                inst.gaps.len()
+            );
+        }
+        if !sat {
+            return Ok(false);
+        }
+        let paths = inst.paths();
+        let mut new_keys = Vec::new();
+        let mut violations = 0;
+        for a in (0..inst.n_agents).filter(|&a| enforced[a]) {
+            let obs = inst.observation_ticks(a);
+            for (k1, k2) in test.insecure_intervals(a, &paths[a], &obs) {
+                violations += 1;
+                for key in cut_keys(s, inst.ticks, a, (k1, paths[a][k1]), (k2, paths[a][k2])) {
+                    if inst.cuts.insert(key) {
+                        new_keys.push(key);
+                    }
+                }
+            }
+        }
+        if violations == 0 {
+            return Ok(true);
+        }
+        if new_keys.is_empty() {
+            // every cut family of these intervals is in: the model cannot have violated them
+            return Err(ScheduleError::Solver(
+                "a model violates a security cut already added (an encoder bug)".into(),
+            ));
+        }
+        for key in new_keys {
+            add_cuts(inst, test, s, key)?;
+        }
+    }
 }
 
 fn arrival_assumptions(inst: &Instance, arrival: usize) -> Vec<Lit> {
@@ -389,44 +671,24 @@ fn arrival_assumptions(inst: &Instance, arrival: usize) -> Vec<Lit> {
     out
 }
 
-fn value(inst: &Instance, l: Lit) -> bool {
-    matches!(inst.enc.solver.lit_val(l), Ok(TernaryVal::True))
-}
-
-fn read_plan(inst: &Instance) -> Vec<Vec<usize>> {
-    (0..inst.n_agents)
-        .map(|a| {
-            (0..=inst.ticks)
-                .map(|k| {
-                    (0..inst.cells)
-                        .find(|&c| inst.x(a, k, c).is_some_and(|l| value(inst, l)))
-                        .expect("one cell per tick")
-                })
-                .collect()
-        })
-        .collect()
-}
-
-fn run(inst: &mut Instance, assumptions: &[Lit]) -> Result<bool, String> {
-    match inst
-        .enc
-        .solver
-        .solve_assumps(assumptions)
-        .map_err(|e| format!("SAT solver: {e}"))?
-    {
-        SolverResult::Sat => Ok(true),
-        SolverResult::Unsat => Ok(false),
-        SolverResult::Interrupted => Err("SAT solver interrupted".into()),
-    }
-}
-
-pub fn solve(
+/// The horizon search: the shortest arrival with a secure schedule (with the fewest extra
+/// sensors when suggesting), or the proof that none exists and which agents cause it.
+pub(crate) fn solve(
     s: &Scenario,
     g: Grid,
     options: &PlannerOptions,
     t0: std::time::Instant,
-) -> Result<ScheduleOutcome, String> {
+) -> Result<ScheduleOutcome, ScheduleError> {
     let mut inst = build(s, &g, options.suggest_sensors, options.max_extra_sensors)?;
+    if std::env::var_os("COPLAN_TRACE_SCHEDULE").is_some() {
+        eprintln!(
+            "schedule: built {} variables in {:.3} s",
+            inst.enc.next,
+            t0.elapsed().as_secs_f64()
+        );
+    }
+    let test = FocalTest::new(s, &g);
+    let everyone = vec![true; inst.n_agents];
     let lower = s
         .agents
         .iter()
@@ -443,10 +705,9 @@ pub fn solve(
         for arrival in lower..=g.ticks {
             let mut assumptions = base.clone();
             assumptions.extend(arrival_assumptions(&inst, arrival));
-            if run(&mut inst, &assumptions)? {
-                return Ok(ScheduleOutcome::Found(extract(
-                    s, &inst, g, arrival, infeasible, t0,
-                )));
+            if solve_secure(&mut inst, &test, s, &assumptions, &everyone)? {
+                let plan = extract(s, &inst, &g, arrival, infeasible, t0);
+                return Ok(ScheduleOutcome::Found(plan));
             }
             if extra_allowed == 0 {
                 infeasible.push(arrival);
@@ -461,8 +722,26 @@ pub fn solve(
         }
         break;
     }
-    // which agents make it infeasible: drop one agent's security at a time
-    let mut culprits = Vec::new();
+    let culprits = culprits(&mut inst, &test, s)?;
+    Ok(ScheduleOutcome::Infeasible(Infeasible {
+        grid: g,
+        culprits,
+        infeasible,
+        seconds: t0.elapsed().as_secs_f64(),
+    }))
+}
+
+/// An agent whose security alone makes the problem infeasible, with an interval it cannot secure.
+type Culprit = (usize, Option<(usize, usize)>);
+
+/// Which agents make the problem infeasible: drop one agent's security at a time; when the rest
+/// is then feasible, that agent is a culprit, with an interval it cannot secure in that model.
+fn culprits(
+    inst: &mut Instance,
+    test: &FocalTest,
+    s: &Scenario,
+) -> Result<Vec<Culprit>, ScheduleError> {
+    let mut out = Vec::new();
     for a in 0..inst.n_agents {
         let mut assumptions: Vec<Lit> = inst
             .security
@@ -473,61 +752,56 @@ pub fn solve(
         if let Some(&c0) = inst.virtual_count.first() {
             assumptions.push(!c0);
         }
-        if run(&mut inst, &assumptions)? {
-            let paths = read_plan(&inst);
-            let obs = observation_ticks(&inst, a);
-            let interval = check::insecure_intervals(s, &g, &paths[a], &obs, a)
+        let enforced: Vec<bool> = (0..inst.n_agents).map(|b| b != a).collect();
+        if solve_secure(inst, test, s, &assumptions, &enforced)? {
+            let paths = inst.paths();
+            let obs = inst.observation_ticks(a);
+            let interval = test
+                .insecure_intervals(a, &paths[a], &obs)
                 .into_iter()
                 .next();
-            culprits.push((a, interval));
+            out.push((a, interval));
         }
     }
-    Ok(ScheduleOutcome::Infeasible(Infeasible {
-        grid: g,
-        culprits,
-        infeasible,
-        seconds: t0.elapsed().as_secs_f64(),
-    }))
+    Ok(out)
 }
 
-fn observation_ticks(inst: &Instance, a: usize) -> Vec<usize> {
-    (0..=inst.ticks)
-        .filter(|&k| value(inst, inst.observed[a][k]))
-        .collect()
-}
-
+/// Reads the plan out of the solver's model and keeps only the observations the security needs
+/// (scheduled sensors stay), each removal re-checked by the independent checker.
 fn extract(
     s: &Scenario,
     inst: &Instance,
-    g: Grid,
+    g: &Grid,
     arrival: usize,
     infeasible: Vec<usize>,
     t0: std::time::Instant,
 ) -> GridPlan {
-    let paths = read_plan(inst);
+    let paths = inst.paths();
     let extra_sensors: Vec<(usize, usize)> = inst
         .virtual_sensors
         .iter()
-        .filter(|v| value(inst, v.2))
+        .filter(|v| inst.value(v.2))
         .map(|v| (v.0, v.1))
         .collect();
     let mut co: Vec<(usize, usize, usize)> = inst
         .meet
         .iter()
-        .filter(|m| value(inst, m.3))
+        .filter(|m| inst.value(m.3))
         .map(|m| (m.0, m.1, m.2))
         .collect();
     let mut sen: Vec<(usize, usize, usize)> = inst
         .sensed
         .iter()
-        .filter(|m| value(inst, m.3))
+        .filter(|m| inst.value(m.3))
         .map(|m| (m.0, m.1, m.2))
         .collect();
-    // keep only the observations the security needs (scheduled sensors stay)
+    let valid = |co: &[(usize, usize, usize)], sen: &[(usize, usize, usize)]| {
+        check::check(s, g, &paths, co, sen, &extra_sensors).is_empty()
+    };
     let mut i = 0;
     while i < co.len() {
         let removed = co.remove(i);
-        if check::check(s, &g, &paths, &co, &sen, &extra_sensors).is_empty() {
+        if valid(&co, &sen) {
             continue;
         }
         co.insert(i, removed);
@@ -540,7 +814,7 @@ fn extract(
             && sen.iter().filter(|x| x.0 == a && x.1 == si).count() == 1;
         if !required {
             let removed = sen.remove(i);
-            if check::check(s, &g, &paths, &co, &sen, &extra_sensors).is_empty() {
+            if valid(&co, &sen) {
                 continue;
             }
             sen.insert(i, removed);
@@ -548,13 +822,14 @@ fn extract(
         i += 1;
     }
     GridPlan {
-        grid: g,
+        grid: g.clone(),
         arrival,
         infeasible,
         paths,
         co_observations: co,
         sensor_observations: sen,
         extra_sensors,
+        security_cuts: inst.cut_clauses,
         seconds: t0.elapsed().as_secs_f64(),
     }
 }

@@ -1,5 +1,6 @@
 //! The planner's grid: square cells over the workspace, a tick per move.
 
+use super::ScheduleError;
 use crate::geometry::Vec3;
 use crate::scenario::{Boundary, Scenario};
 
@@ -31,11 +32,9 @@ pub struct Grid {
 }
 
 impl Grid {
-    pub fn new(s: &Scenario) -> Result<Self, String> {
+    pub fn new(s: &Scenario) -> Result<Self, ScheduleError> {
         if s.dim != 2 {
-            return Err(
-                "world.boundary_box: the grid schedule planner is 2-D; give a [[schedule]] for 3-D scenarios".into(),
-            );
+            return Err(ScheduleError::NotPlanar);
         }
         let vmin = s
             .agents
@@ -68,9 +67,11 @@ impl Grid {
         let nx_f = (((hi.x - lo.x) / cell) - 1e-9).ceil().max(1.0);
         let ny_f = (((hi.y - lo.y) / cell) - 1e-9).ceil().max(1.0);
         if !(nx_f * ny_f <= 200_000.0) {
-            return Err(format!(
-                "grid.cell: {nx_f:.3e} x {ny_f:.3e} cells of {cell:e} m is more than the planner handles (200,000 cells); set a larger [grid] cell"
-            ));
+            return Err(ScheduleError::TooManyCells {
+                nx: nx_f,
+                ny: ny_f,
+                cell,
+            });
         }
         let (nx, ny) = (nx_f as usize, ny_f as usize);
         let mut g = Grid {
@@ -151,8 +152,8 @@ impl Grid {
     }
 
     /// The cells an agent in `i` may move to in one tick (besides waiting).
-    pub fn neighbours(&self, i: usize) -> Vec<usize> {
-        self.adjacency[i].clone()
+    pub fn neighbours(&self, i: usize) -> &[usize] {
+        &self.adjacency[i]
     }
 
     /// The 4-neighbours of a cell inside the grid.
@@ -183,7 +184,7 @@ impl Grid {
         d[from] = 0;
         let mut queue = std::collections::VecDeque::from([from]);
         while let Some(u) = queue.pop_front() {
-            for v in self.neighbours(u) {
+            for &v in self.neighbours(u) {
                 if d[v] == usize::MAX {
                     d[v] = d[u] + 1;
                     queue.push_back(v);
@@ -192,45 +193,4 @@ impl Grid {
         }
         d
     }
-
-    /// The distance unit of the security metric, `q = vmin tick / 2` (half a tick of travel).
-    pub fn level_unit(&self, s: &Scenario) -> f64 {
-        0.5 * self.tick
-            * s.agents
-                .iter()
-                .map(|a| a.vmax)
-                .fold(f64::INFINITY, f64::min)
-    }
-
-    /// `levels[z][c] = ⌊d(centre(c), Z_z) / q⌋`: each cell's distance to each forbidden zone,
-    /// rounded down to the unit of [`Grid::level_unit`].
-    pub fn zone_levels(&self, s: &Scenario) -> Vec<Vec<usize>> {
-        let q = self.level_unit(s);
-        s.forbidden
-            .iter()
-            .map(|z| {
-                (0..self.len())
-                    .map(|c| (z.zone.distance(&self.centre(c)) / q).floor() as usize)
-                    .collect()
-            })
-            .collect()
-    }
-}
-
-/// The grid's security condition for one zone: observed in cells at levels `l1`, `l2` (see
-/// [`Grid::zone_levels`]) `delta` ticks apart, the agent is insecure iff
-/// `(l1 + l2) q ≤ vmax delta tick + slack`.
-///
-/// `(l1 + l2) q ≤ d(c1, Z) + d(c2, Z) ≤ φ(c1, c2; Z)`, so this declares insecure every interval
-/// that the continuous focal test (at the cell centres) would, and possibly more: conservative,
-/// and linear in the number of levels to encode (order encoding) instead of quadratic in cells.
-pub fn insecure(
-    l1: usize,
-    l2: usize,
-    delta: usize,
-    reach_per_tick: f64,
-    slack: f64,
-    q: f64,
-) -> bool {
-    (l1 + l2) as f64 * q <= delta as f64 * reach_per_tick + slack
 }

@@ -4,21 +4,33 @@
 //! cell to its goal cell; two agents whose cell centres are within the observation radius observe
 //! each other, a static sensor observes the cells within its radius during its window. The plan is
 //! secure when, for every agent and every two consecutive observations in cells `c1`, `c2`, `Δ`
-//! ticks apart, `min_Z φ(c1, c2) > vmax Δ tick + 2 margin` — the continuous model's focal test at
-//! the cell centres (docs/paper-errata.md: Euclidean, not grid steps, so that the optimizer can keep it).
+//! ticks apart, the exact focal test of [`security`] holds: `min_Z φ(c1, c2; Z) > vmax Δ tick +
+//! 2 margin` (plus the start/goal offsets from their cell centres on the first and last interval).
+//! It is the continuous model's test at the cell centres (docs/paper-errata.md, "Beyond the
+//! paper": Euclidean, not grid steps, so that the optimizer can keep it).
 //!
-//! Encoding ([`encode`]): one-hot cells per agent and tick (sequential-counter at-most-one),
-//! move clauses, optional no-collision, observation literals justified by a nearby agent or a
-//! sensor, "consecutive observations" literals `g(k1, k2)` and one clause per insecure cell pair,
+//! Encoding ([`encode`]): one-hot cells per agent and tick (sequential-counter at-most-one), move
+//! clauses, optional no-collision, observation literals justified by a nearby agent or a sensor,
 //! waypoints, and the arrival at the goal by tick `K` as assumptions, so that one incremental
-//! solver proves every `K` from the shortest-path lower bound infeasible until the first feasible
-//! one. With `--suggest-sensors`, virtual sensors `v(c, k)` (one observation of any agent in cell
-//! `c` at tick `k`) are added under a cardinality bound raised from 1 until feasible.
-//! [`check`] re-verifies every returned plan by brute force, independently of the encoding.
+//! solver refutes every `K` from the shortest-path lower bound until the first feasible one.
+//! Security is added lazily (counterexample-guided): each model is checked with the exact test,
+//! and every insecure interval adds the cut "observed in `c1` at `k1` and next at `k1 + Δ` ⇒ in a
+//! cell secure from `c1`" for every `k1` and every agent of the same speed (and its mirror image
+//! from `c2`). Every cut is implied by the exact test, so "unsatisfiable" proves that no secure
+//! schedule exists on the grid; the cuts stay for the next horizon. With `--suggest-sensors`,
+//! virtual sensors `v(c, k)` (one observation of any agent in cell `c` at tick `k`) are added
+//! under a cardinality bound raised from 1 until feasible. [`check`] re-verifies every returned
+//! plan by brute force, independently of the encoding.
+//!
+//! What an answer means: "found" is a schedule secure by the exact test; "no secure schedule"
+//! is proven for this grid (cell size, tick, 4-neighbour moves), this observation rule (cell
+//! centres within the radius, the sensors' windows) and this horizon. A finer `[grid] cell` or
+//! a longer horizon is another model and may have a schedule.
 
 pub mod check;
-pub mod encode;
+mod encode;
 pub mod grid;
+pub mod security;
 
 use crate::geometry::Vec3;
 use crate::scenario::Scenario;
@@ -58,6 +70,8 @@ pub struct GridPlan {
     pub sensor_observations: Vec<(usize, usize, usize)>,
     /// Extra (virtual) sensor observations `(cell, tick)` that were needed, if suggested.
     pub extra_sensors: Vec<(usize, usize)>,
+    /// Security cut clauses the lazy encoding added before the model was secure.
+    pub security_cuts: usize,
     pub seconds: f64,
 }
 
@@ -78,8 +92,57 @@ pub enum ScheduleOutcome {
     Infeasible(Infeasible),
 }
 
+/// Why the planner could not run on a scenario (as opposed to [`ScheduleOutcome::Infeasible`],
+/// a proven answer). [`ScheduleError::field`] names the scenario field at fault.
+#[derive(Clone, Debug, thiserror::Error)]
+pub enum ScheduleError {
+    #[error("the grid schedule planner is 2-D; give a [[schedule]] for 3-D scenarios")]
+    NotPlanar,
+    #[error("{nx:.3e} x {ny:.3e} cells of {cell:e} m is more than the planner handles (200,000 cells); set a larger [grid] cell")]
+    TooManyCells { nx: f64, ny: f64, cell: f64 },
+    #[error("agent {name}: its {what} cell (centre ({x:.3}, {y:.3})) is blocked on the grid (cell {cell} m); set a smaller [grid] cell")]
+    BlockedCell {
+        agent: usize,
+        name: String,
+        what: &'static str,
+        x: f64,
+        y: f64,
+        cell: f64,
+    },
+    #[error("agent {name} cannot reach its goal cell within the horizon on the grid")]
+    GoalUnreachable { agent: usize, name: String },
+    #[error("sensors[{sensor}] cannot observe agent {name} at any tick of its window on the grid (tick {tick} s)")]
+    SensorOutOfReach {
+        sensor: usize,
+        name: String,
+        tick: f64,
+    },
+    #[error("agent {name} cannot be at its waypoint cell in its window on the grid")]
+    WaypointOutOfReach { waypoint: usize, name: String },
+    #[error("SAT solver: {0}")]
+    Solver(String),
+}
+
+impl ScheduleError {
+    /// The scenario field the error is about, as `docs/formats.md` names it (`-` for none).
+    pub fn field(&self) -> String {
+        match self {
+            Self::NotPlanar => "world.boundary_box".into(),
+            Self::TooManyCells { .. } => "grid.cell".into(),
+            Self::BlockedCell { agent, what, .. } => format!("agents[{agent}].{what}"),
+            Self::GoalUnreachable { agent, .. } => format!("agents[{agent}].goal"),
+            Self::SensorOutOfReach { sensor, .. } => format!("sensors[{sensor}]"),
+            Self::WaypointOutOfReach { waypoint, .. } => format!("waypoints[{waypoint}]"),
+            Self::Solver(_) => "-".into(),
+        }
+    }
+}
+
 /// Plans a secure co-observation schedule for `s` on its grid.
-pub fn plan_schedule(s: &Scenario, options: &PlannerOptions) -> Result<ScheduleOutcome, String> {
+pub fn plan_schedule(
+    s: &Scenario,
+    options: &PlannerOptions,
+) -> Result<ScheduleOutcome, ScheduleError> {
     let t0 = std::time::Instant::now();
     let grid = Grid::new(s)?;
     encode::solve(s, grid, options, t0)
