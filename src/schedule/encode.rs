@@ -23,6 +23,19 @@ struct Encoder {
 
 impl Encoder {
     fn var(&mut self) -> Lit {
+        self.var_preferring(None)
+    }
+    /// A new variable that the solver first tries as `phase` (when given).
+    fn var_preferring(&mut self, phase: Option<bool>) -> Lit {
+        use batsat::SolverInterface;
+        let pol = match phase {
+            Some(true) => batsat::lbool::TRUE,
+            Some(false) => batsat::lbool::FALSE,
+            None => batsat::lbool::UNDEF,
+        };
+        // created in order, so the solver's index is ours (rustsat maps indices one to one)
+        let v = self.solver.batsat_mut().new_var(pol, true);
+        debug_assert_eq!(v.idx(), self.next);
         let l = Lit::positive(self.next);
         self.next += 1;
         l
@@ -172,7 +185,7 @@ fn build(
     for a in 0..n {
         let mut obs = Vec::with_capacity(g.ticks + 1);
         for k in 0..=g.ticks {
-            let o = inst.enc.var();
+            let o = inst.enc.var_preferring(Some(true));
             if k == 0 || k == g.ticks {
                 inst.enc.clause(&[o])?;
             } else {
@@ -312,7 +325,7 @@ fn co_observations(
     for k in 1..inst.ticks {
         for a in 0..n {
             for b in a + 1..n {
-                let m = inst.enc.var();
+                let m = inst.enc.var_preferring(Some(true));
                 let mut any = false;
                 for c in 0..inst.cells {
                     let Some(xa) = inst.x(a, k, c) else { continue };
@@ -366,7 +379,7 @@ fn sensor_observations(
                 if lits.is_empty() {
                     continue;
                 }
-                let o = inst.enc.var();
+                let o = inst.enc.var_preferring(Some(true));
                 let mut cl = vec![!o];
                 cl.extend(lits);
                 inst.enc.clause(&cl)?;
