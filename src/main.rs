@@ -28,125 +28,154 @@ enum Command {
     #[command(
         after_help = "Examples:\n  coplan plan scenarios/paper.toml -o plan.json --figure plan.svg\n  coplan plan scenarios/paper.toml --no-reachability -o attackable.json\n\nExit status: 0 secure and every constraint met; 3 no secure plan found (the plan is\nwritten anyway, its solver block says why); 2 bad input (nothing is written)."
     )]
-    Plan {
-        /// The scenario file (TOML, or JSON by its `.json` extension).
-        scenario: PathBuf,
-        /// Where to write the plan (JSON); `-` for standard output.
-        #[arg(short, long, default_value = "plan.json")]
-        output: String,
-        /// Also write a figure of the plan (.svg, .png or .html).
-        #[arg(long)]
-        figure: Option<PathBuf>,
-        /// Start from this plan's (or schedule's) trajectories instead of straight lines.
-        #[arg(long)]
-        init: Option<PathBuf>,
-        /// Drop the reachability constraints (for comparison).
-        #[arg(long)]
-        no_reachability: bool,
-        /// Override `[security] formulation`: `paper` or `focal`.
-        #[arg(long)]
-        formulation: Option<String>,
-        /// Constraint tolerance of the final audit, metres.
-        #[arg(long, default_value_t = 1e-4)]
-        tol: f64,
-        /// Wall-clock limit of the optimizer, seconds.
-        #[arg(long)]
-        time_limit: Option<f64>,
-        /// ADMM iteration limit.
-        #[arg(long, default_value_t = 2000)]
-        max_iterations: usize,
-        /// Print nothing but the summary.
-        #[arg(short, long)]
-        quiet: bool,
-        /// Print the residuals of every iteration (to standard error).
-        #[arg(short, long)]
-        verbose: bool,
-    },
+    Plan(PlanArgs),
     /// Check every constraint of a plan and search for undetected attacks in three models.
     #[command(
         after_help = "Examples:\n  coplan verify scenarios/paper.toml plan.json\n  coplan verify scenarios/paper.toml plan.json --strict --attacks attacks.json\n\nThe verdict uses the free-space model (the paper's) and, with --strict, the strict sensing\nmodel too; the obstacle-aware model is reported (it can only be more permissive)."
     )]
-    Verify {
-        /// The scenario file (TOML, or JSON by its `.json` extension).
-        scenario: PathBuf,
-        /// The plan file (JSON): `coplan plan`'s, or trajectories from another planner.
-        plan: PathBuf,
-        /// Tolerance of every constraint check, metres.
-        #[arg(long, default_value_t = 1e-4)]
-        tol: f64,
-        /// Machine-readable report on standard output.
-        #[arg(long)]
-        json: bool,
-        /// Also require security when an observation only proves the agent within the
-        /// observer's radius.
-        #[arg(long)]
-        strict: bool,
-        /// Straight segments between steps that cut an obstacle are errors (the default; kept
-        /// for scripts that pass it).
-        #[arg(long, conflicts_with = "allow_segments")]
-        segments: bool,
-        /// Report straight segments through obstacles as warnings only (check the steps alone).
-        #[arg(long)]
-        allow_segments: bool,
-        /// Every check and every interval (default: a summary per kind, every failure, every
-        /// attack).
-        #[arg(short, long)]
-        verbose: bool,
-        /// Write every attack found, with its witness path, to this JSON file.
-        #[arg(long)]
-        attacks: Option<PathBuf>,
-    },
+    Verify(VerifyArgs),
     /// The grid co-observation schedule planner alone (SAT): paths and a secure schedule.
     #[command(
         after_help = "Examples:\n  coplan schedule scenarios/paper_unscheduled.toml -o schedule.json\n  coplan schedule scenarios/paper_unscheduled.toml --suggest-sensors\n  coplan plan scenarios/paper.toml --init schedule.json\n\nExit status: 0 a secure schedule was found, 3 none exists within the horizon (with\n--suggest-sensors the fewest extra sensor observations that would make one are printed), 2 bad input."
     )]
-    Schedule {
-        /// The scenario file (TOML, or JSON by its `.json` extension).
-        scenario: PathBuf,
-        /// Where to write the schedule (JSON); standard output when absent.
-        #[arg(short, long)]
-        output: Option<PathBuf>,
-        /// When no secure schedule exists, search for the fewest extra sensor observations.
-        #[arg(long)]
-        suggest_sensors: bool,
-    },
+    Schedule(ScheduleArgs),
     /// Generate a scenario around a planted plan that meets every constraint (feasible by
     /// construction).
     #[command(
         after_help = "Families: corridor, lanes, patrol, sensors, passage, drones3d, exploration,\nfixed-windows, wide-windows. The same family and seed give the same scenario everywhere.\n\nExamples:\n  coplan generate lanes --seed 7 -o lanes7.toml --planted lanes7-planted.json\n  coplan verify lanes7.toml lanes7-planted.json\n  coplan plan lanes7.toml -o lanes7-plan.json"
     )]
-    Generate {
-        /// The family of scenarios.
-        family: String,
-        /// The seed (any unsigned integer).
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
-        /// Where to write the scenario (TOML); standard output when absent.
-        #[arg(short, long)]
-        output: Option<PathBuf>,
-        /// Also write the planted plan (trajectories only) to this file.
-        #[arg(long)]
-        planted: Option<PathBuf>,
-    },
+    Generate(GenerateArgs),
     /// Draw a plan: SVG, PNG (rasterized with an embedded font) or animated HTML.
     #[command(
         after_help = "Examples:\n  coplan render scenarios/paper.toml plan.json -o plan.svg\n  coplan render scenarios/paper.toml plan.json -o plan.png\n  coplan verify scenarios/paper.toml plan.json --attacks attacks.json; coplan render scenarios/paper.toml plan.json --attacks attacks.json -o attacks.html"
     )]
-    Render {
-        /// The scenario file (TOML, or JSON by its `.json` extension).
-        scenario: PathBuf,
-        /// The plan file (JSON): `coplan plan`'s, or trajectories from another planner.
-        plan: PathBuf,
-        /// The figure: .svg, .png or .html.
-        #[arg(short, long)]
-        output: PathBuf,
-        /// Draw the witness paths of this attacks file (from `coplan verify --attacks`).
-        #[arg(long)]
-        attacks: Option<PathBuf>,
-        /// Width of a PNG in pixels (default: twice the SVG's width).
-        #[arg(long)]
-        width: Option<u32>,
-    },
+    Render(RenderArgs),
+}
+
+/// `--formulation`: the reachability constraints' formulation.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum FormulationArg {
+    /// The paper's ellipse maps (Householder rotation, point-to-ellipse projections).
+    Paper,
+    /// The exact focal-sum map (coplan's default).
+    Focal,
+}
+
+/// The arguments of `coplan plan`.
+#[derive(clap::Args)]
+struct PlanArgs {
+    /// The scenario file (TOML, or JSON by its `.json` extension).
+    scenario: PathBuf,
+    /// Where to write the plan (JSON); `-` for standard output.
+    #[arg(short, long, default_value = "plan.json")]
+    output: String,
+    /// Also write a figure of the plan (.svg, .png or .html).
+    #[arg(long)]
+    figure: Option<PathBuf>,
+    /// Start from this plan's (or schedule's) trajectories instead of straight lines.
+    #[arg(long)]
+    init: Option<PathBuf>,
+    /// Drop the reachability constraints (for comparison).
+    #[arg(long)]
+    no_reachability: bool,
+    /// Override `[security] formulation`.
+    #[arg(long, value_enum)]
+    formulation: Option<FormulationArg>,
+    /// Constraint tolerance of the final audit, metres.
+    #[arg(long, default_value_t = 1e-4)]
+    tol: f64,
+    /// Wall-clock limit of the optimizer, seconds.
+    #[arg(long)]
+    time_limit: Option<f64>,
+    /// ADMM iteration limit.
+    #[arg(long, default_value_t = 2000)]
+    max_iterations: usize,
+    /// Print nothing but the summary.
+    #[arg(short, long)]
+    quiet: bool,
+    /// Print the residuals of every iteration (to standard error).
+    #[arg(short, long)]
+    verbose: bool,
+}
+
+/// The arguments of `coplan verify`.
+#[derive(clap::Args)]
+struct VerifyArgs {
+    /// The scenario file (TOML, or JSON by its `.json` extension).
+    scenario: PathBuf,
+    /// The plan file (JSON): `coplan plan`'s, or trajectories from another planner.
+    plan: PathBuf,
+    /// Tolerance of every constraint check, metres.
+    #[arg(long, default_value_t = 1e-4)]
+    tol: f64,
+    /// Machine-readable report on standard output.
+    #[arg(long)]
+    json: bool,
+    /// Also require security when an observation only proves the agent within the
+    /// observer's radius.
+    #[arg(long)]
+    strict: bool,
+    /// Straight segments between steps that cut an obstacle are errors (the default; kept
+    /// for scripts that pass it).
+    #[arg(long, conflicts_with = "allow_segments")]
+    segments: bool,
+    /// Report straight segments through obstacles as warnings only (check the steps alone).
+    #[arg(long)]
+    allow_segments: bool,
+    /// Every check and every interval (default: a summary per kind, every failure, every
+    /// attack).
+    #[arg(short, long)]
+    verbose: bool,
+    /// Write every attack found, with its witness path, to this JSON file.
+    #[arg(long)]
+    attacks: Option<PathBuf>,
+}
+
+/// The arguments of `coplan schedule`.
+#[derive(clap::Args)]
+struct ScheduleArgs {
+    /// The scenario file (TOML, or JSON by its `.json` extension).
+    scenario: PathBuf,
+    /// Where to write the schedule (JSON); standard output when absent.
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+    /// When no secure schedule exists, search for the fewest extra sensor observations.
+    #[arg(long)]
+    suggest_sensors: bool,
+}
+
+/// The arguments of `coplan generate`.
+#[derive(clap::Args)]
+struct GenerateArgs {
+    /// The family of scenarios.
+    family: String,
+    /// The seed (any unsigned integer).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Where to write the scenario (TOML); standard output when absent.
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+    /// Also write the planted plan (trajectories only) to this file.
+    #[arg(long)]
+    planted: Option<PathBuf>,
+}
+
+/// The arguments of `coplan render`.
+#[derive(clap::Args)]
+struct RenderArgs {
+    /// The scenario file (TOML, or JSON by its `.json` extension).
+    scenario: PathBuf,
+    /// The plan file (JSON): `coplan plan`'s, or trajectories from another planner.
+    plan: PathBuf,
+    /// The figure: .svg, .png or .html.
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Draw the witness paths of this attacks file (from `coplan verify --attacks`).
+    #[arg(long)]
+    attacks: Option<PathBuf>,
+    /// Width of a PNG in pixels (default: twice the SVG's width).
+    #[arg(long)]
+    width: Option<u32>,
 }
 
 /// Witness paths of an attacks file (`docs/formats.md`).
@@ -306,570 +335,656 @@ fn write_output(path: &Path, data: &[u8]) -> Result<(), ExitCode> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Command::Plan {
-            scenario,
-            output,
-            figure,
-            init,
-            no_reachability,
-            formulation,
-            tol,
-            time_limit,
-            max_iterations,
-            quiet,
-            verbose,
-        } => {
-            // every output path is checked before the optimization, not after
-            if let Some(fig) = &figure {
-                if let Err(c) = figure_extension("--figure", fig) {
-                    return c;
-                }
-                let mut inputs = vec![scenario.as_path()];
-                if output != "-" {
-                    inputs.push(Path::new(&output));
-                }
-                if let Err(c) = refuse_overwrite("--figure", fig, &inputs) {
-                    return c;
-                }
-            }
-            if output != "-" {
-                let mut inputs = vec![scenario.as_path()];
-                if let Some(i) = &init {
-                    inputs.push(i.as_path());
-                }
-                if let Err(c) = refuse_overwrite("--output", Path::new(&output), &inputs) {
-                    return c;
-                }
-            }
-            let s = match load(&scenario) {
-                Ok(s) => s,
-                Err(c) => return c,
-            };
-            let mut settings = Settings::for_scenario(&s);
-            settings.reachability = s.security.reachability && !no_reachability;
-            // the balanced window steps are part of the security machinery: the baseline of ref. [9]
-            // starts from the plain routes
-            settings.timed_initial_guess = settings.reachability;
-            settings.time_limit = time_limit;
-            settings.max_iterations = max_iterations;
-            settings.tolerance = tol;
-            if let Some(f) = formulation {
-                settings.formulation = match f.as_str() {
-                    "paper" => Formulation::Paper,
-                    "focal" => Formulation::Focal,
-                    other => {
-                        eprintln!("error: --formulation: unknown formulation `{other}` (expected `paper` or `focal`)");
-                        return ExitCode::from(2);
-                    }
-                };
-            }
-            if let Err(e) = settings.validate() {
-                eprintln!("error: {e}");
-                return ExitCode::from(2);
-            }
-            let init_points = match &init {
-                Some(p) => match PlanFile::load(p, &s) {
-                    Ok(l) => Some(l.trajectories.concat()),
-                    Err(e) => return input_error(&e),
-                },
-                None => None,
-            };
-            let show = !quiet && std::io::stderr().is_terminal();
-            let mut s = s;
-            let mut init_points = init_points;
-            let mut grid_infeasible = false;
-            match coplan::pipeline::schedule_if_needed(&mut s) {
-                ScheduleResult {
-                    step: ScheduleStep::Planned(gp),
-                    trajectories,
-                } => {
-                    if !quiet {
-                        eprintln!("note: no [[schedule]] in {}: the grid planner found one ({} co-observations, {} sensor observations, {} x {} grid, cell {} m) in {:.3} s", scenario.display(), gp.co_observations.len(), gp.sensor_observations.len(), gp.grid.nx, gp.grid.ny, gp.grid.cell, gp.seconds);
-                    }
-                    if init_points.is_none() {
-                        init_points = trajectories;
-                    }
-                }
-                ScheduleResult {
-                    step: ScheduleStep::Infeasible(inf),
-                    ..
-                } => {
-                    eprintln!("no secure plan: the scenario has no [[schedule]] and the grid planner proves none exists within the horizon (arrival ticks {:?} infeasible); `coplan schedule {} --suggest-sensors` proposes extra sensors", inf.infeasible, scenario.display());
-                    for (a, _) in &inf.culprits {
-                        eprintln!("  {} cannot be secured", s.agents[*a].name);
-                    }
-                    eprintln!("  the plan is still written (observed at start and goal only), with its verdict");
-                    grid_infeasible = true;
-                }
-                ScheduleResult {
-                    step: ScheduleStep::Unavailable(e),
-                    ..
-                } => {
-                    if !quiet {
-                        eprintln!("note: no [[schedule]] and no grid plan ({e}); the agents are observed only at start and goal");
-                    }
-                }
-                ScheduleResult {
-                    step: ScheduleStep::Given,
-                    ..
-                } => {}
-            }
-            let started = std::time::Instant::now();
-            let sol = coplan::pipeline::optimize(&s, &settings, init_points.as_deref(), |p| {
-                if verbose {
-                    eprintln!("{:>6} {:>5} primal {:.2e} dual {:.2e} violation {:.2e} rho {:.1e} objective {:.4}", p.phase, p.iteration, p.primal, p.dual, p.violation, p.rho, p.objective);
-                } else if show && p.iteration % 25 == 0 {
-                    eprint!(
-                        "\r{} iteration {:>5}  primal {:.1e}  dual {:.1e}  violation {:.1e}  objective {:.4}  {:.1} s   ",
-                        p.phase, p.iteration, p.primal, p.dual, p.violation, p.objective, started.elapsed().as_secs_f64()
-                    );
-                }
-            });
-            if show && !verbose {
-                eprint!("\r{:110}\r", "");
-            }
-            let sol = match sol {
-                Ok(s) => s,
-                Err(e) => {
-                    eprintln!("error: the optimizer failed: {e}");
-                    return ExitCode::from(3);
-                }
-            };
-            let (file, report) = coplan::pipeline::plan_file(&s, &sol, &settings, tol);
-            let json = file.to_json();
-            if output == "-" {
-                if let Err(c) = emit(&json) {
-                    return c;
-                }
-            } else if let Err(c) = write_output(Path::new(&output), json.as_bytes()) {
-                return c;
-            }
-            if let Some(fig) = &figure {
-                let ext = fig
-                    .extension()
-                    .and_then(|e| e.to_str())
-                    .unwrap_or("")
-                    .to_ascii_lowercase();
-                match coplan::render::figure(&s, &file, &[], &ext) {
-                    Ok(bytes) => {
-                        if let Err(c) = write_output(fig, &bytes) {
-                            return c;
-                        }
-                    }
-                    Err(e) => {
-                        eprintln!("error: {}: {e}", fig.display());
-                        return ExitCode::from(2);
-                    }
-                }
-            }
-            let block = file.solver.as_ref().expect("written above");
-            let ok = report.constraints_ok() && report.secure() && !grid_infeasible;
-            let summary = format!(
-                "{}: {} ({}), objective {:.4}, {} iterations ({} polishing, {} refinement rounds), {:.3} s, max violation {:.1e} m, worst reachability margin {}{}{}",
-                s.name, block.verdict, block.status, block.objective, block.iterations, block.polish_iterations, block.refine_rounds, block.seconds, block.max_violation,
-                match report.worst_margin() {
-                    m if m.is_finite() => format!("{m:.4} m"),
-                    _ => "n/a (no forbidden zone)".to_string(),
-                },
-                if output == "-" { String::new() } else { format!(", plan: {output}") },
-                figure.as_ref().map(|f| format!(", figure: {}", f.display())).unwrap_or_default(),
-            );
-            eprintln!("{summary}");
-            if !ok {
-                for line in &block.diagnosis {
-                    eprintln!("  why: {line}");
-                }
-                return ExitCode::from(3);
-            }
-            ExitCode::SUCCESS
+        Command::Plan(args) => plan_command(args),
+        Command::Verify(args) => verify_command(args),
+        Command::Schedule(args) => schedule_command(args),
+        Command::Generate(args) => generate_command(args),
+        Command::Render(args) => render_command(args),
+    }
+}
+
+/// `coplan plan`: check the outputs, load, schedule, optimize, write, summarize.
+fn plan_command(args: PlanArgs) -> ExitCode {
+    match run_plan(&args) {
+        Ok(code) | Err(code) => code,
+    }
+}
+
+fn run_plan(args: &PlanArgs) -> Result<ExitCode, ExitCode> {
+    check_plan_outputs(args)?;
+    let mut s = load(&args.scenario)?;
+    let settings = plan_settings(&s, args)?;
+    let mut init_points = match &args.init {
+        Some(p) => Some(
+            PlanFile::load(p, &s)
+                .map_err(|e| input_error(&e))?
+                .trajectories
+                .concat(),
+        ),
+        None => None,
+    };
+    let (grid_init, grid_infeasible) = schedule_step(&mut s, args);
+    if init_points.is_none() {
+        init_points = grid_init;
+    }
+    let sol = optimize_with_progress(&s, &settings, init_points.as_deref(), args)?;
+    let (file, report) = coplan::pipeline::plan_file(&s, &sol, &settings, args.tol);
+    let json = file.to_json();
+    if args.output == "-" {
+        emit(&json)?;
+    } else {
+        write_output(Path::new(&args.output), json.as_bytes())?;
+    }
+    if let Some(fig) = &args.figure {
+        let bytes =
+            coplan::render::figure(&s, &file, &[], &lowercase_extension(fig)).map_err(|e| {
+                eprintln!("error: {}: {e}", fig.display());
+                ExitCode::from(2)
+            })?;
+        write_output(fig, &bytes)?;
+    }
+    let block = file.solver.as_ref().expect("written above");
+    let ok = report.constraints_ok() && report.secure() && !grid_infeasible;
+    eprintln!("{}", plan_summary(&s, block, &report, args));
+    if !ok {
+        for line in &block.diagnosis {
+            eprintln!("  why: {line}");
         }
-        Command::Verify {
-            scenario,
-            plan,
-            tol,
-            json,
-            strict,
-            segments: _,
-            allow_segments,
-            verbose,
-            attacks,
+        return Ok(ExitCode::from(3));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Every output path is checked before the optimization, not after.
+fn check_plan_outputs(args: &PlanArgs) -> Result<(), ExitCode> {
+    if let Some(fig) = &args.figure {
+        figure_extension("--figure", fig)?;
+        let mut inputs = vec![args.scenario.as_path()];
+        if args.output != "-" {
+            inputs.push(Path::new(&args.output));
+        }
+        refuse_overwrite("--figure", fig, &inputs)?;
+    }
+    if args.output != "-" {
+        let mut inputs = vec![args.scenario.as_path()];
+        if let Some(i) = &args.init {
+            inputs.push(i.as_path());
+        }
+        refuse_overwrite("--output", Path::new(&args.output), &inputs)?;
+    }
+    Ok(())
+}
+
+/// The optimizer's settings: the scenario's defaults, then the command line's overrides.
+fn plan_settings(s: &Scenario, args: &PlanArgs) -> Result<Settings, ExitCode> {
+    let mut settings = Settings::for_scenario(s);
+    settings.reachability = s.security.reachability && !args.no_reachability;
+    // the balanced window steps are part of the security machinery: the baseline of ref. [9]
+    // starts from the plain routes
+    settings.timed_initial_guess = settings.reachability;
+    settings.time_limit = args.time_limit;
+    settings.max_iterations = args.max_iterations;
+    settings.tolerance = args.tol;
+    if let Some(f) = args.formulation {
+        settings.formulation = match f {
+            FormulationArg::Paper => Formulation::Paper,
+            FormulationArg::Focal => Formulation::Focal,
+        };
+    }
+    settings.validate().map_err(|e| {
+        eprintln!("error: {e}");
+        ExitCode::from(2)
+    })?;
+    Ok(settings)
+}
+
+/// The schedule step, reported: the grid plan's trajectories (when it found one) and whether
+/// it proved that no secure schedule exists.
+fn schedule_step(s: &mut Scenario, args: &PlanArgs) -> (Option<Vec<coplan::geometry::Vec3>>, bool) {
+    let quiet = args.quiet;
+    match coplan::pipeline::schedule_if_needed(s) {
+        ScheduleResult {
+            step: ScheduleStep::Planned(gp),
+            trajectories,
         } => {
-            if let Some(a) = &attacks {
-                if let Err(c) =
-                    refuse_overwrite("--attacks", a, &[scenario.as_path(), plan.as_path()])
-                {
-                    return c;
-                }
+            if !quiet {
+                eprintln!("note: no [[schedule]] in {}: the grid planner found one ({} co-observations, {} sensor observations, {} x {} grid, cell {} m) in {:.3} s", args.scenario.display(), gp.co_observations.len(), gp.sensor_observations.len(), gp.grid.nx, gp.grid.ny, gp.grid.cell, gp.seconds);
             }
-            let mut s = match load(&scenario) {
-                Ok(s) => s,
-                Err(c) => return c,
-            };
-            // a scenario without [[schedule]]: the same grid planner run as `coplan plan`
-            // (deterministic) reconstructs the schedule, so the verdict stays derived from the
-            // scenario alone
-            if let ScheduleResult {
-                step: ScheduleStep::Planned(gp),
-                ..
-            } = coplan::pipeline::schedule_if_needed(&mut s)
-            {
-                eprintln!(
-                    "note: no [[schedule]] in {}: verifying against the grid planner's schedule ({} co-observations, {} sensor observations), as `coplan plan` uses it",
-                    scenario.display(),
-                    gp.co_observations.len(),
-                    gp.sensor_observations.len()
+            (trajectories, false)
+        }
+        ScheduleResult {
+            step: ScheduleStep::Infeasible(inf),
+            ..
+        } => {
+            eprintln!("no secure plan: the scenario has no [[schedule]] and the grid planner proves none exists on its grid within the horizon (arrival ticks {:?} infeasible); `coplan schedule {} --suggest-sensors` proposes extra sensors", inf.infeasible, args.scenario.display());
+            for (a, _) in &inf.culprits {
+                eprintln!("  {} cannot be secured", s.agents[*a].name);
+            }
+            eprintln!(
+                "  the plan is still written (observed at start and goal only), with its verdict"
+            );
+            (None, true)
+        }
+        ScheduleResult {
+            step: ScheduleStep::Unavailable(e),
+            ..
+        } => {
+            if !quiet {
+                eprintln!("note: no [[schedule]] and no grid plan ({}: {e}); the agents are observed only at start and goal", e.field());
+            }
+            (None, false)
+        }
+        ScheduleResult {
+            step: ScheduleStep::Given,
+            ..
+        } => (None, false),
+    }
+}
+
+/// The optimizer, with a status line on a terminal (or every iteration with `--verbose`).
+fn optimize_with_progress(
+    s: &Scenario,
+    settings: &Settings,
+    init: Option<&[coplan::geometry::Vec3]>,
+    args: &PlanArgs,
+) -> Result<coplan::admm::Solution, ExitCode> {
+    let show = !args.quiet && std::io::stderr().is_terminal();
+    let started = std::time::Instant::now();
+    let sol = coplan::pipeline::optimize(s, settings, init, |p| {
+        if args.verbose {
+            eprintln!(
+                "{:>6} {:>5} primal {:.2e} dual {:.2e} violation {:.2e} rho {:.1e} objective {:.4}",
+                p.phase, p.iteration, p.primal, p.dual, p.violation, p.rho, p.objective
+            );
+        } else if show && p.iteration % 25 == 0 {
+            eprint!(
+                "\r{} iteration {:>5}  primal {:.1e}  dual {:.1e}  violation {:.1e}  objective {:.4}  {:.1} s   ",
+                p.phase, p.iteration, p.primal, p.dual, p.violation, p.objective, started.elapsed().as_secs_f64()
+            );
+        }
+    });
+    if show && !args.verbose {
+        eprint!("\r{:110}\r", "");
+    }
+    sol.map_err(|e| {
+        eprintln!("error: the optimizer failed: {e}");
+        ExitCode::from(3)
+    })
+}
+
+/// The one-line summary of `coplan plan`.
+fn plan_summary(
+    s: &Scenario,
+    block: &coplan::plan::SolverBlock,
+    report: &coplan::verify::Report,
+    args: &PlanArgs,
+) -> String {
+    format!(
+        "{}: {} ({}), objective {:.4}, {} iterations ({} polishing, {} refinement rounds), {:.3} s, max violation {:.1e} m, worst reachability margin {}{}{}",
+        s.name, block.verdict, block.status, block.objective, block.iterations, block.polish_iterations, block.refine_rounds, block.seconds, block.max_violation,
+        match report.worst_margin() {
+            m if m.is_finite() => format!("{m:.4} m"),
+            _ => "n/a (no forbidden zone)".to_string(),
+        },
+        if args.output == "-" { String::new() } else { format!(", plan: {}", args.output) },
+        args.figure.as_ref().map(|f| format!(", figure: {}", f.display())).unwrap_or_default(),
+    )
+}
+
+/// A path's extension in lower case (`""` when it has none).
+fn lowercase_extension(path: &Path) -> String {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase()
+}
+
+/// `coplan verify`.
+fn verify_command(args: VerifyArgs) -> ExitCode {
+    match run_verify(args) {
+        Ok(code) | Err(code) => code,
+    }
+}
+
+fn run_verify(args: VerifyArgs) -> Result<ExitCode, ExitCode> {
+    let VerifyArgs {
+        scenario,
+        plan,
+        tol,
+        json,
+        strict,
+        segments: _,
+        allow_segments,
+        verbose,
+        attacks,
+    } = args;
+    if let Some(a) = &attacks {
+        refuse_overwrite("--attacks", a, &[scenario.as_path(), plan.as_path()])?;
+    }
+    let mut s = load(&scenario)?;
+    // a scenario without [[schedule]]: the same grid planner run as `coplan plan`
+    // (deterministic) reconstructs the schedule, so the verdict stays derived from the
+    // scenario alone
+    if let ScheduleResult {
+        step: ScheduleStep::Planned(gp),
+        ..
+    } = coplan::pipeline::schedule_if_needed(&mut s)
+    {
+        eprintln!(
+            "note: no [[schedule]] in {}: verifying against the grid planner's schedule ({} co-observations, {} sensor observations), as `coplan plan` uses it",
+            scenario.display(),
+            gp.co_observations.len(),
+            gp.sensor_observations.len()
+        );
+    }
+    let loaded = PlanFile::load(&plan, &s).map_err(|e| input_error(&e))?;
+    let report = coplan::verify::audit(&s, &loaded, tol);
+    if let Some(path) = &attacks {
+        let body = serde_json::json!({"attacks": report.attacks.iter().map(|a| attack_json(&s, a)).collect::<Vec<_>>()});
+        let text = serde_json::to_string_pretty(&body).expect("serializes") + "\n";
+        write_output(path, text.as_bytes())?;
+    }
+    let crossings: Vec<String> = report
+        .segment_crossings
+        .iter()
+        .map(|(a, j, k)| {
+            format!(
+                "{} segment {}-{} cuts obstacle {}",
+                s.agents[*a].name,
+                j,
+                j + 1,
+                s.obstacles[*k].name
+            )
+        })
+        .collect();
+    let constraints_ok = if allow_segments {
+        report.constraints_ok_at_steps()
+    } else {
+        report.constraints_ok()
+    };
+    let secure = report.secure() && (!strict || report.secure_strict());
+    let out = if json {
+        verify_json(&s, &report, &crossings, constraints_ok, secure)
+    } else {
+        let mut out = String::new();
+        if !verbose {
+            summarize(&mut out, &report, strict);
+        }
+        write_checks_and_intervals(&mut out, &s, &report, verbose, strict);
+        write_attacks(&mut out, &s, &report, strict);
+        if allow_segments {
+            for c in &crossings {
+                let _ = writeln!(out, "warn {c} (allowed by --allow-segments)");
+            }
+        }
+        out
+    };
+    emit(&out)?;
+    Ok(verdict(
+        &report,
+        constraints_ok && secure,
+        strict,
+        allow_segments,
+        attacks.is_some(),
+    ))
+}
+
+/// One attack as the attacks file and `--json` write it.
+fn attack_json(s: &Scenario, a: &coplan::verify::Attack) -> serde_json::Value {
+    serde_json::json!({
+        "agent": s.agents[a.agent].name, "zone": s.forbidden[a.zone].name, "model": a.model.as_str(),
+        "from_step": a.from_step, "to_step": a.to_step,
+        "witness": a.witness.iter().map(|(t, p)| serde_json::json!({"t": t, "position": coplan::plan::point_to_vec(p, s.dim)})).collect::<Vec<_>>(),
+    })
+}
+
+/// `coplan verify --json`: the whole report, machine-readable.
+fn verify_json(
+    s: &Scenario,
+    report: &coplan::verify::Report,
+    crossings: &[String],
+    constraints_ok: bool,
+    secure: bool,
+) -> String {
+    let mut out = String::new();
+    let checks: Vec<serde_json::Value> = report.checks.iter().map(|c| serde_json::json!({"kind": c.kind, "label": c.label, "margin": c.margin, "ok": c.ok})).collect();
+    let intervals: Vec<serde_json::Value> = report
+        .intervals
+        .iter()
+        .map(|i| serde_json::json!({
+            "agent": s.agents[i.agent].name, "from_step": i.from_step, "to_step": i.to_step,
+            "margin_free": i.focal_margin, "margin_obstacles": i.obstacle_margin, "obstacles_proven": i.obstacle_proven,
+            "margin_strict": i.strict_margin, "min_clearance": i.min_clearance,
+            "safe_only_thanks_to_obstacles": i.focal_margin <= 0.0 && i.obstacle_margin > 0.0 && i.obstacle_proven,
+        }))
+        .collect();
+    let body = serde_json::json!({
+        "constraints_ok": constraints_ok, "secure": secure,
+        "secure_free": report.secure(), "secure_obstacles": report.secure_around_obstacles(), "secure_strict": report.secure_strict(),
+        "checks": checks, "intervals": intervals, "segment_crossings": crossings,
+        "attacks": report.attacks.iter().map(|a| attack_json(s, a)).collect::<Vec<_>>(),
+    });
+    let _ = writeln!(
+        out,
+        "{}",
+        serde_json::to_string_pretty(&body).expect("serializes")
+    );
+    out
+}
+
+/// Every failed check and insecure interval (with `--verbose`, every one).
+fn write_checks_and_intervals(
+    out: &mut String,
+    s: &Scenario,
+    report: &coplan::verify::Report,
+    verbose: bool,
+    strict: bool,
+) {
+    for c in report.checks.iter().filter(|c| verbose || !c.ok) {
+        let _ = writeln!(
+            out,
+            "{} {:<16} {:<50} margin {:+.3e}",
+            if c.ok { "ok  " } else { "FAIL" },
+            c.kind,
+            c.label,
+            c.margin + 0.0 // never `-0.000e0`
+        );
+    }
+    for i in report
+        .intervals
+        .iter()
+        .filter(|i| verbose || i.focal_margin <= 0.0 || (strict && i.strict_margin <= 0.0))
+    {
+        let note = if i.focal_margin <= 0.0 && i.obstacle_margin > 0.0 && i.obstacle_proven {
+            "  (safe only thanks to obstacles)"
+        } else {
+            ""
+        };
+        let _ = writeln!(
+    out,
+                   "{} reachability     {} steps {}-{}  margin free {:+.4}  obstacles {:+.4}{}  strict {:+.4}{}",
+                   if i.focal_margin > 0.0 && (!strict || i.strict_margin > 0.0) { "ok  " } else { "FAIL" },
+                   s.agents[i.agent].name, i.from_step, i.to_step, i.focal_margin, i.obstacle_margin,
+                   if i.obstacle_proven { "" } else { " (unproven)" }, i.strict_margin, note
+               );
+    }
+}
+
+/// The attacks found: the verdict's models first, the others under their own heading.
+fn write_attacks(out: &mut String, s: &Scenario, report: &coplan::verify::Report, strict: bool) {
+    // the verdict's models first; the others under their own heading
+    let in_verdict = |m: coplan::verify::attack::Model| {
+        m == coplan::verify::attack::Model::Free
+            || (strict && m == coplan::verify::attack::Model::Strict)
+    };
+    let mut heading = false;
+    for pass in [true, false] {
+        for a in report
+            .attacks
+            .iter()
+            .filter(|a| in_verdict(a.model) == pass)
+        {
+            if !pass && !heading {
+                heading = true;
+                let _ = writeln!(
+                    out,
+                    "other models (not part of the verdict; --strict adds the strict one):"
                 );
             }
-            let loaded = match PlanFile::load(&plan, &s) {
-                Ok(l) => l,
-                Err(e) => return input_error(&e),
-            };
-            let report = coplan::verify::audit(&s, &loaded, tol);
-            let attack_json = |a: &coplan::verify::Attack| {
-                serde_json::json!({
-                    "agent": s.agents[a.agent].name, "zone": s.forbidden[a.zone].name, "model": a.model.as_str(),
-                    "from_step": a.from_step, "to_step": a.to_step,
-                    "witness": a.witness.iter().map(|(t, p)| serde_json::json!({"t": t, "position": coplan::plan::point_to_vec(p, s.dim)})).collect::<Vec<_>>(),
-                })
-            };
-            if let Some(path) = &attacks {
-                let body = serde_json::json!({"attacks": report.attacks.iter().map(attack_json).collect::<Vec<_>>()});
-                let text = serde_json::to_string_pretty(&body).expect("serializes") + "\n";
-                if let Err(c) = write_output(path, text.as_bytes()) {
-                    return c;
-                }
-            }
-            let crossings: Vec<String> = report
-                .segment_crossings
+            let pts: Vec<String> = a
+                .witness
                 .iter()
-                .map(|(a, j, k)| {
+                .map(|(t, p)| {
                     format!(
-                        "{} segment {}-{} cuts obstacle {}",
-                        s.agents[*a].name,
-                        j,
-                        j + 1,
-                        s.obstacles[*k].name
+                        "t={t:.2} ({:.3}, {:.3}{})",
+                        p.x,
+                        p.y,
+                        if s.dim == 3 {
+                            format!(", {:.3}", p.z)
+                        } else {
+                            String::new()
+                        }
                     )
                 })
                 .collect();
-            let constraints_ok = if allow_segments {
-                report.constraints_ok_at_steps()
-            } else {
-                report.constraints_ok()
-            };
-            let secure = report.secure() && (!strict || report.secure_strict());
-            let mut out = String::new();
-            if json {
-                let checks: Vec<serde_json::Value> = report.checks.iter().map(|c| serde_json::json!({"kind": c.kind, "label": c.label, "margin": c.margin, "ok": c.ok})).collect();
-                let intervals: Vec<serde_json::Value> = report
-                    .intervals
-                    .iter()
-                    .map(|i| serde_json::json!({
-                        "agent": s.agents[i.agent].name, "from_step": i.from_step, "to_step": i.to_step,
-                        "margin_free": i.focal_margin, "margin_obstacles": i.obstacle_margin, "obstacles_proven": i.obstacle_proven,
-                        "margin_strict": i.strict_margin, "min_clearance": i.min_clearance,
-                        "safe_only_thanks_to_obstacles": i.focal_margin <= 0.0 && i.obstacle_margin > 0.0 && i.obstacle_proven,
-                    }))
-                    .collect();
-                let body = serde_json::json!({
-                    "constraints_ok": constraints_ok, "secure": secure,
-                    "secure_free": report.secure(), "secure_obstacles": report.secure_around_obstacles(), "secure_strict": report.secure_strict(),
-                    "checks": checks, "intervals": intervals, "segment_crossings": crossings,
-                    "attacks": report.attacks.iter().map(attack_json).collect::<Vec<_>>(),
-                });
-                let _ = writeln!(
-                    out,
-                    "{}",
-                    serde_json::to_string_pretty(&body).expect("serializes")
-                );
-            } else {
-                if !verbose {
-                    summarize(&mut out, &report, strict);
-                }
-                for c in report.checks.iter().filter(|c| verbose || !c.ok) {
-                    let _ = writeln!(
-                        out,
-                        "{} {:<16} {:<50} margin {:+.3e}",
-                        if c.ok { "ok  " } else { "FAIL" },
-                        c.kind,
-                        c.label,
-                        c.margin + 0.0 // never `-0.000e0`
-                    );
-                }
-                for i in report.intervals.iter().filter(|i| {
-                    verbose || i.focal_margin <= 0.0 || (strict && i.strict_margin <= 0.0)
-                }) {
-                    let note =
-                        if i.focal_margin <= 0.0 && i.obstacle_margin > 0.0 && i.obstacle_proven {
-                            "  (safe only thanks to obstacles)"
-                        } else {
-                            ""
-                        };
-                    let _ = writeln!(
- out,
-                        "{} reachability     {} steps {}-{}  margin free {:+.4}  obstacles {:+.4}{}  strict {:+.4}{}",
-                        if i.focal_margin > 0.0 && (!strict || i.strict_margin > 0.0) { "ok  " } else { "FAIL" },
-                        s.agents[i.agent].name, i.from_step, i.to_step, i.focal_margin, i.obstacle_margin,
-                        if i.obstacle_proven { "" } else { " (unproven)" }, i.strict_margin, note
-                    );
-                }
-                // the verdict's models first; the others under their own heading
-                let in_verdict = |m: coplan::verify::attack::Model| {
-                    m == coplan::verify::attack::Model::Free
-                        || (strict && m == coplan::verify::attack::Model::Strict)
-                };
-                let mut heading = false;
-                for pass in [true, false] {
-                    for a in report
-                        .attacks
-                        .iter()
-                        .filter(|a| in_verdict(a.model) == pass)
-                    {
-                        if !pass && !heading {
-                            heading = true;
-                            let _ = writeln!(out, "other models (not part of the verdict; --strict adds the strict one):");
-                        }
-                        let pts: Vec<String> = a
-                            .witness
-                            .iter()
-                            .map(|(t, p)| {
-                                format!(
-                                    "t={t:.2} ({:.3}, {:.3}{})",
-                                    p.x,
-                                    p.y,
-                                    if s.dim == 3 {
-                                        format!(", {:.3}", p.z)
-                                    } else {
-                                        String::new()
-                                    }
-                                )
-                            })
-                            .collect();
-                        let _ = writeln!(
-                            out,
-                            "{} [{}] {} reaches {} between steps {} and {}: {}",
-                            if pass { "ATTACK" } else { "  possible" },
-                            a.model.as_str(),
-                            s.agents[a.agent].name,
-                            s.forbidden[a.zone].name,
-                            a.from_step,
-                            a.to_step,
-                            pts.join(" -> ")
-                        );
-                    }
-                }
-                if allow_segments {
-                    for c in &crossings {
-                        let _ = writeln!(out, "warn {c} (allowed by --allow-segments)");
-                    }
-                }
-            }
-            if let Err(c) = emit(&out) {
-                return c;
-            }
-            if constraints_ok && secure {
-                eprintln!(
-                    "secure: every constraint holds, no undetected attack in free space{} (worst margins: free {:.4} m, obstacles {:.4} m, strict {:.4} m)",
-                    if strict { " nor in the strict model" } else { "" },
-                    report.worst_margin(), report.worst_obstacle_margin(), report.worst_strict_margin()
-                );
-                ExitCode::SUCCESS
-            } else {
-                eprintln!(
-                    "not secure: {} constraint(s) violated, {} attack(s) found{}",
-                    report
-                        .failures()
-                        .filter(|c| !allow_segments || c.kind != "segment")
-                        .count(),
-                    report
-                        .attacks
-                        .iter()
-                        .filter(|a| a.model == coplan::verify::attack::Model::Free
-                            || (strict && a.model == coplan::verify::attack::Model::Strict))
-                        .count(),
-                    if attacks.is_some() {
-                        ""
-                    } else {
-                        " (--attacks FILE writes the witnesses)"
-                    }
-                );
-                ExitCode::from(3)
-            }
+            let _ = writeln!(
+                out,
+                "{} [{}] {} reaches {} between steps {} and {}: {}",
+                if pass { "ATTACK" } else { "  possible" },
+                a.model.as_str(),
+                s.agents[a.agent].name,
+                s.forbidden[a.zone].name,
+                a.from_step,
+                a.to_step,
+                pts.join(" -> ")
+            );
         }
-        Command::Schedule {
-            scenario,
-            output,
-            suggest_sensors,
-        } => {
-            if let Some(o) = &output {
-                if let Err(c) = refuse_overwrite("--output", o, &[scenario.as_path()]) {
-                    return c;
-                }
+    }
+}
+
+/// The verdict line on standard error and the exit status.
+fn verdict(
+    report: &coplan::verify::Report,
+    ok: bool,
+    strict: bool,
+    allow_segments: bool,
+    attacks_written: bool,
+) -> ExitCode {
+    if ok {
+        eprintln!(
+            "secure: every constraint holds, no undetected attack in free space{} (worst margins: free {:.4} m, obstacles {:.4} m, strict {:.4} m)",
+            if strict { " nor in the strict model" } else { "" },
+            report.worst_margin(), report.worst_obstacle_margin(), report.worst_strict_margin()
+        );
+        ExitCode::SUCCESS
+    } else {
+        eprintln!(
+            "not secure: {} constraint(s) violated, {} attack(s) found{}",
+            report
+                .failures()
+                .filter(|c| !allow_segments || c.kind != "segment")
+                .count(),
+            report
+                .attacks
+                .iter()
+                .filter(|a| a.model == coplan::verify::attack::Model::Free
+                    || (strict && a.model == coplan::verify::attack::Model::Strict))
+                .count(),
+            if attacks_written {
+                ""
+            } else {
+                " (--attacks FILE writes the witnesses)"
             }
-            let s = match load(&scenario) {
-                Ok(s) => s,
-                Err(c) => return c,
-            };
-            let options = coplan::schedule::PlannerOptions {
-                suggest_sensors,
-                ..Default::default()
-            };
-            match coplan::schedule::plan_schedule(&s, &options) {
-                Err(e) => {
-                    // `FIELD: what`, as every input error
-                    eprintln!("error: {}: {}: {e}", scenario.display(), e.field());
-                    ExitCode::from(2)
-                }
-                Ok(coplan::schedule::ScheduleOutcome::Infeasible(inf)) => {
-                    eprintln!("no secure schedule exists on the {} x {} grid (cell {} m, one move per {} s tick, observations between cell centres within {} m), proven for every arrival tick {:?} of the {}-tick horizon by the exact focal test at the cell centres ({:.3} s)", inf.grid.nx, inf.grid.ny, inf.grid.cell, inf.grid.tick, s.observation_radius, inf.infeasible, inf.grid.ticks, inf.seconds);
-                    eprintln!("  the proof is for this grid and horizon: a smaller [grid] cell or a longer [time] horizon is another model and may have one");
-                    for (a, iv) in &inf.culprits {
-                        match iv {
-                            Some((k1, k2)) => eprintln!("  {} cannot be secured: e.g. between ticks {k1} and {k2} ({} s to {} s) it could reach a forbidden zone", s.agents[*a].name, *k1 as f64 * inf.grid.tick, *k2 as f64 * inf.grid.tick),
-                            None => eprintln!("  {} cannot be secured", s.agents[*a].name),
-                        }
-                    }
-                    if !suggest_sensors {
-                        eprintln!("hint: --suggest-sensors searches for the fewest extra sensor observations that make it secure");
-                    }
-                    ExitCode::from(3)
-                }
-                Ok(coplan::schedule::ScheduleOutcome::Found(plan)) => {
-                    let text =
-                        serde_json::to_string_pretty(&coplan::schedule::schedule_json(&s, &plan))
-                            .expect("serializes")
-                            + "\n";
-                    match &output {
-                        Some(p) => {
-                            if let Err(c) = write_output(p, text.as_bytes()) {
-                                return c;
-                            }
-                        }
-                        None => {
-                            if let Err(c) = emit(&text) {
-                                return c;
-                            }
-                        }
-                    }
-                    if plan.extra_sensors.is_empty() {
-                        eprintln!("secure schedule: {} co-observation(s), {} sensor observation(s), all at goal by tick {} of {} ({} x {} grid, cell {} m, tick {} s; arrival ticks {:?} proven infeasible) in {:.3} s", plan.co_observations.len(), plan.sensor_observations.len(), plan.arrival, plan.grid.ticks, plan.grid.nx, plan.grid.ny, plan.grid.cell, plan.grid.tick, plan.infeasible, plan.seconds);
-                        ExitCode::SUCCESS
-                    } else {
-                        eprintln!("no secure schedule exists as given; it becomes secure with {} extra sensor observation(s):", plan.extra_sensors.len());
-                        for &(c, k) in &plan.extra_sensors {
-                            let p = plan.grid.centre(c);
-                            eprintln!("  a sensor observing cell ({:.2}, {:.2}) (radius {:.2} m) at t = {} s", p.x, p.y, plan.grid.cell / 2.0, plan.time(k));
-                        }
-                        ExitCode::from(3)
-                    }
-                }
-            }
+        );
+        ExitCode::from(3)
+    }
+}
+
+/// `coplan schedule`.
+fn schedule_command(args: ScheduleArgs) -> ExitCode {
+    let ScheduleArgs {
+        scenario,
+        output,
+        suggest_sensors,
+    } = args;
+    if let Some(o) = &output {
+        if let Err(c) = refuse_overwrite("--output", o, &[scenario.as_path()]) {
+            return c;
         }
-        Command::Generate {
-            family,
-            seed,
-            output,
-            planted,
-        } => {
-            let Some(f) = coplan::generate::Family::from_name(&family) else {
-                let names: Vec<&str> = coplan::generate::Family::ALL
-                    .iter()
-                    .map(|f| f.name())
-                    .collect();
-                eprintln!(
-                    "error: FAMILY: unknown family {family:?} (expected one of {})",
-                    names.join(", ")
-                );
-                return ExitCode::from(2);
-            };
-            let g = coplan::generate::generate(f, seed);
-            let s = match Scenario::from_str(&g.toml, "generated", false) {
-                Ok(s) => s,
-                Err(e) => {
-                    eprintln!("error: the generated scenario does not load (a generator bug): {e}");
-                    return ExitCode::from(1);
-                }
-            };
-            if let Some(p) = &planted {
-                if let Err(c) = write_output(p, g.planted_plan_json(s.dt).as_bytes()) {
-                    return c;
+    }
+    let s = match load(&scenario) {
+        Ok(s) => s,
+        Err(c) => return c,
+    };
+    let options = coplan::schedule::PlannerOptions {
+        suggest_sensors,
+        ..Default::default()
+    };
+    match coplan::schedule::plan_schedule(&s, &options) {
+        Err(e) => {
+            // `FIELD: what`, as every input error
+            eprintln!("error: {}: {}: {e}", scenario.display(), e.field());
+            ExitCode::from(2)
+        }
+        Ok(coplan::schedule::ScheduleOutcome::Infeasible(inf)) => {
+            eprintln!("no secure schedule exists on the {} x {} grid (cell {} m, one move per {} s tick, observations between cell centres within {} m), proven for every arrival tick {:?} of the {}-tick horizon by the exact focal test at the cell centres ({:.3} s)", inf.grid.nx, inf.grid.ny, inf.grid.cell, inf.grid.tick, s.observation_radius, inf.infeasible, inf.grid.ticks, inf.seconds);
+            eprintln!("  the proof is for this grid and horizon: a smaller [grid] cell or a longer [time] horizon is another model and may have one");
+            for (a, iv) in &inf.culprits {
+                match iv {
+                    Some((k1, k2)) => eprintln!("  {} cannot be secured: e.g. between ticks {k1} and {k2} ({} s to {} s) it could reach a forbidden zone", s.agents[*a].name, *k1 as f64 * inf.grid.tick, *k2 as f64 * inf.grid.tick),
+                    None => eprintln!("  {} cannot be secured", s.agents[*a].name),
                 }
             }
+            if !suggest_sensors {
+                eprintln!("hint: --suggest-sensors searches for the fewest extra sensor observations that make it secure");
+            }
+            ExitCode::from(3)
+        }
+        Ok(coplan::schedule::ScheduleOutcome::Found(plan)) => {
+            let text = serde_json::to_string_pretty(&coplan::schedule::schedule_json(&s, &plan))
+                .expect("serializes")
+                + "\n";
             match &output {
                 Some(p) => {
-                    if let Err(c) = write_output(p, g.toml.as_bytes()) {
+                    if let Err(c) = write_output(p, text.as_bytes()) {
                         return c;
                     }
                 }
                 None => {
-                    if let Err(c) = emit(&g.toml) {
+                    if let Err(c) = emit(&text) {
                         return c;
                     }
                 }
             }
-            ExitCode::SUCCESS
-        }
-        Command::Render {
-            scenario,
-            plan,
-            output,
-            attacks,
-            width,
-        } => {
-            let mut inputs = vec![scenario.as_path(), plan.as_path()];
-            if let Some(a) = &attacks {
-                inputs.push(a.as_path());
-            }
-            if let Err(c) = refuse_overwrite("--output", &output, &inputs) {
-                return c;
-            }
-            if let Err(c) = figure_extension("--output", &output) {
-                return c;
-            }
-            if width.is_some_and(|w| !(16..=8192).contains(&w)) {
-                eprintln!(
-                    "error: {}: --width: {} px is outside 16..=8192",
-                    output.display(),
-                    width.unwrap_or(0)
-                );
-                return ExitCode::from(2);
-            }
-            let mut s = match load(&scenario) {
-                Ok(s) => s,
-                Err(c) => return c,
-            };
-            coplan::pipeline::schedule_if_needed(&mut s);
-            let loaded = match PlanFile::load(&plan, &s) {
-                Ok(l) => l,
-                Err(e) => return input_error(&e),
-            };
-            let witnesses = match &attacks {
-                Some(p) => match read_attacks(p, s.dim) {
-                    Ok(w) => w,
-                    Err(e) => return input_error(&e),
-                },
-                None => Vec::new(),
-            };
-            let ext = output
-                .extension()
-                .and_then(|e| e.to_str())
-                .unwrap_or("")
-                .to_ascii_lowercase();
-            // draw what the verifier computes now, never the file's own blocks
-            let (drawn, _) = coplan::pipeline::verified_plan(&s, &loaded, 1e-4);
-            match coplan::render::figure_sized(&s, &drawn, &witnesses, &ext, width) {
-                Ok(bytes) => match write_output(&output, &bytes) {
-                    Ok(()) => {
-                        eprintln!("wrote {}", output.display());
-                        ExitCode::SUCCESS
-                    }
-                    Err(c) => c,
-                },
-                Err(e) => {
-                    eprintln!("error: {}: {e}", output.display());
-                    ExitCode::from(2)
+            if plan.extra_sensors.is_empty() {
+                eprintln!("secure schedule: {} co-observation(s), {} sensor observation(s), all at goal by tick {} of {} ({} x {} grid, cell {} m, tick {} s; arrival ticks {:?} proven infeasible) in {:.3} s", plan.co_observations.len(), plan.sensor_observations.len(), plan.arrival, plan.grid.ticks, plan.grid.nx, plan.grid.ny, plan.grid.cell, plan.grid.tick, plan.infeasible, plan.seconds);
+                ExitCode::SUCCESS
+            } else {
+                eprintln!("no secure schedule exists as given; it becomes secure with {} extra sensor observation(s):", plan.extra_sensors.len());
+                for &(c, k) in &plan.extra_sensors {
+                    let p = plan.grid.centre(c);
+                    eprintln!(
+                        "  a sensor observing cell ({:.2}, {:.2}) (radius {:.2} m) at t = {} s",
+                        p.x,
+                        p.y,
+                        plan.grid.cell / 2.0,
+                        plan.time(k)
+                    );
                 }
+                ExitCode::from(3)
             }
+        }
+    }
+}
+
+/// `coplan generate`.
+fn generate_command(args: GenerateArgs) -> ExitCode {
+    let GenerateArgs {
+        family,
+        seed,
+        output,
+        planted,
+    } = args;
+    let Some(f) = coplan::generate::Family::from_name(&family) else {
+        let names: Vec<&str> = coplan::generate::Family::ALL
+            .iter()
+            .map(|f| f.name())
+            .collect();
+        eprintln!(
+            "error: FAMILY: unknown family {family:?} (expected one of {})",
+            names.join(", ")
+        );
+        return ExitCode::from(2);
+    };
+    let g = coplan::generate::generate(f, seed);
+    let s = match Scenario::from_str(&g.toml, "generated", false) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: the generated scenario does not load (a generator bug): {e}");
+            return ExitCode::from(1);
+        }
+    };
+    if let Some(p) = &planted {
+        if let Err(c) = write_output(p, g.planted_plan_json(s.dt).as_bytes()) {
+            return c;
+        }
+    }
+    match &output {
+        Some(p) => {
+            if let Err(c) = write_output(p, g.toml.as_bytes()) {
+                return c;
+            }
+        }
+        None => {
+            if let Err(c) = emit(&g.toml) {
+                return c;
+            }
+        }
+    }
+    ExitCode::SUCCESS
+}
+
+/// `coplan render`.
+fn render_command(args: RenderArgs) -> ExitCode {
+    let RenderArgs {
+        scenario,
+        plan,
+        output,
+        attacks,
+        width,
+    } = args;
+    let mut inputs = vec![scenario.as_path(), plan.as_path()];
+    if let Some(a) = &attacks {
+        inputs.push(a.as_path());
+    }
+    if let Err(c) = refuse_overwrite("--output", &output, &inputs) {
+        return c;
+    }
+    if let Err(c) = figure_extension("--output", &output) {
+        return c;
+    }
+    if width.is_some_and(|w| !(16..=8192).contains(&w)) {
+        eprintln!(
+            "error: {}: --width: {} px is outside 16..=8192",
+            output.display(),
+            width.unwrap_or(0)
+        );
+        return ExitCode::from(2);
+    }
+    let mut s = match load(&scenario) {
+        Ok(s) => s,
+        Err(c) => return c,
+    };
+    coplan::pipeline::schedule_if_needed(&mut s);
+    let loaded = match PlanFile::load(&plan, &s) {
+        Ok(l) => l,
+        Err(e) => return input_error(&e),
+    };
+    let witnesses = match &attacks {
+        Some(p) => match read_attacks(p, s.dim) {
+            Ok(w) => w,
+            Err(e) => return input_error(&e),
+        },
+        None => Vec::new(),
+    };
+    let ext = output
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    // draw what the verifier computes now, never the file's own blocks
+    let (drawn, _) = coplan::pipeline::verified_plan(&s, &loaded, 1e-4);
+    match coplan::render::figure_sized(&s, &drawn, &witnesses, &ext, width) {
+        Ok(bytes) => match write_output(&output, &bytes) {
+            Ok(()) => {
+                eprintln!("wrote {}", output.display());
+                ExitCode::SUCCESS
+            }
+            Err(c) => c,
+        },
+        Err(e) => {
+            eprintln!("error: {}: {e}", output.display());
+            ExitCode::from(2)
         }
     }
 }
