@@ -121,8 +121,8 @@ pub fn planted_objective(s: &Scenario, planted: &[Vec<Vec3>]) -> f64 {
 
 /// Whether the independent verifier calls the planted plan of `g` secure with every constraint
 /// met (a check of the generator itself).
-pub fn planted_is_secure(g: &Generated) -> Result<bool, String> {
-    let s = Scenario::from_str(&g.toml, "generated", false).map_err(|e| e.to_string())?;
+pub fn planted_is_secure(g: &Generated) -> Result<bool, crate::scenario::InputError> {
+    let s = Scenario::from_str(&g.toml, "generated", false)?;
     let file = PlanFile {
         format: PLAN_FORMAT.into(),
         scenario: s.name.clone(),

@@ -219,7 +219,7 @@ pub fn optimize(
     settings: &Settings,
     init: Option<&[Vec3]>,
     mut progress: impl FnMut(&Progress),
-) -> Result<Solution, String> {
+) -> Result<Solution, admm::SolveError> {
     let objective = objective_for(s);
     let t0 = std::time::Instant::now();
     let starts = match (
@@ -271,7 +271,7 @@ fn refine_solution(
     settings: &Settings,
     objective: &dyn Objective,
     sol: &mut Solution,
-) -> Result<(), String> {
+) -> Result<(), admm::SolveError> {
     if !settings.refine || sol.status == admm::SolverStatus::TimeLimit {
         return Ok(());
     }
@@ -289,8 +289,7 @@ fn refine_solution(
         }
     };
     let mut refined =
-        crate::refine::refine(s, objective, &sol.positions, &sol.choices, &refine_settings)
-            .map_err(|e| e.to_string())?;
+        crate::refine::refine(s, objective, &sol.positions, &sol.choices, &refine_settings)?;
     if refined.max_slack > settings.tolerance && settings.reachability {
         let (r, ch) = crate::refine::repair_windows(
             s,
@@ -299,8 +298,7 @@ fn refine_solution(
             &sol.choices,
             &refine_settings,
             40,
-        )
-        .map_err(|e| e.to_string())?;
+        )?;
         refined = r;
         sol.observations = problem::observations_of(s, &ch);
         sol.choices = ch;

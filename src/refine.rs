@@ -68,7 +68,7 @@ impl Default for RefineSettings {
 }
 
 /// Why the refinement could not run.
-#[derive(Debug, thiserror::Error)]
+#[derive(Clone, Debug, thiserror::Error)]
 pub enum RefineError {
     /// The interior-point solver rejected the subproblem's data.
     #[error("the SOCP solver rejected the subproblem: {0}")]

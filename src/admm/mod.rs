@@ -86,23 +86,27 @@ impl Settings {
         }
     }
 
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        let invalid = |field, requirement, value| {
+            Err(SettingsError {
+                field,
+                requirement,
+                value,
+            })
+        };
         if !(self.rho > 0.0 && self.rho.is_finite()) {
-            return Err(format!("rho must be positive, got {}", self.rho));
+            return invalid("rho", "positive and finite", self.rho);
         }
         if !(self.tolerance > 0.0) {
-            return Err(format!(
-                "tolerance must be positive, got {}",
-                self.tolerance
-            ));
+            return invalid("tolerance", "positive", self.tolerance);
         }
         if let Some(t) = self.time_limit {
             if !(t > 0.0) {
-                return Err(format!("time limit must be positive, got {t}"));
+                return invalid("time_limit", "positive", t);
             }
         }
         if self.max_iterations == 0 {
-            return Err("max_iterations must be at least 1".into());
+            return invalid("max_iterations", "at least 1", 0.0);
         }
         Ok(())
     }
@@ -159,7 +163,7 @@ fn build(
     base: Vec<Box<dyn ConstraintMap>>,
     objective: &dyn Objective,
     positions: &[Vec3],
-) -> Result<State, String> {
+) -> Result<State, SolveError> {
     let n_base = base.len();
     let mut constraints = base;
     if settings.reachability {
@@ -259,6 +263,28 @@ fn merit(
     phi + 0.5 * rho * r2
 }
 
+/// A setting outside its domain ([`Settings::validate`]).
+#[derive(Clone, Debug, thiserror::Error)]
+#[error("{field} must be {requirement}, got {value}")]
+pub struct SettingsError {
+    pub field: &'static str,
+    pub requirement: &'static str,
+    pub value: f64,
+}
+
+/// Why the optimizer could not run (as opposed to a [`SolverStatus`], which says how a run
+/// that did happen ended).
+#[derive(Clone, Debug, thiserror::Error)]
+pub enum SolveError {
+    #[error("settings: {0}")]
+    Settings(#[from] SettingsError),
+    /// The sparse factorization of the x-update failed (a singular or non-finite system).
+    #[error("the x-update's linear system: {stage}: {detail}")]
+    LinearSystem { stage: &'static str, detail: String },
+    #[error("refinement: {0}")]
+    Refine(#[from] crate::refine::RefineError),
+}
+
 /// Runs ADMM from `initial` (agent-major points; start and goal are taken from the scenario).
 pub fn solve(
     s: &Scenario,
@@ -266,7 +292,7 @@ pub fn solve(
     objective: &dyn Objective,
     initial: &[Vec3],
     mut progress: impl FnMut(&Progress),
-) -> Result<Solution, String> {
+) -> Result<Solution, SolveError> {
     settings.validate()?;
     let t0 = Instant::now();
     let n = s.steps + 1;

@@ -1,6 +1,7 @@
 //! The x-update's linear algebra, allocated once: the sparsity pattern of
 //! `B + ρ JᵀJ + λ I` (lower triangle), its symbolic Cholesky analysis, and per-constraint scratch.
 
+use super::SolveError;
 use crate::constraints::{ConstraintMap, Layout};
 use crate::geometry::Vec3;
 use faer::linalg::solvers::SolveCore;
@@ -40,12 +41,19 @@ pub struct Workspace {
     pub local_jac: Vec<Vec<f64>>,
 }
 
+fn linear_system(stage: &'static str, e: impl std::fmt::Debug) -> SolveError {
+    SolveError::LinearSystem {
+        stage,
+        detail: format!("{e:?}"),
+    }
+}
+
 impl Workspace {
     pub fn new(
         layout: Layout,
         constraints: &[Box<dyn ConstraintMap>],
         hessian_model: &[(f64, usize)],
-    ) -> Result<Self, String> {
+    ) -> Result<Self, SolveError> {
         let n = layout.n_vars();
         let dim = layout.dim;
         let mut index: HashMap<(usize, usize), usize> = HashMap::new();
@@ -117,9 +125,9 @@ impl Workspace {
             offset += rows;
         }
         let (symbolic, argsort) = SymbolicSparseColMat::try_new_from_indices(n, n, &pairs)
-            .map_err(|e| format!("sparse pattern: {e:?}"))?;
+            .map_err(|e| linear_system("sparse pattern", e))?;
         let llt_symbolic = SymbolicLlt::try_new(symbolic.as_ref(), Side::Lower)
-            .map_err(|e| format!("symbolic Cholesky: {e:?}"))?;
+            .map_err(|e| linear_system("symbolic Cholesky", e))?;
         let local_value = constraints.iter().map(|c| vec![0.0; c.rows()]).collect();
         let local_jac = constraints
             .iter()
@@ -178,7 +186,7 @@ impl Workspace {
 
     /// Assembles `B + ρ JᵀJ + λ I` (with the current Jacobians), factors it and solves `A δ = rhs`
     /// in place.
-    pub fn solve(&mut self, rho: f64, lambda: f64, rhs: &mut [f64]) -> Result<(), String> {
+    pub fn solve(&mut self, rho: f64, lambda: f64, rhs: &mut [f64]) -> Result<(), SolveError> {
         self.values.iter_mut().for_each(|v| *v = 0.0);
         for &i in &self.diag {
             self.values[i] += lambda;
@@ -205,9 +213,9 @@ impl Workspace {
             &self.argsort,
             &self.values,
         )
-        .map_err(|e| format!("assembly: {e:?}"))?;
+        .map_err(|e| linear_system("assembly", e))?;
         let llt = Llt::try_new_with_symbolic(self.llt_symbolic.clone(), mat.as_ref(), Side::Lower)
-            .map_err(|e| format!("Cholesky: {e:?}"))?;
+            .map_err(|e| linear_system("Cholesky", e))?;
         let mut b = Mat::<f64>::from_fn(rhs.len(), 1, |i, _| rhs[i]);
         llt.solve_in_place_with_conj(Conj::No, b.as_mut());
         for (i, v) in rhs.iter_mut().enumerate() {

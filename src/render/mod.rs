@@ -10,6 +10,19 @@ use crate::geometry::Vec3;
 use crate::plan::PlanFile;
 use crate::scenario::Scenario;
 
+/// Why a figure could not be made.
+#[derive(Clone, Debug, thiserror::Error)]
+pub enum RenderError {
+    #[error("unknown figure type `.{0}` (expected .svg, .png or .html)")]
+    UnknownType(String),
+    #[error("the PNG width must be positive")]
+    ZeroWidth,
+    #[error("the SVG has no width (a renderer bug)")]
+    NoWidth,
+    #[error("rasterizing the SVG: {0}")]
+    Raster(String),
+}
+
 /// The figure for an output path, chosen by its extension (`svg`, `png`, `html`); `attacks` are
 /// witness paths drawn dashed.
 pub fn figure(
@@ -17,7 +30,7 @@ pub fn figure(
     plan: &PlanFile,
     attacks: &[Vec<Vec3>],
     extension: &str,
-) -> Result<Vec<u8>, String> {
+) -> Result<Vec<u8>, RenderError> {
     figure_sized(s, plan, attacks, extension, None)
 }
 
@@ -28,13 +41,11 @@ pub fn figure_sized(
     attacks: &[Vec<Vec3>],
     extension: &str,
     png_width: Option<u32>,
-) -> Result<Vec<u8>, String> {
+) -> Result<Vec<u8>, RenderError> {
     match extension {
         "svg" => Ok(svg::render_with_attacks(s, plan, attacks).into_bytes()),
         "png" => png::svg_to_png_width(&svg::render_with_attacks(s, plan, attacks), png_width),
         "html" => Ok(html::render(s, plan).into_bytes()),
-        other => Err(format!(
-            "unknown figure type `.{other}` (expected .svg, .png or .html)"
-        )),
+        other => Err(RenderError::UnknownType(other.to_string())),
     }
 }
