@@ -499,9 +499,12 @@ fn cut_keys(
     let speed = s.agents[a].vmax.to_bits();
     let delta = k2 - k1;
     if k1 == 0 {
-        vec![CutKey::FromStart { agent: a, k2 }]
+        // a later first observation is insecure for at least the same cells (monotonicity)
+        (k2..=ticks)
+            .map(|k2| CutKey::FromStart { agent: a, k2 })
+            .collect()
     } else if k2 == ticks {
-        vec![CutKey::ToGoal { agent: a, k1 }]
+        (1..=k1).map(|k1| CutKey::ToGoal { agent: a, k1 }).collect()
     } else {
         // longer gaps from the same cell are insecure for at least the same cells (the test's
         // monotonicity, see `security`): cut them too, instead of one solver call each
@@ -597,6 +600,10 @@ fn add_cuts(
             } else {
                 insecure.push(l);
             }
+        }
+        if insecure.is_empty() {
+            // every cell the agent can reach is secure: the move clauses already say it
+            continue;
         }
         // "one of the secure cells", or "none of the insecure ones" (stronger propagation,
         // more clauses): the shorter, counting a clause per insecure cell as NEGATIVE_FORM_COST
@@ -711,6 +718,37 @@ pub(crate) fn solve(
     let mut base: Vec<Lit> = inst.security.clone();
     if let Some(&c0) = inst.virtual_count.first() {
         base.push(!c0);
+    }
+    if std::env::var_os("COPLAN_EAGER_CUTS").is_some() {
+        let speeds: std::collections::BTreeSet<u64> =
+            s.agents.iter().map(|a| a.vmax.to_bits()).collect();
+        for &speed in &speeds {
+            for c in (0..g.len()).filter(|&c| g.free[c]) {
+                for delta in 1..g.ticks.saturating_sub(1) {
+                    for key in [
+                        CutKey::Forward {
+                            speed,
+                            c1: c,
+                            delta,
+                        },
+                        CutKey::Backward {
+                            speed,
+                            c2: c,
+                            delta,
+                        },
+                    ] {
+                        if inst.cuts.insert(key) {
+                            add_cuts(&mut inst, &test, s, key)?;
+                        }
+                    }
+                }
+            }
+        }
+        eprintln!(
+            "eager: {} clauses in {:.3} s",
+            inst.cut_clauses,
+            t0.elapsed().as_secs_f64()
+        );
     }
     let mut infeasible = Vec::new();
     let mut extra_allowed = 0;
