@@ -10,8 +10,8 @@
 //! (Gauss-Newton on `min |D(x) − Π(D(x))|²`, objective dropped) runs when ADMM stops above
 //! tolerance.
 
-pub mod problem;
-pub mod workspace;
+pub(crate) mod problem;
+pub(crate) mod workspace;
 
 use crate::constraints::ConstraintMap;
 use crate::geometry::Vec3;

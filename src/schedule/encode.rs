@@ -192,6 +192,11 @@ fn build(
                 let mut cl = vec![!o];
                 cl.extend(justifications[a][k].iter().copied());
                 inst.enc.clause(&cl)?;
+                // an observation that happens counts (more never hurt, see `security`): the
+                // solver cannot hide one to dodge a cut, which prunes its search
+                for &j in &justifications[a][k] {
+                    inst.enc.clause(&[!j, o])?;
+                }
             }
             obs.push(o);
         }
