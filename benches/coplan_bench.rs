@@ -381,10 +381,23 @@ fn grid_planner() {
             let out = coplan::schedule::plan_schedule(&s, &Default::default()).unwrap();
             times.push(t.elapsed().as_secs_f64());
             what = match out {
-                coplan::schedule::ScheduleOutcome::Found(p) => format!(
-                    "found, arrival tick {} of {}, arrival ticks {:?} proven infeasible",
-                    p.arrival, p.grid.ticks, p.infeasible
-                ),
+                coplan::schedule::ScheduleOutcome::Found(p) => {
+                    // the continuous verifier on the grid plan's trajectories and schedule
+                    let mut with = s.clone();
+                    coplan::schedule::apply(&mut with, &p);
+                    let text = coplan::schedule::schedule_json(&s, &p).to_string();
+                    let loaded = coplan::plan::PlanFile::parse(&text, "schedule.json", &with)
+                        .expect("the planner's own schedule file reads back");
+                    let secure = coplan::verify::audit(&with, &loaded, 1e-9).secure();
+                    format!(
+                        "found, arrival tick {} of {}, arrival ticks {:?} proven infeasible, {} cut clauses; continuous verifier: {}",
+                        p.arrival,
+                        p.grid.ticks,
+                        p.infeasible,
+                        p.security_cuts,
+                        if secure { "secure" } else { "ATTACKABLE" }
+                    )
+                }
                 coplan::schedule::ScheduleOutcome::Infeasible(i) => {
                     format!("infeasible at every arrival tick {:?}", i.infeasible)
                 }

@@ -67,6 +67,19 @@ pub struct Settings {
     /// observations at balanced steps of their windows) when no initial plan is given.
     /// Default true.
     pub timed_initial_guess: bool,
+    /// Levenberg-Marquardt trials per x-update before the iteration counts as stalled
+    /// (the damping grows ×4 per rejected trial). Default 8.
+    pub lm_trials: usize,
+    /// Iterations without a 0.1 % lower violation before ADMM hands over to polishing.
+    /// Default 200.
+    pub stall_limit: usize,
+    /// Iterations between penalty updates (ρ doubles when the primal residual did not halve).
+    /// Default 10.
+    pub rho_update_period: usize,
+    /// The largest ρ the penalty update reaches. Default 1e5.
+    pub rho_max: f64,
+    /// ρ during polishing (at least). Default 1e6.
+    pub polish_rho: f64,
 }
 
 impl Settings {
@@ -83,6 +96,11 @@ impl Settings {
             formulation: s.security.formulation,
             refine: true,
             timed_initial_guess: true,
+            lm_trials: 8,
+            stall_limit: 200,
+            rho_update_period: 10,
+            rho_max: 1e5,
+            polish_rho: 1e6,
         }
     }
 
@@ -107,6 +125,19 @@ impl Settings {
         }
         if self.max_iterations == 0 {
             return invalid("max_iterations", "at least 1", 0.0);
+        }
+        if self.lm_trials == 0 {
+            return invalid("lm_trials", "at least 1", 0.0);
+        }
+        if self.rho_update_period == 0 {
+            return invalid("rho_update_period", "at least 1", 0.0);
+        }
+        if !(self.rho_max > 0.0 && self.polish_rho > 0.0) {
+            return invalid(
+                "rho_max and polish_rho",
+                "positive",
+                self.rho_max.min(self.polish_rho),
+            );
         }
         Ok(())
     }
@@ -244,25 +275,6 @@ fn augmented_residual(st: &State) -> f64 {
         .sum()
 }
 
-/// Merit `Φ(x) + ρ/2 |D(x) − z + u|²` at `positions` (evaluates the constraints into `st.d`).
-fn merit(
-    st: &mut State,
-    objective: &dyn Objective,
-    positions: &[Vec3],
-    grad: &mut [Vec3],
-    rho: f64,
-) -> f64 {
-    let phi = objective.value_gradient(positions, grad);
-    st.ws.evaluate(&st.constraints, positions, &mut st.d);
-    let r2: f64 =
-        st.d.iter()
-            .zip(&st.z)
-            .zip(&st.u)
-            .map(|((d, z), u)| (d - z + u) * (d - z + u))
-            .sum();
-    phi + 0.5 * rho * r2
-}
-
 /// A setting outside its domain ([`Settings::validate`]).
 #[derive(Clone, Debug, thiserror::Error)]
 #[error("{field} must be {requirement}, got {value}")]
@@ -301,251 +313,343 @@ pub fn solve(
         positions[a * n] = agent.start;
         positions[a * n + s.steps] = agent.goal;
     }
+    let mut run = Run::new(s, settings, objective, positions)?;
     if s.steps < 2 {
         // no free point: nothing to optimize
+        (run.primal, run.dual) = (0.0, 0.0);
+        return Ok(run.finish(SolverStatus::Converged, t0));
+    }
+    let status = loop {
+        if let Some(status) = run.iterate(&mut progress, t0)? {
+            break status;
+        }
+    };
+    Ok(run.finish(status, t0))
+}
+
+/// The solver's state across iterations: the constraint state, the iterate, every buffer
+/// (allocated once) and the counters. One method per phase of an iteration.
+struct Run<'a> {
+    s: &'a Scenario,
+    settings: &'a Settings,
+    objective: &'a dyn Objective,
+    st: State,
+    /// Every point (agent-major); the free ones are `x`.
+    positions: Vec<Vec3>,
+    x: Vec<f64>,
+    /// The LM trial point, as variables and as points.
+    xt: Vec<f64>,
+    trial: Vec<Vec3>,
+    grad: Vec<Vec3>,
+    grad_trial: Vec<Vec3>,
+    /// The gradient of the augmented Lagrangian in the variables.
+    g: Vec<f64>,
+    rhs: Vec<f64>,
+    /// `D(x) − z + u`.
+    r: Vec<f64>,
+    z_old: Vec<f64>,
+    rho: f64,
+    /// The Levenberg-Marquardt damping of the x-update.
+    lambda: f64,
+    objective_value: f64,
+    primal: f64,
+    dual: f64,
+    /// The primal residual at the last penalty update.
+    primal_at_update: f64,
+    iterations: usize,
+    polish_iterations: usize,
+    stall: usize,
+    best_violation: f64,
+    polishing: bool,
+    last_obs: Vec<Observation>,
+}
+
+impl<'a> Run<'a> {
+    fn new(
+        s: &'a Scenario,
+        settings: &'a Settings,
+        objective: &'a dyn Objective,
+        positions: Vec<Vec3>,
+    ) -> Result<Self, SolveError> {
         let base = problem::base_constraints(s, &positions);
-        let mut st = build(s, settings, base, objective, &positions)?;
-        let mut g = vec![Vec3::zeros(); positions.len()];
-        let obj = merit(&mut st, objective, &positions, &mut g, 0.0);
-        let (v, k) = max_violation(&st);
-        return Ok(Solution {
-            choices: problem::choices(s, &st.constraints),
-            refine_rounds: 0,
-            objective_admm: obj,
-            observations: problem::realized_observations(s, &st.constraints),
+        let st = build(s, settings, base, objective, &positions)?;
+        let x = to_vars(s, &positions);
+        let nv = x.len();
+        let mut grad = vec![Vec3::zeros(); positions.len()];
+        let objective_value = objective.value_gradient(&positions, &mut grad);
+        Ok(Self {
+            s,
+            settings,
+            objective,
+            last_obs: problem::realized_observations(s, &st.constraints),
+            r: vec![0.0; st.ws.total_rows],
+            z_old: st.z.clone(),
+            st,
+            trial: positions.clone(),
             positions,
-            status: SolverStatus::Converged,
+            xt: x.clone(),
+            x,
+            grad_trial: grad.clone(),
+            grad,
+            g: vec![0.0; nv],
+            rhs: vec![0.0; nv],
+            rho: settings.rho,
+            lambda: 1e-3 * settings.rho,
+            objective_value,
+            primal: f64::INFINITY,
+            dual: f64::INFINITY,
+            primal_at_update: f64::INFINITY,
             iterations: 0,
             polish_iterations: 0,
-            seconds: t0.elapsed().as_secs_f64(),
-            objective: obj,
-            max_violation: v,
-            primal_residual: 0.0,
-            dual_residual: 0.0,
-            worst: (v > 0.0).then(|| (st.constraints[k].label(), v)),
-        });
+            stall: 0,
+            best_violation: f64::INFINITY,
+            polishing: false,
+        })
     }
-    let base = problem::base_constraints(s, &positions);
-    let mut st = build(s, settings, base, objective, &positions)?;
-    let mut x = to_vars(s, &positions);
-    let nv = x.len();
-    let mut rho = settings.rho;
-    let mut lambda = 1e-3 * rho;
-    let mut grad = vec![Vec3::zeros(); positions.len()];
-    let mut rhs = vec![0.0; nv];
-    let mut r = vec![0.0; st.ws.total_rows];
-    let mut trial = positions.clone();
-    let mut z_old = st.z.clone();
-    let mut status = SolverStatus::IterationLimit;
-    let (mut primal, mut dual) = (f64::INFINITY, f64::INFINITY);
-    let mut iterations = 0;
-    let mut polish_iterations = 0;
-    let mut last_obs = problem::realized_observations(s, &st.constraints);
-    let mut stall = 0usize;
-    let mut best_violation = f64::INFINITY;
-    let mut polishing = false;
-    let total_limit = settings.max_iterations + settings.max_polish_iterations;
-    let mut objective_value = objective.value_gradient(&positions, &mut grad);
-    let mut grad_trial = grad.clone();
-    let mut g = vec![0.0; nv];
-    let mut xt = x.clone();
-    let mut primal_10 = f64::INFINITY;
-    while iterations < total_limit {
-        if let Some(limit) = settings.time_limit {
-            if t0.elapsed().as_secs_f64() > limit {
-                status = SolverStatus::TimeLimit;
-                break;
+
+    /// One iteration; the status when the run ends with it.
+    fn iterate(
+        &mut self,
+        progress: &mut impl FnMut(&Progress),
+        t0: Instant,
+    ) -> Result<Option<SolverStatus>, SolveError> {
+        let settings = self.settings;
+        if settings
+            .time_limit
+            .is_some_and(|l| t0.elapsed().as_secs_f64() > l)
+        {
+            return Ok(Some(SolverStatus::TimeLimit));
+        }
+        if self.iterations >= settings.max_iterations + settings.max_polish_iterations {
+            return Ok(Some(SolverStatus::IterationLimit));
+        }
+        self.iterations += 1;
+        if self.polishing {
+            self.polish_iterations += 1;
+        }
+        if !self.x_update()? {
+            self.stall += 1;
+        }
+        self.z_u_update();
+        let (viol, _) = max_violation(&self.st);
+        progress(&Progress {
+            phase: if self.polishing { "polish" } else { "admm" },
+            iteration: self.iterations,
+            primal: self.primal,
+            dual: self.dual,
+            violation: viol,
+            rho: self.rho,
+            objective: self.objective_value,
+        });
+        if viol <= settings.tolerance
+            && self.dual <= settings.dual_tolerance
+            && (self.polishing || self.primal <= settings.tolerance)
+        {
+            return Ok(Some(SolverStatus::Converged));
+        }
+        if viol < self.best_violation * 0.999 {
+            self.best_violation = viol;
+            self.stall = 0;
+        } else {
+            self.stall += 1;
+        }
+        self.follow_window_choices()?;
+        if !self.polishing {
+            self.adapt_penalty();
+            if self.iterations >= settings.max_iterations || self.stall > settings.stall_limit {
+                if viol <= settings.tolerance {
+                    return Ok(Some(SolverStatus::Converged));
+                }
+                self.start_polishing();
             }
         }
-        iterations += 1;
-        if polishing {
-            polish_iterations += 1;
+        if self.polishing && self.polish_iterations >= settings.max_polish_iterations {
+            return Ok(Some(if self.stall > 50 {
+                SolverStatus::Stalled
+            } else {
+                SolverStatus::IterationLimit
+            }));
         }
-        // ---- x-update (3a): one accepted LM step. Invariant: `st.d` and the scratch Jacobians
-        // are at `positions`, and so are `objective_value` and `grad`.
-        let l0 = objective_value + 0.5 * rho * augmented_residual(&st);
-        for (i, v) in r.iter_mut().enumerate() {
-            *v = st.d[i] - st.z[i] + st.u[i];
+        Ok(None)
+    }
+
+    /// The x-update (3a): one accepted Levenberg-Marquardt step on the augmented Lagrangian
+    /// (false when none of the trials lowered it). Invariant: `st.d` and the scratch Jacobians
+    /// are at `positions`, and so are `objective_value` and `grad`.
+    fn x_update(&mut self) -> Result<bool, SolveError> {
+        let (s, n) = (self.s, self.s.steps + 1);
+        let l0 = self.objective_value + 0.5 * self.rho * augmented_residual(&self.st);
+        for (i, v) in self.r.iter_mut().enumerate() {
+            *v = self.st.d[i] - self.st.z[i] + self.st.u[i];
         }
-        g.iter_mut().for_each(|v| *v = 0.0);
-        st.ws.jacobian_transpose_times(&r, &mut g);
-        for gi in g.iter_mut() {
-            *gi *= rho;
+        self.g.iter_mut().for_each(|v| *v = 0.0);
+        self.st.ws.jacobian_transpose_times(&self.r, &mut self.g);
+        for gi in self.g.iter_mut() {
+            *gi *= self.rho;
         }
         for a in 0..s.agents.len() {
             for j in 1..s.steps {
                 let c = (a * (s.steps - 1) + j - 1) * s.dim;
                 for k in 0..s.dim {
-                    g[c + k] += grad[a * n + j][k];
+                    self.g[c + k] += self.grad[a * n + j][k];
                 }
             }
         }
-        let mut accepted = false;
-        for _ in 0..8 {
-            for (i, v) in rhs.iter_mut().enumerate() {
-                *v = -g[i];
+        for _ in 0..self.settings.lm_trials {
+            for (v, gi) in self.rhs.iter_mut().zip(&self.g) {
+                *v = -gi;
             }
-            st.ws.solve(rho, lambda, &mut rhs)?;
-            for i in 0..nv {
-                xt[i] = x[i] + rhs[i];
+            self.st.ws.solve(self.rho, self.lambda, &mut self.rhs)?;
+            for i in 0..self.x.len() {
+                self.xt[i] = self.x[i] + self.rhs[i];
             }
-            to_positions(s, &xt, &mut trial);
-            let phi_t = if polishing {
+            to_positions(s, &self.xt, &mut self.trial);
+            let phi_t = if self.polishing {
                 0.0
             } else {
-                objective.value_gradient(&trial, &mut grad_trial)
+                self.objective
+                    .value_gradient(&self.trial, &mut self.grad_trial)
             };
-            st.ws.evaluate(&st.constraints, &trial, &mut st.d);
-            let l1 = phi_t + 0.5 * rho * augmented_residual(&st);
+            self.st
+                .ws
+                .evaluate(&self.st.constraints, &self.trial, &mut self.st.d);
+            let l1 = phi_t + 0.5 * self.rho * augmented_residual(&self.st);
             if l1 <= l0 {
-                std::mem::swap(&mut x, &mut xt);
-                positions.copy_from_slice(&trial);
-                std::mem::swap(&mut grad, &mut grad_trial);
-                objective_value = phi_t;
-                lambda = (lambda / 3.0).max(1e-9);
-                accepted = true;
-                break;
+                std::mem::swap(&mut self.x, &mut self.xt);
+                self.positions.copy_from_slice(&self.trial);
+                std::mem::swap(&mut self.grad, &mut self.grad_trial);
+                self.objective_value = phi_t;
+                self.lambda = (self.lambda / 3.0).max(1e-9);
+                return Ok(true);
             }
-            lambda *= 4.0;
+            self.lambda *= 4.0;
             // restore the Jacobians at the current point
-            st.ws.evaluate(&st.constraints, &positions, &mut st.d);
+            self.st
+                .ws
+                .evaluate(&self.st.constraints, &self.positions, &mut self.st.d);
         }
-        if !accepted {
-            stall += 1;
-        }
-        // ---- z-update (3b) and u-update (3c)
-        z_old.copy_from_slice(&st.z);
-        if polishing {
+        Ok(false)
+    }
+
+    /// The z-update (3b), projecting `D(x) + u` onto each constraint's set, the u-update (3c),
+    /// and the primal and dual residuals.
+    fn z_u_update(&mut self) {
+        let st = &mut self.st;
+        self.z_old.copy_from_slice(&st.z);
+        if self.polishing {
             st.u.iter_mut().for_each(|u| *u = 0.0);
         }
         for i in 0..st.z.len() {
             st.z[i] = st.d[i] + st.u[i];
         }
-        project_all(&mut st);
+        project_all(st);
         for i in 0..st.u.len() {
             st.u[i] += st.d[i] - st.z[i];
         }
-        primal =
+        self.primal =
             st.d.iter()
                 .zip(&st.z)
                 .map(|(d, z)| (d - z).abs())
                 .fold(0.0, f64::max);
-        dual = rho
+        self.dual = self.rho
             * st.z
                 .iter()
-                .zip(&z_old)
+                .zip(&self.z_old)
                 .map(|(a, b)| (a - b).abs())
                 .fold(0.0, f64::max);
-        let (viol, _) = max_violation(&st);
-        progress(&Progress {
-            phase: if polishing { "polish" } else { "admm" },
-            iteration: iterations,
-            primal,
-            dual,
-            violation: viol,
-            rho,
-            objective: objective_value,
-        });
-        if viol <= settings.tolerance
-            && dual <= settings.dual_tolerance
-            && (polishing || primal <= settings.tolerance)
-        {
-            status = SolverStatus::Converged;
-            break;
-        }
-        if viol < best_violation * 0.999 {
-            best_violation = viol;
-            stall = 0;
-        } else {
-            stall += 1;
-        }
-        // ---- windowed choices: follow them with the reachability intervals, then lock
-        if iterations == settings.lock_after {
-            for c in st.constraints.iter_mut() {
+    }
+
+    /// Windowed choices: the reachability intervals follow them (a rebuild when the realized
+    /// observations change) until they are locked after `lock_after` iterations.
+    fn follow_window_choices(&mut self) -> Result<(), SolveError> {
+        let (s, settings) = (self.s, self.settings);
+        if self.iterations == settings.lock_after {
+            for c in self.st.constraints.iter_mut() {
                 c.lock_choice();
             }
         }
-        if settings.reachability && iterations <= settings.lock_after {
-            let obs = problem::realized_observations(s, &st.constraints);
-            if obs != last_obs {
-                last_obs = obs;
-                let base: Vec<Box<dyn ConstraintMap>> = st.constraints.drain(..st.n_base).collect();
-                let (zb, ub) = (
-                    st.z[..st
-                        .ws
-                        .slots
-                        .get(st.n_base)
-                        .map(|sl| sl.offset)
-                        .unwrap_or(st.z.len())]
-                        .to_vec(),
-                    st.u.clone(),
-                );
-                st = build(s, settings, base, objective, &positions)?;
-                st.z[..zb.len()].copy_from_slice(&zb);
-                st.u[..zb.len()].copy_from_slice(&ub[..zb.len()]);
-                r = vec![0.0; st.ws.total_rows];
-                z_old = st.z.clone();
-            }
+        if !settings.reachability || self.iterations > settings.lock_after {
+            return Ok(());
         }
-        if !polishing {
-            // ρ grows while the primal residual does not halve over 10 iterations (nonconvex
-            // ADMM needs ρ large enough; lowering it on a large dual residual made it cycle)
-            if iterations % 10 == 0 {
-                if primal > 0.5 * primal_10 && rho < 1e5 {
-                    rho *= 2.0;
-                    st.u.iter_mut().for_each(|u| *u /= 2.0);
-                }
-                primal_10 = primal;
-            }
-            if iterations >= settings.max_iterations || stall > 200 {
-                if viol <= settings.tolerance {
-                    status = SolverStatus::Converged;
-                    break;
-                }
-                // Polishing: Gauss-Newton on the feasibility problem min |D(x) − Π(D(x))|²
-                // (objective dropped, u = 0, z re-projected every iteration): quadratic
-                // convergence onto the active constraints from where ADMM stalled.
-                polishing = true;
-                stall = 0;
-                best_violation = f64::INFINITY;
-                rho = rho.max(1e6);
-                objective_value = 0.0;
-                grad.iter_mut().for_each(|g| *g = Vec3::zeros());
-                st.u.iter_mut().for_each(|u| *u = 0.0);
-            }
+        let obs = problem::realized_observations(s, &self.st.constraints);
+        if obs == self.last_obs {
+            return Ok(());
         }
-        if polishing && polish_iterations >= settings.max_polish_iterations {
-            status = if stall > 50 {
-                SolverStatus::Stalled
-            } else {
-                SolverStatus::IterationLimit
-            };
-            break;
+        self.last_obs = obs;
+        let st = &mut self.st;
+        let base: Vec<Box<dyn ConstraintMap>> = st.constraints.drain(..st.n_base).collect();
+        let base_rows = st
+            .ws
+            .slots
+            .get(st.n_base)
+            .map(|sl| sl.offset)
+            .unwrap_or(st.z.len());
+        let (zb, ub) = (st.z[..base_rows].to_vec(), st.u.clone());
+        self.st = build(s, settings, base, self.objective, &self.positions)?;
+        self.st.z[..zb.len()].copy_from_slice(&zb);
+        self.st.u[..zb.len()].copy_from_slice(&ub[..zb.len()]);
+        self.r = vec![0.0; self.st.ws.total_rows];
+        self.z_old = self.st.z.clone();
+        Ok(())
+    }
+
+    /// ρ doubles every `rho_update_period` iterations while the primal residual does not halve
+    /// (nonconvex ADMM needs ρ large enough; lowering it on a large dual residual made it
+    /// cycle), up to `rho_max`.
+    fn adapt_penalty(&mut self) {
+        let settings = self.settings;
+        if self.iterations % settings.rho_update_period == 0 {
+            if self.primal > 0.5 * self.primal_at_update && self.rho < settings.rho_max {
+                self.rho *= 2.0;
+                self.st.u.iter_mut().for_each(|u| *u /= 2.0);
+            }
+            self.primal_at_update = self.primal;
         }
     }
-    st.ws.evaluate(&st.constraints, &positions, &mut st.d);
-    objective_value = objective.value_gradient(&positions, &mut grad);
-    let (v, k) = max_violation(&st);
-    if status != SolverStatus::Converged
-        && v <= settings.tolerance
-        && status != SolverStatus::TimeLimit
-    {
-        status = SolverStatus::Converged;
+
+    /// Polishing: Gauss-Newton on the feasibility problem min |D(x) − Π(D(x))|² (objective
+    /// dropped, u = 0, z re-projected every iteration): quadratic convergence onto the active
+    /// constraints from where ADMM stalled.
+    fn start_polishing(&mut self) {
+        self.polishing = true;
+        self.stall = 0;
+        self.best_violation = f64::INFINITY;
+        self.rho = self.rho.max(self.settings.polish_rho);
+        self.objective_value = 0.0;
+        self.grad.iter_mut().for_each(|g| *g = Vec3::zeros());
+        self.st.u.iter_mut().for_each(|u| *u = 0.0);
     }
-    Ok(Solution {
-        choices: problem::choices(s, &st.constraints),
-        refine_rounds: 0,
-        objective_admm: objective_value,
-        observations: problem::realized_observations(s, &st.constraints),
-        positions,
-        status,
-        iterations,
-        polish_iterations,
-        seconds: t0.elapsed().as_secs_f64(),
-        objective: objective_value,
-        max_violation: v,
-        primal_residual: primal,
-        dual_residual: dual,
-        worst: (v > 0.0).then(|| (st.constraints[k].label(), v)),
-    })
+
+    /// The solution at the final point (a run that ends feasible counts as converged, unless
+    /// it hit the time limit).
+    fn finish(mut self, mut status: SolverStatus, t0: Instant) -> Solution {
+        let (s, st) = (self.s, &mut self.st);
+        st.ws.evaluate(&st.constraints, &self.positions, &mut st.d);
+        let objective_value = self
+            .objective
+            .value_gradient(&self.positions, &mut self.grad);
+        let (v, k) = max_violation(st);
+        if status != SolverStatus::Converged
+            && v <= self.settings.tolerance
+            && status != SolverStatus::TimeLimit
+        {
+            status = SolverStatus::Converged;
+        }
+        Solution {
+            choices: problem::choices(s, &st.constraints),
+            refine_rounds: 0,
+            objective_admm: objective_value,
+            observations: problem::realized_observations(s, &st.constraints),
+            positions: self.positions,
+            status,
+            iterations: self.iterations,
+            polish_iterations: self.polish_iterations,
+            seconds: t0.elapsed().as_secs_f64(),
+            objective: objective_value,
+            max_violation: v,
+            primal_residual: self.primal,
+            dual_residual: self.dual,
+            worst: (v > 0.0).then(|| (st.constraints[k].label(), v)),
+        }
+    }
 }
