@@ -1,0 +1,94 @@
+//! Every `SolverStatus` driven on small problems with known optima.
+
+use coplan::admm::{solve, Settings, SolverStatus};
+use coplan::geometry::Vec3;
+use coplan::scenario::Scenario;
+
+/// One agent from (0, 0) to (4, 0) in 8 steps: the squared-length optimum is the straight line at
+/// constant speed, objective Σ |Δx|² = 8 · 0.5² = 2.
+const FREE: &str = "name = \"free\"\n[time]\nhorizon = 8.0\nsteps = 8\n[motion]\nvmax = 1.0\n[objective]\nkind = \"length\"\n[world]\nboundary = [[-1,-2],[5,-2],[5,2],[-1,2]]\n[[agents]]\nname = \"a\"\nstart = [0.0, 0.0]\ngoal = [4.0, 0.0]\n";
+
+/// The same agent with a waypoint at (2, 1.5) at t = 4 s: through the point itself the optimum
+/// would be 8 · |(0.5, 0.375)|² = 3.125.
+const VIA: &str = "name = \"via\"\n[time]\nhorizon = 8.0\nsteps = 8\n[motion]\nvmax = 1.0\n[objective]\nkind = \"length\"\n[world]\nboundary = [[-1,-2],[5,-2],[5,2],[-1,2]]\n[[agents]]\nname = \"a\"\nstart = [0.0, 0.0]\ngoal = [4.0, 0.0]\n[[waypoints]]\nagent = \"a\"\nposition = [2.0, 1.5]\nwindow = [4.0, 4.0]\n";
+
+fn run(text: &str, tune: impl Fn(&mut Settings)) -> coplan::admm::Solution {
+    let s = Scenario::from_str(text, "case.toml", false).unwrap();
+    let mut settings = Settings::for_scenario(&s);
+    settings.refine = false;
+    tune(&mut settings);
+    let objective = coplan::pipeline::objective_for(&s);
+    // a deliberately bad start: every point at (1, -1)
+    let initial = vec![Vec3::new(1.0, -1.0, 0.0); s.agents.len() * (s.steps + 1)];
+    solve(&s, &settings, objective.as_ref(), &initial, |_| {}).unwrap()
+}
+
+#[test]
+fn converged_reaches_the_known_optimum() {
+    let sol = run(FREE, |_| {});
+    assert_eq!(sol.status, SolverStatus::Converged);
+    assert!((sol.objective - 2.0).abs() < 1e-4, "{}", sol.objective);
+    // ADMM stops on the dual residual (1e-3): within a few mm of the optimum, which the
+    // refinement (off here) then reaches exactly
+    for (j, p) in sol.positions.iter().enumerate() {
+        assert!(
+            (p - Vec3::new(0.5 * j as f64, 0.0, 0.0)).norm() < 1e-2,
+            "step {j}: {p:?}"
+        );
+    }
+    let sol = run(VIA, |_| {});
+    assert_eq!(sol.status, SolverStatus::Converged);
+    assert!(sol.max_violation <= 1e-4);
+    // the waypoint is met within its radius, so the optimum is at most the point case's 3.125
+    // and above the free one's 2
+    assert!((sol.positions[4] - Vec3::new(2.0, 1.5, 0.0)).norm() < 0.5);
+    assert!(
+        sol.objective > 2.1 && sol.objective < 3.125 + 1e-2,
+        "{}",
+        sol.objective
+    );
+}
+
+#[test]
+fn the_iteration_limit_stops_a_run_that_has_not_converged() {
+    let sol = run(VIA, |s| {
+        s.max_iterations = 1;
+        s.max_polish_iterations = 1;
+        s.tolerance = 1e-12;
+        s.dual_tolerance = 1e-12;
+    });
+    assert_eq!(sol.status, SolverStatus::IterationLimit);
+    assert_eq!(sol.iterations, 2);
+}
+
+#[test]
+fn the_time_limit_stops_a_run_before_it_converges() {
+    let sol = run(VIA, |s| s.time_limit = Some(1e-12));
+    assert_eq!(sol.status, SolverStatus::TimeLimit);
+    assert!(sol.iterations <= 1);
+}
+
+#[test]
+fn settings_outside_their_domain_are_typed_errors() {
+    let s = Scenario::from_str(FREE, "case.toml", false).unwrap();
+    let objective = coplan::pipeline::objective_for(&s);
+    for (field, tune) in [
+        (
+            "rho",
+            (|s: &mut Settings| s.rho = -1.0) as fn(&mut Settings),
+        ),
+        ("lm_trials", |s: &mut Settings| s.lm_trials = 0),
+        ("rho_update_period", |s: &mut Settings| {
+            s.rho_update_period = 0
+        }),
+        ("max_iterations", |s: &mut Settings| s.max_iterations = 0),
+    ] {
+        let mut settings = Settings::for_scenario(&s);
+        tune(&mut settings);
+        let initial = vec![Vec3::zeros(); s.steps + 1];
+        match solve(&s, &settings, objective.as_ref(), &initial, |_| {}) {
+            Err(coplan::admm::SolveError::Settings(e)) => assert_eq!(e.field, field),
+            other => panic!("{field}: {:?}", other.map(|s| s.status)),
+        }
+    }
+}
