@@ -6,6 +6,7 @@
 pub mod admm;
 pub mod constraints;
 pub mod corpus;
+pub mod export;
 pub mod generate;
 pub mod geometry;
 pub mod objective;

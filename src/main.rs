@@ -45,6 +45,11 @@ enum Command {
         after_help = "Families: corridor, lanes, patrol, sensors, passage, drones3d, exploration,\nfixed-windows, wide-windows. The same family and seed give the same scenario everywhere.\n\nExamples:\n  coplan generate lanes --seed 7 -o lanes7.toml --planted lanes7-planted.json\n  coplan verify lanes7.toml lanes7-planted.json\n  coplan plan lanes7.toml -o lanes7-plan.json"
     )]
     Generate(GenerateArgs),
+    /// Export a plan for other tools: CSV rows, or ROS 2 nav_msgs/Path messages (JSON).
+    #[command(
+        after_help = "Examples:\n  coplan export scenarios/paper.toml plan.json --csv -o plan.csv\n  coplan export scenarios/paper.toml plan.json --ros-path --frame map -o paths.json\n\nExit status: 0 written, 2 bad input."
+    )]
+    Export(ExportArgs),
     /// Draw a plan: SVG, PNG (rasterized with an embedded font) or animated HTML.
     #[command(
         after_help = "Examples:\n  coplan render scenarios/paper.toml plan.json -o plan.svg\n  coplan render scenarios/paper.toml plan.json -o plan.png\n  coplan verify scenarios/paper.toml plan.json --attacks attacks.json; coplan render scenarios/paper.toml plan.json --attacks attacks.json -o attacks.html"
@@ -160,6 +165,31 @@ struct GenerateArgs {
     planted: Option<PathBuf>,
 }
 
+/// The arguments of `coplan export`.
+#[derive(clap::Args)]
+struct ExportArgs {
+    /// The scenario file (TOML, or JSON by its `.json` extension).
+    scenario: PathBuf,
+    /// The plan file (JSON): `coplan plan`'s, or trajectories from another planner.
+    plan: PathBuf,
+    /// CSV: `agent,t,x,y[,z]`, one row per agent and step.
+    #[arg(
+        long,
+        conflicts_with = "ros_path",
+        required_unless_present = "ros_path"
+    )]
+    csv: bool,
+    /// One nav_msgs/Path per agent (JSON object keyed by agent name), stamped at every step.
+    #[arg(long)]
+    ros_path: bool,
+    /// The frame_id of the ROS messages.
+    #[arg(long, default_value = "map")]
+    frame: String,
+    /// Where to write; standard output when absent.
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+}
+
 /// The arguments of `coplan render`.
 #[derive(clap::Args)]
 struct RenderArgs {
@@ -223,7 +253,11 @@ fn input_error(e: &InputError) -> ExitCode {
 }
 
 fn load(path: &Path) -> Result<Scenario, ExitCode> {
-    Scenario::from_file(path).map_err(|e| input_error(&e))
+    let s = Scenario::from_file(path).map_err(|e| input_error(&e))?;
+    for w in s.warnings() {
+        eprintln!("warning: {}: {w}", path.display());
+    }
+    Ok(s)
 }
 
 /// The default report of `coplan verify`: per constraint kind the count, the failures and the
@@ -339,6 +373,7 @@ fn main() -> ExitCode {
         Command::Verify(args) => verify_command(args),
         Command::Schedule(args) => schedule_command(args),
         Command::Generate(args) => generate_command(args),
+        Command::Export(args) => export_command(args),
         Command::Render(args) => render_command(args),
     }
 }
@@ -816,6 +851,13 @@ fn schedule_command(args: ScheduleArgs) -> ExitCode {
         Ok(s) => s,
         Err(c) => return c,
     };
+    if !s.schedule.is_empty() {
+        eprintln!(
+            "note: {} has {} [[schedule]] entries; `coplan schedule` plans its own schedule on the grid and does not use them (`coplan plan` keeps them)",
+            scenario.display(),
+            s.schedule.len()
+        );
+    }
     let options = coplan::schedule::PlannerOptions {
         suggest_sensors,
         ..Default::default()
@@ -986,5 +1028,34 @@ fn render_command(args: RenderArgs) -> ExitCode {
             eprintln!("error: {}: {e}", output.display());
             ExitCode::from(2)
         }
+    }
+}
+
+/// `coplan export`.
+fn export_command(args: ExportArgs) -> ExitCode {
+    let run = || -> Result<(), ExitCode> {
+        if let Some(o) = &args.output {
+            refuse_overwrite(
+                "--output",
+                o,
+                &[args.scenario.as_path(), args.plan.as_path()],
+            )?;
+        }
+        let s = load(&args.scenario)?;
+        let plan = PlanFile::load(&args.plan, &s).map_err(|e| input_error(&e))?;
+        let text = if args.csv {
+            coplan::export::csv(&s, &plan)
+        } else {
+            let paths = coplan::export::ros_paths(&s, &plan, &args.frame);
+            serde_json::to_string_pretty(&paths).expect("serializes") + "\n"
+        };
+        match &args.output {
+            Some(p) => write_output(p, text.as_bytes()),
+            None => emit(&text),
+        }
+    };
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(code) => code,
     }
 }

@@ -400,6 +400,32 @@ pub struct Scenario {
 }
 
 impl Scenario {
+    /// What the scenario allows but probably does not mean, one sentence each (the CLI prints
+    /// them as warnings): forbidden zones that do not meet the workspace, so that they protect
+    /// nothing.
+    pub fn warnings(&self) -> Vec<String> {
+        let workspace = match &self.boundary {
+            Boundary::Polygon(p) => Zone::Polygon(p.clone()),
+            Boundary::Box { min, max } => Zone::Box {
+                min: *min,
+                max: *max,
+            },
+        };
+        self.forbidden
+            .iter()
+            .enumerate()
+            .filter_map(|(i, z)| {
+                let gap = convex_gap(&workspace, &z.zone);
+                (gap > 1e-6).then(|| {
+                    format!(
+                        "world.forbidden[{i}] ({}): lies {gap:.3} m outside the workspace boundary, so it protects nothing",
+                        z.name
+                    )
+                })
+            })
+            .collect()
+    }
+
     /// Reads and validates a scenario file (`.json` is JSON, anything else TOML).
     pub fn from_file(path: &Path) -> Result<Self, InputError> {
         let file = path.display().to_string();
@@ -1170,4 +1196,22 @@ impl Validator<'_> {
             planned_sensor_observations: Vec::new(),
         })
     }
+}
+
+/// The distance between two closed convex sets by alternating projections (von Neumann): the
+/// iterates `p ← Π_A(Π_B(p))` converge to a pair of nearest points when the sets are disjoint
+/// and into their intersection when they meet (gap → 0).
+fn convex_gap(a: &Zone, b: &Zone) -> f64 {
+    let mut p = a.nearest_point(&b.nearest_point(&Vec3::zeros()));
+    let mut gap = f64::INFINITY;
+    for _ in 0..500 {
+        let q = b.nearest_point(&p);
+        let next = a.nearest_point(&q);
+        gap = (next - q).norm();
+        if (next - p).norm() <= 1e-12 * (1.0 + gap) {
+            break;
+        }
+        p = next;
+    }
+    gap
 }

@@ -25,7 +25,7 @@ fn tmp(name: &str) -> PathBuf {
 
 #[test]
 fn every_subcommand_has_help_with_examples() {
-    for sub in ["plan", "verify", "schedule", "render"] {
+    for sub in ["plan", "verify", "schedule", "render", "export", "generate"] {
         let o = coplan(&[sub, "--help"]);
         assert_eq!(o.status.code(), Some(0), "{sub}");
         let text = String::from_utf8_lossy(&o.stdout);
@@ -197,4 +197,70 @@ fn verify_prints_a_summary_by_default_and_every_check_with_verbose() {
             .any(|x| x.starts_with("ok   reachability     r1 steps")),
         "{l}"
     );
+}
+
+/// `coplan export`: a CSV row per agent and step with its time, and one stamped nav_msgs/Path
+/// per agent whose poses are the plan's points.
+#[test]
+fn export_writes_csv_rows_and_ros_paths_at_every_step() {
+    let paper = scenario("paper.toml");
+    let plan = tmp("export-plan.json");
+    let o = coplan(&["plan", &paper, "-o", plan.to_str().unwrap(), "--quiet"]);
+    assert_eq!(o.status.code(), Some(0));
+    let s = coplan::scenario::Scenario::from_file(Path::new(&paper)).unwrap();
+    let loaded = coplan::plan::PlanFile::load(&plan, &s).unwrap();
+    let o = coplan(&["export", &paper, plan.to_str().unwrap(), "--csv"]);
+    assert_eq!(o.status.code(), Some(0));
+    let text = String::from_utf8(o.stdout).unwrap();
+    let rows: Vec<&str> = text.lines().collect();
+    assert_eq!(rows[0], "agent,t,x,y");
+    assert_eq!(rows.len(), 1 + s.agents.len() * (s.steps + 1));
+    let last: Vec<&str> = rows.last().unwrap().split(',').collect();
+    assert_eq!(last[0], s.agents.last().unwrap().name);
+    assert!((last[1].parse::<f64>().unwrap() - s.steps as f64 * s.dt).abs() < 1e-9);
+    let goal = loaded.trajectories.last().unwrap().last().unwrap();
+    assert!((last[2].parse::<f64>().unwrap() - goal.x).abs() < 1e-12);
+    let out = tmp("paths.json");
+    let o = coplan(&[
+        "export",
+        &paper,
+        plan.to_str().unwrap(),
+        "--ros-path",
+        "--frame",
+        "world",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let poses = v["r2"]["poses"].as_array().unwrap();
+    assert_eq!(poses.len(), s.steps + 1);
+    let j = 3;
+    let t = j as f64 * s.dt;
+    let stamp = &poses[j]["header"]["stamp"];
+    let back = stamp["sec"].as_f64().unwrap() + stamp["nanosec"].as_f64().unwrap() * 1e-9;
+    assert!((back - t).abs() < 1e-9);
+    assert_eq!(poses[j]["header"]["frame_id"], "world");
+    assert!(
+        (poses[j]["pose"]["position"]["y"].as_f64().unwrap() - loaded.trajectories[1][j].y).abs()
+            < 1e-12
+    );
+    // a bad plan file: exit 2, nothing written
+    let bad = tmp("bad-plan.json");
+    std::fs::write(&bad, "{\"agents\": 3}").unwrap();
+    let none = tmp("none.csv");
+    let o = coplan(&[
+        "export",
+        &paper,
+        bad.to_str().unwrap(),
+        "--csv",
+        "-o",
+        none.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(!none.exists());
+    for p in [plan, out, bad] {
+        let _ = std::fs::remove_file(p);
+    }
 }

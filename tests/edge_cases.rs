@@ -243,3 +243,28 @@ fn a_robot_radius_keeps_the_centres_away_from_obstacles_and_the_boundary() {
     let e = Scenario::from_str(&sep, "sep.toml", false).unwrap_err();
     assert_eq!(e.field, "motion.separation");
 }
+
+/// A forbidden zone outside the workspace is allowed but warned about (it protects nothing);
+/// the bundled scenarios have no such zone.
+#[test]
+fn a_forbidden_zone_outside_the_boundary_is_warned_about() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let paper = std::fs::read_to_string(dir.join("paper.toml")).unwrap();
+    let i = paper.find("[[agents]]").unwrap();
+    let text = format!(
+        "{}[[world.forbidden]]\nname = \"far\"\npoint = [30.0, 3.0]\n\n[[world.forbidden]]\nname = \"touching\"\nbox = {{ min = [8.0, 2.0], max = [9.0, 3.0] }}\n\n{}",
+        &paper[..i],
+        &paper[i..]
+    );
+    let s = coplan::scenario::Scenario::from_str(&text, "far.toml", false).unwrap();
+    let w = s.warnings();
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert!(
+        w[0].starts_with("world.forbidden[2] (far): lies 22.000 m outside"),
+        "{w:?}"
+    );
+    for f in std::fs::read_dir(&dir).unwrap() {
+        let s = coplan::scenario::Scenario::from_file(&f.unwrap().path()).unwrap();
+        assert!(s.warnings().is_empty(), "{}: {:?}", s.name, s.warnings());
+    }
+}
