@@ -516,31 +516,46 @@ fn schedule_step(s: &mut Scenario, args: &PlanArgs) -> (Option<Vec<coplan::geome
     }
 }
 
-/// The optimizer, with a status line on a terminal (or every iteration with `--verbose`).
+/// The optimizer, with a progress bar on a terminal (phase, iteration, residuals, elapsed
+/// time; nothing when standard error is not a terminal), or every iteration with `--verbose`.
 fn optimize_with_progress(
     s: &Scenario,
     settings: &Settings,
     init: Option<&[coplan::geometry::Vec3]>,
     args: &PlanArgs,
 ) -> Result<coplan::admm::Solution, ExitCode> {
-    let show = !args.quiet && std::io::stderr().is_terminal();
-    let started = std::time::Instant::now();
+    let show = !args.quiet && !args.verbose && std::io::stderr().is_terminal();
+    let bar = if show {
+        let total = (settings.max_iterations + settings.max_polish_iterations) as u64;
+        let bar = indicatif::ProgressBar::new(total);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{spinner} {prefix:>6} [{bar:30}] {pos:>5}/{len} {msg} {elapsed_precise}",
+            )
+            .expect("a valid template")
+            .progress_chars("=> "),
+        );
+        bar.enable_steady_tick(std::time::Duration::from_millis(120));
+        bar
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
     let sol = coplan::pipeline::optimize(s, settings, init, |p| {
         if args.verbose {
             eprintln!(
                 "{:>6} {:>5} primal {:.2e} dual {:.2e} violation {:.2e} rho {:.1e} objective {:.4}",
                 p.phase, p.iteration, p.primal, p.dual, p.violation, p.rho, p.objective
             );
-        } else if show && p.iteration % 25 == 0 {
-            eprint!(
-                "\r{} iteration {:>5}  primal {:.1e}  dual {:.1e}  violation {:.1e}  objective {:.4}  {:.1} s   ",
-                p.phase, p.iteration, p.primal, p.dual, p.violation, p.objective, started.elapsed().as_secs_f64()
-            );
+        } else if show && p.iteration % 10 == 0 {
+            bar.set_prefix(p.phase);
+            bar.set_position(p.iteration as u64);
+            bar.set_message(format!(
+                "primal {:.1e} dual {:.1e} violation {:.1e} objective {:.4}",
+                p.primal, p.dual, p.violation, p.objective
+            ));
         }
     });
-    if show && !args.verbose {
-        eprint!("\r{:110}\r", "");
-    }
+    bar.finish_and_clear();
     sol.map_err(|e| {
         eprintln!("error: the optimizer failed: {e}");
         ExitCode::from(3)
