@@ -328,6 +328,7 @@ fn the_planner_agrees_with_exhaustive_search_on_120_random_tiny_grids() {
             Err(_) => assert_eq!(expected, None, "case {case}"),
         }
     }
+    println!("{found} found, {none} proven none, out of {case} draws");
     assert!(
         found >= 20 && none >= 10,
         "both answers occur: {found} found, {none} none"

@@ -38,7 +38,19 @@ pub fn check(
     extra: &[(usize, usize)],
 ) -> Vec<String> {
     let mut bad = Vec::new();
-    let n = s.agents.len();
+    check_paths(s, g, paths, &mut bad);
+    if s.grid.collisions {
+        check_collisions(s, g, paths, &mut bad);
+    }
+    check_observations(s, g, paths, co, sensors, &mut bad);
+    check_waypoints(s, g, paths, &mut bad);
+    check_security(s, g, paths, co, sensors, extra, &mut bad);
+    bad
+}
+
+/// Each path: the right length, from the start cell to the goal cell, free cells, one move per
+/// tick, no move through an obstacle.
+fn check_paths(s: &Scenario, g: &Grid, paths: &[Vec<usize>], bad: &mut Vec<String>) {
     for (a, agent) in s.agents.iter().enumerate() {
         let p = &paths[a];
         if p.len() != g.ticks + 1 {
@@ -75,20 +87,35 @@ pub fn check(
             }
         }
     }
-    if s.grid.collisions {
-        for k in 0..=g.ticks {
-            for a in 0..n {
-                for b in a + 1..n {
-                    if paths[a][k] == paths[b][k] {
-                        bad.push(format!(
-                            "{} and {} share a cell at tick {k}",
-                            s.agents[a].name, s.agents[b].name
-                        ));
-                    }
+}
+
+/// No two agents in one cell.
+fn check_collisions(s: &Scenario, g: &Grid, paths: &[Vec<usize>], bad: &mut Vec<String>) {
+    let n = s.agents.len();
+    for k in 0..=g.ticks {
+        for a in 0..n {
+            for b in a + 1..n {
+                if paths[a][k] == paths[b][k] {
+                    bad.push(format!(
+                        "{} and {} share a cell at tick {k}",
+                        s.agents[a].name, s.agents[b].name
+                    ));
                 }
             }
         }
     }
+}
+
+/// Every co-observation within the radius; every sensor observation in range and window; every
+/// scheduled sensor observes its agents.
+fn check_observations(
+    s: &Scenario,
+    g: &Grid,
+    paths: &[Vec<usize>],
+    co: &[(usize, usize, usize)],
+    sensors: &[(usize, usize, usize)],
+    bad: &mut Vec<String>,
+) {
     for &(a, b, k) in co {
         if (g.centre(paths[a][k]) - g.centre(paths[b][k])).norm() > s.observation_radius + 1e-9 {
             bad.push(format!(
@@ -117,6 +144,10 @@ pub fn check(
             }
         }
     }
+}
+
+/// Every waypoint visited in its window.
+fn check_waypoints(s: &Scenario, g: &Grid, paths: &[Vec<usize>], bad: &mut Vec<String>) {
     for (i, w) in s.waypoints.iter().enumerate() {
         let c = g.cell_of(&w.position);
         let mut ks: Vec<usize> = (0..=g.ticks)
@@ -132,6 +163,19 @@ pub fn check(
             bad.push(format!("waypoints[{i}] is not visited"));
         }
     }
+}
+
+/// The exact focal test on every interval between consecutive observations.
+fn check_security(
+    s: &Scenario,
+    g: &Grid,
+    paths: &[Vec<usize>],
+    co: &[(usize, usize, usize)],
+    sensors: &[(usize, usize, usize)],
+    extra: &[(usize, usize)],
+    bad: &mut Vec<String>,
+) {
+    let n = s.agents.len();
     let test = FocalTest::new(s, g);
     for a in 0..n {
         let obs = observation_ticks(g, paths, a, co, sensors, extra);
@@ -142,5 +186,4 @@ pub fn check(
             ));
         }
     }
-    bad
 }
