@@ -544,8 +544,7 @@ fn add_cuts(
     key: CutKey,
 ) -> Result<(), ScheduleError> {
     let ticks = inst.ticks;
-    // (agent, fixed tick, fixed cell or None for the start/goal, free tick, fixed-is-first)
-    let mut clauses: Vec<(usize, usize, Option<usize>, usize, bool)> = Vec::new();
+    let mut clauses: Vec<CutEnd> = Vec::new();
     match key {
         CutKey::Forward { speed, c1, delta }
         | CutKey::Backward {
@@ -562,68 +561,109 @@ fn add_cuts(
                         (k1 + delta, k1)
                     };
                     if inst.x(b, fixed, c1).is_some() {
-                        clauses.push((b, fixed, Some(c1), free, forward));
+                        clauses.push(CutEnd {
+                            agent: b,
+                            fixed,
+                            cell: Some(c1),
+                            free,
+                            fixed_first: forward,
+                        });
                     }
                 }
             }
         }
-        CutKey::FromStart { agent, k2 } => clauses.push((agent, 0, None, k2, true)),
-        CutKey::ToGoal { agent, k1 } => clauses.push((agent, ticks, None, k1, false)),
+        CutKey::FromStart { agent, k2 } => clauses.push(CutEnd {
+            agent,
+            fixed: 0,
+            cell: None,
+            free: k2,
+            fixed_first: true,
+        }),
+        CutKey::ToGoal { agent, k1 } => clauses.push(CutEnd {
+            agent,
+            fixed: ticks,
+            cell: None,
+            free: k1,
+            fixed_first: false,
+        }),
     }
-    for (b, fixed, cell, free, fixed_first) in clauses {
-        let (k1, k2) = if fixed_first {
-            (fixed, free)
-        } else {
-            (free, fixed)
-        };
-        let fixed_cell = match cell {
-            Some(c) => c,
-            None if fixed == 0 => inst.start_cells[b],
-            None => inst.goal_cells[b],
-        };
-        let mut cl = vec![!inst.security[b], gap(inst, b, k1, k2).map(|l| !l)?];
-        if let Some(c) = cell {
-            cl.push(!inst.x(b, fixed, c).expect("checked above"));
-        }
-        // the other end is within k2 - k1 moves of the fixed one (the move clauses say so)
-        let moves = test.moves_from(fixed_cell);
-        let (mut secure, mut insecure) = (Vec::new(), Vec::new());
-        for c in 0..inst.cells {
-            if moves[c] > k2 - k1 {
-                continue;
-            }
-            let Some(l) = inst.x(b, free, c) else {
-                continue;
-            };
-            let ends = if fixed_first {
-                (fixed_cell, c)
-            } else {
-                (c, fixed_cell)
-            };
-            if test.secure(b, (k1, ends.0), (k2, ends.1)) {
-                secure.push(l);
-            } else {
-                insecure.push(l);
-            }
-        }
-        if insecure.is_empty() {
-            // every cell the agent can reach is secure: the move clauses already say it
+    for end in clauses {
+        add_cut_clause(inst, test, end)?;
+    }
+    Ok(())
+}
+
+/// One clause of a cut family: agent `agent` at the `fixed` tick (in `cell`, or at its start or
+/// goal cell when `None`), the other end of the interval at tick `free`.
+struct CutEnd {
+    agent: usize,
+    fixed: usize,
+    cell: Option<usize>,
+    free: usize,
+    fixed_first: bool,
+}
+
+/// Adds the clause of one [`CutEnd`] (nothing when every reachable other end is secure).
+fn add_cut_clause(inst: &mut Instance, test: &FocalTest, end: CutEnd) -> Result<(), ScheduleError> {
+    let CutEnd {
+        agent: b,
+        fixed,
+        cell,
+        free,
+        fixed_first,
+    } = end;
+    let (k1, k2) = if fixed_first {
+        (fixed, free)
+    } else {
+        (free, fixed)
+    };
+    let fixed_cell = match cell {
+        Some(c) => c,
+        None if fixed == 0 => inst.start_cells[b],
+        None => inst.goal_cells[b],
+    };
+    let mut cl = vec![!inst.security[b], gap(inst, b, k1, k2).map(|l| !l)?];
+    if let Some(c) = cell {
+        cl.push(!inst.x(b, fixed, c).expect("checked above"));
+    }
+    // the other end is within k2 - k1 moves of the fixed one (the move clauses say so)
+    let moves = test.moves_from(fixed_cell);
+    let (mut secure, mut insecure) = (Vec::new(), Vec::new());
+    for c in 0..inst.cells {
+        if moves[c] > k2 - k1 {
             continue;
         }
-        // "one of the secure cells", or "none of the insecure ones" (stronger propagation,
-        // more clauses): the shorter, counting a clause per insecure cell as NEGATIVE_FORM_COST
-        if insecure.len() * NEGATIVE_FORM_COST <= secure.len() + NEGATIVE_FORM_COST {
-            for l in insecure {
-                let mut neg = cl.clone();
-                neg.push(!l);
-                inst.enc.clause(&neg)?;
-                inst.cut_clauses += 1;
-            }
+        let Some(l) = inst.x(b, free, c) else {
+            continue;
+        };
+        let ends = if fixed_first {
+            (fixed_cell, c)
         } else {
-            cl.extend(secure);
-            inst.enc.clause(&cl)?;
+            (c, fixed_cell)
+        };
+        if test.secure(b, (k1, ends.0), (k2, ends.1)) {
+            secure.push(l);
+        } else {
+            insecure.push(l);
+        }
+    }
+    if insecure.is_empty() {
+        // every cell the agent can reach is secure: the move clauses already say it
+        return Ok(());
+    }
+    // "one of the secure cells", or "none of the insecure ones" (stronger propagation,
+    // more clauses): the shorter, counting a clause per insecure cell as NEGATIVE_FORM_COST
+    if insecure.len() * NEGATIVE_FORM_COST <= secure.len() + NEGATIVE_FORM_COST {
+        for l in insecure {
+            let mut neg = cl.clone();
+            neg.push(!l);
+            inst.enc.clause(&neg)?;
             inst.cut_clauses += 1;
         }
+    } else {
+        cl.extend(secure);
+        inst.enc.clause(&cl)?;
+        inst.cut_clauses += 1;
     }
     Ok(())
 }
