@@ -117,13 +117,36 @@ impl Report {
 pub fn audit(s: &Scenario, plan: &LoadedPlan, tol: f64) -> Report {
     let tr = &plan.trajectories;
     let mut checks = Vec::new();
+    agent_checks(s, tr, tol, &mut checks);
+    waypoint_checks(s, tr, tol, &mut checks);
+    // the observations counted: derived from the scenario and the trajectories, never taken
+    // from the plan's claims (see `observations`)
+    let observed = observations::derive(s, plan, tol, &mut checks);
+    let (intervals, attacks) = reachability(s, tr, &observed);
+    let segment_crossings = segment_checks(s, tr, tol, &mut checks);
+    Report {
+        checks,
+        intervals,
+        attacks,
+        segment_crossings,
+        observations: observed,
+    }
+}
+
+/// A check with its margin (`ok` within the tolerance).
+fn check(kind: &'static str, label: String, margin: f64, tol: f64) -> Check {
+    Check {
+        kind,
+        label,
+        margin,
+        ok: margin >= -tol,
+    }
+}
+
+/// Per agent: start, goal, speed, boundary and every obstacle, each at its worst step.
+fn agent_checks(s: &Scenario, tr: &[Vec<Vec3>], tol: f64, checks: &mut Vec<Check>) {
     let mut push = |kind: &'static str, label: String, margin: f64| {
-        checks.push(Check {
-            kind,
-            label,
-            margin,
-            ok: margin >= -tol,
-        });
+        checks.push(check(kind, label, margin, tol));
     };
     for (a, agent) in s.agents.iter().enumerate() {
         let t = &tr[a];
@@ -191,19 +214,30 @@ pub fn audit(s: &Scenario, plan: &LoadedPlan, tol: f64) -> Report {
             );
         }
     }
+}
+
+/// Every waypoint: the best step of its window.
+fn waypoint_checks(s: &Scenario, tr: &[Vec<Vec3>], tol: f64, checks: &mut Vec<Check>) {
     for (i, w) in s.waypoints.iter().enumerate() {
         let best = (w.steps.0..=w.steps.1)
             .map(|j| w.radius - (tr[w.agent][j] - w.position).norm())
             .fold(f64::NEG_INFINITY, f64::max);
-        push(
+        checks.push(check(
             "waypoint",
             format!("waypoints[{i}] {}", s.agents[w.agent].name),
             best,
-        );
+            tol,
+        ));
     }
-    // the observations counted: derived from the scenario and the trajectories, never taken
-    // from the plan's claims (see `observations`)
-    let observed = observations::derive(s, plan, tol, &mut checks);
+}
+
+/// Every interval between consecutive counted observations, in the three attacker models, with
+/// the witnesses of the attacks found.
+fn reachability(
+    s: &Scenario,
+    tr: &[Vec<Vec3>],
+    observed: &[Vec<observations::CountedObservation>],
+) -> (Vec<Interval>, Vec<Attack>) {
     let polys: Vec<crate::geometry::ConvexPolygon> = s
         .obstacles
         .iter()
@@ -216,74 +250,102 @@ pub fn audit(s: &Scenario, plan: &LoadedPlan, tol: f64) -> Report {
         (s.dim == 2).then(|| crate::geometry::visibility::VisibilityGraph::new(&polys, 0.0));
     let mut intervals = Vec::new();
     let mut attacks = Vec::new();
-    for (a, agent) in s.agents.iter().enumerate() {
+    for a in 0..s.agents.len() {
         for w in observed[a].windows(2) {
-            let (j1, o1, r1) = (w[0].step, w[0].observer, w[0].radius);
-            let (j2, o2, r2) = (w[1].step, w[1].observer, w[1].radius);
-            let (x1, x2) = (tr[a][j1], tr[a][j2]);
-            let semi = agent.vmax * (j2 - j1) as f64 * s.dt / 2.0;
-            let t = (j1 as f64 * s.dt, j2 as f64 * s.dt);
-            let mut iv = Interval {
-                agent: a,
-                from_step: j1,
-                to_step: j2,
-                foci: [x1, x2],
-                semi_major: semi,
-                focal_margin: f64::INFINITY,
-                obstacle_margin: f64::INFINITY,
-                strict_margin: f64::INFINITY,
-                obstacle_proven: true,
-                min_clearance: f64::INFINITY,
-                nearest_zone: None,
-            };
-            for (zi, z) in s.forbidden.iter().enumerate() {
-                let free = attack::free_space(&x1, &x2, 2.0 * semi, t, agent.vmax, &z.zone);
-                let e = ReachabilityEllipse::new(x1, x2, semi);
-                // φ = 2 margin + 2a: the focal minimum the free-space model just computed
-                let c = clearance::min_clearance(&e, &z.zone, 2.0 * free.margin + 2.0 * semi);
-                if c < iv.min_clearance {
-                    iv.min_clearance = c;
-                    iv.nearest_zone = Some(zi);
-                }
-                let around = match &graph {
-                    Some(g) => attack::around_obstacles(
-                        g,
-                        &x1,
-                        &x2,
-                        2.0 * semi,
-                        t,
-                        agent.vmax,
-                        &z.zone,
-                        &free,
-                    ),
-                    None => free.clone(),
-                };
-                let strict =
-                    attack::strict((&o1, r1), (&o2, r2), 2.0 * semi, t, agent.vmax, &z.zone);
-                iv.focal_margin = iv.focal_margin.min(free.margin);
-                iv.obstacle_margin = iv.obstacle_margin.min(around.margin);
-                iv.obstacle_proven &= around.proven;
-                iv.strict_margin = iv.strict_margin.min(strict.margin);
-                for (model, out) in [
-                    (attack::Model::Free, free),
-                    (attack::Model::Obstacles, around),
-                    (attack::Model::Strict, strict),
-                ] {
-                    if let Some(witness) = out.witness {
-                        attacks.push(Attack {
-                            agent: a,
-                            zone: zi,
-                            model,
-                            from_step: j1,
-                            to_step: j2,
-                            witness,
-                        });
-                    }
-                }
-            }
-            intervals.push(iv);
+            intervals.push(assess_interval(
+                s,
+                tr,
+                a,
+                (&w[0], &w[1]),
+                graph.as_ref(),
+                &mut attacks,
+            ));
         }
     }
+    (intervals, attacks)
+}
+
+/// One interval between consecutive observations of agent `a`: its margins against every
+/// forbidden zone in the three models; the attacks found go to `attacks`.
+fn assess_interval(
+    s: &Scenario,
+    tr: &[Vec<Vec3>],
+    a: usize,
+    w: (
+        &observations::CountedObservation,
+        &observations::CountedObservation,
+    ),
+    graph: Option<&crate::geometry::visibility::VisibilityGraph>,
+    attacks: &mut Vec<Attack>,
+) -> Interval {
+    let agent = &s.agents[a];
+    let w = [w.0, w.1];
+    let (j1, o1, r1) = (w[0].step, w[0].observer, w[0].radius);
+    let (j2, o2, r2) = (w[1].step, w[1].observer, w[1].radius);
+    let (x1, x2) = (tr[a][j1], tr[a][j2]);
+    let semi = agent.vmax * (j2 - j1) as f64 * s.dt / 2.0;
+    let t = (j1 as f64 * s.dt, j2 as f64 * s.dt);
+    let mut iv = Interval {
+        agent: a,
+        from_step: j1,
+        to_step: j2,
+        foci: [x1, x2],
+        semi_major: semi,
+        focal_margin: f64::INFINITY,
+        obstacle_margin: f64::INFINITY,
+        strict_margin: f64::INFINITY,
+        obstacle_proven: true,
+        min_clearance: f64::INFINITY,
+        nearest_zone: None,
+    };
+    for (zi, z) in s.forbidden.iter().enumerate() {
+        let free = attack::free_space(&x1, &x2, 2.0 * semi, t, agent.vmax, &z.zone);
+        let e = ReachabilityEllipse::new(x1, x2, semi);
+        // φ = 2 margin + 2a: the focal minimum the free-space model just computed
+        let c = clearance::min_clearance(&e, &z.zone, 2.0 * free.margin + 2.0 * semi);
+        if c < iv.min_clearance {
+            iv.min_clearance = c;
+            iv.nearest_zone = Some(zi);
+        }
+        let around = match graph {
+            Some(g) => {
+                attack::around_obstacles(g, &x1, &x2, 2.0 * semi, t, agent.vmax, &z.zone, &free)
+            }
+            None => free.clone(),
+        };
+        let strict = attack::strict((&o1, r1), (&o2, r2), 2.0 * semi, t, agent.vmax, &z.zone);
+        iv.focal_margin = iv.focal_margin.min(free.margin);
+        iv.obstacle_margin = iv.obstacle_margin.min(around.margin);
+        iv.obstacle_proven &= around.proven;
+        iv.strict_margin = iv.strict_margin.min(strict.margin);
+        for (model, out) in [
+            (attack::Model::Free, free),
+            (attack::Model::Obstacles, around),
+            (attack::Model::Strict, strict),
+        ] {
+            if let Some(witness) = out.witness {
+                attacks.push(Attack {
+                    agent: a,
+                    zone: zi,
+                    model,
+                    from_step: j1,
+                    to_step: j2,
+                    witness,
+                });
+            }
+        }
+    }
+    iv
+}
+
+/// Straight segments between consecutive steps that cut an obstacle: a check each (the depth
+/// reached) and the list of crossings.
+fn segment_checks(
+    s: &Scenario,
+    tr: &[Vec<Vec3>],
+    tol: f64,
+    checks: &mut Vec<Check>,
+) -> Vec<(usize, usize, usize)> {
     let mut segment_crossings = Vec::new();
     for (a, t) in tr.iter().enumerate() {
         for j in 0..s.steps {
@@ -308,13 +370,7 @@ pub fn audit(s: &Scenario, plan: &LoadedPlan, tol: f64) -> Report {
             }
         }
     }
-    Report {
-        checks,
-        intervals,
-        attacks,
-        segment_crossings,
-        observations: observed,
-    }
+    segment_crossings
 }
 
 /// How deep the segment `[p, q]` reaches into a convex zone: the largest depth of 65 points
