@@ -121,22 +121,6 @@ impl PlanFile {
     pub fn parse(text: &str, file: &str, scenario: &Scenario) -> Result<LoadedPlan, InputError> {
         let value: serde_json::Value = serde_json::from_str(text)
             .map_err(|e| InputError::new(file, "-", format!("JSON syntax error: {e}")))?;
-        #[derive(Deserialize)]
-        struct Lenient {
-            #[serde(default)]
-            format: Option<String>,
-            #[serde(default)]
-            scenario: Option<String>,
-            #[serde(default)]
-            dt: Option<f64>,
-            agents: Vec<AgentTrajectory>,
-            #[serde(default)]
-            observations: Vec<RealizedObservation>,
-            #[serde(default)]
-            reachability: Vec<ReachabilityInterval>,
-            #[serde(default)]
-            solver: Option<SolverBlock>,
-        }
         let raw: Lenient = serde_path_to_error::deserialize(value).map_err(|e| {
             let p = e.path().to_string();
             InputError::new(
@@ -154,94 +138,8 @@ impl PlanFile {
                 ));
             }
         }
-        let mut trajectories = vec![Vec::new(); scenario.agents.len()];
-        let mut seen = vec![false; scenario.agents.len()];
-        for (i, a) in raw.agents.iter().enumerate() {
-            let Some(k) = scenario.agent_index(&a.name) else {
-                return Err(InputError::new(
-                    file,
-                    format!("agents[{i}].name"),
-                    format!("unknown agent `{}`", a.name),
-                ));
-            };
-            if seen[k] {
-                return Err(InputError::new(
-                    file,
-                    format!("agents[{i}].name"),
-                    format!("agent `{}` appears twice", a.name),
-                ));
-            }
-            seen[k] = true;
-            if a.trajectory.len() != scenario.steps + 1 {
-                return Err(InputError::new(
-                    file,
-                    format!("agents[{i}].trajectory"),
-                    format!(
-                        "has {} points, the scenario needs steps + 1 = {}",
-                        a.trajectory.len(),
-                        scenario.steps + 1
-                    ),
-                ));
-            }
-            for (j, p) in a.trajectory.iter().enumerate() {
-                if p.len() != scenario.dim {
-                    return Err(InputError::new(
-                        file,
-                        format!("agents[{i}].trajectory[{j}]"),
-                        format!(
-                            "has {} coordinates, the scenario is {}-D",
-                            p.len(),
-                            scenario.dim
-                        ),
-                    ));
-                }
-                if p.iter().any(|v| !v.is_finite()) {
-                    return Err(InputError::new(
-                        file,
-                        format!("agents[{i}].trajectory[{j}]"),
-                        "must be finite numbers",
-                    ));
-                }
-                trajectories[k].push(Vec3::new(p[0], p[1], if p.len() == 3 { p[2] } else { 0.0 }));
-            }
-        }
-        if let Some(k) = seen.iter().position(|s| !s) {
-            return Err(InputError::new(
-                file,
-                "agents",
-                format!("agent `{}` is missing", scenario.agents[k].name),
-            ));
-        }
-        for (i, o) in raw.observations.iter().enumerate() {
-            if scenario.agent_index(&o.agent).is_none() {
-                return Err(InputError::new(
-                    file,
-                    format!("observations[{i}].agent"),
-                    format!("unknown agent `{}`", o.agent),
-                ));
-            }
-            if o.step > scenario.steps {
-                return Err(InputError::new(
-                    file,
-                    format!("observations[{i}].step"),
-                    format!("step {} is past the last step {}", o.step, scenario.steps),
-                ));
-            }
-            let by_ok = match o.by.strip_prefix("sensor:") {
-                Some(k) => k
-                    .parse::<usize>()
-                    .map(|k| k < scenario.sensors.len())
-                    .unwrap_or(false),
-                None => scenario.agent_index(&o.by).is_some(),
-            };
-            if !by_ok {
-                return Err(InputError::new(
-                    file,
-                    format!("observations[{i}].by"),
-                    format!("unknown observer `{}`", o.by),
-                ));
-            }
-        }
+        let trajectories = checked_trajectories(&raw.agents, file, scenario)?;
+        check_observation_claims(&raw.observations, file, scenario)?;
         Ok(LoadedPlan {
             file: PlanFile {
                 format: raw.format.unwrap_or_else(|| PLAN_FORMAT.into()),
@@ -296,4 +194,130 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> std::io::Result<()> {
         let _ = std::fs::remove_file(&tmp);
     }
     written
+}
+
+#[derive(Deserialize)]
+/// A plan file as another planner may write it: only `agents` is required.
+struct Lenient {
+    #[serde(default)]
+    format: Option<String>,
+    #[serde(default)]
+    scenario: Option<String>,
+    #[serde(default)]
+    dt: Option<f64>,
+    agents: Vec<AgentTrajectory>,
+    #[serde(default)]
+    observations: Vec<RealizedObservation>,
+    #[serde(default)]
+    reachability: Vec<ReachabilityInterval>,
+    #[serde(default)]
+    solver: Option<SolverBlock>,
+}
+
+/// The trajectories of `agents` in the scenario's agent order, checked: every agent once,
+/// `steps + 1` finite points of the scenario's dimension.
+fn checked_trajectories(
+    agents: &[AgentTrajectory],
+    file: &str,
+    scenario: &Scenario,
+) -> Result<Vec<Vec<Vec3>>, InputError> {
+    let mut trajectories = vec![Vec::new(); scenario.agents.len()];
+    let mut seen = vec![false; scenario.agents.len()];
+    for (i, a) in agents.iter().enumerate() {
+        let Some(k) = scenario.agent_index(&a.name) else {
+            return Err(InputError::new(
+                file,
+                format!("agents[{i}].name"),
+                format!("unknown agent `{}`", a.name),
+            ));
+        };
+        if seen[k] {
+            return Err(InputError::new(
+                file,
+                format!("agents[{i}].name"),
+                format!("agent `{}` appears twice", a.name),
+            ));
+        }
+        seen[k] = true;
+        if a.trajectory.len() != scenario.steps + 1 {
+            return Err(InputError::new(
+                file,
+                format!("agents[{i}].trajectory"),
+                format!(
+                    "has {} points, the scenario needs steps + 1 = {}",
+                    a.trajectory.len(),
+                    scenario.steps + 1
+                ),
+            ));
+        }
+        for (j, p) in a.trajectory.iter().enumerate() {
+            if p.len() != scenario.dim {
+                return Err(InputError::new(
+                    file,
+                    format!("agents[{i}].trajectory[{j}]"),
+                    format!(
+                        "has {} coordinates, the scenario is {}-D",
+                        p.len(),
+                        scenario.dim
+                    ),
+                ));
+            }
+            if p.iter().any(|v| !v.is_finite()) {
+                return Err(InputError::new(
+                    file,
+                    format!("agents[{i}].trajectory[{j}]"),
+                    "must be finite numbers",
+                ));
+            }
+            trajectories[k].push(Vec3::new(p[0], p[1], if p.len() == 3 { p[2] } else { 0.0 }));
+        }
+    }
+    if let Some(k) = seen.iter().position(|s| !s) {
+        return Err(InputError::new(
+            file,
+            "agents",
+            format!("agent `{}` is missing", scenario.agents[k].name),
+        ));
+    }
+    Ok(trajectories)
+}
+
+/// The plan's observation claims name known agents, steps and observers (whether they are
+/// backed is the verifier's question, not the reader's).
+fn check_observation_claims(
+    observations: &[RealizedObservation],
+    file: &str,
+    scenario: &Scenario,
+) -> Result<(), InputError> {
+    for (i, o) in observations.iter().enumerate() {
+        if scenario.agent_index(&o.agent).is_none() {
+            return Err(InputError::new(
+                file,
+                format!("observations[{i}].agent"),
+                format!("unknown agent `{}`", o.agent),
+            ));
+        }
+        if o.step > scenario.steps {
+            return Err(InputError::new(
+                file,
+                format!("observations[{i}].step"),
+                format!("step {} is past the last step {}", o.step, scenario.steps),
+            ));
+        }
+        let by_ok = match o.by.strip_prefix("sensor:") {
+            Some(k) => k
+                .parse::<usize>()
+                .map(|k| k < scenario.sensors.len())
+                .unwrap_or(false),
+            None => scenario.agent_index(&o.by).is_some(),
+        };
+        if !by_ok {
+            return Err(InputError::new(
+                file,
+                format!("observations[{i}].by"),
+                format!("unknown observer `{}`", o.by),
+            ));
+        }
+    }
+    Ok(())
 }
