@@ -765,35 +765,7 @@ pub(crate) fn solve(
         base.push(!c0);
     }
     if std::env::var_os("COPLAN_EAGER_CUTS").is_some() {
-        let speeds: std::collections::BTreeSet<u64> =
-            s.agents.iter().map(|a| a.vmax.to_bits()).collect();
-        for &speed in &speeds {
-            for c in (0..g.len()).filter(|&c| g.free[c]) {
-                for delta in 1..g.ticks.saturating_sub(1) {
-                    for key in [
-                        CutKey::Forward {
-                            speed,
-                            c1: c,
-                            delta,
-                        },
-                        CutKey::Backward {
-                            speed,
-                            c2: c,
-                            delta,
-                        },
-                    ] {
-                        if inst.cuts.insert(key) {
-                            add_cuts(&mut inst, &test, s, key)?;
-                        }
-                    }
-                }
-            }
-        }
-        eprintln!(
-            "eager: {} clauses in {:.3} s",
-            inst.cut_clauses,
-            t0.elapsed().as_secs_f64()
-        );
+        add_every_cut_family(&mut inst, &test, s, &g, t0)?;
     }
     let mut infeasible = Vec::new();
     let mut extra_allowed = 0;
@@ -829,6 +801,46 @@ pub(crate) fn solve(
 
 /// An agent whose security alone makes the problem infeasible, with an interval it cannot secure.
 type Culprit = (usize, Option<(usize, usize)>);
+
+/// The measured alternative to the lazy loop (`COPLAN_EAGER_CUTS=1`, BENCHMARKS.md): every
+/// interior cut family up front. Slower on every bench case; kept to re-measure.
+fn add_every_cut_family(
+    inst: &mut Instance,
+    test: &FocalTest,
+    s: &Scenario,
+    g: &Grid,
+    t0: std::time::Instant,
+) -> Result<(), ScheduleError> {
+    let speeds: std::collections::BTreeSet<u64> =
+        s.agents.iter().map(|a| a.vmax.to_bits()).collect();
+    for &speed in &speeds {
+        for c in (0..g.len()).filter(|&c| g.free[c]) {
+            for delta in 1..g.ticks.saturating_sub(1) {
+                let forward = CutKey::Forward {
+                    speed,
+                    c1: c,
+                    delta,
+                };
+                let backward = CutKey::Backward {
+                    speed,
+                    c2: c,
+                    delta,
+                };
+                for key in [forward, backward] {
+                    if inst.cuts.insert(key) {
+                        add_cuts(inst, test, s, key)?;
+                    }
+                }
+            }
+        }
+    }
+    eprintln!(
+        "schedule: every cut family up front, {} clauses in {:.3} s",
+        inst.cut_clauses,
+        t0.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
 
 /// Which agents make the problem infeasible: drop one agent's security at a time; when the rest
 /// is then feasible, that agent is a culprit, with an interval it cannot secure in that model.

@@ -85,17 +85,30 @@ impl Grid {
             ticks: s.steps / m,
             adjacency: Vec::new(),
         };
-        for i in 0..nx * ny {
-            let c = g.centre(i);
+        g.mark_free_cells(s);
+        g.adjacency = g.allowed_moves(s);
+        Ok(g)
+    }
+
+    /// A cell is free when its centre is inside the boundary and outside every obstacle by the
+    /// security margin.
+    fn mark_free_cells(&mut self, s: &Scenario) {
+        for i in 0..self.len() {
+            let c = self.centre(i);
             let inside = match &s.boundary {
                 Boundary::Polygon(p) => p.contains(&c),
                 Boundary::Box { .. } => s.boundary.contains(&c),
             };
-            g.free[i] = inside
+            self.free[i] = inside
                 && s.obstacles
                     .iter()
                     .all(|o| o.zone.signed_distance(&c) > s.security.margin);
         }
+    }
+
+    /// The allowed moves from each cell: free 4-neighbours whose connecting segment does not
+    /// enter an obstacle.
+    fn allowed_moves(&self, s: &Scenario) -> Vec<Vec<usize>> {
         let polys: Vec<&crate::geometry::ConvexPolygon> = s
             .obstacles
             .iter()
@@ -104,27 +117,26 @@ impl Grid {
                 _ => None,
             })
             .collect();
-        g.adjacency = (0..nx * ny)
+        (0..self.len())
             .map(|i| {
-                if !g.free[i] {
+                if !self.free[i] {
                     return Vec::new();
                 }
-                g.grid_neighbours(i)
+                self.grid_neighbours(i)
                     .into_iter()
                     .filter(|&j| {
-                        g.free[j]
+                        self.free[j]
                             && !polys.iter().any(|p| {
                                 crate::geometry::visibility::segment_enters_interior(
                                     p,
-                                    &g.centre(i),
-                                    &g.centre(j),
+                                    &self.centre(i),
+                                    &self.centre(j),
                                 )
                             })
                     })
                     .collect()
             })
-            .collect();
-        Ok(g)
+            .collect()
     }
 
     pub fn len(&self) -> usize {
