@@ -51,10 +51,25 @@ fn nearest_block(points: &[Vec3], target: &dyn Fn(usize) -> f64) -> usize {
 /// The non-reachability constraints (fixed for a solve) and the windowed ones' initial choices,
 /// made from the trajectory `x` (agent-major points).
 pub fn base_constraints(s: &Scenario, positions: &[Vec3]) -> Vec<Box<dyn ConstraintMap>> {
+    let mut out: Vec<Box<dyn ConstraintMap>> = Vec::new();
+    motion_constraints(s, positions, &mut out);
+    waypoint_constraints(s, positions, &mut out);
+    co_observation_constraints(s, positions, &mut out);
+    sensor_constraints(s, positions, &mut out);
+    out
+}
+
+/// A window choice's hysteresis: 5 % of the radius it is about.
+fn hysteresis(radius: f64) -> f64 {
+    0.05 * radius
+}
+
+/// C1 (speed between consecutive steps) and C2 (inside the boundary, outside every obstacle)
+/// for every agent and free step.
+fn motion_constraints(s: &Scenario, positions: &[Vec3], out: &mut Vec<Box<dyn ConstraintMap>>) {
     let layout = layout(s);
     let n = s.steps + 1;
     let margin = s.security.margin;
-    let mut out: Vec<Box<dyn ConstraintMap>> = Vec::new();
     let boundary_exact = match &s.boundary {
         Boundary::Polygon(p) => InsideRegion::Polygon(p.clone()),
         Boundary::Box { min, max } => InsideRegion::Box {
@@ -116,7 +131,11 @@ pub fn base_constraints(s: &Scenario, positions: &[Vec3]) -> Vec<Box<dyn Constra
             }
         }
     }
-    let hyst = |r: f64| 0.05 * r;
+}
+
+/// C3: each waypoint at a step of its window.
+fn waypoint_constraints(s: &Scenario, positions: &[Vec3], out: &mut Vec<Box<dyn ConstraintMap>>) {
+    let n = s.steps + 1;
     for (i, w) in s.waypoints.iter().enumerate() {
         let pts = window_points(w.agent, w.steps);
         let pos: Vec<Vec3> = pts
@@ -132,11 +151,21 @@ pub fn base_constraints(s: &Scenario, positions: &[Vec3]) -> Vec<Box<dyn Constra
             choice: WindowChoice {
                 chosen,
                 locked: false,
-                hysteresis: hyst(w.radius),
+                hysteresis: hysteresis(w.radius),
             },
             name: format!("waypoints[{i}] {}", s.agents[w.agent].name),
         }));
     }
+}
+
+/// C4: each scheduled co-observation at a step of its window.
+fn co_observation_constraints(
+    s: &Scenario,
+    positions: &[Vec3],
+    out: &mut Vec<Box<dyn ConstraintMap>>,
+) {
+    let n = s.steps + 1;
+    let margin = s.security.margin;
     for (i, c) in s.schedule.iter().enumerate() {
         let mut pts = Vec::new();
         for step in c.steps.0..=c.steps.1 {
@@ -165,7 +194,7 @@ pub fn base_constraints(s: &Scenario, positions: &[Vec3]) -> Vec<Box<dyn Constra
             choice: WindowChoice {
                 chosen,
                 locked: false,
-                hysteresis: hyst(r),
+                hysteresis: hysteresis(r),
             },
             name: format!(
                 "schedule[{i}] {} & {}",
@@ -173,6 +202,13 @@ pub fn base_constraints(s: &Scenario, positions: &[Vec3]) -> Vec<Box<dyn Constra
             ),
         }));
     }
+}
+
+/// Sensor observations: each scheduled agent in range at a step of the sensor's window, and the
+/// grid planner's planned observations at their steps.
+fn sensor_constraints(s: &Scenario, positions: &[Vec3], out: &mut Vec<Box<dyn ConstraintMap>>) {
+    let n = s.steps + 1;
+    let margin = s.security.margin;
     for (k, sensor) in s.sensors.iter().enumerate() {
         for &a in &sensor.agents {
             let pts = window_points(a, sensor.steps);
@@ -189,7 +225,7 @@ pub fn base_constraints(s: &Scenario, positions: &[Vec3]) -> Vec<Box<dyn Constra
                 choice: WindowChoice {
                     chosen,
                     locked: false,
-                    hysteresis: hyst(sensor.radius),
+                    hysteresis: hysteresis(sensor.radius),
                 },
                 name: format!("sensors[{k}] {}", s.agents[a].name),
             }));
@@ -210,7 +246,6 @@ pub fn base_constraints(s: &Scenario, positions: &[Vec3]) -> Vec<Box<dyn Constra
             name: format!("sensors[{k}] {} (planned)", s.agents[a].name),
         }));
     }
-    out
 }
 
 /// The observations realized by the windowed constraints' current choices.
