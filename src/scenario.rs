@@ -941,9 +941,87 @@ impl Validator<'_> {
                 ),
             ));
         }
+        let agents = self.agents(&raw.agents, &boundary, &obstacles, vmax, horizon, &mut dim)?;
+        let time = (horizon, dt, steps);
+        let mut waypoints = self.waypoints(&raw.waypoints, &agents, time, &mut dim)?;
+        let schedule = self.schedule(&raw.schedule, &agents, time)?;
+        let sensors = self.sensors(&raw.sensors, &agents, time, &mut dim)?;
+        let dim = dim.map(|d| d.0).unwrap_or(2);
+        if let (3, Boundary::Polygon(_)) = (dim, &boundary) {
+            return Err(self.err("world.boundary", "a 3-D scenario needs `boundary_box`"));
+        }
+        let (lo, hi) = boundary.bounding_box();
+        let world_size = (hi - lo).norm();
+        // Default waypoint radius: 1e-3 of the world size.
+        for (w, raw_w) in waypoints.iter_mut().zip(&raw.waypoints) {
+            if raw_w.radius.is_none() {
+                w.radius = 1e-3 * world_size;
+            }
+        }
+        let objective = self.objective(raw.objective.unwrap_or_default(), lo, hi)?;
+        let security = self.security(raw.security.unwrap_or_default(), world_size)?;
+        let grid = self.grid_settings(raw.grid.unwrap_or_default(), lo, hi)?;
+        // a protected zone that covers a start, a goal or a whole waypoint: no plan can be
+        // secure (the agent is seen there by the base, or must go there)
+        for (i, z) in forbidden.iter().enumerate() {
+            for ag in &agents {
+                for (what, p) in [("start", &ag.start), ("goal", &ag.goal)] {
+                    if z.zone.contains(p) {
+                        return Err(self.err(
+                            format!("world.forbidden[{i}]"),
+                            format!("zone {:?} covers the {what} of agent {:?}: no plan can keep it unreachable", z.name, ag.name),
+                        ));
+                    }
+                }
+            }
+            for (k, w) in waypoints.iter().enumerate() {
+                if z.zone.signed_distance(&w.position) < -w.radius
+                    || (w.radius == 0.0 && z.zone.contains(&w.position))
+                {
+                    return Err(self.err(
+                        format!("waypoints[{k}]"),
+                        format!("the waypoint lies inside forbidden zone {:?}: no plan can keep that zone unreachable", z.name),
+                    ));
+                }
+            }
+        }
+        Ok(Scenario {
+            name: raw.name,
+            description: raw.description,
+            dim,
+            horizon,
+            steps,
+            dt,
+            vmax,
+            observation_radius,
+            boundary,
+            obstacles,
+            forbidden,
+            agents,
+            waypoints,
+            schedule,
+            sensors,
+            objective,
+            security,
+            grid,
+            planned_sensor_observations: Vec::new(),
+        })
+    }
+
+    /// `[[agents]]`: unique names, start and goal inside the boundary and outside every
+    /// obstacle, the goal reachable within the horizon.
+    fn agents(
+        &self,
+        raw: &[RawAgent],
+        boundary: &Boundary,
+        obstacles: &[NamedZone],
+        vmax: f64,
+        horizon: f64,
+        dim: &mut Option<(usize, String)>,
+    ) -> Result<Vec<Agent>, InputError> {
         let mut agents: Vec<Agent> = Vec::new();
         let mut agent_index: std::collections::HashMap<&str, usize> = Default::default();
-        for (i, a) in raw.agents.iter().enumerate() {
+        for (i, a) in raw.iter().enumerate() {
             let f = format!("agents[{i}]");
             if a.name.trim().is_empty() || a.name.starts_with("sensor:") {
                 return Err(self.err(
@@ -958,8 +1036,8 @@ impl Validator<'_> {
                     format!("duplicate agent name `{}` (also agents[{j}])", a.name),
                 ));
             }
-            let start = self.point(&format!("{f}.start"), &a.start, &mut dim)?;
-            let goal = self.point(&format!("{f}.goal"), &a.goal, &mut dim)?;
+            let start = self.point(&format!("{f}.start"), &a.start, dim)?;
+            let goal = self.point(&format!("{f}.goal"), &a.goal, dim)?;
             for (what, p) in [("start", start), ("goal", goal)] {
                 if !boundary.contains(&p) {
                     return Err(self.err(
@@ -967,7 +1045,7 @@ impl Validator<'_> {
                         format!("[{}, {}, {}] is outside the world boundary", p.x, p.y, p.z),
                     ));
                 }
-                for z in &obstacles {
+                for z in obstacles {
                     if z.zone.contains(&p) {
                         return Err(self.err(
                             format!("{f}.{what}"),
@@ -997,11 +1075,23 @@ impl Validator<'_> {
                 vmax: v,
             });
         }
+        Ok(agents)
+    }
+
+    /// `[[waypoints]]`: a known agent, a point, a window of the horizon (`time`: horizon, dt,
+    /// steps); radius 0 when absent (set once the world's size is known).
+    fn waypoints(
+        &self,
+        raw: &[RawWaypoint],
+        agents: &[Agent],
+        (horizon, dt, steps): (f64, f64, usize),
+        dim: &mut Option<(usize, String)>,
+    ) -> Result<Vec<Waypoint>, InputError> {
         let mut waypoints = Vec::new();
-        for (i, w) in raw.waypoints.iter().enumerate() {
+        for (i, w) in raw.iter().enumerate() {
             let f = format!("waypoints[{i}]");
-            let agent = self.agent_ref(&format!("{f}.agent"), &w.agent, &agents)?;
-            let position = self.point(&format!("{f}.position"), &w.position, &mut dim)?;
+            let agent = self.agent_ref(&format!("{f}.agent"), &w.agent, agents)?;
+            let position = self.point(&format!("{f}.position"), &w.position, dim)?;
             let steps_range = self.window(&format!("{f}.window"), w.window, horizon, dt, steps)?;
             let radius = match w.radius {
                 Some(r) => self.positive(&format!("{f}.radius"), r)?,
@@ -1015,11 +1105,21 @@ impl Validator<'_> {
                 radius,
             });
         }
+        Ok(waypoints)
+    }
+
+    /// `[[schedule]]`: two different known agents and a window of the horizon.
+    fn schedule(
+        &self,
+        raw: &[RawSchedule],
+        agents: &[Agent],
+        (horizon, dt, steps): (f64, f64, usize),
+    ) -> Result<Vec<ScheduledObservation>, InputError> {
         let mut schedule = Vec::new();
-        for (i, s) in raw.schedule.iter().enumerate() {
+        for (i, s) in raw.iter().enumerate() {
             let f = format!("schedule[{i}]");
-            let a0 = self.agent_ref(&format!("{f}.agents[0]"), &s.agents[0], &agents)?;
-            let a1 = self.agent_ref(&format!("{f}.agents[1]"), &s.agents[1], &agents)?;
+            let a0 = self.agent_ref(&format!("{f}.agents[0]"), &s.agents[0], agents)?;
+            let a1 = self.agent_ref(&format!("{f}.agents[1]"), &s.agents[1], agents)?;
             if a0 == a1 {
                 return Err(self.err(format!("{f}.agents"), "an agent cannot observe itself"));
             }
@@ -1030,15 +1130,26 @@ impl Validator<'_> {
                 steps: steps_range,
             });
         }
+        Ok(schedule)
+    }
+
+    /// `[[sensors]]`: a point, a radius, a window, and the agents it must observe (each once).
+    fn sensors(
+        &self,
+        raw: &[RawSensor],
+        agents: &[Agent],
+        (horizon, dt, steps): (f64, f64, usize),
+        dim: &mut Option<(usize, String)>,
+    ) -> Result<Vec<Sensor>, InputError> {
         let mut sensors = Vec::new();
-        for (i, s) in raw.sensors.iter().enumerate() {
+        for (i, s) in raw.iter().enumerate() {
             let f = format!("sensors[{i}]");
-            let position = self.point(&format!("{f}.position"), &s.position, &mut dim)?;
+            let position = self.point(&format!("{f}.position"), &s.position, dim)?;
             let radius = self.positive(&format!("{f}.radius"), s.radius)?;
             let steps_range = self.window(&format!("{f}.window"), s.window, horizon, dt, steps)?;
             let mut list = Vec::new();
             for (k, n) in s.agents.iter().flatten().enumerate() {
-                let idx = self.agent_ref(&format!("{f}.agents[{k}]"), n, &agents)?;
+                let idx = self.agent_ref(&format!("{f}.agents[{k}]"), n, agents)?;
                 if list.contains(&idx) {
                     return Err(self.err(
                         format!("{f}.agents[{k}]"),
@@ -1055,19 +1166,11 @@ impl Validator<'_> {
                 agents: list,
             });
         }
-        let dim = dim.map(|d| d.0).unwrap_or(2);
-        if let (3, Boundary::Polygon(_)) = (dim, &boundary) {
-            return Err(self.err("world.boundary", "a 3-D scenario needs `boundary_box`"));
-        }
-        let (lo, hi) = boundary.bounding_box();
-        let world_size = (hi - lo).norm();
-        // Default waypoint radius: 1e-3 of the world size.
-        for (w, raw_w) in waypoints.iter_mut().zip(&raw.waypoints) {
-            if raw_w.radius.is_none() {
-                w.radius = 1e-3 * world_size;
-            }
-        }
-        let ro = raw.objective.unwrap_or_default();
+        Ok(sensors)
+    }
+
+    /// `[objective]`, with its defaults scaled to the world (`lo`, `hi`: its bounding box).
+    fn objective(&self, ro: RawObjective, lo: Vec3, hi: Vec3) -> Result<Objective, InputError> {
         let kind = match ro.kind.as_deref() {
             None | Some("exploration") => ObjectiveKind::Exploration,
             Some("length") => ObjectiveKind::Length,
@@ -1116,7 +1219,20 @@ impl Validator<'_> {
                 ),
             ));
         }
-        let rs = raw.security.unwrap_or_default();
+        Ok(objective)
+    }
+
+    /// `[security]`; the default margin is 2e-3 of the world's size.
+    fn security(&self, rs: RawSecurity, world_size: f64) -> Result<Security, InputError> {
+        let nonneg = |field: &str, v: Option<f64>, default: f64| -> Result<f64, InputError> {
+            match v {
+                Some(v) if !(v >= 0.0) || !v.is_finite() => {
+                    Err(self.err(field, format!("must be a non-negative number, got {v}")))
+                }
+                Some(v) => Ok(v),
+                None => Ok(default),
+            }
+        };
         let formulation = match rs.formulation.as_deref() {
             None | Some("focal") => Formulation::Focal,
             Some("paper") => Formulation::Paper,
@@ -1127,13 +1243,16 @@ impl Validator<'_> {
                 ))
             }
         };
-        let security = Security {
+        Ok(Security {
             reachability: rs.reachability.unwrap_or(true),
             formulation,
             margin: nonneg("security.margin", rs.margin, 2e-3 * world_size)?,
-        };
-        let rg = raw.grid.unwrap_or_default();
-        let grid = GridSettings {
+        })
+    }
+
+    /// `[grid]`: the cell (bounded in number over the world's box) and collisions.
+    fn grid_settings(&self, rg: RawGrid, lo: Vec3, hi: Vec3) -> Result<GridSettings, InputError> {
+        Ok(GridSettings {
             cell: match rg.cell {
                 Some(c) => {
                     let c = self.positive("grid.cell", c)?;
@@ -1149,51 +1268,6 @@ impl Validator<'_> {
                 None => None,
             },
             collisions: rg.collisions.unwrap_or(true),
-        };
-        // a protected zone that covers a start, a goal or a whole waypoint: no plan can be
-        // secure (the agent is seen there by the base, or must go there)
-        for (i, z) in forbidden.iter().enumerate() {
-            for ag in &agents {
-                for (what, p) in [("start", &ag.start), ("goal", &ag.goal)] {
-                    if z.zone.contains(p) {
-                        return Err(self.err(
-                            format!("world.forbidden[{i}]"),
-                            format!("zone {:?} covers the {what} of agent {:?}: no plan can keep it unreachable", z.name, ag.name),
-                        ));
-                    }
-                }
-            }
-            for (k, w) in waypoints.iter().enumerate() {
-                if z.zone.signed_distance(&w.position) < -w.radius
-                    || (w.radius == 0.0 && z.zone.contains(&w.position))
-                {
-                    return Err(self.err(
-                        format!("waypoints[{k}]"),
-                        format!("the waypoint lies inside forbidden zone {:?}: no plan can keep that zone unreachable", z.name),
-                    ));
-                }
-            }
-        }
-        Ok(Scenario {
-            name: raw.name,
-            description: raw.description,
-            dim,
-            horizon,
-            steps,
-            dt,
-            vmax,
-            observation_radius,
-            boundary,
-            obstacles,
-            forbidden,
-            agents,
-            waypoints,
-            schedule,
-            sensors,
-            objective,
-            security,
-            grid,
-            planned_sensor_observations: Vec::new(),
         })
     }
 }
