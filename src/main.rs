@@ -898,39 +898,49 @@ fn schedule_command(args: ScheduleArgs) -> ExitCode {
             ExitCode::from(3)
         }
         Ok(coplan::schedule::ScheduleOutcome::Found(plan)) => {
-            let text = serde_json::to_string_pretty(&coplan::schedule::schedule_json(&s, &plan))
-                .expect("serializes")
-                + "\n";
-            match &output {
-                Some(p) => {
-                    if let Err(c) = write_output(p, text.as_bytes()) {
-                        return c;
-                    }
-                }
-                None => {
-                    if let Err(c) = emit(&text) {
-                        return c;
-                    }
-                }
-            }
-            if plan.extra_sensors.is_empty() {
-                eprintln!("secure schedule: {} co-observation(s), {} sensor observation(s), all at goal by tick {} of {} ({} x {} grid, cell {} m, tick {} s; arrival ticks {:?} proven infeasible) in {:.3} s", plan.co_observations.len(), plan.sensor_observations.len(), plan.arrival, plan.grid.ticks, plan.grid.nx, plan.grid.ny, plan.grid.cell, plan.grid.tick, plan.infeasible, plan.seconds);
-                ExitCode::SUCCESS
-            } else {
-                eprintln!("no secure schedule exists as given; it becomes secure with {} extra sensor observation(s):", plan.extra_sensors.len());
-                for &(c, k) in &plan.extra_sensors {
-                    let p = plan.grid.centre(c);
-                    eprintln!(
-                        "  a sensor observing cell ({:.2}, {:.2}) (radius {:.2} m) at t = {} s",
-                        p.x,
-                        p.y,
-                        plan.grid.cell / 2.0,
-                        plan.time(k)
-                    );
-                }
-                ExitCode::from(3)
+            write_schedule(&s, &plan, output.as_deref())
+        }
+    }
+}
+
+/// A found schedule: the schedule file (or standard output) and the verdict line; exit 3 when
+/// it needed extra sensors (`--suggest-sensors`).
+fn write_schedule(
+    s: &Scenario,
+    plan: &coplan::schedule::GridPlan,
+    output: Option<&Path>,
+) -> ExitCode {
+    let text = serde_json::to_string_pretty(&coplan::schedule::schedule_json(s, plan))
+        .expect("serializes")
+        + "\n";
+    match output {
+        Some(p) => {
+            if let Err(c) = write_output(p, text.as_bytes()) {
+                return c;
             }
         }
+        None => {
+            if let Err(c) = emit(&text) {
+                return c;
+            }
+        }
+    }
+    if plan.extra_sensors.is_empty() {
+        eprintln!("secure schedule: {} co-observation(s), {} sensor observation(s), all at goal by tick {} of {} ({} x {} grid, cell {} m, tick {} s; arrival ticks {:?} proven infeasible) in {:.3} s", plan.co_observations.len(), plan.sensor_observations.len(), plan.arrival, plan.grid.ticks, plan.grid.nx, plan.grid.ny, plan.grid.cell, plan.grid.tick, plan.infeasible, plan.seconds);
+        ExitCode::SUCCESS
+    } else {
+        eprintln!("no secure schedule exists as given; it becomes secure with {} extra sensor observation(s):", plan.extra_sensors.len());
+        for &(c, k) in &plan.extra_sensors {
+            let p = plan.grid.centre(c);
+            eprintln!(
+                "  a sensor observing cell ({:.2}, {:.2}) (radius {:.2} m) at t = {} s",
+                p.x,
+                p.y,
+                plan.grid.cell / 2.0,
+                plan.time(k)
+            );
+        }
+        ExitCode::from(3)
     }
 }
 

@@ -92,3 +92,20 @@ fn settings_outside_their_domain_are_typed_errors() {
         }
     }
 }
+
+/// A waypoint 5.7 m away at t = 1 s with vmax = 1 m/s: no plan meets both the speed limit and
+/// the waypoint, ADMM hands over to polishing, and polishing stalls at the least violation.
+#[test]
+fn stalled_on_constraints_that_cannot_all_hold() {
+    let text = FREE.to_string()
+        + "[[waypoints]]\nagent = \"a\"\nposition = [4.0, 4.0]\nwindow = [1.0, 1.0]\n";
+    let text = text.replace(
+        "[[-1,-2],[5,-2],[5,2],[-1,2]]",
+        "[[-1,-5],[9,-5],[9,5],[-1,5]]",
+    );
+    let sol = run(&text, |_| {});
+    assert_eq!(sol.status, SolverStatus::Stalled);
+    assert!(sol.polish_iterations > 0);
+    // the speed limit and the waypoint share the gap: 5.66 m to cover, 1 m allowed
+    assert!(sol.max_violation > 1.0, "{}", sol.max_violation);
+}
