@@ -37,6 +37,20 @@ pub fn check(
     sensors: &[(usize, usize, usize)],
     extra: &[(usize, usize)],
 ) -> Vec<String> {
+    check_with(&FocalTest::new(s, g), s, paths, co, sensors, extra)
+}
+
+/// [`check`] with a given focal test (and its cache of focal minima), for callers that check
+/// many variants of one plan.
+pub(crate) fn check_with(
+    test: &FocalTest,
+    s: &Scenario,
+    paths: &[Vec<usize>],
+    co: &[(usize, usize, usize)],
+    sensors: &[(usize, usize, usize)],
+    extra: &[(usize, usize)],
+) -> Vec<String> {
+    let g = test.grid();
     let mut bad = Vec::new();
     check_paths(s, g, paths, &mut bad);
     if s.grid.collisions {
@@ -44,7 +58,7 @@ pub fn check(
     }
     check_observations(s, g, paths, co, sensors, &mut bad);
     check_waypoints(s, g, paths, &mut bad);
-    check_security(s, g, paths, co, sensors, extra, &mut bad);
+    check_security(test, s, paths, co, sensors, extra, &mut bad);
     bad
 }
 
@@ -167,17 +181,16 @@ fn check_waypoints(s: &Scenario, g: &Grid, paths: &[Vec<usize>], bad: &mut Vec<S
 
 /// The exact focal test on every interval between consecutive observations.
 fn check_security(
+    test: &FocalTest,
     s: &Scenario,
-    g: &Grid,
     paths: &[Vec<usize>],
     co: &[(usize, usize, usize)],
     sensors: &[(usize, usize, usize)],
     extra: &[(usize, usize)],
     bad: &mut Vec<String>,
 ) {
-    let n = s.agents.len();
-    let test = FocalTest::new(s, g);
-    for a in 0..n {
+    let g = test.grid();
+    for a in 0..s.agents.len() {
         let obs = observation_ticks(g, paths, a, co, sensors, extra);
         for (k1, k2) in test.insecure_intervals(a, &paths[a], &obs) {
             bad.push(format!(

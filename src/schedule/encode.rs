@@ -774,7 +774,7 @@ pub(crate) fn solve(
             let mut assumptions = base.clone();
             assumptions.extend(arrival_assumptions(&inst, arrival));
             if solve_secure(&mut inst, &test, s, &assumptions, &everyone)? {
-                let plan = extract(s, &inst, &g, arrival, infeasible, t0);
+                let plan = extract(s, &inst, &test, arrival, infeasible, t0);
                 return Ok(ScheduleOutcome::Found(plan));
             }
             if extra_allowed == 0 {
@@ -879,7 +879,7 @@ fn culprits(
 fn extract(
     s: &Scenario,
     inst: &Instance,
-    g: &Grid,
+    test: &FocalTest,
     arrival: usize,
     infeasible: Vec<usize>,
     t0: std::time::Instant,
@@ -904,7 +904,7 @@ fn extract(
         .map(|m| (m.0, m.1, m.2))
         .collect();
     let valid = |co: &[(usize, usize, usize)], sen: &[(usize, usize, usize)]| {
-        check::check(s, g, &paths, co, sen, &extra_sensors).is_empty()
+        check::check_with(test, s, &paths, co, sen, &extra_sensors).is_empty()
     };
     let mut i = 0;
     while i < co.len() {
@@ -930,7 +930,7 @@ fn extract(
         i += 1;
     }
     GridPlan {
-        grid: g.clone(),
+        grid: test.grid().clone(),
         arrival,
         infeasible,
         paths,
