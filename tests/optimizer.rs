@@ -3,10 +3,12 @@
 #![allow(clippy::needless_range_loop)]
 
 use coplan::constraints::{
-    coobservation::CoObservation,
+    coobservation::StackedDifferences,
     reachability::{FocalReachability, PaperReachability},
-    velocity::Velocity,
-    ConstraintMap, PointRef, WindowChoice,
+    region::Position,
+    velocity::StepDifference,
+    waypoint::StackedPositions,
+    ConstraintMap, PointRef,
 };
 use coplan::geometry::{ConvexPolygon, Vec3, Zone};
 use coplan::objective::{exploration::FieldUncertainty, length::SquaredLength, Objective};
@@ -19,7 +21,7 @@ fn p(agent: usize, step: usize) -> PointRef {
 }
 
 /// Checks `jacobian` of `c` at `pts` against central differences, where D is smooth.
-fn check_map(c: &dyn ConstraintMap, pts: &[Vec3], dim: usize) -> bool {
+fn check_map(c: &dyn ConstraintMap, label: &str, pts: &[Vec3], dim: usize) -> bool {
     let rows = c.rows();
     let cols = pts.len() * dim;
     let mut v = vec![0.0; rows];
@@ -50,8 +52,7 @@ fn check_map(c: &dyn ConstraintMap, pts: &[Vec3], dim: usize) -> bool {
     let norm: f64 = fd.iter().map(|a| a * a).sum::<f64>().sqrt();
     assert!(
         err <= 1e-5 * norm.max(1e-3),
-        "{}: Jacobian off by {err:.2e} (|fd| = {norm:.2e})",
-        c.label()
+        "{label}: Jacobian off by {err:.2e} (|fd| = {norm:.2e})"
     );
     norm > 0.0
 }
@@ -64,26 +65,23 @@ fn constraint_jacobians_match_finite_differences() {
     for _ in 0..400 {
         let a = Vec3::new(r.random_range(-2.0..3.0), r.random_range(-2.0..3.0), 0.0);
         let b = Vec3::new(r.random_range(-2.0..3.0), r.random_range(-2.0..3.0), 0.0);
-        let v = Velocity {
+        let v = StepDifference {
             points: [p(0, 1), p(0, 2)],
-            limit: 0.5,
-            tightened: 0.5,
-            name: "velocity".into(),
         };
-        check_map(&v, &[a, b], 2);
-        let c = CoObservation {
+        check_map(&v, "velocity", &[a, b], 2);
+        let c = StackedDifferences {
             points: vec![p(0, 1), p(1, 1), p(0, 2), p(1, 2)],
-            agents: [0, 1],
-            radius: 1.0,
-            tightened: 1.0,
-            choice: WindowChoice {
-                chosen: 0,
-                locked: false,
-                hysteresis: 0.0,
-            },
-            name: "coobservation".into(),
         };
-        check_map(&c, &[a, b, b, a], 2);
+        check_map(&c, "coobservation", &[a, b, b, a], 2);
+        let w = StackedPositions {
+            points: vec![p(0, 1), p(0, 2), p(0, 3)],
+        };
+        check_map(&w, "waypoint", &[a, b, a], 2);
+        let a3 = Vec3::new(a.x, a.y, r.random_range(0.0..2.0));
+        check_map(&w, "waypoint 3-D", &[a3, b, a3], 3);
+        let x = Position { point: [p(0, 1)] };
+        check_map(&x, "position", &[a], 2);
+        check_map(&x, "position 3-D", &[a3], 3);
         let semi = 0.5 * (b - a).norm() * r.random_range(1.05..2.0) + 0.1;
         for (i, zone) in [
             Zone::Polygon(square.clone()),
@@ -100,8 +98,6 @@ fn constraint_jacobians_match_finite_differences() {
                 points: [p(0, 1), p(0, 5)],
                 zone: zone.clone(),
                 semi_major: semi,
-                margin: 0.0,
-                name: format!("focal {i}"),
             };
             // the focal minimum is smooth away from polygon vertices and the focal segment
             let phi = coplan::geometry::focal::min_focal_sum(&zone, &a, &b);
@@ -112,16 +108,10 @@ fn constraint_jacobians_match_finite_differences() {
             if !(matches!(zone, Zone::Polygon(_)) && at_vertex)
                 && (phi.phi - (a - b).norm()).abs() > 1e-3
             {
-                check_map(&f, &[a, b], 2);
+                check_map(&f, &format!("focal {i}"), &[a, b], 2);
                 nonzero[0] += 1;
             }
-            let pr = PaperReachability::new(
-                [p(0, 1), p(0, 5)],
-                zone.clone(),
-                semi,
-                0.0,
-                format!("paper {i}"),
-            );
+            let pr = PaperReachability::new([p(0, 1), p(0, 5)], zone.clone(), semi, 0.0);
             // paper maps are piecewise smooth: test where a tiny move keeps every branch
             let mut v0 = vec![0.0; pr.rows()];
             let mut j0 = vec![0.0; pr.rows() * 4];
@@ -136,7 +126,7 @@ fn constraint_jacobians_match_finite_differences() {
                     .all(|(x, y)| (*x == 0.0) == (*y == 0.0) && (x - y).abs() < 1e-2)
             });
             let e = coplan::geometry::ReachabilityEllipse::new(a, b, semi);
-            if stable && e.b > 0.1 * e.a && check_map(&pr, &[a, b], 2) {
+            if stable && e.b > 0.1 * e.a && check_map(&pr, &format!("paper {i}"), &[a, b], 2) {
                 nonzero[1 + i] += 1;
             }
         }

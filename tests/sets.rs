@@ -2,8 +2,10 @@
 //! random inputs), and the obstacle constraint's face projection leaves the grown obstacle.
 
 use coplan::constraints::region::OutsideObstacle;
-use coplan::constraints::sets::{Ball, HalfLine, InsideRegion, Origin, ProjectableSet};
-use coplan::constraints::{ConstraintMap, PointRef};
+use coplan::constraints::sets::{
+    Ball, HalfLine, InsideRegion, Origin, ProjectableSet, WindowedBalls,
+};
+use coplan::constraints::{ConstraintSet, WindowChoice};
 use coplan::geometry::{ConvexPolygon, Vec3, Zone};
 use rand::{Rng, SeedableRng};
 
@@ -129,13 +131,7 @@ fn the_obstacle_face_projection_leaves_the_grown_obstacle() {
             continue;
         }
         let margin = r.random_range(0.0..0.2);
-        let mut c = OutsideObstacle::new(
-            PointRef { agent: 0, step: 1 },
-            zone.clone(),
-            &at,
-            margin,
-            "o".into(),
-        );
+        let mut c = OutsideObstacle::new(zone.clone(), &at, margin);
         let mut v = [r.random_range(-1.0..2.0), r.random_range(-1.0..2.0), 0.0];
         c.project(&mut v);
         let p = Vec3::new(v[0], v[1], 0.0);
@@ -145,5 +141,62 @@ fn the_obstacle_face_projection_leaves_the_grown_obstacle() {
             zone.signed_distance(&p)
         );
         assert_eq!(c.violation(&v), 0.0);
+    }
+}
+
+#[test]
+fn the_windowed_ball_projection_is_the_nearest_point_of_the_union() {
+    // with no hysteresis the choice moves to the nearest block, so the projection is the
+    // nearest point of the union of balls; brute force: the nearest point moving one block
+    let mut r = rng();
+    for _ in 0..2000 {
+        let blocks = r.random_range(1..6);
+        let centre = Vec3::new(r.random_range(-1.0..1.0), r.random_range(-1.0..1.0), 0.0);
+        let radius = r.random_range(0.0..1.5);
+        let mut set = WindowedBalls {
+            centre,
+            radius,
+            tightened: radius,
+            choice: WindowChoice::new(r.random_range(0..blocks), 0.0),
+        };
+        let v: Vec<f64> = (0..3 * blocks)
+            .map(|k| {
+                if k % 3 == 2 {
+                    0.0
+                } else {
+                    r.random_range(-4.0..4.0)
+                }
+            })
+            .collect();
+        let mut p = v.clone();
+        set.project(&mut p);
+        assert!(set.violation(&p) <= 1e-12, "lands in the union");
+        let best = (0..blocks)
+            .map(|b| {
+                let q = Vec3::new(v[3 * b], v[3 * b + 1], v[3 * b + 2]);
+                ((q - centre).norm() - radius).max(0.0)
+            })
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            (dist(&v, &p) - best).abs() <= 1e-9,
+            "nearest: moved {} where {best} suffices",
+            dist(&v, &p)
+        );
+        // only the chosen block moved
+        let moved = (0..blocks)
+            .filter(|b| (0..3).any(|k| p[3 * b + k] != v[3 * b + k]))
+            .count();
+        assert!(moved <= 1);
+        // a locked choice does not move, and projects that block
+        let mut locked = WindowChoice::new(0, 0.0);
+        locked.lock();
+        let mut set = WindowedBalls {
+            choice: locked,
+            ..set
+        };
+        let mut q = v.clone();
+        set.project(&mut q);
+        assert_eq!(set.choice.chosen(), 0);
+        assert!(set.choice.is_locked());
     }
 }

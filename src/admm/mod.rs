@@ -13,7 +13,7 @@
 pub(crate) mod problem;
 pub(crate) mod workspace;
 
-use crate::constraints::ConstraintMap;
+use crate::constraints::Constraint;
 use crate::geometry::Vec3;
 use crate::objective::Objective;
 use crate::scenario::{Formulation, Scenario};
@@ -180,7 +180,7 @@ pub struct Solution {
 }
 
 struct State {
-    constraints: Vec<Box<dyn ConstraintMap>>,
+    constraints: Vec<Constraint>,
     n_base: usize,
     ws: Workspace,
     d: Vec<f64>,
@@ -191,7 +191,7 @@ struct State {
 fn build(
     s: &Scenario,
     settings: &Settings,
-    base: Vec<Box<dyn ConstraintMap>>,
+    base: Vec<Constraint>,
     objective: &dyn Objective,
     positions: &[Vec3],
 ) -> Result<State, SolveError> {
@@ -224,7 +224,8 @@ fn build(
 fn project_all(st: &mut State) {
     for (k, c) in st.constraints.iter_mut().enumerate() {
         let slot = &st.ws.slots[k];
-        c.project(&mut st.z[slot.offset..slot.offset + slot.rows]);
+        c.set
+            .project(&mut st.z[slot.offset..slot.offset + slot.rows]);
     }
 }
 
@@ -232,7 +233,7 @@ fn max_violation(st: &State) -> (f64, usize) {
     let mut worst = (0.0, 0);
     for (k, c) in st.constraints.iter().enumerate() {
         let slot = &st.ws.slots[k];
-        let v = c.violation(&st.d[slot.offset..slot.offset + slot.rows]);
+        let v = c.set.violation(&st.d[slot.offset..slot.offset + slot.rows]);
         if v > worst.0 {
             worst = (v, k);
         }
@@ -565,7 +566,7 @@ impl<'a> Run<'a> {
         let (s, settings) = (self.s, self.settings);
         if self.iterations == settings.lock_after {
             for c in self.st.constraints.iter_mut() {
-                c.lock_choice();
+                c.lock();
             }
         }
         if !settings.reachability || self.iterations > settings.lock_after {
@@ -577,7 +578,7 @@ impl<'a> Run<'a> {
         }
         self.last_obs = obs;
         let st = &mut self.st;
-        let base: Vec<Box<dyn ConstraintMap>> = st.constraints.drain(..st.n_base).collect();
+        let base: Vec<Constraint> = st.constraints.drain(..st.n_base).collect();
         let base_rows = st
             .ws
             .slots
@@ -649,7 +650,7 @@ impl<'a> Run<'a> {
             max_violation: v,
             primal_residual: self.primal,
             dual_residual: self.dual,
-            worst: (v > 0.0).then(|| (st.constraints[k].label(), v)),
+            worst: (v > 0.0).then(|| (st.constraints[k].label.clone(), v)),
         }
     }
 }

@@ -4,12 +4,11 @@
 use crate::constraints::{
     coobservation::CoObservation,
     reachability::{FocalReachability, PaperReachability},
-    region::{InsideBoundary, OutsideObstacle},
-    sensor::SensorObservation,
+    region::{inside_boundary, outside_obstacle, OutsideObstacle},
     sets::InsideRegion,
-    velocity::Velocity,
-    waypoint::WaypointVisit,
-    ConstraintMap, Layout, PointRef, WindowChoice,
+    velocity::velocity_limit,
+    waypoint::WindowedVisit,
+    Constraint, Layout, PointRef, Realizes, WindowChoice,
 };
 use crate::geometry::Vec3;
 use crate::scenario::{Boundary, Formulation, Scenario};
@@ -50,8 +49,8 @@ fn nearest_block(points: &[Vec3], target: &dyn Fn(usize) -> f64) -> usize {
 
 /// The non-reachability constraints (fixed for a solve) and the windowed ones' initial choices,
 /// made from the trajectory `x` (agent-major points).
-pub fn base_constraints(s: &Scenario, positions: &[Vec3]) -> Vec<Box<dyn ConstraintMap>> {
-    let mut out: Vec<Box<dyn ConstraintMap>> = Vec::new();
+pub fn base_constraints(s: &Scenario, positions: &[Vec3]) -> Vec<Constraint> {
+    let mut out = Vec::new();
     motion_constraints(s, positions, &mut out);
     waypoint_constraints(s, positions, &mut out);
     co_observation_constraints(s, positions, &mut out);
@@ -66,7 +65,7 @@ fn hysteresis(radius: f64) -> f64 {
 
 /// C1 (speed between consecutive steps) and C2 (inside the boundary, outside every obstacle)
 /// for every agent and free step.
-fn motion_constraints(s: &Scenario, positions: &[Vec3], out: &mut Vec<Box<dyn ConstraintMap>>) {
+fn motion_constraints(s: &Scenario, positions: &[Vec3], out: &mut Vec<Constraint>) {
     let layout = layout(s);
     let n = s.steps + 1;
     let margin = s.security.margin;
@@ -105,36 +104,34 @@ fn motion_constraints(s: &Scenario, positions: &[Vec3], out: &mut Vec<Box<dyn Co
             if pts.iter().all(|p| layout.column(*p).is_none()) {
                 continue;
             }
-            out.push(Box::new(Velocity {
-                points: pts,
+            out.push(velocity_limit(
+                pts,
                 limit,
-                tightened: limit * (1.0 - 1e-4),
-                name: format!("velocity {} step {}-{}", agent.name, j, j + 1),
-            }));
+                limit * (1.0 - 1e-4),
+                format!("velocity {} step {}-{}", agent.name, j, j + 1),
+            ));
         }
         for j in 1..s.steps {
-            let p = [PointRef { agent: a, step: j }];
-            out.push(Box::new(InsideBoundary {
-                point: p,
-                tightened: boundary_tight.clone(),
-                exact: boundary_exact.clone(),
-                name: format!("boundary {} step {j}", agent.name),
-            }));
+            let p = PointRef { agent: a, step: j };
+            out.push(inside_boundary(
+                p,
+                boundary_tight.clone(),
+                boundary_exact.clone(),
+                format!("boundary {} step {j}", agent.name),
+            ));
             for z in &s.obstacles {
-                out.push(Box::new(OutsideObstacle::new(
-                    p[0],
-                    z.zone.clone(),
-                    &positions[a * n + j],
-                    margin,
+                out.push(outside_obstacle(
+                    p,
+                    OutsideObstacle::new(z.zone.clone(), &positions[a * n + j], margin),
                     format!("obstacle {} {} step {j}", z.name, agent.name),
-                )));
+                ));
             }
         }
     }
 }
 
 /// C3: each waypoint at a step of its window.
-fn waypoint_constraints(s: &Scenario, positions: &[Vec3], out: &mut Vec<Box<dyn ConstraintMap>>) {
+fn waypoint_constraints(s: &Scenario, positions: &[Vec3], out: &mut Vec<Constraint>) {
     let n = s.steps + 1;
     for (i, w) in s.waypoints.iter().enumerate() {
         let pts = window_points(w.agent, w.steps);
@@ -143,27 +140,22 @@ fn waypoint_constraints(s: &Scenario, positions: &[Vec3], out: &mut Vec<Box<dyn 
             .map(|p| positions[p.agent * n + p.step])
             .collect();
         let chosen = nearest_block(&pos, &|b| (pos[b] - w.position).norm());
-        out.push(Box::new(WaypointVisit {
+        let visit = WindowedVisit {
             points: pts,
             position: w.position,
             radius: w.radius,
             tightened: w.radius * 0.5,
-            choice: WindowChoice {
-                chosen,
-                locked: false,
-                hysteresis: hysteresis(w.radius),
-            },
-            name: format!("waypoints[{i}] {}", s.agents[w.agent].name),
-        }));
+            choice: WindowChoice::new(chosen, hysteresis(w.radius)),
+        };
+        out.push(visit.constraint(
+            Realizes::Waypoint { index: i },
+            format!("waypoints[{i}] {}", s.agents[w.agent].name),
+        ));
     }
 }
 
 /// C4: each scheduled co-observation at a step of its window.
-fn co_observation_constraints(
-    s: &Scenario,
-    positions: &[Vec3],
-    out: &mut Vec<Box<dyn ConstraintMap>>,
-) {
+fn co_observation_constraints(s: &Scenario, positions: &[Vec3], out: &mut Vec<Constraint>) {
     let n = s.steps + 1;
     let margin = s.security.margin;
     for (i, c) in s.schedule.iter().enumerate() {
@@ -186,27 +178,23 @@ fn co_observation_constraints(
             .collect();
         let chosen = nearest_block(&diffs, &|b| diffs[b].norm());
         let r = s.observation_radius;
-        out.push(Box::new(CoObservation {
+        let observation = CoObservation {
+            schedule: i,
             points: pts,
-            agents: c.agents,
             radius: r,
             tightened: (r - margin).max(0.5 * r),
-            choice: WindowChoice {
-                chosen,
-                locked: false,
-                hysteresis: hysteresis(r),
-            },
-            name: format!(
-                "schedule[{i}] {} & {}",
-                s.agents[c.agents[0]].name, s.agents[c.agents[1]].name
-            ),
-        }));
+            choice: WindowChoice::new(chosen, hysteresis(r)),
+        };
+        out.push(observation.constraint(format!(
+            "schedule[{i}] {} & {}",
+            s.agents[c.agents[0]].name, s.agents[c.agents[1]].name
+        )));
     }
 }
 
 /// Sensor observations: each scheduled agent in range at a step of the sensor's window, and the
 /// grid planner's planned observations at their steps.
-fn sensor_constraints(s: &Scenario, positions: &[Vec3], out: &mut Vec<Box<dyn ConstraintMap>>) {
+fn sensor_constraints(s: &Scenario, positions: &[Vec3], out: &mut Vec<Constraint>) {
     let n = s.steps + 1;
     let margin = s.security.margin;
     for (k, sensor) in s.sensors.iter().enumerate() {
@@ -217,63 +205,62 @@ fn sensor_constraints(s: &Scenario, positions: &[Vec3], out: &mut Vec<Box<dyn Co
                 .map(|p| positions[p.agent * n + p.step])
                 .collect();
             let chosen = nearest_block(&pos, &|b| (pos[b] - sensor.position).norm());
-            out.push(Box::new(SensorObservation {
+            let visit = WindowedVisit {
                 points: pts,
                 position: sensor.position,
                 radius: sensor.radius,
                 tightened: (sensor.radius - margin).max(0.5 * sensor.radius),
-                choice: WindowChoice {
-                    chosen,
-                    locked: false,
-                    hysteresis: hysteresis(sensor.radius),
+                choice: WindowChoice::new(chosen, hysteresis(sensor.radius)),
+            };
+            out.push(visit.constraint(
+                Realizes::Sensor {
+                    agent: a,
+                    sensor: k,
                 },
-                name: format!("sensors[{k}] {}", s.agents[a].name),
-            }));
+                format!("sensors[{k}] {}", s.agents[a].name),
+            ));
         }
     }
     for &(a, k, step) in &s.planned_sensor_observations {
         let sensor = &s.sensors[k];
-        out.push(Box::new(SensorObservation {
+        let visit = WindowedVisit {
             points: vec![PointRef { agent: a, step }],
             position: sensor.position,
             radius: sensor.radius,
             tightened: (sensor.radius - margin).max(0.5 * sensor.radius),
-            choice: WindowChoice {
-                chosen: 0,
-                locked: true,
-                hysteresis: 0.0,
+            choice: WindowChoice::fixed(0),
+        };
+        out.push(visit.constraint(
+            Realizes::Sensor {
+                agent: a,
+                sensor: k,
             },
-            name: format!("sensors[{k}] {} (planned)", s.agents[a].name),
-        }));
+            format!("sensors[{k}] {} (planned)", s.agents[a].name),
+        ));
     }
 }
 
 /// The observations realized by the windowed constraints' current choices.
-pub fn realized_observations(
-    s: &Scenario,
-    constraints: &[Box<dyn ConstraintMap>],
-) -> Vec<Observation> {
+pub fn realized_observations(s: &Scenario, constraints: &[Constraint]) -> Vec<Observation> {
     observations_of(s, &choices(s, constraints))
 }
 
-/// The step chosen by every windowed constraint, for the refinement (which keeps them).
-pub fn choices(s: &Scenario, constraints: &[Box<dyn ConstraintMap>]) -> crate::refine::Choices {
-    let steps: Vec<usize> = constraints.iter().filter_map(|c| c.chosen_step()).collect();
-    let (nw, ns) = (s.waypoints.len(), s.schedule.len());
-    let mut sensors = Vec::new();
-    let mut i = nw + ns;
-    for (k, sensor) in s.sensors.iter().enumerate() {
-        for &a in &sensor.agents {
-            sensors.push((a, k, steps[i]));
-            i += 1;
+/// The step chosen by every windowed constraint, for the refinement (which keeps them): each
+/// constraint reports what it realizes ([`Constraint::realized`]).
+pub fn choices(s: &Scenario, constraints: &[Constraint]) -> crate::refine::Choices {
+    let mut out = crate::refine::Choices {
+        waypoints: vec![0; s.waypoints.len()],
+        schedule: vec![0; s.schedule.len()],
+        sensors: Vec::new(),
+    };
+    for r in constraints.iter().filter_map(Constraint::realized) {
+        match r.what {
+            Realizes::Waypoint { index } => out.waypoints[index] = r.step,
+            Realizes::CoObservation { index } => out.schedule[index] = r.step,
+            Realizes::Sensor { agent, sensor } => out.sensors.push((agent, sensor, r.step)),
         }
     }
-    sensors.extend(s.planned_sensor_observations.iter().copied());
-    crate::refine::Choices {
-        waypoints: steps[..nw].to_vec(),
-        schedule: steps[nw..nw + ns].to_vec(),
-        sensors,
-    }
+    out
 }
 
 /// The observations the choices realize (what the plan lists).
@@ -307,8 +294,8 @@ pub fn reachability_constraints(
     s: &Scenario,
     observations: &[Observation],
     formulation: Formulation,
-) -> Vec<Box<dyn ConstraintMap>> {
-    let mut out: Vec<Box<dyn ConstraintMap>> = Vec::new();
+) -> Vec<Constraint> {
+    let mut out = Vec::new();
     let layout = layout(s);
     for (a, agent) in s.agents.iter().enumerate() {
         let steps = observation_steps(s, observations, a);
@@ -329,21 +316,17 @@ pub fn reachability_constraints(
             let semi = agent.vmax * (w[1] - w[0]) as f64 * s.dt / 2.0;
             for z in &s.forbidden {
                 let name = format!("reachability {} {}-{} {}", agent.name, w[0], w[1], z.name);
+                let margin = s.security.margin;
                 out.push(match formulation {
-                    Formulation::Focal => Box::new(FocalReachability {
+                    Formulation::Focal => FocalReachability {
                         points: pts,
                         zone: z.zone.clone(),
                         semi_major: semi,
-                        margin: s.security.margin,
-                        name,
-                    }),
-                    Formulation::Paper => Box::new(PaperReachability::new(
-                        pts,
-                        z.zone.clone(),
-                        semi,
-                        s.security.margin,
-                        name,
-                    )),
+                    }
+                    .constraint(margin, name),
+                    Formulation::Paper => {
+                        PaperReachability::new(pts, z.zone.clone(), semi, margin).constraint(name)
+                    }
                 });
             }
         }

@@ -2,7 +2,7 @@
 //! `B + ρ JᵀJ + λ I` (lower triangle), its symbolic Cholesky analysis, and per-constraint scratch.
 
 use super::SolveError;
-use crate::constraints::{ConstraintMap, Layout};
+use crate::constraints::{Constraint, Layout};
 use crate::geometry::Vec3;
 use faer::linalg::solvers::SolveCore;
 use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
@@ -51,7 +51,7 @@ fn linear_system(stage: &'static str, e: impl std::fmt::Debug) -> SolveError {
 impl Workspace {
     pub fn new(
         layout: Layout,
-        constraints: &[Box<dyn ConstraintMap>],
+        constraints: &[Constraint],
         hessian_model: &[(f64, usize)],
     ) -> Result<Self, SolveError> {
         let n = layout.n_vars();
@@ -93,7 +93,7 @@ impl Workspace {
         let mut slots = Vec::with_capacity(constraints.len());
         let mut offset = 0;
         for c in constraints {
-            let pts = c.points();
+            let pts = c.map.points();
             let mut columns = Vec::with_capacity(pts.len() * dim);
             for p in pts {
                 let base = layout.column(*p);
@@ -101,12 +101,12 @@ impl Workspace {
                     columns.push(base.map(|b| b + k).unwrap_or(usize::MAX));
                 }
             }
-            let rows = c.rows();
+            let rows = c.map.rows();
             let mut row_entries = Vec::with_capacity(rows);
             let mut targets = Vec::new();
             for r in 0..rows {
                 let entries: Vec<usize> = (0..columns.len())
-                    .filter(|&l| columns[l] != usize::MAX && c.depends(r, l / dim))
+                    .filter(|&l| columns[l] != usize::MAX && c.map.depends(r, l / dim))
                     .collect();
                 for (ia, &la) in entries.iter().enumerate() {
                     for &lb in &entries[..=ia] {
@@ -128,10 +128,13 @@ impl Workspace {
             .map_err(|e| linear_system("sparse pattern", e))?;
         let llt_symbolic = SymbolicLlt::try_new(symbolic.as_ref(), Side::Lower)
             .map_err(|e| linear_system("symbolic Cholesky", e))?;
-        let local_value = constraints.iter().map(|c| vec![0.0; c.rows()]).collect();
+        let local_value = constraints
+            .iter()
+            .map(|c| vec![0.0; c.map.rows()])
+            .collect();
         let local_jac = constraints
             .iter()
-            .map(|c| vec![0.0; c.rows() * c.points().len() * dim])
+            .map(|c| vec![0.0; c.map.rows() * c.map.points().len() * dim])
             .collect();
         Ok(Self {
             layout,
@@ -149,19 +152,20 @@ impl Workspace {
     }
 
     /// Evaluates every constraint at `positions` into the scratch buffers and the stacked `d`.
-    pub fn evaluate(
-        &mut self,
-        constraints: &[Box<dyn ConstraintMap>],
-        positions: &[Vec3],
-        d: &mut [f64],
-    ) {
+    pub fn evaluate(&mut self, constraints: &[Constraint], positions: &[Vec3], d: &mut [f64]) {
         let dim = self.layout.dim;
         let n = self.layout.steps + 1;
         let mut pts: Vec<Vec3> = Vec::with_capacity(16);
         for (k, c) in constraints.iter().enumerate() {
             pts.clear();
-            pts.extend(c.points().iter().map(|p| positions[p.agent * n + p.step]));
-            c.evaluate(&pts, dim, &mut self.local_value[k], &mut self.local_jac[k]);
+            pts.extend(
+                c.map
+                    .points()
+                    .iter()
+                    .map(|p| positions[p.agent * n + p.step]),
+            );
+            c.map
+                .evaluate(&pts, dim, &mut self.local_value[k], &mut self.local_jac[k]);
             let off = self.slots[k].offset;
             d[off..off + self.slots[k].rows].copy_from_slice(&self.local_value[k]);
         }

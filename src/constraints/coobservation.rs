@@ -1,21 +1,16 @@
 //! C4: co-observations with time windows.
 
-use super::waypoint::{windowed_project, windowed_violation};
-use super::{ConstraintMap, PointRef, WindowChoice};
+use super::{sets::WindowedBalls, Constraint, ConstraintMap, PointRef, Realizes, WindowChoice};
 use crate::geometry::Vec3;
 
-/// Stacked `D = [x_{a,j} − x_{b,j}]_{j ∈ window}`, ζ = `{ some block has |·| ≤ observation_radius }`.
-/// Points are ordered `a_j0, b_j0, a_j1, b_j1, …`.
-pub struct CoObservation {
+/// Stacked `D = [x_{a,j} − x_{b,j}]_{j ∈ window}` (3 rows per step). Points are ordered
+/// `a_j0, b_j0, a_j1, b_j1, …`.
+pub struct StackedDifferences {
+    /// The window's point pairs, interleaved.
     pub points: Vec<PointRef>,
-    pub agents: [usize; 2],
-    pub radius: f64,
-    pub tightened: f64,
-    pub choice: WindowChoice,
-    pub name: String,
 }
 
-impl ConstraintMap for CoObservation {
+impl ConstraintMap for StackedDifferences {
     fn points(&self) -> &[PointRef] {
         &self.points
     }
@@ -39,19 +34,45 @@ impl ConstraintMap for CoObservation {
             }
         }
     }
-    fn project(&mut self, v: &mut [f64]) {
-        windowed_project(v, &Vec3::zeros(), self.tightened, &mut self.choice)
-    }
-    fn violation(&self, v: &[f64]) -> f64 {
-        windowed_violation(v, &Vec3::zeros(), self.radius)
-    }
-    fn label(&self) -> String {
-        self.name.clone()
-    }
-    fn chosen_step(&self) -> Option<usize> {
-        Some(self.points[2 * self.choice.chosen].step)
-    }
-    fn lock_choice(&mut self) {
-        self.choice.locked = true;
+}
+
+/// Co-observation `schedule` (index in the scenario's `[[schedule]]`) over a window:
+/// `D` = [`StackedDifferences`] of `points`, ζ = [`WindowedBalls`] about the origin with the
+/// observation radius `radius` (projected with `tightened`).
+pub struct CoObservation {
+    /// Index in the scenario's schedule.
+    pub schedule: usize,
+    /// The two agents' points over consecutive steps, interleaved.
+    pub points: Vec<PointRef>,
+    /// The observation radius.
+    pub radius: f64,
+    /// The radius projected onto.
+    pub tightened: f64,
+    /// The initial window choice.
+    pub choice: WindowChoice,
+}
+
+impl CoObservation {
+    /// The constraint.
+    pub fn constraint(self, label: String) -> Constraint {
+        let first = self.points.first().map_or(0, |p| p.step);
+        Constraint::new(
+            StackedDifferences {
+                points: self.points,
+            },
+            WindowedBalls {
+                centre: Vec3::zeros(),
+                radius: self.radius,
+                tightened: self.tightened,
+                choice: self.choice,
+            },
+            label,
+        )
+        .realizing(
+            Realizes::CoObservation {
+                index: self.schedule,
+            },
+            first,
+        )
     }
 }

@@ -2,21 +2,37 @@
 //! in the two formulations of `[security] formulation`.
 
 use super::{
-    sets::{HalfLine, Origin, ProjectableSet},
-    ConstraintMap, PointRef,
+    sets::{HalfLine, Origin, ProjectableSet, TightenedSet},
+    Constraint, ConstraintMap, ConstraintSet, PointRef,
 };
 use crate::geometry::{focal::min_focal_sum, ReachabilityEllipse, Vec3, Zone};
 use crate::reachability::{plane::plane_residual, point::point_residual};
 
-/// Focal formulation: `D = φ(x_{t1}, x_{t2}) − 2a` (one row), ζ = `[2·margin, ∞)`, with
+/// Focal formulation: `D = φ(x_{t1}, x_{t2}) − 2a` (one row), with
 /// `φ = min_{p ∈ Z} |p − x1| + |p − x2|` and its envelope gradient
 /// ([`crate::geometry::focal`]). Exact: the zone is unreachable iff `D ≥ 0`.
 pub struct FocalReachability {
+    /// The two observed points `x_{t1}`, `x_{t2}` (the ellipse's foci).
     pub points: [PointRef; 2],
+    /// The forbidden zone.
     pub zone: Zone,
+    /// The semi-major axis `a = vmax (t2 − t1) / 2`.
     pub semi_major: f64,
-    pub margin: f64,
-    pub name: String,
+}
+
+impl FocalReachability {
+    /// The constraint: ζ = `[2·margin, ∞)`, the violation `max(0, −D/2)` (metres: how deep the
+    /// ellipse reaches into the zone, at most).
+    pub fn constraint(self, margin: f64, label: String) -> Constraint {
+        let mut set = TightenedSet::new(
+            HalfLine {
+                lower: 2.0 * margin,
+            },
+            HalfLine { lower: 0.0 },
+        );
+        set.scale = 0.5;
+        Constraint::new(self, set, label)
+    }
 }
 
 impl ConstraintMap for FocalReachability {
@@ -34,42 +50,24 @@ impl ConstraintMap for FocalReachability {
             jac[dim + k] = f.gradient[3 + k];
         }
     }
-    fn project(&mut self, v: &mut [f64]) {
-        HalfLine {
-            lower: 2.0 * self.margin,
-        }
-        .project(v)
-    }
-    fn violation(&self, v: &[f64]) -> f64 {
-        // φ − 2a < 0 is an overlap; express it in metres of the zone's depth bound
-        (-0.5 * v[0]).max(0.0)
-    }
-    fn label(&self) -> String {
-        self.name.clone()
-    }
 }
 
 /// Paper formulation: the stacked residuals of §IV for the ellipse grown by the margin
 /// (semi-major `a + margin`), each projected onto `{0}`; plus, for halfspaces and polygons, both
-/// foci outside the zone grown by the margin (docs/paper-errata.md item 9, §IV-D). 3-D boxes, which have no
-/// map in the paper, use the focal row instead.
+/// foci outside the zone grown by the margin (docs/paper-errata.md item 9, §IV-D). 3-D boxes,
+/// which have no map in the paper, use the focal row instead.
 pub struct PaperReachability {
-    pub points: [PointRef; 2],
-    pub zone: Zone,
-    pub semi_major: f64,
-    pub margin: f64,
-    pub name: String,
+    points: [PointRef; 2],
+    zone: Zone,
+    semi_major: f64,
+    margin: f64,
     rows: usize,
 }
 
 impl PaperReachability {
-    pub fn new(
-        points: [PointRef; 2],
-        zone: Zone,
-        semi_major: f64,
-        margin: f64,
-        name: String,
-    ) -> Self {
+    /// The map between the observed points `points` for `zone`, with semi-major axis
+    /// `semi_major` grown by `margin`.
+    pub fn new(points: [PointRef; 2], zone: Zone, semi_major: f64, margin: f64) -> Self {
         let rows = match &zone {
             Zone::Point(_) => 3,
             Zone::Halfspace { .. } => 3 + 2,
@@ -81,9 +79,18 @@ impl PaperReachability {
             zone,
             semi_major,
             margin,
-            name,
             rows,
         }
+    }
+
+    /// The constraint: ζ = [`PaperResidualSet`].
+    pub fn constraint(self, label: String) -> Constraint {
+        let set = PaperResidualSet {
+            residual_rows: self.residual_rows(),
+            margin: self.margin,
+            focal_row: matches!(self.zone, Zone::Box { .. }),
+        };
+        Constraint::new(self, set, label)
     }
 
     /// Rows of the §IV residuals; the last rows (if any) are the two foci-outside rows.
@@ -148,27 +155,42 @@ impl ConstraintMap for PaperReachability {
             }
         }
     }
+}
+
+/// ζ of the paper formulation: `{0}` for the §IV residual rows, `[margin, ∞)` for the two
+/// foci-outside rows (the product of convex sets, projected row block by row block). For the
+/// focal row of a 3-D box, `[0, ∞)`.
+pub struct PaperResidualSet {
+    /// Rows of the §IV residuals (the rows after them are the foci rows).
+    pub residual_rows: usize,
+    /// The margin the foci keep from the zone.
+    pub margin: f64,
+    /// The map is one focal row (`φ − 2(a + margin)`; 3-D boxes).
+    pub focal_row: bool,
+}
+
+impl ConstraintSet for PaperResidualSet {
     fn project(&mut self, v: &mut [f64]) {
-        if let Zone::Box { .. } = self.zone {
+        if self.focal_row {
             return HalfLine { lower: 0.0 }.project(v);
         }
-        let base = self.residual_rows();
+        let base = self.residual_rows;
         Origin.project(&mut v[..base]);
         for x in v[base..].chunks_mut(1) {
             HalfLine { lower: self.margin }.project(x);
         }
     }
     fn violation(&self, v: &[f64]) -> f64 {
-        if let Zone::Box { .. } = self.zone {
+        if self.focal_row {
             return (-0.5 * v[0]).max(0.0);
         }
-        let base = self.residual_rows();
+        let base = self.residual_rows;
         let res = v[..base].iter().map(|x| x * x).sum::<f64>().sqrt();
         let foci = v[base..].iter().map(|x| (-x).max(0.0)).fold(0.0, f64::max);
         res.max(foci)
     }
-    fn label(&self) -> String {
-        self.name.clone()
+    fn is_convex(&self) -> bool {
+        true
     }
 }
 

@@ -1,30 +1,18 @@
 //! C2: the workspace boundary and convex obstacles.
 
 use super::{
-    sets::{InsideRegion, ProjectableSet},
-    ConstraintMap, PointRef,
+    sets::{InsideRegion, TightenedSet},
+    Constraint, ConstraintMap, ConstraintSet, PointRef,
 };
-use crate::geometry::Vec3;
+use crate::geometry::{Vec3, Zone};
 
-fn identity(pts: &[Vec3], dim: usize, value: &mut [f64], jac: &mut [f64]) {
-    jac.iter_mut().for_each(|v| *v = 0.0);
-    for k in 0..3 {
-        value[k] = pts[0][k];
-        if k < dim {
-            jac[k * dim + k] = 1.0;
-        }
-    }
-}
-
-/// `D = x_j`, ζ = the boundary shrunk by the margin.
-pub struct InsideBoundary {
+/// `D = x_j` (3 rows; in 2-D the third is the point's constant z).
+pub struct Position {
+    /// The point `x_j`.
     pub point: [PointRef; 1],
-    pub tightened: InsideRegion,
-    pub exact: InsideRegion,
-    pub name: String,
 }
 
-impl ConstraintMap for InsideBoundary {
+impl ConstraintMap for Position {
     fn points(&self) -> &[PointRef] {
         &self.point
     }
@@ -32,20 +20,37 @@ impl ConstraintMap for InsideBoundary {
         3
     }
     fn evaluate(&self, pts: &[Vec3], dim: usize, value: &mut [f64], jac: &mut [f64]) {
-        identity(pts, dim, value, jac)
-    }
-    fn project(&mut self, v: &mut [f64]) {
-        self.tightened.project(v)
-    }
-    fn violation(&self, v: &[f64]) -> f64 {
-        self.exact.distance(v)
-    }
-    fn label(&self) -> String {
-        self.name.clone()
+        jac.iter_mut().for_each(|v| *v = 0.0);
+        for k in 0..3 {
+            value[k] = pts[0][k];
+            if k < dim {
+                jac[k * dim + k] = 1.0;
+            }
+        }
     }
 }
 
-/// `D = x_j`, ζ = the outside of the obstacle grown by the margin.
+/// C2 inside the workspace: `D = x_j`, ζ = the boundary shrunk by the margin (`tightened`),
+/// the violation measured against the boundary itself (`exact`).
+pub fn inside_boundary(
+    point: PointRef,
+    tightened: InsideRegion,
+    exact: InsideRegion,
+    label: String,
+) -> Constraint {
+    Constraint::new(
+        Position { point: [point] },
+        TightenedSet::new(tightened, exact),
+        label,
+    )
+}
+
+/// C2 outside an obstacle: `D = x_j`, ζ = this set.
+pub fn outside_obstacle(point: PointRef, set: OutsideObstacle, label: String) -> Constraint {
+    Constraint::new(Position { point: [point] }, set, label)
+}
+
+/// ζ = the outside of a convex obstacle grown by the margin.
 ///
 /// The outside of a convex obstacle is the union of the halfspaces beyond its faces
 /// (`nᵢᵀx ≥ dᵢ + m`), a nonconvex set. The projection keeps one face chosen (initially the most
@@ -54,28 +59,20 @@ impl ConstraintMap for InsideBoundary {
 /// the choice moves to the most separating face when it beats the chosen one by more than the
 /// hysteresis. Projecting on a fixed halfspace makes the iteration behave like a convex one and
 /// keeps consecutive points on the same side (so their segment clears that face too); the nearest
-/// point of the whole outside would jump across thin obstacles.
+/// point of the whole outside would jump across thin obstacles. Degenerate: a zone without faces
+/// (a point or a halfspace is never an obstacle) leaves `v` unchanged.
 pub struct OutsideObstacle {
-    pub point: [PointRef; 1],
-    pub zone: crate::geometry::Zone,
-    pub faces: Vec<(Vec3, f64)>,
-    pub face: usize,
-    pub margin: f64,
-    pub hysteresis: f64,
-    pub name: String,
+    zone: Zone,
+    faces: Vec<(Vec3, f64)>,
+    face: usize,
+    margin: f64,
+    hysteresis: f64,
 }
 
 impl OutsideObstacle {
     /// The outward faces `(nᵢ, dᵢ)` of a polygon or box obstacle, and the face most separating
-    /// `at`.
-    pub fn new(
-        point: PointRef,
-        zone: crate::geometry::Zone,
-        at: &Vec3,
-        margin: f64,
-        name: String,
-    ) -> Self {
-        use crate::geometry::Zone;
+    /// `at` chosen.
+    pub fn new(zone: Zone, at: &Vec3, margin: f64) -> Self {
         let faces: Vec<(Vec3, f64)> = match &zone {
             Zone::Polygon(p) => (0..p.vertices().len())
                 .map(|i| p.edge_halfplane(i))
@@ -84,16 +81,19 @@ impl OutsideObstacle {
             _ => Vec::new(),
         };
         let mut o = Self {
-            point: [point],
             zone,
             faces,
             face: 0,
             margin,
             hysteresis: 0.05 * margin.max(1e-3),
-            name,
         };
         o.face = o.most_separating(at).0;
         o
+    }
+
+    /// The chosen face.
+    pub fn face(&self) -> usize {
+        self.face
     }
 
     fn most_separating(&self, p: &Vec3) -> (usize, f64) {
@@ -106,20 +106,13 @@ impl OutsideObstacle {
     }
 }
 
-impl ConstraintMap for OutsideObstacle {
-    fn points(&self) -> &[PointRef] {
-        &self.point
-    }
-    fn rows(&self) -> usize {
-        3
-    }
-    fn evaluate(&self, pts: &[Vec3], dim: usize, value: &mut [f64], jac: &mut [f64]) {
-        identity(pts, dim, value, jac)
-    }
+impl ConstraintSet for OutsideObstacle {
     fn project(&mut self, v: &mut [f64]) {
+        let Some(&(n, d)) = self.faces.get(self.face) else {
+            return;
+        };
         let mut p = Vec3::new(v[0], v[1], v[2]);
         let (best, sep) = self.most_separating(&p);
-        let (n, d) = self.faces[self.face];
         let current = n.dot(&p) - d;
         if sep >= self.margin && sep > current + self.hysteresis {
             self.face = best;
@@ -139,7 +132,7 @@ impl ConstraintMap for OutsideObstacle {
             0.0
         }
     }
-    fn label(&self) -> String {
-        self.name.clone()
+    fn is_convex(&self) -> bool {
+        false
     }
 }

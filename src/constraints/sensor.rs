@@ -2,6 +2,4 @@
 //!
 //! The same map and set as a waypoint with the sensor's position and radius:
 //! stacked `D = [x_j]_{j ∈ window}`, ζ = `{ some block j has |x_j − s| ≤ r_s }`
-//! (see [`super::waypoint::WindowedVisit`]).
-
-pub use super::waypoint::WindowedVisit as SensorObservation;
+//! ([`super::waypoint::WindowedVisit`], realizing [`super::Realizes::Sensor`]).

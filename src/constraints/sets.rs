@@ -1,5 +1,8 @@
-//! Sets ζ that ADMM projects onto (3b). Each projection is the exact Euclidean nearest point.
+//! Sets ζ that ADMM projects onto (3b). Each [`ProjectableSet`] projection is the exact
+//! Euclidean nearest point; [`TightenedSet`] and [`WindowedBalls`] turn them into the
+//! [`ConstraintSet`]s of the constraints.
 
+use super::{ConstraintSet, WindowChoice};
 use crate::geometry::{ConvexPolygon, Vec3};
 
 /// A set you can project onto (OpEn's `Constraint`, Clarabel's cones).
@@ -36,10 +39,13 @@ fn write(v: &mut [f64], p: &Vec3) {
 /// Degenerate: `r = 0` projects onto `c`.
 #[derive(Clone, Debug)]
 pub struct Ball {
+    /// The centre `c`.
     pub centre: Vec3,
+    /// The radius `r ≥ 0`.
     pub radius: f64,
 }
 
+/// The nearest point of the closed ball `{p : |p − c| ≤ r}` to `v` (see [`Ball`]).
 pub fn project_onto_ball(v: &Vec3, centre: &Vec3, radius: f64) -> Vec3 {
     let d = v - centre;
     let n = d.norm();
@@ -65,6 +71,7 @@ impl ProjectableSet for Ball {
 /// The half-line `[lower, ∞)` (scalar): `Π(v) = max(v, lower)`.
 #[derive(Clone, Debug)]
 pub struct HalfLine {
+    /// The lower end.
     pub lower: f64,
 }
 
@@ -96,11 +103,20 @@ impl ProjectableSet for Origin {
 /// polygon, the unshrunk one is used.
 #[derive(Clone, Debug)]
 pub enum InsideRegion {
+    /// A convex polygon (2-D, or the vertical prism over it in 3-D).
     Polygon(ConvexPolygon),
-    Box { min: Vec3, max: Vec3 },
+    /// An axis-aligned box.
+    Box {
+        /// The lower corner.
+        min: Vec3,
+        /// The upper corner.
+        max: Vec3,
+    },
 }
 
 impl InsideRegion {
+    /// The polygon with its edges moved inwards by `margin` (the polygon itself if that empties
+    /// it).
     pub fn shrunk_polygon(poly: &ConvexPolygon, margin: f64) -> Self {
         // the edge offset lives with the polygon (`ConvexPolygon::offset`)
         match poly.offset(-margin) {
@@ -110,16 +126,122 @@ impl InsideRegion {
     }
 }
 
-impl ProjectableSet for InsideRegion {
-    fn project(&self, v: &mut [f64]) {
-        let p = to_vec3(v);
-        let q = match self {
+impl InsideRegion {
+    fn nearest(&self, p: &Vec3) -> Vec3 {
+        match self {
             InsideRegion::Polygon(poly) => {
-                let q = poly.nearest_point(&p);
+                let q = poly.nearest_point(p);
                 Vec3::new(q.x, q.y, p.z)
             }
             InsideRegion::Box { min, max } => p.sup(min).inf(max),
-        };
+        }
+    }
+}
+
+impl ProjectableSet for InsideRegion {
+    fn project(&self, v: &mut [f64]) {
+        let q = self.nearest(&to_vec3(v));
         write(v, &q);
+    }
+    fn distance(&self, v: &[f64]) -> f64 {
+        let p = to_vec3(v);
+        (self.nearest(&p) - p).norm()
+    }
+}
+
+/// A convex set ζ as a constraint uses it: ADMM projects onto `tightened` (the set shrunk by
+/// the security margin), and the violation is `scale ·` the distance to `exact`.
+#[derive(Clone, Debug)]
+pub struct TightenedSet<S> {
+    /// The set projected onto.
+    pub tightened: S,
+    /// The set the plan must meet.
+    pub exact: S,
+    /// Converts the distance to `exact` into metres (1 unless `D` is not in metres).
+    pub scale: f64,
+}
+
+impl<S: ProjectableSet> TightenedSet<S> {
+    /// A set projected onto `tightened`, measured against `exact` in `D`'s own units.
+    pub fn new(tightened: S, exact: S) -> Self {
+        Self {
+            tightened,
+            exact,
+            scale: 1.0,
+        }
+    }
+}
+
+impl<S: ProjectableSet> ConstraintSet for TightenedSet<S> {
+    fn project(&mut self, v: &mut [f64]) {
+        self.tightened.project(v)
+    }
+    fn violation(&self, v: &[f64]) -> f64 {
+        self.scale * self.exact.distance(v)
+    }
+    fn is_convex(&self) -> bool {
+        true
+    }
+}
+
+/// The union of balls `ζ = ∪_b {v : |v_b − c| ≤ r}` over the 3-row blocks `v_b` of `v` (one
+/// block per step of a window): "some step of the window is within `r` of `c`".
+///
+/// ζ is nonconvex. Its nearest point moves the block nearest its ball onto the ball
+/// ([`project_onto_ball`]) and leaves the others. The projection moves the *chosen* block
+/// ([`WindowChoice`]): that is the nearest point whenever the choice is the nearest block,
+/// and it keeps the choice stable while ADMM converges (the choice moves only when another
+/// block is nearer by more than the hysteresis). ADMM projects onto the ball of radius
+/// `tightened`; the violation is the distance to the union of balls of radius `radius`.
+/// Degenerate: `r = 0` projects the chosen block onto `c`; an empty `v` is left unchanged.
+#[derive(Clone, Debug)]
+pub struct WindowedBalls {
+    /// The centre `c` (a waypoint or sensor position; the origin for a co-observation).
+    pub centre: Vec3,
+    /// The radius the plan must meet.
+    pub radius: f64,
+    /// The radius projected onto (`radius` shrunk by the margin).
+    pub tightened: f64,
+    /// The chosen block.
+    pub choice: WindowChoice,
+}
+
+impl WindowedBalls {
+    fn block(v: &[f64], b: usize) -> Vec3 {
+        Vec3::new(v[3 * b], v[3 * b + 1], v[3 * b + 2])
+    }
+
+    /// The distance of block `b` to the ball of radius `radius` about `centre`.
+    fn block_distance(v: &[f64], b: usize, centre: &Vec3, radius: f64) -> f64 {
+        ((Self::block(v, b) - centre).norm() - radius).max(0.0)
+    }
+}
+
+impl ConstraintSet for WindowedBalls {
+    fn project(&mut self, v: &mut [f64]) {
+        let blocks = v.len() / 3;
+        if blocks == 0 {
+            return;
+        }
+        let (c, r) = (self.centre, self.tightened);
+        self.choice
+            .update(blocks, |b| Self::block_distance(v, b, &c, r));
+        let b = self.choice.chosen();
+        let p = project_onto_ball(&Self::block(v, b), &self.centre, r);
+        v[3 * b..3 * b + 3].copy_from_slice(p.as_slice());
+    }
+    fn violation(&self, v: &[f64]) -> f64 {
+        (0..v.len() / 3)
+            .map(|b| Self::block_distance(v, b, &self.centre, self.radius))
+            .fold(f64::INFINITY, f64::min)
+    }
+    fn is_convex(&self) -> bool {
+        false
+    }
+    fn window(&self) -> Option<&WindowChoice> {
+        Some(&self.choice)
+    }
+    fn window_mut(&mut self) -> Option<&mut WindowChoice> {
+        Some(&mut self.choice)
     }
 }

@@ -1,21 +1,18 @@
 //! C1: velocity limits.
 
 use super::{
-    sets::{Ball, ProjectableSet},
-    ConstraintMap, PointRef,
+    sets::{Ball, TightenedSet},
+    Constraint, ConstraintMap, PointRef,
 };
 use crate::geometry::Vec3;
 
-/// `D = x_{j+1} − x_j`, ζ = the ball of radius `vmax dt (1 − ε)` (ε a tiny tightening so that a
-/// converged plan passes the untightened check).
-pub struct Velocity {
+/// `D = x_{j+1} − x_j` (3 rows; the unused third row is 0 in 2-D).
+pub struct StepDifference {
+    /// The points `x_j`, `x_{j+1}`.
     pub points: [PointRef; 2],
-    pub limit: f64,
-    pub tightened: f64,
-    pub name: String,
 }
 
-impl ConstraintMap for Velocity {
+impl ConstraintMap for StepDifference {
     fn points(&self) -> &[PointRef] {
         &self.points
     }
@@ -34,17 +31,24 @@ impl ConstraintMap for Velocity {
             }
         }
     }
-    fn project(&mut self, v: &mut [f64]) {
-        Ball {
-            centre: Vec3::zeros(),
-            radius: self.tightened,
-        }
-        .project(v)
-    }
-    fn violation(&self, v: &[f64]) -> f64 {
-        (Vec3::new(v[0], v[1], v[2]).norm() - self.limit).max(0.0)
-    }
-    fn label(&self) -> String {
-        self.name.clone()
-    }
+}
+
+/// C1 between `points`: `D = x_{j+1} − x_j`, ζ = the ball of radius `tightened` about the origin
+/// (`vmax dt (1 − ε)`, ε a tiny tightening so that a converged plan passes the untightened
+/// check), the violation measured against the ball of radius `limit = vmax dt`.
+pub fn velocity_limit(
+    points: [PointRef; 2],
+    limit: f64,
+    tightened: f64,
+    label: String,
+) -> Constraint {
+    let ball = |radius| Ball {
+        centre: Vec3::zeros(),
+        radius,
+    };
+    Constraint::new(
+        StepDifference { points },
+        TightenedSet::new(ball(tightened), ball(limit)),
+        label,
+    )
 }

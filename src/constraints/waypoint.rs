@@ -1,59 +1,16 @@
 //! C3: waypoints with time windows.
 
-use super::{sets::project_onto_ball, ConstraintMap, PointRef, WindowChoice};
+use super::{sets::WindowedBalls, Constraint, ConstraintMap, PointRef, Realizes, WindowChoice};
 use crate::geometry::Vec3;
 
-/// Stacked `D = [x_j]_{j ∈ window}` (3 rows per step), ζ = `{ some block j has |x_j − w| ≤ r }`.
-///
-/// ζ is a union of balls (nonconvex): the projection moves the chosen block onto its ball and
-/// leaves the others, which is the nearest point of ζ when the chosen block is the nearest one;
-/// the choice is kept stable ([`WindowChoice`]). Sensor observations are the same map with the
-/// sensor's position and radius ([`super::sensor::SensorObservation`]).
-pub struct WindowedVisit {
+/// Stacked `D = [x_j]_{j ∈ window}` (3 rows per step), one point per block. Also the map of
+/// sensor observations ([`super::sensor`]).
+pub struct StackedPositions {
+    /// The points of the window, in step order.
     pub points: Vec<PointRef>,
-    pub position: Vec3,
-    pub radius: f64,
-    pub tightened: f64,
-    pub choice: WindowChoice,
-    pub name: String,
 }
 
-/// Shared by the windowed constraints: `D` is the stack of one 3-vector per point of the window,
-/// each an affine function `x_j − c` of one point (or of a pair, for co-observations).
-/// C3: a waypoint visit.
-pub type WaypointVisit = WindowedVisit;
-
-pub(crate) fn windowed_project(
-    v: &mut [f64],
-    centre: &Vec3,
-    radius: f64,
-    choice: &mut WindowChoice,
-) {
-    let blocks = v.len() / 3;
-    let dist: Vec<f64> = (0..blocks)
-        .map(|b| {
-            ((Vec3::new(v[3 * b], v[3 * b + 1], v[3 * b + 2]) - centre).norm() - radius).max(0.0)
-        })
-        .collect();
-    choice.update(&dist);
-    let b = choice.chosen;
-    let p = project_onto_ball(
-        &Vec3::new(v[3 * b], v[3 * b + 1], v[3 * b + 2]),
-        centre,
-        radius,
-    );
-    v[3 * b..3 * b + 3].copy_from_slice(p.as_slice());
-}
-
-pub(crate) fn windowed_violation(v: &[f64], centre: &Vec3, radius: f64) -> f64 {
-    (0..v.len() / 3)
-        .map(|b| {
-            ((Vec3::new(v[3 * b], v[3 * b + 1], v[3 * b + 2]) - centre).norm() - radius).max(0.0)
-        })
-        .fold(f64::INFINITY, f64::min)
-}
-
-impl ConstraintMap for WindowedVisit {
+impl ConstraintMap for StackedPositions {
     fn points(&self) -> &[PointRef] {
         &self.points
     }
@@ -75,19 +32,40 @@ impl ConstraintMap for WindowedVisit {
             }
         }
     }
-    fn project(&mut self, v: &mut [f64]) {
-        windowed_project(v, &self.position, self.tightened, &mut self.choice)
-    }
-    fn violation(&self, v: &[f64]) -> f64 {
-        windowed_violation(v, &self.position, self.radius)
-    }
-    fn label(&self) -> String {
-        self.name.clone()
-    }
-    fn chosen_step(&self) -> Option<usize> {
-        Some(self.points[self.choice.chosen].step)
-    }
-    fn lock_choice(&mut self) {
-        self.choice.locked = true;
+}
+
+/// A visit of `position` within `radius` at some step of a window: `D = [x_j]_{j ∈ window}`,
+/// ζ = [`WindowedBalls`] about `position` (projected with radius `tightened`). `points` are
+/// consecutive steps of one agent.
+pub struct WindowedVisit {
+    /// The window's points, consecutive steps of one agent.
+    pub points: Vec<PointRef>,
+    /// The waypoint's (or sensor's) position.
+    pub position: Vec3,
+    /// The radius the plan must meet.
+    pub radius: f64,
+    /// The radius projected onto.
+    pub tightened: f64,
+    /// The initial window choice.
+    pub choice: WindowChoice,
+}
+
+impl WindowedVisit {
+    /// The constraint, realizing `what`.
+    pub fn constraint(self, what: Realizes, label: String) -> Constraint {
+        let first = self.points.first().map_or(0, |p| p.step);
+        Constraint::new(
+            StackedPositions {
+                points: self.points,
+            },
+            WindowedBalls {
+                centre: self.position,
+                radius: self.radius,
+                tightened: self.tightened,
+                choice: self.choice,
+            },
+            label,
+        )
+        .realizing(what, first)
     }
 }
