@@ -25,6 +25,11 @@ fn per_call(n: usize, mut f: impl FnMut(usize)) -> f64 {
 }
 
 fn main() {
+    // `COPLAN_BENCH_ONLY=iteration` runs the time-per-iteration table alone
+    if std::env::var("COPLAN_BENCH_ONLY").is_ok_and(|v| v == "iteration") {
+        iteration_scaling();
+        return;
+    }
     // `COPLAN_BENCH_ONLY=grid cargo bench --bench coplan_bench` runs the grid planner part alone
     if std::env::var("COPLAN_BENCH_ONLY").is_ok_and(|v| v == "grid") {
         grid_planner();
@@ -142,37 +147,7 @@ fn main() {
         return;
     }
 
-    // time per ADMM iteration against agents x steps (generated scenarios, 40 iterations each)
-    println!("\nagents steps  ms/iteration");
-    let mut xs = Vec::new();
-    let mut ys = Vec::new();
-    for &agents in &[3usize, 10, 25, 50] {
-        for &steps in &[40usize, 100, 200, 400] {
-            let s = generated(agents, steps);
-            let mut settings = coplan::admm::Settings::for_scenario(&s);
-            settings.max_iterations = 40;
-            settings.max_polish_iterations = 0;
-            let mut per = Vec::new();
-            for _ in 0..3 {
-                let t = Instant::now();
-                let sol = coplan::pipeline::optimize(&s, &settings, None, |_| {}).unwrap();
-                per.push(t.elapsed().as_secs_f64() * 1e3 / sol.iterations.max(1) as f64);
-            }
-            let m = median(per);
-            println!("{agents:>6} {steps:>5}  {m:10.3}");
-            xs.push(((agents * steps) as f64).ln());
-            ys.push(m.ln());
-        }
-    }
-    let n = xs.len() as f64;
-    let (mx, my) = (xs.iter().sum::<f64>() / n, ys.iter().sum::<f64>() / n);
-    let slope = xs
-        .iter()
-        .zip(&ys)
-        .map(|(x, y)| (x - mx) * (y - my))
-        .sum::<f64>()
-        / xs.iter().map(|x| (x - mx) * (x - mx)).sum::<f64>();
-    println!("fitted exponent of ms/iteration vs agents x steps: {slope:.3}");
+    iteration_scaling();
 
     // the verifier: the paper plan, and a 50-agent / 400-step plan with 5 zones and 10 obstacles
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper.toml");
@@ -405,4 +380,40 @@ fn grid_planner() {
         }
         println!("{label}: {:8.3} s ({what})", median(times));
     }
+}
+
+/// Time per ADMM iteration against agents x steps (generated scenarios, 40 iterations each,
+/// median of 3), and the fitted exponent.
+fn iteration_scaling() {
+    // time per ADMM iteration against agents x steps (generated scenarios, 40 iterations each)
+    println!("\nagents steps  ms/iteration");
+    let mut xs = Vec::new();
+    let mut ys = Vec::new();
+    for &agents in &[3usize, 10, 25, 50] {
+        for &steps in &[40usize, 100, 200, 400] {
+            let s = generated(agents, steps);
+            let mut settings = coplan::admm::Settings::for_scenario(&s);
+            settings.max_iterations = 40;
+            settings.max_polish_iterations = 0;
+            let mut per = Vec::new();
+            for _ in 0..3 {
+                let t = Instant::now();
+                let sol = coplan::pipeline::optimize(&s, &settings, None, |_| {}).unwrap();
+                per.push(t.elapsed().as_secs_f64() * 1e3 / sol.iterations.max(1) as f64);
+            }
+            let m = median(per);
+            println!("{agents:>6} {steps:>5}  {m:10.3}");
+            xs.push(((agents * steps) as f64).ln());
+            ys.push(m.ln());
+        }
+    }
+    let n = xs.len() as f64;
+    let (mx, my) = (xs.iter().sum::<f64>() / n, ys.iter().sum::<f64>() / n);
+    let slope = xs
+        .iter()
+        .zip(&ys)
+        .map(|(x, y)| (x - mx) * (y - my))
+        .sum::<f64>()
+        / xs.iter().map(|x| (x - mx) * (x - mx)).sum::<f64>();
+    println!("fitted exponent of ms/iteration vs agents x steps: {slope:.3}");
 }

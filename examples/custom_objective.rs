@@ -37,7 +37,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         refine: false, // the refinement knows the built-in objectives only
         ..Settings::for_scenario(&scenario)
     };
-    let objective = Sum(vec![
+    let objective = Sum::new(vec![
         coplan::pipeline::objective_for(&scenario),
         Box::new(KeepLow { weight: 0.01 }),
     ]);

@@ -20,7 +20,7 @@ pub fn objective_for(s: &Scenario) -> Box<dyn Objective> {
     };
     match s.objective.kind {
         ObjectiveKind::Length => Box::new(length),
-        ObjectiveKind::Exploration => Box::new(Sum(vec![
+        ObjectiveKind::Exploration => Box::new(Sum::new(vec![
             Box::new(FieldUncertainty::new(s)),
             Box::new(SquaredLength {
                 weight: s.objective.length_weight,

@@ -547,25 +547,12 @@ pub fn refine(
     ch: &Choices,
     settings: &RefineSettings,
 ) -> Result<Refined, RefineError> {
-    let n = s.steps + 1;
-    let layout = crate::admm::problem::layout(s);
     let mut x = positions.to_vec();
     let mut grad = vec![Vec3::zeros(); x.len()];
     let mut value = objective_at(objective, &x, &mut grad);
     let mut viol = violations(s, &x, ch, settings.reachability);
     let mut delta = settings.trust_fraction * s.world_size();
-    // the exact penalty must outweigh the constraints' multipliers, which scale like the
-    // objective's gradient: the weight is relative to it (a 100 km world has gradients 10^5
-    // times a 1 m one's)
-    let grad_scale = grad
-        .iter()
-        .map(|g| g.amax())
-        .fold(value.abs() / s.world_size(), f64::max)
-        .max(1.0);
-    let settings = &RefineSettings {
-        slack_weight: settings.slack_weight * grad_scale,
-        ..settings.clone()
-    };
+    let settings = &penalty_scaled(s, settings, &grad, value);
     let mut out = Refined {
         positions: x.clone(),
         rounds: 0,
@@ -602,14 +589,7 @@ pub fn refine(
             continue;
         };
         failures = 0;
-        for a in 0..s.agents.len() {
-            for step in 1..s.steps {
-                let c = layout.column(PointRef { agent: a, step }).expect("free");
-                for k in 0..s.dim {
-                    trial[a * n + step][k] = x[a * n + step][k] + d[c + k];
-                }
-            }
-        }
+        step_to(s, &x, &d, &mut trial);
         let new_value = objective_at(objective, &trial, &mut grad_trial);
         let new_viol = violations(s, &trial, ch, settings.reachability);
         // exact-penalty merit on the true constraints (not the model's slack)
@@ -645,6 +625,40 @@ pub fn refine(
     out.max_slack = viol.max;
     out.violation_sum = viol.sum;
     Ok(out)
+}
+
+/// The settings with the exact penalty's weight scaled: the penalty must outweigh the
+/// constraints' multipliers, which scale like the objective's gradient, so the weight is
+/// relative to it (a 100 km world has gradients 10^5 times a 1 m one's).
+fn penalty_scaled(
+    s: &Scenario,
+    settings: &RefineSettings,
+    grad: &[Vec3],
+    value: f64,
+) -> RefineSettings {
+    let grad_scale = grad
+        .iter()
+        .map(|g| g.amax())
+        .fold(value.abs() / s.world_size(), f64::max)
+        .max(1.0);
+    RefineSettings {
+        slack_weight: settings.slack_weight * grad_scale,
+        ..settings.clone()
+    }
+}
+
+/// `trial = x + d` on the free points (`d` over the free variables).
+fn step_to(s: &Scenario, x: &[Vec3], d: &[f64], trial: &mut [Vec3]) {
+    let n = s.steps + 1;
+    let layout = crate::admm::problem::layout(s);
+    for a in 0..s.agents.len() {
+        for step in 1..s.steps {
+            let c = layout.column(PointRef { agent: a, step }).expect("free");
+            for k in 0..s.dim {
+                trial[a * n + step][k] = x[a * n + step][k] + d[c + k];
+            }
+        }
+    }
 }
 
 /// The reachability intervals `(agent, from_step, to_step)` that `x` does not clear under `ch`.

@@ -855,92 +855,15 @@ impl Validator<'_> {
         if raw.name.trim().is_empty() {
             return Err(self.err("name", "must not be empty"));
         }
-        let horizon = self.positive("time.horizon", raw.time.horizon)?;
-        if raw.time.steps <= 0 {
-            return Err(self.err(
-                "time.steps",
-                format!("must be a positive integer, got {}", raw.time.steps),
-            ));
-        }
-        if raw.time.steps > MAX_STEPS as i64 {
-            return Err(self.err(
-                "time.steps",
-                format!(
-                    "{} steps is more than coplan plans ({MAX_STEPS})",
-                    raw.time.steps
-                ),
-            ));
-        }
-        let steps = raw.time.steps as usize;
-        let dt = horizon / steps as f64;
+        let (horizon, dt, steps) = self.time(&raw.time)?;
         let vmax = self.positive("motion.vmax", raw.motion.vmax)?;
         let observation_radius = match &raw.sensing {
             Some(s) => self.positive("sensing.observation_radius", s.observation_radius)?,
             None => 1.0,
         };
         let mut dim: Option<(usize, String)> = None;
-        let boundary = match (&raw.world.boundary, &raw.world.boundary_box) {
-            (Some(_), Some(_)) => {
-                return Err(self.err("world", "give `boundary` or `boundary_box`, not both"))
-            }
-            (None, None) => {
-                return Err(self.err(
-                    "world",
-                    "missing the workspace: `boundary` (polygon) or `boundary_box`",
-                ))
-            }
-            (Some(p), None) => Boundary::Polygon(self.polygon("world.boundary", p, &mut dim)?),
-            (None, Some(b)) => {
-                let (lo, hi) = self.boxed("world.boundary_box", b, &mut dim)?;
-                Boundary::Box { min: lo, max: hi }
-            }
-        };
-        let mut obstacles = Vec::new();
-        for (i, z) in raw.world.obstacles.iter().enumerate() {
-            let f = format!("world.obstacles[{i}]");
-            obstacles.push(NamedZone {
-                name: z.name.clone(),
-                zone: self.zone(&f, z, &mut dim, false)?,
-            });
-        }
-        let (boundary, obstacles) = self.footprint(&raw.motion, boundary, obstacles)?;
-        let mut forbidden = Vec::new();
-        for (i, z) in raw.world.forbidden.iter().enumerate() {
-            let f = format!("world.forbidden[{i}]");
-            forbidden.push(NamedZone {
-                name: z.name.clone(),
-                zone: self.zone(&f, z, &mut dim, true)?,
-            });
-        }
-        let mut names = std::collections::HashMap::new();
-        for (i, z) in obstacles.iter().enumerate() {
-            if let Some(prev) = names.insert(z.name.clone(), format!("world.obstacles[{i}]")) {
-                return Err(self.err(
-                    format!("world.obstacles[{i}].name"),
-                    format!("duplicate zone name `{}` (also {prev})", z.name),
-                ));
-            }
-        }
-        for (i, z) in forbidden.iter().enumerate() {
-            if let Some(prev) = names.insert(z.name.clone(), format!("world.forbidden[{i}]")) {
-                return Err(self.err(
-                    format!("world.forbidden[{i}].name"),
-                    format!("duplicate zone name `{}` (also {prev})", z.name),
-                ));
-            }
-        }
-        if raw.agents.is_empty() {
-            return Err(self.err("agents", "at least one agent is needed"));
-        }
-        if raw.agents.len() > MAX_AGENTS || raw.agents.len() * steps > MAX_AGENT_STEPS {
-            return Err(self.err(
-                "agents",
-                format!(
-                    "{} agents x {steps} steps is more than coplan plans ({MAX_AGENTS} agents, {MAX_AGENT_STEPS} agent-steps)",
-                    raw.agents.len()
-                ),
-            ));
-        }
+        let (boundary, obstacles, forbidden) = self.world(&raw, &mut dim)?;
+        self.agent_count(raw.agents.len(), steps)?;
         let agents = self.agents(&raw.agents, &boundary, &obstacles, vmax, horizon, &mut dim)?;
         let time = (horizon, dt, steps);
         let mut waypoints = self.waypoints(&raw.waypoints, &agents, time, &mut dim)?;
@@ -961,30 +884,7 @@ impl Validator<'_> {
         let objective = self.objective(raw.objective.unwrap_or_default(), lo, hi)?;
         let security = self.security(raw.security.unwrap_or_default(), world_size)?;
         let grid = self.grid_settings(raw.grid.unwrap_or_default(), lo, hi)?;
-        // a protected zone that covers a start, a goal or a whole waypoint: no plan can be
-        // secure (the agent is seen there by the base, or must go there)
-        for (i, z) in forbidden.iter().enumerate() {
-            for ag in &agents {
-                for (what, p) in [("start", &ag.start), ("goal", &ag.goal)] {
-                    if z.zone.contains(p) {
-                        return Err(self.err(
-                            format!("world.forbidden[{i}]"),
-                            format!("zone {:?} covers the {what} of agent {:?}: no plan can keep it unreachable", z.name, ag.name),
-                        ));
-                    }
-                }
-            }
-            for (k, w) in waypoints.iter().enumerate() {
-                if z.zone.signed_distance(&w.position) < -w.radius
-                    || (w.radius == 0.0 && z.zone.contains(&w.position))
-                {
-                    return Err(self.err(
-                        format!("waypoints[{k}]"),
-                        format!("the waypoint lies inside forbidden zone {:?}: no plan can keep that zone unreachable", z.name),
-                    ));
-                }
-            }
-        }
+        self.forbidden_coverage(&forbidden, &agents, &waypoints)?;
         Ok(Scenario {
             name: raw.name,
             description: raw.description,
@@ -1006,6 +906,149 @@ impl Validator<'_> {
             grid,
             planned_sensor_observations: Vec::new(),
         })
+    }
+
+    /// `[time]`: the horizon, the step and the number of steps.
+    fn time(&self, raw: &RawTime) -> Result<(f64, f64, usize), InputError> {
+        let horizon = self.positive("time.horizon", raw.horizon)?;
+        if raw.steps <= 0 {
+            return Err(self.err(
+                "time.steps",
+                format!("must be a positive integer, got {}", raw.steps),
+            ));
+        }
+        if raw.steps > MAX_STEPS as i64 {
+            return Err(self.err(
+                "time.steps",
+                format!(
+                    "{} steps is more than coplan plans ({MAX_STEPS})",
+                    raw.steps
+                ),
+            ));
+        }
+        let steps = raw.steps as usize;
+        Ok((horizon, horizon / steps as f64, steps))
+    }
+
+    /// `[world]`: the boundary, the obstacles (grown by the footprint) and the forbidden
+    /// zones, with unique zone names.
+    fn world(
+        &self,
+        raw: &RawScenario,
+        dim: &mut Option<(usize, String)>,
+    ) -> Result<(Boundary, Vec<NamedZone>, Vec<NamedZone>), InputError> {
+        let boundary = match (&raw.world.boundary, &raw.world.boundary_box) {
+            (Some(_), Some(_)) => {
+                return Err(self.err("world", "give `boundary` or `boundary_box`, not both"))
+            }
+            (None, None) => {
+                return Err(self.err(
+                    "world",
+                    "missing the workspace: `boundary` (polygon) or `boundary_box`",
+                ))
+            }
+            (Some(p), None) => Boundary::Polygon(self.polygon("world.boundary", p, dim)?),
+            (None, Some(b)) => {
+                let (lo, hi) = self.boxed("world.boundary_box", b, dim)?;
+                Boundary::Box { min: lo, max: hi }
+            }
+        };
+        let mut obstacles = Vec::new();
+        for (i, z) in raw.world.obstacles.iter().enumerate() {
+            let f = format!("world.obstacles[{i}]");
+            obstacles.push(NamedZone {
+                name: z.name.clone(),
+                zone: self.zone(&f, z, dim, false)?,
+            });
+        }
+        let (boundary, obstacles) = self.footprint(&raw.motion, boundary, obstacles)?;
+        let mut forbidden = Vec::new();
+        for (i, z) in raw.world.forbidden.iter().enumerate() {
+            let f = format!("world.forbidden[{i}]");
+            forbidden.push(NamedZone {
+                name: z.name.clone(),
+                zone: self.zone(&f, z, dim, true)?,
+            });
+        }
+        self.unique_zone_names(&obstacles, &forbidden)?;
+        Ok((boundary, obstacles, forbidden))
+    }
+
+    /// Obstacles and forbidden zones share one name space.
+    fn unique_zone_names(
+        &self,
+        obstacles: &[NamedZone],
+        forbidden: &[NamedZone],
+    ) -> Result<(), InputError> {
+        let mut names = std::collections::HashMap::new();
+        let all = (obstacles
+            .iter()
+            .enumerate()
+            .map(|(i, z)| ("obstacles", i, z)))
+        .chain(
+            forbidden
+                .iter()
+                .enumerate()
+                .map(|(i, z)| ("forbidden", i, z)),
+        );
+        for (list, i, z) in all {
+            if let Some(prev) = names.insert(z.name.clone(), format!("world.{list}[{i}]")) {
+                return Err(self.err(
+                    format!("world.{list}[{i}].name"),
+                    format!("duplicate zone name `{}` (also {prev})", z.name),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// At least one agent, and no more agents or agent-steps than coplan plans.
+    fn agent_count(&self, agents: usize, steps: usize) -> Result<(), InputError> {
+        if agents == 0 {
+            return Err(self.err("agents", "at least one agent is needed"));
+        }
+        if agents > MAX_AGENTS || agents * steps > MAX_AGENT_STEPS {
+            return Err(self.err(
+                "agents",
+                format!(
+                    "{agents} agents x {steps} steps is more than coplan plans ({MAX_AGENTS} agents, {MAX_AGENT_STEPS} agent-steps)"
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// A protected zone that covers a start, a goal or a whole waypoint: no plan can be
+    /// secure (the agent is seen there by the base, or must go there).
+    fn forbidden_coverage(
+        &self,
+        forbidden: &[NamedZone],
+        agents: &[Agent],
+        waypoints: &[Waypoint],
+    ) -> Result<(), InputError> {
+        for (i, z) in forbidden.iter().enumerate() {
+            for ag in agents {
+                for (what, p) in [("start", &ag.start), ("goal", &ag.goal)] {
+                    if z.zone.contains(p) {
+                        return Err(self.err(
+                            format!("world.forbidden[{i}]"),
+                            format!("zone {:?} covers the {what} of agent {:?}: no plan can keep it unreachable", z.name, ag.name),
+                        ));
+                    }
+                }
+            }
+            for (k, w) in waypoints.iter().enumerate() {
+                if z.zone.signed_distance(&w.position) < -w.radius
+                    || (w.radius == 0.0 && z.zone.contains(&w.position))
+                {
+                    return Err(self.err(
+                        format!("waypoints[{k}]"),
+                        format!("the waypoint lies inside forbidden zone {:?}: no plan can keep that zone unreachable", z.name),
+                    ));
+                }
+            }
+        }
+        Ok(())
     }
 
     /// `[[agents]]`: unique names, start and goal inside the boundary and outside every

@@ -13,7 +13,7 @@
 pub(crate) mod problem;
 pub(crate) mod workspace;
 
-use crate::constraints::Constraint;
+use crate::constraints::{Constraint, Realized, Realizes};
 use crate::geometry::Vec3;
 use crate::objective::Objective;
 use crate::scenario::{Formulation, Scenario};
@@ -362,7 +362,18 @@ struct Run<'a> {
     stall: usize,
     best_violation: f64,
     polishing: bool,
-    last_obs: Vec<Observation>,
+    /// The observations the windowed constraints realized when the reachability constraints
+    /// were last built.
+    last_realized: Vec<Realized>,
+}
+
+/// The realized observations (co-observations and sensor observations; waypoint visits do not
+/// bound an interval).
+fn realized_observations(constraints: &[Constraint]) -> impl Iterator<Item = Realized> + '_ {
+    constraints
+        .iter()
+        .filter_map(Constraint::realized)
+        .filter(|r| !matches!(r.what, Realizes::Waypoint { .. }))
 }
 
 impl<'a> Run<'a> {
@@ -382,7 +393,7 @@ impl<'a> Run<'a> {
             s,
             settings,
             objective,
-            last_obs: problem::realized_observations(s, &st.constraints),
+            last_realized: realized_observations(&st.constraints).collect(),
             r: vec![0.0; st.ws.total_rows],
             z_old: st.z.clone(),
             st,
@@ -572,11 +583,16 @@ impl<'a> Run<'a> {
         if !settings.reachability || self.iterations > settings.lock_after {
             return Ok(());
         }
-        let obs = problem::realized_observations(s, &self.st.constraints);
-        if obs == self.last_obs {
+        // compared in place: no allocation while the choices stay
+        let mut changed = false;
+        let now = realized_observations(&self.st.constraints);
+        for (last, r) in self.last_realized.iter_mut().zip(now) {
+            changed |= *last != r;
+            *last = r;
+        }
+        if !changed {
             return Ok(());
         }
-        self.last_obs = obs;
         let st = &mut self.st;
         let base: Vec<Constraint> = st.constraints.drain(..st.n_base).collect();
         let base_rows = st

@@ -1,44 +1,80 @@
 //! The x-update's linear algebra, allocated once: the sparsity pattern of
-//! `B + ρ JᵀJ + λ I` (lower triangle), its symbolic Cholesky analysis, and per-constraint scratch.
+//! `B + ρ JᵀJ + λ I` (lower triangle, values kept in the factorization's compressed-column
+//! order), its symbolic Cholesky analysis, the numeric factor's storage, the scratch memory of
+//! the factorization and the solve, and per-constraint scratch. An iteration allocates nothing.
 
 use super::SolveError;
-use crate::constraints::{Constraint, Layout};
+use crate::constraints::{Constraint, Layout, PointRef};
 use crate::geometry::Vec3;
-use faer::linalg::solvers::SolveCore;
-use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
-use faer::sparse::{Argsort, Pair, SparseColMat, SymbolicSparseColMat};
-use faer::{Conj, Mat, Side};
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, SymbolicCholesky};
+use faer::sparse::{Pair, SparseColMat, SparseColMatRef, SymbolicSparseColMat};
+use faer::{Conj, MatMut, Par, Side};
 use std::collections::HashMap;
 
 /// Per-constraint bookkeeping.
 pub struct ConstraintSlot {
     /// First row of this constraint in the stacked `D`.
     pub offset: usize,
+    /// Rows of this constraint.
     pub rows: usize,
     /// Global column of each local Jacobian column (`usize::MAX` for fixed points).
     pub columns: Vec<usize>,
     /// For each row, the local columns it may depend on (free only).
     pub row_entries: Vec<Vec<usize>>,
-    /// Target value index of every `(a, b)` product, in the order the assembly visits them.
+    /// Value index of every `(a, b)` product, in the order the assembly visits them.
     pub targets: Vec<usize>,
 }
 
+/// The lower-triangle entries of the normal matrix, numbered in the order they are first met.
+#[derive(Default)]
+struct Pattern {
+    index: HashMap<(usize, usize), usize>,
+    pairs: Vec<Pair<usize, usize>>,
+}
+
+impl Pattern {
+    /// The number of the entry `(r, c)` (or `(c, r)`: the lower triangle is kept).
+    fn entry(&mut self, r: usize, c: usize) -> usize {
+        let (r, c) = if r >= c { (r, c) } else { (c, r) };
+        let pairs = &mut self.pairs;
+        *self.index.entry((r, c)).or_insert_with(|| {
+            pairs.push(Pair::new(r, c));
+            pairs.len() - 1
+        })
+    }
+}
+
+/// The x-update's workspace (see the module doc).
 pub struct Workspace {
+    /// Where the free variables live.
     pub layout: Layout,
+    /// One slot per constraint, in the solver's order.
     pub slots: Vec<ConstraintSlot>,
+    /// Rows of the stacked `D`.
     pub total_rows: usize,
-    symbolic: SymbolicSparseColMat<usize>,
-    argsort: Argsort<usize>,
-    llt_symbolic: SymbolicLlt<usize>,
-    /// Matrix values in pattern order.
-    pub values: Vec<f64>,
+    factor: Factorization,
+    /// Matrix values in compressed-column order.
+    values: Vec<f64>,
     /// Value index of each diagonal entry.
     diag: Vec<usize>,
     /// Objective Hessian model entries: (value index, coefficient).
     objective_entries: Vec<(usize, f64)>,
     /// Scratch: local D values and Jacobians.
     pub local_value: Vec<Vec<f64>>,
+    /// Scratch: local Jacobians, dense row-major per constraint.
     pub local_jac: Vec<Vec<f64>>,
+    /// Scratch: the points of one constraint.
+    points: Vec<Vec3>,
+}
+
+/// The symbolic analysis of the normal matrix's pattern, and the memory its numeric
+/// factorization and solves use.
+struct Factorization {
+    pattern: SymbolicSparseColMat<usize>,
+    symbolic: SymbolicCholesky<usize>,
+    l_values: Vec<f64>,
+    stack: MemBuffer,
 }
 
 fn linear_system(stage: &'static str, e: impl std::fmt::Debug) -> SolveError {
@@ -48,106 +84,110 @@ fn linear_system(stage: &'static str, e: impl std::fmt::Debug) -> SolveError {
     }
 }
 
+impl Factorization {
+    /// Analyses the pattern (AMD ordering, faer's defaults) and returns the compressed-column
+    /// position of every pattern entry.
+    fn new(n: usize, pairs: &[Pair<usize, usize>]) -> Result<(Self, Vec<usize>), SolveError> {
+        let (pattern, argsort) = SymbolicSparseColMat::try_new_from_indices(n, n, pairs)
+            .map_err(|e| linear_system("sparse pattern", e))?;
+        // the entries are distinct, so the argsort is a permutation: sorting the entries'
+        // own numbers gives, at each compressed position, the entry stored there
+        let numbers: Vec<f64> = (0..pairs.len()).map(|i| i as f64).collect();
+        let sorted =
+            SparseColMat::<usize, f64>::new_from_argsort(pattern.clone(), &argsort, &numbers)
+                .map_err(|e| linear_system("sparse pattern", e))?;
+        let mut position = vec![0; pairs.len()];
+        for (at, &entry) in sorted.val().iter().enumerate() {
+            position[entry as usize] = at;
+        }
+        let symbolic = factorize_symbolic_cholesky(
+            pattern.as_ref(),
+            Side::Lower,
+            Default::default(),
+            Default::default(),
+        )
+        .map_err(|e| linear_system("symbolic Cholesky", e))?;
+        let scratch = symbolic
+            .factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default())
+            .or(symbolic.solve_in_place_scratch::<f64>(1, Par::Seq));
+        let stack = MemBuffer::try_new(scratch).map_err(|e| linear_system("scratch", e))?;
+        let l_values = vec![0.0; symbolic.len_val()];
+        Ok((
+            Self {
+                pattern,
+                symbolic,
+                l_values,
+                stack,
+            },
+            position,
+        ))
+    }
+
+    /// Factors the matrix with `values` (compressed-column order) and solves `A δ = rhs` in
+    /// place.
+    fn solve(&mut self, values: &[f64], rhs: &mut [f64]) -> Result<(), SolveError> {
+        let mat = SparseColMatRef::new(self.pattern.as_ref(), values);
+        let stack = MemStack::new(&mut self.stack);
+        let llt = self
+            .symbolic
+            .factorize_numeric_llt::<f64>(
+                &mut self.l_values,
+                mat,
+                Side::Lower,
+                Default::default(),
+                Par::Seq,
+                stack,
+                Default::default(),
+            )
+            .map_err(|e| linear_system("Cholesky", e))?;
+        let n = rhs.len();
+        let rhs = MatMut::from_column_major_slice_mut(rhs, n, 1);
+        llt.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, MemStack::new(&mut self.stack));
+        Ok(())
+    }
+}
+
 impl Workspace {
+    /// The pattern, its analysis and the scratch for `constraints` and the objective's Hessian
+    /// model (`(coefficient, lag)`: `coefficient` on the entries between the steps `j` and
+    /// `j + lag` of every agent).
     pub fn new(
         layout: Layout,
         constraints: &[Constraint],
         hessian_model: &[(f64, usize)],
     ) -> Result<Self, SolveError> {
         let n = layout.n_vars();
+        let mut pattern = Pattern::default();
+        let mut diag: Vec<usize> = (0..n).map(|i| pattern.entry(i, i)).collect();
+        let mut objective_entries = objective_entries(&layout, hessian_model, &mut pattern);
+        let (mut slots, total_rows) = constraint_slots(&layout, constraints, &mut pattern);
+        let (factor, position) = Factorization::new(n, &pattern.pairs)?;
+        // number every value by its compressed-column position from here on
+        diag.iter_mut().for_each(|i| *i = position[*i]);
+        objective_entries
+            .iter_mut()
+            .for_each(|(i, _)| *i = position[*i]);
+        for slot in &mut slots {
+            slot.targets.iter_mut().for_each(|i| *i = position[*i]);
+        }
         let dim = layout.dim;
-        let mut index: HashMap<(usize, usize), usize> = HashMap::new();
-        let mut pairs: Vec<Pair<usize, usize>> = Vec::new();
-        let slot_of = |r: usize,
-                       c: usize,
-                       index: &mut HashMap<(usize, usize), usize>,
-                       pairs: &mut Vec<Pair<usize, usize>>|
-         -> usize {
-            let (r, c) = if r >= c { (r, c) } else { (c, r) };
-            *index.entry((r, c)).or_insert_with(|| {
-                pairs.push(Pair::new(r, c));
-                pairs.len() - 1
-            })
-        };
-        let diag: Vec<usize> = (0..n)
-            .map(|i| slot_of(i, i, &mut index, &mut pairs))
-            .collect();
-        let mut objective_entries = Vec::new();
-        for &(coef, lag) in hessian_model {
-            for a in 0..layout.n_agents {
-                for j in 1..layout.steps {
-                    let p = crate::constraints::PointRef { agent: a, step: j };
-                    let q = crate::constraints::PointRef {
-                        agent: a,
-                        step: j + lag,
-                    };
-                    if let (Some(cp), Some(cq)) = (layout.column(p), layout.column(q)) {
-                        for k in 0..dim {
-                            objective_entries
-                                .push((slot_of(cp + k, cq + k, &mut index, &mut pairs), coef));
-                        }
-                    }
-                }
-            }
-        }
-        let mut slots = Vec::with_capacity(constraints.len());
-        let mut offset = 0;
-        for c in constraints {
-            let pts = c.map.points();
-            let mut columns = Vec::with_capacity(pts.len() * dim);
-            for p in pts {
-                let base = layout.column(*p);
-                for k in 0..dim {
-                    columns.push(base.map(|b| b + k).unwrap_or(usize::MAX));
-                }
-            }
-            let rows = c.map.rows();
-            let mut row_entries = Vec::with_capacity(rows);
-            let mut targets = Vec::new();
-            for r in 0..rows {
-                let entries: Vec<usize> = (0..columns.len())
-                    .filter(|&l| columns[l] != usize::MAX && c.map.depends(r, l / dim))
-                    .collect();
-                for (ia, &la) in entries.iter().enumerate() {
-                    for &lb in &entries[..=ia] {
-                        targets.push(slot_of(columns[la], columns[lb], &mut index, &mut pairs));
-                    }
-                }
-                row_entries.push(entries);
-            }
-            slots.push(ConstraintSlot {
-                offset,
-                rows,
-                columns,
-                row_entries,
-                targets,
-            });
-            offset += rows;
-        }
-        let (symbolic, argsort) = SymbolicSparseColMat::try_new_from_indices(n, n, &pairs)
-            .map_err(|e| linear_system("sparse pattern", e))?;
-        let llt_symbolic = SymbolicLlt::try_new(symbolic.as_ref(), Side::Lower)
-            .map_err(|e| linear_system("symbolic Cholesky", e))?;
-        let local_value = constraints
-            .iter()
-            .map(|c| vec![0.0; c.map.rows()])
-            .collect();
-        let local_jac = constraints
-            .iter()
-            .map(|c| vec![0.0; c.map.rows() * c.map.points().len() * dim])
-            .collect();
         Ok(Self {
             layout,
             slots,
-            total_rows: offset,
-            symbolic,
-            argsort,
-            llt_symbolic,
-            values: vec![0.0; pairs.len()],
+            total_rows,
+            factor,
+            values: vec![0.0; pattern.pairs.len()],
             diag,
             objective_entries,
-            local_value,
-            local_jac,
+            local_value: constraints
+                .iter()
+                .map(|c| vec![0.0; c.map.rows()])
+                .collect(),
+            local_jac: constraints
+                .iter()
+                .map(|c| vec![0.0; c.map.rows() * c.map.points().len() * dim])
+                .collect(),
+            points: Vec::with_capacity(16),
         })
     }
 
@@ -155,17 +195,20 @@ impl Workspace {
     pub fn evaluate(&mut self, constraints: &[Constraint], positions: &[Vec3], d: &mut [f64]) {
         let dim = self.layout.dim;
         let n = self.layout.steps + 1;
-        let mut pts: Vec<Vec3> = Vec::with_capacity(16);
         for (k, c) in constraints.iter().enumerate() {
-            pts.clear();
-            pts.extend(
+            self.points.clear();
+            self.points.extend(
                 c.map
                     .points()
                     .iter()
                     .map(|p| positions[p.agent * n + p.step]),
             );
-            c.map
-                .evaluate(&pts, dim, &mut self.local_value[k], &mut self.local_jac[k]);
+            c.map.evaluate(
+                &self.points,
+                dim,
+                &mut self.local_value[k],
+                &mut self.local_jac[k],
+            );
             let off = self.slots[k].offset;
             d[off..off + self.slots[k].rows].copy_from_slice(&self.local_value[k]);
         }
@@ -191,6 +234,12 @@ impl Workspace {
     /// Assembles `B + ρ JᵀJ + λ I` (with the current Jacobians), factors it and solves `A δ = rhs`
     /// in place.
     pub fn solve(&mut self, rho: f64, lambda: f64, rhs: &mut [f64]) -> Result<(), SolveError> {
+        self.assemble(rho, lambda);
+        self.factor.solve(&self.values, rhs)
+    }
+
+    /// The normal matrix's values: `λ` on the diagonal, the objective's model, `ρ JᵀJ`.
+    fn assemble(&mut self, rho: f64, lambda: f64) {
         self.values.iter_mut().for_each(|v| *v = 0.0);
         for &i in &self.diag {
             self.values[i] += lambda;
@@ -212,19 +261,77 @@ impl Workspace {
                 }
             }
         }
-        let mat = SparseColMat::<usize, f64>::new_from_argsort(
-            self.symbolic.clone(),
-            &self.argsort,
-            &self.values,
-        )
-        .map_err(|e| linear_system("assembly", e))?;
-        let llt = Llt::try_new_with_symbolic(self.llt_symbolic.clone(), mat.as_ref(), Side::Lower)
-            .map_err(|e| linear_system("Cholesky", e))?;
-        let mut b = Mat::<f64>::from_fn(rhs.len(), 1, |i, _| rhs[i]);
-        llt.solve_in_place_with_conj(Conj::No, b.as_mut());
-        for (i, v) in rhs.iter_mut().enumerate() {
-            *v = b[(i, 0)];
-        }
-        Ok(())
     }
+}
+
+/// The objective's Hessian model entries `(pattern entry, coefficient)`.
+fn objective_entries(
+    layout: &Layout,
+    hessian_model: &[(f64, usize)],
+    pattern: &mut Pattern,
+) -> Vec<(usize, f64)> {
+    let mut out = Vec::new();
+    for &(coef, lag) in hessian_model {
+        for agent in 0..layout.n_agents {
+            for j in 1..layout.steps {
+                let p = PointRef { agent, step: j };
+                let q = PointRef {
+                    agent,
+                    step: j + lag,
+                };
+                if let (Some(cp), Some(cq)) = (layout.column(p), layout.column(q)) {
+                    for k in 0..layout.dim {
+                        out.push((pattern.entry(cp + k, cq + k), coef));
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Each constraint's slot (rows, columns, the pattern entries of its `JᵀJ` products), and the
+/// total number of rows.
+fn constraint_slots(
+    layout: &Layout,
+    constraints: &[Constraint],
+    pattern: &mut Pattern,
+) -> (Vec<ConstraintSlot>, usize) {
+    let dim = layout.dim;
+    let mut slots = Vec::with_capacity(constraints.len());
+    let mut offset = 0;
+    for c in constraints {
+        let columns: Vec<usize> = c
+            .map
+            .points()
+            .iter()
+            .flat_map(|p| {
+                let base = layout.column(*p);
+                (0..dim).map(move |k| base.map_or(usize::MAX, |b| b + k))
+            })
+            .collect();
+        let rows = c.map.rows();
+        let mut row_entries = Vec::with_capacity(rows);
+        let mut targets = Vec::new();
+        for r in 0..rows {
+            let entries: Vec<usize> = (0..columns.len())
+                .filter(|&l| columns[l] != usize::MAX && c.map.depends(r, l / dim))
+                .collect();
+            for (ia, &la) in entries.iter().enumerate() {
+                for &lb in &entries[..=ia] {
+                    targets.push(pattern.entry(columns[la], columns[lb]));
+                }
+            }
+            row_entries.push(entries);
+        }
+        slots.push(ConstraintSlot {
+            offset,
+            rows,
+            columns,
+            row_entries,
+            targets,
+        });
+        offset += rows;
+    }
+    (slots, offset)
 }

@@ -101,12 +101,20 @@ impl PaperReachability {
         }
     }
 
-    fn residuals(&self, e: &ReachabilityEllipse) -> Vec<crate::reachability::ReachabilityResidual> {
+    /// `f(r, residual r)` for every §IV residual of the zone (none for a box), without
+    /// allocating.
+    fn for_each_residual(
+        &self,
+        e: &ReachabilityEllipse,
+        mut f: impl FnMut(usize, crate::reachability::ReachabilityResidual),
+    ) {
         match &self.zone {
-            Zone::Point(q) => vec![point_residual(e, q)],
-            Zone::Halfspace { normal, offset } => vec![plane_residual(e, normal, *offset)],
-            Zone::Polygon(poly) => crate::reachability::polygon::polygon_residuals(e, poly),
-            Zone::Box { .. } => Vec::new(),
+            Zone::Point(q) => f(0, point_residual(e, q)),
+            Zone::Halfspace { normal, offset } => f(0, plane_residual(e, normal, *offset)),
+            Zone::Polygon(poly) => {
+                crate::reachability::polygon::for_each_polygon_residual(e, poly, f)
+            }
+            Zone::Box { .. } => {}
         }
     }
 }
@@ -132,8 +140,7 @@ impl ConstraintMap for PaperReachability {
         }
         let e = ReachabilityEllipse::new(pts[0], pts[1], self.semi_major + self.margin)
             .with_jacobian_dim(dim);
-        let res = self.residuals(&e);
-        for (r, rr) in res.iter().enumerate() {
+        self.for_each_residual(&e, |r, rr| {
             for k in 0..3 {
                 value[3 * r + k] = rr.value[k];
                 for c in 0..dim {
@@ -141,9 +148,9 @@ impl ConstraintMap for PaperReachability {
                     jac[(3 * r + k) * cols + dim + c] = rr.jacobian[(k, 3 + c)];
                 }
             }
-        }
+        });
         // foci outside: signed distance to the zone (one row per focus)
-        let base = 3 * res.len();
+        let base = self.residual_rows();
         if base < self.rows {
             for f in 0..2 {
                 let p = pts[f];

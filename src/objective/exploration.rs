@@ -41,6 +41,30 @@ pub struct FieldUncertainty {
     n_agents: usize,
     steps: usize,
     scale: f64,
+    /// The per-call buffers, kept between calls (allocated on the first call).
+    scratch: std::sync::Mutex<Scratch>,
+}
+
+/// `w` (information per cell, and per step with process noise), `λ` (the adjoint) and `P`
+/// (one cell's variance per step).
+#[derive(Default)]
+struct Scratch {
+    w: Vec<f64>,
+    lambda: Vec<f64>,
+    p: Vec<f64>,
+}
+
+/// Clears `v` to `len` zeros without giving back its memory.
+fn zeroed(v: &mut Vec<f64>, len: usize) -> &mut Vec<f64> {
+    v.clear();
+    v.resize(len, 0.0);
+    v
+}
+
+/// `v` with `len` entries of any value (the caller writes every one before reading it).
+fn sized(v: &mut Vec<f64>, len: usize) -> &mut Vec<f64> {
+    v.resize(len, 0.0);
+    v
 }
 
 impl FieldUncertainty {
@@ -83,6 +107,7 @@ impl FieldUncertainty {
             n_agents: s.agents.len(),
             steps: s.steps,
             scale: o.cell * o.cell / o.prior_variance,
+            scratch: Default::default(),
         }
     }
 
@@ -126,10 +151,12 @@ impl Objective for FieldUncertainty {
         let n = self.steps + 1;
         let nc = self.cells.len();
         gradient.iter_mut().for_each(|g| *g = Vec3::zeros());
+        let mut guard = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
+        let Scratch { w, lambda, p } = &mut *guard;
         if self.q_dt == 0.0 {
             // No process noise: P_T = 1/(1/P0 + Σ_j W_j) and λ_j = −P_T² for every step, so
             // one accumulator per cell suffices.
-            let mut w = vec![0.0; nc];
+            let w = zeroed(w, nc);
             for p in points.iter().take(self.n_agents * n) {
                 self.near(p, |c, _, wv, _| w[c] += wv);
             }
@@ -147,16 +174,17 @@ impl Objective for FieldUncertainty {
             return self.scale * total;
         }
         // information gathered per cell and step
-        let mut w = vec![0.0; nc * n];
+        let w = zeroed(w, nc * n);
         for a in 0..self.n_agents {
             for j in 0..n {
                 self.near(&points[a * n + j], |c, _, wv, _| w[c * n + j] += wv);
             }
         }
         // forward recursion, then the adjoint λ_j = ∂P_T/∂W_j
-        let mut lambda = vec![0.0; nc * n];
+        // every λ and P entry is written before it is read
+        let lambda = sized(lambda, nc * n);
         let mut total = 0.0;
-        let mut p = vec![0.0; n];
+        let p = sized(p, n);
         for c in 0..nc {
             let mut prev = self.prior;
             for j in 0..n {

@@ -20,22 +20,37 @@ pub trait Objective: Send + Sync {
 }
 
 /// Sum of objectives.
-pub struct Sum(pub Vec<Box<dyn Objective>>);
+pub struct Sum {
+    parts: Vec<Box<dyn Objective>>,
+    /// One part's gradient, kept between calls (allocated on the first call).
+    scratch: std::sync::Mutex<Vec<Vec3>>,
+}
+
+impl Sum {
+    /// The sum of `parts`.
+    pub fn new(parts: Vec<Box<dyn Objective>>) -> Self {
+        Self {
+            parts,
+            scratch: std::sync::Mutex::new(Vec::new()),
+        }
+    }
+}
 
 impl Objective for Sum {
     fn value_gradient(&self, points: &[Vec3], gradient: &mut [Vec3]) -> f64 {
         gradient.iter_mut().for_each(|g| *g = Vec3::zeros());
-        let mut tmp = vec![Vec3::zeros(); gradient.len()];
+        let mut tmp = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
+        tmp.resize(gradient.len(), Vec3::zeros());
         let mut total = 0.0;
-        for o in &self.0 {
+        for o in &self.parts {
             total += o.value_gradient(points, &mut tmp);
-            for (g, t) in gradient.iter_mut().zip(&tmp) {
+            for (g, t) in gradient.iter_mut().zip(tmp.iter()) {
                 *g += t;
             }
         }
         total
     }
     fn hessian_model(&self) -> Vec<(f64, usize)> {
-        self.0.iter().flat_map(|o| o.hessian_model()).collect()
+        self.parts.iter().flat_map(|o| o.hessian_model()).collect()
     }
 }

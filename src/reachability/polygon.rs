@@ -11,21 +11,36 @@ pub fn polygon_residuals(
     e: &ReachabilityEllipse,
     poly: &ConvexPolygon,
 ) -> Vec<ReachabilityResidual> {
-    // the vertices in the canonical frame and Q once for all edges
+    let mut out = Vec::with_capacity(poly.vertices().len());
+    for_each_polygon_residual(e, poly, |_, r| out.push(r));
+    out
+}
+
+/// [`polygon_residuals`] without allocating: `f(i, residual of edge i)` for every edge.
+pub fn for_each_polygon_residual(
+    e: &ReachabilityEllipse,
+    poly: &ConvexPolygon,
+    mut f: impl FnMut(usize, ReachabilityResidual),
+) {
+    // Q once for all edges, each vertex into the canonical frame once
     let q = e.q_inverse().map(|v| 1.0 / v);
-    let canonical: Vec<_> = poly.vertices().iter().map(|v| e.to_canonical(v)).collect();
-    let n = canonical.len();
-    poly.edges()
-        .enumerate()
-        .map(|(i, (a, b))| {
-            residual_of_piece(
-                e,
-                &a,
-                &b,
-                piece_in_canonical(&q, &canonical[i], &canonical[(i + 1) % n]),
-            )
-        })
-        .collect()
+    let vertices = poly.vertices();
+    let Some(first) = vertices.first() else {
+        return;
+    };
+    let first = e.to_canonical(first);
+    let mut from = first;
+    for (i, (a, b)) in poly.edges().enumerate() {
+        let to = match vertices.get(i + 1) {
+            Some(v) => e.to_canonical(v),
+            None => first,
+        };
+        f(
+            i,
+            residual_of_piece(e, &a, &b, piece_in_canonical(&q, &from, &to)),
+        );
+        from = to;
+    }
 }
 
 /// §IV-D: a convex polygon is clear of the ellipse iff every edge is clear and both foci are

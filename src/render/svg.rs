@@ -70,327 +70,393 @@ fn inner(doc: &str) -> &str {
 }
 
 fn render_view(s: &Scenario, plan: &PlanFile, attacks: &[Vec<Vec3>], view: View) -> String {
-    // the drawn plane: (x, y) seen from above, or (x, z) seen from the side
-    let flat = move |p: &Vec3| {
-        if view == View::Side {
-            Vec3::new(p.x, p.z, 0.0)
-        } else {
-            Vec3::new(p.x, p.y, 0.0)
+    let mut c = Canvas::new(s, view);
+    c.header(s, plan);
+    c.boundary_and_ticks(s);
+    c.obstacles_and_zones(s);
+    c.sensors(s);
+    c.ellipses(s, plan);
+    c.trajectories(plan);
+    c.observations(s, plan);
+    c.time_ticks(s, plan);
+    c.attacks(attacks);
+    c.footer(plan);
+    c.out
+}
+
+/// One view's drawing surface: the drawn plane, its scale, and the SVG text so far.
+struct Canvas {
+    view: View,
+    /// The lower-left and upper-right corners of the drawn plane (metres).
+    lo: Vec3,
+    hi: Vec3,
+    /// Pixels per metre, the padding, the document's size (pixels).
+    px: f64,
+    pad: f64,
+    width: f64,
+    height: f64,
+    out: String,
+}
+
+const BOUNDARY_STYLE: &str = r##"fill="none" stroke="#222" stroke-width="2""##;
+
+impl Canvas {
+    fn new(s: &Scenario, view: View) -> Self {
+        let flat = |p: &Vec3| flatten(view, p);
+        let (blo, bhi) = s.boundary.bounding_box();
+        let (lo, hi) = (flat(&blo), flat(&bhi));
+        let (w, h) = (hi.x - lo.x, hi.y - lo.y);
+        let px = 640.0 / w.max(h);
+        let pad = 50.0;
+        Self {
+            view,
+            lo,
+            hi,
+            px,
+            pad,
+            width: w * px + 2.0 * pad + 150.0,
+            height: h * px + 2.0 * pad,
+            out: String::new(),
         }
-    };
-    let (blo, bhi) = s.boundary.bounding_box();
-    let (lo, hi) = (flat(&blo), flat(&bhi));
-    let (w, h) = (hi.x - lo.x, hi.y - lo.y);
-    let px = 640.0 / w.max(h);
-    let pad = 50.0;
-    let (width, height) = (w * px + 2.0 * pad + 150.0, h * px + 2.0 * pad);
-    let tx = |p: &Vec3| {
-        let q = flat(p);
-        (pad + (q.x - lo.x) * px, pad + (hi.y - q.y) * px)
-    };
-    let mut o = String::new();
-    let _ = writeln!(
-        o,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0}" height="{height:.0}" viewBox="0 0 {width:.0} {height:.0}" font-family="sans-serif" font-size="12">"#
-    );
-    let _ = writeln!(o, r#"<rect width="100%" height="100%" fill="white"/>"#);
-    let verdict = plan
-        .solver
-        .as_ref()
-        .map(|b| b.verdict.as_str())
-        .unwrap_or("unverified");
-    let _ = writeln!(
-        o,
-        r#"<text x="{pad}" y="20" font-size="15">{} — {:?} — {}</text>"#,
-        xml(&s.name),
-        s.objective.kind,
-        verdict
-    );
-    let poly = |o: &mut String, pts: &[Vec3], style: &str| {
-        let d: Vec<String> = pts
-            .iter()
-            .map(|p| {
-                let (x, y) = tx(p);
-                format!("{x:.1},{y:.1}")
-            })
-            .collect();
-        let _ = writeln!(o, r#"<polygon points="{}" {style}/>"#, d.join(" "));
-    };
-    let zone_pts = |z: &Zone| -> Vec<Vec3> {
-        match z {
-            Zone::Polygon(p) => p.vertices().to_vec(),
-            Zone::Box { min, max } => vec![
-                Vec3::new(min.x, min.y, min.z),
-                Vec3::new(max.x, min.y, min.z),
-                Vec3::new(max.x, max.y, max.z),
-                Vec3::new(min.x, max.y, max.z),
-            ],
-            _ => Vec::new(),
+    }
+
+    /// The drawn plane's point of `p`.
+    fn flat(&self, p: &Vec3) -> Vec3 {
+        flatten(self.view, p)
+    }
+
+    /// The pixel position of `p`.
+    fn tx(&self, p: &Vec3) -> (f64, f64) {
+        let q = self.flat(p);
+        (
+            self.pad + (q.x - self.lo.x) * self.px,
+            self.pad + (self.hi.y - q.y) * self.px,
+        )
+    }
+
+    fn line(&mut self, text: std::fmt::Arguments) {
+        let _ = self.out.write_fmt(text);
+        self.out.push('\n');
+    }
+
+    fn polygon(&mut self, pts: &[Vec3], style: &str) {
+        let d = self.points(pts.iter());
+        self.line(format_args!(r#"<polygon points="{d}" {style}/>"#));
+    }
+
+    /// `x,y` pixel pairs separated by spaces.
+    fn points<'p>(&self, pts: impl Iterator<Item = &'p Vec3>) -> String {
+        pts.map(|p| {
+            let (x, y) = self.tx(p);
+            format!("{x:.1},{y:.1}")
+        })
+        .collect::<Vec<_>>()
+        .join(" ")
+    }
+
+    /// The document's opening, the background and the title with the plan's verdict.
+    fn header(&mut self, s: &Scenario, plan: &PlanFile) {
+        let (width, height, pad) = (self.width, self.height, self.pad);
+        self.line(format_args!(
+            r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0}" height="{height:.0}" viewBox="0 0 {width:.0} {height:.0}" font-family="sans-serif" font-size="12">"#
+        ));
+        self.line(format_args!(
+            r#"<rect width="100%" height="100%" fill="white"/>"#
+        ));
+        let verdict = plan
+            .solver
+            .as_ref()
+            .map(|b| b.verdict.as_str())
+            .unwrap_or("unverified");
+        self.line(format_args!(
+            r#"<text x="{pad}" y="20" font-size="15">{} — {:?} — {}</text>"#,
+            xml(&s.name),
+            s.objective.kind,
+            verdict
+        ));
+    }
+
+    /// The workspace boundary and the axis ticks (every metre, or coarser).
+    fn boundary_and_ticks(&mut self, s: &Scenario) {
+        match &s.boundary {
+            Boundary::Polygon(p) => self.polygon(p.vertices(), BOUNDARY_STYLE),
+            Boundary::Box { min, max } => self.polygon(
+                &zone_outline(&Zone::Box {
+                    min: *min,
+                    max: *max,
+                }),
+                BOUNDARY_STYLE,
+            ),
         }
-    };
-    match &s.boundary {
-        Boundary::Polygon(p) => poly(
-            &mut o,
-            p.vertices(),
-            r##"fill="none" stroke="#222" stroke-width="2""##,
-        ),
-        Boundary::Box { min, max } => poly(
-            &mut o,
-            &zone_pts(&Zone::Box {
-                min: *min,
-                max: *max,
-            }),
-            r##"fill="none" stroke="#222" stroke-width="2""##,
-        ),
+        let (lo, hi) = (self.lo, self.hi);
+        let step = ((hi.x - lo.x).max(hi.y - lo.y) / 8.0).ceil().max(1.0);
+        let mut t = (lo.x / step).ceil() * step;
+        while t <= hi.x + 1e-9 {
+            let (x, y) = self.tx(&Vec3::new(t, lo.y, 0.0));
+            self.line(format_args!(
+                r##"<text x="{x:.1}" y="{:.1}" text-anchor="middle" fill="#444">{t}</text>"##,
+                y + 16.0
+            ));
+            t += step;
+        }
+        let mut t = (lo.y / step).ceil() * step;
+        while t <= hi.y + 1e-9 {
+            let (x, y) = self.tx(&Vec3::new(lo.x, t, 0.0));
+            self.line(format_args!(
+                r##"<text x="{:.1}" y="{:.1}" text-anchor="end" fill="#444">{t}</text>"##,
+                x - 6.0,
+                y + 4.0
+            ));
+            t += step;
+        }
     }
-    // axes ticks every metre (or coarser)
-    let step = (w.max(h) / 8.0).ceil().max(1.0);
-    let mut t = (lo.x / step).ceil() * step;
-    while t <= hi.x + 1e-9 {
-        let (x, y) = tx(&Vec3::new(t, lo.y, 0.0));
-        let _ = writeln!(
-            o,
-            r##"<text x="{x:.1}" y="{:.1}" text-anchor="middle" fill="#444">{t}</text>"##,
-            y + 16.0
-        );
-        t += step;
-    }
-    let mut t = (lo.y / step).ceil() * step;
-    while t <= hi.y + 1e-9 {
-        let (x, y) = tx(&Vec3::new(lo.x, t, 0.0));
-        let _ = writeln!(
-            o,
-            r##"<text x="{:.1}" y="{:.1}" text-anchor="end" fill="#444">{t}</text>"##,
-            x - 6.0,
-            y + 4.0
-        );
-        t += step;
-    }
-    for z in &s.obstacles {
-        let pts = zone_pts(&z.zone);
-        poly(
-            &mut o,
-            &pts,
-            r##"fill="#888" fill-opacity="0.6" stroke="#444""##,
-        );
-        label(&mut o, &pts, &z.name, &tx);
-    }
-    let mut halfspaces: Vec<String> = Vec::new();
-    for z in &s.forbidden {
-        match &z.zone {
-            Zone::Point(q) => {
-                let (x, y) = tx(q);
-                let _ = writeln!(
-                    o,
-                    r##"<circle cx="{x:.1}" cy="{y:.1}" r="5" fill="#e6550d"/><text x="{:.1}" y="{y:.1}">{}</text>"##,
-                    x + 7.0,
-                    xml(&z.name)
-                );
-            }
-            Zone::Halfspace { normal, offset } => {
-                // one line for all of them (separate lines at one place overlapped)
-                halfspaces.push(format!(
+
+    /// Obstacles (grey), forbidden zones (orange; points as dots, halfspaces as one line of
+    /// text at the bottom: separate lines at one place overlapped).
+    fn obstacles_and_zones(&mut self, s: &Scenario) {
+        for z in &s.obstacles {
+            let pts = zone_outline(&z.zone);
+            self.polygon(&pts, r##"fill="#888" fill-opacity="0.6" stroke="#444""##);
+            self.label(&pts, &z.name);
+        }
+        let mut halfspaces: Vec<String> = Vec::new();
+        for z in &s.forbidden {
+            match &z.zone {
+                Zone::Point(q) => {
+                    let (x, y) = self.tx(q);
+                    self.line(format_args!(
+                        r##"<circle cx="{x:.1}" cy="{y:.1}" r="5" fill="#e6550d"/><text x="{:.1}" y="{y:.1}">{}</text>"##,
+                        x + 7.0,
+                        xml(&z.name)
+                    ));
+                }
+                Zone::Halfspace { normal, offset } => halfspaces.push(format!(
                     "{}: n = [{:.2}, {:.2}], offset {:.2}",
                     xml(&z.name),
                     normal.x,
                     normal.y,
                     offset
-                ));
-            }
-            _ => {
-                let pts = zone_pts(&z.zone);
-                poly(
-                    &mut o,
-                    &pts,
-                    r##"fill="#fdae6b" fill-opacity="0.7" stroke="#e6550d" stroke-dasharray="4 2""##,
-                );
-                label(&mut o, &pts, &z.name, &tx);
+                )),
+                _ => {
+                    let pts = zone_outline(&z.zone);
+                    self.polygon(
+                        &pts,
+                        r##"fill="#fdae6b" fill-opacity="0.7" stroke="#e6550d" stroke-dasharray="4 2""##,
+                    );
+                    self.label(&pts, &z.name);
+                }
             }
         }
-    }
-    if !halfspaces.is_empty() {
-        let _ = writeln!(
-            o,
-            r##"<text x="{pad}" y="{:.1}" fill="#e6550d">forbidden {}: {}</text>"##,
-            height - 10.0,
-            if halfspaces.len() == 1 {
+        if !halfspaces.is_empty() {
+            let (pad, y) = (self.pad, self.height - 10.0);
+            let noun = if halfspaces.len() == 1 {
                 "halfspace"
             } else {
                 "halfspaces"
-            },
-            halfspaces.join("; ")
-        );
+            };
+            self.line(format_args!(
+                r##"<text x="{pad}" y="{y:.1}" fill="#e6550d">forbidden {noun}: {}</text>"##,
+                halfspaces.join("; ")
+            ));
+        }
     }
-    for (k, sen) in s.sensors.iter().enumerate() {
-        let (x, y) = tx(&sen.position);
-        let _ = writeln!(
-            o,
-            r##"<circle cx="{x:.1}" cy="{y:.1}" r="{:.1}" fill="#6baed6" fill-opacity="0.2" stroke="#3182bd"/><text x="{x:.1}" y="{y:.1}" text-anchor="middle">sensor:{k}</text>"##,
-            sen.radius * px
-        );
+
+    /// Each sensor's range disc.
+    fn sensors(&mut self, s: &Scenario) {
+        for (k, sen) in s.sensors.iter().enumerate() {
+            let (x, y) = self.tx(&sen.position);
+            let r = sen.radius * self.px;
+            self.line(format_args!(
+                r##"<circle cx="{x:.1}" cy="{y:.1}" r="{r:.1}" fill="#6baed6" fill-opacity="0.2" stroke="#3182bd"/><text x="{x:.1}" y="{y:.1}" text-anchor="middle">sensor:{k}</text>"##
+            ));
+        }
     }
-    for r in &plan.reachability {
-        let (f1, f2) = (vec_of(&r.foci[0]), vec_of(&r.foci[1]));
-        let e = ReachabilityEllipse::new(f1, f2, r.semi_major);
-        let colour = if r.min_clearance < 0.0 {
-            "#d62728"
-        } else if r.min_clearance < 0.05 * s.world_size() {
-            "#ff9900"
-        } else {
-            "#333"
-        };
-        // orthographic outline of the spheroid: semi-axes √(a²(1 − (u·d)²) + b²(u·d)²) along the
-        // projected major axis and b across it (d the viewing direction)
-        let d = if view == View::Side {
+
+    /// The reachability ellipses, coloured by clearance: the orthographic outline of the
+    /// spheroid has semi-axes `√(a²(1 − (u·d)²) + b²(u·d)²)` along the projected major axis and
+    /// `b` across it (`d` the viewing direction).
+    fn ellipses(&mut self, s: &Scenario, plan: &PlanFile) {
+        let d = if self.view == View::Side {
             Vec3::y()
         } else {
             Vec3::z()
         };
-        let ud = e.nu_f.dot(&d);
-        let major = (e.a * e.a * (1.0 - ud * ud) + e.b * e.b * ud * ud).sqrt();
-        let (cx, cy) = tx(&e.centre);
-        let pu = flat(&e.nu_f);
-        let ang = -pu.y.atan2(pu.x).to_degrees();
-        let _ = writeln!(
-            o,
-            r#"<ellipse cx="{cx:.1}" cy="{cy:.1}" rx="{:.1}" ry="{:.1}" transform="rotate({ang:.2} {cx:.1} {cy:.1})" fill="none" stroke="{colour}" stroke-width="1"><title>{} {}-{} clearance {:.3}</title></ellipse>"#,
-            major * px,
-            e.b * px,
-            xml(&r.agent),
-            r.from_step,
-            r.to_step,
-            r.min_clearance
-        );
-    }
-    for (i, a) in plan.agents.iter().enumerate() {
-        let c = COLOURS[i % COLOURS.len()];
-        let pts: Vec<String> = a
-            .trajectory
-            .iter()
-            .map(|p| {
-                let (x, y) = tx(&vec_of(p));
-                format!("{x:.1},{y:.1}")
-            })
-            .collect();
-        let _ = writeln!(
-            o,
-            r#"<polyline points="{}" fill="none" stroke="{c}" stroke-width="2"/>"#,
-            pts.join(" ")
-        );
-        let (sx, sy) = tx(&vec_of(&a.trajectory[0]));
-        let (gx, gy) = tx(&vec_of(a.trajectory.last().expect("non-empty")));
-        let _ = writeln!(
-            o,
-            r#"<circle cx="{sx:.1}" cy="{sy:.1}" r="5" fill="{c}"/><rect x="{:.1}" y="{:.1}" width="9" height="9" fill="{c}"/>"#,
-            gx - 4.5,
-            gy - 4.5
-        );
-        let _ = writeln!(
-            o,
-            r#"<text x="{:.1}" y="{:.1}" fill="{c}" font-weight="bold">{}</text>"#,
-            sx + 7.0,
-            sy - 6.0,
-            xml(&a.name)
-        );
-        let (lx, ly) = (width - 140.0, pad + 20.0 * i as f64);
-        let _ = writeln!(
-            o,
-            r#"<line x1="{lx}" y1="{ly}" x2="{}" y2="{ly}" stroke="{c}" stroke-width="3"/><text x="{}" y="{}">{}</text>"#,
-            lx + 20.0,
-            lx + 26.0,
-            ly + 4.0,
-            xml(&a.name)
-        );
-    }
-    for ob in &plan.observations {
-        let Some(a) = plan.agents.iter().find(|x| x.name == ob.agent) else {
-            continue;
-        };
-        let p = vec_of(&a.trajectory[ob.step]);
-        let q = if let Some(k) = ob.by.strip_prefix("sensor:") {
-            k.parse::<usize>()
-                .ok()
-                .and_then(|k| s.sensors.get(k))
-                .map(|sen| sen.position)
-        } else {
-            plan.agents
-                .iter()
-                .find(|x| x.name == ob.by)
-                .map(|b| vec_of(&b.trajectory[ob.step]))
-        };
-        if let Some(q) = q {
-            let ((x1, y1), (x2, y2)) = (tx(&p), tx(&q));
-            let _ = writeln!(
-                o,
-                r##"<line x1="{x1:.1}" y1="{y1:.1}" x2="{x2:.1}" y2="{y2:.1}" stroke="#000" stroke-dasharray="2 2"/><text x="{:.1}" y="{:.1}" font-size="10">t={:.1}</text>"##,
-                (x1 + x2) / 2.0 + 3.0,
-                (y1 + y2) / 2.0 - 3.0,
-                ob.step as f64 * s.dt
-            );
+        for r in &plan.reachability {
+            let (f1, f2) = (vec_of(&r.foci[0]), vec_of(&r.foci[1]));
+            let e = ReachabilityEllipse::new(f1, f2, r.semi_major);
+            let colour = if r.min_clearance < 0.0 {
+                "#d62728"
+            } else if r.min_clearance < 0.05 * s.world_size() {
+                "#ff9900"
+            } else {
+                "#333"
+            };
+            let ud = e.nu_f.dot(&d);
+            let major = (e.a * e.a * (1.0 - ud * ud) + e.b * e.b * ud * ud).sqrt();
+            let (cx, cy) = self.tx(&e.centre);
+            let pu = self.flat(&e.nu_f);
+            let ang = -pu.y.atan2(pu.x).to_degrees();
+            self.line(format_args!(
+                r#"<ellipse cx="{cx:.1}" cy="{cy:.1}" rx="{:.1}" ry="{:.1}" transform="rotate({ang:.2} {cx:.1} {cy:.1})" fill="none" stroke="{colour}" stroke-width="1"><title>{} {}-{} clearance {:.3}</title></ellipse>"#,
+                major * self.px,
+                e.b * self.px,
+                xml(&r.agent),
+                r.from_step,
+                r.to_step,
+                r.min_clearance
+            ));
         }
     }
-    // time ticks: a dot every second along each trajectory, labelled every 5 s
-    let every = (1.0 / s.dt).round().max(1.0) as usize;
-    for (i, a) in plan.agents.iter().enumerate() {
-        let c = COLOURS[i % COLOURS.len()];
-        for (j, p) in a.trajectory.iter().enumerate().step_by(every) {
-            let (x, y) = tx(&vec_of(p));
-            let t = j as f64 * s.dt;
-            let _ = writeln!(o, r#"<circle cx="{x:.1}" cy="{y:.1}" r="1.8" fill="{c}"/>"#);
-            if j > 0 && (t / 5.0 - (t / 5.0).round()).abs() < 1e-9 {
-                let _ = writeln!(
-                    o,
-                    r##"<text x="{:.1}" y="{:.1}" font-size="9" fill="#555">{t}s</text>"##,
-                    x + 3.0,
-                    y + 10.0
-                );
+
+    /// Every agent's trajectory, start (dot), goal (square), name, and legend entry.
+    fn trajectories(&mut self, plan: &PlanFile) {
+        for (i, a) in plan.agents.iter().enumerate() {
+            let c = COLOURS[i % COLOURS.len()];
+            let pts: Vec<Vec3> = a.trajectory.iter().map(|p| vec_of(p)).collect();
+            let d = self.points(pts.iter());
+            self.line(format_args!(
+                r#"<polyline points="{d}" fill="none" stroke="{c}" stroke-width="2"/>"#
+            ));
+            let (sx, sy) = self.tx(&pts[0]);
+            let (gx, gy) = self.tx(pts.last().expect("non-empty"));
+            self.line(format_args!(
+                r#"<circle cx="{sx:.1}" cy="{sy:.1}" r="5" fill="{c}"/><rect x="{:.1}" y="{:.1}" width="9" height="9" fill="{c}"/>"#,
+                gx - 4.5,
+                gy - 4.5
+            ));
+            self.line(format_args!(
+                r#"<text x="{:.1}" y="{:.1}" fill="{c}" font-weight="bold">{}</text>"#,
+                sx + 7.0,
+                sy - 6.0,
+                xml(&a.name)
+            ));
+            let (lx, ly) = (self.width - 140.0, self.pad + 20.0 * i as f64);
+            self.line(format_args!(
+                r#"<line x1="{lx}" y1="{ly}" x2="{}" y2="{ly}" stroke="{c}" stroke-width="3"/><text x="{}" y="{}">{}</text>"#,
+                lx + 20.0,
+                lx + 26.0,
+                ly + 4.0,
+                xml(&a.name)
+            ));
+        }
+    }
+
+    /// A dashed link per observation the plan lists, labelled with its time.
+    fn observations(&mut self, s: &Scenario, plan: &PlanFile) {
+        for ob in &plan.observations {
+            let Some(a) = plan.agents.iter().find(|x| x.name == ob.agent) else {
+                continue;
+            };
+            let p = vec_of(&a.trajectory[ob.step]);
+            let q = if let Some(k) = ob.by.strip_prefix("sensor:") {
+                k.parse::<usize>()
+                    .ok()
+                    .and_then(|k| s.sensors.get(k))
+                    .map(|sen| sen.position)
+            } else {
+                plan.agents
+                    .iter()
+                    .find(|x| x.name == ob.by)
+                    .map(|b| vec_of(&b.trajectory[ob.step]))
+            };
+            if let Some(q) = q {
+                let ((x1, y1), (x2, y2)) = (self.tx(&p), self.tx(&q));
+                self.line(format_args!(
+                    r##"<line x1="{x1:.1}" y1="{y1:.1}" x2="{x2:.1}" y2="{y2:.1}" stroke="#000" stroke-dasharray="2 2"/><text x="{:.1}" y="{:.1}" font-size="10">t={:.1}</text>"##,
+                    (x1 + x2) / 2.0 + 3.0,
+                    (y1 + y2) / 2.0 - 3.0,
+                    ob.step as f64 * s.dt
+                ));
             }
         }
     }
-    for w in attacks {
-        let pts: Vec<String> = w
-            .iter()
-            .map(|p| {
-                let (x, y) = tx(p);
-                format!("{x:.1},{y:.1}")
-            })
-            .collect();
-        let _ = writeln!(
-            o,
-            r##"<polyline points="{}" fill="none" stroke="#d62728" stroke-width="2" stroke-dasharray="6 3"><title>attack witness</title></polyline>"##,
-            pts.join(" ")
-        );
+
+    /// A dot every second along each trajectory, labelled every 5 s.
+    fn time_ticks(&mut self, s: &Scenario, plan: &PlanFile) {
+        let every = (1.0 / s.dt).round().max(1.0) as usize;
+        for (i, a) in plan.agents.iter().enumerate() {
+            let c = COLOURS[i % COLOURS.len()];
+            for (j, p) in a.trajectory.iter().enumerate().step_by(every) {
+                let (x, y) = self.tx(&vec_of(p));
+                let t = j as f64 * s.dt;
+                self.line(format_args!(
+                    r#"<circle cx="{x:.1}" cy="{y:.1}" r="1.8" fill="{c}"/>"#
+                ));
+                if j > 0 && (t / 5.0 - (t / 5.0).round()).abs() < 1e-9 {
+                    self.line(format_args!(
+                        r##"<text x="{:.1}" y="{:.1}" font-size="9" fill="#555">{t}s</text>"##,
+                        x + 3.0,
+                        y + 10.0
+                    ));
+                }
+            }
+        }
     }
-    if view == View::Side {
-        let _ = writeln!(
-            o,
-            r##"<text x="{pad}" y="{:.1}" fill="#444">side view (x, z)</text>"##,
-            height - 8.0
-        );
+
+    /// The attack witness paths, dashed.
+    fn attacks(&mut self, attacks: &[Vec<Vec3>]) {
+        for w in attacks {
+            let d = self.points(w.iter());
+            self.line(format_args!(
+                r##"<polyline points="{d}" fill="none" stroke="#d62728" stroke-width="2" stroke-dasharray="6 3"><title>attack witness</title></polyline>"##
+            ));
+        }
     }
-    let ly = pad + 20.0 * plan.agents.len() as f64 + 10.0;
-    let lx = width - 140.0;
-    let _ = writeln!(
-        o,
-        r##"<text x="{lx}" y="{ly}">ellipses: clear</text><text x="{lx}" y="{}" fill="#ff9900">tight</text><text x="{lx}" y="{}" fill="#d62728">overlap</text>"##,
-        ly + 16.0,
-        ly + 32.0
-    );
-    o.push_str("</svg>\n");
-    o
+
+    /// The view's name (side view), the ellipse colour legend and the closing tag.
+    fn footer(&mut self, plan: &PlanFile) {
+        let pad = self.pad;
+        if self.view == View::Side {
+            let y = self.height - 8.0;
+            self.line(format_args!(
+                r##"<text x="{pad}" y="{y:.1}" fill="#444">side view (x, z)</text>"##
+            ));
+        }
+        let ly = pad + 20.0 * plan.agents.len() as f64 + 10.0;
+        let lx = self.width - 140.0;
+        self.line(format_args!(
+            r##"<text x="{lx}" y="{ly}">ellipses: clear</text><text x="{lx}" y="{}" fill="#ff9900">tight</text><text x="{lx}" y="{}" fill="#d62728">overlap</text>"##,
+            ly + 16.0,
+            ly + 32.0
+        ));
+        self.out.push_str("</svg>\n");
+    }
+
+    /// The zone's name at the centroid of its outline.
+    fn label(&mut self, pts: &[Vec3], name: &str) {
+        if pts.is_empty() {
+            return;
+        }
+        let c = pts.iter().fold(Vec3::zeros(), |a, b| a + b) / pts.len() as f64;
+        let (x, y) = self.tx(&c);
+        self.line(format_args!(
+            r#"<text x="{x:.1}" y="{y:.1}" text-anchor="middle">{}</text>"#,
+            xml(name)
+        ));
+    }
 }
 
-fn label(o: &mut String, pts: &[Vec3], name: &str, tx: &dyn Fn(&Vec3) -> (f64, f64)) {
-    if pts.is_empty() {
-        return;
+/// The drawn plane: `(x, y)` seen from above, or `(x, z)` seen from the side.
+fn flatten(view: View, p: &Vec3) -> Vec3 {
+    if view == View::Side {
+        Vec3::new(p.x, p.z, 0.0)
+    } else {
+        Vec3::new(p.x, p.y, 0.0)
     }
-    let c = pts.iter().fold(Vec3::zeros(), |a, b| a + b) / pts.len() as f64;
-    let (x, y) = tx(&c);
-    let _ = writeln!(
-        o,
-        r#"<text x="{x:.1}" y="{y:.1}" text-anchor="middle">{}</text>"#,
-        xml(name)
-    );
+}
+
+/// The outline of a polygon or box zone (a box's top view: its four corners).
+fn zone_outline(z: &Zone) -> Vec<Vec3> {
+    match z {
+        Zone::Polygon(p) => p.vertices().to_vec(),
+        Zone::Box { min, max } => vec![
+            Vec3::new(min.x, min.y, min.z),
+            Vec3::new(max.x, min.y, min.z),
+            Vec3::new(max.x, max.y, max.z),
+            Vec3::new(min.x, max.y, max.z),
+        ],
+        _ => Vec::new(),
+    }
 }
 
 fn xml(s: &str) -> String {

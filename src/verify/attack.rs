@@ -17,7 +17,11 @@
 //!   the attacker may start anywhere in `B(o1, r1)` and end anywhere in `B(o2, r2)`: attackable
 //!   iff `φ(o1, o2) ≤ 2a + r1 + r2`.
 
-use crate::geometry::{focal::min_focal_sum, visibility::VisibilityGraph, Vec3, Zone};
+use crate::geometry::{
+    focal::min_focal_sum,
+    visibility::{GeodesicTree, VisibilityGraph},
+    Vec3, Zone,
+};
 
 /// Which attacker model.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -151,6 +155,8 @@ fn zone_samples(zone: &Zone) -> Vec<Vec3> {
     }
 }
 
+/// The attack analysis around obstacles of one interval: `x1` observed at `t.0`, `x2` at
+/// `t.1`, path length budget `reach`, `free` the free-space outcome.
 #[allow(clippy::too_many_arguments)]
 pub fn around_obstacles(
     graph: &VisibilityGraph,
@@ -170,23 +176,68 @@ pub fn around_obstacles(
             witness: None,
         };
     }
-    let g1 = graph.tree_from(x1);
-    let g2 = graph.tree_from(x2);
-    let nodes = graph.nodes();
     // Real attack paths: through a sampled boundary point (geodesics to it from both foci), or a
     // taut path x1 → … → u → w → … → x2 whose straight piece u–w crosses the zone. The minimum of
     // g1 + g2 over the zone lies on its boundary or on such a taut path; on the boundary the
     // samples are within `2δ` of it (g1 + g2 is 2-Lipschitz; δ the sample spacing), which gives
     // the lower bound.
-    let mut best: Option<(f64, Vec<Vec3>)> = None;
-    fn consider(best: &mut Option<(f64, Vec<Vec3>)>, len: f64, path: Vec<Vec3>) {
-        if best.as_ref().is_none_or(|b| len < b.0) {
-            *best = Some((len, path));
+    let trees = (graph.tree_from(x1), graph.tree_from(x2));
+    let mut best = Shortest::default();
+    let boundary_min = through_boundary(graph, &trees, zone, &mut best);
+    through_taut_segments(graph, &trees, (x1, x2), zone, &mut best);
+    let spacing = match zone {
+        Zone::Polygon(p) => {
+            p.edges().map(|(a, b)| (b - a).norm()).fold(0.0, f64::max) / SAMPLES as f64
+        }
+        _ => 0.0,
+    };
+    let real = best.0.as_ref().map(|b| b.0).unwrap_or(f64::INFINITY);
+    let lower = (boundary_min - 2.0 * spacing).min(real);
+    match best.0 {
+        Some((len, path)) if len <= reach => Outcome {
+            margin: 0.5 * (len - reach),
+            proven: true,
+            witness: Some(time_path(&path, t.0, t.1, vmax)),
+        },
+        _ if lower > reach => Outcome {
+            margin: 0.5 * (lower - reach),
+            proven: true,
+            witness: None,
+        },
+        _ => Outcome {
+            margin: 0.5 * (lower - reach),
+            proven: false,
+            witness: None,
+        },
+    }
+}
+
+/// The shortest attack path found so far and its length.
+#[derive(Default)]
+struct Shortest(Option<(f64, Vec<Vec3>)>);
+
+impl Shortest {
+    fn length(&self) -> f64 {
+        self.0.as_ref().map(|b| b.0).unwrap_or(f64::INFINITY)
+    }
+
+    fn consider(&mut self, len: f64, path: Vec<Vec3>) {
+        if len < self.length() {
+            self.0 = Some((len, path));
         }
     }
-    let samples = zone_samples(zone);
+}
+
+/// Paths through the sampled boundary points of the zone (geodesics from both foci); the least
+/// geodesic sum over the samples.
+fn through_boundary(
+    graph: &VisibilityGraph,
+    (g1, g2): &(GeodesicTree, GeodesicTree),
+    zone: &Zone,
+    best: &mut Shortest,
+) -> f64 {
     let mut boundary_min = f64::INFINITY;
-    for p in &samples {
+    for p in &zone_samples(zone) {
         if let (Some((d1, p1)), Some((d2, p2))) =
             (g1.path_to_point(graph, p), g2.path_to_point(graph, p))
         {
@@ -195,22 +246,34 @@ pub fn around_obstacles(
             let mut back = p2;
             back.reverse();
             path.extend(back.into_iter().skip(1));
-            consider(&mut best, d1 + d2, path);
+            best.consider(d1 + d2, path);
         }
     }
-    let mut ends1: Vec<(Vec3, f64, Option<usize>)> = vec![(*x1, 0.0, None)];
-    let mut ends2: Vec<(Vec3, f64, Option<usize>)> = vec![(*x2, 0.0, None)];
-    for i in 0..nodes.len() {
-        if g1.dist[i].is_finite() {
-            ends1.push((nodes[i], g1.dist[i], Some(i)));
-        }
-        if g2.dist[i].is_finite() {
-            ends2.push((nodes[i], g2.dist[i], Some(i)));
-        }
-    }
+    boundary_min
+}
+
+/// Taut paths `x1 → … → u → w → … → x2` whose straight piece `u–w` (visible) crosses the zone.
+fn through_taut_segments(
+    graph: &VisibilityGraph,
+    (g1, g2): &(GeodesicTree, GeodesicTree),
+    (x1, x2): (&Vec3, &Vec3),
+    zone: &Zone,
+    best: &mut Shortest,
+) {
+    let nodes = graph.nodes();
+    let ends = |x: &Vec3, g: &GeodesicTree| {
+        let mut out: Vec<(Vec3, f64, Option<usize>)> = vec![(*x, 0.0, None)];
+        out.extend(
+            (0..nodes.len())
+                .filter(|&i| g.dist[i].is_finite())
+                .map(|i| (nodes[i], g.dist[i], Some(i))),
+        );
+        out
+    };
+    let (ends1, ends2) = (ends(x1, g1), ends(x2, g2));
     for (u, du, ui) in &ends1 {
         for (w, dw, wi) in &ends2 {
-            if du + dw + (u - w).norm() >= best.as_ref().map(|b| b.0).unwrap_or(f64::INFINITY)
+            if du + dw + (u - w).norm() >= best.length()
                 || !zone.segment_intersects(u, w)
                 || !graph.visible(u, w)
             {
@@ -232,32 +295,7 @@ pub fn around_obstacles(
             };
             back.reverse();
             path.extend(back);
-            consider(&mut best, du + dw + (u - w).norm(), path);
+            best.consider(du + dw + (u - w).norm(), path);
         }
-    }
-    let spacing = match zone {
-        Zone::Polygon(p) => {
-            p.edges().map(|(a, b)| (b - a).norm()).fold(0.0, f64::max) / SAMPLES as f64
-        }
-        _ => 0.0,
-    };
-    let real = best.as_ref().map(|b| b.0).unwrap_or(f64::INFINITY);
-    let lower = (boundary_min - 2.0 * spacing).min(real);
-    match best {
-        Some((len, path)) if len <= reach => Outcome {
-            margin: 0.5 * (len - reach),
-            proven: true,
-            witness: Some(time_path(&path, t.0, t.1, vmax)),
-        },
-        _ if lower > reach => Outcome {
-            margin: 0.5 * (lower - reach),
-            proven: true,
-            witness: None,
-        },
-        _ => Outcome {
-            margin: 0.5 * (lower - reach),
-            proven: false,
-            witness: None,
-        },
     }
 }

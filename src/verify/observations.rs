@@ -122,7 +122,6 @@ pub fn derive(
     checks: &mut Vec<Check>,
 ) -> Vec<Vec<CountedObservation>> {
     let tr = &plan.trajectories;
-    let claimed = &plan.file.observations;
     let base = |a: usize, step: usize| CountedObservation {
         agent: a,
         step,
@@ -130,65 +129,109 @@ pub fn derive(
         radius: 0.0,
         by: "base".into(),
     };
-    let mut counted: Vec<Vec<CountedObservation>> = (0..s.agents.len())
-        .map(|a| vec![base(a, 0), base(a, s.steps)])
-        .collect();
-    let mut backed = vec![false; claimed.len()];
+    let mut counter = Counter {
+        s,
+        tr,
+        claimed: &plan.file.observations,
+        backed: vec![false; plan.file.observations.len()],
+        tol,
+        counted: (0..s.agents.len())
+            .map(|a| vec![base(a, 0), base(a, s.steps)])
+            .collect(),
+    };
     for e in entries(s) {
-        // the entry's margin at each step: the worst over its pairs (a co-observation holds for
-        // both agents at once)
-        let margin = |j: usize| {
-            e.pairs
-                .iter()
-                .map(|&(a, o)| margin_at(s, tr, a, o, j).2)
-                .fold(f64::INFINITY, f64::min)
-        };
+        counter.count(&e, checks);
+    }
+    counter.unbacked_claims(checks);
+    let mut counted = counter.counted;
+    for obs in counted.iter_mut() {
+        // one entry per step, the most precise observer (smallest radius)
+        obs.sort_by(|x, y| x.step.cmp(&y.step).then(x.radius.total_cmp(&y.radius)));
+        obs.dedup_by_key(|o| o.step);
+    }
+    counted
+}
+
+/// The observations counted so far, and which of the plan's claims they back.
+struct Counter<'a> {
+    s: &'a Scenario,
+    tr: &'a [Vec<Vec3>],
+    claimed: &'a [crate::plan::RealizedObservation],
+    backed: Vec<bool>,
+    tol: f64,
+    counted: Vec<Vec<CountedObservation>>,
+}
+
+impl Counter<'_> {
+    /// The entry's margin at step `j`: the worst over its pairs (a co-observation holds for
+    /// both agents at once).
+    fn margin(&self, e: &Entry, j: usize) -> f64 {
+        e.pairs
+            .iter()
+            .map(|&(a, o)| margin_at(self.s, self.tr, a, o, j).2)
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// The step an entry is counted at: the first claim of it not used by an earlier entry
+    /// (two entries of the same pair may have overlapping windows) where it holds, else the
+    /// step of its best margin if that holds; and the best margin.
+    fn step_of(&self, e: &Entry) -> (Option<usize>, f64) {
+        let (s, tol) = (self.s, self.tol);
         let window = e.steps.0..=e.steps.1.min(s.steps);
-        // the first claim of this entry not used by an earlier entry (two entries of the same
-        // pair may have overlapping windows)
-        let claimed_step = claimed.iter().enumerate().find_map(|(i, c)| {
-            let ok = !backed[i]
+        let claimed_step = self.claimed.iter().enumerate().find_map(|(i, c)| {
+            let ok = !self.backed[i]
                 && window.contains(&c.step)
-                && margin(c.step) >= -tol
+                && self.margin(e, c.step) >= -tol
                 && e.pairs
                     .iter()
                     .any(|&(a, o)| c.agent == s.agents[a].name && c.by == observer_name(s, o));
             ok.then_some(c.step)
         });
-        let best = window
-            .clone()
-            .max_by(|&i, &j| margin(i).total_cmp(&margin(j)).then(j.cmp(&i)));
-        let step = claimed_step.or(best).filter(|&j| margin(j) >= -tol);
-        let m = best.map(margin).unwrap_or(f64::NEG_INFINITY);
+        let best = window.clone().max_by(|&i, &j| {
+            self.margin(e, i)
+                .total_cmp(&self.margin(e, j))
+                .then(j.cmp(&i))
+        });
+        let step = claimed_step.or(best).filter(|&j| self.margin(e, j) >= -tol);
+        (
+            step,
+            best.map(|j| self.margin(e, j)).unwrap_or(f64::NEG_INFINITY),
+        )
+    }
+
+    /// Counts one schedule or sensor entry (a check when it is required), and marks the claims
+    /// it backs.
+    fn count(&mut self, e: &Entry, checks: &mut Vec<Check>) {
+        let s = self.s;
+        let (step, best_margin) = self.step_of(e);
         let Some(step) = step else {
-            if !e.required {
-                continue;
+            if e.required {
+                checks.push(Check {
+                    kind: e.kind,
+                    label: format!("{} (never within range in its window)", e.label),
+                    margin: best_margin,
+                    ok: false,
+                });
             }
-            checks.push(Check {
-                kind: e.kind,
-                label: format!("{} (never within range in its window)", e.label),
-                margin: m,
-                ok: false,
-            });
-            continue;
+            return;
         };
         if e.required {
             checks.push(Check {
                 kind: e.kind,
                 label: format!("{} at step {step}", e.label),
-                margin: margin(step),
+                margin: self.margin(e, step),
                 ok: true,
             });
         }
         for &(a, o) in &e.pairs {
             let by = observer_name(s, o);
-            if let Some(i) = claimed.iter().enumerate().position(|(i, c)| {
-                !backed[i] && c.step == step && c.agent == s.agents[a].name && c.by == by
+            if let Some(i) = self.claimed.iter().enumerate().position(|(i, c)| {
+                !self.backed[i] && c.step == step && c.agent == s.agents[a].name && c.by == by
             }) {
-                backed[i] = true;
+                self.backed[i] = true;
             }
-            let (observer, radius, _) = margin_at(s, tr, a, o, step);
-            counted[a].push(CountedObservation {
+            let (observer, radius, _) = margin_at(s, self.tr, a, o, step);
+            self.counted[a].push(CountedObservation {
                 agent: a,
                 step,
                 observer,
@@ -197,23 +240,21 @@ pub fn derive(
             });
         }
     }
-    for (i, c) in claimed.iter().enumerate() {
-        if !backed[i] {
-            checks.push(Check {
-                kind: "claimed observation",
-                label: format!(
-                    "observations[{i}] ({:?} by {:?} at step {}) is not backed by the scenario's schedule or sensors",
-                    c.agent, c.by, c.step
-                ),
-                margin: f64::NEG_INFINITY,
-                ok: false,
-            });
+
+    /// A failed check per claim of the plan that no entry backs.
+    fn unbacked_claims(&self, checks: &mut Vec<Check>) {
+        for (i, c) in self.claimed.iter().enumerate() {
+            if !self.backed[i] {
+                checks.push(Check {
+                    kind: "claimed observation",
+                    label: format!(
+                        "observations[{i}] ({:?} by {:?} at step {}) is not backed by the scenario's schedule or sensors",
+                        c.agent, c.by, c.step
+                    ),
+                    margin: f64::NEG_INFINITY,
+                    ok: false,
+                });
+            }
         }
     }
-    for obs in counted.iter_mut() {
-        // one entry per step, the most precise observer (smallest radius)
-        obs.sort_by(|x, y| x.step.cmp(&y.step).then(x.radius.total_cmp(&y.radius)));
-        obs.dedup_by_key(|o| o.step);
-    }
-    counted
 }
