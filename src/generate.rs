@@ -874,9 +874,20 @@ impl World {
     // -------------------------------------------------------------- the file
 
     fn toml(&self, p: &Params, family: Family, seed: u64) -> String {
-        let dt = p.horizon / p.steps as f64;
+        let mut s = self.world_toml(p, family, seed);
+        self.tasks_toml(p, &mut s);
+        let kind = if p.exploration {
+            "exploration"
+        } else {
+            "length"
+        };
+        let _ = writeln!(s, "[objective]\nkind = \"{kind}\"");
+        s
+    }
+
+    /// The header, `[time]`, `[motion]`, `[sensing]`, `[world]` and the agents.
+    fn world_toml(&self, p: &Params, family: Family, seed: u64) -> String {
         let d = self.dim;
-        let t = |k: usize| k as f64 * dt;
         let mut s = String::new();
         let _ = writeln!(
             s,
@@ -923,6 +934,14 @@ impl World {
                 point_text(&kp.last().expect("a goal").1, d)
             );
         }
+        s
+    }
+
+    /// The waypoints, the schedule and the sensors.
+    fn tasks_toml(&self, p: &Params, s: &mut String) {
+        let dt = p.horizon / p.steps as f64;
+        let d = self.dim;
+        let t = |k: usize| k as f64 * dt;
         for w in &self.waypoints {
             let _ = writeln!(
                 s,
@@ -962,13 +981,6 @@ impl World {
             }
             s.push('\n');
         }
-        let kind = if p.exploration {
-            "exploration"
-        } else {
-            "length"
-        };
-        let _ = writeln!(s, "[objective]\nkind = \"{kind}\"");
-        s
     }
 }
 

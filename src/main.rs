@@ -630,23 +630,10 @@ fn run_verify(args: VerifyArgs) -> Result<ExitCode, ExitCode> {
     let loaded = PlanFile::load(&plan, &s).map_err(|e| input_error(&e))?;
     let report = coplan::verify::audit(&s, &loaded, tol);
     if let Some(path) = &attacks {
-        let body = serde_json::json!({"attacks": report.attacks.iter().map(|a| attack_json(&s, a)).collect::<Vec<_>>()});
+        let body = coplan::verify::json::AttacksFile::new(&s, &report);
         let text = serde_json::to_string_pretty(&body).expect("serializes") + "\n";
         write_output(path, text.as_bytes())?;
     }
-    let crossings: Vec<String> = report
-        .segment_crossings
-        .iter()
-        .map(|(a, j, k)| {
-            format!(
-                "{} segment {}-{} cuts obstacle {}",
-                s.agents[*a].name,
-                j,
-                j + 1,
-                s.obstacles[*k].name
-            )
-        })
-        .collect();
     let constraints_ok = if allow_segments {
         report.constraints_ok_at_steps()
     } else {
@@ -654,7 +641,8 @@ fn run_verify(args: VerifyArgs) -> Result<ExitCode, ExitCode> {
     };
     let secure = report.secure() && (!strict || report.secure_strict());
     let out = if json {
-        verify_json(&s, &report, &crossings, constraints_ok, secure)
+        let body = coplan::verify::json::ReportJson::new(&s, &report, constraints_ok, secure);
+        serde_json::to_string_pretty(&body).expect("serializes") + "\n"
     } else {
         let mut out = String::new();
         if !verbose {
@@ -663,8 +651,8 @@ fn run_verify(args: VerifyArgs) -> Result<ExitCode, ExitCode> {
         write_checks_and_intervals(&mut out, &s, &report, verbose, strict);
         write_attacks(&mut out, &s, &report, strict);
         if allow_segments {
-            for c in &crossings {
-                let _ = writeln!(out, "warn {c} (allowed by --allow-segments)");
+            for c in &report.segment_crossings {
+                let _ = writeln!(out, "warn {} (allowed by --allow-segments)", c.describe(&s));
             }
         }
         out
@@ -677,49 +665,6 @@ fn run_verify(args: VerifyArgs) -> Result<ExitCode, ExitCode> {
         allow_segments,
         attacks.is_some(),
     ))
-}
-
-/// One attack as the attacks file and `--json` write it.
-fn attack_json(s: &Scenario, a: &coplan::verify::Attack) -> serde_json::Value {
-    serde_json::json!({
-        "agent": s.agents[a.agent].name, "zone": s.forbidden[a.zone].name, "model": a.model.as_str(),
-        "from_step": a.from_step, "to_step": a.to_step,
-        "witness": a.witness.iter().map(|(t, p)| serde_json::json!({"t": t, "position": coplan::plan::point_to_vec(p, s.dim)})).collect::<Vec<_>>(),
-    })
-}
-
-/// `coplan verify --json`: the whole report, machine-readable.
-fn verify_json(
-    s: &Scenario,
-    report: &coplan::verify::Report,
-    crossings: &[String],
-    constraints_ok: bool,
-    secure: bool,
-) -> String {
-    let mut out = String::new();
-    let checks: Vec<serde_json::Value> = report.checks.iter().map(|c| serde_json::json!({"kind": c.kind, "label": c.label, "margin": c.margin, "ok": c.ok})).collect();
-    let intervals: Vec<serde_json::Value> = report
-        .intervals
-        .iter()
-        .map(|i| serde_json::json!({
-            "agent": s.agents[i.agent].name, "from_step": i.from_step, "to_step": i.to_step,
-            "margin_free": i.focal_margin, "margin_obstacles": i.obstacle_margin, "obstacles_proven": i.obstacle_proven,
-            "margin_strict": i.strict_margin, "min_clearance": i.min_clearance,
-            "safe_only_thanks_to_obstacles": i.focal_margin <= 0.0 && i.obstacle_margin > 0.0 && i.obstacle_proven,
-        }))
-        .collect();
-    let body = serde_json::json!({
-        "constraints_ok": constraints_ok, "secure": secure,
-        "secure_free": report.secure(), "secure_obstacles": report.secure_around_obstacles(), "secure_strict": report.secure_strict(),
-        "checks": checks, "intervals": intervals, "segment_crossings": crossings,
-        "attacks": report.attacks.iter().map(|a| attack_json(s, a)).collect::<Vec<_>>(),
-    });
-    let _ = writeln!(
-        out,
-        "{}",
-        serde_json::to_string_pretty(&body).expect("serializes")
-    );
-    out
 }
 
 /// Every failed check and insecure interval (with `--verbose`, every one).

@@ -303,7 +303,14 @@ fn a_step_inside_an_obstacle_and_a_segment_cutting_a_corner() {
         "{:?}",
         r.failures().collect::<Vec<_>>()
     );
-    assert_eq!(r.segment_crossings, vec![(0, 2, 0)]);
+    assert_eq!(
+        r.segment_crossings,
+        vec![coplan::verify::SegmentCrossing {
+            agent: 0,
+            step: 2,
+            obstacle: 0
+        }]
+    );
     // continuous safety is a constraint: the crossing is a violation
     let bad: Vec<_> = r.failures().collect();
     assert_eq!(bad.len(), 1, "{bad:?}");

@@ -155,6 +155,15 @@ pub struct Progress {
     pub objective: f64,
 }
 
+/// The constraint furthest from its set at the end of a solve.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WorstConstraint {
+    /// The constraint's label, e.g. `velocity r1 step 3-4`.
+    pub label: String,
+    /// Its violation, metres.
+    pub violation: f64,
+}
+
 /// The optimizer's result.
 #[derive(Clone, Debug)]
 pub struct Solution {
@@ -170,7 +179,7 @@ pub struct Solution {
     pub primal_residual: f64,
     pub dual_residual: f64,
     /// The constraint with the largest violation and its amount.
-    pub worst: Option<(String, f64)>,
+    pub worst: Option<WorstConstraint>,
     /// The step chosen in every window (what the refinement keeps).
     pub choices: crate::refine::Choices,
     /// SOCP rounds of the refinement after ADMM (0 when it did not run).
@@ -666,7 +675,10 @@ impl<'a> Run<'a> {
             max_violation: v,
             primal_residual: self.primal,
             dual_residual: self.dual,
-            worst: (v > 0.0).then(|| (st.constraints[k].label.clone(), v)),
+            worst: (v > 0.0).then(|| WorstConstraint {
+                label: st.constraints[k].label.clone(),
+                violation: v,
+            }),
         }
     }
 }

@@ -11,6 +11,7 @@
 
 pub mod attack;
 pub mod clearance;
+pub mod json;
 pub mod observations;
 
 use crate::geometry::{ReachabilityEllipse, Vec3};
@@ -58,13 +59,37 @@ pub struct Attack {
     pub witness: attack::Witness,
 }
 
+/// The straight segment of `agent` from `step` to `step + 1` cuts obstacle `obstacle`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SegmentCrossing {
+    /// The agent's index.
+    pub agent: usize,
+    /// The segment's first step.
+    pub step: usize,
+    /// The obstacle's index.
+    pub obstacle: usize,
+}
+
+impl SegmentCrossing {
+    /// `r1 segment 3-4 cuts obstacle wall`.
+    pub fn describe(&self, s: &Scenario) -> String {
+        format!(
+            "{} segment {}-{} cuts obstacle {}",
+            s.agents[self.agent].name,
+            self.step,
+            self.step + 1,
+            s.obstacles[self.obstacle].name
+        )
+    }
+}
+
 #[derive(Clone, Debug)]
 pub struct Report {
     pub checks: Vec<Check>,
     pub intervals: Vec<Interval>,
     pub attacks: Vec<Attack>,
-    /// Straight segments between consecutive steps that cut an obstacle: (agent, step, obstacle).
-    pub segment_crossings: Vec<(usize, usize, usize)>,
+    /// Straight segments between consecutive steps that cut an obstacle.
+    pub segment_crossings: Vec<SegmentCrossing>,
     /// The observations counted, per agent (start and goal included), derived from the
     /// scenario and the trajectories.
     pub observations: Vec<Vec<observations::CountedObservation>>,
@@ -345,13 +370,17 @@ fn segment_checks(
     tr: &[Vec<Vec3>],
     tol: f64,
     checks: &mut Vec<Check>,
-) -> Vec<(usize, usize, usize)> {
+) -> Vec<SegmentCrossing> {
     let mut segment_crossings = Vec::new();
     for (a, t) in tr.iter().enumerate() {
         for j in 0..s.steps {
             for (k, o) in s.obstacles.iter().enumerate() {
                 if segment_cuts(&o.zone, &t[j], &t[j + 1]) {
-                    segment_crossings.push((a, j, k));
+                    segment_crossings.push(SegmentCrossing {
+                        agent: a,
+                        step: j,
+                        obstacle: k,
+                    });
                     // continuous safety is a constraint: the depth the segment reaches
                     let depth = segment_depth(&o.zone, &t[j], &t[j + 1]);
                     checks.push(Check {
