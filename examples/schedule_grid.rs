@@ -15,12 +15,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 "secure schedule on the {} x {} grid: all at their goals by tick {} of {} (ticks {:?} proven infeasible) in {:.3} s",
                 plan.grid.nx, plan.grid.ny, plan.arrival, plan.grid.ticks, plan.infeasible, plan.seconds
             );
-            for &(a, b, k) in &plan.co_observations {
+            for o in &plan.co_observations {
+                let [a, b] = o.agents;
                 println!(
                     "  {} and {} meet at t = {} s",
                     scenario.agents[a].name,
                     scenario.agents[b].name,
-                    plan.time(k)
+                    plan.time(o.tick)
                 );
             }
             Ok(())

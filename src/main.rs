@@ -492,7 +492,7 @@ fn schedule_step(s: &mut Scenario, args: &PlanArgs) -> (Option<Vec<coplan::geome
             ..
         } => {
             eprintln!("no secure plan: the scenario has no [[schedule]] and the grid planner proves none exists on its grid within the horizon (arrival ticks {:?} infeasible); `coplan schedule {} --suggest-sensors` proposes extra sensors", inf.infeasible, args.scenario.display());
-            for (a, _) in &inf.culprits {
+            for coplan::schedule::Culprit { agent: a, .. } in &inf.culprits {
                 eprintln!("  {} cannot be secured", s.agents[*a].name);
             }
             eprintln!(
@@ -831,7 +831,11 @@ fn schedule_command(args: ScheduleArgs) -> ExitCode {
         Ok(coplan::schedule::ScheduleOutcome::Infeasible(inf)) => {
             eprintln!("no secure schedule exists on the {} x {} grid (cell {} m, one move per {} s tick, observations between cell centres within {} m), proven for every arrival tick {:?} of the {}-tick horizon by the exact focal test at the cell centres ({:.3} s)", inf.grid.nx, inf.grid.ny, inf.grid.cell, inf.grid.tick, s.observation_radius, inf.infeasible, inf.grid.ticks, inf.seconds);
             eprintln!("  the proof is for this grid and horizon: a smaller [grid] cell or a longer [time] horizon is another model and may have one");
-            for (a, iv) in &inf.culprits {
+            for coplan::schedule::Culprit {
+                agent: a,
+                interval: iv,
+            } in &inf.culprits
+            {
                 match iv {
                     Some((k1, k2)) => eprintln!("  {} cannot be secured: e.g. between ticks {k1} and {k2} ({} s to {} s) it could reach a forbidden zone", s.agents[*a].name, *k1 as f64 * inf.grid.tick, *k2 as f64 * inf.grid.tick),
                     None => eprintln!("  {} cannot be secured", s.agents[*a].name),
@@ -875,7 +879,7 @@ fn write_schedule(
         ExitCode::SUCCESS
     } else {
         eprintln!("no secure schedule exists as given; it becomes secure with {} extra sensor observation(s):", plan.extra_sensors.len());
-        for &(c, k) in &plan.extra_sensors {
+        for &coplan::schedule::ExtraSensor { cell: c, tick: k } in &plan.extra_sensors {
             let p = plan.grid.centre(c);
             eprintln!(
                 "  a sensor observing cell ({:.2}, {:.2}) (radius {:.2} m) at t = {} s",

@@ -83,7 +83,7 @@ pub struct Choices {
     /// The step used by each `[[schedule]]` entry.
     pub schedule: Vec<usize>,
     /// `(agent, sensor, step)` of every sensor observation (scheduled and planned).
-    pub sensors: Vec<(usize, usize, usize)>,
+    pub sensors: Vec<crate::scenario::SensorObservationAt>,
 }
 
 /// What the refinement did.
@@ -379,7 +379,12 @@ impl Model<'_> {
                 self.distance_cone(socp, p, Ok(q), (r - m).max(0.5 * r), true);
             }
         }
-        for &(a, k, step) in &ch.sensors {
+        for &crate::scenario::SensorObservationAt {
+            agent: a,
+            sensor: k,
+            step,
+        } in &ch.sensors
+        {
             let p = PointRef { agent: a, step };
             let sen = &s.sensors[k];
             if self.free(p) {
@@ -719,12 +724,15 @@ pub fn repair_windows(
                 }
             }
             for i in 0..n_scheduled {
-                let (b, k, now) = best_ch.sensors[i];
+                let (b, k, now) = {
+                    let o = best_ch.sensors[i];
+                    (o.agent, o.sensor, o.step)
+                };
                 if b == a && (now == j1 || now == j2) {
                     let w = s.sensors[k].steps;
                     for j in (w.0..=w.1).filter(|&j| j != now) {
                         let mut cand = best_ch.clone();
-                        cand.sensors[i].2 = j;
+                        cand.sensors[i].step = j;
                         candidates.push((gap(&cand, a), cand));
                     }
                 }
@@ -798,7 +806,12 @@ fn violations(s: &Scenario, x: &[Vec3], ch: &Choices, reachability: bool) -> Vio
     for (c, &j) in s.schedule.iter().zip(&ch.schedule) {
         add((at(c.agents[0], j) - at(c.agents[1], j)).norm() - (r - m).max(0.5 * r));
     }
-    for &(a, k, j) in &ch.sensors {
+    for &crate::scenario::SensorObservationAt {
+        agent: a,
+        sensor: k,
+        step: j,
+    } in &ch.sensors
+    {
         let sen = &s.sensors[k];
         add((at(a, j) - sen.position).norm() - (sen.radius - m).max(0.5 * sen.radius));
     }
@@ -844,7 +857,7 @@ fn observation_steps(s: &Scenario, ch: &Choices, a: usize) -> Vec<usize> {
             .filter(|(c, _)| c.agents.contains(&a))
             .map(|(_, &j)| j),
     );
-    steps.extend(ch.sensors.iter().filter(|o| o.0 == a).map(|o| o.2));
+    steps.extend(ch.sensors.iter().filter(|o| o.agent == a).map(|o| o.step));
     steps.sort_unstable();
     steps.dedup();
     steps
@@ -864,7 +877,11 @@ pub fn balanced_choices(s: &Scenario) -> Choices {
     };
     for (k, sensor) in s.sensors.iter().enumerate() {
         for &a in &sensor.agents {
-            ch.sensors.push((a, k, mid(sensor.steps)));
+            ch.sensors.push(crate::scenario::SensorObservationAt {
+                agent: a,
+                sensor: k,
+                step: mid(sensor.steps),
+            });
         }
     }
     let n_scheduled = ch.sensors.len();
@@ -892,17 +909,17 @@ pub fn balanced_choices(s: &Scenario) -> Choices {
             ch.schedule[i] = best.1;
         }
         for i in 0..n_scheduled {
-            let (a, k, _) = ch.sensors[i];
+            let (a, k) = (ch.sensors[i].agent, ch.sensors[i].sensor);
             let w = s.sensors[k].steps;
-            let mut best = (f64::INFINITY, ch.sensors[i].2);
+            let mut best = (f64::INFINITY, ch.sensors[i].step);
             for j in w.0..=w.1 {
-                ch.sensors[i].2 = j;
+                ch.sensors[i].step = j;
                 let cost = longest_gap(&ch, a);
                 if cost < best.0 {
                     best = (cost, j);
                 }
             }
-            ch.sensors[i].2 = best.1;
+            ch.sensors[i].step = best.1;
         }
     }
     ch

@@ -394,9 +394,20 @@ pub struct Scenario {
     pub objective: Objective,
     pub security: Security,
     pub grid: GridSettings,
-    /// Sensor observations `(agent, sensor, step)` chosen by the grid planner for sensors that
-    /// list no agents (not in the file; filled in by the pipeline).
-    pub planned_sensor_observations: Vec<(usize, usize, usize)>,
+    /// Sensor observations chosen by the grid planner for sensors that list no agents (not in
+    /// the file; filled in by the pipeline).
+    pub planned_sensor_observations: Vec<SensorObservationAt>,
+}
+
+/// Sensor `sensor` observes `agent` at `step`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SensorObservationAt {
+    /// The agent's index.
+    pub agent: usize,
+    /// The sensor's index.
+    pub sensor: usize,
+    /// The time step.
+    pub step: usize,
 }
 
 impl Scenario {

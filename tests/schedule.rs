@@ -44,7 +44,7 @@ fn the_paper_scenario_without_schedule_has_a_secure_one_that_the_checker_accepts
     );
     assert_valid(&s, &p);
     assert!(
-        p.sensor_observations.iter().any(|o| o.1 == 0),
+        p.sensor_observations.iter().any(|o| o.sensor == 0),
         "the scheduled sensor observes r3"
     );
     // the trajectories it gives the optimizer have steps + 1 points and the exact start and goal
@@ -60,9 +60,9 @@ fn a_lone_agent_cannot_be_secured_at_any_horizon_and_is_named() {
         ScheduleOutcome::Found(_) => panic!("nobody observes the agent between start and goal"),
         ScheduleOutcome::Infeasible(i) => {
             assert_eq!(i.culprits.len(), 1);
-            assert_eq!(i.culprits[0].0, 0);
+            assert_eq!(i.culprits[0].agent, 0);
             assert_eq!(
-                i.culprits[0].1,
+                i.culprits[0].interval,
                 Some((0, 10)),
                 "start to goal is the insecure interval"
             );

@@ -221,7 +221,12 @@ fn sensor_constraints(s: &Scenario, positions: &[Vec3], out: &mut Vec<Constraint
             ));
         }
     }
-    for &(a, k, step) in &s.planned_sensor_observations {
+    for &crate::scenario::SensorObservationAt {
+        agent: a,
+        sensor: k,
+        step,
+    } in &s.planned_sensor_observations
+    {
         let sensor = &s.sensors[k];
         let visit = WindowedVisit {
             points: vec![PointRef { agent: a, step }],
@@ -257,7 +262,13 @@ pub fn choices(s: &Scenario, constraints: &[Constraint]) -> crate::refine::Choic
         match r.what {
             Realizes::Waypoint { index } => out.waypoints[index] = r.step,
             Realizes::CoObservation { index } => out.schedule[index] = r.step,
-            Realizes::Sensor { agent, sensor } => out.sensors.push((agent, sensor, r.step)),
+            Realizes::Sensor { agent, sensor } => {
+                out.sensors.push(crate::scenario::SensorObservationAt {
+                    agent,
+                    sensor,
+                    step: r.step,
+                })
+            }
         }
     }
     out
@@ -279,7 +290,12 @@ pub fn observations_of(s: &Scenario, ch: &crate::refine::Choices) -> Vec<Observa
             step,
         });
     }
-    for &(a, k, step) in &ch.sensors {
+    for &crate::scenario::SensorObservationAt {
+        agent: a,
+        sensor: k,
+        step,
+    } in &ch.sensors
+    {
         out.push(Observation {
             agent: a,
             by: format!("sensor:{k}"),

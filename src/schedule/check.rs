@@ -3,6 +3,7 @@
 
 use super::grid::Grid;
 use super::security::FocalTest;
+use super::{ExtraSensor, GridCoObservation, GridSensorObservation};
 use crate::scenario::Scenario;
 
 /// The observation ticks of agent `a` implied by the lists (start and end included).
@@ -10,18 +11,18 @@ pub fn observation_ticks(
     g: &Grid,
     paths: &[Vec<usize>],
     a: usize,
-    co: &[(usize, usize, usize)],
-    sensors: &[(usize, usize, usize)],
-    extra: &[(usize, usize)],
+    co: &[GridCoObservation],
+    sensors: &[GridSensorObservation],
+    extra: &[ExtraSensor],
 ) -> Vec<usize> {
     let mut t: Vec<usize> = vec![0, g.ticks];
-    t.extend(co.iter().filter(|o| o.0 == a || o.1 == a).map(|o| o.2));
-    t.extend(sensors.iter().filter(|o| o.0 == a).map(|o| o.2));
+    t.extend(co.iter().filter(|o| o.agents.contains(&a)).map(|o| o.tick));
+    t.extend(sensors.iter().filter(|o| o.agent == a).map(|o| o.tick));
     t.extend(
         extra
             .iter()
-            .filter(|(c, k)| paths[a][*k] == *c)
-            .map(|(_, k)| *k),
+            .filter(|e| paths[a][e.tick] == e.cell)
+            .map(|e| e.tick),
     );
     t.sort_unstable();
     t.dedup();
@@ -33,9 +34,9 @@ pub fn check(
     s: &Scenario,
     g: &Grid,
     paths: &[Vec<usize>],
-    co: &[(usize, usize, usize)],
-    sensors: &[(usize, usize, usize)],
-    extra: &[(usize, usize)],
+    co: &[GridCoObservation],
+    sensors: &[GridSensorObservation],
+    extra: &[ExtraSensor],
 ) -> Vec<String> {
     check_with(&FocalTest::new(s, g), s, paths, co, sensors, extra)
 }
@@ -46,9 +47,9 @@ pub(crate) fn check_with(
     test: &FocalTest,
     s: &Scenario,
     paths: &[Vec<usize>],
-    co: &[(usize, usize, usize)],
-    sensors: &[(usize, usize, usize)],
-    extra: &[(usize, usize)],
+    co: &[GridCoObservation],
+    sensors: &[GridSensorObservation],
+    extra: &[ExtraSensor],
 ) -> Vec<String> {
     let g = test.grid();
     let mut bad = Vec::new();
@@ -126,11 +127,15 @@ fn check_observations(
     s: &Scenario,
     g: &Grid,
     paths: &[Vec<usize>],
-    co: &[(usize, usize, usize)],
-    sensors: &[(usize, usize, usize)],
+    co: &[GridCoObservation],
+    sensors: &[GridSensorObservation],
     bad: &mut Vec<String>,
 ) {
-    for &(a, b, k) in co {
+    for &GridCoObservation {
+        agents: [a, b],
+        tick: k,
+    } in co
+    {
         if (g.centre(paths[a][k]) - g.centre(paths[b][k])).norm() > s.observation_radius + 1e-9 {
             bad.push(format!(
                 "{} and {} do not see each other at tick {k}",
@@ -138,7 +143,12 @@ fn check_observations(
             ));
         }
     }
-    for &(a, si, k) in sensors {
+    for &GridSensorObservation {
+        agent: a,
+        sensor: si,
+        tick: k,
+    } in sensors
+    {
         let sen = &s.sensors[si];
         let t = k as f64 * g.tick;
         if (g.centre(paths[a][k]) - sen.position).norm() > sen.radius + 1e-9
@@ -153,7 +163,7 @@ fn check_observations(
     }
     for (si, sen) in s.sensors.iter().enumerate() {
         for &a in &sen.agents {
-            if !sensors.iter().any(|o| o.0 == a && o.1 == si) {
+            if !sensors.iter().any(|o| o.agent == a && o.sensor == si) {
                 bad.push(format!("sensors[{si}] never observes {}", s.agents[a].name));
             }
         }
@@ -184,9 +194,9 @@ fn check_security(
     test: &FocalTest,
     s: &Scenario,
     paths: &[Vec<usize>],
-    co: &[(usize, usize, usize)],
-    sensors: &[(usize, usize, usize)],
-    extra: &[(usize, usize)],
+    co: &[GridCoObservation],
+    sensors: &[GridSensorObservation],
+    extra: &[ExtraSensor],
     bad: &mut Vec<String>,
 ) {
     let g = test.grid();

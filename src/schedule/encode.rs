@@ -3,7 +3,8 @@
 
 use super::security::FocalTest;
 use super::{
-    check, grid::Grid, GridPlan, Infeasible, PlannerOptions, ScheduleError, ScheduleOutcome,
+    check, grid::Grid, Culprit, ExtraSensor, GridCoObservation, GridPlan, GridSensorObservation,
+    Infeasible, PlannerOptions, ScheduleError, ScheduleOutcome,
 };
 use crate::scenario::Scenario;
 use rustsat::solvers::{Solve, SolveIncremental, SolverResult};
@@ -799,9 +800,6 @@ pub(crate) fn solve(
     }))
 }
 
-/// An agent whose security alone makes the problem infeasible, with an interval it cannot secure.
-type Culprit = (usize, Option<(usize, usize)>);
-
 /// The measured alternative to the lazy loop (`COPLAN_EAGER_CUTS=1`, BENCHMARKS.md): every
 /// interior cut family up front. Slower on every bench case; kept to re-measure.
 fn add_every_cut_family(
@@ -868,7 +866,7 @@ fn culprits(
                 .insecure_intervals(a, &paths[a], &obs)
                 .into_iter()
                 .next();
-            out.push((a, interval));
+            out.push(Culprit { agent: a, interval });
         }
     }
     Ok(out)
@@ -885,25 +883,35 @@ fn extract(
     t0: std::time::Instant,
 ) -> GridPlan {
     let paths = inst.paths();
-    let extra_sensors: Vec<(usize, usize)> = inst
+    let extra_sensors: Vec<ExtraSensor> = inst
         .virtual_sensors
         .iter()
         .filter(|v| inst.value(v.2))
-        .map(|v| (v.0, v.1))
+        .map(|v| ExtraSensor {
+            cell: v.0,
+            tick: v.1,
+        })
         .collect();
-    let mut co: Vec<(usize, usize, usize)> = inst
+    let mut co: Vec<GridCoObservation> = inst
         .meet
         .iter()
         .filter(|m| inst.value(m.3))
-        .map(|m| (m.0, m.1, m.2))
+        .map(|m| GridCoObservation {
+            agents: [m.0, m.1],
+            tick: m.2,
+        })
         .collect();
-    let mut sen: Vec<(usize, usize, usize)> = inst
+    let mut sen: Vec<GridSensorObservation> = inst
         .sensed
         .iter()
         .filter(|m| inst.value(m.3))
-        .map(|m| (m.0, m.1, m.2))
+        .map(|m| GridSensorObservation {
+            agent: m.0,
+            sensor: m.1,
+            tick: m.2,
+        })
         .collect();
-    let valid = |co: &[(usize, usize, usize)], sen: &[(usize, usize, usize)]| {
+    let valid = |co: &[GridCoObservation], sen: &[GridSensorObservation]| {
         check::check_with(test, s, &paths, co, sen, &extra_sensors).is_empty()
     };
     let mut i = 0;
@@ -917,9 +925,13 @@ fn extract(
     }
     let mut i = 0;
     while i < sen.len() {
-        let (a, si, _) = sen[i];
+        let (a, si) = (sen[i].agent, sen[i].sensor);
         let required = !s.sensors[si].agents.is_empty()
-            && sen.iter().filter(|x| x.0 == a && x.1 == si).count() == 1;
+            && sen
+                .iter()
+                .filter(|x| x.agent == a && x.sensor == si)
+                .count()
+                == 1;
         if !required {
             let removed = sen.remove(i);
             if valid(&co, &sen) {

@@ -54,6 +54,46 @@ impl Default for PlannerOptions {
     }
 }
 
+/// Agents `agents[0]` and `agents[1]` observe each other at `tick`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct GridCoObservation {
+    /// The two agents' indices.
+    pub agents: [usize; 2],
+    /// The grid tick.
+    pub tick: usize,
+}
+
+/// Sensor `sensor` observes `agent` at `tick`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct GridSensorObservation {
+    /// The agent's index.
+    pub agent: usize,
+    /// The sensor's index in the scenario.
+    pub sensor: usize,
+    /// The grid tick.
+    pub tick: usize,
+}
+
+/// A virtual sensor observation that `--suggest-sensors` found necessary: whoever is in
+/// `cell` at `tick` is observed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct ExtraSensor {
+    /// The grid cell.
+    pub cell: usize,
+    /// The grid tick.
+    pub tick: usize,
+}
+
+/// An agent whose security alone makes the problem infeasible: dropping its security makes the
+/// rest feasible, and `interval` (first and last tick) is one it then cannot secure.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Culprit {
+    /// The agent's index.
+    pub agent: usize,
+    /// An interval between consecutive observations that is insecure without its security.
+    pub interval: Option<(usize, usize)>,
+}
+
 /// A secure grid plan.
 #[derive(Clone, Debug)]
 pub struct GridPlan {
@@ -64,12 +104,12 @@ pub struct GridPlan {
     pub infeasible: Vec<usize>,
     /// Cell of every agent at every tick `0..=ticks`.
     pub paths: Vec<Vec<usize>>,
-    /// Co-observations `(a, b, tick)` the schedule relies on.
-    pub co_observations: Vec<(usize, usize, usize)>,
-    /// Sensor observations `(agent, sensor, tick)` the schedule relies on.
-    pub sensor_observations: Vec<(usize, usize, usize)>,
-    /// Extra (virtual) sensor observations `(cell, tick)` that were needed, if suggested.
-    pub extra_sensors: Vec<(usize, usize)>,
+    /// Co-observations the schedule relies on.
+    pub co_observations: Vec<GridCoObservation>,
+    /// Sensor observations the schedule relies on.
+    pub sensor_observations: Vec<GridSensorObservation>,
+    /// Extra (virtual) sensor observations that were needed, if suggested.
+    pub extra_sensors: Vec<ExtraSensor>,
     /// Security cut clauses the lazy encoding added before the model was secure.
     pub security_cuts: usize,
     pub seconds: f64,
@@ -79,9 +119,8 @@ pub struct GridPlan {
 #[derive(Clone, Debug)]
 pub struct Infeasible {
     pub grid: Grid,
-    /// Agents whose security alone makes the problem infeasible, with an interval `(k1, k2)` of
-    /// ticks that could not be secured in a plan ignoring that agent's security.
-    pub culprits: Vec<(usize, Option<(usize, usize)>)>,
+    /// Agents whose security alone makes the problem infeasible.
+    pub culprits: Vec<Culprit>,
     /// Arrival ticks proven infeasible.
     pub infeasible: Vec<usize>,
     pub seconds: f64,
@@ -188,17 +227,23 @@ impl GridPlan {
 /// agents become planned sensor observations (scheduled sensors already constrain).
 pub fn apply(s: &mut Scenario, plan: &GridPlan) {
     let m = plan.grid.steps_per_tick;
-    for &(a, b, k) in &plan.co_observations {
+    for o in &plan.co_observations {
+        let k = o.tick;
         let t = plan.time(k);
         s.schedule.push(crate::scenario::ScheduledObservation {
-            agents: [a, b],
+            agents: o.agents,
             window: [t, t],
             steps: (k * m, k * m),
         });
     }
-    for &(a, si, k) in &plan.sensor_observations {
-        if s.sensors[si].agents.is_empty() {
-            s.planned_sensor_observations.push((a, si, k * m));
+    for o in &plan.sensor_observations {
+        if s.sensors[o.sensor].agents.is_empty() {
+            s.planned_sensor_observations
+                .push(crate::scenario::SensorObservationAt {
+                    agent: o.agent,
+                    sensor: o.sensor,
+                    step: o.tick * m,
+                });
         }
     }
 }
@@ -216,9 +261,9 @@ pub fn schedule_json(s: &Scenario, plan: &GridPlan) -> serde_json::Value {
         "arrival_tick": plan.arrival,
         "infeasible_arrival_ticks": plan.infeasible,
         "seconds": plan.seconds,
-        "schedule": plan.co_observations.iter().map(|&(a, b, k)| serde_json::json!({"agents": [s.agents[a].name, s.agents[b].name], "window": [plan.time(k), plan.time(k)]})).collect::<Vec<_>>(),
-        "sensor_observations": plan.sensor_observations.iter().map(|&(a, si, k)| serde_json::json!({"agent": s.agents[a].name, "by": format!("sensor:{si}"), "step": k * m})).collect::<Vec<_>>(),
-        "extra_sensors": plan.extra_sensors.iter().map(|&(c, k)| serde_json::json!({"position": crate::plan::point_to_vec(&plan.grid.centre(c), 2), "time": plan.time(k), "radius": plan.grid.cell / 2.0})).collect::<Vec<_>>(),
+        "schedule": plan.co_observations.iter().map(|o| serde_json::json!({"agents": [s.agents[o.agents[0]].name, s.agents[o.agents[1]].name], "window": [plan.time(o.tick), plan.time(o.tick)]})).collect::<Vec<_>>(),
+        "sensor_observations": plan.sensor_observations.iter().map(|o| serde_json::json!({"agent": s.agents[o.agent].name, "by": format!("sensor:{}", o.sensor), "step": o.tick * m})).collect::<Vec<_>>(),
+        "extra_sensors": plan.extra_sensors.iter().map(|e| serde_json::json!({"position": crate::plan::point_to_vec(&plan.grid.centre(e.cell), 2), "time": plan.time(e.tick), "radius": plan.grid.cell / 2.0})).collect::<Vec<_>>(),
         "agents": s.agents.iter().enumerate().map(|(a, ag)| serde_json::json!({"name": ag.name, "trajectory": (0..n).map(|j| crate::plan::point_to_vec(&traj[a * n + j], 2)).collect::<Vec<_>>()})).collect::<Vec<_>>(),
     })
 }

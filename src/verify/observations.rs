@@ -79,7 +79,12 @@ fn entries(s: &Scenario) -> Vec<Entry> {
             });
         }
     }
-    for &(a, k, step) in &s.planned_sensor_observations {
+    for &crate::scenario::SensorObservationAt {
+        agent: a,
+        sensor: k,
+        step,
+    } in &s.planned_sensor_observations
+    {
         out.push(Entry {
             label: format!("sensors[{k}] observes {} (planned)", s.agents[a].name),
             kind: "sensor",
