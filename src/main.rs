@@ -3,13 +3,32 @@
 
 use clap::{Parser, Subcommand};
 use coplan::admm::Settings;
-use coplan::pipeline::{ScheduleResult, ScheduleStep};
+use coplan::pipeline::{PlanEvent, ScheduleResult, ScheduleStep};
 use coplan::plan::{write_atomic, PlanFile};
 use coplan::scenario::{Formulation, InputError, Scenario};
 use std::fmt::Write as _;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+
+/// coplan's exit statuses (docs/formats.md, "Command line").
+#[derive(Clone, Copy, Debug)]
+enum Exit {
+    /// Secure and every constraint met; or the command did its job.
+    Success = 0,
+    /// A bug in coplan (e.g. a generated scenario that does not load).
+    Internal = 1,
+    /// Bad input: one message naming the file, the field and the problem; nothing written.
+    BadInput = 2,
+    /// No secure plan, an attack or a violated constraint found, no schedule exists.
+    NotSecure = 3,
+}
+
+impl From<Exit> for ExitCode {
+    fn from(e: Exit) -> Self {
+        ExitCode::from(e as u8)
+    }
+}
 
 #[derive(Parser)]
 #[command(
@@ -249,7 +268,7 @@ fn read_attacks(path: &Path, dim: usize) -> Result<Vec<Vec<coplan::geometry::Vec
 
 fn input_error(e: &InputError) -> ExitCode {
     eprintln!("error: {e}");
-    ExitCode::from(2)
+    Exit::BadInput.into()
 }
 
 fn load(path: &Path) -> Result<Scenario, ExitCode> {
@@ -322,7 +341,7 @@ fn refuse_overwrite(flag: &str, out: &Path, inputs: &[&Path]) -> Result<(), Exit
                 out.display(),
                 i.display()
             );
-            Err(ExitCode::from(2))
+            Err(Exit::BadInput.into())
         }
         None => Ok(()),
     }
@@ -343,7 +362,7 @@ fn figure_extension(flag: &str, path: &Path) -> Result<String, ExitCode> {
             path.display(),
             ext
         );
-        Err(ExitCode::from(2))
+        Err(Exit::BadInput.into())
     }
 }
 
@@ -355,14 +374,14 @@ fn emit(text: &str) -> Result<(), ExitCode> {
         .and_then(|_| out.flush())
         .map_err(|e| {
             eprintln!("error: standard output: cannot write: {e}");
-            ExitCode::from(2)
+            Exit::BadInput.into()
         })
 }
 
 fn write_output(path: &Path, data: &[u8]) -> Result<(), ExitCode> {
     write_atomic(path, data).map_err(|e| {
         eprintln!("error: {}: cannot write: {e}", path.display());
-        ExitCode::from(2)
+        Exit::BadInput.into()
     })
 }
 
@@ -389,7 +408,7 @@ fn run_plan(args: &PlanArgs) -> Result<ExitCode, ExitCode> {
     check_plan_outputs(args)?;
     let mut s = load(&args.scenario)?;
     let settings = plan_settings(&s, args)?;
-    let mut init_points = match &args.init {
+    let init = match &args.init {
         Some(p) => Some(
             PlanFile::load(p, &s)
                 .map_err(|e| input_error(&e))?
@@ -398,12 +417,8 @@ fn run_plan(args: &PlanArgs) -> Result<ExitCode, ExitCode> {
         ),
         None => None,
     };
-    let (grid_init, grid_infeasible) = schedule_step(&mut s, args);
-    if init_points.is_none() {
-        init_points = grid_init;
-    }
-    let sol = optimize_with_progress(&s, &settings, init_points.as_deref(), args)?;
-    let (file, report) = coplan::pipeline::plan_file(&s, &sol, &settings, args.tol);
+    let planned = plan_with_progress(&mut s, &settings, init.as_deref(), args)?;
+    let file = &planned.file;
     let json = file.to_json();
     if args.output == "-" {
         emit(&json)?;
@@ -412,22 +427,21 @@ fn run_plan(args: &PlanArgs) -> Result<ExitCode, ExitCode> {
     }
     if let Some(fig) = &args.figure {
         let bytes =
-            coplan::render::figure(&s, &file, &[], &lowercase_extension(fig)).map_err(|e| {
+            coplan::render::figure(&s, file, &[], &lowercase_extension(fig)).map_err(|e| {
                 eprintln!("error: {}: {e}", fig.display());
-                ExitCode::from(2)
+                Exit::BadInput
             })?;
         write_output(fig, &bytes)?;
     }
     let block = file.solver.as_ref().expect("written above");
-    let ok = report.constraints_ok() && report.secure() && !grid_infeasible;
-    eprintln!("{}", plan_summary(&s, block, &report, args));
-    if !ok {
+    eprintln!("{}", plan_summary(&s, block, &planned.report, args));
+    if !planned.secure() {
         for line in &block.diagnosis {
             eprintln!("  why: {line}");
         }
-        return Ok(ExitCode::from(3));
+        return Ok(Exit::NotSecure.into());
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(Exit::Success.into())
 }
 
 /// Every output path is checked before the optimization, not after.
@@ -468,29 +482,21 @@ fn plan_settings(s: &Scenario, args: &PlanArgs) -> Result<Settings, ExitCode> {
     }
     settings.validate().map_err(|e| {
         eprintln!("error: {e}");
-        ExitCode::from(2)
+        ExitCode::from(Exit::BadInput)
     })?;
     Ok(settings)
 }
 
-/// The schedule step, reported: the grid plan's trajectories (when it found one) and whether
-/// it proved that no secure schedule exists.
-fn schedule_step(s: &mut Scenario, args: &PlanArgs) -> (Option<Vec<coplan::geometry::Vec3>>, bool) {
+/// Reports what the schedule step did.
+fn report_schedule_step(step: &ScheduleStep, s: &Scenario, args: &PlanArgs) {
     let quiet = args.quiet;
-    match coplan::pipeline::schedule_if_needed(s) {
-        ScheduleResult {
-            step: ScheduleStep::Planned(gp),
-            trajectories,
-        } => {
+    match step {
+        ScheduleStep::Planned(gp) => {
             if !quiet {
                 eprintln!("note: no [[schedule]] in {}: the grid planner found one ({} co-observations, {} sensor observations, {} x {} grid, cell {} m) in {:.3} s", args.scenario.display(), gp.co_observations.len(), gp.sensor_observations.len(), gp.grid.nx, gp.grid.ny, gp.grid.cell, gp.seconds);
             }
-            (trajectories, false)
         }
-        ScheduleResult {
-            step: ScheduleStep::Infeasible(inf),
-            ..
-        } => {
+        ScheduleStep::Infeasible(inf) => {
             eprintln!("no secure plan: the scenario has no [[schedule]] and the grid planner proves none exists on its grid within the horizon (arrival ticks {:?} infeasible); `coplan schedule {} --suggest-sensors` proposes extra sensors", inf.infeasible, args.scenario.display());
             for coplan::schedule::Culprit { agent: a, .. } in &inf.culprits {
                 eprintln!("  {} cannot be secured", s.agents[*a].name);
@@ -498,32 +504,25 @@ fn schedule_step(s: &mut Scenario, args: &PlanArgs) -> (Option<Vec<coplan::geome
             eprintln!(
                 "  the plan is still written (observed at start and goal only), with its verdict"
             );
-            (None, true)
         }
-        ScheduleResult {
-            step: ScheduleStep::Unavailable(e),
-            ..
-        } => {
+        ScheduleStep::Unavailable(e) => {
             if !quiet {
                 eprintln!("note: no [[schedule]] and no grid plan ({}: {e}); the agents are observed only at start and goal", e.field());
             }
-            (None, false)
         }
-        ScheduleResult {
-            step: ScheduleStep::Given,
-            ..
-        } => (None, false),
+        ScheduleStep::Given => {}
     }
 }
 
-/// The optimizer, with a progress bar on a terminal (phase, iteration, residuals, elapsed
-/// time; nothing when standard error is not a terminal), or every iteration with `--verbose`.
-fn optimize_with_progress(
-    s: &Scenario,
+/// The library's plan pipeline, reported: the schedule step, then a progress bar on a terminal
+/// (phase, iteration, residuals, elapsed time; nothing when standard error is not a terminal),
+/// or every iteration with `--verbose`.
+fn plan_with_progress(
+    s: &mut Scenario,
     settings: &Settings,
     init: Option<&[coplan::geometry::Vec3]>,
     args: &PlanArgs,
-) -> Result<coplan::admm::Solution, ExitCode> {
+) -> Result<coplan::pipeline::Planned, ExitCode> {
     let show = !args.quiet && !args.verbose && std::io::stderr().is_terminal();
     let bar = if show {
         let total = (settings.max_iterations + settings.max_polish_iterations) as u64;
@@ -540,7 +539,11 @@ fn optimize_with_progress(
     } else {
         indicatif::ProgressBar::hidden()
     };
-    let sol = coplan::pipeline::optimize(s, settings, init, |p| {
+    let planned = coplan::pipeline::plan(s, settings, init, args.tol, |event| {
+        let p = match event {
+            PlanEvent::Scheduled(step, s) => return report_schedule_step(step, s, args),
+            PlanEvent::Iteration(p) => p,
+        };
         if args.verbose {
             eprintln!(
                 "{:>6} {:>5} primal {:.2e} dual {:.2e} violation {:.2e} rho {:.1e} objective {:.4}",
@@ -556,9 +559,9 @@ fn optimize_with_progress(
         }
     });
     bar.finish_and_clear();
-    sol.map_err(|e| {
+    planned.map_err(|e| {
         eprintln!("error: the optimizer failed: {e}");
-        ExitCode::from(3)
+        Exit::NotSecure.into()
     })
 }
 
@@ -771,7 +774,7 @@ fn verdict(
             if strict { " nor in the strict model" } else { "" },
             report.worst_margin(), report.worst_obstacle_margin(), report.worst_strict_margin()
         );
-        ExitCode::SUCCESS
+        Exit::Success.into()
     } else {
         eprintln!(
             "not secure: {} constraint(s) violated, {} attack(s) found{}",
@@ -791,7 +794,7 @@ fn verdict(
                 " (--attacks FILE writes the witnesses)"
             }
         );
-        ExitCode::from(3)
+        Exit::NotSecure.into()
     }
 }
 
@@ -826,7 +829,7 @@ fn schedule_command(args: ScheduleArgs) -> ExitCode {
         Err(e) => {
             // `FIELD: what`, as every input error
             eprintln!("error: {}: {}: {e}", scenario.display(), e.field());
-            ExitCode::from(2)
+            Exit::BadInput.into()
         }
         Ok(coplan::schedule::ScheduleOutcome::Infeasible(inf)) => {
             eprintln!("no secure schedule exists on the {} x {} grid (cell {} m, one move per {} s tick, observations between cell centres within {} m), proven for every arrival tick {:?} of the {}-tick horizon by the exact focal test at the cell centres ({:.3} s)", inf.grid.nx, inf.grid.ny, inf.grid.cell, inf.grid.tick, s.observation_radius, inf.infeasible, inf.grid.ticks, inf.seconds);
@@ -844,7 +847,7 @@ fn schedule_command(args: ScheduleArgs) -> ExitCode {
             if !suggest_sensors {
                 eprintln!("hint: --suggest-sensors searches for the fewest extra sensor observations that make it secure");
             }
-            ExitCode::from(3)
+            Exit::NotSecure.into()
         }
         Ok(coplan::schedule::ScheduleOutcome::Found(plan)) => {
             write_schedule(&s, &plan, output.as_deref())
@@ -876,7 +879,7 @@ fn write_schedule(
     }
     if plan.extra_sensors.is_empty() {
         eprintln!("secure schedule: {} co-observation(s), {} sensor observation(s), all at goal by tick {} of {} ({} x {} grid, cell {} m, tick {} s; arrival ticks {:?} proven infeasible) in {:.3} s", plan.co_observations.len(), plan.sensor_observations.len(), plan.arrival, plan.grid.ticks, plan.grid.nx, plan.grid.ny, plan.grid.cell, plan.grid.tick, plan.infeasible, plan.seconds);
-        ExitCode::SUCCESS
+        Exit::Success.into()
     } else {
         eprintln!("no secure schedule exists as given; it becomes secure with {} extra sensor observation(s):", plan.extra_sensors.len());
         for &coplan::schedule::ExtraSensor { cell: c, tick: k } in &plan.extra_sensors {
@@ -889,7 +892,7 @@ fn write_schedule(
                 plan.time(k)
             );
         }
-        ExitCode::from(3)
+        Exit::NotSecure.into()
     }
 }
 
@@ -910,14 +913,14 @@ fn generate_command(args: GenerateArgs) -> ExitCode {
             "error: FAMILY: unknown family {family:?} (expected one of {})",
             names.join(", ")
         );
-        return ExitCode::from(2);
+        return Exit::BadInput.into();
     };
     let g = coplan::generate::generate(f, seed);
     let s = match Scenario::from_str(&g.toml, "generated", false) {
         Ok(s) => s,
         Err(e) => {
             eprintln!("error: the generated scenario does not load (a generator bug): {e}");
-            return ExitCode::from(1);
+            return Exit::Internal.into();
         }
     };
     if let Some(p) = &planted {
@@ -937,7 +940,7 @@ fn generate_command(args: GenerateArgs) -> ExitCode {
             }
         }
     }
-    ExitCode::SUCCESS
+    Exit::Success.into()
 }
 
 /// `coplan render`.
@@ -965,7 +968,7 @@ fn render_command(args: RenderArgs) -> ExitCode {
             output.display(),
             width.unwrap_or(0)
         );
-        return ExitCode::from(2);
+        return Exit::BadInput.into();
     }
     let mut s = match load(&scenario) {
         Ok(s) => s,
@@ -994,13 +997,13 @@ fn render_command(args: RenderArgs) -> ExitCode {
         Ok(bytes) => match write_output(&output, &bytes) {
             Ok(()) => {
                 eprintln!("wrote {}", output.display());
-                ExitCode::SUCCESS
+                Exit::Success.into()
             }
             Err(c) => c,
         },
         Err(e) => {
             eprintln!("error: {}: {e}", output.display());
-            ExitCode::from(2)
+            Exit::BadInput.into()
         }
     }
 }
@@ -1029,7 +1032,7 @@ fn export_command(args: ExportArgs) -> ExitCode {
         }
     };
     match run() {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(()) => Exit::Success.into(),
         Err(code) => code,
     }
 }

@@ -368,3 +368,70 @@ pub fn schedule_if_needed(s: &mut Scenario) -> ScheduleResult {
         },
     }
 }
+
+/// What [`plan`] reports as it runs.
+pub enum PlanEvent<'a> {
+    /// The schedule step is done (the scenario now holds the grid planner's schedule, if any).
+    Scheduled(&'a ScheduleStep, &'a Scenario),
+    /// One optimizer iteration.
+    Iteration(&'a Progress),
+}
+
+/// Everything `coplan plan` computes.
+#[derive(Clone, Debug)]
+pub struct Planned {
+    /// What the schedule step did.
+    pub schedule: ScheduleStep,
+    /// The optimizer's result.
+    pub solution: Solution,
+    /// The plan file, with its verdict from the independent verifier.
+    pub file: PlanFile,
+    /// The independent verifier's report on the plan.
+    pub report: Report,
+}
+
+impl Planned {
+    /// Every constraint met and secure, and no proof that no secure schedule exists.
+    pub fn secure(&self) -> bool {
+        self.report.constraints_ok()
+            && self.report.secure()
+            && !matches!(self.schedule, ScheduleStep::Infeasible(_))
+    }
+}
+
+/// The whole `coplan plan` pipeline: the grid planner when `s` has no `[[schedule]]` (its
+/// schedule goes into `s`, its trajectories are the initial guess unless `init` is given), the
+/// optimizer, the plan file and the independent verifier (constraint tolerance `tol`).
+///
+/// ```
+/// # fn main() -> Result<(), Box<dyn std::error::Error>> {
+/// let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper.toml");
+/// let mut s = coplan::scenario::Scenario::from_file(&path)?;
+/// let settings = coplan::admm::Settings::for_scenario(&s);
+/// let planned = coplan::pipeline::plan(&mut s, &settings, None, 1e-4, |_| {})?;
+/// assert!(planned.secure());
+/// println!("{}", planned.file.to_json());
+/// # Ok(())
+/// # }
+/// ```
+pub fn plan(
+    s: &mut Scenario,
+    settings: &Settings,
+    init: Option<&[Vec3]>,
+    tol: f64,
+    mut on: impl FnMut(PlanEvent),
+) -> Result<Planned, admm::SolveError> {
+    let scheduled = schedule_if_needed(s);
+    on(PlanEvent::Scheduled(&scheduled.step, s));
+    let init = init.map(<[Vec3]>::to_vec).or(scheduled.trajectories);
+    let solution = optimize(s, settings, init.as_deref(), |p| {
+        on(PlanEvent::Iteration(p))
+    })?;
+    let (file, report) = plan_file(s, &solution, settings, tol);
+    Ok(Planned {
+        schedule: scheduled.step,
+        solution,
+        file,
+        report,
+    })
+}

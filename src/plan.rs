@@ -6,29 +6,41 @@ use crate::scenario::{InputError, Scenario};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+/// The `format` value of plan files this version writes and reads.
 pub const PLAN_FORMAT: &str = "coplan-plan/1";
 
+/// One agent's trajectory in a plan file.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct AgentTrajectory {
+    /// The agent's name (as in the scenario).
     pub name: String,
     /// `steps + 1` points, point `j` at time `j dt`.
     pub trajectory: Vec<Vec<f64>>,
 }
 
+/// An observation a plan lists.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct RealizedObservation {
+    /// The observed agent's name.
     pub agent: String,
     /// An agent name or `sensor:K`.
     pub by: String,
+    /// The time step.
     pub step: usize,
 }
 
+/// A reachability interval as a plan file lists it (informative: the verifier recomputes it).
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct ReachabilityInterval {
+    /// The agent's name.
     pub agent: String,
+    /// The observation step the interval starts at.
     pub from_step: usize,
+    /// The observation step the interval ends at.
     pub to_step: usize,
+    /// The two observed positions (the ellipse's foci).
     pub foci: [Vec<f64>; 2],
+    /// The semi-major axis `vmax (t2 − t1)/2`, metres.
     pub semi_major: f64,
     /// Distance from the ellipse to the nearest forbidden zone; negative on overlap (then
     /// `−(2a − φ)/2`, a lower bound on how far the zone reaches into the ellipse).
@@ -38,25 +50,35 @@ pub struct ReachabilityInterval {
     pub nearest_zone: Option<String>,
 }
 
+/// The `solver` block coplan writes (informative: never trusted by the verifier).
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Default)]
 pub struct SolverBlock {
+    /// Whether the optimizer converged.
     pub converged: bool,
+    /// Iterations.
     pub iterations: usize,
+    /// Wall-clock seconds.
     pub seconds: f64,
+    /// The objective's value.
     pub objective: f64,
+    /// The largest constraint violation, metres.
     pub max_violation: f64,
     /// `converged`, `iteration_limit`, `time_limit` or `stalled` (added field).
     #[serde(default)]
     pub status: String,
+    /// The last primal residual.
     #[serde(default)]
     pub primal_residual: f64,
+    /// The last dual residual.
     #[serde(default)]
     pub dual_residual: f64,
     /// Iterations of the polishing phase, included in `iterations` (added field).
     #[serde(default)]
     pub polish_iterations: usize,
+    /// `focal` or `paper`.
     #[serde(default)]
     pub formulation: String,
+    /// Whether the reachability constraints were enforced.
     #[serde(default)]
     pub reachability: bool,
     /// `secure`, `attackable` or `violated` (added field: the verifier's verdict).
@@ -82,16 +104,24 @@ pub struct SolverBlock {
     pub diagnosis: Vec<String>,
 }
 
+/// A plan file (docs/formats.md, `coplan-plan/1`).
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct PlanFile {
+    /// `coplan-plan/1`.
     pub format: String,
+    /// The scenario's name.
     pub scenario: String,
+    /// The time step, seconds.
     pub dt: f64,
+    /// Every agent's trajectory, in scenario order.
     pub agents: Vec<AgentTrajectory>,
+    /// The observations the plan claims (checked, never trusted).
     #[serde(default)]
     pub observations: Vec<RealizedObservation>,
+    /// The reachability intervals (informative).
     #[serde(default)]
     pub reachability: Vec<ReachabilityInterval>,
+    /// The optimizer's summary, when coplan wrote the plan.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub solver: Option<SolverBlock>,
 }
@@ -100,10 +130,13 @@ pub struct PlanFile {
 /// scenario's agent order.
 #[derive(Clone, Debug)]
 pub struct LoadedPlan {
+    /// The file as parsed.
     pub file: PlanFile,
+    /// Every agent's points, `steps + 1` each, in scenario order.
     pub trajectories: Vec<Vec<Vec3>>,
 }
 
+/// The first `dim` coordinates of `p`.
 pub fn point_to_vec(p: &Vec3, dim: usize) -> Vec<f64> {
     p.iter().take(dim).copied().collect()
 }
@@ -118,6 +151,7 @@ impl PlanFile {
         Self::parse(&text, &file, scenario)
     }
 
+    /// Parses a plan file's text against its scenario (`file` names it in errors).
     pub fn parse(text: &str, file: &str, scenario: &Scenario) -> Result<LoadedPlan, InputError> {
         let value: serde_json::Value = serde_json::from_str(text)
             .map_err(|e| InputError::new(file, "-", format!("JSON syntax error: {e}")))?;

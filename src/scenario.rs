@@ -9,9 +9,11 @@ use std::path::Path;
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error("{file}: {field}: {message}")]
 pub struct InputError {
+    /// The file's path as given.
     pub file: String,
     /// The field path, e.g. `agents[2].start` (`-` when the problem is the file as a whole).
     pub field: String,
+    /// What is wrong.
     pub message: String,
 }
 
@@ -247,11 +249,19 @@ pub const MAX_GRID_CELLS: f64 = 2e5;
 /// The workspace boundary (C2: every agent stays inside).
 #[derive(Clone, Debug, PartialEq)]
 pub enum Boundary {
+    /// A convex polygon (2-D).
     Polygon(ConvexPolygon),
-    Box { min: Vec3, max: Vec3 },
+    /// An axis-aligned box (3-D).
+    Box {
+        /// The lower corner.
+        min: Vec3,
+        /// The upper corner.
+        max: Vec3,
+    },
 }
 
 impl Boundary {
+    /// Whether `p` is inside (or on) the boundary.
     pub fn contains(&self, p: &Vec3) -> bool {
         match self {
             Boundary::Polygon(poly) => poly.contains(p),
@@ -283,57 +293,80 @@ impl Boundary {
 /// A named convex zone: an obstacle or a forbidden ("safe") zone.
 #[derive(Clone, Debug, PartialEq)]
 pub struct NamedZone {
+    /// The zone's name (unique among obstacles and forbidden zones).
     pub name: String,
+    /// Its shape.
     pub zone: Zone,
 }
 
+/// A robot: its name, start, goal and speed limit.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Agent {
+    /// The name (unique).
     pub name: String,
+    /// The start, observed by the base at t = 0.
     pub start: Vec3,
+    /// The goal, observed by the base at the horizon.
     pub goal: Vec3,
+    /// The speed limit, m/s (default: `[motion] vmax`).
     pub vmax: f64,
 }
 
 /// C3: `agent` is within `radius` of `position` at some step of `steps`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Waypoint {
+    /// The agent's index.
     pub agent: usize,
+    /// The position to visit.
     pub position: Vec3,
+    /// The time window `[t0, t1]`, seconds.
     pub window: [f64; 2],
+    /// The window in steps (first and last).
     pub steps: (usize, usize),
+    /// The visit radius, metres.
     pub radius: f64,
 }
 
 /// C4: the two agents are within the observation radius at some step of `steps`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ScheduledObservation {
+    /// The two agents' indices.
     pub agents: [usize; 2],
+    /// The time window `[t0, t1]`, seconds.
     pub window: [f64; 2],
+    /// The window in steps (first and last).
     pub steps: (usize, usize),
 }
 
 /// A trusted static observer.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Sensor {
+    /// The sensor's position.
     pub position: Vec3,
+    /// Its range, metres.
     pub radius: f64,
+    /// The time window it works in, seconds.
     pub window: [f64; 2],
+    /// The window in steps (first and last).
     pub steps: (usize, usize),
     /// The agents it is scheduled to observe (each must come within `radius` in the window).
     /// A sensor without a list observes opportunistically and constrains nothing.
     pub agents: Vec<usize>,
 }
 
+/// What the trajectories optimize.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ObjectiveKind {
+    /// Field uncertainty after a Kalman filter per cell (the paper's task).
     Exploration,
+    /// The sum of squared step lengths.
     Length,
 }
 
 /// The objective and the exploration model's parameters (documented in `docs/objective.md`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Objective {
+    /// `exploration` or `length`.
     pub kind: ObjectiveKind,
     /// Edge of the field's cells, metres (default: world size / 16).
     pub cell: f64,
@@ -351,6 +384,7 @@ pub struct Objective {
     pub length_weight: f64,
 }
 
+/// Which reachability map the optimizer uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Formulation {
     /// The paper's projections (§IV).
@@ -359,40 +393,64 @@ pub enum Formulation {
     Focal,
 }
 
+/// `[security]`: the reachability constraints and their margin.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Security {
+    /// Enforce the reachability constraints (default true).
     pub reachability: bool,
+    /// The reachability map (default `focal`).
     pub formulation: Formulation,
     /// Safety margin (metres) by which constraints are tightened inside the optimizer.
     pub margin: f64,
 }
 
+/// `[grid]`: the grid schedule planner's settings.
 #[derive(Clone, Debug, PartialEq)]
 pub struct GridSettings {
+    /// The cell edge, metres (default: from the observation radius and the world size).
     pub cell: Option<f64>,
+    /// Forbid two agents in one cell (default false).
     pub collisions: bool,
 }
 
 /// A validated scenario. Points are 3-D; `dim` says whether the file was 2-D (z = 0) or 3-D.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Scenario {
+    /// The scenario's name.
     pub name: String,
+    /// A free-text description.
     pub description: Option<String>,
+    /// The spatial dimension, 2 or 3.
     pub dim: usize,
+    /// The horizon, seconds.
     pub horizon: f64,
+    /// The number of time steps.
     pub steps: usize,
+    /// The time step `horizon / steps`, seconds.
     pub dt: f64,
+    /// The default speed limit, m/s.
     pub vmax: f64,
+    /// The mutual observation radius, metres.
     pub observation_radius: f64,
+    /// The workspace.
     pub boundary: Boundary,
+    /// Obstacles (convex; grown by the robot radius when one is given).
     pub obstacles: Vec<NamedZone>,
+    /// Forbidden (protected) zones.
     pub forbidden: Vec<NamedZone>,
+    /// The agents.
     pub agents: Vec<Agent>,
+    /// Waypoints with time windows.
     pub waypoints: Vec<Waypoint>,
+    /// The co-observation schedule (empty: the grid planner makes one).
     pub schedule: Vec<ScheduledObservation>,
+    /// Static sensors.
     pub sensors: Vec<Sensor>,
+    /// The objective.
     pub objective: Objective,
+    /// The security settings.
     pub security: Security,
+    /// The grid planner's settings.
     pub grid: GridSettings,
     /// Sensor observations chosen by the grid planner for sensors that list no agents (not in
     /// the file; filled in by the pipeline).
@@ -438,6 +496,18 @@ impl Scenario {
     }
 
     /// Reads and validates a scenario file (`.json` is JSON, anything else TOML).
+    ///
+    /// ```
+    /// use coplan::scenario::Scenario;
+    /// let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper.toml");
+    /// let s = Scenario::from_file(&path).unwrap();
+    /// assert_eq!((s.agents.len(), s.dim), (3, 2));
+    ///
+    /// // bad input: one message naming the file, the field and the problem
+    /// let text = std::fs::read_to_string(&path).unwrap().replace("horizon = 20.0", "horizon = -1");
+    /// let e = Scenario::from_str(&text, "bad.toml", false).unwrap_err();
+    /// assert_eq!((e.file.as_str(), e.field.as_str()), ("bad.toml", "time.horizon"));
+    /// ```
     pub fn from_file(path: &Path) -> Result<Self, InputError> {
         let file = path.display().to_string();
         // refused before it is read: a scenario beyond the limits cannot be this large
@@ -513,6 +583,7 @@ impl Scenario {
         (hi - lo).norm()
     }
 
+    /// The index of the agent named `name`.
     pub fn agent_index(&self, name: &str) -> Option<usize> {
         self.agents.iter().position(|a| a.name == name)
     }

@@ -24,13 +24,18 @@ use workspace::Workspace;
 /// Why the solver stopped (separate from errors).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SolverStatus {
+    /// Every constraint within the tolerance and the dual residual small.
     Converged,
+    /// The iteration limit (ADMM and polishing) was reached first.
     IterationLimit,
+    /// The wall-clock limit was reached first.
     TimeLimit,
+    /// Polishing stopped lowering the violation.
     Stalled,
 }
 
 impl SolverStatus {
+    /// The status as the plan file writes it (`converged`, `iteration_limit`, ...).
     pub fn as_str(&self) -> &'static str {
         match self {
             SolverStatus::Converged => "converged",
@@ -60,6 +65,7 @@ pub struct Settings {
     pub lock_after: usize,
     /// Enforce the reachability constraints. Default: the scenario's `[security] reachability`.
     pub reachability: bool,
+    /// The reachability map: the exact focal map or the paper's. Default: the scenario's `[security] formulation`.
     pub formulation: Formulation,
     /// Run the convex-concave refinement ([`crate::refine`]) after ADMM. Default true.
     pub refine: bool,
@@ -83,6 +89,7 @@ pub struct Settings {
 }
 
 impl Settings {
+    /// The defaults, with the scenario's security settings.
     pub fn for_scenario(s: &Scenario) -> Self {
         Self {
             rho: 10.0,
@@ -104,6 +111,7 @@ impl Settings {
         }
     }
 
+    /// Checks every field; the first invalid one is the error.
     pub fn validate(&self) -> Result<(), SettingsError> {
         let invalid = |field, requirement, value| {
             Err(SettingsError {
@@ -146,12 +154,19 @@ impl Settings {
 /// Progress report, once per iteration.
 #[derive(Clone, Debug)]
 pub struct Progress {
+    /// `admm` or `polish`.
     pub phase: &'static str,
+    /// The iteration number, from 1.
     pub iteration: usize,
+    /// Primal residual `max |D(x) − z|`.
     pub primal: f64,
+    /// Dual residual `ρ max |z − z_prev|`.
     pub dual: f64,
+    /// The largest constraint violation, metres.
     pub violation: f64,
+    /// The penalty ρ.
     pub rho: f64,
+    /// The objective's value.
     pub objective: f64,
 }
 
@@ -169,14 +184,23 @@ pub struct WorstConstraint {
 pub struct Solution {
     /// Every point, agent-major, `steps + 1` per agent.
     pub positions: Vec<Vec3>,
+    /// The observations the windowed constraints realized (what the plan lists).
     pub observations: Vec<Observation>,
+    /// Why the solver stopped.
     pub status: SolverStatus,
+    /// Iterations, polishing included.
     pub iterations: usize,
+    /// Polishing iterations.
     pub polish_iterations: usize,
+    /// Wall-clock time of the solve (and refinement), seconds.
     pub seconds: f64,
+    /// The objective at the result.
     pub objective: f64,
+    /// The largest constraint violation at the result, metres.
     pub max_violation: f64,
+    /// The last primal residual.
     pub primal_residual: f64,
+    /// The last dual residual.
     pub dual_residual: f64,
     /// The constraint with the largest violation and its amount.
     pub worst: Option<WorstConstraint>,
@@ -289,8 +313,11 @@ fn augmented_residual(st: &State) -> f64 {
 #[derive(Clone, Debug, thiserror::Error)]
 #[error("{field} must be {requirement}, got {value}")]
 pub struct SettingsError {
+    /// The settings field, e.g. `rho`.
     pub field: &'static str,
+    /// What it must be.
     pub requirement: &'static str,
+    /// The value given.
     pub value: f64,
 }
 
@@ -298,11 +325,19 @@ pub struct SettingsError {
 /// that did happen ended).
 #[derive(Clone, Debug, thiserror::Error)]
 pub enum SolveError {
+    /// The settings are invalid.
     #[error("settings: {0}")]
     Settings(#[from] SettingsError),
     /// The sparse factorization of the x-update failed (a singular or non-finite system).
     #[error("the x-update's linear system: {stage}: {detail}")]
-    LinearSystem { stage: &'static str, detail: String },
+    /// The x-update's linear algebra failed.
+    LinearSystem {
+        /// Which step: the pattern, the symbolic or numeric factorization.
+        stage: &'static str,
+        /// The linear algebra library's message.
+        detail: String,
+    },
+    /// The refinement's SOCP could not be set up or solved.
     #[error("refinement: {0}")]
     Refine(#[from] crate::refine::RefineError),
 }

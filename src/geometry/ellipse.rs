@@ -28,7 +28,9 @@ pub const B_FLOOR: f64 = 1e-6;
 /// `a < c` clamps `b` (see [`B_FLOOR`]).
 #[derive(Clone, Copy, Debug)]
 pub struct ReachabilityEllipse {
+    /// The first focus (the observed position at `t1`).
     pub x1: Vec3,
+    /// The second focus (the observed position at `t2`).
     pub x2: Vec3,
     /// Semi-major axis `a = vmax (t2 − t1)/2`.
     pub a: f64,

@@ -5,14 +5,19 @@ use super::Vec3;
 /// Why a vertex list is not a usable convex polygon.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum PolygonError {
+    /// Fewer than three vertices (the count).
     #[error("a polygon needs at least 3 vertices, got {0}")]
     TooFewVertices(usize),
+    /// Two consecutive vertices coincide (their indices).
     #[error("vertices {0} and {1} coincide")]
     RepeatedVertex(usize, usize),
+    /// The vertices are collinear.
     #[error("the polygon has zero area")]
     ZeroArea,
+    /// The polygon turns the other way at this vertex.
     #[error("the polygon is not convex (turns the other way at vertex {0})")]
     NotConvex(usize),
+    /// The boundary winds around more than once.
     #[error("the polygon intersects itself (it winds around more than once)")]
     SelfIntersecting,
 }
@@ -86,6 +91,7 @@ impl ConvexPolygon {
         ])
     }
 
+    /// The vertices, counter-clockwise.
     pub fn vertices(&self) -> &[Vec3] {
         &self.vertices
     }

@@ -82,6 +82,7 @@ impl VisibilityGraph {
         g
     }
 
+    /// Whether the segment `p–q` avoids the interior of every obstacle.
     pub fn visible(&self, p: &Vec3, q: &Vec3) -> bool {
         let (lo, hi) = (p.inf(q), p.sup(q));
         !self
@@ -157,12 +158,15 @@ impl VisibilityGraph {
 
 /// Shortest distances from one source point to every node of a [`VisibilityGraph`].
 pub struct GeodesicTree {
+    /// The source point.
     pub source: Vec3,
+    /// Geodesic distance to each node (infinite when unreachable).
     pub dist: Vec<f64>,
     prev: Vec<usize>,
 }
 
 impl VisibilityGraph {
+    /// The graph's nodes (the grown obstacles' vertices).
     pub fn nodes(&self) -> &[Vec3] {
         &self.nodes
     }

@@ -9,10 +9,24 @@ use super::{polygon::clip_segment, ConvexPolygon, Vec3};
 /// seen as the region beyond it).
 #[derive(Clone, Debug, PartialEq)]
 pub enum Zone {
+    /// A single point `q`.
     Point(Vec3),
-    Halfspace { normal: Vec3, offset: f64 },
+    /// The halfspace `{p : nᵀp ≥ d}`.
+    Halfspace {
+        /// The unit normal `n`, pointing into the zone.
+        normal: Vec3,
+        /// The offset `d`.
+        offset: f64,
+    },
+    /// A convex polygon (a vertical prism in 3-D).
     Polygon(ConvexPolygon),
-    Box { min: Vec3, max: Vec3 },
+    /// An axis-aligned box (3-D).
+    Box {
+        /// The lower corner.
+        min: Vec3,
+        /// The upper corner.
+        max: Vec3,
+    },
 }
 
 impl Zone {

@@ -25,6 +25,7 @@ use super::Objective;
 use crate::geometry::Vec3;
 use crate::scenario::{Boundary, Scenario};
 
+/// The `exploration` objective (see the module doc).
 pub struct FieldUncertainty {
     cells: Vec<Vec3>,
     /// Grid lookup: cell index (or usize::MAX) for each grid square.
@@ -68,6 +69,7 @@ fn sized(v: &mut Vec<f64>, len: usize) -> &mut Vec<f64> {
 }
 
 impl FieldUncertainty {
+    /// The field's cells and the model's parameters from the scenario.
     pub fn new(s: &Scenario) -> Self {
         let o = &s.objective;
         let (lo, hi) = s.boundary.bounding_box();
@@ -111,6 +113,7 @@ impl FieldUncertainty {
         }
     }
 
+    /// The number of field cells (inside the boundary, outside obstacles).
     pub fn n_cells(&self) -> usize {
         self.cells.len()
     }

@@ -3,9 +3,13 @@
 use super::Objective;
 use crate::geometry::Vec3;
 
+/// The `length` objective: `weight · Σ_i Σ_j |x_i,j+1 − x_i,j|²` (docs/objective.md).
 pub struct SquaredLength {
+    /// The weight.
     pub weight: f64,
+    /// The number of agents.
     pub n_agents: usize,
+    /// The number of steps.
     pub steps: usize,
 }
 

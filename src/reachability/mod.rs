@@ -24,11 +24,14 @@ use crate::geometry::{FociJacobian, ReachabilityEllipse, Vec3, Zone};
 /// columns of `x` and `y`).
 #[derive(Clone, Copy, Debug)]
 pub struct ReachabilityResidual {
+    /// The residual (zero iff the ellipse is clear of the zone piece).
     pub value: Vec3,
+    /// Its Jacobian with respect to the foci.
     pub jacobian: FociJacobian,
 }
 
 impl ReachabilityResidual {
+    /// The zero residual with a zero Jacobian.
     pub fn zero() -> Self {
         Self {
             value: Vec3::zeros(),
@@ -36,6 +39,7 @@ impl ReachabilityResidual {
         }
     }
 
+    /// Whether the residual is zero (the piece is clear).
     pub fn is_zero(&self) -> bool {
         self.value == Vec3::zeros()
     }

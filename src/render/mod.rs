@@ -13,18 +13,31 @@ use crate::scenario::Scenario;
 /// Why a figure could not be made.
 #[derive(Clone, Debug, thiserror::Error)]
 pub enum RenderError {
+    /// The output's extension is not .svg, .png or .html.
     #[error("unknown figure type `.{0}` (expected .svg, .png or .html)")]
     UnknownType(String),
+    /// A PNG width of zero.
     #[error("the PNG width must be positive")]
     ZeroWidth,
+    /// The SVG has no width.
     #[error("the SVG has no width (a renderer bug)")]
     NoWidth,
+    /// The rasterizer failed.
     #[error("rasterizing the SVG: {0}")]
     Raster(String),
 }
 
 /// The figure for an output path, chosen by its extension (`svg`, `png`, `html`); `attacks` are
 /// witness paths drawn dashed.
+///
+/// ```
+/// let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+/// let mut s = coplan::scenario::Scenario::from_file(&dir.join("scenarios/paper.toml")).unwrap();
+/// let settings = coplan::admm::Settings::for_scenario(&s);
+/// let planned = coplan::pipeline::plan(&mut s, &settings, None, 1e-4, |_| {}).unwrap();
+/// let svg = coplan::render::figure(&s, &planned.file, &[], "svg").unwrap();
+/// assert!(String::from_utf8(svg).unwrap().starts_with("<svg"));
+/// ```
 pub fn figure(
     s: &Scenario,
     plan: &PlanFile,

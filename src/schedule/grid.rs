@@ -18,12 +18,19 @@ use crate::scenario::{Boundary, Scenario};
 /// between their centres does not enter an obstacle.
 #[derive(Clone, Debug)]
 pub struct Grid {
+    /// The lower-left corner of the grid.
     pub origin: Vec3,
+    /// The cell edge, metres.
     pub cell: f64,
+    /// Cells along x.
     pub nx: usize,
+    /// Cells along y.
     pub ny: usize,
+    /// Whether each cell is free (row-major, `y · nx + x`).
     pub free: Vec<bool>,
+    /// The tick (one move per tick), seconds.
     pub tick: f64,
+    /// Optimizer steps per tick.
     pub steps_per_tick: usize,
     /// Ticks in the horizon (`steps / steps_per_tick`).
     pub ticks: usize,
@@ -32,6 +39,7 @@ pub struct Grid {
 }
 
 impl Grid {
+    /// The grid of a 2-D scenario (its `[grid]` settings, or the default cell).
     pub fn new(s: &Scenario) -> Result<Self, ScheduleError> {
         if s.dim != 2 {
             return Err(ScheduleError::NotPlanar);
@@ -139,14 +147,17 @@ impl Grid {
             .collect()
     }
 
+    /// The number of cells.
     pub fn len(&self) -> usize {
         self.nx * self.ny
     }
 
+    /// Whether the grid has no cells.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
 
+    /// The centre of cell `i`.
     pub fn centre(&self, i: usize) -> Vec3 {
         let (ix, iy) = (i % self.nx, i / self.nx);
         Vec3::new(

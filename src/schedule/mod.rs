@@ -1,4 +1,4 @@
-//! The grid co-observation schedule planner (the paper's ref. [8], Wardega, Tron & Li), as SAT.
+//! The grid co-observation schedule planner (the paper's ref. \[8\], Wardega, Tron & Li), as SAT.
 //!
 //! On the [`grid::Grid`], every agent moves to a 4-neighbour or waits each tick from its start
 //! cell to its goal cell; two agents whose cell centres are within the observation radius observe
@@ -9,7 +9,7 @@
 //! It is the continuous model's test at the cell centres (docs/paper-errata.md, "Beyond the
 //! paper": Euclidean, not grid steps, so that the optimizer can keep it).
 //!
-//! Encoding ([`encode`]): one-hot cells per agent and tick (sequential-counter at-most-one), move
+//! Encoding (`encode`): one-hot cells per agent and tick (sequential-counter at-most-one), move
 //! clauses, optional no-collision, observation literals justified by a nearby agent or a sensor,
 //! waypoints, and the arrival at the goal by tick `K` as assumptions, so that one incremental
 //! solver refutes every `K` from the shortest-path lower bound until the first feasible one.
@@ -97,6 +97,7 @@ pub struct Culprit {
 /// A secure grid plan.
 #[derive(Clone, Debug)]
 pub struct GridPlan {
+    /// The grid the plan lives on.
     pub grid: Grid,
     /// The tick by which every agent is at its goal (the shortest secure horizon).
     pub arrival: usize,
@@ -112,22 +113,28 @@ pub struct GridPlan {
     pub extra_sensors: Vec<ExtraSensor>,
     /// Security cut clauses the lazy encoding added before the model was secure.
     pub security_cuts: usize,
+    /// Wall-clock time, seconds.
     pub seconds: f64,
 }
 
 /// Why no secure schedule exists.
 #[derive(Clone, Debug)]
 pub struct Infeasible {
+    /// The grid the proof is about.
     pub grid: Grid,
     /// Agents whose security alone makes the problem infeasible.
     pub culprits: Vec<Culprit>,
     /// Arrival ticks proven infeasible.
     pub infeasible: Vec<usize>,
+    /// Wall-clock time, seconds.
     pub seconds: f64,
 }
 
+/// What the grid planner found.
 pub enum ScheduleOutcome {
+    /// A secure grid plan.
     Found(GridPlan),
+    /// A proof that none exists on the grid.
     Infeasible(Infeasible),
 }
 
@@ -135,29 +142,62 @@ pub enum ScheduleOutcome {
 /// a proven answer). [`ScheduleError::field`] names the scenario field at fault.
 #[derive(Clone, Debug, thiserror::Error)]
 pub enum ScheduleError {
+    /// A 3-D scenario.
     #[error("the grid schedule planner is 2-D; give a [[schedule]] for 3-D scenarios")]
     NotPlanar,
     #[error("{nx:.3e} x {ny:.3e} cells of {cell:e} m is more than the planner handles (200,000 cells); set a larger [grid] cell")]
-    TooManyCells { nx: f64, ny: f64, cell: f64 },
+    /// The grid would have too many cells.
+    TooManyCells {
+        /// Cells along x.
+        nx: f64,
+        /// Cells along y.
+        ny: f64,
+        /// The cell edge.
+        cell: f64,
+    },
+    /// An agent's start or goal cell is blocked.
     #[error("agent {name}: its {what} cell (centre ({x:.3}, {y:.3})) is blocked on the grid (cell {cell} m); set a smaller [grid] cell")]
     BlockedCell {
+        /// The agent's index.
         agent: usize,
+        /// The agent's name.
         name: String,
+        /// `start` or `goal`.
         what: &'static str,
+        /// The point's x.
         x: f64,
+        /// The point's y.
         y: f64,
+        /// The cell edge.
         cell: f64,
     },
     #[error("agent {name} cannot reach its goal cell within the horizon on the grid")]
-    GoalUnreachable { agent: usize, name: String },
+    /// An agent cannot reach its goal cell in the horizon.
+    GoalUnreachable {
+        /// The agent's index.
+        agent: usize,
+        /// The agent's name.
+        name: String,
+    },
+    /// A sensor cannot observe an agent at any tick of its window.
     #[error("sensors[{sensor}] cannot observe agent {name} at any tick of its window on the grid (tick {tick} s)")]
     SensorOutOfReach {
+        /// The sensor's index.
         sensor: usize,
+        /// The agent's name.
         name: String,
+        /// The tick, seconds.
         tick: f64,
     },
     #[error("agent {name} cannot be at its waypoint cell in its window on the grid")]
-    WaypointOutOfReach { waypoint: usize, name: String },
+    /// An agent cannot be at its waypoint's cell in the window.
+    WaypointOutOfReach {
+        /// The waypoint's index.
+        waypoint: usize,
+        /// The agent's name.
+        name: String,
+    },
+    /// The SAT solver failed.
     #[error("SAT solver: {0}")]
     Solver(String),
 }
@@ -178,6 +218,17 @@ impl ScheduleError {
 }
 
 /// Plans a secure co-observation schedule for `s` on its grid.
+///
+/// ```
+/// use coplan::schedule::{plan_schedule, ScheduleOutcome};
+/// let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+/// let s = coplan::scenario::Scenario::from_file(&dir.join("scenarios/paper_unscheduled.toml"))
+///     .unwrap();
+/// match plan_schedule(&s, &Default::default()).unwrap() {
+///     ScheduleOutcome::Found(plan) => assert!(!plan.co_observations.is_empty()),
+///     ScheduleOutcome::Infeasible(why) => panic!("refuted arrivals {:?}", why.infeasible),
+/// }
+/// ```
 pub fn plan_schedule(
     s: &Scenario,
     options: &PlannerOptions,

@@ -55,6 +55,7 @@ pub struct FocalTest<'a> {
 }
 
 impl<'a> FocalTest<'a> {
+    /// The test for scenario `s` on grid `g` (focal minima cached as they are computed).
     pub fn new(s: &'a Scenario, g: &'a Grid) -> Self {
         let slack = |p: &crate::geometry::Vec3| (g.centre(g.cell_of(p)) - p).norm();
         Self {
@@ -67,6 +68,7 @@ impl<'a> FocalTest<'a> {
         }
     }
 
+    /// The grid.
     pub fn grid(&self) -> &Grid {
         self.g
     }

@@ -26,12 +26,16 @@ use crate::geometry::{
 /// Which attacker model.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Model {
+    /// Free space: the attacker flies straight (the paper's model).
     Free,
+    /// Around obstacles: the attacker's path avoids obstacles (geodesics).
     Obstacles,
+    /// Strict sensing: an observation only places the agent within the observer's range.
     Strict,
 }
 
 impl Model {
+    /// `free`, `obstacles` or `strict`.
     pub fn as_str(&self) -> &'static str {
         match self {
             Model::Free => "free",
@@ -48,9 +52,11 @@ pub type Witness = Vec<(f64, Vec3)>;
 /// The outcome in one model.
 #[derive(Clone, Debug)]
 pub struct Outcome {
+    /// Half the slack `(least attack path length − reach)/2`, metres: positive means secure.
     pub margin: f64,
     /// False when the obstacle-aware bounds could not decide (not secure, no witness).
     pub proven: bool,
+    /// A timed attack path when the interval is not secure.
     pub witness: Option<Witness>,
 }
 
@@ -69,6 +75,7 @@ pub fn time_path(path: &[Vec3], t1: f64, t2: f64, vmax: f64) -> Witness {
     out
 }
 
+/// The free-space outcome of one interval: exact, from the focal minimum.
 pub fn free_space(
     x1: &Vec3,
     x2: &Vec3,
@@ -87,6 +94,7 @@ pub fn free_space(
     }
 }
 
+/// The strict-sensing outcome: each focus may be anywhere within its observer's range.
 pub fn strict(
     o1: (&Vec3, f64),
     o2: (&Vec3, f64),

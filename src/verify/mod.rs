@@ -21,20 +21,28 @@ use crate::scenario::Scenario;
 /// One audited requirement.
 #[derive(Clone, Debug)]
 pub struct Check {
+    /// The constraint kind, e.g. `velocity`.
     pub kind: &'static str,
+    /// What was checked.
     pub label: String,
     /// Metres by which it holds (negative: violated by that much).
     pub margin: f64,
+    /// Whether it holds.
     pub ok: bool,
 }
 
 /// A reachability interval recomputed from the plan.
 #[derive(Clone, Debug)]
 pub struct Interval {
+    /// The agent's index.
     pub agent: usize,
+    /// The observation step it starts at.
     pub from_step: usize,
+    /// The observation step it ends at.
     pub to_step: usize,
+    /// The observed positions (the ellipse's foci).
     pub foci: [Vec3; 2],
+    /// The semi-major axis, metres.
     pub semi_major: f64,
     /// `(φ − 2a)/2` for the tightest zone: positive means no undetected attack (free space).
     pub focal_margin: f64,
@@ -44,18 +52,26 @@ pub struct Interval {
     pub strict_margin: f64,
     /// Whether the obstacle-aware bounds decided (false: not secure, no witness found).
     pub obstacle_proven: bool,
+    /// The ellipse's least clearance of the zones, metres (negative: overlap).
     pub min_clearance: f64,
+    /// The nearest forbidden zone.
     pub nearest_zone: Option<usize>,
 }
 
 /// An undetected attack with its witness path.
 #[derive(Clone, Debug)]
 pub struct Attack {
+    /// The agent's index.
     pub agent: usize,
+    /// The zone's index.
     pub zone: usize,
+    /// The sensing model it was found in.
     pub model: attack::Model,
+    /// The observation step the interval starts at.
     pub from_step: usize,
+    /// The observation step the interval ends at.
     pub to_step: usize,
+    /// The timed witness path.
     pub witness: attack::Witness,
 }
 
@@ -83,10 +99,14 @@ impl SegmentCrossing {
     }
 }
 
+/// The verifier's findings: every check, every interval, every attack.
 #[derive(Clone, Debug)]
 pub struct Report {
+    /// Every constraint check.
     pub checks: Vec<Check>,
+    /// Every reachability interval.
     pub intervals: Vec<Interval>,
+    /// Every attack found, in every model.
     pub attacks: Vec<Attack>,
     /// Straight segments between consecutive steps that cut an obstacle.
     pub segment_crossings: Vec<SegmentCrossing>,
@@ -96,6 +116,7 @@ pub struct Report {
 }
 
 impl Report {
+    /// Every constraint met.
     pub fn constraints_ok(&self) -> bool {
         self.checks.iter().all(|c| c.ok)
     }
@@ -107,38 +128,65 @@ impl Report {
     pub fn secure(&self) -> bool {
         self.intervals.iter().all(|i| i.focal_margin > 0.0)
     }
+    /// Secure around obstacles (every interval proven).
     pub fn secure_around_obstacles(&self) -> bool {
         self.intervals
             .iter()
             .all(|i| i.obstacle_margin > 0.0 && i.obstacle_proven)
     }
+    /// Secure in the strict sensing model.
     pub fn secure_strict(&self) -> bool {
         self.intervals.iter().all(|i| i.strict_margin > 0.0)
     }
+    /// The least margin around obstacles.
     pub fn worst_obstacle_margin(&self) -> f64 {
         self.intervals
             .iter()
             .map(|i| i.obstacle_margin)
             .fold(f64::INFINITY, f64::min)
     }
+    /// The least margin in the strict model.
     pub fn worst_strict_margin(&self) -> f64 {
         self.intervals
             .iter()
             .map(|i| i.strict_margin)
             .fold(f64::INFINITY, f64::min)
     }
+    /// The least free-space margin.
     pub fn worst_margin(&self) -> f64 {
         self.intervals
             .iter()
             .map(|i| i.focal_margin)
             .fold(f64::INFINITY, f64::min)
     }
+    /// The failed checks.
     pub fn failures(&self) -> impl Iterator<Item = &Check> {
         self.checks.iter().filter(|c| !c.ok)
     }
 }
 
-/// Audits `plan` against `s` with tolerance `tol` (metres).
+/// Audits `plan` against `s` with tolerance `tol` (metres): every constraint, and the
+/// reachability of every forbidden zone between the observations it derives itself from the
+/// scenario and the trajectories (the plan's own lists are checked, never trusted).
+///
+/// ```
+/// use coplan::{plan::PlanFile, scenario::Scenario};
+/// let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+/// let s = Scenario::from_file(&dir.join("scenarios/paper.toml")).unwrap();
+/// // trajectories only, as another planner would write them: straight lines
+/// let agents: Vec<String> = s.agents.iter().map(|a| {
+///     let points: Vec<String> = (0..=s.steps).map(|j| {
+///         let p = a.start + (a.goal - a.start) * (j as f64 / s.steps as f64);
+///         format!("[{}, {}]", p.x, p.y)
+///     }).collect();
+///     format!(r#"{{"name": "{}", "trajectory": [{}]}}"#, a.name, points.join(", "))
+/// }).collect();
+/// let text = format!(r#"{{"format": "coplan-plan/1", "agents": [{}]}}"#, agents.join(", "));
+/// let plan = PlanFile::parse(&text, "straight.json", &s).unwrap();
+/// let report = coplan::verify::audit(&s, &plan, 1e-4);
+/// // straight lines at full speed leave time to slip into a protected zone unseen
+/// assert!(!report.secure() && !report.attacks.is_empty());
+/// ```
 pub fn audit(s: &Scenario, plan: &LoadedPlan, tol: f64) -> Report {
     let tr = &plan.trajectories;
     let mut checks = Vec::new();
