@@ -395,6 +395,8 @@ fn iteration_scaling() {
             let mut settings = coplan::admm::Settings::for_scenario(&s);
             settings.max_iterations = 40;
             settings.max_polish_iterations = 0;
+            // ADMM alone: the refinement's SOCPs are not iterations
+            settings.refine = false;
             let mut per = Vec::new();
             for _ in 0..3 {
                 let t = Instant::now();

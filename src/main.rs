@@ -652,7 +652,7 @@ fn run_verify(args: VerifyArgs) -> Result<ExitCode, ExitCode> {
             summarize(&mut out, &report, strict);
         }
         write_checks_and_intervals(&mut out, &s, &report, verbose, strict);
-        write_attacks(&mut out, &s, &report, strict);
+        write_attacks(&mut out, &s, &report, strict, verbose);
         if allow_segments {
             for c in &report.segment_crossings {
                 let _ = writeln!(out, "warn {} (allowed by --allow-segments)", c.describe(&s));
@@ -709,55 +709,83 @@ fn write_checks_and_intervals(
 }
 
 /// The attacks found: the verdict's models first, the others under their own heading.
-fn write_attacks(out: &mut String, s: &Scenario, report: &coplan::verify::Report, strict: bool) {
-    // the verdict's models first; the others under their own heading
-    let in_verdict = |m: coplan::verify::attack::Model| {
-        m == coplan::verify::attack::Model::Free
-            || (strict && m == coplan::verify::attack::Model::Strict)
-    };
-    let mut heading = false;
-    for pass in [true, false] {
-        for a in report
-            .attacks
-            .iter()
-            .filter(|a| in_verdict(a.model) == pass)
-        {
-            if !pass && !heading {
-                heading = true;
-                let _ = writeln!(
-                    out,
-                    "other models (not part of the verdict; --strict adds the strict one):"
-                );
-            }
-            let pts: Vec<String> = a
-                .witness
-                .iter()
-                .map(|(t, p)| {
-                    format!(
-                        "t={t:.2} ({:.3}, {:.3}{})",
-                        p.x,
-                        p.y,
-                        if s.dim == 3 {
-                            format!(", {:.3}", p.z)
-                        } else {
-                            String::new()
-                        }
-                    )
-                })
-                .collect();
-            let _ = writeln!(
-                out,
-                "{} [{}] {} reaches {} between steps {} and {}: {}",
-                if pass { "ATTACK" } else { "  possible" },
-                a.model.as_str(),
-                s.agents[a.agent].name,
-                s.forbidden[a.zone].name,
-                a.from_step,
-                a.to_step,
-                pts.join(" -> ")
-            );
-        }
+fn write_attacks(
+    out: &mut String,
+    s: &Scenario,
+    report: &coplan::verify::Report,
+    strict: bool,
+    verbose: bool,
+) {
+    use coplan::verify::attack::Model;
+    // the verdict's models in full; the others summarized (each listed with --verbose)
+    let in_verdict = |m: Model| m == Model::Free || (strict && m == Model::Strict);
+    for a in report.attacks.iter().filter(|a| in_verdict(a.model)) {
+        write_attack(out, s, a, "ATTACK");
     }
+    let others: Vec<&coplan::verify::Attack> = report
+        .attacks
+        .iter()
+        .filter(|a| !in_verdict(a.model))
+        .collect();
+    if others.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        out,
+        "other models (not part of the verdict; --strict adds the strict one):"
+    );
+    if verbose {
+        for a in others {
+            write_attack(out, s, a, "  possible");
+        }
+        return;
+    }
+    for model in [Model::Obstacles, Model::Strict] {
+        let of: Vec<_> = others.iter().filter(|a| a.model == model).collect();
+        if of.is_empty() {
+            continue;
+        }
+        let mut agents: Vec<&str> = Vec::new();
+        for a in &of {
+            let name = s.agents[a.agent].name.as_str();
+            if !agents.contains(&name) {
+                agents.push(name);
+            }
+        }
+        let _ = writeln!(
+            out,
+            "  [{}] {} possible attack(s) by {} (--verbose lists each with its witness path)",
+            model.as_str(),
+            of.len(),
+            agents.join(", ")
+        );
+    }
+}
+
+/// One attack line: who reaches which zone between which observations, and the witness path.
+fn write_attack(out: &mut String, s: &Scenario, a: &coplan::verify::Attack, tag: &str) {
+    let pts: Vec<String> = a
+        .witness
+        .iter()
+        .map(|(t, p)| {
+            let z = if s.dim == 3 {
+                format!(", {:.3}", p.z)
+            } else {
+                String::new()
+            };
+            format!("t={t:.2} ({:.3}, {:.3}{z})", p.x, p.y)
+        })
+        .collect();
+    let _ = writeln!(
+        out,
+        "{tag} [{}] {} reaches {} between steps {} and {}: {}",
+        a.model.as_str(),
+        s.agents[a.agent].name,
+        s.forbidden[a.zone].name,
+        a.from_step,
+        a.to_step,
+        pts.join(" -> ")
+    );
 }
 
 /// The verdict line on standard error and the exit status.

@@ -234,6 +234,7 @@ pub fn optimize(
     };
     let mut best: Option<Solution> = None;
     for start in starts {
+        let t_init = std::time::Instant::now();
         let initial = match start {
             Start::Given => init.expect("given").to_vec(),
             Start::Routes => problem::initial_guess(s),
@@ -242,8 +243,12 @@ pub fn optimize(
                 crate::refine::timed_initial_guess(s, &problem::initial_guess(s), &ch)
             }
         };
+        let initial_guess = t_init.elapsed().as_secs_f64();
         let mut sol = admm::solve(s, settings, objective.as_ref(), &initial, &mut progress)?;
+        sol.times.initial_guess = initial_guess;
+        let t = std::time::Instant::now();
         refine_solution(s, settings, objective.as_ref(), &mut sol)?;
+        sol.times.refinement += t.elapsed().as_secs_f64();
         let better = match &best {
             None => true,
             Some(b) => {

@@ -579,13 +579,6 @@ pub fn refine(
         out.rounds += 1;
         let t_round = std::time::Instant::now();
         let solved = round(s, &x, &grad, objective, ch, delta, settings)?;
-        if trace {
-            eprintln!(
-                "refine round {}: SOCP {:.1} ms",
-                out.rounds,
-                t_round.elapsed().as_secs_f64() * 1e3
-            );
-        }
         let Some((d, slack)) = solved else {
             // the interior-point solver gave up (e.g. a start that breaks a constraint without
             // slack by more than the trust region can repair): try a smaller step
@@ -612,8 +605,8 @@ pub fn refine(
         let decrease = merit_old - merit_new;
         if trace {
             eprintln!(
-                "refine round {}: objective {new_value:.6} (merit decrease {decrease:.2e}), model slack {slack:.1e}, violation {:.1e}, trust {delta:.3}",
-                out.rounds, new_viol.max
+                "refine round {}: SOCP {:.1} ms, objective {new_value:.6} (merit decrease {decrease:.2e}), model slack {slack:.1e}, violation {:.1e}, trust {delta:.3}",
+                out.rounds, t_round.elapsed().as_secs_f64() * 1e3, new_viol.max
             );
         }
         std::mem::swap(&mut x, &mut trial);

@@ -365,7 +365,7 @@ pub enum ObjectiveKind {
 
 /// The objective and the exploration model's parameters (documented in `docs/objective.md`).
 #[derive(Clone, Debug, PartialEq)]
-pub struct Objective {
+pub struct ObjectiveSettings {
     /// `exploration` or `length`.
     pub kind: ObjectiveKind,
     /// Edge of the field's cells, metres (default: world size / 16).
@@ -447,7 +447,7 @@ pub struct Scenario {
     /// Static sensors.
     pub sensors: Vec<Sensor>,
     /// The objective.
-    pub objective: Objective,
+    pub objective: ObjectiveSettings,
     /// The security settings.
     pub security: Security,
     /// The grid planner's settings.
@@ -1295,7 +1295,12 @@ impl Validator<'_> {
     }
 
     /// `[objective]`, with its defaults scaled to the world (`lo`, `hi`: its bounding box).
-    fn objective(&self, ro: RawObjective, lo: Vec3, hi: Vec3) -> Result<Objective, InputError> {
+    fn objective(
+        &self,
+        ro: RawObjective,
+        lo: Vec3,
+        hi: Vec3,
+    ) -> Result<ObjectiveSettings, InputError> {
         let kind = match ro.kind.as_deref() {
             None | Some("exploration") => ObjectiveKind::Exploration,
             Some("length") => ObjectiveKind::Length,
@@ -1322,7 +1327,7 @@ impl Validator<'_> {
             }
         };
         let extent = (hi - lo).xy().amax();
-        let objective = Objective {
+        let objective = ObjectiveSettings {
             kind,
             cell: opt_pos("objective.cell", ro.cell, extent / 16.0)?,
             prior_variance: opt_pos("objective.prior_variance", ro.prior_variance, 1.0)?,

@@ -170,6 +170,54 @@ pub struct Progress {
     pub objective: f64,
 }
 
+/// Where a solve's time went, seconds. What the phases do not cover (the residuals, the
+/// penalty update, copying) is the bookkeeping: `admm` minus the ADMM phases.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PhaseTimes {
+    /// Building the constraints, the sparsity pattern and the symbolic analysis (and the
+    /// rebuilds when the realized observations change).
+    pub setup: f64,
+    /// Evaluating the constraint maps and their Jacobians.
+    pub evaluation: f64,
+    /// Assembling `B + ρ JᵀJ + λ I`.
+    pub assembly: f64,
+    /// The numeric Cholesky factorization.
+    pub factorization: f64,
+    /// The triangular solves.
+    pub solve: f64,
+    /// The projections of the z-update.
+    pub projection: f64,
+    /// The objective and its gradient.
+    pub objective: f64,
+    /// The refinement after ADMM (its SOCPs).
+    pub refinement: f64,
+    /// Computing the initial guess (the timed guess solves one SOCP).
+    pub initial_guess: f64,
+    /// The whole ADMM solve, wall clock (setup and iterations; not the initial guess or the
+    /// refinement).
+    pub admm: f64,
+}
+
+impl PhaseTimes {
+    /// The time of the ADMM iterations not in a named phase (residuals, penalty updates,
+    /// copies).
+    pub fn bookkeeping(&self) -> f64 {
+        self.admm
+            - (self.setup
+                + self.evaluation
+                + self.assembly
+                + self.factorization
+                + self.solve
+                + self.projection
+                + self.objective)
+    }
+}
+
+/// Adds the time since `t` to `acc`.
+pub(crate) fn lap(acc: &mut f64, t: Instant) {
+    *acc += t.elapsed().as_secs_f64();
+}
+
 /// The constraint furthest from its set at the end of a solve.
 #[derive(Clone, Debug, PartialEq)]
 pub struct WorstConstraint {
@@ -210,6 +258,8 @@ pub struct Solution {
     pub refine_rounds: usize,
     /// The objective ADMM (with polishing) stopped at, before the refinement.
     pub objective_admm: f64,
+    /// Where the time went.
+    pub times: PhaseTimes,
 }
 
 struct State {
@@ -227,7 +277,9 @@ fn build(
     base: Vec<Constraint>,
     objective: &dyn Objective,
     positions: &[Vec3],
+    times: &mut PhaseTimes,
 ) -> Result<State, SolveError> {
+    let t = Instant::now();
     let n_base = base.len();
     let mut constraints = base;
     if settings.reachability {
@@ -251,6 +303,7 @@ fn build(
     st.ws.evaluate(&st.constraints, positions, &mut st.d);
     st.z.copy_from_slice(&st.d);
     project_all(&mut st);
+    lap(&mut times.setup, t);
     Ok(st)
 }
 
@@ -330,7 +383,6 @@ pub enum SolveError {
     Settings(#[from] SettingsError),
     /// The sparse factorization of the x-update failed (a singular or non-finite system).
     #[error("the x-update's linear system: {stage}: {detail}")]
-    /// The x-update's linear algebra failed.
     LinearSystem {
         /// Which step: the pattern, the symbolic or numeric factorization.
         stage: &'static str,
@@ -406,6 +458,7 @@ struct Run<'a> {
     stall: usize,
     best_violation: f64,
     polishing: bool,
+    times: PhaseTimes,
     /// The observations the windowed constraints realized when the reachability constraints
     /// were last built.
     last_realized: Vec<Realized>,
@@ -427,8 +480,11 @@ impl<'a> Run<'a> {
         objective: &'a dyn Objective,
         positions: Vec<Vec3>,
     ) -> Result<Self, SolveError> {
+        let t = Instant::now();
         let base = problem::base_constraints(s, &positions);
-        let st = build(s, settings, base, objective, &positions)?;
+        let mut times = PhaseTimes::default();
+        lap(&mut times.setup, t);
+        let st = build(s, settings, base, objective, &positions, &mut times)?;
         let x = to_vars(s, &positions);
         let nv = x.len();
         let mut grad = vec![Vec3::zeros(); positions.len()];
@@ -460,6 +516,7 @@ impl<'a> Run<'a> {
             stall: 0,
             best_violation: f64::INFINITY,
             polishing: false,
+            times,
         })
     }
 
@@ -555,20 +612,26 @@ impl<'a> Run<'a> {
             for (v, gi) in self.rhs.iter_mut().zip(&self.g) {
                 *v = -gi;
             }
-            self.st.ws.solve(self.rho, self.lambda, &mut self.rhs)?;
+            self.st
+                .ws
+                .solve(self.rho, self.lambda, &mut self.rhs, &mut self.times)?;
             for i in 0..self.x.len() {
                 self.xt[i] = self.x[i] + self.rhs[i];
             }
             to_positions(s, &self.xt, &mut self.trial);
+            let t = Instant::now();
             let phi_t = if self.polishing {
                 0.0
             } else {
                 self.objective
                     .value_gradient(&self.trial, &mut self.grad_trial)
             };
+            lap(&mut self.times.objective, t);
+            let t = Instant::now();
             self.st
                 .ws
                 .evaluate(&self.st.constraints, &self.trial, &mut self.st.d);
+            lap(&mut self.times.evaluation, t);
             let l1 = phi_t + 0.5 * self.rho * augmented_residual(&self.st);
             if l1 <= l0 {
                 std::mem::swap(&mut self.x, &mut self.xt);
@@ -580,9 +643,11 @@ impl<'a> Run<'a> {
             }
             self.lambda *= 4.0;
             // restore the Jacobians at the current point
+            let t = Instant::now();
             self.st
                 .ws
                 .evaluate(&self.st.constraints, &self.positions, &mut self.st.d);
+            lap(&mut self.times.evaluation, t);
         }
         Ok(false)
     }
@@ -598,7 +663,9 @@ impl<'a> Run<'a> {
         for i in 0..st.z.len() {
             st.z[i] = st.d[i] + st.u[i];
         }
+        let t = Instant::now();
         project_all(st);
+        lap(&mut self.times.projection, t);
         for i in 0..st.u.len() {
             st.u[i] += st.d[i] - st.z[i];
         }
@@ -646,7 +713,14 @@ impl<'a> Run<'a> {
             .map(|sl| sl.offset)
             .unwrap_or(st.z.len());
         let (zb, ub) = (st.z[..base_rows].to_vec(), st.u.clone());
-        self.st = build(s, settings, base, self.objective, &self.positions)?;
+        self.st = build(
+            s,
+            settings,
+            base,
+            self.objective,
+            &self.positions,
+            &mut self.times,
+        )?;
         self.st.z[..zb.len()].copy_from_slice(&zb);
         self.st.u[..zb.len()].copy_from_slice(&ub[..zb.len()]);
         self.r = vec![0.0; self.st.ws.total_rows];
@@ -700,6 +774,10 @@ impl<'a> Run<'a> {
             choices: problem::choices(s, &st.constraints),
             refine_rounds: 0,
             objective_admm: objective_value,
+            times: PhaseTimes {
+                admm: t0.elapsed().as_secs_f64(),
+                ..self.times
+            },
             observations: problem::realized_observations(s, &st.constraints),
             positions: self.positions,
             status,

@@ -3,14 +3,14 @@
 //! order), its symbolic Cholesky analysis, the numeric factor's storage, the scratch memory of
 //! the factorization and the solve, and per-constraint scratch. An iteration allocates nothing.
 
-use super::SolveError;
+use super::{lap, PhaseTimes, SolveError};
 use crate::constraints::{Constraint, Layout, PointRef};
 use crate::geometry::Vec3;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, SymbolicCholesky};
-use faer::sparse::{Pair, SparseColMat, SparseColMatRef, SymbolicSparseColMat};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Par, Side};
-use std::collections::HashMap;
+use std::time::Instant;
 
 /// Per-constraint bookkeeping.
 pub struct ConstraintSlot {
@@ -26,22 +26,78 @@ pub struct ConstraintSlot {
     pub targets: Vec<usize>,
 }
 
-/// The lower-triangle entries of the normal matrix, numbered in the order they are first met.
-#[derive(Default)]
+/// The lower-triangle entries of the `n × n` normal matrix, one per product the assembly
+/// adds (duplicates included), numbered in the order they are met. [`Pattern::compress`]
+/// turns them into compressed columns once: a counting sort by column, then each column's
+/// distinct rows sorted (no hashing, no global sort).
 struct Pattern {
-    index: HashMap<(usize, usize), usize>,
-    pairs: Vec<Pair<usize, usize>>,
+    n: usize,
+    rows: Vec<usize>,
+    cols: Vec<usize>,
 }
 
 impl Pattern {
-    /// The number of the entry `(r, c)` (or `(c, r)`: the lower triangle is kept).
+    fn new(n: usize) -> Self {
+        Self {
+            n,
+            rows: Vec::new(),
+            cols: Vec::new(),
+        }
+    }
+
+    /// The number of a new entry at `(r, c)` (or `(c, r)`: the lower triangle is kept).
     fn entry(&mut self, r: usize, c: usize) -> usize {
         let (r, c) = if r >= c { (r, c) } else { (c, r) };
-        let pairs = &mut self.pairs;
-        *self.index.entry((r, c)).or_insert_with(|| {
-            pairs.push(Pair::new(r, c));
-            pairs.len() - 1
-        })
+        self.rows.push(r);
+        self.cols.push(c);
+        self.rows.len() - 1
+    }
+
+    /// The compressed-column pattern (rows sorted in each column, duplicates merged) and the
+    /// compressed position of every entry met.
+    fn compress(&self) -> (SymbolicSparseColMat<usize>, Vec<usize>) {
+        let (n, m) = (self.n, self.rows.len());
+        // the entries of each column, by a counting sort
+        let mut start = vec![0usize; n + 1];
+        for &c in &self.cols {
+            start[c + 1] += 1;
+        }
+        for c in 0..n {
+            start[c + 1] += start[c];
+        }
+        let mut next = start.clone();
+        let mut by_col = vec![0usize; m];
+        for (i, &c) in self.cols.iter().enumerate() {
+            by_col[next[c]] = i;
+            next[c] += 1;
+        }
+        // each column's distinct rows, sorted, and every entry's position among them
+        let mut seen_in = vec![usize::MAX; n];
+        let mut at = vec![0usize; n];
+        let mut position = vec![0usize; m];
+        let mut col_ptr = vec![0usize; n + 1];
+        let mut row_idx = Vec::new();
+        for c in 0..n {
+            let entries = &by_col[start[c]..start[c + 1]];
+            let base = row_idx.len();
+            for &i in entries {
+                let r = self.rows[i];
+                if seen_in[r] != c {
+                    seen_in[r] = c;
+                    row_idx.push(r);
+                }
+            }
+            row_idx[base..].sort_unstable();
+            for (k, &r) in row_idx[base..].iter().enumerate() {
+                at[r] = base + k;
+            }
+            for &i in entries {
+                position[i] = at[self.rows[i]];
+            }
+            col_ptr[c + 1] = row_idx.len();
+        }
+        let pattern = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
+        (pattern, position)
     }
 }
 
@@ -85,21 +141,8 @@ fn linear_system(stage: &'static str, e: impl std::fmt::Debug) -> SolveError {
 }
 
 impl Factorization {
-    /// Analyses the pattern (AMD ordering, faer's defaults) and returns the compressed-column
-    /// position of every pattern entry.
-    fn new(n: usize, pairs: &[Pair<usize, usize>]) -> Result<(Self, Vec<usize>), SolveError> {
-        let (pattern, argsort) = SymbolicSparseColMat::try_new_from_indices(n, n, pairs)
-            .map_err(|e| linear_system("sparse pattern", e))?;
-        // the entries are distinct, so the argsort is a permutation: sorting the entries'
-        // own numbers gives, at each compressed position, the entry stored there
-        let numbers: Vec<f64> = (0..pairs.len()).map(|i| i as f64).collect();
-        let sorted =
-            SparseColMat::<usize, f64>::new_from_argsort(pattern.clone(), &argsort, &numbers)
-                .map_err(|e| linear_system("sparse pattern", e))?;
-        let mut position = vec![0; pairs.len()];
-        for (at, &entry) in sorted.val().iter().enumerate() {
-            position[entry as usize] = at;
-        }
+    /// Analyses the pattern (AMD ordering, faer's defaults).
+    fn new(pattern: SymbolicSparseColMat<usize>) -> Result<Self, SolveError> {
         let symbolic = factorize_symbolic_cholesky(
             pattern.as_ref(),
             Side::Lower,
@@ -112,20 +155,23 @@ impl Factorization {
             .or(symbolic.solve_in_place_scratch::<f64>(1, Par::Seq));
         let stack = MemBuffer::try_new(scratch).map_err(|e| linear_system("scratch", e))?;
         let l_values = vec![0.0; symbolic.len_val()];
-        Ok((
-            Self {
-                pattern,
-                symbolic,
-                l_values,
-                stack,
-            },
-            position,
-        ))
+        Ok(Self {
+            pattern,
+            symbolic,
+            l_values,
+            stack,
+        })
     }
 
     /// Factors the matrix with `values` (compressed-column order) and solves `A δ = rhs` in
     /// place.
-    fn solve(&mut self, values: &[f64], rhs: &mut [f64]) -> Result<(), SolveError> {
+    fn solve(
+        &mut self,
+        values: &[f64],
+        rhs: &mut [f64],
+        times: &mut PhaseTimes,
+    ) -> Result<(), SolveError> {
+        let t = Instant::now();
         let mat = SparseColMatRef::new(self.pattern.as_ref(), values);
         let stack = MemStack::new(&mut self.stack);
         let llt = self
@@ -140,9 +186,12 @@ impl Factorization {
                 Default::default(),
             )
             .map_err(|e| linear_system("Cholesky", e))?;
+        lap(&mut times.factorization, t);
+        let t = Instant::now();
         let n = rhs.len();
         let rhs = MatMut::from_column_major_slice_mut(rhs, n, 1);
         llt.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, MemStack::new(&mut self.stack));
+        lap(&mut times.solve, t);
         Ok(())
     }
 }
@@ -157,11 +206,13 @@ impl Workspace {
         hessian_model: &[(f64, usize)],
     ) -> Result<Self, SolveError> {
         let n = layout.n_vars();
-        let mut pattern = Pattern::default();
+        let mut pattern = Pattern::new(n);
         let mut diag: Vec<usize> = (0..n).map(|i| pattern.entry(i, i)).collect();
         let mut objective_entries = objective_entries(&layout, hessian_model, &mut pattern);
         let (mut slots, total_rows) = constraint_slots(&layout, constraints, &mut pattern);
-        let (factor, position) = Factorization::new(n, &pattern.pairs)?;
+        let (compressed, position) = pattern.compress();
+        let nnz = compressed.row_idx().len();
+        let factor = Factorization::new(compressed)?;
         // number every value by its compressed-column position from here on
         diag.iter_mut().for_each(|i| *i = position[*i]);
         objective_entries
@@ -176,7 +227,7 @@ impl Workspace {
             slots,
             total_rows,
             factor,
-            values: vec![0.0; pattern.pairs.len()],
+            values: vec![0.0; nnz],
             diag,
             objective_entries,
             local_value: constraints
@@ -233,9 +284,17 @@ impl Workspace {
 
     /// Assembles `B + ρ JᵀJ + λ I` (with the current Jacobians), factors it and solves `A δ = rhs`
     /// in place.
-    pub fn solve(&mut self, rho: f64, lambda: f64, rhs: &mut [f64]) -> Result<(), SolveError> {
+    pub fn solve(
+        &mut self,
+        rho: f64,
+        lambda: f64,
+        rhs: &mut [f64],
+        times: &mut PhaseTimes,
+    ) -> Result<(), SolveError> {
+        let t = Instant::now();
         self.assemble(rho, lambda);
-        self.factor.solve(&self.values, rhs)
+        lap(&mut times.assembly, t);
+        self.factor.solve(&self.values, rhs, times)
     }
 
     /// The normal matrix's values: `λ` on the diagonal, the objective's model, `ρ JᵀJ`.
