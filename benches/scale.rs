@@ -3,7 +3,8 @@
 //! `cargo bench --bench scale` runs every size of [`SIZES`] (each in its own process, so that
 //! its peak memory is its own) and prints the table of BENCHMARKS.md; with
 //! `COPLAN_SCALE_PLOT=path.png` it also draws time per iteration against agents × steps.
-//! `COPLAN_SCALE_MAX=N` stops after the sizes with at most `N` agent-steps.
+//! `COPLAN_SCALE_MAX=N` stops after the sizes with at most `N` agent-steps;
+//! `COPLAN_SCALE_TOML=agents,steps,zones,obstacles` prints one fleet scenario.
 //!
 //! The family (`fleet`): agents in lanes 3 m apart drive north at half their top speed;
 //! neighbours have 2 s co-observation windows, every 2 s alternately left and right (each
@@ -116,11 +117,25 @@ fn run_case(agents: usize, steps: usize, zones: usize, obstacles: usize) {
     let t1 = Instant::now();
     let (_file, report) = coplan::pipeline::plan_file(&s, &sol, &settings, 1e-4);
     let verify = t1.elapsed().as_secs_f64();
+    // a re-plan after moving the first agent's goal 0.5 m, warm-started from this plan
+    let moved = text.replacen(
+        &format!("goal = [1.5, {}]", s.agents[0].goal.y),
+        &format!("goal = [2, {}]", s.agents[0].goal.y),
+        1,
+    );
+    let s2 = coplan::scenario::Scenario::from_str(&moved, "fleet.toml", false).expect("loads");
+    assert_ne!(s2.agents[0].goal, s.agents[0].goal, "the goal moved");
+    let t2 = Instant::now();
+    let warm =
+        coplan::pipeline::optimize(&s2, &settings, Some(&sol.positions), |_| {}).expect("solves");
+    let (_f, warm_report) = coplan::pipeline::plan_file(&s2, &warm, &settings, 1e-4);
+    let warm_seconds = t2.elapsed().as_secs_f64();
+    let warm_ok = warm_report.constraints_ok() && warm_report.secure();
     let vars = agents * (steps - 1) * s.dim;
     let p = &sol.times;
     let iters = sol.iterations.max(1) as f64;
     println!(
-        "{agents}\t{steps}\t{vars}\t{}\t{}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.2}\t{:.2}\t{:.2}\t{:.2}\t{:.2}\t{:.0}\t{}\t{:.4}",
+        "{agents}\t{steps}\t{vars}\t{}\t{}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.2}\t{:.2}\t{:.2}\t{:.2}\t{:.2}\t{:.0}\t{}\t{:.4}\t{:.2} ({:.2}x, {}, {} it)",
         s.schedule.len(),
         sol.iterations,
         1e3 * (p.admm - p.setup) / iters,
@@ -142,11 +157,25 @@ fn run_case(agents: usize, steps: usize, zones: usize, obstacles: usize) {
         } else {
             "NOT SECURE"
         },
-        report.worst_margin()
+        report.worst_margin(),
+        warm_seconds,
+        warm_seconds / (optimize + verify),
+        if warm_ok { "secure" } else { "NOT SECURE" },
+        warm.iterations
     );
 }
 
 fn main() {
+    // `COPLAN_SCALE_TOML=agents,steps,zones,obstacles` prints that fleet scenario (to profile
+    // `coplan plan` on it)
+    if let Ok(case) = std::env::var("COPLAN_SCALE_TOML") {
+        let v: Vec<usize> = case
+            .split(',')
+            .map(|x| x.parse().expect("a size"))
+            .collect();
+        print!("{}", fleet(v[0], v[1], v[2], v[3]));
+        return;
+    }
     if let Ok(case) = std::env::var("COPLAN_SCALE_CASE") {
         let v: Vec<usize> = case
             .split(',')
@@ -159,7 +188,7 @@ fn main() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(usize::MAX);
-    println!("agents\tsteps\tvariables\twindows\titerations\tms/iter\tevaluation\tassembly\tfactorization\tsolve\tprojection\tobjective\tbookkeeping\tsetup s\tinitial guess s\trefinement s\tverify s\ttotal s\tpeak MB\tverdict\tworst margin m");
+    println!("agents\tsteps\tvariables\twindows\titerations\tms/iter\tevaluation\tassembly\tfactorization\tsolve\tprojection\tobjective\tbookkeeping\tsetup s\tinitial guess s\trefinement s\tverify s\ttotal s\tpeak MB\tverdict\tworst margin m\twarm re-plan s");
     let mut points = Vec::new();
     for &(a, st, z, o) in SIZES.iter().filter(|c| c.0 * c.1 <= max) {
         let out = std::process::Command::new(std::env::current_exe().expect("this binary"))

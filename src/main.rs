@@ -96,7 +96,9 @@ struct PlanArgs {
     /// Also write a figure of the plan (.svg, .png or .html).
     #[arg(long)]
     figure: Option<PathBuf>,
-    /// Start from this plan's (or schedule's) trajectories instead of straight lines.
+    /// Start from this plan's (or schedule's) trajectories instead of straight lines. A
+    /// re-plan after a small change (a moved goal, a new zone): the refinement runs from it
+    /// first, ADMM only when that does not reach the tolerance.
     #[arg(long)]
     init: Option<PathBuf>,
     /// Drop the reachability constraints (for comparison).

@@ -222,6 +222,12 @@ pub fn optimize(
 ) -> Result<Solution, admm::SolveError> {
     let objective = objective_for(s);
     let t0 = std::time::Instant::now();
+    if let (Some(init), true) = (init, settings.warm_refine && settings.refine) {
+        if let Some(mut sol) = warm_start(s, settings, objective.as_ref(), init)? {
+            sol.seconds = t0.elapsed().as_secs_f64();
+            return Ok(sol);
+        }
+    }
     let starts = match (
         init.is_some(),
         settings.timed_initial_guess,
@@ -268,6 +274,52 @@ pub fn optimize(
     let mut sol = best.expect("at least one start");
     sol.seconds = t0.elapsed().as_secs_f64();
     Ok(sol)
+}
+
+/// A warm start from a plan close to the answer (a re-plan after a small change): the
+/// refinement straight from `init`, with each window's step the one nearest its set at
+/// `init` (what ADMM's first iteration would choose). `None` when it does not reach the
+/// tolerance; [`optimize`] then runs ADMM from `init`.
+fn warm_start(
+    s: &Scenario,
+    settings: &Settings,
+    objective: &dyn Objective,
+    init: &[Vec3],
+) -> Result<Option<Solution>, admm::SolveError> {
+    let t = std::time::Instant::now();
+    let n = s.steps + 1;
+    let mut positions = init.to_vec();
+    for (a, agent) in s.agents.iter().enumerate() {
+        positions[a * n] = agent.start;
+        positions[a * n + s.steps] = agent.goal;
+    }
+    let choices = problem::choices(s, &problem::base_constraints(s, &positions));
+    let mut grad = vec![Vec3::zeros(); positions.len()];
+    let value = objective.value_gradient(&positions, &mut grad);
+    let mut sol = Solution {
+        observations: problem::observations_of(s, &choices),
+        positions,
+        status: admm::SolverStatus::Stalled,
+        iterations: 0,
+        polish_iterations: 0,
+        seconds: 0.0,
+        objective: value,
+        max_violation: f64::INFINITY,
+        primal_residual: f64::INFINITY,
+        dual_residual: 0.0,
+        worst: None,
+        choices,
+        refine_rounds: 0,
+        objective_admm: value,
+        times: Default::default(),
+    };
+    sol.times.initial_guess = t.elapsed().as_secs_f64();
+    let t = std::time::Instant::now();
+    refine_solution(s, settings, objective, &mut sol)?;
+    sol.times.refinement = t.elapsed().as_secs_f64();
+    // no ADMM ran: its residuals are the refinement's violation and zero
+    (sol.primal_residual, sol.dual_residual) = (sol.max_violation, 0.0);
+    Ok((sol.status == admm::SolverStatus::Converged).then_some(sol))
 }
 
 /// The refinement step of [`optimize`], in place.

@@ -69,6 +69,9 @@ pub struct Settings {
     pub formulation: Formulation,
     /// Run the convex-concave refinement ([`crate::refine`]) after ADMM. Default true.
     pub refine: bool,
+    /// With an initial plan (`coplan plan --init`), try the refinement straight from it
+    /// first, ADMM only when that falls short ([`crate::pipeline::optimize`]). Default true.
+    pub warm_refine: bool,
     /// Start from [`crate::refine::timed_initial_guess`] (meetings, waypoints and sensor
     /// observations at balanced steps of their windows) when no initial plan is given.
     /// Default true.
@@ -102,6 +105,7 @@ impl Settings {
             reachability: s.security.reachability,
             formulation: s.security.formulation,
             refine: true,
+            warm_refine: true,
             timed_initial_guess: true,
             lm_trials: 8,
             stall_limit: 200,
