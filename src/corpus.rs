@@ -65,6 +65,8 @@ pub fn run_case(g: &Generated, formulation: Formulation) -> CaseResult {
     result.size = s.agents.len() * s.steps;
     let mut settings = Settings::for_scenario(&s);
     settings.formulation = formulation;
+    // as `coplan plan`: the grid plan's trajectories start ADMM, no warm refinement
+    settings.warm_refine = false;
     let init = pipeline::schedule_if_needed(&mut s);
     let sol = match pipeline::optimize(&s, &settings, init.trajectories.as_deref(), |_| {}) {
         Ok(sol) => sol,

@@ -480,8 +480,13 @@ pub fn plan(
 ) -> Result<Planned, admm::SolveError> {
     let scheduled = schedule_if_needed(s);
     on(PlanEvent::Scheduled(&scheduled.step, s));
+    // the grid plan's trajectories are a coarse start for ADMM, not a plan to re-plan from
+    let warm = Settings {
+        warm_refine: settings.warm_refine && init.is_some(),
+        ..settings.clone()
+    };
     let init = init.map(<[Vec3]>::to_vec).or(scheduled.trajectories);
-    let solution = optimize(s, settings, init.as_deref(), |p| {
+    let solution = optimize(s, &warm, init.as_deref(), |p| {
         on(PlanEvent::Iteration(p))
     })?;
     let (file, report) = plan_file(s, &solution, settings, tol);
