@@ -486,9 +486,7 @@ pub fn plan(
         ..settings.clone()
     };
     let init = init.map(<[Vec3]>::to_vec).or(scheduled.trajectories);
-    let solution = optimize(s, &warm, init.as_deref(), |p| {
-        on(PlanEvent::Iteration(p))
-    })?;
+    let solution = optimize(s, &warm, init.as_deref(), |p| on(PlanEvent::Iteration(p)))?;
     let (file, report) = plan_file(s, &solution, settings, tol);
     Ok(Planned {
         schedule: scheduled.step,
