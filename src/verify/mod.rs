@@ -371,15 +371,10 @@ fn assess_interval(
         min_clearance: f64::INFINITY,
         nearest_zone: None,
     };
+    let mut margins = Vec::with_capacity(s.forbidden.len());
     for (zi, z) in s.forbidden.iter().enumerate() {
         let free = attack::free_space(&x1, &x2, 2.0 * semi, t, agent.vmax, &z.zone);
-        let e = ReachabilityEllipse::new(x1, x2, semi);
-        // φ = 2 margin + 2a: the focal minimum the free-space model just computed
-        let c = clearance::min_clearance(&e, &z.zone, 2.0 * free.margin + 2.0 * semi);
-        if c < iv.min_clearance {
-            iv.min_clearance = c;
-            iv.nearest_zone = Some(zi);
-        }
+        margins.push(free.margin);
         let around = match graph {
             Some(g) => {
                 attack::around_obstacles(g, &x1, &x2, 2.0 * semi, t, agent.vmax, &z.zone, &free)
@@ -408,7 +403,36 @@ fn assess_interval(
             }
         }
     }
+    let e = ReachabilityEllipse::new(x1, x2, semi);
+    (iv.min_clearance, iv.nearest_zone) = nearest_clearance(s, &e, &margins);
     iv
+}
+
+/// The least clearance of the ellipse `e` over the forbidden zones, and the first zone that
+/// attains it. A zone's free-space margin `(φ − 2a)/2` is a lower bound of its clearance (for
+/// `p` in the zone and `q` in the ellipse, `φ ≤ |p − x1| + |p − x2| ≤ 2|p − q| + 2a`), and equals
+/// it when they overlap; so the zones are visited by increasing margin and the exact search
+/// ([`clearance::min_clearance`]) stops once a margin exceeds the best clearance found.
+fn nearest_clearance(
+    s: &Scenario,
+    e: &ReachabilityEllipse,
+    margins: &[f64],
+) -> (f64, Option<usize>) {
+    let mut order: Vec<usize> = (0..margins.len()).collect();
+    order.sort_by(|&i, &j| margins[i].total_cmp(&margins[j]).then(i.cmp(&j)));
+    let mut best = (f64::INFINITY, None);
+    for zi in order {
+        if margins[zi] > best.0 {
+            break;
+        }
+        // φ = 2 margin + 2a: the focal minimum the free-space model computed
+        let phi = 2.0 * margins[zi] + 2.0 * e.a;
+        let c = clearance::min_clearance(e, &s.forbidden[zi].zone, phi);
+        if c < best.0 || (c == best.0 && best.1.is_some_and(|b| zi < b)) {
+            best = (c, Some(zi));
+        }
+    }
+    best
 }
 
 /// Straight segments between consecutive steps that cut an obstacle: a check each (the depth
