@@ -391,3 +391,39 @@ fn the_paper_plan_without_reachability_has_a_checked_witness_and_with_it_none() 
         check_witnesses(&s, &loaded, &r);
     }
 }
+
+#[test]
+fn each_interval_reports_its_nearest_zone_and_exact_clearance() {
+    // the verifier visits zones by their focal margin and stops early; against the minimum
+    // over every zone, computed here zone by zone
+    use coplan::geometry::{focal::min_focal_sum, ReachabilityEllipse};
+    use coplan::verify::clearance::min_clearance;
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut checked = 0;
+    for name in ["paper.toml", "ten_agents.toml", "drones3d.toml"] {
+        let mut s = Scenario::from_file(&dir.join("scenarios").join(name)).unwrap();
+        let settings = coplan::admm::Settings::for_scenario(&s);
+        let planned = coplan::pipeline::plan(&mut s, &settings, None, 1e-4, |_| {}).unwrap();
+        for iv in &planned.report.intervals {
+            let e = ReachabilityEllipse::new(iv.foci[0], iv.foci[1], iv.semi_major);
+            let all: Vec<f64> = s
+                .forbidden
+                .iter()
+                .map(|z| {
+                    let phi = min_focal_sum(&z.zone, &iv.foci[0], &iv.foci[1]).phi;
+                    min_clearance(&e, &z.zone, phi)
+                })
+                .collect();
+            let best = all.iter().copied().fold(f64::INFINITY, f64::min);
+            assert!(
+                (iv.min_clearance - best).abs() <= 1e-9 * (1.0 + best.abs()),
+                "{name}: {} against {best}",
+                iv.min_clearance
+            );
+            let zi = iv.nearest_zone.expect("a zone");
+            assert!((all[zi] - best).abs() <= 1e-9 * (1.0 + best.abs()));
+            checked += 1;
+        }
+    }
+    assert!(checked > 50, "{checked} intervals");
+}
