@@ -6,6 +6,7 @@ use coplan::admm::Settings;
 use coplan::pipeline::{PlanEvent, ScheduleResult, ScheduleStep};
 use coplan::plan::{write_atomic, PlanFile};
 use coplan::scenario::{Formulation, InputError, Scenario};
+use coplan::verify::attack::Witness;
 use std::fmt::Write as _;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -230,7 +231,7 @@ struct RenderArgs {
 }
 
 /// Witness paths of an attacks file (`docs/formats.md`).
-fn read_attacks(path: &Path, dim: usize) -> Result<Vec<Vec<coplan::geometry::Vec3>>, InputError> {
+fn read_attacks(path: &Path, dim: usize) -> Result<Vec<Witness>, InputError> {
     let file = path.display().to_string();
     let text = std::fs::read_to_string(path)
         .map_err(|e| InputError::new(&file, "-", format!("cannot read the file: {e}")))?;
@@ -257,11 +258,15 @@ fn read_attacks(path: &Path, dim: usize) -> Result<Vec<Vec<coplan::geometry::Vec
                     format!("needs {dim} numbers"),
                 ));
             }
-            pts.push(coplan::geometry::Vec3::new(
-                c[0],
-                c[1],
-                c.get(2).copied().unwrap_or(0.0),
-            ));
+            let t = p["t"].as_f64().filter(|t| t.is_finite()).ok_or_else(|| {
+                InputError::new(
+                    &file,
+                    format!("attacks[{i}].witness[{k}].t"),
+                    "needs a finite time",
+                )
+            })?;
+            let q = coplan::geometry::Vec3::new(c[0], c[1], c.get(2).copied().unwrap_or(0.0));
+            pts.push((t, q));
         }
         out.push(pts);
     }

@@ -102,9 +102,13 @@ fn html_runs_in_headless_chromium_and_draws_the_agents() {
     std::fs::create_dir_all(&dir).unwrap();
     for (name, s, plan) in plans().into_iter().take(2) {
         let page = dir.join(format!("{name}.html"));
+        // every model's attacks (the strict model finds some on these secure plans), drawn
+        let loaded = coplan::plan::PlanFile::parse(&plan.to_json(), "plan.json", &s).unwrap();
+        let report = coplan::verify::audit(&s, &loaded, 1e-4);
+        let witnesses: Vec<_> = report.attacks.iter().map(|a| a.witness.clone()).collect();
         std::fs::write(
             &page,
-            coplan::render::figure(&s, &plan, &[], "html").unwrap(),
+            coplan::render::figure(&s, &plan, &witnesses, "html").unwrap(),
         )
         .unwrap();
         let flags = [
@@ -140,6 +144,10 @@ fn html_runs_in_headless_chromium_and_draws_the_agents() {
         assert!(
             html.contains(&format!("data-agents=\"{}\"", plan.agents.len())),
             "{name}"
+        );
+        assert!(
+            html.contains(&format!("data-attacks=\"{}\"", witnesses.len())),
+            "{name}: the attacks reached the page"
         );
         assert!(!log.contains("Uncaught"), "{name}: console errors:\n{log}");
         let shot = dir.join(format!("{name}.png"));

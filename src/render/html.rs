@@ -1,10 +1,12 @@
-//! A self-contained HTML animation (no network): the agents moving over time on a canvas, a
-//! time slider, play/pause, the reachability ellipse of each agent's current interval, hover
-//! details (agent, step, position, margin). 3-D plans get a rotatable view (drag).
+//! A self-contained HTML animation (no network): the agents moving over time on a canvas sized
+//! to the window, a time slider, play/pause, the reachability ellipse of each agent's current
+//! interval, attack witness paths (dashed, up to the current time), axes in metres (2-D), a
+//! legend, hover details (agent, step, position, margin). 3-D plans get a rotatable view (drag).
 
 use crate::geometry::Zone;
 use crate::plan::PlanFile;
 use crate::scenario::{Boundary, Scenario};
+use crate::verify::attack::Witness;
 
 fn zone_json(z: &Zone) -> serde_json::Value {
     match z {
@@ -21,8 +23,9 @@ fn zone_json(z: &Zone) -> serde_json::Value {
     }
 }
 
-/// The HTML page for a plan.
-pub fn render(s: &Scenario, plan: &PlanFile) -> String {
+/// The HTML page for a plan and the attack witness paths `attacks` (timed points, as the
+/// attacks file has them: drawn as far as the slider's time).
+pub fn render(s: &Scenario, plan: &PlanFile, attacks: &[Witness]) -> String {
     let (lo, hi) = s.boundary.bounding_box();
     let boundary = match &s.boundary {
         Boundary::Polygon(p) => p.vertices().iter().map(|v| [v.x, v.y]).collect::<Vec<_>>(),
@@ -40,6 +43,7 @@ pub fn render(s: &Scenario, plan: &PlanFile) -> String {
         "forbidden": s.forbidden.iter().map(|o| serde_json::json!({"name": o.name, "zone": zone_json(&o.zone)})).collect::<Vec<_>>(),
         "sensors": s.sensors.iter().map(|x| serde_json::json!({"p": [x.position.x, x.position.y, x.position.z], "r": x.radius})).collect::<Vec<_>>(),
         "plan": plan,
+        "attacks": attacks.iter().map(|w| w.iter().map(|(t, p)| [*t, p.x, p.y, p.z]).collect::<Vec<_>>()).collect::<Vec<_>>(),
         "verdict": plan.solver.as_ref().map(|b| b.verdict.clone()).unwrap_or_else(|| "unverified".into()),
     });
     TEMPLATE
@@ -53,12 +57,12 @@ const TEMPLATE: &str = r##"<!DOCTYPE html>
 body{font-family:sans-serif;margin:12px;color:#222}
 #bar{display:flex;gap:12px;align-items:center;margin:8px 0}
 #t{width:420px}
-canvas{border:1px solid #ccc;background:#fff}
+canvas{border:1px solid #ccc;background:#fff;display:block}
 #tip{position:absolute;pointer-events:none;background:#fffbe6;border:1px solid #aaa;padding:4px 6px;font-size:12px;display:none}
 </style></head><body>
 <h3 id="title"></h3>
 <div id="bar"><button id="play">play</button><input id="t" type="range" min="0" value="0" step="1"><span id="time"></span><span id="hint"></span></div>
-<canvas id="c" width="760" height="640"></canvas><div id="tip"></div>
+<canvas id="c" width="900" height="700"></canvas><div id="tip"></div>
 <script>
 "use strict";
 const D = __DATA__;
@@ -67,18 +71,21 @@ const slider = document.getElementById("t"), tip = document.getElementById("tip"
 const colours = ["#1f77b4","#d62728","#2ca02c","#9467bd","#ff7f0e","#17becf","#8c564b","#e377c2","#7f7f7f","#bcbd22"];
 document.getElementById("title").textContent = D.name + " — " + D.verdict + " — " + P.agents.length + " agents";
 slider.max = D.steps;
+// the canvas fills the window (at least 600 px wide), 0.78 of it tall
+cv.width = Math.max(600, Math.min(window.innerWidth - 30, 1600)); cv.height = Math.round(0.78 * cv.width);
+const LEGEND = 170; // pixels kept on the right for the legend
 let yaw = 0, pitch = 0, playing = false, drag = null;
 if (D.dim === 3) { yaw = 0.6; pitch = 0.5; document.getElementById("hint").textContent = "drag to rotate"; }
 const lo = D.bbox[0], hi = D.bbox[1];
 const ctr = [(lo[0]+hi[0])/2, (lo[1]+hi[1])/2, (lo[2]+hi[2])/2];
 const span = Math.max(hi[0]-lo[0], hi[1]-lo[1], (hi[2]-lo[2]) || 0) || 1;
-const scale = 0.8 * Math.min(cv.width, cv.height) / span;
+const scale = 0.85 * Math.min(cv.width - LEGEND, cv.height) / span;
 function p3(p) { return [p[0], p[1], p.length > 2 ? p[2] : 0]; }
 function proj(p) {
   const q = p3(p); let x = q[0]-ctr[0], y = q[1]-ctr[1], z = q[2]-ctr[2];
   const cy = Math.cos(yaw), sy = Math.sin(yaw); let x1 = cy*x - sy*y, y1 = sy*x + cy*y;
   const cp = Math.cos(pitch), sp = Math.sin(pitch); let y2 = cp*y1 - sp*z;
-  return [cv.width/2 + scale*x1, cv.height/2 - scale*y2];
+  return [(cv.width - LEGEND)/2 + scale*x1, cv.height/2 - scale*y2];
 }
 function poly(pts, fill, stroke) {
   ctx.beginPath(); pts.forEach((p, i) => { const q = proj(p); i ? ctx.lineTo(q[0], q[1]) : ctx.moveTo(q[0], q[1]); });
@@ -108,11 +115,53 @@ function ellipse(r, colour) {
   for (let i = 0; i <= 64; i++) { const t = i/64*2*Math.PI; const p = [0,1,2].map(k => o[k] + a*Math.cos(t)*u[k] + b*Math.sin(t)*w[k]); const q = proj(p); i ? ctx.lineTo(q[0], q[1]) : ctx.moveTo(q[0], q[1]); }
   ctx.strokeStyle = colour; ctx.stroke();
 }
+function axes() {
+  if (D.dim !== 2) return;
+  const stepM = Math.max(1, Math.ceil(span / 8));
+  ctx.fillStyle = "#444"; ctx.strokeStyle = "#ddd";
+  for (let x = Math.ceil(lo[0] / stepM) * stepM; x <= hi[0] + 1e-9; x += stepM) {
+    const q = proj([x, lo[1], 0]); ctx.fillText(String(x), q[0] - 4, q[1] + 16);
+  }
+  for (let y = Math.ceil(lo[1] / stepM) * stepM; y <= hi[1] + 1e-9; y += stepM) {
+    const q = proj([lo[0], y, 0]); ctx.fillText(String(y), q[0] - 26, q[1] + 4);
+  }
+  const c = proj([(lo[0] + hi[0]) / 2, lo[1], 0]); ctx.fillText("x (m)", c[0] - 12, c[1] + 32);
+  const m = proj([lo[0], (lo[1] + hi[1]) / 2, 0]); ctx.fillText("y (m)", m[0] - 44, m[1] - 12);
+}
+function legend() {
+  const x = cv.width - LEGEND + 10; let y = 24;
+  const row = (draw1, label) => { draw1(x, y); ctx.fillStyle = "#222"; ctx.fillText(label, x + 28, y + 4); y += 18; };
+  P.agents.forEach((a, i) => row((x0, y0) => { ctx.strokeStyle = colours[i % colours.length]; ctx.lineWidth = 3; ctx.beginPath(); ctx.moveTo(x0, y0); ctx.lineTo(x0 + 20, y0); ctx.stroke(); ctx.lineWidth = 1; }, a.name));
+  y += 6;
+  row((x0, y0) => { ctx.fillStyle = "rgba(253,174,107,0.7)"; ctx.fillRect(x0, y0 - 6, 20, 12); }, "forbidden zone");
+  row((x0, y0) => { ctx.fillStyle = "rgba(120,120,120,0.6)"; ctx.fillRect(x0, y0 - 6, 20, 12); }, "obstacle");
+  row((x0, y0) => { ctx.strokeStyle = "#333"; ctx.beginPath(); ctx.ellipse(x0 + 10, y0, 10, 5, 0, 0, 7); ctx.stroke(); }, "reachable set");
+  row((x0, y0) => { ctx.strokeStyle = "#d62728"; ctx.beginPath(); ctx.ellipse(x0 + 10, y0, 10, 5, 0, 0, 7); ctx.stroke(); }, "reaches a zone");
+  row((x0, y0) => { ctx.setLineDash([3, 3]); ctx.strokeStyle = "#000"; ctx.beginPath(); ctx.moveTo(x0, y0); ctx.lineTo(x0 + 20, y0); ctx.stroke(); ctx.setLineDash([]); }, "observation");
+  if ((D.attacks || []).length) row((x0, y0) => { ctx.setLineDash([7, 4]); ctx.strokeStyle = "#111"; ctx.lineWidth = 2.5; ctx.beginPath(); ctx.moveTo(x0, y0); ctx.lineTo(x0 + 20, y0); ctx.stroke(); ctx.setLineDash([]); ctx.lineWidth = 1; }, "attack witness (" + D.attacks.length + ")");
+}
+function attacks(tNow) {
+  // each witness path faint in full, solid as far as the slider's time
+  (D.attacks || []).forEach(w => {
+    ctx.setLineDash([7, 4]); ctx.strokeStyle = "#111"; ctx.lineWidth = 2.5;
+    for (const until of [Infinity, tNow]) {
+      ctx.globalAlpha = until === Infinity ? 0.25 : 1; ctx.beginPath();
+      let started = false;
+      for (let k = 0; k < w.length; k++) {
+        if (w[k][0] > until) break;
+        const q = proj([w[k][1], w[k][2], w[k][3]]); started ? ctx.lineTo(q[0], q[1]) : ctx.moveTo(q[0], q[1]); started = true;
+      }
+      ctx.stroke();
+    }
+    ctx.globalAlpha = 1; ctx.setLineDash([]); ctx.lineWidth = 1;
+  });
+}
 function draw() {
   const j = +slider.value;
   document.getElementById("time").textContent = "t = " + (j*D.dt).toFixed(2) + " s (step " + j + ")";
   ctx.clearRect(0, 0, cv.width, cv.height); ctx.font = "12px sans-serif"; ctx.lineWidth = 1;
   poly(D.boundary.map(p => [p[0], p[1], lo[2]]), null, "#222");
+  axes();
   D.obstacles.forEach(o => drawZone(o, "rgba(120,120,120,0.6)", "#444"));
   D.forbidden.forEach(o => drawZone(o, "rgba(253,174,107,0.7)", "#e6550d"));
   D.sensors.forEach((s, k) => { const q = proj(s.p); ctx.strokeStyle = "#3182bd"; ctx.beginPath(); ctx.arc(q[0], q[1], s.r*scale, 0, 7); ctx.stroke(); ctx.fillStyle = "#3182bd"; ctx.fillText("sensor:" + k, q[0], q[1]); });
@@ -129,6 +178,8 @@ function draw() {
     let q = null; if (o.by.startsWith("sensor:")) { const s = D.sensors[+o.by.slice(7)]; if (s) q = s.p; } else { const b = P.agents.find(x => x.name === o.by); if (b) q = b.trajectory[j]; }
     if (!q) return; const p1 = proj(a.trajectory[j]), p2 = proj(q); ctx.setLineDash([3, 3]); ctx.strokeStyle = "#000"; ctx.beginPath(); ctx.moveTo(p1[0], p1[1]); ctx.lineTo(p2[0], p2[1]); ctx.stroke(); ctx.setLineDash([]);
   });
+  attacks(j * D.dt);
+  legend();
 }
 slider.addEventListener("input", draw);
 document.getElementById("play").addEventListener("click", () => { playing = !playing; document.getElementById("play").textContent = playing ? "pause" : "play"; });
@@ -148,5 +199,6 @@ cv.addEventListener("mousemove", e => {
 draw();
 document.body.dataset.ready = "1";
 document.body.dataset.agents = String(P.agents.length);
+document.body.dataset.attacks = String((D.attacks || []).length);
 </script></body></html>
 "##;

@@ -6,9 +6,9 @@ pub mod html;
 pub mod png;
 pub mod svg;
 
-use crate::geometry::Vec3;
 use crate::plan::PlanFile;
 use crate::scenario::Scenario;
+use crate::verify::attack::Witness;
 
 /// Why a figure could not be made.
 #[derive(Clone, Debug, thiserror::Error)]
@@ -41,7 +41,7 @@ pub enum RenderError {
 pub fn figure(
     s: &Scenario,
     plan: &PlanFile,
-    attacks: &[Vec<Vec3>],
+    attacks: &[Witness],
     extension: &str,
 ) -> Result<Vec<u8>, RenderError> {
     figure_sized(s, plan, attacks, extension, None)
@@ -51,14 +51,14 @@ pub fn figure(
 pub fn figure_sized(
     s: &Scenario,
     plan: &PlanFile,
-    attacks: &[Vec<Vec3>],
+    attacks: &[Witness],
     extension: &str,
     png_width: Option<u32>,
 ) -> Result<Vec<u8>, RenderError> {
     match extension {
         "svg" => Ok(svg::render_with_attacks(s, plan, attacks).into_bytes()),
         "png" => png::svg_to_png_width(&svg::render_with_attacks(s, plan, attacks), png_width),
-        "html" => Ok(html::render(s, plan).into_bytes()),
+        "html" => Ok(html::render(s, plan, attacks).into_bytes()),
         other => Err(RenderError::UnknownType(other.to_string())),
     }
 }

@@ -4,6 +4,7 @@
 use crate::geometry::{ReachabilityEllipse, Vec3, Zone};
 use crate::plan::PlanFile;
 use crate::scenario::{Boundary, Scenario};
+use crate::verify::attack::Witness;
 use std::fmt::Write;
 
 const COLOURS: [&str; 10] = [
@@ -22,7 +23,7 @@ pub fn render(s: &Scenario, plan: &PlanFile) -> String {
 
 /// Renders the plan and attack witness paths (dashed). A 3-D scenario gets the top view and,
 /// below it, the side view (x, z).
-pub fn render_with_attacks(s: &Scenario, plan: &PlanFile, attacks: &[Vec<Vec3>]) -> String {
+pub fn render_with_attacks(s: &Scenario, plan: &PlanFile, attacks: &[Witness]) -> String {
     if s.dim == 3 {
         let top = render_view(s, plan, attacks, View::Top);
         let side = render_view(s, plan, attacks, View::Side);
@@ -69,7 +70,7 @@ fn inner(doc: &str) -> &str {
     &doc[start..end]
 }
 
-fn render_view(s: &Scenario, plan: &PlanFile, attacks: &[Vec<Vec3>], view: View) -> String {
+fn render_view(s: &Scenario, plan: &PlanFile, attacks: &[Witness], view: View) -> String {
     let mut c = Canvas::new(s, view);
     c.header(s, plan);
     c.boundary_and_ticks(s);
@@ -79,7 +80,7 @@ fn render_view(s: &Scenario, plan: &PlanFile, attacks: &[Vec<Vec3>], view: View)
     c.trajectories(plan);
     c.observations(s, plan);
     c.time_ticks(s, plan);
-    c.attacks(attacks);
+    c.attacks(attacks, plan.agents.len());
     c.footer(plan);
     c.out
 }
@@ -393,12 +394,31 @@ impl Canvas {
         }
     }
 
-    /// The attack witness paths, dashed.
-    fn attacks(&mut self, attacks: &[Vec<Vec3>]) {
+    /// The attack witness paths, dashed in near-black (no agent has that colour), each with its
+    /// time span in a tooltip, and a legend entry.
+    fn attacks(&mut self, attacks: &[Witness], n_agents: usize) {
         for w in attacks {
-            let d = self.points(w.iter());
+            let d = self.points(w.iter().map(|(_, p)| p));
+            let (t0, t1) = (
+                w.first().map_or(0.0, |p| p.0),
+                w.last().map_or(0.0, |p| p.0),
+            );
             self.line(format_args!(
-                r##"<polyline points="{d}" fill="none" stroke="#d62728" stroke-width="2" stroke-dasharray="6 3"><title>attack witness</title></polyline>"##
+                r##"<polyline points="{d}" fill="none" stroke="#111" stroke-width="2.5" stroke-dasharray="7 4"><title>attack witness, t = {t0:.2}-{t1:.2} s</title></polyline>"##
+            ));
+        }
+        if !attacks.is_empty() {
+            // under the ellipse legend of the footer
+            let (x, y) = (
+                self.width - 140.0,
+                self.pad + 20.0 * n_agents as f64 + 10.0 + 52.0,
+            );
+            self.line(format_args!(
+                r##"<line x1="{x}" y1="{y}" x2="{}" y2="{y}" stroke="#111" stroke-width="2.5" stroke-dasharray="7 4"/><text x="{}" y="{}">attacks ({})</text>"##,
+                x + 20.0,
+                x + 26.0,
+                y + 4.0,
+                attacks.len()
             ));
         }
     }
