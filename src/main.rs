@@ -759,12 +759,18 @@ fn write_attacks(
                 agents.push(name);
             }
         }
+        let more = agents.len().saturating_sub(10);
+        agents.truncate(10);
+        let by = if more > 0 {
+            format!("{} and {more} more", agents.join(", "))
+        } else {
+            agents.join(", ")
+        };
         let _ = writeln!(
             out,
-            "  [{}] {} possible attack(s) by {} (--verbose lists each with its witness path)",
+            "  [{}] {} possible attack(s) by {by} (--verbose lists each with its witness path)",
             model.as_str(),
-            of.len(),
-            agents.join(", ")
+            of.len()
         );
     }
 }
