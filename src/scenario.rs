@@ -177,6 +177,8 @@ struct RawSchedule {
 #[derive(Deserialize, Debug)]
 #[serde(deny_unknown_fields)]
 struct RawSensor {
+    #[serde(default)]
+    name: Option<String>,
     position: Vec<f64>,
     radius: f64,
     window: [f64; 2],
@@ -341,6 +343,9 @@ pub struct ScheduledObservation {
 /// A trusted static observer.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Sensor {
+    /// Its label in figures and messages (default `sensor:K`, K its index; plan files always
+    /// say `sensor:K`).
+    pub name: String,
     /// The sensor's position.
     pub position: Vec3,
     /// Its range, metres.
@@ -1284,6 +1289,7 @@ impl Validator<'_> {
                 list.push(idx);
             }
             sensors.push(Sensor {
+                name: s.name.clone().unwrap_or_else(|| format!("sensor:{i}")),
                 position,
                 radius,
                 window: s.window,

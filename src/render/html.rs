@@ -41,7 +41,8 @@ pub fn render(s: &Scenario, plan: &PlanFile, attacks: &[Witness]) -> String {
         "bbox": [[lo.x, lo.y, lo.z], [hi.x, hi.y, hi.z]], "boundary": boundary,
         "obstacles": s.obstacles.iter().map(|o| serde_json::json!({"name": o.name, "zone": zone_json(&o.zone)})).collect::<Vec<_>>(),
         "forbidden": s.forbidden.iter().map(|o| serde_json::json!({"name": o.name, "zone": zone_json(&o.zone)})).collect::<Vec<_>>(),
-        "sensors": s.sensors.iter().map(|x| serde_json::json!({"p": [x.position.x, x.position.y, x.position.z], "r": x.radius})).collect::<Vec<_>>(),
+        "sensors": s.sensors.iter().map(|x| serde_json::json!({"name": x.name, "p": [x.position.x, x.position.y, x.position.z], "r": x.radius})).collect::<Vec<_>>(),
+        "waypoints": s.waypoints.iter().map(|w| serde_json::json!({"agent": w.agent, "p": [w.position.x, w.position.y, w.position.z], "r": w.radius, "window": w.window})).collect::<Vec<_>>(),
         "plan": plan,
         "attacks": attacks.iter().map(|w| w.iter().map(|(t, p)| [*t, p.x, p.y, p.z]).collect::<Vec<_>>()).collect::<Vec<_>>(),
         "verdict": plan.solver.as_ref().map(|b| b.verdict.clone()).unwrap_or_else(|| "unverified".into()),
@@ -164,7 +165,8 @@ function draw() {
   axes();
   D.obstacles.forEach(o => drawZone(o, "rgba(120,120,120,0.6)", "#444"));
   D.forbidden.forEach(o => drawZone(o, "rgba(253,174,107,0.7)", "#e6550d"));
-  D.sensors.forEach((s, k) => { const q = proj(s.p); ctx.strokeStyle = "#3182bd"; ctx.beginPath(); ctx.arc(q[0], q[1], s.r*scale, 0, 7); ctx.stroke(); ctx.fillStyle = "#3182bd"; ctx.fillText("sensor:" + k, q[0], q[1]); });
+  D.sensors.forEach((s, k) => { const q = proj(s.p); ctx.strokeStyle = "#3182bd"; ctx.beginPath(); ctx.arc(q[0], q[1], s.r*scale, 0, 7); ctx.stroke(); ctx.fillStyle = "#3182bd"; ctx.fillText(s.name, q[0], q[1]); });
+  (D.waypoints || []).forEach((w, i) => { const q = proj(w.p); const col = colours[w.agent % colours.length]; ctx.fillStyle = col; ctx.beginPath(); ctx.moveTo(q[0], q[1]-6); ctx.lineTo(q[0]+6, q[1]); ctx.lineTo(q[0], q[1]+6); ctx.lineTo(q[0]-6, q[1]); ctx.closePath(); ctx.fill(); ctx.fillText("wp" + i + " " + w.window[0] + "-" + w.window[1] + " s", q[0]+8, q[1]+12); });
   (P.reachability || []).forEach(r => { if (r.from_step <= j && j <= r.to_step) ellipse(r, r.min_clearance < 0 ? "#d62728" : "#333"); });
   P.agents.forEach((a, i) => {
     const col = colours[i % colours.length]; ctx.strokeStyle = col; ctx.globalAlpha = 0.35; ctx.lineWidth = 2;

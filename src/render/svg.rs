@@ -116,7 +116,8 @@ impl Canvas {
             px,
             pad,
             width: w * px + 2.0 * pad + 150.0,
-            height: h * px + 2.0 * pad,
+            // below the plot: tick labels, the axis name, the halfspaces line, the view's name
+            height: h * px + pad + 76.0,
             out: String::new(),
         }
     }
@@ -193,7 +194,8 @@ impl Canvas {
         let step = ((hi.x - lo.x).max(hi.y - lo.y) / 8.0).ceil().max(1.0);
         let mut t = (lo.x / step).ceil() * step;
         while t <= hi.x + 1e-9 {
-            let (x, y) = self.tx(&Vec3::new(t, lo.y, 0.0));
+            // (the drawn plane's point: y and z both given, for either view)
+            let (x, y) = self.tx(&Vec3::new(t, lo.y, lo.y));
             self.line(format_args!(
                 r##"<text x="{x:.1}" y="{:.1}" text-anchor="middle" fill="#444">{t}</text>"##,
                 y + 16.0
@@ -202,7 +204,7 @@ impl Canvas {
         }
         let mut t = (lo.y / step).ceil() * step;
         while t <= hi.y + 1e-9 {
-            let (x, y) = self.tx(&Vec3::new(lo.x, t, 0.0));
+            let (x, y) = self.tx(&Vec3::new(lo.x, t, t));
             self.line(format_args!(
                 r##"<text x="{:.1}" y="{:.1}" text-anchor="end" fill="#444">{t}</text>"##,
                 x - 6.0,
@@ -210,6 +212,17 @@ impl Canvas {
             ));
             t += step;
         }
+        // the axes' names, in metres
+        let vertical = if self.view == View::Side { "z" } else { "y" };
+        let mid = 0.5 * (lo + hi);
+        let (xb, yb) = self.tx(&Vec3::new(mid.x, lo.y, lo.y));
+        let (xl, yl) = self.tx(&Vec3::new(lo.x, mid.y, mid.y));
+        self.line(format_args!(
+            r##"<text x="{xb:.1}" y="{:.1}" text-anchor="middle" fill="#444">x (m)</text><text x="{:.1}" y="{yl:.1}" text-anchor="middle" fill="#444" transform="rotate(-90 {:.1} {yl:.1})">{vertical} (m)</text>"##,
+            yb + 32.0,
+            xl - 34.0,
+            xl - 34.0
+        ));
     }
 
     /// Obstacles (grey), forbidden zones (orange; points as dots, halfspaces as one line of
@@ -232,10 +245,14 @@ impl Canvas {
                     ));
                 }
                 Zone::Halfspace { normal, offset } => halfspaces.push(format!(
-                    "{}: n = [{:.2}, {:.2}], offset {:.2}",
+                    "{}: n = [{}], offset {:.2}",
                     xml(&z.name),
-                    normal.x,
-                    normal.y,
+                    normal
+                        .iter()
+                        .take(s.dim)
+                        .map(|c| format!("{c:.2}"))
+                        .collect::<Vec<_>>()
+                        .join(", "),
                     offset
                 )),
                 _ => {
@@ -249,7 +266,7 @@ impl Canvas {
             }
         }
         if !halfspaces.is_empty() {
-            let (pad, y) = (self.pad, self.height - 10.0);
+            let (pad, y) = (self.pad, self.height - 26.0);
             let noun = if halfspaces.len() == 1 {
                 "halfspace"
             } else {
@@ -262,21 +279,60 @@ impl Canvas {
         }
     }
 
-    /// Each sensor's range disc.
+    /// Each sensor's range disc, with its name; each waypoint as a diamond in its agent's
+    /// colour, its radius and its window.
     fn sensors(&mut self, s: &Scenario) {
-        for (k, sen) in s.sensors.iter().enumerate() {
+        for sen in &s.sensors {
             let (x, y) = self.tx(&sen.position);
             let r = sen.radius * self.px;
             self.line(format_args!(
-                r##"<circle cx="{x:.1}" cy="{y:.1}" r="{r:.1}" fill="#6baed6" fill-opacity="0.2" stroke="#3182bd"/><text x="{x:.1}" y="{y:.1}" text-anchor="middle">sensor:{k}</text>"##
+                r##"<circle cx="{x:.1}" cy="{y:.1}" r="{r:.1}" fill="#6baed6" fill-opacity="0.2" stroke="#3182bd"/><text x="{x:.1}" y="{y:.1}" text-anchor="middle">{}</text>"##,
+                xml(&sen.name)
+            ));
+        }
+        for (i, w) in s.waypoints.iter().enumerate() {
+            let c = COLOURS[w.agent % COLOURS.len()];
+            let (x, y) = self.tx(&w.position);
+            let r = (w.radius * self.px).max(1.0);
+            self.line(format_args!(
+                r##"<circle cx="{x:.1}" cy="{y:.1}" r="{r:.1}" fill="none" stroke="{c}" stroke-dasharray="2 2"/><path d="M {x:.1} {:.1} l 6 6 l -6 6 l -6 -6 z" fill="{c}" stroke="#222"><title>waypoints[{i}] {}, t = {}-{} s</title></path><text x="{:.1}" y="{:.1}" font-size="10" fill="{c}">wp{i} {}-{} s</text>"##,
+                y - 6.0,
+                xml(&s.agents[w.agent].name),
+                w.window[0],
+                w.window[1],
+                x + 8.0,
+                y + 12.0,
+                w.window[0],
+                w.window[1]
             ));
         }
     }
 
-    /// The reachability ellipses, coloured by clearance: the orthographic outline of the
-    /// spheroid has semi-axes `√(a²(1 − (u·d)²) + b²(u·d)²)` along the projected major axis and
-    /// `b` across it (`d` the viewing direction).
+    /// The reachability ellipses, coloured by clearance and clipped to the plotted area (a
+    /// long interval's ellipse can be far larger than the workspace): the orthographic outline
+    /// of the spheroid has semi-axes `√(a²(1 − (u·d)²) + b²(u·d)²)` along the projected major
+    /// axis and `b` across it (`d` the viewing direction).
     fn ellipses(&mut self, s: &Scenario, plan: &PlanFile) {
+        let id = if self.view == View::Side {
+            "side"
+        } else {
+            "top"
+        };
+        let (x0, y0) = self.tx(&Vec3::new(self.lo.x, self.hi.y, self.hi.y));
+        let (x1, y1) = self.tx(&Vec3::new(self.hi.x, self.lo.y, self.lo.y));
+        let m = 0.5 * self.pad;
+        self.line(format_args!(
+            r#"<clipPath id="plot-{id}"><rect x="{:.1}" y="{:.1}" width="{:.1}" height="{:.1}"/></clipPath><g clip-path="url(#plot-{id})">"#,
+            x0.min(x1) - m,
+            y0.min(y1) - m,
+            (x1 - x0).abs() + 2.0 * m,
+            (y1 - y0).abs() + 2.0 * m
+        ));
+        self.ellipse_outlines(s, plan);
+        self.line(format_args!("</g>"));
+    }
+
+    fn ellipse_outlines(&mut self, s: &Scenario, plan: &PlanFile) {
         let d = if self.view == View::Side {
             Vec3::y()
         } else {
@@ -427,7 +483,7 @@ impl Canvas {
     fn footer(&mut self, plan: &PlanFile) {
         let pad = self.pad;
         if self.view == View::Side {
-            let y = self.height - 8.0;
+            let y = self.height - 10.0;
             self.line(format_args!(
                 r##"<text x="{pad}" y="{y:.1}" fill="#444">side view (x, z)</text>"##
             ));
