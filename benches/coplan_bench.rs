@@ -360,7 +360,8 @@ fn grid_planner() {
                     // the continuous verifier on the grid plan's trajectories and schedule
                     let mut with = s.clone();
                     coplan::schedule::apply(&mut with, &p);
-                    let text = coplan::schedule::schedule_json(&s, &p).to_string();
+                    let text =
+                        serde_json::to_string(&coplan::schedule::schedule_json(&s, &p)).unwrap();
                     let loaded = coplan::plan::PlanFile::parse(&text, "schedule.json", &with)
                         .expect("the planner's own schedule file reads back");
                     let secure = coplan::verify::audit(&with, &loaded, 1e-9).secure();

@@ -287,7 +287,7 @@ fn tiny_case(rng: &mut rand_chacha::ChaCha8Rng, case: usize) -> Option<Scenario>
 fn continuous_verdict_is_secure(s: &Scenario, p: &coplan::schedule::GridPlan) -> bool {
     let mut with_schedule = s.clone();
     coplan::schedule::apply(&mut with_schedule, p);
-    let text = coplan::schedule::schedule_json(s, p).to_string();
+    let text = serde_json::to_string(&coplan::schedule::schedule_json(s, p)).unwrap();
     let loaded = coplan::plan::PlanFile::parse(&text, "schedule.json", &with_schedule).unwrap();
     coplan::verify::audit(&with_schedule, &loaded, 1e-9).secure()
 }

@@ -29,6 +29,7 @@
 
 pub mod check;
 mod encode;
+pub mod file;
 pub mod grid;
 pub mod security;
 
@@ -299,22 +300,8 @@ pub fn apply(s: &mut Scenario, plan: &GridPlan) {
     }
 }
 
-/// The schedule file of `docs/formats.md` (`coplan-schedule/1`), with added fields.
-pub fn schedule_json(s: &Scenario, plan: &GridPlan) -> serde_json::Value {
-    let m = plan.grid.steps_per_tick;
-    let traj = plan.trajectories(s);
-    let n = s.steps + 1;
-    serde_json::json!({
-        "format": "coplan-schedule/1",
-        "scenario": s.name,
-        "cell": plan.grid.cell,
-        "tick": plan.grid.tick,
-        "arrival_tick": plan.arrival,
-        "infeasible_arrival_ticks": plan.infeasible,
-        "seconds": plan.seconds,
-        "schedule": plan.co_observations.iter().map(|o| serde_json::json!({"agents": [s.agents[o.agents[0]].name, s.agents[o.agents[1]].name], "window": [plan.time(o.tick), plan.time(o.tick)]})).collect::<Vec<_>>(),
-        "sensor_observations": plan.sensor_observations.iter().map(|o| serde_json::json!({"agent": s.agents[o.agent].name, "by": format!("sensor:{}", o.sensor), "step": o.tick * m})).collect::<Vec<_>>(),
-        "extra_sensors": plan.extra_sensors.iter().map(|e| serde_json::json!({"position": crate::plan::point_to_vec(&plan.grid.centre(e.cell), 2), "time": plan.time(e.tick), "radius": plan.grid.cell / 2.0})).collect::<Vec<_>>(),
-        "agents": s.agents.iter().enumerate().map(|(a, ag)| serde_json::json!({"name": ag.name, "trajectory": (0..n).map(|j| crate::plan::point_to_vec(&traj[a * n + j], 2)).collect::<Vec<_>>()})).collect::<Vec<_>>(),
-    })
+/// The schedule file of `docs/formats.md` (`coplan-schedule/1`), with added fields
+/// ([`file::ScheduleFile`]).
+pub fn schedule_json(s: &Scenario, plan: &GridPlan) -> file::ScheduleFile {
+    file::ScheduleFile::new(s, plan)
 }
