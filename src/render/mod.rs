@@ -2,9 +2,9 @@
 //! ellipses coloured by margin, attack witnesses), PNG rasterized from it with an embedded font,
 //! and a self-contained animated HTML page.
 
-pub mod html;
+pub(crate) mod html;
 pub mod png;
-pub mod svg;
+pub(crate) mod svg;
 
 use crate::plan::PlanFile;
 use crate::scenario::Scenario;

@@ -16,11 +16,6 @@ fn vec_of(p: &[f64]) -> Vec3 {
     Vec3::new(p[0], p[1], p.get(2).copied().unwrap_or(0.0))
 }
 
-/// Renders the plan as SVG text.
-pub fn render(s: &Scenario, plan: &PlanFile) -> String {
-    render_with_attacks(s, plan, &[])
-}
-
 /// Renders the plan and attack witness paths (dashed). A 3-D scenario gets the top view and,
 /// below it, the side view (x, z).
 pub fn render_with_attacks(s: &Scenario, plan: &PlanFile, attacks: &[Witness]) -> String {
