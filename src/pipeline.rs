@@ -218,7 +218,7 @@ pub fn optimize(
     s: &Scenario,
     settings: &Settings,
     init: Option<&[Vec3]>,
-    mut progress: impl FnMut(&Progress),
+    mut progress: impl FnMut(&Progress) + Send,
 ) -> Result<Solution, admm::SolveError> {
     let objective = objective_for(s);
     let t0 = std::time::Instant::now();
@@ -476,7 +476,7 @@ pub fn plan(
     settings: &Settings,
     init: Option<&[Vec3]>,
     tol: f64,
-    mut on: impl FnMut(PlanEvent),
+    mut on: impl FnMut(PlanEvent) + Send,
 ) -> Result<Planned, admm::SolveError> {
     let scheduled = schedule_if_needed(s);
     on(PlanEvent::Scheduled(&scheduled.step, s));

@@ -209,3 +209,31 @@ fn verify_agrees_with_plan() {
         .unwrap();
     assert_eq!(o.status.code(), Some(3));
 }
+
+#[test]
+fn plans_do_not_depend_on_the_thread_count() {
+    // the parallel loops over the constraints write per-constraint buffers only
+    for name in ["ten_agents.toml", "drones3d.toml"] {
+        let plan = |threads: &str| {
+            let out = std::env::temp_dir().join(format!(
+                "coplan-threads-{}-{name}-{threads}.json",
+                std::process::id()
+            ));
+            let o = Command::new(env!("CARGO_BIN_EXE_coplan"))
+                .env("RAYON_NUM_THREADS", threads)
+                .args(["plan", scenario(name).to_str().unwrap(), "-o"])
+                .arg(&out)
+                .arg("--quiet")
+                .output()
+                .unwrap();
+            assert_eq!(o.status.code(), Some(0), "{name}, {threads} threads");
+            std::fs::read_to_string(&out)
+                .unwrap()
+                .lines()
+                .filter(|l| !l.contains("\"seconds\""))
+                .collect::<Vec<_>>()
+                .join("\n")
+        };
+        assert_eq!(plan("1"), plan("2"), "{name}: 1 and 2 threads");
+    }
+}

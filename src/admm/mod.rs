@@ -311,24 +311,44 @@ fn build(
     Ok(st)
 }
 
+/// The z-update's projections of `z` (holding `D + u`), in parallel over the constraints: each
+/// projects a copy of its rows, copied back in order.
 fn project_all(st: &mut State) {
-    for (k, c) in st.constraints.iter_mut().enumerate() {
-        let slot = &st.ws.slots[k];
-        c.set
-            .project(&mut st.z[slot.offset..slot.offset + slot.rows]);
+    use rayon::prelude::*;
+    let (z, slots) = (&st.z, &st.ws.slots);
+    st.constraints
+        .par_iter_mut()
+        .zip(st.ws.local_z.par_iter_mut())
+        .zip(slots.par_iter())
+        .with_min_len(workspace::PARALLEL_CHUNK)
+        .for_each(|((c, local), slot)| {
+            local.copy_from_slice(&z[slot.offset..slot.offset + slot.rows]);
+            c.set.project(local);
+        });
+    for (slot, local) in st.ws.slots.iter().zip(&st.ws.local_z) {
+        st.z[slot.offset..slot.offset + slot.rows].copy_from_slice(local);
     }
 }
 
+/// The largest violation and its constraint (the first one on a tie, whatever the threads).
 fn max_violation(st: &State) -> (f64, usize) {
-    let mut worst = (0.0, 0);
-    for (k, c) in st.constraints.iter().enumerate() {
-        let slot = &st.ws.slots[k];
-        let v = c.set.violation(&st.d[slot.offset..slot.offset + slot.rows]);
-        if v > worst.0 {
-            worst = (v, k);
-        }
-    }
-    worst
+    use rayon::prelude::*;
+    st.constraints
+        .par_iter()
+        .zip(st.ws.local_value.par_iter())
+        .enumerate()
+        .with_min_len(workspace::PARALLEL_CHUNK)
+        .map(|(k, (c, d))| (c.set.violation(d), k))
+        .reduce(
+            || (0.0, 0),
+            |a, b| {
+                if b.0 > a.0 || (b.0 == a.0 && b.0 > 0.0 && b.1 < a.1) {
+                    b
+                } else {
+                    a
+                }
+            },
+        )
 }
 
 fn to_positions(s: &Scenario, x: &[f64], template: &mut [Vec3]) {
@@ -400,6 +420,18 @@ pub enum SolveError {
 
 /// Runs ADMM from `initial` (agent-major points; start and goal are taken from the scenario).
 pub fn solve(
+    s: &Scenario,
+    settings: &Settings,
+    objective: &dyn Objective,
+    initial: &[Vec3],
+    progress: impl FnMut(&Progress) + Send,
+) -> Result<Solution, SolveError> {
+    // on a worker thread of rayon's pool, so that the parallel loops of an iteration queue
+    // their tasks locally (the global queue allocates as it grows)
+    rayon::scope(|_| solve_here(s, settings, objective, initial, progress))
+}
+
+fn solve_here(
     s: &Scenario,
     settings: &Settings,
     objective: &dyn Objective,

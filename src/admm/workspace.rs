@@ -120,9 +120,14 @@ pub struct Workspace {
     pub local_value: Vec<Vec<f64>>,
     /// Scratch: local Jacobians, dense row-major per constraint.
     pub local_jac: Vec<Vec<f64>>,
-    /// Scratch: the points of one constraint.
-    points: Vec<Vec3>,
+    /// Scratch: each constraint's points.
+    local_points: Vec<Vec<Vec3>>,
+    /// Scratch: each constraint's `D + u`, projected.
+    pub(crate) local_z: Vec<Vec<f64>>,
 }
+
+/// Constraints per parallel task: below it, a loop is cheaper than splitting.
+pub(crate) const PARALLEL_CHUNK: usize = 256;
 
 /// The symbolic analysis of the normal matrix's pattern, and the memory its numeric
 /// factorization and solves use.
@@ -238,30 +243,37 @@ impl Workspace {
                 .iter()
                 .map(|c| vec![0.0; c.map.rows() * c.map.points().len() * dim])
                 .collect(),
-            points: Vec::with_capacity(16),
+            local_points: constraints
+                .iter()
+                .map(|c| vec![Vec3::zeros(); c.map.points().len()])
+                .collect(),
+            local_z: constraints
+                .iter()
+                .map(|c| vec![0.0; c.map.rows()])
+                .collect(),
         })
     }
 
-    /// Evaluates every constraint at `positions` into the scratch buffers and the stacked `d`.
+    /// Evaluates every constraint at `positions` into the scratch buffers and the stacked `d`
+    /// (in parallel over the constraints; each writes only its own buffers).
     pub fn evaluate(&mut self, constraints: &[Constraint], positions: &[Vec3], d: &mut [f64]) {
+        use rayon::prelude::*;
         let dim = self.layout.dim;
         let n = self.layout.steps + 1;
-        for (k, c) in constraints.iter().enumerate() {
-            self.points.clear();
-            self.points.extend(
-                c.map
-                    .points()
-                    .iter()
-                    .map(|p| positions[p.agent * n + p.step]),
-            );
-            c.map.evaluate(
-                &self.points,
-                dim,
-                &mut self.local_value[k],
-                &mut self.local_jac[k],
-            );
-            let off = self.slots[k].offset;
-            d[off..off + self.slots[k].rows].copy_from_slice(&self.local_value[k]);
+        constraints
+            .par_iter()
+            .zip(self.local_points.par_iter_mut())
+            .zip(self.local_value.par_iter_mut())
+            .zip(self.local_jac.par_iter_mut())
+            .with_min_len(PARALLEL_CHUNK)
+            .for_each(|(((c, pts), value), jac)| {
+                for (q, p) in pts.iter_mut().zip(c.map.points()) {
+                    *q = positions[p.agent * n + p.step];
+                }
+                c.map.evaluate(pts, dim, value, jac);
+            });
+        for (slot, value) in self.slots.iter().zip(&self.local_value) {
+            d[slot.offset..slot.offset + slot.rows].copy_from_slice(value);
         }
     }
 
