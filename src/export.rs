@@ -4,6 +4,7 @@
 
 use crate::plan::LoadedPlan;
 use crate::scenario::Scenario;
+use serde::Serialize;
 use std::fmt::Write as _;
 
 /// `agent,t,x,y` (and `z` in 3-D), one row per agent and step, times in seconds.
@@ -35,38 +36,122 @@ fn csv_field(text: &str) -> String {
     }
 }
 
-/// `{agent name: nav_msgs/Path}` with every pose stamped at `j dt` (in frame `frame`).
-pub fn ros_paths(s: &Scenario, plan: &LoadedPlan, frame: &str) -> serde_json::Value {
+/// `{agent name: nav_msgs/Path}` (keys sorted by name) with every pose stamped at `j dt` (in
+/// frame `frame`).
+pub fn ros_paths(s: &Scenario, plan: &LoadedPlan, frame: &str) -> RosPaths {
     let header = |t: f64| {
         let sec = t.floor();
-        serde_json::json!({
-            "stamp": {"sec": sec as i64, "nanosec": ((t - sec) * 1e9).round() as i64},
-            "frame_id": frame,
-        })
+        Header {
+            frame_id: frame.to_string(),
+            stamp: Time {
+                nanosec: ((t - sec) * 1e9).round() as i64,
+                sec: sec as i64,
+            },
+        }
     };
-    let paths: serde_json::Map<String, serde_json::Value> = s
-        .agents
+    s.agents
         .iter()
         .zip(&plan.trajectories)
         .map(|(agent, points)| {
-            let poses: Vec<serde_json::Value> = points
+            let poses = points
                 .iter()
                 .enumerate()
-                .map(|(j, p)| {
-                    serde_json::json!({
-                        "header": header(j as f64 * s.dt),
-                        "pose": {
-                            "position": {"x": p.x, "y": p.y, "z": p.z},
-                            "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0},
+                .map(|(j, p)| PoseStamped {
+                    header: header(j as f64 * s.dt),
+                    pose: Pose {
+                        orientation: Quaternion {
+                            w: 1.0,
+                            x: 0.0,
+                            y: 0.0,
+                            z: 0.0,
                         },
-                    })
+                        position: Point {
+                            x: p.x,
+                            y: p.y,
+                            z: p.z,
+                        },
+                    },
                 })
                 .collect();
             (
                 agent.name.clone(),
-                serde_json::json!({"header": header(0.0), "poses": poses}),
+                NavPath {
+                    header: header(0.0),
+                    poses,
+                },
             )
         })
-        .collect();
-    serde_json::Value::Object(paths)
+        .collect()
+}
+
+/// The ROS 2 export: each agent's `nav_msgs/Path`, by agent name.
+pub type RosPaths = std::collections::BTreeMap<String, NavPath>;
+
+/// `nav_msgs/Path` (fields in alphabetical order, as serialized).
+#[derive(Serialize)]
+pub struct NavPath {
+    /// The path's header (stamped at t = 0).
+    pub header: Header,
+    /// One stamped pose per step.
+    pub poses: Vec<PoseStamped>,
+}
+
+/// `std_msgs/Header`.
+#[derive(Serialize)]
+pub struct Header {
+    /// The coordinate frame.
+    pub frame_id: String,
+    /// The time stamp.
+    pub stamp: Time,
+}
+
+/// `builtin_interfaces/Time`.
+#[derive(Serialize)]
+pub struct Time {
+    /// Nanoseconds past `sec`.
+    pub nanosec: i64,
+    /// Whole seconds.
+    pub sec: i64,
+}
+
+/// `geometry_msgs/PoseStamped`.
+#[derive(Serialize)]
+pub struct PoseStamped {
+    /// Stamped at the step's time.
+    pub header: Header,
+    /// The pose.
+    pub pose: Pose,
+}
+
+/// `geometry_msgs/Pose` (identity orientation).
+#[derive(Serialize)]
+pub struct Pose {
+    /// The orientation (identity).
+    pub orientation: Quaternion,
+    /// The position.
+    pub position: Point,
+}
+
+/// `geometry_msgs/Quaternion`.
+#[derive(Serialize)]
+pub struct Quaternion {
+    /// Real part.
+    pub w: f64,
+    /// i.
+    pub x: f64,
+    /// j.
+    pub y: f64,
+    /// k.
+    pub z: f64,
+}
+
+/// `geometry_msgs/Point`.
+#[derive(Serialize)]
+pub struct Point {
+    /// x, metres.
+    pub x: f64,
+    /// y, metres.
+    pub y: f64,
+    /// z, metres.
+    pub z: f64,
 }
