@@ -287,12 +287,7 @@ fn warm_start(
     init: &[Vec3],
 ) -> Result<Option<Solution>, admm::SolveError> {
     let t = std::time::Instant::now();
-    let n = s.steps + 1;
-    let mut positions = init.to_vec();
-    for (a, agent) in s.agents.iter().enumerate() {
-        positions[a * n] = agent.start;
-        positions[a * n + s.steps] = agent.goal;
-    }
+    let positions = problem::with_endpoints(s, init);
     let choices = problem::choices(s, &problem::base_constraints(s, &positions));
     let mut grad = vec![Vec3::zeros(); positions.len()];
     let value = objective.value_gradient(&positions, &mut grad);

@@ -440,12 +440,7 @@ fn solve_here(
 ) -> Result<Solution, SolveError> {
     settings.validate()?;
     let t0 = Instant::now();
-    let n = s.steps + 1;
-    let mut positions = initial.to_vec();
-    for (a, agent) in s.agents.iter().enumerate() {
-        positions[a * n] = agent.start;
-        positions[a * n + s.steps] = agent.goal;
-    }
+    let positions = problem::with_endpoints(s, initial);
     let mut run = Run::new(s, settings, objective, positions)?;
     if s.steps < 2 {
         // no free point: nothing to optimize
@@ -502,7 +497,7 @@ struct Run<'a> {
 
 /// The realized observations (co-observations and sensor observations; waypoint visits do not
 /// bound an interval).
-fn realized_observations(constraints: &[Constraint]) -> impl Iterator<Item = Realized> + '_ {
+fn realized_interval_ends(constraints: &[Constraint]) -> impl Iterator<Item = Realized> + '_ {
     constraints
         .iter()
         .filter_map(Constraint::realized)
@@ -529,7 +524,7 @@ impl<'a> Run<'a> {
             s,
             settings,
             objective,
-            last_realized: realized_observations(&st.constraints).collect(),
+            last_realized: realized_interval_ends(&st.constraints).collect(),
             r: vec![0.0; st.ws.total_rows],
             z_old: st.z.clone(),
             st,
@@ -732,7 +727,7 @@ impl<'a> Run<'a> {
         }
         // compared in place: no allocation while the choices stay
         let mut changed = false;
-        let now = realized_observations(&self.st.constraints);
+        let now = realized_interval_ends(&self.st.constraints);
         for (last, r) in self.last_realized.iter_mut().zip(now) {
             changed |= *last != r;
             *last = r;

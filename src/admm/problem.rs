@@ -350,6 +350,17 @@ pub fn reachability_constraints(
     out
 }
 
+/// `positions` (agent-major) with every agent's first and last point at its start and goal.
+pub fn with_endpoints(s: &Scenario, positions: &[Vec3]) -> Vec<Vec3> {
+    let n = s.steps + 1;
+    let mut out = positions.to_vec();
+    for (a, agent) in s.agents.iter().enumerate() {
+        out[a * n] = agent.start;
+        out[a * n + s.steps] = agent.goal;
+    }
+    out
+}
+
 pub fn layout(s: &Scenario) -> Layout {
     Layout {
         n_agents: s.agents.len(),

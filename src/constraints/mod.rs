@@ -234,13 +234,17 @@ impl WindowChoice {
             return;
         }
         let (mut best, mut d_best) = (0, distance(0));
+        let mut d_chosen = d_best;
         for b in 1..blocks {
             let d = distance(b);
+            if b == self.chosen {
+                d_chosen = d;
+            }
             if d < d_best {
                 (best, d_best) = (b, d);
             }
         }
-        if d_best < distance(self.chosen) - self.hysteresis {
+        if d_best < d_chosen - self.hysteresis {
             self.chosen = best;
         }
     }
