@@ -6,7 +6,7 @@
 //! per family, `COPLAN_CORPUS_FORMULATIONS=focal` runs one formulation, `COPLAN_CORPUS_FAILURES=1`
 //! lists every failure with its reason.
 
-use coplan::corpus::{planted_is_secure, run_case, table};
+use coplan::corpus::{planted_is_secure, run_case_screened, table};
 use coplan::generate::corpus;
 use coplan::scenario::Formulation;
 
@@ -22,6 +22,9 @@ fn main() {
             _ => vec![Formulation::Focal, Formulation::Paper],
         };
     let show_failures = std::env::var("COPLAN_CORPUS_FAILURES").is_ok();
+    let screening: Option<f64> = std::env::var("COPLAN_CORPUS_SCREENING")
+        .ok()
+        .and_then(|v| v.parse().ok());
     let cases = corpus(seeds);
     let bad_planted = cases
         .iter()
@@ -34,7 +37,7 @@ fn main() {
     let mut results = Vec::new();
     for &f in &formulations {
         for (i, g) in cases.iter().enumerate() {
-            let r = run_case(g, f);
+            let r = run_case_screened(g, f, screening);
             if show_failures && !r.success {
                 eprintln!(
                     "FAIL {:?} {}-{} ({} agent-steps, {:.2} s): {}",

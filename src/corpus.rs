@@ -42,6 +42,15 @@ pub const AUDIT_TOLERANCE: f64 = 1e-3;
 
 /// Plans `g` in `formulation` and judges the result.
 pub fn run_case(g: &Generated, formulation: Formulation) -> CaseResult {
+    run_case_screened(g, formulation, None)
+}
+
+/// As [`run_case`], with ADMM's screening distance set (`None`: the default).
+pub fn run_case_screened(
+    g: &Generated,
+    formulation: Formulation,
+    screening: Option<f64>,
+) -> CaseResult {
     let t0 = Instant::now();
     let file = format!("{}-{}", g.family.name(), g.seed);
     let mut result = CaseResult {
@@ -67,6 +76,9 @@ pub fn run_case(g: &Generated, formulation: Formulation) -> CaseResult {
     settings.formulation = formulation;
     // as `coplan plan`: the grid plan's trajectories start ADMM, no warm refinement
     settings.warm_refine = false;
+    if let Some(r) = screening {
+        settings.screening = r;
+    }
     let init = pipeline::schedule_if_needed(&mut s);
     let sol = match pipeline::optimize(&s, &settings, init.trajectories.as_deref(), |_| {}) {
         Ok(sol) => sol,

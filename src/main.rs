@@ -117,6 +117,11 @@ struct PlanArgs {
     /// ADMM iteration limit.
     #[arg(long, default_value_t = 2000)]
     max_iterations: usize,
+    /// ADMM carries an obstacle or reachability constraint only where the trajectories come
+    /// within this many metres of it (the refinement and the audit check every one); `inf`
+    /// carries all. Default: ten steps at the fastest agent's top speed.
+    #[arg(long, value_name = "METRES")]
+    screening: Option<f64>,
     /// Print nothing but the summary.
     #[arg(short, long)]
     quiet: bool,
@@ -480,6 +485,9 @@ fn plan_settings(s: &Scenario, args: &PlanArgs) -> Result<Settings, ExitCode> {
     settings.timed_initial_guess = settings.reachability;
     settings.time_limit = args.time_limit;
     settings.max_iterations = args.max_iterations;
+    if let Some(r) = args.screening {
+        settings.screening = r;
+    }
     settings.tolerance = args.tol;
     if let Some(f) = args.formulation {
         settings.formulation = match f {

@@ -184,6 +184,22 @@ struct Model<'a> {
     x0: &'a [Vec3],
     delta: f64,
     slack_weight: f64,
+    /// Obstacle and reachability rows are written only where the step could break them within
+    /// this distance (at most [`Model::reach`]), or where they are [`Forced`].
+    near: f64,
+    forced: &'a Forced,
+}
+
+/// Rows a round's SOCP left out (farther than [`Model::near`]) until its step broke them: lazy
+/// constraint generation. The SOCP without them is a relaxation, so a step that meets every
+/// left-out constraint is the step of the full SOCP; one that breaks some is solved again with
+/// them.
+#[derive(Default)]
+struct Forced {
+    /// `(obstacle, agent, j)`: the segment from step `j` to `j + 1`.
+    obstacles: std::collections::HashSet<(usize, usize, usize)>,
+    /// `(agent, from step, zone)`.
+    reachability: std::collections::HashSet<(usize, usize, usize)>,
 }
 
 impl Model<'_> {
@@ -221,8 +237,97 @@ impl Model<'_> {
         e
     }
 
+    /// The farthest any point can move in this round: the trust region's diagonal.
     fn reach(&self) -> f64 {
         self.delta * (self.s.dim as f64).sqrt()
+    }
+
+    /// Whether the segment `j..j+1` of agent `a` gets a row for obstacle `o`: `Some(true)` when
+    /// within [`Model::near`] or forced, `Some(false)` when left out though the trust region
+    /// could reach it, `None` when it cannot be reached.
+    fn obstacle_row(&self, o: usize, a: usize, j: usize) -> Option<bool> {
+        let n = self.s.steps + 1;
+        let (x, y) = (self.x0[a * n + j], self.x0[a * n + j + 1]);
+        let zone = &self.s.obstacles[o].zone;
+        let far = zone.distance(&x).min(zone.distance(&y)) - 0.5 * (y - x).norm();
+        let m = self.s.security.margin;
+        if far > self.reach() + m + 1e-9 {
+            None
+        } else {
+            Some(far <= self.near + m + 1e-9 || self.forced.obstacles.contains(&(o, a, j)))
+        }
+    }
+
+    /// As [`Model::obstacle_row`], for the reachability row of agent `a`'s interval from step
+    /// `from` with focal sum `phi` (needing `need`) and zone `z`.
+    fn reachability_row(&self, key: (usize, usize, usize), phi: f64, need: f64) -> Option<bool> {
+        if phi - need > 2.0 * self.reach() + 1e-9 {
+            None
+        } else {
+            Some(phi - need <= 2.0 * self.near + 1e-9 || self.forced.reachability.contains(&key))
+        }
+    }
+
+    /// The left-out rows that `trial` breaks (empty: the round's step is the full SOCP's):
+    /// each checked as the row it would have been (the face chosen at `x⁰` for an obstacle, the
+    /// linearized focal sum for a zone), on the free points.
+    fn broken_rows(&self, trial: &[Vec3], ch: &Choices, reachability: bool) -> Forced {
+        let (s, n, m) = (self.s, self.s.steps + 1, self.s.security.margin);
+        let mut out = Forced::default();
+        for (o, obstacle) in s.obstacles.iter().enumerate() {
+            let faces = obstacle_faces(&obstacle.zone);
+            for a in 0..s.agents.len() {
+                for j in 0..s.steps {
+                    if self.obstacle_row(o, a, j) != Some(false) {
+                        continue;
+                    }
+                    let (x, y) = (&self.x0[a * n + j], &self.x0[a * n + j + 1]);
+                    let Some((nrm, d)) = most_separating_face(&faces, x, y) else {
+                        continue;
+                    };
+                    let broken = [j, j + 1].iter().any(|&step| {
+                        self.free(PointRef { agent: a, step })
+                            && nrm.dot(&trial[a * n + step]) - d < m - 1e-9
+                    });
+                    if broken {
+                        out.obstacles.insert((o, a, j));
+                    }
+                }
+            }
+        }
+        if reachability {
+            self.broken_reachability_rows(trial, ch, &mut out);
+        }
+        out
+    }
+
+    /// The reachability part of [`Model::broken_rows`].
+    fn broken_reachability_rows(&self, trial: &[Vec3], ch: &Choices, out: &mut Forced) {
+        let (s, n, m) = (self.s, self.s.steps + 1, self.s.security.margin);
+        for (a, agent) in s.agents.iter().enumerate() {
+            for w in observation_steps(s, ch, a).windows(2) {
+                let need = agent.vmax * (w[1] - w[0]) as f64 * s.dt + 2.0 * m;
+                for (zi, z) in s.forbidden.iter().enumerate() {
+                    let (p, q) = (&self.x0[a * n + w[0]], &self.x0[a * n + w[1]]);
+                    let f = min_focal_sum(&z.zone, p, q);
+                    if self.reachability_row((a, w[0], zi), f.phi, need) != Some(false) {
+                        continue;
+                    }
+                    let mut linear = f.phi;
+                    for (i, &step) in [w[0], w[1]].iter().enumerate() {
+                        if self.free(PointRef { agent: a, step }) {
+                            let d = trial[a * n + step] - self.x0[a * n + step];
+                            linear += (0..s.dim)
+                                .map(|k| f.gradient[3 * i + k] * d[k])
+                                .sum::<f64>();
+                        }
+                    }
+                    if linear < need - 1e-9 {
+                        out.reachability.insert((a, w[0], zi));
+                    }
+                }
+            }
+        }
     }
 
     /// `|x_p − x_q| ≤ limit (+ σ)` (q a point, or a fixed position).
@@ -305,14 +410,8 @@ impl Model<'_> {
     /// One separating face per straight segment and obstacle (the most separating at `x⁰`).
     fn obstacles(&self, socp: &mut Socp) {
         let m = self.s.security.margin;
-        for o in &self.s.obstacles {
-            let faces: Vec<(Vec3, f64)> = match &o.zone {
-                Zone::Polygon(p) => (0..p.vertices().len())
-                    .map(|i| p.edge_halfplane(i))
-                    .collect(),
-                Zone::Box { min, max } => box_halfspaces(min, max).collect(),
-                _ => Vec::new(),
-            };
+        for (oi, o) in self.s.obstacles.iter().enumerate() {
+            let faces = obstacle_faces(&o.zone);
             for (a, _) in self.s.agents.iter().enumerate() {
                 for j in 0..self.s.steps {
                     let pts = [
@@ -322,23 +421,13 @@ impl Model<'_> {
                             step: j + 1,
                         },
                     ];
-                    if !pts.iter().any(|p| self.free(*p)) {
+                    if !pts.iter().any(|p| self.free(*p))
+                        || self.obstacle_row(oi, a, j) != Some(true)
+                    {
                         continue;
                     }
                     let (x, y) = (self.point(pts[0]), self.point(pts[1]));
-                    let far = o.zone.distance(&x).min(o.zone.distance(&y)) - 0.5 * (y - x).norm();
-                    if far > self.reach() + m + 1e-9 {
-                        continue;
-                    }
-                    let Some((n, d)) = faces
-                        .iter()
-                        .max_by(|f, g| {
-                            let sf = (f.0.dot(&x) - f.1).min(f.0.dot(&y) - f.1);
-                            let sg = (g.0.dot(&x) - g.1).min(g.0.dot(&y) - g.1);
-                            sf.total_cmp(&sg)
-                        })
-                        .copied()
-                    else {
+                    let Some((n, d)) = most_separating_face(&faces, &x, &y) else {
                         continue;
                     };
                     let slack = socp.slack(self.slack_weight);
@@ -414,9 +503,9 @@ impl Model<'_> {
                     continue;
                 }
                 let need = agent.vmax * (w[1] - w[0]) as f64 * s.dt + 2.0 * s.security.margin;
-                for z in &s.forbidden {
+                for (zi, z) in s.forbidden.iter().enumerate() {
                     let f = min_focal_sum(&z.zone, &self.point(p), &self.point(q));
-                    if f.phi - need > 2.0 * self.reach() + 1e-9 {
+                    if self.reachability_row((a, w[0], zi), f.phi, need) != Some(true) {
                         continue;
                     }
                     // φ0 + g·d ≥ need − σ  ⇔  need − φ0 − g·d − σ ≤ 0
@@ -437,6 +526,29 @@ impl Model<'_> {
             }
         }
     }
+}
+
+/// The outward faces `(n, d)` (outside: `nᵀx > d`) of a polygon or box obstacle.
+fn obstacle_faces(zone: &Zone) -> Vec<(Vec3, f64)> {
+    match zone {
+        Zone::Polygon(p) => (0..p.vertices().len())
+            .map(|i| p.edge_halfplane(i))
+            .collect(),
+        Zone::Box { min, max } => box_halfspaces(min, max).collect(),
+        _ => Vec::new(),
+    }
+}
+
+/// The face most separating the segment `[x, y]`: the largest `min(nᵀx − d, nᵀy − d)`.
+fn most_separating_face(faces: &[(Vec3, f64)], x: &Vec3, y: &Vec3) -> Option<(Vec3, f64)> {
+    faces
+        .iter()
+        .max_by(|f, g| {
+            let sf = (f.0.dot(x) - f.1).min(f.0.dot(y) - f.1);
+            let sg = (g.0.dot(x) - g.1).min(g.0.dot(y) - g.1);
+            sf.total_cmp(&sg)
+        })
+        .copied()
 }
 
 /// The quadratic model's matrix `B` (upper triangle, CSC) over the first `nv` variables, of an
@@ -470,8 +582,10 @@ fn objective_at(objective: &dyn Objective, x: &[Vec3], grad: &mut [Vec3]) -> f64
     objective.value_gradient(x, grad)
 }
 
-/// Solves one SOCP round from `x0`; returns the step `d`, the largest slack and the model
-/// decrease, or `None` when the solver did not solve it.
+/// Solves one SOCP round from `x0`; returns the step `d` and the largest slack, or `None` when
+/// the solver did not solve it. Rows farther than a few steps of motion from the current point
+/// are left out until a step breaks them ([`Forced`]); after two such repairs every row the
+/// trust region can reach is written.
 fn round(
     s: &Scenario,
     x0: &[Vec3],
@@ -481,16 +595,52 @@ fn round(
     delta: f64,
     settings: &RefineSettings,
 ) -> Result<Option<(Vec<f64>, f64)>, RefineError> {
-    let with_reachability = settings.reachability;
     let layout = crate::admm::problem::layout(s);
+    let motion = s.agents.iter().map(|a| a.vmax).fold(0.0, f64::max) * s.dt;
+    let mut forced = Forced::default();
+    let mut trial = x0.to_vec();
+    for attempt in 0.. {
+        let mut model = Model {
+            s,
+            layout: layout.clone(),
+            x0,
+            delta,
+            slack_weight: settings.slack_weight,
+            near: 0.0,
+            forced: &forced,
+        };
+        model.near = if attempt < 2 {
+            (4.0 * motion).min(model.reach())
+        } else {
+            model.reach()
+        };
+        let Some((d, slack)) = solve_round(&model, grad, objective, ch, settings)? else {
+            return Ok(None);
+        };
+        if model.near >= model.reach() {
+            return Ok(Some((d, slack)));
+        }
+        step_to(s, x0, &d, &mut trial);
+        let broken = model.broken_rows(&trial, ch, settings.reachability);
+        if broken.obstacles.is_empty() && broken.reachability.is_empty() {
+            return Ok(Some((d, slack)));
+        }
+        forced.obstacles.extend(broken.obstacles);
+        forced.reachability.extend(broken.reachability);
+    }
+    unreachable!("the third attempt writes every row")
+}
+
+/// One SOCP of [`round`] under `model`'s rows.
+fn solve_round(
+    model: &Model,
+    grad: &[Vec3],
+    objective: &dyn Objective,
+    ch: &Choices,
+    settings: &RefineSettings,
+) -> Result<Option<(Vec<f64>, f64)>, RefineError> {
+    let (s, layout, delta) = (model.s, &model.layout, model.delta);
     let nv = layout.n_vars();
-    let model = Model {
-        s,
-        layout: layout.clone(),
-        x0,
-        delta,
-        slack_weight: settings.slack_weight,
-    };
     let mut socp = Socp::new(nv);
     for a in 0..s.agents.len() {
         for step in 1..s.steps {
@@ -504,7 +654,7 @@ fn round(
     model.boundary(&mut socp);
     model.obstacles(&mut socp);
     model.windows(&mut socp, ch);
-    if with_reachability {
+    if settings.reachability {
         model.reachability(&mut socp, ch);
     }
     // trust region |d_i| ≤ Δ, slacks ≥ 0
@@ -525,7 +675,7 @@ fn round(
             });
         }
     }
-    let p = hessian(&layout, &objective.hessian_model(), socp.n);
+    let p = hessian(layout, &objective.hessian_model(), socp.n);
     let a = CscMatrix::new_from_triplets(socp.rows, socp.n, socp.ai, socp.aj, socp.av);
     let ip = DefaultSettingsBuilder::default()
         .verbose(false)
@@ -938,5 +1088,70 @@ pub fn timed_initial_guess(s: &Scenario, positions: &[Vec3], ch: &Choices) -> Ve
     match refine(s, &length, positions, ch, &settings) {
         Ok(r) if r.max_slack.is_finite() => r.positions,
         _ => positions.to_vec(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::generate::{generate, Family};
+
+    /// The SOCP with the far rows left out until they break gives the step of the SOCP with
+    /// every row the trust region reaches, to the interior-point precision (lazy constraint
+    /// generation is exact), from the
+    /// balanced straight-route start of generated scenarios with obstacles near the paths.
+    #[test]
+    fn lazy_rows_give_the_full_socp_step() {
+        let mut compared = 0;
+        for (family, seed) in (0..4).flat_map(|k| [(Family::Passage, k), (Family::Drones3d, k)]) {
+            let g = generate(family, seed);
+            let s = Scenario::from_str(&g.toml, "generated.toml", false).unwrap();
+            let x = crate::admm::problem::initial_guess(&s);
+            let ch = balanced_choices(&s);
+            let objective = crate::objective::length::SquaredLength {
+                weight: 1.0,
+                n_agents: s.agents.len(),
+                steps: s.steps,
+            };
+            let mut grad = vec![Vec3::zeros(); x.len()];
+            objective.value_gradient(&x, &mut grad);
+            let settings = RefineSettings::default();
+            let delta = settings.trust_fraction * s.world_size();
+            let lazy = round(&s, &x, &grad, &objective, &ch, delta, &settings).unwrap();
+            let forced = Forced::default();
+            let mut full = Model {
+                s: &s,
+                layout: crate::admm::problem::layout(&s),
+                x0: &x,
+                delta,
+                slack_weight: settings.slack_weight,
+                near: 0.0,
+                forced: &forced,
+            };
+            full.near = full.reach();
+            let full = solve_round(&full, &grad, &objective, &ch, &settings).unwrap();
+            let (Some((d_lazy, _)), Some((d_full, _))) = (lazy, full) else {
+                continue;
+            };
+            // the length objective is quadratic: its value at the step is the model's
+            let value = |d: &[f64]| {
+                let mut trial = x.clone();
+                step_to(&s, &x, d, &mut trial);
+                objective_at(&objective, &trial, &mut grad.clone())
+            };
+            let (v_lazy, v_full) = (value(&d_lazy), value(&d_full));
+            assert!(
+                (v_lazy - v_full).abs() <= 1e-5 * v_full.abs(),
+                "{family:?} {seed}: objective {v_lazy} with lazy rows, {v_full} with all"
+            );
+            let gap = d_lazy
+                .iter()
+                .zip(&d_full)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(gap < 1e-2, "{family:?} {seed}: steps differ by {gap:.2e} m");
+            compared += 1;
+        }
+        assert!(compared >= 6, "only {compared} rounds solved");
     }
 }

@@ -11,6 +11,7 @@
 //! tolerance.
 
 pub(crate) mod problem;
+pub mod screening;
 pub(crate) mod workspace;
 
 use crate::constraints::{Constraint, Realized, Realizes};
@@ -18,6 +19,7 @@ use crate::geometry::Vec3;
 use crate::objective::Objective;
 use crate::scenario::{Formulation, Scenario};
 use problem::Observation;
+use screening::{ObstacleKey, ReachabilityKey};
 use std::time::Instant;
 use workspace::Workspace;
 
@@ -89,6 +91,16 @@ pub struct Settings {
     pub rho_max: f64,
     /// ρ during polishing (at least). Default 1e6.
     pub polish_rho: f64,
+    /// Stop once the constraints are met (violation and primal residual within `tolerance`),
+    /// the window choices are locked, and the objective changed by less than this fraction
+    /// over the last [`PROGRESS_WINDOW`] iterations: the refinement takes it from there to a
+    /// local optimum. 0 disables the test. Default 1e-5.
+    pub objective_tolerance: f64,
+    /// Screening distance, metres: ADMM carries an obstacle or reachability constraint only
+    /// where the trajectories come within this distance of its obstacle or zone (see
+    /// [`screening`]; the refinement and the verifier check every one). `f64::INFINITY` carries
+    /// every constraint. Default: [`screening::default_distance`].
+    pub screening: f64,
 }
 
 impl Settings {
@@ -112,6 +124,8 @@ impl Settings {
             rho_update_period: 10,
             rho_max: 1e5,
             polish_rho: 1e6,
+            objective_tolerance: 1e-5,
+            screening: screening::default_distance(s),
         }
     }
 
@@ -144,6 +158,16 @@ impl Settings {
         if self.rho_update_period == 0 {
             return invalid("rho_update_period", "at least 1", 0.0);
         }
+        if !(self.objective_tolerance >= 0.0) {
+            return invalid(
+                "objective_tolerance",
+                "non-negative",
+                self.objective_tolerance,
+            );
+        }
+        if !(self.screening > 0.0) {
+            return invalid("screening", "positive (inf: no screening)", self.screening);
+        }
         if !(self.rho_max > 0.0 && self.polish_rho > 0.0) {
             return invalid(
                 "rho_max and polish_rho",
@@ -154,6 +178,9 @@ impl Settings {
         Ok(())
     }
 }
+
+/// Iterations over which [`Settings::objective_tolerance`] measures the objective's progress.
+pub const PROGRESS_WINDOW: usize = 10;
 
 /// Progress report, once per iteration.
 #[derive(Clone, Debug)]
@@ -266,39 +293,159 @@ pub struct Solution {
     pub times: PhaseTimes,
 }
 
+/// The constraints of a solve and their ADMM variables. `constraints` holds the base
+/// constraints, then the screened obstacle constraints (`obstacles`, in key order), then the
+/// screened reachability constraints.
 struct State {
     constraints: Vec<Constraint>,
     n_base: usize,
+    obstacles: Vec<ObstacleKey>,
+    /// The screened reachability constraints, in order, after the obstacles.
+    zones: Vec<ReachabilityKey>,
+    /// The points where `obstacles` and `zones` were screened.
+    screened_at: Vec<Vec3>,
     ws: Workspace,
     d: Vec<f64>,
     z: Vec<f64>,
     u: Vec<f64>,
 }
 
+/// What a rebuild carries over: constraints (with their chosen faces and windows) and their
+/// `z` and `u` rows.
+#[derive(Default)]
+struct Carried {
+    base: Vec<Constraint>,
+    base_rows: (Vec<f64>, Vec<f64>),
+    obstacles: Vec<(ObstacleKey, Constraint, Vec<f64>, Vec<f64>)>,
+    /// The reachability constraints' rows (the constraints themselves are written anew).
+    zones: Vec<(ReachabilityKey, Vec<f64>, Vec<f64>)>,
+}
+
+impl State {
+    /// Takes the state apart for [`build`]: the base and the obstacle constraints with their rows.
+    fn carry(&mut self) -> Carried {
+        let rows = |st: &State, i: usize| {
+            let sl = &st.ws.slots[i];
+            (sl.offset, sl.offset + st.constraints[i].map.rows())
+        };
+        let mut carried = Carried::default();
+        let base_end = if self.n_base == 0 {
+            0
+        } else {
+            rows(self, self.n_base - 1).1
+        };
+        carried.base_rows = (self.z[..base_end].to_vec(), self.u[..base_end].to_vec());
+        let n_obst = self.obstacles.len();
+        let mut obstacle_rows = Vec::with_capacity(n_obst);
+        for i in self.n_base..self.n_base + n_obst {
+            let (a, b) = rows(self, i);
+            obstacle_rows.push((self.z[a..b].to_vec(), self.u[a..b].to_vec()));
+        }
+        let first_zone = self.n_base + n_obst;
+        let zones = std::mem::take(&mut self.zones);
+        carried.zones = (first_zone..self.constraints.len())
+            .zip(zones)
+            .map(|(i, k)| {
+                let (a, b) = rows(self, i);
+                (k, self.z[a..b].to_vec(), self.u[a..b].to_vec())
+            })
+            .collect();
+        self.constraints.truncate(first_zone);
+        let obstacles: Vec<Constraint> = self.constraints.drain(self.n_base..).collect();
+        carried.base = self.constraints.drain(..).collect();
+        carried.obstacles = self
+            .obstacles
+            .drain(..)
+            .zip(obstacles)
+            .zip(obstacle_rows)
+            .map(|((k, c), (z, u))| (k, c, z, u))
+            .collect();
+        carried
+    }
+}
+
+/// The screened obstacle constraints at `positions`: carried ones kept (with their rows), new
+/// ones written. Returns the keys, the constraints and, per kept one, its index and rows.
+#[allow(clippy::type_complexity)]
+fn screen_obstacles(
+    s: &Scenario,
+    settings: &Settings,
+    carried: Vec<(ObstacleKey, Constraint, Vec<f64>, Vec<f64>)>,
+    positions: &[Vec3],
+) -> (
+    Vec<ObstacleKey>,
+    Vec<Constraint>,
+    Vec<(usize, Vec<f64>, Vec<f64>)>,
+) {
+    let keys = screening::near_obstacles(s, positions, settings.screening);
+    let mut old = carried.into_iter().peekable();
+    let (mut constraints, mut rows) = (Vec::with_capacity(keys.len()), Vec::new());
+    for key in &keys {
+        while old.next_if(|o| o.0 < *key).is_some() {}
+        match old.next_if(|o| o.0 == *key) {
+            Some((_, c, z, u)) => {
+                rows.push((constraints.len(), z, u));
+                constraints.push(c);
+            }
+            None => constraints.push(problem::obstacle_constraint(s, *key, positions)),
+        }
+    }
+    (keys, constraints, rows)
+}
+
+/// The carried rows of the keys still in `keys` (both in order), with their index in `keys`.
+#[allow(clippy::type_complexity)]
+fn keep_rows<K: Ord>(
+    keys: &[K],
+    carried: Vec<(K, Vec<f64>, Vec<f64>)>,
+) -> Vec<(usize, Vec<f64>, Vec<f64>)> {
+    let mut old = carried.into_iter().peekable();
+    let mut out = Vec::new();
+    for (i, key) in keys.iter().enumerate() {
+        while old.next_if(|o| o.0 < *key).is_some() {}
+        if let Some((_, z, u)) = old.next_if(|o| o.0 == *key) {
+            out.push((i, z, u));
+        }
+    }
+    out
+}
+
+/// The constraints at `positions` and a workspace for them: the carried base constraints, the
+/// screened obstacles, the screened reachability constraints of the realized intervals; `z`
+/// the projection of `D(x)` and `u` zero, except for carried constraints, which keep theirs.
 fn build(
     s: &Scenario,
     settings: &Settings,
-    base: Vec<Constraint>,
+    carried: Carried,
     objective: &dyn Objective,
     positions: &[Vec3],
     times: &mut PhaseTimes,
 ) -> Result<State, SolveError> {
     let t = Instant::now();
-    let n_base = base.len();
-    let mut constraints = base;
-    if settings.reachability {
-        let obs = problem::realized_observations(s, &constraints);
-        constraints.extend(problem::reachability_constraints(
-            s,
-            &obs,
-            settings.formulation,
-        ));
-    }
+    let n_base = carried.base.len();
+    let mut constraints = carried.base;
+    let (obstacles, obstacle_constraints, kept) =
+        screen_obstacles(s, settings, carried.obstacles, positions);
+    constraints.extend(obstacle_constraints);
+    let intervals = if settings.reachability {
+        screening::intervals(s, &problem::realized_observations(s, &constraints))
+    } else {
+        Vec::new()
+    };
+    let zones = screening::near_zones(s, &intervals, positions, settings.screening);
+    constraints.extend(problem::reachability_constraints(
+        s,
+        &zones,
+        settings.formulation,
+    ));
     let ws = Workspace::new(problem::layout(s), &constraints, &objective.hessian_model())?;
     let rows = ws.total_rows;
     let mut st = State {
         constraints,
         n_base,
+        obstacles,
+        zones: Vec::new(),
+        screened_at: positions.to_vec(),
         ws,
         d: vec![0.0; rows],
         z: vec![0.0; rows],
@@ -307,6 +454,21 @@ fn build(
     st.ws.evaluate(&st.constraints, positions, &mut st.d);
     st.z.copy_from_slice(&st.d);
     project_all(&mut st);
+    let (zb, ub) = carried.base_rows;
+    st.z[..zb.len()].copy_from_slice(&zb);
+    st.u[..ub.len()].copy_from_slice(&ub);
+    let first_zone = n_base + st.obstacles.len();
+    let kept_zones = keep_rows(&zones, carried.zones);
+    for (i, z, u) in kept.into_iter().map(|(i, z, u)| (n_base + i, z, u)).chain(
+        kept_zones
+            .into_iter()
+            .map(|(i, z, u)| (first_zone + i, z, u)),
+    ) {
+        let at = st.ws.slots[i].offset;
+        st.z[at..at + z.len()].copy_from_slice(&z);
+        st.u[at..at + u.len()].copy_from_slice(&u);
+    }
+    st.zones = zones;
     lap(&mut times.setup, t);
     Ok(st)
 }
@@ -480,6 +642,8 @@ struct Run<'a> {
     /// The Levenberg-Marquardt damping of the x-update.
     lambda: f64,
     objective_value: f64,
+    /// The objective of the last [`PROGRESS_WINDOW`] iterations (by iteration modulo the window).
+    objective_history: [f64; PROGRESS_WINDOW],
     primal: f64,
     dual: f64,
     /// The primal residual at the last penalty update.
@@ -515,7 +679,11 @@ impl<'a> Run<'a> {
         let base = problem::base_constraints(s, &positions);
         let mut times = PhaseTimes::default();
         lap(&mut times.setup, t);
-        let st = build(s, settings, base, objective, &positions, &mut times)?;
+        let carried = Carried {
+            base,
+            ..Default::default()
+        };
+        let st = build(s, settings, carried, objective, &positions, &mut times)?;
         let x = to_vars(s, &positions);
         let nv = x.len();
         let mut grad = vec![Vec3::zeros(); positions.len()];
@@ -539,6 +707,7 @@ impl<'a> Run<'a> {
             rho: settings.rho,
             lambda: 1e-3 * settings.rho,
             objective_value,
+            objective_history: [f64::INFINITY; PROGRESS_WINDOW],
             primal: f64::INFINITY,
             dual: f64::INFINITY,
             primal_at_update: f64::INFINITY,
@@ -585,9 +754,10 @@ impl<'a> Run<'a> {
             rho: self.rho,
             objective: self.objective_value,
         });
+        let settled = self.objective_settled();
         if viol <= settings.tolerance
-            && self.dual <= settings.dual_tolerance
             && (self.polishing || self.primal <= settings.tolerance)
+            && (self.dual <= settings.dual_tolerance || settled)
         {
             return Ok(Some(SolverStatus::Converged));
         }
@@ -598,6 +768,7 @@ impl<'a> Run<'a> {
             self.stall += 1;
         }
         self.follow_window_choices()?;
+        self.follow_screening()?;
         if !self.polishing {
             self.adapt_penalty();
             if self.iterations >= settings.max_iterations || self.stall > settings.stall_limit {
@@ -615,6 +786,18 @@ impl<'a> Run<'a> {
             }));
         }
         Ok(None)
+    }
+
+    /// Whether the objective changed by less than `objective_tolerance` (relative) over the
+    /// last [`PROGRESS_WINDOW`] iterations, with the window choices locked (records this
+    /// iteration's objective).
+    fn objective_settled(&mut self) -> bool {
+        let slot = self.iterations % PROGRESS_WINDOW;
+        let before = std::mem::replace(&mut self.objective_history[slot], self.objective_value);
+        let tol = self.settings.objective_tolerance;
+        !self.polishing
+            && self.iterations > self.settings.lock_after + PROGRESS_WINDOW
+            && (self.objective_value - before).abs() <= tol * self.objective_value.abs().max(1e-12)
     }
 
     /// The x-update (3a): one accepted Levenberg-Marquardt step on the augmented Lagrangian
@@ -716,7 +899,7 @@ impl<'a> Run<'a> {
     /// Windowed choices: the reachability intervals follow them (a rebuild when the realized
     /// observations change) until they are locked after `lock_after` iterations.
     fn follow_window_choices(&mut self) -> Result<(), SolveError> {
-        let (s, settings) = (self.s, self.settings);
+        let settings = self.settings;
         if self.iterations == settings.lock_after {
             for c in self.st.constraints.iter_mut() {
                 c.lock();
@@ -735,27 +918,36 @@ impl<'a> Run<'a> {
         if !changed {
             return Ok(());
         }
-        let st = &mut self.st;
-        let base: Vec<Constraint> = st.constraints.drain(..st.n_base).collect();
-        let base_rows = st
-            .ws
-            .slots
-            .get(st.n_base)
-            .map(|sl| sl.offset)
-            .unwrap_or(st.z.len());
-        let (zb, ub) = (st.z[..base_rows].to_vec(), st.u.clone());
+        self.rebuild()
+    }
+
+    /// The constraints screened again and the workspace rebuilt at the current point.
+    fn rebuild(&mut self) -> Result<(), SolveError> {
+        let carried = self.st.carry();
         self.st = build(
-            s,
-            settings,
-            base,
+            self.s,
+            self.settings,
+            carried,
             self.objective,
             &self.positions,
             &mut self.times,
         )?;
-        self.st.z[..zb.len()].copy_from_slice(&zb);
-        self.st.u[..zb.len()].copy_from_slice(&ub[..zb.len()]);
         self.r = vec![0.0; self.st.ws.total_rows];
         self.z_old = self.st.z.clone();
+        self.last_realized = realized_interval_ends(&self.st.constraints).collect();
+        Ok(())
+    }
+
+    /// A rebuild when some point has moved more than half the screening distance since the
+    /// constraints were screened ([`screening::moved_far`]).
+    fn follow_screening(&mut self) -> Result<(), SolveError> {
+        if screening::moved_far(
+            &self.st.screened_at,
+            &self.positions,
+            self.settings.screening,
+        ) {
+            self.rebuild()?;
+        }
         Ok(())
     }
 

@@ -1,6 +1,7 @@
 //! Builds the ADMM constraints of a scenario: C1-C4, sensor observations and the reachability
 //! constraints of every interval between consecutive observations.
 
+use super::screening::{ObstacleKey, ReachabilityKey};
 use crate::constraints::{
     coobservation::CoObservation,
     reachability::{FocalReachability, PaperReachability},
@@ -47,11 +48,13 @@ fn nearest_block(points: &[Vec3], target: &dyn Fn(usize) -> f64) -> usize {
         .unwrap_or(0)
 }
 
-/// The non-reachability constraints (fixed for a solve) and the windowed ones' initial choices,
-/// made from the trajectory `x` (agent-major points).
+/// The constraints every solve carries whole (C1, the boundary, C3, C4 and the sensor
+/// observations; the obstacles and the reachability constraints are screened, see
+/// [`super::screening`]) with the windowed ones' initial choices made from `positions`
+/// (agent-major points).
 pub fn base_constraints(s: &Scenario, positions: &[Vec3]) -> Vec<Constraint> {
     let mut out = Vec::new();
-    motion_constraints(s, positions, &mut out);
+    motion_constraints(s, &mut out);
     waypoint_constraints(s, positions, &mut out);
     co_observation_constraints(s, positions, &mut out);
     sensor_constraints(s, positions, &mut out);
@@ -63,11 +66,10 @@ fn hysteresis(radius: f64) -> f64 {
     0.05 * radius
 }
 
-/// C1 (speed between consecutive steps) and C2 (inside the boundary, outside every obstacle)
-/// for every agent and free step.
-fn motion_constraints(s: &Scenario, positions: &[Vec3], out: &mut Vec<Constraint>) {
+/// C1 (speed between consecutive steps) and C2's boundary for every agent and free step (the
+/// obstacles are [`obstacle_constraint`]s, screened).
+fn motion_constraints(s: &Scenario, out: &mut Vec<Constraint>) {
     let layout = layout(s);
-    let n = s.steps + 1;
     let margin = s.security.margin;
     let boundary_exact = match &s.boundary {
         Boundary::Polygon(p) => InsideRegion::Polygon(p.clone()),
@@ -119,13 +121,6 @@ fn motion_constraints(s: &Scenario, positions: &[Vec3], out: &mut Vec<Constraint
                 boundary_exact.clone(),
                 format!("boundary {} step {j}", agent.name),
             ));
-            for z in &s.obstacles {
-                out.push(outside_obstacle(
-                    p,
-                    OutsideObstacle::new(z.zone.clone(), &positions[a * n + j], margin),
-                    format!("obstacle {} {} step {j}", z.name, agent.name),
-                ));
-            }
         }
     }
 }
@@ -305,49 +300,59 @@ pub fn observations_of(s: &Scenario, ch: &crate::refine::Choices) -> Vec<Observa
     out
 }
 
-/// One reachability constraint per agent, interval and forbidden zone.
-pub fn reachability_constraints(
+/// C2 outside an obstacle: the constraint of `key`, its face chosen at `positions`.
+pub(crate) fn obstacle_constraint(
     s: &Scenario,
-    observations: &[Observation],
+    key: ObstacleKey,
+    positions: &[Vec3],
+) -> Constraint {
+    let (z, agent) = (&s.obstacles[key.obstacle], &s.agents[key.agent]);
+    let at = &positions[key.agent * (s.steps + 1) + key.step];
+    outside_obstacle(
+        PointRef {
+            agent: key.agent,
+            step: key.step,
+        },
+        OutsideObstacle::new(z.zone.clone(), at, s.security.margin),
+        format!("obstacle {} {} step {}", z.name, agent.name, key.step),
+    )
+}
+
+/// The reachability constraint of each key (an interval of an agent and a zone).
+pub(crate) fn reachability_constraints(
+    s: &Scenario,
+    keys: &[ReachabilityKey],
     formulation: Formulation,
 ) -> Vec<Constraint> {
-    let mut out = Vec::new();
-    let layout = layout(s);
-    for (a, agent) in s.agents.iter().enumerate() {
-        let steps = observation_steps(s, observations, a);
-        for w in steps.windows(2) {
+    let margin = s.security.margin;
+    keys.iter()
+        .map(|k| {
+            let (agent, z) = (&s.agents[k.agent], &s.forbidden[k.zone]);
             let pts = [
                 PointRef {
-                    agent: a,
-                    step: w[0],
+                    agent: k.agent,
+                    step: k.from,
                 },
                 PointRef {
-                    agent: a,
-                    step: w[1],
+                    agent: k.agent,
+                    step: k.to,
                 },
             ];
-            if pts.iter().all(|p| layout.column(*p).is_none()) {
-                continue;
+            let semi = agent.vmax * (k.to - k.from) as f64 * s.dt / 2.0;
+            let name = format!("reachability {} {}-{} {}", agent.name, k.from, k.to, z.name);
+            match formulation {
+                Formulation::Focal => FocalReachability {
+                    points: pts,
+                    zone: z.zone.clone(),
+                    semi_major: semi,
+                }
+                .constraint(margin, name),
+                Formulation::Paper => {
+                    PaperReachability::new(pts, z.zone.clone(), semi, margin).constraint(name)
+                }
             }
-            let semi = agent.vmax * (w[1] - w[0]) as f64 * s.dt / 2.0;
-            for z in &s.forbidden {
-                let name = format!("reachability {} {}-{} {}", agent.name, w[0], w[1], z.name);
-                let margin = s.security.margin;
-                out.push(match formulation {
-                    Formulation::Focal => FocalReachability {
-                        points: pts,
-                        zone: z.zone.clone(),
-                        semi_major: semi,
-                    }
-                    .constraint(margin, name),
-                    Formulation::Paper => {
-                        PaperReachability::new(pts, z.zone.clone(), semi, margin).constraint(name)
-                    }
-                });
-            }
-        }
-    }
-    out
+        })
+        .collect()
 }
 
 /// `positions` (agent-major) with every agent's first and last point at its start and goal.

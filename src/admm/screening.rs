@@ -1,0 +1,376 @@
+//! Constraint screening: ADMM carries only the obstacle and reachability constraints that the
+//! trajectories come near.
+//!
+//! A fleet of 100 agents over 400 steps with 10 obstacles and 12 forbidden zones has 399,000
+//! obstacle constraints (one per obstacle, agent and step) and about 120,000 reachability
+//! constraints (one per zone, agent and interval between observations), nearly all far from
+//! their sets. A far constraint's projection is the identity and its dual stays zero, so it
+//! does not move the iteration's fixed point, yet each one costs an evaluation, a projection, a
+//! violation test and its share of the normal matrix in every iteration. With the screening
+//! distance `r` (`Settings::screening`), a constraint is written only where
+//! - **obstacle** `O`, point `x_j`: `dist(x_j, O) ≤ r + m` (the obstacle grown by the margin `m`
+//!   is within `r` of the point);
+//! - **reachability**, interval `(x1, x2)` with semi-major axis `a`, zone `Z`:
+//!   `φ(x1, x2) − 2a − 2m ≤ 2r`, with `φ = min_{p∈Z} |p − x1| + |p − x2|` the focal sum. A point
+//!   whose focal sum exceeds the ellipse's `2a + 2m` by `2δ` is at least `δ` from the
+//!   margin-grown ellipse (moving a point by `δ` changes its focal sum by at most `2δ`), so the
+//!   zone is then more than `r` from it.
+//!
+//! The screened lists are rebuilt with the workspace: when a window's choice changes, and
+//! whenever some point has moved more than `r / 2` since the lists were made ([`moved_far`],
+//! checked every iteration at the cost of one pass over the points). Until then every
+//! constraint left out is still more than `r / 2` from its set: a point that moved less than
+//! `r / 2` is more than `r / 2 + m` from an obstacle it was more than `r + m` from, and an
+//! interval whose ends moved less than `r / 2` each lost less than `r` of focal sum. So ADMM
+//! never iterates with a left-out constraint within `r / 2` of being active, and a new
+//! constraint's discrete choice (an obstacle's face) is made while its point is still clear.
+//! Nothing is lost for the plan's guarantee either: the refinement and the independent
+//! verifier check every constraint of the scenario, screened or not. `r = ∞` writes every
+//! constraint.
+
+use super::problem::{layout, observation_steps, Observation};
+use crate::geometry::{focal::min_focal_sum, Vec3};
+use crate::scenario::Scenario;
+
+/// Scenarios with more obstacle and reachability constraints than this are screened by
+/// default ([`default_distance`]).
+pub const SCREEN_ABOVE: usize = 20_000;
+
+/// The default screening distance: ten steps at the fastest agent's top speed when the scenario
+/// has more than [`SCREEN_ABOVE`] obstacle and reachability constraints (one per obstacle,
+/// agent and step; one per zone and interval, counted as one interval per agent and two per
+/// scheduled meeting and sensor window), else `∞` (every constraint). Below that size the whole
+/// set costs little, and screening changes ADMM's iterates (a constraint left out no longer
+/// damps its point's step): on the generated corpus of `cargo bench --bench corpus` it lost one
+/// scenario of 306 that the full set solves (BENCHMARKS.md).
+pub fn default_distance(s: &Scenario) -> f64 {
+    let agents = s.agents.len();
+    let obstacle_rows = agents * s.steps.saturating_sub(1) * s.obstacles.len();
+    let sensor_windows: usize = s.sensors.iter().map(|k| k.agents.len().max(1)).sum();
+    let intervals = agents + 2 * s.schedule.len() + sensor_windows;
+    if obstacle_rows + s.forbidden.len() * intervals <= SCREEN_ABOVE {
+        return f64::INFINITY;
+    }
+    10.0 * s.agents.iter().map(|a| a.vmax).fold(0.0, f64::max) * s.dt
+}
+
+/// An obstacle constraint: agent, step and obstacle (ordered so, as the constraints are written).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub(crate) struct ObstacleKey {
+    pub agent: usize,
+    pub step: usize,
+    pub obstacle: usize,
+}
+
+/// A reachability constraint: agent, the interval's observation steps, and the zone.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub(crate) struct ReachabilityKey {
+    pub agent: usize,
+    pub from: usize,
+    pub to: usize,
+    pub zone: usize,
+}
+
+/// Every obstacle constraint of the scenario's free points, in order; `keep` says which to write.
+fn obstacle_keys(
+    s: &Scenario,
+    mut keep: impl FnMut(ObstacleKey, &Vec3) -> bool,
+    positions: &[Vec3],
+) -> Vec<ObstacleKey> {
+    let n = s.steps + 1;
+    let mut out = Vec::new();
+    for agent in 0..s.agents.len() {
+        for step in 1..s.steps {
+            for obstacle in 0..s.obstacles.len() {
+                let key = ObstacleKey {
+                    agent,
+                    step,
+                    obstacle,
+                };
+                if keep(key, &positions[agent * n + step]) {
+                    out.push(key);
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The obstacle constraints within `r` of `positions`, in order.
+pub(crate) fn near_obstacles(s: &Scenario, positions: &[Vec3], r: f64) -> Vec<ObstacleKey> {
+    let m = s.security.margin;
+    obstacle_keys(
+        s,
+        |k, p| s.obstacles[k.obstacle].zone.distance(p) <= r + m,
+        positions,
+    )
+}
+
+/// An interval between consecutive observations of an agent, with a free end.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Interval {
+    pub agent: usize,
+    pub from: usize,
+    pub to: usize,
+}
+
+/// The intervals between consecutive `observations` of every agent with a free end, in order.
+pub(crate) fn intervals(s: &Scenario, observations: &[Observation]) -> Vec<Interval> {
+    let layout = layout(s);
+    let mut out = Vec::new();
+    for agent in 0..s.agents.len() {
+        for w in observation_steps(s, observations, agent).windows(2) {
+            let free = |step| {
+                layout
+                    .column(crate::constraints::PointRef { agent, step })
+                    .is_some()
+            };
+            if free(w[0]) || free(w[1]) {
+                out.push(Interval {
+                    agent,
+                    from: w[0],
+                    to: w[1],
+                });
+            }
+        }
+    }
+    out
+}
+
+/// Every reachability constraint of `intervals`, in order; `keep(key, x1, x2, need)` says which
+/// to write (`need = 2a + 2m`, what the focal sum must reach).
+fn reachability_keys(
+    s: &Scenario,
+    intervals: &[Interval],
+    positions: &[Vec3],
+    mut keep: impl FnMut(ReachabilityKey, &Vec3, &Vec3, f64) -> bool,
+) -> Vec<ReachabilityKey> {
+    let n = s.steps + 1;
+    let mut out = Vec::new();
+    for &Interval { agent, from, to } in intervals {
+        let need = s.agents[agent].vmax * (to - from) as f64 * s.dt + 2.0 * s.security.margin;
+        let (x1, x2) = (&positions[agent * n + from], &positions[agent * n + to]);
+        for zone in 0..s.forbidden.len() {
+            let key = ReachabilityKey {
+                agent,
+                from,
+                to,
+                zone,
+            };
+            if keep(key, x1, x2, need) {
+                out.push(key);
+            }
+        }
+    }
+    out
+}
+
+/// Whether zone `z`'s focal sum from `x1`, `x2` is within `slack` of `need`: the cheap lower
+/// bound `dist(x1, Z) + dist(x2, Z) ≤ φ` first, the focal minimum only when that does not decide.
+fn focal_within(s: &Scenario, z: usize, x1: &Vec3, x2: &Vec3, need: f64, slack: f64) -> bool {
+    let zone = &s.forbidden[z].zone;
+    if zone.distance(x1) + zone.distance(x2) - need > slack {
+        return false;
+    }
+    min_focal_sum(zone, x1, x2).phi - need <= slack
+}
+
+/// The reachability constraints of `intervals` whose zone is within `r` of the interval's
+/// ellipse at `positions`, in order.
+pub(crate) fn near_zones(
+    s: &Scenario,
+    intervals: &[Interval],
+    positions: &[Vec3],
+    r: f64,
+) -> Vec<ReachabilityKey> {
+    reachability_keys(s, intervals, positions, |k, x1, x2, need| {
+        r.is_infinite() || focal_within(s, k.zone, x1, x2, need, 2.0 * r)
+    })
+}
+
+/// Whether some point of `positions` is more than `r / 2` from where it was when the lists
+/// were screened (`screened_at`): they must then be screened again.
+pub(crate) fn moved_far(screened_at: &[Vec3], positions: &[Vec3], r: f64) -> bool {
+    screened_at
+        .iter()
+        .zip(positions)
+        .any(|(a, b)| (a - b).norm() > 0.5 * r)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    const SCENARIO: &str = r#"
+name = "screening"
+[time]
+horizon = 20
+steps = 40
+[motion]
+vmax = 2
+[sensing]
+observation_radius = 2
+[world]
+boundary = [[0, 0], [30, 0], [30, 10], [0, 10]]
+[[world.obstacles]]
+name = "o"
+polygon = [[14, 4], [16, 4], [16, 6], [14, 6]]
+[[world.forbidden]]
+name = "z"
+polygon = [[24, 4], [25, 4], [25, 5], [24, 5]]
+[[agents]]
+name = "a"
+start = [1, 5]
+goal = [29, 5]
+[[agents]]
+name = "b"
+start = [1, 1]
+goal = [29, 1]
+"#;
+
+    fn scenario() -> Scenario {
+        Scenario::from_str(SCENARIO, "screening.toml", false).unwrap()
+    }
+
+    fn straight(s: &Scenario) -> Vec<Vec3> {
+        let mut x = Vec::new();
+        for a in &s.agents {
+            for j in 0..=s.steps {
+                x.push(a.start + (a.goal - a.start) * (j as f64 / s.steps as f64));
+            }
+        }
+        x
+    }
+
+    /// Every obstacle constraint the screening leaves out is inactive where it was left out:
+    /// its set contains `D(x)` (so its projection is the identity) and its violation is zero.
+    #[test]
+    fn left_out_obstacle_constraints_are_inactive() {
+        let s = scenario();
+        let x = straight(&s);
+        for r in [0.5, 2.0, 5.0] {
+            let kept = near_obstacles(&s, &x, r);
+            assert!(
+                !kept.is_empty() && kept.len() < (s.steps - 1) * 2,
+                "r = {r}"
+            );
+            let all = near_obstacles(&s, &x, f64::INFINITY);
+            for key in all.iter().filter(|k| kept.binary_search(k).is_err()) {
+                let c = super::super::problem::obstacle_constraint(&s, *key, &x);
+                let p = x[key.agent * (s.steps + 1) + key.step];
+                let (mut v, mut jac) = ([0.0; 3], [0.0; 6]);
+                c.map.evaluate(&[p], s.dim, &mut v, &mut jac);
+                let mut set = c.set;
+                assert_eq!(set.violation(&v), 0.0);
+                let before = v;
+                set.project(&mut v);
+                assert_eq!(v, before, "{key:?} at r = {r}");
+            }
+        }
+    }
+
+    /// The focal screening test is safe: when it leaves a zone out at slack `2r`, no point of
+    /// the margin-grown ellipse comes within `r` of the zone (checked on sampled ellipse points).
+    #[test]
+    fn left_out_zones_are_farther_than_r_from_the_ellipse() {
+        let s = scenario();
+        let zone = &s.forbidden[0].zone;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let mut left_out = 0;
+        for _ in 0..400 {
+            let x1 = Vec3::new(
+                rng.random_range(0.0..30.0),
+                rng.random_range(0.0..10.0),
+                0.0,
+            );
+            let x2 = x1
+                + Vec3::new(
+                    rng.random_range(-3.0..3.0),
+                    rng.random_range(-3.0..3.0),
+                    0.0,
+                );
+            let a = 0.5 * (x2 - x1).norm() + rng.random_range(0.0..2.0);
+            let (m, r) = (0.1, rng.random_range(0.1..3.0));
+            if focal_within(&s, 0, &x1, &x2, 2.0 * a + 2.0 * m, 2.0 * r) {
+                continue;
+            }
+            left_out += 1;
+            // points of the ellipse |p − x1| + |p − x2| = 2(a + m)
+            let (c, f) = (0.5 * (x1 + x2), 0.5 * (x2 - x1).norm());
+            let big = a + m;
+            let small = (big * big - f * f).max(0.0).sqrt();
+            let u = if f > 0.0 {
+                (x2 - x1) / (2.0 * f)
+            } else {
+                Vec3::x()
+            };
+            let v = Vec3::new(-u.y, u.x, 0.0);
+            for k in 0..360 {
+                let t = k as f64 * std::f64::consts::TAU / 360.0;
+                let p = c + big * t.cos() * u + small * t.sin() * v;
+                assert!(
+                    zone.distance(&p) > r - 1e-9,
+                    "ellipse point {p:?} within {r} of the zone"
+                );
+            }
+        }
+        assert!(left_out > 50, "the test exercised only {left_out} cases");
+    }
+
+    /// While no point moved more than `r / 2` ([`moved_far`] false), every left-out
+    /// constraint is still more than `r / 2` from its set: random moves of the straight plan.
+    #[test]
+    fn small_moves_keep_left_out_constraints_clear() {
+        let s = scenario();
+        let x = straight(&s);
+        let n = s.steps + 1;
+        let intervals: Vec<Interval> = (0..2)
+            .flat_map(|agent| {
+                (0..s.steps / 4).map(move |k| Interval {
+                    agent,
+                    from: 4 * k,
+                    to: 4 * k + 4,
+                })
+            })
+            .collect();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let m = s.security.margin;
+        let mut checked = 0;
+        for _ in 0..200 {
+            let r = rng.random_range(0.2..4.0);
+            let (obstacles, zones) = (near_obstacles(&s, &x, r), near_zones(&s, &intervals, &x, r));
+            let moved: Vec<Vec3> = x
+                .iter()
+                .map(|p| {
+                    let d = Vec3::new(
+                        rng.random_range(-1.0..1.0),
+                        rng.random_range(-1.0..1.0),
+                        0.0,
+                    );
+                    p + d.normalize() * rng.random_range(0.0..0.5 * r)
+                })
+                .collect();
+            assert!(!moved_far(&x, &moved, r));
+            for k in near_obstacles(&s, &moved, f64::INFINITY) {
+                if obstacles.binary_search(&k).is_err() {
+                    let p = moved[k.agent * n + k.step];
+                    assert!(s.obstacles[k.obstacle].zone.distance(&p) > 0.5 * r + m);
+                    checked += 1;
+                }
+            }
+            for k in near_zones(&s, &intervals, &moved, f64::INFINITY) {
+                if zones.binary_search(&k).is_err() {
+                    let (x1, x2) = (moved[k.agent * n + k.from], moved[k.agent * n + k.to]);
+                    let need = s.agents[k.agent].vmax * (k.to - k.from) as f64 * s.dt + 2.0 * m;
+                    assert!(min_focal_sum(&s.forbidden[k.zone].zone, &x1, &x2).phi - need > r);
+                    checked += 1;
+                }
+            }
+        }
+        assert!(
+            checked > 1000,
+            "only {checked} left-out constraints checked"
+        );
+    }
+}
