@@ -198,6 +198,8 @@ struct Model<'a> {
 struct Forced {
     /// `(obstacle, agent, j)`: the segment from step `j` to `j + 1`.
     obstacles: std::collections::HashSet<(usize, usize, usize)>,
+    /// `(first agent, second agent, j)`: their segments from step `j` to `j + 1`.
+    separations: std::collections::HashSet<(usize, usize, usize)>,
     /// `(agent, from step, zone)`.
     reachability: std::collections::HashSet<(usize, usize, usize)>,
 }
@@ -258,6 +260,100 @@ impl Model<'_> {
         }
     }
 
+    /// The relative segment of agents `a`, `b` over step `j..j+1` at `x⁰`, its distance to the
+    /// origin, and the unit normal of the halfspace `nᵀ(x_a − x_b) ≥ d` its row keeps (towards
+    /// the segment's closest point; along the segment's normal when that is the origin).
+    fn separation_normal(&self, a: usize, b: usize, j: usize) -> (f64, Vec3) {
+        let n = self.s.steps + 1;
+        let p = self.x0[a * n + j] - self.x0[b * n + j];
+        let q = self.x0[a * n + j + 1] - self.x0[b * n + j + 1];
+        let d = q - p;
+        let t = if d.norm_squared() > 0.0 {
+            (-p.dot(&d) / d.norm_squared()).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let c = p + d * t;
+        let dist = c.norm();
+        let normal = if dist > 1e-12 {
+            c / dist
+        } else if d.norm() > 0.0 {
+            Vec3::new(-d.y, d.x, 0.0).normalize()
+        } else {
+            Vec3::x()
+        };
+        (dist, normal)
+    }
+
+    /// As [`Model::obstacle_row`], for the separation row of agents `a < b` over step `j..j+1`
+    /// (each agent moves at most [`Model::reach`], so their distance by at most twice that).
+    fn separation_row(&self, a: usize, b: usize, j: usize) -> Option<bool> {
+        let (dist, _) = self.separation_normal(a, b, j);
+        let gap = dist - self.s.separation;
+        if gap > 2.0 * self.reach() + 1e-9 {
+            None
+        } else {
+            Some(gap <= 2.0 * self.near + 1e-9 || self.forced.separations.contains(&(a, b, j)))
+        }
+    }
+
+    /// `[motion] separation`: one halfspace per pair and segment, `nᵀ(x_a − x_b) ≥ d − σ` at both
+    /// ends (the whole relative segment then clears the ball of radius `d`).
+    fn separations(&self, socp: &mut Socp) {
+        let s = self.s;
+        if s.separation <= 0.0 {
+            return;
+        }
+        for b in 0..s.agents.len() {
+            for a in 0..b {
+                for j in 0..s.steps {
+                    if self.separation_row(a, b, j) != Some(true) {
+                        continue;
+                    }
+                    let (_, normal) = self.separation_normal(a, b, j);
+                    let slack = socp.slack(self.slack_weight);
+                    for step in [j, j + 1] {
+                        let (p, q) = (PointRef { agent: a, step }, PointRef { agent: b, step });
+                        if !self.free(p) && !self.free(q) {
+                            continue;
+                        }
+                        // d − nᵀx_a + nᵀx_b − σ ≤ 0
+                        let mut e = self.dot(&(-normal), p);
+                        let eb = self.dot(&normal, q);
+                        e.constant += eb.constant + s.separation;
+                        e.terms.extend(eb.terms);
+                        e.terms.push((slack, -1.0));
+                        socp.nonpositive(&e);
+                    }
+                }
+            }
+        }
+    }
+
+    /// The separation part of [`Model::broken_rows`].
+    fn broken_separation_rows(&self, trial: &[Vec3], out: &mut Forced) {
+        let (s, n) = (self.s, self.s.steps + 1);
+        if s.separation <= 0.0 {
+            return;
+        }
+        for b in 0..s.agents.len() {
+            for a in 0..b {
+                for j in 0..s.steps {
+                    if self.separation_row(a, b, j) != Some(false) {
+                        continue;
+                    }
+                    let (_, normal) = self.separation_normal(a, b, j);
+                    let broken = [j, j + 1].iter().any(|&k| {
+                        normal.dot(&(trial[a * n + k] - trial[b * n + k])) < s.separation - 1e-9
+                    });
+                    if broken {
+                        out.separations.insert((a, b, j));
+                    }
+                }
+            }
+        }
+    }
+
     /// As [`Model::obstacle_row`], for the reachability row of agent `a`'s interval from step
     /// `from` with focal sum `phi` (needing `need`) and zone `z`.
     fn reachability_row(&self, key: (usize, usize, usize), phi: f64, need: f64) -> Option<bool> {
@@ -295,6 +391,7 @@ impl Model<'_> {
                 }
             }
         }
+        self.broken_separation_rows(trial, &mut out);
         if reachability {
             self.broken_reachability_rows(trial, ch, &mut out);
         }
@@ -622,10 +719,14 @@ fn round(
         }
         step_to(s, x0, &d, &mut trial);
         let broken = model.broken_rows(&trial, ch, settings.reachability);
-        if broken.obstacles.is_empty() && broken.reachability.is_empty() {
+        if broken.obstacles.is_empty()
+            && broken.separations.is_empty()
+            && broken.reachability.is_empty()
+        {
             return Ok(Some((d, slack)));
         }
         forced.obstacles.extend(broken.obstacles);
+        forced.separations.extend(broken.separations);
         forced.reachability.extend(broken.reachability);
     }
     unreachable!("the third attempt writes every row")
@@ -653,6 +754,7 @@ fn solve_round(
     model.velocity(&mut socp);
     model.boundary(&mut socp);
     model.obstacles(&mut socp);
+    model.separations(&mut socp);
     model.windows(&mut socp, ch);
     if settings.reachability {
         model.reachability(&mut socp, ch);
@@ -942,6 +1044,16 @@ fn violations(s: &Scenario, x: &[Vec3], ch: &Choices, reachability: bool) -> Vio
             }
         }
     }
+    if s.separation > 0.0 {
+        for b in 0..s.agents.len() {
+            for a in 0..b {
+                for j in 0..s.steps {
+                    let (p, q) = (at(a, j) - at(b, j), at(a, j + 1) - at(b, j + 1));
+                    add(s.separation - segment_distance_to_origin(&p, &q));
+                }
+            }
+        }
+    }
     for (w, &j) in s.waypoints.iter().zip(&ch.waypoints) {
         add((at(w.agent, j) - w.position).norm() - 0.5 * w.radius);
     }
@@ -970,6 +1082,17 @@ fn violations(s: &Scenario, x: &[Vec3], ch: &Choices, reachability: bool) -> Vio
         }
     }
     v
+}
+
+/// The distance from the origin to the segment `[p, q]`.
+fn segment_distance_to_origin(p: &Vec3, q: &Vec3) -> f64 {
+    let d = q - p;
+    let t = if d.norm_squared() > 0.0 {
+        (-p.dot(&d) / d.norm_squared()).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (p + d * t).norm()
 }
 
 /// The largest separation `min(nᵀp − d, nᵀq − d)` of the segment `[p, q]` over the obstacle's

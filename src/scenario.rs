@@ -435,6 +435,9 @@ pub struct Scenario {
     pub dt: f64,
     /// The default speed limit, m/s.
     pub vmax: f64,
+    /// `[motion] separation`: the least distance between any two agents, at every step and
+    /// along the straight segments between steps, metres (0: none).
+    pub separation: f64,
     /// The mutual observation radius, metres.
     pub observation_radius: f64,
     /// The workspace.
@@ -485,10 +488,18 @@ impl Scenario {
                 max: *max,
             },
         };
-        self.forbidden
-            .iter()
-            .enumerate()
-            .filter_map(|(i, z)| {
+        let separation = (self.separation > 0.0
+            && self.separation >= self.observation_radius
+            && !self.schedule.is_empty())
+        .then(|| {
+            format!(
+                "motion.separation ({} m) is not below sensing.observation_radius ({} m): no co-observation of the schedule can happen",
+                self.separation, self.observation_radius
+            )
+        });
+        separation
+            .into_iter()
+            .chain(self.forbidden.iter().enumerate().filter_map(|(i, z)| {
                 let gap = convex_gap(&workspace, &z.zone);
                 (gap > 1e-6).then(|| {
                     format!(
@@ -496,7 +507,7 @@ impl Scenario {
                         z.name
                     )
                 })
-            })
+            }))
             .collect()
     }
 
@@ -697,19 +708,13 @@ impl Validator<'_> {
     /// `[motion] radius`: the robot footprint. Robots stay points (their centres) in every
     /// constraint; the boundary shrinks and every obstacle grows by the radius instead (a
     /// polygon's edges move out, a box's faces: a superset of the obstacle's neighbourhood, so
-    /// conservative). `[motion] separation` is refused: not built yet.
+    /// conservative).
     fn footprint(
         &self,
         motion: &RawMotion,
         boundary: Boundary,
         obstacles: Vec<NamedZone>,
     ) -> Result<(Boundary, Vec<NamedZone>), InputError> {
-        if motion.separation.is_some() {
-            return Err(self.err(
-                "motion.separation",
-                "a minimum distance between agents is not supported yet (README, Status); remove it",
-            ));
-        }
         let r = match motion.radius {
             None => return Ok((boundary, obstacles)),
             Some(r) => self.nonnegative_number("motion.radius", r)?,
@@ -972,6 +977,11 @@ impl Validator<'_> {
         let security = self.security(raw.security.unwrap_or_default(), world_size)?;
         let grid = self.grid_settings(raw.grid.unwrap_or_default(), lo, hi)?;
         self.forbidden_coverage(&forbidden, &agents, &waypoints)?;
+        let separation = match raw.motion.separation {
+            Some(d) => self.nonnegative_number("motion.separation", d)?,
+            None => 0.0,
+        };
+        self.separated_ends(&agents, separation)?;
         Ok(Scenario {
             name: raw.name,
             description: raw.description,
@@ -980,6 +990,7 @@ impl Validator<'_> {
             steps,
             dt,
             vmax,
+            separation,
             observation_radius,
             boundary,
             obstacles,
@@ -993,6 +1004,31 @@ impl Validator<'_> {
             grid,
             planned_sensor_observations: Vec::new(),
         })
+    }
+
+    /// `[motion] separation` can be met at the fixed ends: every two starts and every two goals
+    /// at least `separation` apart.
+    fn separated_ends(&self, agents: &[Agent], separation: f64) -> Result<(), InputError> {
+        for i in 0..agents.len() {
+            for k in 0..i {
+                for (what, p, q) in [
+                    ("start", agents[i].start, agents[k].start),
+                    ("goal", agents[i].goal, agents[k].goal),
+                ] {
+                    let d = (p - q).norm();
+                    if d < separation {
+                        return Err(self.err(
+                            format!("agents[{i}].{what}"),
+                            format!(
+                                "is {d:.3} m from agents[{k}].{what} ({}), closer than motion.separation = {separation} m",
+                                agents[k].name
+                            ),
+                        ));
+                    }
+                }
+            }
+        }
+        Ok(())
     }
 
     /// `[time]`: the horizon, the step and the number of steps.

@@ -239,7 +239,8 @@ fn a_robot_radius_keeps_the_centres_away_from_obstacles_and_the_boundary() {
             "{p:?} too near the boundary"
         );
     }
-    let sep = text.replace("radius = 0.2", "separation = 0.4");
+    // a separation is accepted now (tests/separation.rs), a negative one is not
+    let sep = text.replace("radius = 0.2", "separation = -0.4");
     let e = Scenario::from_str(&sep, "sep.toml", false).unwrap_err();
     assert_eq!(e.field, "motion.separation");
 }

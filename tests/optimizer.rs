@@ -6,6 +6,7 @@ use coplan::constraints::{
     coobservation::StackedDifferences,
     reachability::{FocalReachability, PaperReachability},
     region::Position,
+    separation::AgentDifference,
     velocity::StepDifference,
     waypoint::StackedPositions,
     ConstraintMap, PointRef,
@@ -69,6 +70,12 @@ fn constraint_jacobians_match_finite_differences() {
             points: [p(0, 1), p(0, 2)],
         };
         check_map(&v, "velocity", &[a, b], 2);
+        let sep = AgentDifference {
+            points: [p(0, 1), p(1, 1)],
+        };
+        check_map(&sep, "separation", &[a, b], 2);
+        let b3 = Vec3::new(b.x, b.y, r.random_range(0.0..2.0));
+        check_map(&sep, "separation 3-D", &[Vec3::new(a.x, a.y, 1.0), b3], 3);
         let c = StackedDifferences {
             points: vec![p(0, 1), p(1, 1), p(0, 2), p(1, 2)],
         };

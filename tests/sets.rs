@@ -2,6 +2,7 @@
 //! random inputs), and the obstacle constraint's face projection leaves the grown obstacle.
 
 use coplan::constraints::region::OutsideObstacle;
+use coplan::constraints::separation::{project_outside_ball, OutsideBall};
 use coplan::constraints::sets::{
     Ball, HalfLine, InsideRegion, Origin, ProjectableSet, WindowedBalls,
 };
@@ -199,4 +200,65 @@ fn the_windowed_ball_projection_is_the_nearest_point_of_the_union() {
         assert_eq!(set.choice.chosen(), 0);
         assert!(set.choice.is_locked());
     }
+}
+
+/// The separation set `{v : |v| ≥ r}`: the projection lands in it (on the sphere when it moves
+/// `v`), is no farther than any sampled point of the set, and keeps the plane in 2-D.
+#[test]
+fn the_outside_ball_projection_is_the_nearest_point_outside() {
+    let mut r = rng();
+    let mut moved = 0;
+    for i in 0..2000 {
+        let radius = r.random_range(0.0..2.0);
+        let planar = i % 2 == 0;
+        let z = |r: &mut rand_chacha::ChaCha8Rng| {
+            if planar {
+                0.0
+            } else {
+                r.random_range(-2.0..2.0)
+            }
+        };
+        let v = Vec3::new(
+            r.random_range(-2.0..2.0),
+            r.random_range(-2.0..2.0),
+            z(&mut r),
+        );
+        let p = project_outside_ball(&v, radius, &Vec3::x());
+        assert!(p.norm() >= radius * (1.0 - 1e-12), "outside the ball");
+        if v.norm() >= radius {
+            assert_eq!(p, v, "a point outside stays");
+        } else {
+            moved += 1;
+            assert!((p.norm() - radius).abs() <= 1e-12, "onto the sphere");
+        }
+        if planar {
+            assert_eq!(p.z, 0.0, "stays in the plane");
+        }
+        for _ in 0..200 {
+            let q = Vec3::new(
+                r.random_range(-4.0..4.0),
+                r.random_range(-4.0..4.0),
+                z(&mut r),
+            );
+            if q.norm() >= radius {
+                assert!(
+                    (q - v).norm() >= (p - v).norm() - 1e-12,
+                    "a nearer point outside: {q:?}"
+                );
+            }
+        }
+        // the set's projection and violation agree with the function
+        let mut set = OutsideBall::new(radius, radius, &Vec3::y());
+        let mut w = [v.x, v.y, v.z];
+        set.project(&mut w);
+        assert!((Vec3::new(w[0], w[1], w[2]) - p).norm() <= 1e-12 || v.norm() == 0.0);
+        assert!(set.violation(&w) <= 1e-12);
+        assert!((set.violation(&[v.x, v.y, v.z]) - (radius - v.norm()).max(0.0)).abs() <= 1e-12);
+    }
+    assert!(moved > 200, "only {moved} projections moved");
+    // degenerate: at the origin the fallback direction decides
+    assert_eq!(
+        project_outside_ball(&Vec3::zeros(), 2.0, &Vec3::y()),
+        Vec3::new(0.0, 2.0, 0.0)
+    );
 }

@@ -12,6 +12,7 @@
 
 pub(crate) mod problem;
 pub mod screening;
+mod state;
 pub(crate) mod workspace;
 
 use crate::constraints::{Constraint, Realized, Realizes};
@@ -19,9 +20,8 @@ use crate::geometry::Vec3;
 use crate::objective::Objective;
 use crate::scenario::{Formulation, Scenario};
 use problem::Observation;
-use screening::{ObstacleKey, ReachabilityKey};
+use state::{build, Carried, State};
 use std::time::Instant;
-use workspace::Workspace;
 
 /// Why the solver stopped (separate from errors).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -293,186 +293,6 @@ pub struct Solution {
     pub times: PhaseTimes,
 }
 
-/// The constraints of a solve and their ADMM variables. `constraints` holds the base
-/// constraints, then the screened obstacle constraints (`obstacles`, in key order), then the
-/// screened reachability constraints.
-struct State {
-    constraints: Vec<Constraint>,
-    n_base: usize,
-    obstacles: Vec<ObstacleKey>,
-    /// The screened reachability constraints, in order, after the obstacles.
-    zones: Vec<ReachabilityKey>,
-    /// The points where `obstacles` and `zones` were screened.
-    screened_at: Vec<Vec3>,
-    ws: Workspace,
-    d: Vec<f64>,
-    z: Vec<f64>,
-    u: Vec<f64>,
-}
-
-/// What a rebuild carries over: constraints (with their chosen faces and windows) and their
-/// `z` and `u` rows.
-#[derive(Default)]
-struct Carried {
-    base: Vec<Constraint>,
-    base_rows: (Vec<f64>, Vec<f64>),
-    obstacles: Vec<(ObstacleKey, Constraint, Vec<f64>, Vec<f64>)>,
-    /// The reachability constraints' rows (the constraints themselves are written anew).
-    zones: Vec<(ReachabilityKey, Vec<f64>, Vec<f64>)>,
-}
-
-impl State {
-    /// Takes the state apart for [`build`]: the base and the obstacle constraints with their rows.
-    fn carry(&mut self) -> Carried {
-        let rows = |st: &State, i: usize| {
-            let sl = &st.ws.slots[i];
-            (sl.offset, sl.offset + st.constraints[i].map.rows())
-        };
-        let mut carried = Carried::default();
-        let base_end = if self.n_base == 0 {
-            0
-        } else {
-            rows(self, self.n_base - 1).1
-        };
-        carried.base_rows = (self.z[..base_end].to_vec(), self.u[..base_end].to_vec());
-        let n_obst = self.obstacles.len();
-        let mut obstacle_rows = Vec::with_capacity(n_obst);
-        for i in self.n_base..self.n_base + n_obst {
-            let (a, b) = rows(self, i);
-            obstacle_rows.push((self.z[a..b].to_vec(), self.u[a..b].to_vec()));
-        }
-        let first_zone = self.n_base + n_obst;
-        let zones = std::mem::take(&mut self.zones);
-        carried.zones = (first_zone..self.constraints.len())
-            .zip(zones)
-            .map(|(i, k)| {
-                let (a, b) = rows(self, i);
-                (k, self.z[a..b].to_vec(), self.u[a..b].to_vec())
-            })
-            .collect();
-        self.constraints.truncate(first_zone);
-        let obstacles: Vec<Constraint> = self.constraints.drain(self.n_base..).collect();
-        carried.base = self.constraints.drain(..).collect();
-        carried.obstacles = self
-            .obstacles
-            .drain(..)
-            .zip(obstacles)
-            .zip(obstacle_rows)
-            .map(|((k, c), (z, u))| (k, c, z, u))
-            .collect();
-        carried
-    }
-}
-
-/// The screened obstacle constraints at `positions`: carried ones kept (with their rows), new
-/// ones written. Returns the keys, the constraints and, per kept one, its index and rows.
-#[allow(clippy::type_complexity)]
-fn screen_obstacles(
-    s: &Scenario,
-    settings: &Settings,
-    carried: Vec<(ObstacleKey, Constraint, Vec<f64>, Vec<f64>)>,
-    positions: &[Vec3],
-) -> (
-    Vec<ObstacleKey>,
-    Vec<Constraint>,
-    Vec<(usize, Vec<f64>, Vec<f64>)>,
-) {
-    let keys = screening::near_obstacles(s, positions, settings.screening);
-    let mut old = carried.into_iter().peekable();
-    let (mut constraints, mut rows) = (Vec::with_capacity(keys.len()), Vec::new());
-    for key in &keys {
-        while old.next_if(|o| o.0 < *key).is_some() {}
-        match old.next_if(|o| o.0 == *key) {
-            Some((_, c, z, u)) => {
-                rows.push((constraints.len(), z, u));
-                constraints.push(c);
-            }
-            None => constraints.push(problem::obstacle_constraint(s, *key, positions)),
-        }
-    }
-    (keys, constraints, rows)
-}
-
-/// The carried rows of the keys still in `keys` (both in order), with their index in `keys`.
-#[allow(clippy::type_complexity)]
-fn keep_rows<K: Ord>(
-    keys: &[K],
-    carried: Vec<(K, Vec<f64>, Vec<f64>)>,
-) -> Vec<(usize, Vec<f64>, Vec<f64>)> {
-    let mut old = carried.into_iter().peekable();
-    let mut out = Vec::new();
-    for (i, key) in keys.iter().enumerate() {
-        while old.next_if(|o| o.0 < *key).is_some() {}
-        if let Some((_, z, u)) = old.next_if(|o| o.0 == *key) {
-            out.push((i, z, u));
-        }
-    }
-    out
-}
-
-/// The constraints at `positions` and a workspace for them: the carried base constraints, the
-/// screened obstacles, the screened reachability constraints of the realized intervals; `z`
-/// the projection of `D(x)` and `u` zero, except for carried constraints, which keep theirs.
-fn build(
-    s: &Scenario,
-    settings: &Settings,
-    carried: Carried,
-    objective: &dyn Objective,
-    positions: &[Vec3],
-    times: &mut PhaseTimes,
-) -> Result<State, SolveError> {
-    let t = Instant::now();
-    let n_base = carried.base.len();
-    let mut constraints = carried.base;
-    let (obstacles, obstacle_constraints, kept) =
-        screen_obstacles(s, settings, carried.obstacles, positions);
-    constraints.extend(obstacle_constraints);
-    let intervals = if settings.reachability {
-        screening::intervals(s, &problem::realized_observations(s, &constraints))
-    } else {
-        Vec::new()
-    };
-    let zones = screening::near_zones(s, &intervals, positions, settings.screening);
-    constraints.extend(problem::reachability_constraints(
-        s,
-        &zones,
-        settings.formulation,
-    ));
-    let ws = Workspace::new(problem::layout(s), &constraints, &objective.hessian_model())?;
-    let rows = ws.total_rows;
-    let mut st = State {
-        constraints,
-        n_base,
-        obstacles,
-        zones: Vec::new(),
-        screened_at: positions.to_vec(),
-        ws,
-        d: vec![0.0; rows],
-        z: vec![0.0; rows],
-        u: vec![0.0; rows],
-    };
-    st.ws.evaluate(&st.constraints, positions, &mut st.d);
-    st.z.copy_from_slice(&st.d);
-    project_all(&mut st);
-    let (zb, ub) = carried.base_rows;
-    st.z[..zb.len()].copy_from_slice(&zb);
-    st.u[..ub.len()].copy_from_slice(&ub);
-    let first_zone = n_base + st.obstacles.len();
-    let kept_zones = keep_rows(&zones, carried.zones);
-    for (i, z, u) in kept.into_iter().map(|(i, z, u)| (n_base + i, z, u)).chain(
-        kept_zones
-            .into_iter()
-            .map(|(i, z, u)| (first_zone + i, z, u)),
-    ) {
-        let at = st.ws.slots[i].offset;
-        st.z[at..at + z.len()].copy_from_slice(&z);
-        st.u[at..at + u.len()].copy_from_slice(&u);
-    }
-    st.zones = zones;
-    lap(&mut times.setup, t);
-    Ok(st)
-}
-
 /// The z-update's projections of `z` (holding `D + u`), in parallel over the constraints: each
 /// projects a copy of its rows, copied back in order.
 fn project_all(st: &mut State) {
@@ -679,11 +499,14 @@ impl<'a> Run<'a> {
         let base = problem::base_constraints(s, &positions);
         let mut times = PhaseTimes::default();
         lap(&mut times.setup, t);
-        let carried = Carried {
-            base,
-            ..Default::default()
-        };
-        let st = build(s, settings, carried, objective, &positions, &mut times)?;
+        let st = build(
+            s,
+            settings,
+            Carried::base(base),
+            objective,
+            &positions,
+            &mut times,
+        )?;
         let x = to_vars(s, &positions);
         let nv = x.len();
         let mut grad = vec![Vec3::zeros(); positions.len()];

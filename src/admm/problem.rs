@@ -1,7 +1,7 @@
 //! Builds the ADMM constraints of a scenario: C1-C4, sensor observations and the reachability
 //! constraints of every interval between consecutive observations.
 
-use super::screening::{ObstacleKey, ReachabilityKey};
+use super::screening::{ObstacleKey, ReachabilityKey, SeparationKey};
 use crate::constraints::{
     coobservation::CoObservation,
     reachability::{FocalReachability, PaperReachability},
@@ -315,6 +315,30 @@ pub(crate) fn obstacle_constraint(
         },
         OutsideObstacle::new(z.zone.clone(), at, s.security.margin),
         format!("obstacle {} {} step {}", z.name, agent.name, key.step),
+    )
+}
+
+/// `[motion] separation` between the two agents of `key` at its step (the fallback direction
+/// their relative position at `positions`).
+pub(crate) fn separation_constraint(
+    s: &Scenario,
+    key: SeparationKey,
+    positions: &[Vec3],
+) -> Constraint {
+    let n = s.steps + 1;
+    let at = positions[key.first * n + key.step] - positions[key.second * n + key.step];
+    let point = |agent| PointRef {
+        agent,
+        step: key.step,
+    };
+    crate::constraints::separation::separation(
+        [point(key.first), point(key.second)],
+        s.separation,
+        &at,
+        format!(
+            "separation {} {} step {}",
+            s.agents[key.first].name, s.agents[key.second].name, key.step
+        ),
     )
 }
 

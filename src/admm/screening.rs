@@ -37,8 +37,8 @@ use crate::scenario::Scenario;
 pub const SCREEN_ABOVE: usize = 20_000;
 
 /// The default screening distance: ten steps at the fastest agent's top speed when the scenario
-/// has more than [`SCREEN_ABOVE`] obstacle and reachability constraints (one per obstacle,
-/// agent and step; one per zone and interval, counted as one interval per agent and two per
+/// has more than [`SCREEN_ABOVE`] obstacle, separation and reachability constraints (one per
+/// obstacle, agent and step; one per pair of agents and step; one per zone and interval, counted as one interval per agent and two per
 /// scheduled meeting and sensor window), else `∞` (every constraint). Below that size the whole
 /// set costs little, and screening changes ADMM's iterates (a constraint left out no longer
 /// damps its point's step): on the generated corpus of `cargo bench --bench corpus` it lost one
@@ -48,7 +48,12 @@ pub fn default_distance(s: &Scenario) -> f64 {
     let obstacle_rows = agents * s.steps.saturating_sub(1) * s.obstacles.len();
     let sensor_windows: usize = s.sensors.iter().map(|k| k.agents.len().max(1)).sum();
     let intervals = agents + 2 * s.schedule.len() + sensor_windows;
-    if obstacle_rows + s.forbidden.len() * intervals <= SCREEN_ABOVE {
+    let pair_rows = if s.separation > 0.0 {
+        agents * agents.saturating_sub(1) / 2 * s.steps.saturating_sub(1)
+    } else {
+        0
+    };
+    if obstacle_rows + pair_rows + s.forbidden.len() * intervals <= SCREEN_ABOVE {
         return f64::INFINITY;
     }
     10.0 * s.agents.iter().map(|a| a.vmax).fold(0.0, f64::max) * s.dt
@@ -60,6 +65,41 @@ pub(crate) struct ObstacleKey {
     pub agent: usize,
     pub step: usize,
     pub obstacle: usize,
+}
+
+/// A separation constraint: the step and the two agents (`first < second`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub(crate) struct SeparationKey {
+    pub step: usize,
+    pub first: usize,
+    pub second: usize,
+}
+
+/// The separation constraints (`[motion] separation = d > 0`) of the pairs of agents within
+/// `d + 2r` of each other at a free step, in order. A pair farther apart stays more than `d + r`
+/// apart while neither point moves `r / 2` ([`moved_far`]).
+pub(crate) fn near_pairs(s: &Scenario, positions: &[Vec3], r: f64) -> Vec<SeparationKey> {
+    let (n, d) = (s.steps + 1, s.separation);
+    let mut out = Vec::new();
+    if d <= 0.0 {
+        return out;
+    }
+    for step in 1..s.steps {
+        for second in 0..s.agents.len() {
+            for first in 0..second {
+                if (positions[first * n + step] - positions[second * n + step]).norm()
+                    <= d + 2.0 * r
+                {
+                    out.push(SeparationKey {
+                        step,
+                        first,
+                        second,
+                    });
+                }
+            }
+        }
+    }
+    out
 }
 
 /// A reachability constraint: agent, the interval's observation steps, and the zone.

@@ -19,6 +19,7 @@ pub mod coobservation;
 pub mod reachability;
 pub mod region;
 pub mod sensor;
+pub mod separation;
 pub mod sets;
 pub mod velocity;
 pub mod waypoint;

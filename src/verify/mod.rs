@@ -191,6 +191,7 @@ pub fn audit(s: &Scenario, plan: &LoadedPlan, tol: f64) -> Report {
     let tr = &plan.trajectories;
     let mut checks = Vec::new();
     agent_checks(s, tr, tol, &mut checks);
+    separation_checks(s, tr, tol, &mut checks);
     waypoint_checks(s, tr, tol, &mut checks);
     // the observations counted: derived from the scenario and the trajectories, never taken
     // from the plan's claims (see `observations`)
@@ -287,6 +288,53 @@ fn agent_checks(s: &Scenario, tr: &[Vec<Vec3>], tol: f64, checks: &mut Vec<Check
             );
         }
     }
+}
+
+/// `[motion] separation`: every pair of agents, at its closest along the straight segments
+/// between steps (both agents move linearly over the same step, so their relative position
+/// sweeps the segment from `a_j − b_j` to `a_{j+1} − b_{j+1}`; the closest approach is that
+/// segment's distance to the origin).
+fn separation_checks(s: &Scenario, tr: &[Vec<Vec3>], tol: f64, checks: &mut Vec<Check>) {
+    if s.separation <= 0.0 {
+        return;
+    }
+    for b in 0..s.agents.len() {
+        for a in 0..b {
+            let mut worst = (f64::INFINITY, 0);
+            for j in 0..s.steps {
+                let (p, q) = (tr[a][j] - tr[b][j], tr[a][j + 1] - tr[b][j + 1]);
+                let m = closest_to_origin(&p, &q) - s.separation;
+                if m < worst.0 {
+                    worst = (m, j);
+                }
+            }
+            checks.push(check(
+                "separation",
+                format!(
+                    "{} and {} at least {} m apart, closest at step {}-{}",
+                    s.agents[a].name,
+                    s.agents[b].name,
+                    s.separation,
+                    worst.1,
+                    worst.1 + 1
+                ),
+                worst.0,
+                tol,
+            ));
+        }
+    }
+}
+
+/// The distance from the origin to the segment `[p, q]`.
+fn closest_to_origin(p: &Vec3, q: &Vec3) -> f64 {
+    let d = q - p;
+    let len2 = d.norm_squared();
+    let t = if len2 > 0.0 {
+        (-p.dot(&d) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (p + d * t).norm()
 }
 
 /// Every waypoint: the best step of its window.

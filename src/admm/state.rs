@@ -1,0 +1,220 @@
+//! The constraints of one solve and their ADMM variables `D`, `z`, `u`, built at a point and
+//! rebuilt (screened again) when the window choices change or the points move far.
+
+use super::problem;
+use super::screening::{self, ObstacleKey, ReachabilityKey, SeparationKey};
+use super::workspace::Workspace;
+use super::{lap, project_all, PhaseTimes, Settings, SolveError};
+use crate::constraints::Constraint;
+use crate::geometry::Vec3;
+use crate::objective::Objective;
+use crate::scenario::Scenario;
+use std::time::Instant;
+
+/// The constraints of a solve and their ADMM variables. `constraints` holds the base
+/// constraints, then the screened obstacle constraints (`obstacles`, in key order), the
+/// screened separation constraints (`separations`) and the screened reachability constraints
+/// (`zones`).
+pub(super) struct State {
+    pub constraints: Vec<Constraint>,
+    pub n_base: usize,
+    pub obstacles: Vec<ObstacleKey>,
+    pub separations: Vec<SeparationKey>,
+    pub zones: Vec<ReachabilityKey>,
+    /// The points where the screened lists were made.
+    pub screened_at: Vec<Vec3>,
+    pub ws: Workspace,
+    pub d: Vec<f64>,
+    pub z: Vec<f64>,
+    pub u: Vec<f64>,
+}
+
+/// A carried constraint's `z` and `u` rows.
+type Rows = (Vec<f64>, Vec<f64>);
+
+/// What a rebuild carries over: the base constraints and the screened ones (with their chosen
+/// faces, windows and directions) and their `z` and `u` rows. Reachability constraints are
+/// written anew, their rows carried.
+#[derive(Default)]
+pub(super) struct Carried {
+    pub base: Vec<Constraint>,
+    base_rows: Rows,
+    obstacles: Vec<(ObstacleKey, Constraint, Rows)>,
+    separations: Vec<(SeparationKey, Constraint, Rows)>,
+    zones: Vec<(ReachabilityKey, Rows)>,
+}
+
+impl Carried {
+    /// Only base constraints (a first build).
+    pub fn base(base: Vec<Constraint>) -> Self {
+        Self {
+            base,
+            ..Default::default()
+        }
+    }
+}
+
+impl State {
+    /// The `z` and `u` rows of constraint `i`.
+    fn rows(&self, i: usize) -> Rows {
+        let a = self.ws.slots[i].offset;
+        let b = a + self.constraints[i].map.rows();
+        (self.z[a..b].to_vec(), self.u[a..b].to_vec())
+    }
+
+    /// Takes the state apart for [`build`].
+    pub fn carry(&mut self) -> Carried {
+        let n_obst = self.obstacles.len();
+        let n_sep = self.separations.len();
+        let base_end = self
+            .ws
+            .slots
+            .get(self.n_base)
+            .map_or(self.z.len(), |sl| sl.offset);
+        let base_rows = (self.z[..base_end].to_vec(), self.u[..base_end].to_vec());
+        let first_sep = self.n_base + n_obst;
+        let first_zone = first_sep + n_sep;
+        let rows: Vec<Rows> = (self.n_base..self.constraints.len())
+            .map(|i| self.rows(i))
+            .collect();
+        let mut rows = rows.into_iter();
+        self.constraints.truncate(first_zone);
+        let seps: Vec<Constraint> = self.constraints.drain(first_sep..).collect();
+        let obst: Vec<Constraint> = self.constraints.drain(self.n_base..).collect();
+        let obstacles = std::mem::take(&mut self.obstacles)
+            .into_iter()
+            .zip(obst)
+            .zip(rows.by_ref().take(n_obst))
+            .map(|((k, c), r)| (k, c, r))
+            .collect();
+        let separations = std::mem::take(&mut self.separations)
+            .into_iter()
+            .zip(seps)
+            .zip(rows.by_ref().take(n_sep))
+            .map(|((k, c), r)| (k, c, r))
+            .collect();
+        let zones = std::mem::take(&mut self.zones)
+            .into_iter()
+            .zip(rows)
+            .collect();
+        Carried {
+            base: self.constraints.drain(..).collect(),
+            base_rows,
+            obstacles,
+            separations,
+            zones,
+        }
+    }
+}
+
+/// The screened constraints of `keys` (in order): carried ones kept, with their rows and their
+/// index in `keys`; new ones written by `make`.
+fn screen<K: Ord + Copy>(
+    keys: &[K],
+    carried: Vec<(K, Constraint, Rows)>,
+    make: impl Fn(K) -> Constraint,
+) -> (Vec<Constraint>, Vec<(usize, Rows)>) {
+    let mut old = carried.into_iter().peekable();
+    let (mut constraints, mut kept) = (Vec::with_capacity(keys.len()), Vec::new());
+    for key in keys {
+        while old.next_if(|o| o.0 < *key).is_some() {}
+        match old.next_if(|o| o.0 == *key) {
+            Some((_, c, rows)) => {
+                kept.push((constraints.len(), rows));
+                constraints.push(c);
+            }
+            None => constraints.push(make(*key)),
+        }
+    }
+    (constraints, kept)
+}
+
+/// The carried rows of the keys still in `keys` (both in order), with their index in `keys`.
+fn keep_rows<K: Ord>(keys: &[K], carried: Vec<(K, Rows)>) -> Vec<(usize, Rows)> {
+    let mut old = carried.into_iter().peekable();
+    let mut out = Vec::new();
+    for (i, key) in keys.iter().enumerate() {
+        while old.next_if(|o| o.0 < *key).is_some() {}
+        if let Some((_, rows)) = old.next_if(|o| o.0 == *key) {
+            out.push((i, rows));
+        }
+    }
+    out
+}
+
+/// The constraints at `positions` and a workspace for them: the carried base constraints, the
+/// screened obstacles and separations, the screened reachability constraints of the realized
+/// intervals; `z` the projection of `D(x)` and `u` zero, except for carried constraints, which
+/// keep theirs.
+pub(super) fn build(
+    s: &Scenario,
+    settings: &Settings,
+    carried: Carried,
+    objective: &dyn Objective,
+    positions: &[Vec3],
+    times: &mut PhaseTimes,
+) -> Result<State, SolveError> {
+    let t = Instant::now();
+    let r = settings.screening;
+    let n_base = carried.base.len();
+    let mut constraints = carried.base;
+    let obstacles = screening::near_obstacles(s, positions, r);
+    let (obstacle_constraints, kept_obstacles) = screen(&obstacles, carried.obstacles, |k| {
+        problem::obstacle_constraint(s, k, positions)
+    });
+    constraints.extend(obstacle_constraints);
+    let separations = screening::near_pairs(s, positions, r);
+    let (separation_constraints, kept_separations) =
+        screen(&separations, carried.separations, |k| {
+            problem::separation_constraint(s, k, positions)
+        });
+    constraints.extend(separation_constraints);
+    let intervals = if settings.reachability {
+        screening::intervals(s, &problem::realized_observations(s, &constraints))
+    } else {
+        Vec::new()
+    };
+    let zones = screening::near_zones(s, &intervals, positions, r);
+    constraints.extend(problem::reachability_constraints(
+        s,
+        &zones,
+        settings.formulation,
+    ));
+    let ws = Workspace::new(problem::layout(s), &constraints, &objective.hessian_model())?;
+    let rows = ws.total_rows;
+    let mut st = State {
+        constraints,
+        n_base,
+        obstacles,
+        separations,
+        zones: Vec::new(),
+        screened_at: positions.to_vec(),
+        ws,
+        d: vec![0.0; rows],
+        z: vec![0.0; rows],
+        u: vec![0.0; rows],
+    };
+    st.ws.evaluate(&st.constraints, positions, &mut st.d);
+    st.z.copy_from_slice(&st.d);
+    project_all(&mut st);
+    let (zb, ub) = carried.base_rows;
+    st.z[..zb.len()].copy_from_slice(&zb);
+    st.u[..ub.len()].copy_from_slice(&ub);
+    let first_sep = n_base + st.obstacles.len();
+    let first_zone = first_sep + st.separations.len();
+    let kept_zones = keep_rows(&zones, carried.zones);
+    let placed = |first: usize, kept: Vec<(usize, Rows)>| {
+        kept.into_iter().map(move |(i, rows)| (first + i, rows))
+    };
+    for (i, (z, u)) in placed(n_base, kept_obstacles)
+        .chain(placed(first_sep, kept_separations))
+        .chain(placed(first_zone, kept_zones))
+    {
+        let at = st.ws.slots[i].offset;
+        st.z[at..at + z.len()].copy_from_slice(&z);
+        st.u[at..at + u.len()].copy_from_slice(&u);
+    }
+    st.zones = zones;
+    lap(&mut times.setup, t);
+    Ok(st)
+}
