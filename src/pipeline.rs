@@ -210,7 +210,11 @@ pub fn diagnose(s: &Scenario, report: &Report) -> Vec<String> {
 /// Without `init`, up to two starts are tried, the second only when the first ends short of
 /// the tolerance: for the `length` objective the timed initial guess first, then the plain
 /// routes; for exploration the other way round (the timed guess is a shortest-path one, a
-/// poor start for covering the field). The refinement always runs: it enforces the straight
+/// poor start for covering the field). When ADMM from the first start stops short, the second
+/// start's ADMM runs before the first result is refined: the refinement of a result short of
+/// the tolerance (with its window repair) is the costly part, and it is spent only when the
+/// second start does not converge either (on a fleet of 100 robots × 400 steps it took 400 s
+/// to give up). The refinement always runs: it enforces the straight
 /// segments' clearance of obstacles (ADMM constrains the steps only), repairs an ADMM result
 /// short of the tolerance, and reaches the local optimum ADMM only approaches (exactly for
 /// `length`; eight rounds of a trust-region polish for exploration).
@@ -238,42 +242,95 @@ pub fn optimize(
         (false, true, ObjectiveKind::Length) => vec![Start::Timed, Start::Routes],
         (false, true, ObjectiveKind::Exploration) => vec![Start::Routes, Start::Timed],
     };
-    let mut best: Option<Solution> = None;
-    for start in starts {
-        let t_init = std::time::Instant::now();
-        let initial = match start {
-            Start::Given => init.expect("given").to_vec(),
-            Start::Routes => problem::initial_guess(s),
-            Start::Timed => {
-                let ch = crate::refine::balanced_choices(s);
-                crate::refine::timed_initial_guess(s, &problem::initial_guess(s), &ch)
-            }
-        };
-        let initial_guess = t_init.elapsed().as_secs_f64();
-        let mut sol = admm::solve(s, settings, objective.as_ref(), &initial, &mut progress)?;
-        sol.times.initial_guess = initial_guess;
-        let t = std::time::Instant::now();
-        refine_solution(s, settings, objective.as_ref(), &mut sol)?;
-        sol.times.refinement += t.elapsed().as_secs_f64();
-        let better = match &best {
-            None => true,
-            Some(b) => {
-                let ok = |x: &Solution| x.status == admm::SolverStatus::Converged;
-                (ok(&sol) && !ok(b)) || (ok(&sol) == ok(b) && sol.max_violation < b.max_violation)
-            }
-        };
-        let done = sol.status == admm::SolverStatus::Converged
-            || sol.status == admm::SolverStatus::TimeLimit;
-        if better {
-            best = Some(sol);
+    let objective = objective.as_ref();
+    let (mut best, mut deferred): (Option<Solution>, Vec<Solution>) = (None, Vec::new());
+    let n_starts = starts.len();
+    for (i, start) in starts.into_iter().enumerate() {
+        let mut sol = admm_from(s, settings, objective, start, init, &mut progress)?;
+        // an ADMM run short of the tolerance is refined (and its windows repaired, the costly
+        // part) only when no later start converges
+        let short = !matches!(
+            sol.status,
+            admm::SolverStatus::Converged | admm::SolverStatus::TimeLimit
+        );
+        if short && i + 1 < n_starts {
+            deferred.push(sol);
+            continue;
         }
-        if done {
+        refine_timed(s, settings, objective, &mut sol)?;
+        if keep_better(&mut best, sol) {
+            break;
+        }
+    }
+    for mut sol in deferred {
+        if best
+            .as_ref()
+            .is_some_and(|b| b.status == admm::SolverStatus::Converged)
+        {
+            break;
+        }
+        refine_timed(s, settings, objective, &mut sol)?;
+        if keep_better(&mut best, sol) {
             break;
         }
     }
     let mut sol = best.expect("at least one start");
     sol.seconds = t0.elapsed().as_secs_f64();
     Ok(sol)
+}
+
+/// The initial guess of `start` and ADMM from it.
+fn admm_from(
+    s: &Scenario,
+    settings: &Settings,
+    objective: &dyn Objective,
+    start: Start,
+    init: Option<&[Vec3]>,
+    progress: &mut (impl FnMut(&Progress) + Send),
+) -> Result<Solution, admm::SolveError> {
+    let t_init = std::time::Instant::now();
+    let initial = match start {
+        Start::Given => init.expect("given").to_vec(),
+        Start::Routes => problem::initial_guess(s),
+        Start::Timed => {
+            let ch = crate::refine::balanced_choices(s);
+            crate::refine::timed_initial_guess(s, &problem::initial_guess(s), &ch)
+        }
+    };
+    let initial_guess = t_init.elapsed().as_secs_f64();
+    let mut sol = admm::solve(s, settings, objective, &initial, progress)?;
+    sol.times.initial_guess = initial_guess;
+    Ok(sol)
+}
+
+/// [`refine_solution`], its time added to the solution's.
+fn refine_timed(
+    s: &Scenario,
+    settings: &Settings,
+    objective: &dyn Objective,
+    sol: &mut Solution,
+) -> Result<(), admm::SolveError> {
+    let t = std::time::Instant::now();
+    refine_solution(s, settings, objective, sol)?;
+    sol.times.refinement += t.elapsed().as_secs_f64();
+    Ok(())
+}
+
+/// Keeps `sol` in `best` when it is better (converged over not, then the smaller violation);
+/// true when the search is over (`sol` converged or hit the time limit).
+fn keep_better(best: &mut Option<Solution>, sol: Solution) -> bool {
+    let ok = |x: &Solution| x.status == admm::SolverStatus::Converged;
+    let better = match best.as_ref() {
+        None => true,
+        Some(b) => {
+            (ok(&sol) && !ok(b)) || (ok(&sol) == ok(b) && sol.max_violation < b.max_violation)
+        }
+    };
+    let done = ok(&sol) || sol.status == admm::SolverStatus::TimeLimit;
+    if better {
+        *best = Some(sol);
+    }
+    done
 }
 
 /// A warm start from a plan close to the answer (a re-plan after a small change): the
