@@ -366,7 +366,14 @@ fn figure_extension(flag: &str, path: &Path) -> Result<String, ExitCode> {
         .and_then(|e| e.to_str())
         .unwrap_or("")
         .to_ascii_lowercase();
-    if ["svg", "png", "html"].contains(&ext.as_str()) {
+    if ext == "png" && !cfg!(feature = "png") {
+        eprintln!(
+            "error: {}: {flag}: {}",
+            path.display(),
+            coplan::render::RenderError::NoPng
+        );
+        Err(Exit::BadInput.into())
+    } else if ["svg", "png", "html"].contains(&ext.as_str()) {
         Ok(ext)
     } else {
         eprintln!(

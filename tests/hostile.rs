@@ -316,6 +316,7 @@ fn a_scenario_whose_grid_planner_finds_no_schedule_still_gets_its_plan_written()
 }
 
 #[test]
+#[cfg(feature = "png")]
 fn a_sensor_far_out_still_renders_a_png() {
     let text = std::fs::read_to_string(paper()).unwrap();
     assert!(text.contains("position = [6.5, 1.5]"));

@@ -3,6 +3,7 @@
 //! and a self-contained animated HTML page.
 
 pub(crate) mod html;
+#[cfg(feature = "png")]
 pub mod png;
 pub(crate) mod svg;
 
@@ -25,6 +26,11 @@ pub enum RenderError {
     /// The rasterizer failed.
     #[error("rasterizing the SVG: {0}")]
     Raster(String),
+    /// A PNG from a build without the `png` feature.
+    #[error(
+        "this build has no PNG figures (built without the `png` feature); write .svg or .html"
+    )]
+    NoPng,
 }
 
 /// The figure for an output path, chosen by its extension (`svg`, `png`, `html`); `attacks` are
@@ -57,7 +63,13 @@ pub fn figure_sized(
 ) -> Result<Vec<u8>, RenderError> {
     match extension {
         "svg" => Ok(svg::render_with_attacks(s, plan, attacks).into_bytes()),
+        #[cfg(feature = "png")]
         "png" => png::svg_to_png_width(&svg::render_with_attacks(s, plan, attacks), png_width),
+        #[cfg(not(feature = "png"))]
+        "png" => {
+            let _ = png_width;
+            Err(RenderError::NoPng)
+        }
         "html" => Ok(html::render(s, plan, attacks).into_bytes()),
         other => Err(RenderError::UnknownType(other.to_string())),
     }

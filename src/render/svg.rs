@@ -393,12 +393,25 @@ impl Canvas {
         }
     }
 
-    /// A dashed link per observation the plan lists, labelled with its time.
+    /// A dashed link per observation the plan lists (one per pair and step: "a by b" and "b by
+    /// a" are one link), labelled with its time where the label does not overlap another
+    /// (tried above, below and beside the link's middle; left out when all three overlap).
     fn observations(&mut self, s: &Scenario, plan: &PlanFile) {
+        let mut drawn: Vec<(String, String, usize)> = Vec::new();
+        let mut labels: Vec<(f64, f64)> = Vec::new();
         for ob in &plan.observations {
             let Some(a) = plan.agents.iter().find(|x| x.name == ob.agent) else {
                 continue;
             };
+            let pair = if ob.agent < ob.by {
+                (ob.agent.clone(), ob.by.clone(), ob.step)
+            } else {
+                (ob.by.clone(), ob.agent.clone(), ob.step)
+            };
+            if drawn.contains(&pair) {
+                continue;
+            }
+            drawn.push(pair);
             let p = vec_of(&a.trajectory[ob.step]);
             let q = if let Some(k) = ob.by.strip_prefix("sensor:") {
                 k.parse::<usize>()
@@ -411,12 +424,30 @@ impl Canvas {
                     .find(|x| x.name == ob.by)
                     .map(|b| vec_of(&b.trajectory[ob.step]))
             };
-            if let Some(q) = q {
-                let ((x1, y1), (x2, y2)) = (self.tx(&p), self.tx(&q));
+            let Some(q) = q else {
+                continue;
+            };
+            let ((x1, y1), (x2, y2)) = (self.tx(&p), self.tx(&q));
+            self.line(format_args!(
+                r##"<line x1="{x1:.1}" y1="{y1:.1}" x2="{x2:.1}" y2="{y2:.1}" stroke="#000" stroke-dasharray="2 2"/>"##
+            ));
+            let (mx, my) = ((x1 + x2) / 2.0, (y1 + y2) / 2.0);
+            let free = |(x, y): (f64, f64), labels: &[(f64, f64)]| {
+                labels
+                    .iter()
+                    .all(|(lx, ly)| (lx - x).abs() > 34.0 || (ly - y).abs() > 11.0)
+            };
+            let spot = [
+                (mx + 3.0, my - 3.0),
+                (mx + 3.0, my + 11.0),
+                (mx + 36.0, my + 4.0),
+            ]
+            .into_iter()
+            .find(|&c| free(c, &labels));
+            if let Some((x, y)) = spot {
+                labels.push((x, y));
                 self.line(format_args!(
-                    r##"<line x1="{x1:.1}" y1="{y1:.1}" x2="{x2:.1}" y2="{y2:.1}" stroke="#000" stroke-dasharray="2 2"/><text x="{:.1}" y="{:.1}" font-size="10">t={:.1}</text>"##,
-                    (x1 + x2) / 2.0 + 3.0,
-                    (y1 + y2) / 2.0 - 3.0,
+                    r##"<text x="{x:.1}" y="{y:.1}" font-size="10">t={:.1}</text>"##,
                     ob.step as f64 * s.dt
                 ));
             }
