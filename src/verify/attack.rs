@@ -102,6 +102,7 @@ pub fn strict(
     t: (f64, f64),
     vmax: f64,
     zone: &Zone,
+    obstacles: &[crate::scenario::NamedZone],
 ) -> Outcome {
     // h(p) = (|o1 − p| − r1)⁺ + (|o2 − p| − r2)⁺ is the shortest attack through p; φ(o1, o2) − r1 − r2
     // is a lower bound of min h (secure when it exceeds the reach); candidates give real attacks.
@@ -133,7 +134,16 @@ pub fn strict(
         .expect("a candidate");
     if best.0 <= reach {
         let p = best.1;
-        let path = [toward(o1.0, o1.1, &p), p, toward(o2.0, o2.1, &p)];
+        let mut path = [toward(o1.0, o1.1, &p), p, toward(o2.0, o2.1, &p)];
+        // a robot is never inside an obstacle: move an end that is to the nearest point of
+        // its observer's range outside the obstacles, when the path still fits
+        let ends = (
+            clear_of(obstacles, path[0], o1, &p),
+            clear_of(obstacles, path[2], o2, &p),
+        );
+        if (ends.0 - p).norm() + (p - ends.1).norm() <= reach {
+            (path[0], path[2]) = ends;
+        }
         Outcome {
             margin: 0.5 * (best.0 - reach),
             proven: true,
@@ -146,6 +156,37 @@ pub fn strict(
             witness: None,
         }
     }
+}
+
+/// `e` (a point of the observer's range `B(o, r)`) when it is outside every obstacle; else the
+/// point nearest to `p` among `e` pushed just beyond each face of the obstacle holding it that
+/// stays in the range and outside every obstacle (`e` itself when none does). The pushed points
+/// are outside that obstacle (beyond one of its faces); the nearest one is the nearest point
+/// of the range outside it when the obstacle's nearest face is the one crossed.
+fn clear_of(
+    obstacles: &[crate::scenario::NamedZone],
+    e: Vec3,
+    observer: (&Vec3, f64),
+    p: &Vec3,
+) -> Vec3 {
+    let deep = |z: &Zone, q: &Vec3| z.contains(q) && z.signed_distance(q) < -1e-9;
+    let inside = |q: &Vec3| obstacles.iter().any(|o| deep(&o.zone, q));
+    let Some(holder) = obstacles.iter().map(|o| &o.zone).find(|z| deep(z, &e)) else {
+        return e;
+    };
+    let faces: Vec<(Vec3, f64)> = match holder {
+        Zone::Polygon(poly) => (0..poly.vertices().len())
+            .map(|i| poly.edge_halfplane(i))
+            .collect(),
+        Zone::Box { min, max } => crate::geometry::zone::box_halfspaces(min, max).collect(),
+        _ => Vec::new(),
+    };
+    faces
+        .iter()
+        .map(|(n, d)| e + (d - n.dot(&e) + 1e-9) * n)
+        .filter(|c| (c - observer.0).norm() <= observer.1 && !inside(c))
+        .min_by(|a, b| (a - p).norm().total_cmp(&(b - p).norm()))
+        .unwrap_or(e)
 }
 
 /// Samples per polygon edge.
@@ -305,5 +346,56 @@ fn through_taut_segments(
             path.extend(back);
             best.consider(du + dw + (u - w).norm(), path);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::ConvexPolygon;
+    use crate::scenario::NamedZone;
+
+    /// A strict witness never starts or ends inside an obstacle: an observer whose range covers
+    /// a wall places the attacker's end on the range's part outside it.
+    #[test]
+    fn strict_witness_ends_outside_obstacles() {
+        let wall = Zone::Polygon(ConvexPolygon::rectangle([0.0, 0.0], [1.0, 1.8]).unwrap());
+        let obstacles = [NamedZone {
+            name: "wall".into(),
+            zone: wall.clone(),
+        }];
+        let observer = Vec3::new(0.5, 0.5, 0.0);
+        let target = Zone::Point(Vec3::new(0.5, 3.0, 0.0));
+        let out = strict(
+            (&observer, 1.0),
+            (&observer, 1.0),
+            10.0,
+            (0.0, 10.0),
+            1.0,
+            &target,
+            &obstacles,
+        );
+        let w = out.witness.expect("attackable");
+        for (_, q) in [w[0], *w.last().unwrap()] {
+            assert!(wall.signed_distance(&q) >= -1e-9, "{q:?} inside the wall");
+            assert!(
+                (q - observer).norm() <= 1.0 + 1e-9,
+                "{q:?} outside the observer's range"
+            );
+        }
+        let length: f64 = w.windows(2).map(|p| (p[1].1 - p[0].1).norm()).sum();
+        assert!(length <= 10.0 + 1e-9);
+        // without the wall the ends are the range's points nearest the target
+        let free = strict(
+            (&observer, 1.0),
+            (&observer, 1.0),
+            10.0,
+            (0.0, 10.0),
+            1.0,
+            &target,
+            &[],
+        );
+        let q = free.witness.unwrap()[0].1;
+        assert!((q - Vec3::new(0.5, 1.5, 0.0)).norm() < 1e-12);
     }
 }

@@ -429,7 +429,15 @@ fn assess_interval(
             }
             None => free.clone(),
         };
-        let strict = attack::strict((&o1, r1), (&o2, r2), 2.0 * semi, t, agent.vmax, &z.zone);
+        let strict = attack::strict(
+            (&o1, r1),
+            (&o2, r2),
+            2.0 * semi,
+            t,
+            agent.vmax,
+            &z.zone,
+            &s.obstacles,
+        );
         iv.focal_margin = iv.focal_margin.min(free.margin);
         iv.obstacle_margin = iv.obstacle_margin.min(around.margin);
         iv.obstacle_proven &= around.proven;
