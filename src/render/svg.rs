@@ -75,6 +75,7 @@ fn render_view(s: &Scenario, plan: &PlanFile, attacks: &[Witness], view: View) -
     c.trajectories(plan);
     c.observations(s, plan);
     c.time_ticks(s, plan);
+    c.closest_approaches(s, plan);
     c.attacks(attacks, plan.agents.len());
     c.footer(plan);
     c.out
@@ -451,6 +452,66 @@ impl Canvas {
                     ob.step as f64 * s.dt
                 ));
             }
+        }
+    }
+
+    /// With `[motion] separation = d`: for every pair of agents that comes within `1.5 d`, a
+    /// solid line between them at their closest approach (along the straight segments between
+    /// steps, as the verifier measures it), labelled with the distance; a legend entry.
+    fn closest_approaches(&mut self, s: &Scenario, plan: &PlanFile) {
+        let d = s.separation;
+        if d <= 0.0 {
+            return;
+        }
+        let mut drawn = 0;
+        for (b, tb) in plan.agents.iter().enumerate() {
+            for ta in &plan.agents[..b] {
+                let (mut best, mut at) = (f64::INFINITY, (Vec3::zeros(), Vec3::zeros()));
+                let steps = ta.trajectory.len().min(tb.trajectory.len());
+                for j in 0..steps.saturating_sub(1) {
+                    let (a0, a1) = (vec_of(&ta.trajectory[j]), vec_of(&ta.trajectory[j + 1]));
+                    let (b0, b1) = (vec_of(&tb.trajectory[j]), vec_of(&tb.trajectory[j + 1]));
+                    let (p, q) = (a0 - b0, a1 - b1);
+                    let e = q - p;
+                    let t = if e.norm_squared() > 0.0 {
+                        (-p.dot(&e) / e.norm_squared()).clamp(0.0, 1.0)
+                    } else {
+                        0.0
+                    };
+                    let dist = (p + e * t).norm();
+                    if dist < best {
+                        best = dist;
+                        at = (a0 + (a1 - a0) * t, b0 + (b1 - b0) * t);
+                    }
+                }
+                if best > 1.5 * d {
+                    continue;
+                }
+                drawn += 1;
+                let ((x1, y1), (x2, y2)) = (self.tx(&at.0), self.tx(&at.1));
+                let colour = if best < d - 1e-4 {
+                    "#d62728"
+                } else {
+                    "#7f3fbf"
+                };
+                self.line(format_args!(
+                    r##"<line x1="{x1:.1}" y1="{y1:.1}" x2="{x2:.1}" y2="{y2:.1}" stroke="{colour}" stroke-width="2"/><text x="{:.1}" y="{:.1}" font-size="10" fill="{colour}">{best:.2} m</text>"##,
+                    (x1 + x2) / 2.0 + 4.0,
+                    (y1 + y2) / 2.0 + 12.0
+                ));
+            }
+        }
+        if drawn > 0 {
+            let (x, y) = (
+                self.width - 140.0,
+                self.pad + 20.0 * plan.agents.len() as f64 + 10.0 + 68.0,
+            );
+            self.line(format_args!(
+                r##"<line x1="{x}" y1="{y}" x2="{}" y2="{y}" stroke="#7f3fbf" stroke-width="2"/><text x="{}" y="{}">≥ {d} m apart</text>"##,
+                x + 20.0,
+                x + 26.0,
+                y + 4.0
+            ));
         }
     }
 
