@@ -31,6 +31,7 @@
 //! cannot reach it, an interval whose focal margin exceeds `2Δ√dim` cannot lose it.
 
 use crate::constraints::{Layout, PointRef};
+use crate::geometry::polygon::closest_on_segment;
 use crate::geometry::{focal::min_focal_sum, zone::box_halfspaces, Vec3, Zone};
 use crate::objective::Objective;
 use crate::scenario::{Boundary, Scenario};
@@ -268,12 +269,7 @@ impl Model<'_> {
         let p = self.x0[a * n + j] - self.x0[b * n + j];
         let q = self.x0[a * n + j + 1] - self.x0[b * n + j + 1];
         let d = q - p;
-        let t = if d.norm_squared() > 0.0 {
-            (-p.dot(&d) / d.norm_squared()).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        let c = p + d * t;
+        let c = closest_on_segment(&Vec3::zeros(), &p, &q);
         let dist = c.norm();
         let normal = if dist > 1e-12 {
             c / dist
@@ -1086,13 +1082,7 @@ fn violations(s: &Scenario, x: &[Vec3], ch: &Choices, reachability: bool) -> Vio
 
 /// The distance from the origin to the segment `[p, q]`.
 fn segment_distance_to_origin(p: &Vec3, q: &Vec3) -> f64 {
-    let d = q - p;
-    let t = if d.norm_squared() > 0.0 {
-        (-p.dot(&d) / d.norm_squared()).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (p + d * t).norm()
+    closest_on_segment(&Vec3::zeros(), p, q).norm()
 }
 
 /// The largest separation `min(nᵀp − d, nᵀq − d)` of the segment `[p, q]` over the obstacle's

@@ -327,14 +327,7 @@ fn separation_checks(s: &Scenario, tr: &[Vec<Vec3>], tol: f64, checks: &mut Vec<
 
 /// The distance from the origin to the segment `[p, q]`.
 fn closest_to_origin(p: &Vec3, q: &Vec3) -> f64 {
-    let d = q - p;
-    let len2 = d.norm_squared();
-    let t = if len2 > 0.0 {
-        (-p.dot(&d) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (p + d * t).norm()
+    crate::geometry::polygon::closest_on_segment(&Vec3::zeros(), p, q).norm()
 }
 
 /// Every waypoint: the best step of its window.
