@@ -271,10 +271,13 @@ impl Model<'_> {
         let d = q - p;
         let c = closest_on_segment(&Vec3::zeros(), &p, &q);
         let dist = c.norm();
+        // through the origin: a horizontal normal of the segment (the x axis when it is
+        // vertical or a point)
+        let across = Vec3::new(-d.y, d.x, 0.0);
         let normal = if dist > 1e-12 {
             c / dist
-        } else if d.norm() > 0.0 {
-            Vec3::new(-d.y, d.x, 0.0).normalize()
+        } else if across.norm() > 1e-12 {
+            across.normalize()
         } else {
             Vec3::x()
         };
@@ -367,7 +370,7 @@ impl Model<'_> {
         let (s, n, m) = (self.s, self.s.steps + 1, self.s.security.margin);
         let mut out = Forced::default();
         for (o, obstacle) in s.obstacles.iter().enumerate() {
-            let faces = obstacle_faces(&obstacle.zone);
+            let faces = obstacle.zone.outward_faces();
             for a in 0..s.agents.len() {
                 for j in 0..s.steps {
                     if self.obstacle_row(o, a, j) != Some(false) {
@@ -504,7 +507,7 @@ impl Model<'_> {
     fn obstacles(&self, socp: &mut Socp) {
         let m = self.s.security.margin;
         for (oi, o) in self.s.obstacles.iter().enumerate() {
-            let faces = obstacle_faces(&o.zone);
+            let faces = o.zone.outward_faces();
             for (a, _) in self.s.agents.iter().enumerate() {
                 for j in 0..self.s.steps {
                     let pts = [
@@ -621,17 +624,6 @@ impl Model<'_> {
     }
 }
 
-/// The outward faces `(n, d)` (outside: `nᵀx > d`) of a polygon or box obstacle.
-fn obstacle_faces(zone: &Zone) -> Vec<(Vec3, f64)> {
-    match zone {
-        Zone::Polygon(p) => (0..p.vertices().len())
-            .map(|i| p.edge_halfplane(i))
-            .collect(),
-        Zone::Box { min, max } => box_halfspaces(min, max).collect(),
-        _ => Vec::new(),
-    }
-}
-
 /// The face most separating the segment `[x, y]`: the largest `min(nᵀx − d, nᵀy − d)`.
 fn most_separating_face(faces: &[(Vec3, f64)], x: &Vec3, y: &Vec3) -> Option<(Vec3, f64)> {
     faces
@@ -692,20 +684,20 @@ fn round(
     let motion = s.agents.iter().map(|a| a.vmax).fold(0.0, f64::max) * s.dt;
     let mut forced = Forced::default();
     let mut trial = x0.to_vec();
+    let reach = delta * (s.dim as f64).sqrt();
     for attempt in 0.. {
-        let mut model = Model {
+        let model = Model {
             s,
             layout: layout.clone(),
             x0,
             delta,
             slack_weight: settings.slack_weight,
-            near: 0.0,
+            near: if attempt < 2 {
+                (4.0 * motion).min(reach)
+            } else {
+                reach
+            },
             forced: &forced,
-        };
-        model.near = if attempt < 2 {
-            (4.0 * motion).min(model.reach())
-        } else {
-            model.reach()
         };
         let Some((d, slack)) = solve_round(&model, grad, objective, ch, settings)? else {
             return Ok(None);
@@ -1208,6 +1200,35 @@ pub fn timed_initial_guess(s: &Scenario, positions: &[Vec3], ch: &Choices) -> Ve
 mod tests {
     use super::*;
     use crate::generate::{generate, Family};
+
+    /// Two drones swapping heights straight through each other: the relative segment passes
+    /// through the origin along z, and the separation row's normal is still a unit vector.
+    #[test]
+    fn a_vertical_crossing_gets_a_unit_separation_normal() {
+        let g = generate(Family::Drones3d, 0);
+        let text = g
+            .toml
+            .replacen("[motion]", "[motion]\nseparation = 0.01", 1);
+        let s = Scenario::from_str(&text, "drones.toml", false).unwrap();
+        assert!(s.dim == 3 && s.agents.len() >= 2 && s.separation == 0.01);
+        let n = s.steps + 1;
+        let mut x = crate::admm::problem::initial_guess(&s);
+        let (low, high) = (Vec3::new(1.0, 1.0, 1.0), Vec3::new(1.0, 1.0, 2.0));
+        (x[1], x[2], x[n + 1], x[n + 2]) = (low, high, high, low);
+        let forced = Forced::default();
+        let model = Model {
+            s: &s,
+            layout: crate::admm::problem::layout(&s),
+            x0: &x,
+            delta: 1.0,
+            slack_weight: 1.0,
+            near: 1.0,
+            forced: &forced,
+        };
+        let (dist, normal) = model.separation_normal(0, 1, 1);
+        assert_eq!(dist, 0.0);
+        assert!((normal.norm() - 1.0).abs() < 1e-12, "{normal:?}");
+    }
 
     /// The SOCP with the far rows left out until they break gives the step of the SOCP with
     /// every row the trust region reaches, to the interior-point precision (lazy constraint

@@ -32,14 +32,15 @@ use super::problem::{layout, observation_steps, Observation};
 use crate::geometry::{focal::min_focal_sum, Vec3};
 use crate::scenario::Scenario;
 
-/// Scenarios with more obstacle and reachability constraints than this are screened by
-/// default ([`default_distance`]).
+/// Scenarios with more obstacle, separation and reachability constraints than this are
+/// screened by default ([`default_distance`]).
 pub const SCREEN_ABOVE: usize = 20_000;
 
 /// The default screening distance: ten steps at the fastest agent's top speed when the scenario
 /// has more than [`SCREEN_ABOVE`] obstacle, separation and reachability constraints (one per
-/// obstacle, agent and step; one per pair of agents and step; one per zone and interval, counted as one interval per agent and two per
-/// scheduled meeting and sensor window), else `∞` (every constraint). Below that size the whole
+/// obstacle, agent and step; one per pair of agents and step; one per zone and interval,
+/// counted as one interval per agent and two per scheduled meeting and sensor window), else
+/// `∞` (every constraint). Below that size the whole
 /// set costs little, and screening changes ADMM's iterates (a constraint left out no longer
 /// damps its point's step): on the generated corpus of `cargo bench --bench corpus` it lost one
 /// scenario of 306 that the full set solves (BENCHMARKS.md).
@@ -111,39 +112,26 @@ pub(crate) struct ReachabilityKey {
     pub zone: usize,
 }
 
-/// Every obstacle constraint of the scenario's free points, in order; `keep` says which to write.
-fn obstacle_keys(
-    s: &Scenario,
-    mut keep: impl FnMut(ObstacleKey, &Vec3) -> bool,
-    positions: &[Vec3],
-) -> Vec<ObstacleKey> {
-    let n = s.steps + 1;
+/// The obstacle constraints of the free points within `r` of their obstacle (grown by the
+/// margin) at `positions`, in order.
+pub(crate) fn near_obstacles(s: &Scenario, positions: &[Vec3], r: f64) -> Vec<ObstacleKey> {
+    let (n, m) = (s.steps + 1, s.security.margin);
     let mut out = Vec::new();
     for agent in 0..s.agents.len() {
         for step in 1..s.steps {
-            for obstacle in 0..s.obstacles.len() {
-                let key = ObstacleKey {
-                    agent,
-                    step,
-                    obstacle,
-                };
-                if keep(key, &positions[agent * n + step]) {
-                    out.push(key);
+            let p = &positions[agent * n + step];
+            for (obstacle, o) in s.obstacles.iter().enumerate() {
+                if o.zone.distance(p) <= r + m {
+                    out.push(ObstacleKey {
+                        agent,
+                        step,
+                        obstacle,
+                    });
                 }
             }
         }
     }
     out
-}
-
-/// The obstacle constraints within `r` of `positions`, in order.
-pub(crate) fn near_obstacles(s: &Scenario, positions: &[Vec3], r: f64) -> Vec<ObstacleKey> {
-    let m = s.security.margin;
-    obstacle_keys(
-        s,
-        |k, p| s.obstacles[k.obstacle].zone.distance(p) <= r + m,
-        positions,
-    )
 }
 
 /// An interval between consecutive observations of an agent, with a free end.
@@ -177,34 +165,6 @@ pub(crate) fn intervals(s: &Scenario, observations: &[Observation]) -> Vec<Inter
     out
 }
 
-/// Every reachability constraint of `intervals`, in order; `keep(key, x1, x2, need)` says which
-/// to write (`need = 2a + 2m`, what the focal sum must reach).
-fn reachability_keys(
-    s: &Scenario,
-    intervals: &[Interval],
-    positions: &[Vec3],
-    mut keep: impl FnMut(ReachabilityKey, &Vec3, &Vec3, f64) -> bool,
-) -> Vec<ReachabilityKey> {
-    let n = s.steps + 1;
-    let mut out = Vec::new();
-    for &Interval { agent, from, to } in intervals {
-        let need = s.agents[agent].vmax * (to - from) as f64 * s.dt + 2.0 * s.security.margin;
-        let (x1, x2) = (&positions[agent * n + from], &positions[agent * n + to]);
-        for zone in 0..s.forbidden.len() {
-            let key = ReachabilityKey {
-                agent,
-                from,
-                to,
-                zone,
-            };
-            if keep(key, x1, x2, need) {
-                out.push(key);
-            }
-        }
-    }
-    out
-}
-
 /// Whether zone `z`'s focal sum from `x1`, `x2` is within `slack` of `need`: the cheap lower
 /// bound `dist(x1, Z) + dist(x2, Z) ≤ φ` first, the focal minimum only when that does not decide.
 fn focal_within(s: &Scenario, z: usize, x1: &Vec3, x2: &Vec3, need: f64, slack: f64) -> bool {
@@ -216,25 +176,40 @@ fn focal_within(s: &Scenario, z: usize, x1: &Vec3, x2: &Vec3, need: f64, slack: 
 }
 
 /// The reachability constraints of `intervals` whose zone is within `r` of the interval's
-/// ellipse at `positions`, in order.
+/// ellipse at `positions` (`need = 2a + 2m` is what the focal sum must reach), in order.
 pub(crate) fn near_zones(
     s: &Scenario,
     intervals: &[Interval],
     positions: &[Vec3],
     r: f64,
 ) -> Vec<ReachabilityKey> {
-    reachability_keys(s, intervals, positions, |k, x1, x2, need| {
-        r.is_infinite() || focal_within(s, k.zone, x1, x2, need, 2.0 * r)
-    })
+    let n = s.steps + 1;
+    let mut out = Vec::new();
+    for &Interval { agent, from, to } in intervals {
+        let need = s.agents[agent].vmax * (to - from) as f64 * s.dt + 2.0 * s.security.margin;
+        let (x1, x2) = (&positions[agent * n + from], &positions[agent * n + to]);
+        for zone in 0..s.forbidden.len() {
+            if r.is_infinite() || focal_within(s, zone, x1, x2, need, 2.0 * r) {
+                out.push(ReachabilityKey {
+                    agent,
+                    from,
+                    to,
+                    zone,
+                });
+            }
+        }
+    }
+    out
 }
 
 /// Whether some point of `positions` is more than `r / 2` from where it was when the lists
 /// were screened (`screened_at`): they must then be screened again.
 pub(crate) fn moved_far(screened_at: &[Vec3], positions: &[Vec3], r: f64) -> bool {
-    screened_at
-        .iter()
-        .zip(positions)
-        .any(|(a, b)| (a - b).norm() > 0.5 * r)
+    r.is_finite()
+        && screened_at
+            .iter()
+            .zip(positions)
+            .any(|(a, b)| (a - b).norm() > 0.5 * r)
 }
 
 #[cfg(test)]

@@ -107,6 +107,18 @@ impl State {
     }
 }
 
+/// For each of `keys` (sorted), the carried entry with the same key if there is one (`carried`
+/// sorted too): a merge join.
+fn match_carried<K: Ord, T>(keys: &[K], carried: Vec<(K, T)>) -> Vec<Option<T>> {
+    let mut old = carried.into_iter().peekable();
+    keys.iter()
+        .map(|key| {
+            while old.next_if(|o| o.0 < *key).is_some() {}
+            old.next_if(|o| o.0 == *key).map(|o| o.1)
+        })
+        .collect()
+}
+
 /// The screened constraints of `keys` (in order): carried ones kept, with their rows and their
 /// index in `keys`; new ones written by `make`.
 fn screen<K: Ord + Copy>(
@@ -114,12 +126,11 @@ fn screen<K: Ord + Copy>(
     carried: Vec<(K, Constraint, Rows)>,
     make: impl Fn(K) -> Constraint,
 ) -> (Vec<Constraint>, Vec<(usize, Rows)>) {
-    let mut old = carried.into_iter().peekable();
+    let carried = carried.into_iter().map(|(k, c, r)| (k, (c, r))).collect();
     let (mut constraints, mut kept) = (Vec::with_capacity(keys.len()), Vec::new());
-    for key in keys {
-        while old.next_if(|o| o.0 < *key).is_some() {}
-        match old.next_if(|o| o.0 == *key) {
-            Some((_, c, rows)) => {
+    for (key, old) in keys.iter().zip(match_carried(keys, carried)) {
+        match old {
+            Some((c, rows)) => {
                 kept.push((constraints.len(), rows));
                 constraints.push(c);
             }
@@ -129,17 +140,13 @@ fn screen<K: Ord + Copy>(
     (constraints, kept)
 }
 
-/// The carried rows of the keys still in `keys` (both in order), with their index in `keys`.
+/// The carried rows of the keys still in `keys`, with their index in `keys`.
 fn keep_rows<K: Ord>(keys: &[K], carried: Vec<(K, Rows)>) -> Vec<(usize, Rows)> {
-    let mut old = carried.into_iter().peekable();
-    let mut out = Vec::new();
-    for (i, key) in keys.iter().enumerate() {
-        while old.next_if(|o| o.0 < *key).is_some() {}
-        if let Some((_, rows)) = old.next_if(|o| o.0 == *key) {
-            out.push((i, rows));
-        }
-    }
-    out
+    match_carried(keys, carried)
+        .into_iter()
+        .enumerate()
+        .filter_map(|(i, rows)| rows.map(|r| (i, r)))
+        .collect()
 }
 
 /// The constraints at `positions` and a workspace for them: the carried base constraints, the

@@ -73,13 +73,7 @@ impl OutsideObstacle {
     /// The outward faces `(nᵢ, dᵢ)` of a polygon or box obstacle, and the face most separating
     /// `at` chosen.
     pub fn new(zone: Zone, at: &Vec3, margin: f64) -> Self {
-        let faces: Vec<(Vec3, f64)> = match &zone {
-            Zone::Polygon(p) => (0..p.vertices().len())
-                .map(|i| p.edge_halfplane(i))
-                .collect(),
-            Zone::Box { min, max } => crate::geometry::zone::box_halfspaces(min, max).collect(),
-            _ => Vec::new(),
-        };
+        let faces = zone.outward_faces();
         let mut o = Self {
             zone,
             faces,

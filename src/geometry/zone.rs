@@ -47,6 +47,18 @@ impl Zone {
         }
     }
 
+    /// The outward faces `(n, d)` of a polygon or box (its outside is the union of the
+    /// halfspaces `nᵀx > d`); none for a point or a halfspace.
+    pub fn outward_faces(&self) -> Vec<(Vec3, f64)> {
+        match self {
+            Zone::Polygon(p) => (0..p.vertices().len())
+                .map(|i| p.edge_halfplane(i))
+                .collect(),
+            Zone::Box { min, max } => box_halfspaces(min, max).collect(),
+            _ => Vec::new(),
+        }
+    }
+
     /// Euclidean distance from `p` to the closed zone (zero inside).
     pub fn distance(&self, p: &Vec3) -> f64 {
         (self.nearest_point(p) - p).norm()

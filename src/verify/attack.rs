@@ -174,14 +174,8 @@ fn clear_of(
     let Some(holder) = obstacles.iter().map(|o| &o.zone).find(|z| deep(z, &e)) else {
         return e;
     };
-    let faces: Vec<(Vec3, f64)> = match holder {
-        Zone::Polygon(poly) => (0..poly.vertices().len())
-            .map(|i| poly.edge_halfplane(i))
-            .collect(),
-        Zone::Box { min, max } => crate::geometry::zone::box_halfspaces(min, max).collect(),
-        _ => Vec::new(),
-    };
-    faces
+    holder
+        .outward_faces()
         .iter()
         .map(|(n, d)| e + (d - n.dot(&e) + 1e-9) * n)
         .filter(|c| (c - observer.0).norm() <= observer.1 && !inside(c))
