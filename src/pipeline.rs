@@ -213,9 +213,9 @@ pub fn diagnose(s: &Scenario, report: &Report) -> Vec<String> {
 /// poor start for covering the field). When ADMM from the first start stops short, the second
 /// start's ADMM runs before the first result is refined: the refinement of a result short of
 /// the tolerance (with its window repair) is the costly part, and it is spent only when the
-/// second start does not converge either (on a fleet of 100 robots × 400 steps it took 400 s
-/// to give up). The refinement always runs: it enforces the straight
-/// segments' clearance of obstacles (ADMM constrains the steps only), repairs an ADMM result
+/// second start does not converge either (on a fleet of 100 robots × 400 steps the whole plan
+/// took 540 s with the repair first, 152 s without). The refinement always runs: it enforces
+/// the straight segments' clearance of obstacles (ADMM constrains the steps only), repairs an ADMM result
 /// short of the tolerance, and reaches the local optimum ADMM only approaches (exactly for
 /// `length`; eight rounds of a trust-region polish for exploration).
 pub fn optimize(
