@@ -485,28 +485,21 @@ fn check_plan_outputs(args: &PlanArgs) -> Result<(), ExitCode> {
 
 /// The optimizer's settings: the scenario's defaults, then the command line's overrides.
 fn plan_settings(s: &Scenario, args: &PlanArgs) -> Result<Settings, ExitCode> {
-    let mut settings = Settings::for_scenario(s);
-    settings.reachability = s.security.reachability && !args.no_reachability;
-    // the balanced window steps are part of the security machinery: the baseline of ref. [9]
-    // starts from the plain routes
-    settings.timed_initial_guess = settings.reachability;
-    settings.time_limit = args.time_limit;
-    settings.max_iterations = args.max_iterations;
-    if let Some(r) = args.screening {
-        settings.screening = r;
-    }
-    settings.tolerance = args.tol;
-    if let Some(f) = args.formulation {
-        settings.formulation = match f {
+    let options = coplan::pipeline::PlanOptions {
+        reachability: Some(!args.no_reachability),
+        formulation: args.formulation.map(|f| match f {
             FormulationArg::Paper => Formulation::Paper,
             FormulationArg::Focal => Formulation::Focal,
-        };
-    }
-    settings.validate().map_err(|e| {
+        }),
+        time_limit: args.time_limit,
+        max_iterations: Some(args.max_iterations),
+        screening: args.screening,
+        tolerance: Some(args.tol),
+    };
+    options.settings(s).map_err(|e| {
         eprintln!("error: {e}");
         ExitCode::from(Exit::BadInput)
-    })?;
-    Ok(settings)
+    })
 }
 
 /// Reports what the schedule step did.

@@ -7,7 +7,7 @@ use crate::plan::{
     point_to_vec, AgentTrajectory, LoadedPlan, PlanFile, ReachabilityInterval, RealizedObservation,
     SolverBlock, PLAN_FORMAT,
 };
-use crate::scenario::{ObjectiveKind, Scenario};
+use crate::scenario::{Formulation, ObjectiveKind, Scenario};
 use crate::verify::{self, Report};
 
 /// The objective of a scenario: exploration (plus a small `length` term for smooth paths) or
@@ -121,13 +121,7 @@ pub fn plan_file(
     };
     let report = verify::audit(s, &loaded, tol);
     file.reachability = reachability_block(s, &report);
-    let verdict = if !report.constraints_ok() {
-        "violated"
-    } else if report.secure() {
-        "secure"
-    } else {
-        "attackable"
-    };
+    let verdict = report.verdict();
     let worst = report.worst_margin();
     file.solver = Some(SolverBlock {
         converged: sol.status == admm::SolverStatus::Converged,
@@ -475,6 +469,55 @@ pub fn schedule_if_needed(s: &mut Scenario) -> ScheduleResult {
             step: ScheduleStep::Unavailable(e),
             trajectories: None,
         },
+    }
+}
+
+/// The overrides `coplan plan` takes on its command line and the Python package takes as
+/// keywords; `None` keeps the scenario's default ([`Settings::for_scenario`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PlanOptions {
+    /// Enforce the reachability constraints (`Some(false)`: `--no-reachability`).
+    pub reachability: Option<bool>,
+    /// The reachability map (`--formulation`).
+    pub formulation: Option<Formulation>,
+    /// Wall-clock limit of the optimizer, seconds (`--time-limit`).
+    pub time_limit: Option<f64>,
+    /// ADMM iteration limit (`--max-iterations`).
+    pub max_iterations: Option<usize>,
+    /// The screening distance, metres; infinite carries every constraint (`--screening`).
+    pub screening: Option<f64>,
+    /// The constraint tolerance of ADMM and the final audit, metres (`--tol`).
+    pub tolerance: Option<f64>,
+}
+
+impl PlanOptions {
+    /// The optimizer's settings: the scenario's defaults, then these overrides, validated.
+    pub fn settings(&self, s: &Scenario) -> Result<Settings, admm::SettingsError> {
+        let mut settings = Settings::for_scenario(s);
+        settings.reachability = s.security.reachability && self.reachability.unwrap_or(true);
+        // the balanced window steps are part of the security machinery: the baseline of
+        // ref. [9] starts from the plain routes
+        settings.timed_initial_guess = settings.reachability;
+        settings.time_limit = self.time_limit;
+        if let Some(n) = self.max_iterations {
+            settings.max_iterations = n;
+        }
+        if let Some(r) = self.screening {
+            settings.screening = r;
+        }
+        if let Some(t) = self.tolerance {
+            settings.tolerance = t;
+        }
+        if let Some(f) = self.formulation {
+            settings.formulation = f;
+        }
+        settings.validate()?;
+        Ok(settings)
+    }
+
+    /// The audit's tolerance: [`PlanOptions::tolerance`] or 1e-4 m.
+    pub fn audit_tolerance(&self) -> f64 {
+        self.tolerance.unwrap_or(1e-4)
     }
 }
 

@@ -188,6 +188,28 @@ impl PlanFile {
         })
     }
 
+    /// Trajectories given as numbers (the Python package's arrays), checked as a plan file's
+    /// are; `file` names them in errors.
+    pub fn from_trajectories(
+        agents: Vec<AgentTrajectory>,
+        file: &str,
+        scenario: &Scenario,
+    ) -> Result<LoadedPlan, InputError> {
+        let trajectories = checked_trajectories(&agents, file, scenario)?;
+        Ok(LoadedPlan {
+            file: PlanFile {
+                format: PLAN_FORMAT.into(),
+                scenario: scenario.name.clone(),
+                dt: scenario.dt,
+                agents,
+                observations: Vec::new(),
+                reachability: Vec::new(),
+                solver: None,
+            },
+            trajectories,
+        })
+    }
+
     /// Serializes with a trailing newline.
     pub fn to_json(&self) -> String {
         let mut s = serde_json::to_string_pretty(self).expect("plan serializes");

@@ -159,6 +159,17 @@ impl Report {
             .map(|i| i.focal_margin)
             .fold(f64::INFINITY, f64::min)
     }
+    /// `violated` (some constraint fails), `secure` (free space) or `attackable`: a plan file's
+    /// `solver.verdict`.
+    pub fn verdict(&self) -> &'static str {
+        if !self.constraints_ok() {
+            "violated"
+        } else if self.secure() {
+            "secure"
+        } else {
+            "attackable"
+        }
+    }
     /// The failed checks.
     pub fn failures(&self) -> impl Iterator<Item = &Check> {
         self.checks.iter().filter(|c| !c.ok)

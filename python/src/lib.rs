@@ -1,0 +1,444 @@
+//! `coplan._coplan`: the thin native layer under the `coplan` Python package. Every function
+//! hands its work to the coplan library (the same calls as the command line) and returns plain
+//! values or JSON text; `coplan/__init__.py` turns them into numpy arrays and objects.
+//!
+//! Errors: a scenario, plan or option coplan refuses raises `InputError` (a `ValueError`) with the
+//! command line's message (file, field, problem); an optimizer failure raises `SolveError` (a
+//! `RuntimeError`). The solver runs with the GIL released.
+
+use coplan::pipeline::{self, PlanEvent, PlanOptions, ScheduleStep};
+use coplan::plan::{AgentTrajectory, LoadedPlan, PlanFile};
+use coplan::scenario::{Boundary, Formulation, InputError as CoplanInputError, Scenario};
+use coplan::verify::{self, Report};
+use pyo3::create_exception;
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+create_exception!(
+    _coplan,
+    InputError,
+    PyValueError,
+    "A scenario, plan or option coplan refuses; the message names the file, the field and the problem."
+);
+create_exception!(
+    _coplan,
+    SolveError,
+    PyRuntimeError,
+    "The optimizer failed (a singular linear system, a refinement SOCP that could not be solved)."
+);
+
+/// `file: field: problem`, as the command line prints it.
+fn input_error(e: CoplanInputError) -> PyErr {
+    InputError::new_err(e.to_string())
+}
+
+/// A validated scenario (the library's `Scenario`) and the text it came from (what a pickle
+/// carries: Ray and multiprocessing send scenarios as their source).
+#[pyclass(module = "coplan._coplan", name = "NativeScenario", frozen)]
+struct NativeScenario {
+    inner: Scenario,
+    text: String,
+    file: String,
+    json: bool,
+}
+
+#[pymethods]
+impl NativeScenario {
+    /// The scenario's name.
+    #[getter]
+    fn name(&self) -> String {
+        self.inner.name.clone()
+    }
+    /// 2 or 3.
+    #[getter]
+    fn dim(&self) -> usize {
+        self.inner.dim
+    }
+    /// The number of time steps (trajectories have `steps + 1` points).
+    #[getter]
+    fn steps(&self) -> usize {
+        self.inner.steps
+    }
+    /// The time step, seconds.
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.inner.dt
+    }
+    /// The agents' names, in scenario order.
+    #[getter]
+    fn agent_names(&self) -> Vec<String> {
+        self.inner.agents.iter().map(|a| a.name.clone()).collect()
+    }
+    /// Whether the scenario gives its own `[[schedule]]`.
+    #[getter]
+    fn has_schedule(&self) -> bool {
+        !self.inner.schedule.is_empty()
+    }
+    /// `(text, file, json)`: what [`load_scenario`] takes to make this scenario again.
+    #[getter]
+    fn source(&self) -> (String, String, bool) {
+        (self.text.clone(), self.file.clone(), self.json)
+    }
+    /// What the scenario allows but probably does not mean (the command line's warnings).
+    fn warnings(&self) -> Vec<String> {
+        self.inner.warnings()
+    }
+    /// The scenario's geometry as JSON, for plotting (see `coplan.Scenario.geometry`).
+    fn geometry_json(&self) -> String {
+        geometry_json(&self.inner).to_string()
+    }
+}
+
+/// Parses and validates a scenario's text (`json`: JSON, else TOML); `file` names it in errors.
+#[pyfunction]
+fn load_scenario(text: &str, file: &str, json: bool) -> PyResult<NativeScenario> {
+    let inner = Scenario::from_str(text, file, json).map_err(input_error)?;
+    Ok(NativeScenario {
+        inner,
+        text: text.into(),
+        file: file.into(),
+        json,
+    })
+}
+
+/// Reads a scenario file as `coplan plan` does (TOML, or JSON by a `.json` extension; other
+/// extensions are refused).
+#[pyfunction]
+fn load_scenario_file(path: std::path::PathBuf) -> PyResult<NativeScenario> {
+    let inner = Scenario::from_file(&path).map_err(input_error)?;
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(&path).map_err(|e| {
+        input_error(CoplanInputError::new(
+            &file,
+            "-",
+            format!("cannot read the file: {e}"),
+        ))
+    })?;
+    let json = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("json"));
+    Ok(NativeScenario {
+        inner,
+        text,
+        file,
+        json,
+    })
+}
+
+/// `--formulation`'s values.
+fn parse_formulation(name: Option<&str>) -> PyResult<Option<Formulation>> {
+    match name {
+        None => Ok(None),
+        Some("focal") => Ok(Some(Formulation::Focal)),
+        Some("paper") => Ok(Some(Formulation::Paper)),
+        Some(other) => Err(InputError::new_err(format!(
+            "formulation: is `{other}`, expected `focal` or `paper`"
+        ))),
+    }
+}
+
+/// Trajectories (agents × points × dim, in scenario order) checked as a plan file's.
+fn loaded_from_arrays(
+    s: &Scenario,
+    trajectories: Vec<Vec<Vec<f64>>>,
+    file: &str,
+) -> PyResult<LoadedPlan> {
+    if trajectories.len() != s.agents.len() {
+        return Err(InputError::new_err(format!(
+            "{file}: -: has {} trajectories, the scenario has {} agents",
+            trajectories.len(),
+            s.agents.len()
+        )));
+    }
+    let agents = s
+        .agents
+        .iter()
+        .zip(trajectories)
+        .map(|(a, t)| AgentTrajectory {
+            name: a.name.clone(),
+            trajectory: t,
+        })
+        .collect();
+    PlanFile::from_trajectories(agents, file, s).map_err(input_error)
+}
+
+/// Calls the Python progress callback with one iteration's numbers; its first exception is
+/// kept and raised after the solve (the solve itself cannot be interrupted from here).
+struct ProgressForwarder {
+    callback: Option<Py<PyAny>>,
+    error: Option<PyErr>,
+}
+
+impl ProgressForwarder {
+    fn forward(&mut self, p: &coplan::admm::Progress) {
+        let Some(cb) = &self.callback else { return };
+        if self.error.is_some() || p.iteration % 10 != 0 {
+            return;
+        }
+        Python::attach(|py| {
+            let d = PyDict::new(py);
+            let set = || -> PyResult<()> {
+                d.set_item("phase", p.phase)?;
+                d.set_item("iteration", p.iteration)?;
+                d.set_item("primal", p.primal)?;
+                d.set_item("dual", p.dual)?;
+                d.set_item("violation", p.violation)?;
+                d.set_item("objective", p.objective)?;
+                cb.call1(py, (d.clone(),))?;
+                Ok(())
+            };
+            if let Err(e) = set() {
+                self.error = Some(e);
+            }
+        });
+    }
+}
+
+/// The whole `coplan plan` pipeline. Returns `(plan_json, report_json, schedule_json,
+/// schedule_step)`: the plan file's text, `verify --json`'s report, the grid planner's schedule
+/// file when it made one (else `None`), and what the schedule step did.
+#[pyfunction]
+#[pyo3(signature = (scenario, *, reachability=None, formulation=None, time_limit=None,
+    max_iterations=None, screening=None, tol=None, init=None, progress=None))]
+#[allow(clippy::too_many_arguments)]
+fn plan(
+    py: Python<'_>,
+    scenario: &NativeScenario,
+    reachability: Option<bool>,
+    formulation: Option<&str>,
+    time_limit: Option<f64>,
+    max_iterations: Option<usize>,
+    screening: Option<f64>,
+    tol: Option<f64>,
+    init: Option<Vec<Vec<Vec<f64>>>>,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<(String, String, Option<String>, String)> {
+    let options = PlanOptions {
+        reachability,
+        formulation: parse_formulation(formulation)?,
+        time_limit,
+        max_iterations,
+        screening,
+        tolerance: tol,
+    };
+    let mut s = scenario.inner.clone();
+    let settings = options
+        .settings(&s)
+        .map_err(|e| InputError::new_err(e.to_string()))?;
+    let init = match init {
+        Some(t) => Some(loaded_from_arrays(&s, t, "init")?.trajectories.concat()),
+        None => None,
+    };
+    let mut forwarder = ProgressForwarder {
+        callback: progress,
+        error: None,
+    };
+    let tol = options.audit_tolerance();
+    let planned = py.detach(|| {
+        pipeline::plan(&mut s, &settings, init.as_deref(), tol, |event| {
+            if let PlanEvent::Iteration(p) = event {
+                forwarder.forward(p);
+            }
+        })
+    });
+    if let Some(e) = forwarder.error {
+        return Err(e);
+    }
+    let planned = planned.map_err(|e| SolveError::new_err(e.to_string()))?;
+    let report = report_json(&s, &planned.report, false);
+    let (schedule, step) = describe_schedule_step(&s, &planned.schedule);
+    Ok((planned.file.to_json(), report, schedule, step))
+}
+
+/// The schedule file of a grid plan, and one line on what the schedule step did.
+fn describe_schedule_step(s: &Scenario, step: &ScheduleStep) -> (Option<String>, String) {
+    match step {
+        ScheduleStep::Given => (None, "given".into()),
+        ScheduleStep::Planned(gp) => (
+            Some(
+                serde_json::to_string_pretty(&coplan::schedule::schedule_json(s, gp))
+                    .expect("serializes"),
+            ),
+            "planned".into(),
+        ),
+        ScheduleStep::Infeasible(_) => (None, "infeasible".into()),
+        ScheduleStep::Unavailable(e) => (None, format!("unavailable: {e}")),
+    }
+}
+
+/// `coplan verify --json`'s report, as text.
+fn report_json(s: &Scenario, report: &Report, strict: bool) -> String {
+    let secure = report.secure() && (!strict || report.secure_strict());
+    let body = verify::json::ReportJson::new(s, report, report.constraints_ok(), secure);
+    serde_json::to_string(&body).expect("serializes")
+}
+
+/// The scenario with the grid planner's schedule when it has none (as `coplan verify` does).
+fn with_schedule(s: &Scenario) -> Scenario {
+    let mut s = s.clone();
+    pipeline::schedule_if_needed(&mut s);
+    s
+}
+
+/// Audits trajectories (agents × points × dim) against the scenario: `verify --json`'s report.
+#[pyfunction]
+#[pyo3(signature = (scenario, trajectories, *, tol=1e-4, strict=false))]
+fn verify_trajectories(
+    py: Python<'_>,
+    scenario: &NativeScenario,
+    trajectories: Vec<Vec<Vec<f64>>>,
+    tol: f64,
+    strict: bool,
+) -> PyResult<String> {
+    let s = py.detach(|| with_schedule(&scenario.inner));
+    let loaded = loaded_from_arrays(&s, trajectories, "trajectories")?;
+    Ok(py.detach(|| report_json(&s, &verify::audit(&s, &loaded, tol), strict)))
+}
+
+/// Audits a plan file's text (`file` names it in errors): `verify --json`'s report.
+#[pyfunction]
+#[pyo3(signature = (scenario, text, file, *, tol=1e-4, strict=false))]
+fn verify_plan_text(
+    py: Python<'_>,
+    scenario: &NativeScenario,
+    text: &str,
+    file: &str,
+    tol: f64,
+    strict: bool,
+) -> PyResult<String> {
+    let s = py.detach(|| with_schedule(&scenario.inner));
+    let loaded = PlanFile::parse(text, file, &s).map_err(input_error)?;
+    Ok(py.detach(|| report_json(&s, &verify::audit(&s, &loaded, tol), strict)))
+}
+
+/// The grid co-observation planner (`coplan schedule`). Returns `("found", schedule_json)` or
+/// `("infeasible", details_json)`.
+#[pyfunction]
+#[pyo3(signature = (scenario, *, suggest_sensors=false))]
+fn schedule(
+    py: Python<'_>,
+    scenario: &NativeScenario,
+    suggest_sensors: bool,
+) -> PyResult<(String, String)> {
+    let s = &scenario.inner;
+    let options = coplan::schedule::PlannerOptions {
+        suggest_sensors,
+        ..Default::default()
+    };
+    let outcome = py.detach(|| coplan::schedule::plan_schedule(s, &options));
+    match outcome {
+        Err(e) => Err(InputError::new_err(format!(
+            "<scenario>: {}: {e}",
+            e.field()
+        ))),
+        Ok(coplan::schedule::ScheduleOutcome::Found(gp)) => Ok((
+            "found".into(),
+            serde_json::to_string(&coplan::schedule::schedule_json(s, &gp)).expect("serializes"),
+        )),
+        Ok(coplan::schedule::ScheduleOutcome::Infeasible(inf)) => {
+            let culprits: Vec<serde_json::Value> = inf
+                .culprits
+                .iter()
+                .map(|c| {
+                    serde_json::json!({
+                        "agent": s.agents[c.agent].name,
+                        "ticks": c.interval.map(|(a, b)| [a, b]),
+                    })
+                })
+                .collect();
+            let body = serde_json::json!({
+                "infeasible_arrival_ticks": inf.infeasible,
+                "tick": inf.grid.tick,
+                "cell": inf.grid.cell,
+                "culprits": culprits,
+            });
+            Ok(("infeasible".into(), body.to_string()))
+        }
+    }
+}
+
+/// A figure of a plan (`svg` or `html`, as `coplan render`), from the plan file's text.
+#[pyfunction]
+fn render(scenario: &NativeScenario, plan_text: &str, extension: &str) -> PyResult<Vec<u8>> {
+    let s = with_schedule(&scenario.inner);
+    let loaded = PlanFile::parse(plan_text, "<plan>", &s).map_err(input_error)?;
+    coplan::render::figure(&s, &loaded.file, &[], extension)
+        .map_err(|e| InputError::new_err(e.to_string()))
+}
+
+/// A point's first `dim` coordinates.
+fn point(p: &coplan::geometry::Vec3, dim: usize) -> serde_json::Value {
+    serde_json::json!(coplan::plan::point_to_vec(p, dim))
+}
+
+/// One zone's shape.
+fn zone_json(z: &coplan::geometry::Zone, dim: usize) -> serde_json::Value {
+    use coplan::geometry::Zone;
+    match z {
+        Zone::Point(q) => serde_json::json!({"kind": "point", "point": point(q, dim)}),
+        Zone::Halfspace { normal, offset } => {
+            serde_json::json!({"kind": "halfspace", "normal": point(normal, dim), "offset": offset})
+        }
+        Zone::Polygon(poly) => serde_json::json!({
+            "kind": "polygon",
+            "vertices": poly.vertices().iter().map(|v| point(v, 2)).collect::<Vec<_>>(),
+        }),
+        Zone::Box { min, max } => {
+            serde_json::json!({"kind": "box", "min": point(min, dim), "max": point(max, dim)})
+        }
+    }
+}
+
+/// What a plot needs: boundary, obstacles, forbidden zones, agents, waypoints, sensors.
+fn geometry_json(s: &Scenario) -> serde_json::Value {
+    let d = s.dim;
+    let boundary = match &s.boundary {
+        Boundary::Polygon(poly) => zone_json(&coplan::geometry::Zone::Polygon(poly.clone()), d),
+        Boundary::Box { min, max } => {
+            serde_json::json!({"kind": "box", "min": point(min, d), "max": point(max, d)})
+        }
+    };
+    let named = |zones: &[coplan::scenario::NamedZone]| -> Vec<serde_json::Value> {
+        zones
+            .iter()
+            .map(|z| serde_json::json!({"name": z.name, "zone": zone_json(&z.zone, d)}))
+            .collect()
+    };
+    serde_json::json!({
+        "dim": d,
+        "boundary": boundary,
+        "obstacles": named(&s.obstacles),
+        "forbidden": named(&s.forbidden),
+        "agents": s.agents.iter().map(|a| serde_json::json!({
+            "name": a.name, "start": point(&a.start, d), "goal": point(&a.goal, d), "vmax": a.vmax,
+        })).collect::<Vec<_>>(),
+        "waypoints": s.waypoints.iter().map(|w| serde_json::json!({
+            "agent": s.agents[w.agent].name, "position": point(&w.position, d),
+            "window": w.window, "radius": w.radius,
+        })).collect::<Vec<_>>(),
+        "sensors": s.sensors.iter().map(|x| serde_json::json!({
+            "name": x.name, "position": point(&x.position, d), "radius": x.radius,
+            "window": x.window,
+        })).collect::<Vec<_>>(),
+        "observation_radius": s.observation_radius,
+        "separation": s.separation,
+    })
+}
+
+/// The module.
+#[pymodule]
+fn _coplan(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<NativeScenario>()?;
+    m.add_function(wrap_pyfunction!(load_scenario, m)?)?;
+    m.add_function(wrap_pyfunction!(load_scenario_file, m)?)?;
+    m.add_function(wrap_pyfunction!(plan, m)?)?;
+    m.add_function(wrap_pyfunction!(verify_trajectories, m)?)?;
+    m.add_function(wrap_pyfunction!(verify_plan_text, m)?)?;
+    m.add_function(wrap_pyfunction!(schedule, m)?)?;
+    m.add_function(wrap_pyfunction!(render, m)?)?;
+    m.add("InputError", m.py().get_type::<InputError>())?;
+    m.add("SolveError", m.py().get_type::<SolveError>())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

@@ -1,0 +1,291 @@
+"""The Python package end to end: loading, planning, verifying, scheduling, plotting, pickling,
+the GIL, the batch entry point, and agreement with the command line."""
+
+import json
+import os
+import pathlib
+import pickle
+import shutil
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import coplan
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+SCENARIOS = ROOT / "scenarios"
+PAPER = SCENARIOS / "paper.toml"
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return coplan.load(PAPER)
+
+
+@pytest.fixture(scope="module")
+def paper_plan(paper):
+    return coplan.plan(paper)
+
+
+def without_seconds(plan_json: dict) -> dict:
+    d = json.loads(json.dumps(plan_json))
+    d.get("solver", {}).pop("seconds", None)
+    return d
+
+
+def straight_lines(s: coplan.Scenario) -> np.ndarray:
+    g = s.geometry
+    t = np.linspace(0.0, 1.0, s.steps + 1)[:, None]
+    return np.array(
+        [np.asarray(a["start"]) + t * (np.asarray(a["goal"]) - np.asarray(a["start"])) for a in g["agents"]]
+    )
+
+
+# --- loading -------------------------------------------------------------------------------
+
+
+def test_load_path_dict_and_text_agree(paper):
+    text = PAPER.read_text()
+    from_text = coplan.loads(text, file="paper.toml")
+    assert from_text.agents == paper.agents == ["r1", "r2", "r3"]
+    assert (paper.dim, paper.steps) == (2, 40)
+    assert paper.times[-1] == pytest.approx(paper.steps * paper.dt)
+    import tomllib
+
+    from_dict = coplan.load(tomllib.loads(text))
+    assert from_dict.geometry == paper.geometry
+
+
+def test_bad_scenarios_raise_input_error_naming_file_and_field(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(PAPER.read_text().replace("vmax = 0.5", "vmax = -1.0", 1))
+    with pytest.raises(coplan.InputError, match=r"bad\.toml: motion\.vmax"):
+        coplan.load(bad)
+    with pytest.raises(coplan.InputError, match="cannot read the file"):
+        coplan.load(tmp_path / "missing.toml")
+    yaml = tmp_path / "s.yaml"
+    yaml.write_text("name: x\n")
+    with pytest.raises(coplan.InputError, match=r"unsupported scenario format `\.yaml`"):
+        coplan.load(yaml)
+    with pytest.raises(coplan.InputError, match="<dict>"):
+        coplan.load({"name": "x", "time": {"horizon": float("nan")}})
+    with pytest.raises(ValueError):  # InputError is a ValueError
+        coplan.loads("not toml [", file="t.toml")
+    with pytest.raises(TypeError):
+        coplan.load(42)
+
+
+# --- planning and verifying ------------------------------------------------------------------
+
+
+def test_plan_is_secure_and_the_verifier_agrees(paper, paper_plan):
+    p = paper_plan
+    assert p.verdict == "secure" and p.secure
+    assert p.trajectories.shape == (3, paper.steps + 1, 2)
+    assert p.trajectories.dtype == np.float64
+    assert np.array_equal(p.times, paper.times)
+    assert p.margins["free"] > 0 and p.margins["speed"] >= -1e-4
+    # the independent verifier, from the scenario and the numbers alone
+    again = coplan.verify(paper, p.trajectories)
+    assert again.verdict == "secure"
+    assert again.margins["free"] == pytest.approx(p.margins["free"], abs=1e-12)
+    # every start and goal as the scenario says
+    g = paper.geometry
+    for i, a in enumerate(g["agents"]):
+        assert np.allclose(p.trajectories[i, 0], a["start"], atol=1e-4)
+        assert np.allclose(p.trajectories[i, -1], a["goal"], atol=1e-4)
+
+
+def test_straight_lines_are_attackable_with_witnesses(paper):
+    r = coplan.verify(paper, straight_lines(paper))
+    assert r.verdict in ("attackable", "violated")
+    assert not r.secure
+    free = r.attacks_in("free")
+    assert free and all(len(a["witness"]) >= 2 for a in free)
+    assert r.margins["free"] < 0
+
+
+def test_a_plan_without_observations_is_verified_as_it_is(paper, paper_plan, tmp_path):
+    data = dict(paper_plan.data)
+    for key in ("observations", "reachability", "solver"):
+        data.pop(key, None)
+    path = tmp_path / "other_planner.json"
+    path.write_text(json.dumps(data))
+    r = coplan.verify(paper, path)
+    assert r.verdict == "secure"
+
+
+def test_moved_points_break_the_verdict(paper, paper_plan):
+    tr = paper_plan.trajectories.copy()
+    tr[0, 10] += np.array([3.0, 0.0])  # one step far too long
+    r = coplan.verify(paper, tr)
+    assert r.verdict == "violated"
+    assert any(c["kind"] == "speed" for c in r.failures)
+
+
+def test_plan_file_round_trip_and_cli_agreement(paper, paper_plan, tmp_path):
+    out = tmp_path / "plan.json"
+    paper_plan.save(out)
+    assert json.loads(out.read_text()) == paper_plan.data
+    assert coplan.verify(paper, out).verdict == "secure"
+    cli = os.environ.get("COPLAN_CLI") or shutil.which("coplan") or ROOT / "target/release/coplan"
+    if not pathlib.Path(cli).exists():
+        pytest.skip("no coplan binary (cargo build --release, or set COPLAN_CLI)")
+    cli_out = tmp_path / "cli.json"
+    subprocess.run([cli, "plan", PAPER, "-o", cli_out, "-q"], check=True, capture_output=True)
+    assert without_seconds(json.loads(cli_out.read_text())) == without_seconds(paper_plan.data)
+    verdict = subprocess.run(
+        [cli, "verify", PAPER, out, "--json"], capture_output=True, text=True, check=True
+    )
+    assert json.loads(verdict.stdout) == coplan.verify(paper, out).data
+
+
+def test_plans_are_deterministic(paper, paper_plan):
+    again = coplan.plan(paper)
+    assert without_seconds(again.data) == without_seconds(paper_plan.data)
+
+
+def test_options_and_their_errors(paper, paper_plan):
+    p = coplan.plan(paper, formulation="paper", max_iterations=3000)
+    assert p.solver["formulation"] == "paper"
+    off = coplan.plan(paper, reachability=False)
+    assert off.solver["reachability"] is False
+    with pytest.raises(coplan.InputError, match="formulation"):
+        coplan.plan(paper, formulation="bogus")
+    with pytest.raises(coplan.InputError, match="tolerance"):
+        coplan.plan(paper, tol=-1.0)
+    with pytest.raises(coplan.InputError, match="init"):
+        coplan.plan(paper, init=np.zeros((2, paper.steps + 1, 2)))
+    with pytest.raises(coplan.InputError, match=r"init: agents\[0\]\.trajectory"):
+        coplan.plan(paper, init=np.zeros((3, 5, 2)))
+    with pytest.raises(coplan.InputError, match="trajectories"):
+        coplan.verify(paper, np.zeros((3, 2)))
+
+
+def test_warm_start_from_a_plan(paper, paper_plan):
+    warm = coplan.plan(paper, init=paper_plan)
+    assert warm.verdict == "secure"
+    assert warm.solver["objective"] <= paper_plan.solver["objective"] * (1 + 1e-3)
+
+
+def test_progress_callback_and_its_exception(paper):
+    seen = []
+    coplan.plan(paper, progress=seen.append)
+    assert seen and {"phase", "iteration", "primal", "objective"} <= set(seen[0])
+
+    def fail(_):
+        raise KeyError("stop")
+
+    with pytest.raises(KeyError):
+        coplan.plan(paper, progress=fail)
+
+
+def test_the_gil_is_released_during_a_solve(paper):
+    done = []
+    worker = threading.Thread(target=lambda: done.append(coplan.plan(paper, formulation="paper")))
+    worker.start()
+    ticks = 0
+    while worker.is_alive():
+        ticks += 1
+        time.sleep(0.001)
+    worker.join()
+    assert done and done[0].verdict == "secure"
+    # with the GIL held for the whole solve this thread would tick once or twice
+    assert ticks >= 5
+
+
+# --- schedule, pickling, figures -------------------------------------------------------------
+
+
+def test_schedule_on_the_grid():
+    s = coplan.load(SCENARIOS / "paper_unscheduled.toml")
+    sch = coplan.schedule(s)
+    assert sch.found and sch.co_observations
+    assert sch.trajectories.shape == (len(s.agents), s.steps + 1, s.dim)
+    p = coplan.plan(s)
+    assert p.schedule_step == "planned" and p.schedule is not None
+    assert p.verdict == "secure"
+    # the verifier rebuilds the same schedule from the scenario alone
+    assert coplan.verify(s, p.trajectories).verdict == "secure"
+
+
+def test_pickles(paper, paper_plan):
+    s = pickle.loads(pickle.dumps(paper))
+    assert s.geometry == paper.geometry
+    p = pickle.loads(pickle.dumps(paper_plan))
+    assert np.array_equal(p.trajectories, paper_plan.trajectories)
+    assert p.verdict == "secure"
+
+
+def test_plot_draws_every_agent(paper_plan, tmp_path):
+    matplotlib = pytest.importorskip("matplotlib")
+    matplotlib.use("Agg")
+    ax = paper_plan.plot()
+    labels = [line.get_label() for line in ax.get_lines()]
+    assert all(name in labels for name in paper_plan.agents)
+    assert ax.get_xlabel() == "x (m)"
+    assert len(ax.patches) >= len(paper_plan.data["reachability"])
+    out = tmp_path / "plan.png"
+    ax.figure.savefig(out)
+    assert out.stat().st_size > 10_000
+
+
+def test_coplan_figures(paper_plan):
+    svg = paper_plan.figure("svg")
+    assert svg.startswith("<svg") or "<svg" in svg[:200]
+    assert "<canvas" in paper_plan.figure("html") or "<svg" in paper_plan.figure("html")
+    with pytest.raises(coplan.InputError):
+        paper_plan.figure("png")
+
+
+def test_example_script_reproduces_the_paper_figure(tmp_path):
+    pytest.importorskip("matplotlib")
+    out = tmp_path / "paper.png"
+    run = subprocess.run(
+        [sys.executable, ROOT / "examples" / "paper_figure.py", out], capture_output=True, text=True
+    )
+    assert run.returncode == 0, run.stderr
+    assert "secure" in run.stdout and out.stat().st_size > 10_000
+
+
+# --- many scenarios ------------------------------------------------------------------------
+
+
+def test_plan_many_on_threads_matches_single_plans(paper, paper_plan):
+    ten = SCENARIOS / "ten_agents.toml"
+    plans = coplan.plan_many([paper, ten], ray=False, workers=2)
+    assert [p.scenario.name for p in plans] == [paper.name, coplan.load(ten).name]
+    assert without_seconds(plans[0].data) == without_seconds(paper_plan.data)
+    assert all(p.verdict == "secure" for p in plans)
+
+
+def test_plan_many_on_a_local_ray_instance(paper, paper_plan):
+    if os.environ.get("COPLAN_REQUIRE_RAY"):
+        import ray
+    else:
+        ray = pytest.importorskip("ray")
+    ray.init(num_cpus=2, include_dashboard=False, ignore_reinit_error=True, log_to_driver=False)
+    try:
+        variants = []
+        for vmax in (0.5, 0.6):
+            text = PAPER.read_text().replace("vmax = 0.5", f"vmax = {vmax}", 1)
+            variants.append(coplan.loads(text, file=f"paper-vmax-{vmax}.toml"))
+        assert coplan._use_ray(None)  # Ray is running: plan_many uses it without asking
+        plans = coplan.plan_many(variants)
+        assert len(plans) == 2
+        assert without_seconds(plans[0].data) == without_seconds(paper_plan.data)
+        local = coplan.plan(variants[1])
+        assert without_seconds(plans[1].data) == without_seconds(local.data)
+    finally:
+        ray.shutdown()
+
+
+def test_stubs_cover_the_native_module():
+    stub = (pathlib.Path(coplan.__file__).parent / "_coplan.pyi").read_text()
+    native = [n for n in dir(coplan._coplan) if not n.startswith("_")]
+    missing = [n for n in native if f"def {n}(" not in stub and f"class {n}" not in stub]
+    assert not missing, missing
