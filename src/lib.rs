@@ -33,6 +33,7 @@ pub mod plan;
 pub mod reachability;
 pub mod refine;
 pub mod render;
+pub mod ros_map;
 pub mod scenario;
 pub mod schedule;
 pub mod verify;

@@ -75,6 +75,44 @@ enum Command {
         after_help = "Examples:\n  coplan render scenarios/paper.toml plan.json -o plan.svg\n  coplan render scenarios/paper.toml plan.json -o plan.png\n  coplan verify scenarios/paper.toml plan.json --attacks attacks.json; coplan render scenarios/paper.toml plan.json --attacks attacks.json -o attacks.html"
     )]
     Render(RenderArgs),
+    /// Turn a ROS map (map.yaml + PGM occupancy image) into a boundary and convex obstacles.
+    #[command(
+        name = "import-map",
+        after_help = "Examples:\n  coplan import-map map.yaml -o world.toml\n  coplan import-map map.yaml --into robots.toml -o scenario.toml\n  coplan import-map map.yaml --coarsen 4 --unknown free --into robots.toml -o scenario.toml\n\nOccupied cells become disjoint rectangles (their union is exactly the occupied cells;\n--coarsen K merges K x K blocks first, covering every occupied cell with fewer obstacles).\nUnknown cells are obstacles unless --unknown free. With --into, the map's obstacles are\nappended to the scenario's, its outline becomes the boundary unless the scenario has one,\nand the result is checked by loading it. Exit status: 0 written, 2 bad input."
+    )]
+    ImportMap(ImportMapArgs),
+}
+
+/// The arguments of `coplan import-map`.
+#[derive(clap::Args)]
+struct ImportMapArgs {
+    /// The map's YAML file (map_server's format: image, resolution, origin, negate,
+    /// occupied_thresh, free_thresh, mode).
+    map: PathBuf,
+    /// A scenario (TOML) to add the map to; without it only the `[world]` table is written.
+    #[arg(long, value_name = "SCENARIO")]
+    into: Option<PathBuf>,
+    /// Where to write the TOML; standard output when absent.
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+    /// What unknown cells (neither occupied nor free) are.
+    #[arg(long, value_enum, default_value = "obstacle")]
+    unknown: UnknownArg,
+    /// Merge K x K blocks of cells first (a block is occupied when any of its cells is).
+    #[arg(long, default_value_t = 1, value_name = "K")]
+    coarsen: usize,
+    /// The obstacles' names: PREFIX-1, PREFIX-2, ...
+    #[arg(long, default_value = "map")]
+    prefix: String,
+}
+
+/// `--unknown`: unknown map cells.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum UnknownArg {
+    /// Unknown cells are obstacles (nobody has seen that space).
+    Obstacle,
+    /// Unknown cells are free.
+    Free,
 }
 
 /// `--formulation`: the reachability constraints' formulation.
@@ -413,6 +451,7 @@ fn main() -> ExitCode {
         Command::Generate(args) => generate_command(args),
         Command::Export(args) => export_command(args),
         Command::Render(args) => render_command(args),
+        Command::ImportMap(args) => import_map_command(args),
     }
 }
 
@@ -1075,6 +1114,66 @@ fn export_command(args: ExportArgs) -> ExitCode {
             let paths = coplan::export::ros_paths(&s, &plan, &args.frame);
             serde_json::to_string_pretty(&paths).expect("serializes") + "\n"
         };
+        match &args.output {
+            Some(p) => write_output(p, text.as_bytes()),
+            None => emit(&text),
+        }
+    };
+    match run() {
+        Ok(()) => Exit::Success.into(),
+        Err(code) => code,
+    }
+}
+
+/// `coplan import-map`.
+fn import_map_command(args: ImportMapArgs) -> ExitCode {
+    let run = || -> Result<(), ExitCode> {
+        if let Some(o) = &args.output {
+            let mut inputs = vec![args.map.as_path()];
+            if let Some(i) = &args.into {
+                inputs.push(i.as_path());
+            }
+            refuse_overwrite("--output", o, &inputs)?;
+        }
+        if args.coarsen == 0 {
+            eprintln!("error: --coarsen: must be at least 1");
+            return Err(Exit::BadInput.into());
+        }
+        let unknown = match args.unknown {
+            UnknownArg::Obstacle => coplan::ros_map::UnknownCells::Obstacle,
+            UnknownArg::Free => coplan::ros_map::UnknownCells::Free,
+        };
+        let map = coplan::ros_map::RosMap::load(&args.map, unknown).map_err(|e| input_error(&e))?;
+        let rects = map.obstacle_rectangles(args.coarsen);
+        let world = map.world_table(&rects, &args.prefix);
+        let text = match &args.into {
+            Some(base) => {
+                let file = base.display().to_string();
+                let body = std::fs::read_to_string(base).map_err(|e| {
+                    input_error(&coplan::scenario::InputError::new(
+                        &file,
+                        "-",
+                        format!("cannot read the file: {e}"),
+                    ))
+                })?;
+                coplan::ros_map::merge_into_scenario(&body, &file, world)
+                    .map_err(|e| input_error(&e))?
+            }
+            None => {
+                let mut doc = toml::Table::new();
+                doc.insert("world".into(), toml::Value::Table(world));
+                toml::to_string(&doc).expect("a TOML table serializes")
+            }
+        };
+        let occupied = map.grid.occupied.iter().filter(|&&o| o).count();
+        eprintln!(
+            "{}: {} x {} cells of {} m, {occupied} of them obstacle cells: {} obstacles",
+            args.map.display(),
+            map.grid.width,
+            map.grid.height,
+            map.info.resolution,
+            rects.len()
+        );
         match &args.output {
             Some(p) => write_output(p, text.as_bytes()),
             None => emit(&text),

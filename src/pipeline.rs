@@ -288,7 +288,7 @@ fn admm_from(
         Start::Routes => problem::initial_guess(s),
         Start::Timed => {
             let ch = crate::refine::balanced_choices(s);
-            crate::refine::timed_initial_guess(s, &problem::initial_guess(s), &ch)
+            crate::refine::timed_initial_guess(s, &problem::meeting_guess(s, &ch), &ch)
         }
     };
     let initial_guess = t_init.elapsed().as_secs_f64();

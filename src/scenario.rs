@@ -139,12 +139,22 @@ struct RawZone {
     name: String,
     #[serde(default)]
     polygon: Option<Vec<Vec<f64>>>,
+    /// (added) a simple polygon, convex or not, split into convex parts
+    #[serde(default)]
+    outline: Option<Vec<Vec<f64>>>,
     #[serde(default)]
     point: Option<Vec<f64>>,
     #[serde(default)]
     halfspace: Option<RawHalfspace>,
     #[serde(rename = "box", default)]
     box_: Option<RawBox>,
+}
+
+/// `[world]` validated: non-convex polygons are split into their convex parts.
+struct World {
+    boundary: Boundary,
+    obstacles: Vec<NamedZone>,
+    forbidden: Vec<NamedZone>,
 }
 
 #[derive(Deserialize, Debug)]
@@ -299,6 +309,9 @@ pub struct NamedZone {
     pub name: String,
     /// Its shape.
     pub zone: Zone,
+    /// The index of the file's entry it comes from (`world.obstacles[i]` or
+    /// `world.forbidden[i]`): a non-convex polygon gives several convex parts, `NAME#1`, ...
+    pub source: usize,
 }
 
 /// A robot: its name, start, goal and speed limit.
@@ -499,7 +512,8 @@ impl Scenario {
         });
         separation
             .into_iter()
-            .chain(self.forbidden.iter().enumerate().filter_map(|(i, z)| {
+            .chain(self.forbidden.iter().filter_map(|z| {
+                let i = z.source;
                 let gap = convex_gap(&workspace, &z.zone);
                 (gap > 1e-6).then(|| {
                     format!(
@@ -759,7 +773,7 @@ impl Validator<'_> {
                     }
                     other => other,
                 };
-                NamedZone { name: o.name, zone }
+                NamedZone { zone, ..o }
             })
             .collect();
         Ok((boundary, obstacles))
@@ -771,6 +785,74 @@ impl Validator<'_> {
         pts: &[Vec<f64>],
         dim: &mut Option<(usize, String)>,
     ) -> Result<ConvexPolygon, InputError> {
+        let v2 = self.polygon_points(field, pts, dim)?;
+        ConvexPolygon::new(&v2).map_err(|e| self.polygon_error(field, e))
+    }
+
+    fn polygon_error(&self, field: &str, e: PolygonError) -> InputError {
+        let msg = match e {
+            PolygonError::RepeatedVertex(i, j) => {
+                format!("degenerate polygon: vertices {i} and {j} coincide")
+            }
+            PolygonError::NotConvex(_) if !field.starts_with("world.boundary") => format!(
+                "invalid polygon: {e} (give a non-convex zone as `outline`: it is split into convex parts)"
+            ),
+            other => format!("invalid polygon: {other}"),
+        };
+        self.err(field, msg)
+    }
+
+    /// An obstacle or forbidden zone: one zone, or the convex parts of a non-convex polygon
+    /// (named `NAME#1`, `NAME#2`, ...; `geometry::decompose`).
+    fn zone_parts(
+        &self,
+        field: &str,
+        source: usize,
+        z: &RawZone,
+        dim: &mut Option<(usize, String)>,
+        allow_open: bool,
+    ) -> Result<Vec<NamedZone>, InputError> {
+        let alone = [
+            z.polygon.is_some(),
+            z.point.is_some(),
+            z.halfspace.is_some(),
+            z.box_.is_some(),
+        ]
+        .iter()
+        .all(|b| !b);
+        if let (Some(pts), true) = (&z.outline, alone) {
+            let f = format!("{field}.outline");
+            let v2 = self.polygon_points(&f, pts, dim)?;
+            let parts = crate::geometry::decompose::overlapping_convex_parts(&v2)
+                .map_err(|e| self.err(&f, format!("invalid outline: {e}")))?;
+            let named = |k: usize| match parts.len() {
+                1 => z.name.clone(),
+                _ => format!("{}#{}", z.name, k + 1),
+            };
+            return Ok(parts
+                .iter()
+                .enumerate()
+                .map(|(k, p)| NamedZone {
+                    name: named(k),
+                    zone: Zone::Polygon(p.clone()),
+                    source,
+                })
+                .collect());
+        }
+        Ok(vec![NamedZone {
+            name: z.name.clone(),
+            zone: self.zone(field, z, dim, allow_open)?,
+            source,
+        }])
+    }
+
+    /// A polygon's vertices (2-D, finite, within the limits).
+    fn polygon_points(
+        &self,
+        field: &str,
+        pts: &[Vec<f64>],
+        dim: &mut Option<(usize, String)>,
+    ) -> Result<Vec<[f64; 2]>, InputError> {
         if pts.len() > MAX_VERTICES {
             return Err(self.err(
                 field,
@@ -791,15 +873,7 @@ impl Validator<'_> {
             }
             v2.push([q.x, q.y]);
         }
-        ConvexPolygon::new(&v2).map_err(|e| {
-            let msg = match e {
-                PolygonError::RepeatedVertex(i, j) => {
-                    format!("degenerate polygon: vertices {i} and {j} coincide")
-                }
-                other => format!("invalid polygon: {other}"),
-            };
-            self.err(field, msg)
-        })
+        Ok(v2)
     }
 
     fn boxed(
@@ -833,6 +907,7 @@ impl Validator<'_> {
     ) -> Result<Zone, InputError> {
         let count = [
             z.polygon.is_some(),
+            z.outline.is_some(),
             z.point.is_some(),
             z.halfspace.is_some(),
             z.box_.is_some(),
@@ -844,7 +919,7 @@ impl Validator<'_> {
             return Err(self.err(
                 field,
                 format!(
-                    "needs exactly one of `polygon`, `box`{}, got {count}",
+                    "needs exactly one of `polygon`, `outline`, `box`{}, got {count}",
                     if allow_open {
                         ", `point`, `halfspace`"
                     } else {
@@ -954,18 +1029,25 @@ impl Validator<'_> {
             None => 1.0,
         };
         let mut dim: Option<(usize, String)> = None;
-        let (boundary, obstacles, forbidden) = self.world(&raw, &mut dim)?;
+        let world = self.world(&raw, &mut dim)?;
         self.agent_count(raw.agents.len(), steps)?;
-        let agents = self.agents(&raw.agents, &boundary, &obstacles, vmax, horizon, &mut dim)?;
+        let agents = self.agents(
+            &raw.agents,
+            &world.boundary,
+            &world.obstacles,
+            vmax,
+            horizon,
+            &mut dim,
+        )?;
         let time = (horizon, dt, steps);
         let mut waypoints = self.waypoints(&raw.waypoints, &agents, time, &mut dim)?;
         let schedule = self.schedule(&raw.schedule, &agents, time)?;
         let sensors = self.sensors(&raw.sensors, &agents, time, &mut dim)?;
         let dim = dim.map(|d| d.0).unwrap_or(2);
-        if let (3, Boundary::Polygon(_)) = (dim, &boundary) {
+        if let (3, Boundary::Polygon(_)) = (dim, &world.boundary) {
             return Err(self.err("world.boundary", "a 3-D scenario needs `boundary_box`"));
         }
-        let (lo, hi) = boundary.bounding_box();
+        let (lo, hi) = world.boundary.bounding_box();
         let world_size = (hi - lo).norm();
         // Default waypoint radius: 1e-3 of the world size.
         for (w, raw_w) in waypoints.iter_mut().zip(&raw.waypoints) {
@@ -976,7 +1058,7 @@ impl Validator<'_> {
         let objective = self.objective(raw.objective.unwrap_or_default(), lo, hi)?;
         let security = self.security(raw.security.unwrap_or_default(), world_size)?;
         let grid = self.grid_settings(raw.grid.unwrap_or_default(), lo, hi)?;
-        self.forbidden_coverage(&forbidden, &agents, &waypoints)?;
+        self.forbidden_coverage(&world, &agents, &waypoints)?;
         let separation = match raw.motion.separation {
             Some(d) => self.nonnegative_number("motion.separation", d)?,
             None => 0.0,
@@ -992,9 +1074,9 @@ impl Validator<'_> {
             vmax,
             separation,
             observation_radius,
-            boundary,
-            obstacles,
-            forbidden,
+            boundary: world.boundary,
+            obstacles: world.obstacles,
+            forbidden: world.forbidden,
             agents,
             waypoints,
             schedule,
@@ -1059,7 +1141,7 @@ impl Validator<'_> {
         &self,
         raw: &RawScenario,
         dim: &mut Option<(usize, String)>,
-    ) -> Result<(Boundary, Vec<NamedZone>, Vec<NamedZone>), InputError> {
+    ) -> Result<World, InputError> {
         let boundary = match (&raw.world.boundary, &raw.world.boundary_box) {
             (Some(_), Some(_)) => {
                 return Err(self.err("world", "give `boundary` or `boundary_box`, not both"))
@@ -1079,41 +1161,28 @@ impl Validator<'_> {
         let mut obstacles = Vec::new();
         for (i, z) in raw.world.obstacles.iter().enumerate() {
             let f = format!("world.obstacles[{i}]");
-            obstacles.push(NamedZone {
-                name: z.name.clone(),
-                zone: self.zone(&f, z, dim, false)?,
-            });
+            obstacles.extend(self.zone_parts(&f, i, z, dim, false)?);
         }
         let (boundary, obstacles) = self.footprint(&raw.motion, boundary, obstacles)?;
         let mut forbidden = Vec::new();
         for (i, z) in raw.world.forbidden.iter().enumerate() {
             let f = format!("world.forbidden[{i}]");
-            forbidden.push(NamedZone {
-                name: z.name.clone(),
-                zone: self.zone(&f, z, dim, true)?,
-            });
+            forbidden.extend(self.zone_parts(&f, i, z, dim, true)?);
         }
-        self.unique_zone_names(&obstacles, &forbidden)?;
-        Ok((boundary, obstacles, forbidden))
+        let world = World {
+            boundary,
+            obstacles,
+            forbidden,
+        };
+        self.unique_zone_names(&world)?;
+        Ok(world)
     }
 
     /// Obstacles and forbidden zones share one name space.
-    fn unique_zone_names(
-        &self,
-        obstacles: &[NamedZone],
-        forbidden: &[NamedZone],
-    ) -> Result<(), InputError> {
+    fn unique_zone_names(&self, w: &World) -> Result<(), InputError> {
         let mut names = std::collections::HashMap::new();
-        let all = (obstacles
-            .iter()
-            .enumerate()
-            .map(|(i, z)| ("obstacles", i, z)))
-        .chain(
-            forbidden
-                .iter()
-                .enumerate()
-                .map(|(i, z)| ("forbidden", i, z)),
-        );
+        let all = (w.obstacles.iter().map(|z| ("obstacles", z.source, z)))
+            .chain(w.forbidden.iter().map(|z| ("forbidden", z.source, z)));
         for (list, i, z) in all {
             if let Some(prev) = names.insert(z.name.clone(), format!("world.{list}[{i}]")) {
                 return Err(self.err(
@@ -1145,11 +1214,11 @@ impl Validator<'_> {
     /// secure (the agent is seen there by the base, or must go there).
     fn forbidden_coverage(
         &self,
-        forbidden: &[NamedZone],
+        w: &World,
         agents: &[Agent],
         waypoints: &[Waypoint],
     ) -> Result<(), InputError> {
-        for (i, z) in forbidden.iter().enumerate() {
+        for (z, i) in w.forbidden.iter().map(|z| (z, z.source)) {
             for ag in agents {
                 for (what, p) in [("start", &ag.start), ("goal", &ag.goal)] {
                     if z.zone.contains(p) {

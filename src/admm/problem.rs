@@ -300,6 +300,32 @@ pub fn observations_of(s: &Scenario, ch: &crate::refine::Choices) -> Vec<Observa
     out
 }
 
+/// The obstacles whose bounding boxes come within twice the margin of obstacle `i`'s: the
+/// neighbours its constraint must not project into (`OutsideObstacle::with_neighbours`).
+fn touching_obstacles(s: &Scenario, i: usize) -> Vec<crate::geometry::Zone> {
+    use crate::geometry::Zone;
+    let bounds = |z: &Zone| match z {
+        Zone::Polygon(p) => Some(p.bounding_box()),
+        Zone::Box { min, max } => Some((*min, *max)),
+        Zone::Point(_) | Zone::Halfspace { .. } => None,
+    };
+    let Some((lo, hi)) = bounds(&s.obstacles[i].zone) else {
+        return Vec::new();
+    };
+    let reach = 2.0 * s.security.margin;
+    s.obstacles
+        .iter()
+        .enumerate()
+        .filter(|&(j, z)| {
+            j != i
+                && bounds(&z.zone).is_some_and(|(l, h)| {
+                    (0..3).all(|k| l[k] <= hi[k] + reach && h[k] >= lo[k] - reach)
+                })
+        })
+        .map(|(_, z)| z.zone.clone())
+        .collect()
+}
+
 /// C2 outside an obstacle: the constraint of `key`, its face chosen at `positions`.
 pub(crate) fn obstacle_constraint(
     s: &Scenario,
@@ -308,12 +334,13 @@ pub(crate) fn obstacle_constraint(
 ) -> Constraint {
     let (z, agent) = (&s.obstacles[key.obstacle], &s.agents[key.agent]);
     let at = &positions[key.agent * (s.steps + 1) + key.step];
+    let neighbours = touching_obstacles(s, key.obstacle);
     outside_obstacle(
         PointRef {
             agent: key.agent,
             step: key.step,
         },
-        OutsideObstacle::new(z.zone.clone(), at, s.security.margin),
+        OutsideObstacle::with_neighbours(z.zone.clone(), neighbours, at, s.security.margin),
         format!("obstacle {} {} step {}", z.name, agent.name, key.step),
     )
 }
@@ -404,6 +431,60 @@ pub fn layout(s: &Scenario) -> Layout {
 /// travelled at constant speed on each leg. Without waypoints or obstacles this is the straight
 /// line at constant speed.
 pub fn initial_guess(s: &Scenario) -> Vec<Vec3> {
+    let graph = route_graph(s);
+    let targets: Vec<Vec<(f64, Vec3)>> = (0..s.agents.len())
+        .map(|a| {
+            s.waypoints
+                .iter()
+                .filter(|w| w.agent == a)
+                .map(|w| (0.5 * (w.window[0] + w.window[1]), w.position))
+                .collect()
+        })
+        .collect();
+    routes(s, graph.as_ref(), targets)
+}
+
+/// [`initial_guess`] that also goes to every meeting of `ch`: each waypoint at its chosen step,
+/// and for each co-observation whose agents are out of range at its chosen step on the plain
+/// routes, both agents to the middle of the shortest obstacle-avoiding path between their two
+/// positions there (and each scheduled sensor observation out of range to the sensor). The
+/// plain routes keep every agent on its own side of an obstacle, so two agents that must meet
+/// across a long obstacle get a start that already goes around it (the local optimizer cannot
+/// find that detour itself).
+pub fn meeting_guess(s: &Scenario, ch: &crate::refine::Choices) -> Vec<Vec3> {
+    let graph = route_graph(s);
+    let plain = initial_guess(s);
+    let n = s.steps + 1;
+    let at = |a: usize, j: usize| plain[a * n + j];
+    let mut targets: Vec<Vec<(f64, Vec3)>> = vec![Vec::new(); s.agents.len()];
+    for (w, &j) in s.waypoints.iter().zip(&ch.waypoints) {
+        targets[w.agent].push((j as f64 * s.dt, w.position));
+    }
+    for (c, &j) in s.schedule.iter().zip(&ch.schedule) {
+        let [a, b] = c.agents;
+        let (p, q) = (at(a, j), at(b, j));
+        if (p - q).norm() <= s.observation_radius {
+            continue;
+        }
+        let (path, len) = graph
+            .as_ref()
+            .and_then(|g| g.shortest_path(&p, &q))
+            .unwrap_or_else(|| (vec![p, q], (q - p).norm()));
+        let meeting = point_along(&path, 0.5 * len);
+        targets[a].push((j as f64 * s.dt, meeting));
+        targets[b].push((j as f64 * s.dt, meeting));
+    }
+    for o in &ch.sensors {
+        let sensor = &s.sensors[o.sensor];
+        if (at(o.agent, o.step) - sensor.position).norm() > sensor.radius {
+            targets[o.agent].push((o.step as f64 * s.dt, sensor.position));
+        }
+    }
+    routes(s, graph.as_ref(), targets)
+}
+
+/// The visibility graph the routes go around (2-D scenarios with polygon obstacles).
+fn route_graph(s: &Scenario) -> Option<crate::geometry::visibility::VisibilityGraph> {
     use crate::geometry::{visibility::VisibilityGraph, Zone};
     let polys: Vec<crate::geometry::ConvexPolygon> = s
         .obstacles
@@ -413,26 +494,31 @@ pub fn initial_guess(s: &Scenario) -> Vec<Vec3> {
             _ => None,
         })
         .collect();
-    let graph = (s.dim == 2 && !polys.is_empty())
-        .then(|| VisibilityGraph::new(&polys, 2.0 * s.security.margin + 1e-6));
+    (s.dim == 2 && !polys.is_empty())
+        .then(|| VisibilityGraph::new(&polys, 2.0 * s.security.margin + 1e-6))
+}
+
+/// Every agent's route from its start through its `targets` (time, point; sorted here, the
+/// first of equal times kept) to its goal, each leg the shortest path around the obstacles at
+/// constant speed.
+fn routes(
+    s: &Scenario,
+    graph: Option<&crate::geometry::visibility::VisibilityGraph>,
+    targets: Vec<Vec<(f64, Vec3)>>,
+) -> Vec<Vec3> {
     let mut out = Vec::with_capacity(s.agents.len() * (s.steps + 1));
-    for (a, agent) in s.agents.iter().enumerate() {
-        let mut targets: Vec<(f64, Vec3)> = vec![(0.0, agent.start)];
-        let mut wps: Vec<(f64, Vec3)> = s
-            .waypoints
-            .iter()
-            .filter(|w| w.agent == a)
-            .map(|w| (0.5 * (w.window[0] + w.window[1]), w.position))
-            .collect();
-        wps.sort_by(|x, y| x.0.total_cmp(&y.0));
-        targets.extend(wps);
-        targets.push((s.horizon, agent.goal));
+    for (agent, mut own) in s.agents.iter().zip(targets) {
+        own.sort_by(|x, y| x.0.total_cmp(&y.0));
+        own.dedup_by(|x, y| x.0 == y.0);
+        own.retain(|t| t.0 > 0.0 && t.0 < s.horizon);
+        let mut stops: Vec<(f64, Vec3)> = vec![(0.0, agent.start)];
+        stops.extend(own);
+        stops.push((s.horizon, agent.goal));
         // one polyline per leg
-        let legs: Vec<(f64, f64, Vec<Vec3>, f64)> = targets
+        let legs: Vec<(f64, f64, Vec<Vec3>, f64)> = stops
             .windows(2)
             .map(|w| {
                 let (path, len) = graph
-                    .as_ref()
                     .and_then(|g| g.shortest_path(&w[0].1, &w[1].1))
                     .unwrap_or_else(|| (vec![w[0].1, w[1].1], (w[1].1 - w[0].1).norm()));
                 (w[0].0, w[1].0, path, len)

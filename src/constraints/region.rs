@@ -61,9 +61,17 @@ pub fn outside_obstacle(point: PointRef, set: OutsideObstacle, label: String) ->
 /// keeps consecutive points on the same side (so their segment clears that face too); the nearest
 /// point of the whole outside would jump across thin obstacles. Degenerate: a zone without faces
 /// (a point or a halfspace is never an obstacle) leaves `v` unchanged.
+///
+/// **Touching obstacles** (the convex parts of a non-convex polygon, or obstacles a scenario lets
+/// overlap): a face whose projection would put the point within the margin of a touching
+/// obstacle (a *neighbour*) is no way out, and is chosen only when every face is like that.
+/// Without this rule two parts that share an edge each choose the shared edge, and the point
+/// stays between them, inside the union. A chosen face that leads into a neighbour is left for
+/// the best face that does not, even while the point is inside.
 pub struct OutsideObstacle {
     zone: Zone,
     faces: Vec<(Vec3, f64)>,
+    neighbours: Vec<Zone>,
     face: usize,
     margin: f64,
     hysteresis: f64,
@@ -73,10 +81,16 @@ impl OutsideObstacle {
     /// The outward faces `(nᵢ, dᵢ)` of a polygon or box obstacle, and the face most separating
     /// `at` chosen.
     pub fn new(zone: Zone, at: &Vec3, margin: f64) -> Self {
+        Self::with_neighbours(zone, Vec::new(), at, margin)
+    }
+
+    /// [`OutsideObstacle::new`] for an obstacle that touches or overlaps `neighbours`.
+    pub fn with_neighbours(zone: Zone, neighbours: Vec<Zone>, at: &Vec3, margin: f64) -> Self {
         let faces = zone.outward_faces();
         let mut o = Self {
             zone,
             faces,
+            neighbours,
             face: 0,
             margin,
             hysteresis: 0.05 * margin.max(1e-3),
@@ -90,28 +104,61 @@ impl OutsideObstacle {
         self.face
     }
 
-    fn most_separating(&self, p: &Vec3) -> (usize, f64) {
-        self.faces
+    /// Whether projecting `p` onto face `i` puts it within the margin of a neighbour.
+    fn leads_into_neighbour(&self, p: &Vec3, i: usize) -> bool {
+        let (n, d) = self.faces[i];
+        let g = n.dot(p) - d;
+        let q = if g < self.margin {
+            p + (self.margin - g) * n
+        } else {
+            *p
+        };
+        self.neighbours
             .iter()
-            .enumerate()
-            .map(|(i, (n, d))| (i, n.dot(p) - d))
-            .max_by(|a, b| a.1.total_cmp(&b.1))
-            .unwrap_or((0, f64::INFINITY))
+            .any(|z| z.signed_distance(&q) < self.margin)
+    }
+
+    /// The most separating face among those that do not lead into a neighbour (among all when
+    /// every face does), and its separation.
+    fn most_separating(&self, p: &Vec3) -> (usize, f64) {
+        let best = |allowed: &dyn Fn(usize) -> bool| {
+            self.faces
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| allowed(*i))
+                .map(|(i, (n, d))| (i, n.dot(p) - d))
+                .max_by(|a, b| a.1.total_cmp(&b.1))
+        };
+        if !self.neighbours.is_empty() {
+            if let Some(b) = best(&|i| !self.leads_into_neighbour(p, i)) {
+                return b;
+            }
+        }
+        best(&|_| true).unwrap_or((0, f64::INFINITY))
     }
 }
 
 impl ConstraintSet for OutsideObstacle {
     fn project(&mut self, v: &mut [f64]) {
-        let Some(&(n, d)) = self.faces.get(self.face) else {
+        if self.faces.is_empty() {
             return;
-        };
+        }
         let mut p = Vec3::new(v[0], v[1], v[2]);
         let (best, sep) = self.most_separating(&p);
+        let (n, d) = self.faces[self.face];
         let current = n.dot(&p) - d;
         if sep >= self.margin && sep > current + self.hysteresis {
             self.face = best;
             return;
         }
+        if best != self.face
+            && !self.neighbours.is_empty()
+            && self.leads_into_neighbour(&p, self.face)
+        {
+            self.face = best;
+        }
+        let (n, d) = self.faces[self.face];
+        let current = n.dot(&p) - d;
         if current < self.margin {
             p += (self.margin - current) * n;
             v.copy_from_slice(p.as_slice());

@@ -357,6 +357,7 @@ mod tests {
         let obstacles = [NamedZone {
             name: "wall".into(),
             zone: wall.clone(),
+            source: 0,
         }];
         let observer = Vec3::new(0.5, 0.5, 0.0);
         let target = Zone::Point(Vec3::new(0.5, 3.0, 0.0));

@@ -1,0 +1,605 @@
+//! ROS maps (`map_server`'s `map.yaml` + a PGM occupancy image) as a workspace boundary and convex
+//! obstacles: what `coplan import-map` does.
+//!
+//! - **The YAML** (`RosMapInfo`): the keys `map_server` reads, `image`, `resolution`,
+//!   `origin: [x, y, yaw]`, `negate`, `occupied_thresh`, `free_thresh` and `mode`
+//!   (`trinary` or `scale`; `raw` is refused). It is a flat list of `key: value` lines, read by
+//!   a strict parser of that subset (comments, quoted or bare scalars, `[a, b, c]` lists).
+//! - **The image** (`OccupancyGrid`): binary (`P5`, 8 or 16 bit) or ASCII (`P2`) PGM. A pixel
+//!   `v` of maximum `M` has occupancy `p = (M − v)/M` (`p = v/M` with `negate: 1`); it is
+//!   occupied when `p > occupied_thresh`, free when `p < free_thresh`, unknown otherwise, as
+//!   `map_server` decides. Unknown cells are obstacles unless asked otherwise (a robot should
+//!   not plan through space nobody has seen). In `scale` mode the cells between the thresholds
+//!   are partly occupied rather than unknown; coplan treats them as unknown all the same.
+//! - **The obstacles** (`occupied_rectangles`): occupied cells merged into disjoint rectangles:
+//!   runs of occupied cells along each image row, then runs with the same columns on
+//!   consecutive rows. Their union is exactly the occupied cells. `coarsen = k` first merges
+//!   `k × k` blocks (a block is occupied when any of its cells is), fewer and larger obstacles
+//!   that still cover every occupied cell.
+//! - **Coordinates**: `origin` is the pose of the image's lower-left corner; pixel row 0 is the
+//!   top. A cell at column `c`, row `r` of an `H`-row image covers `[c, c + 1] × [H − r − 1,
+//!   H − r]` cells from the corner, rotated by `yaw` about it. The boundary is the whole image.
+
+use crate::geometry::Vec3;
+use crate::scenario::InputError;
+use std::path::{Path, PathBuf};
+
+/// Most cells of an imported map (a 4000 × 4000 image at 5 cm is 200 m square).
+pub const MAX_MAP_CELLS: usize = 16_000_000;
+
+/// What a `map.yaml` says.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RosMapInfo {
+    /// The image file, relative to the YAML's folder unless absolute.
+    pub image: PathBuf,
+    /// Metres per cell.
+    pub resolution: f64,
+    /// The lower-left corner's pose: `x`, `y` (metres) and `yaw` (radians).
+    pub origin: [f64; 3],
+    /// Whether white means occupied.
+    pub negate: bool,
+    /// Occupancy above which a cell is occupied.
+    pub occupied_thresh: f64,
+    /// Occupancy below which a cell is free.
+    pub free_thresh: f64,
+}
+
+/// What an occupied-or-not decision does with unknown cells.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum UnknownCells {
+    /// Unknown cells are obstacles (the default).
+    Obstacle,
+    /// Unknown cells are free.
+    Free,
+}
+
+/// A map's cells: `occupied[r * width + c]`, row 0 at the image's top.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OccupancyGrid {
+    /// Columns.
+    pub width: usize,
+    /// Rows.
+    pub height: usize,
+    /// Whether each cell is an obstacle.
+    pub occupied: Vec<bool>,
+}
+
+/// A rectangle of cells: columns `[c0, c1)`, rows `[r0, r1)`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct CellRectangle {
+    /// First column.
+    pub c0: usize,
+    /// One past the last column.
+    pub c1: usize,
+    /// First row (from the top).
+    pub r0: usize,
+    /// One past the last row.
+    pub r1: usize,
+}
+
+/// A map read from disk: its description, its cells and what the import made of them.
+#[derive(Clone, Debug)]
+pub struct RosMap {
+    /// The YAML's content.
+    pub info: RosMapInfo,
+    /// The image's path as opened.
+    pub image_path: PathBuf,
+    /// The cells.
+    pub grid: OccupancyGrid,
+}
+
+impl RosMap {
+    /// Reads `map.yaml` and its image; unknown cells as `unknown` says.
+    pub fn load(yaml: &Path, unknown: UnknownCells) -> Result<RosMap, InputError> {
+        let file = yaml.display().to_string();
+        let text = std::fs::read_to_string(yaml)
+            .map_err(|e| InputError::new(&file, "-", format!("cannot read the file: {e}")))?;
+        let info = RosMapInfo::parse(&text, &file)?;
+        let image_path = if info.image.is_absolute() {
+            info.image.clone()
+        } else {
+            yaml.parent().unwrap_or(Path::new(".")).join(&info.image)
+        };
+        let image_file = image_path.display().to_string();
+        let bytes = std::fs::read(&image_path).map_err(|e| {
+            InputError::new(&file, "image", format!("cannot read {image_file}: {e}"))
+        })?;
+        let pgm = Pgm::parse(&bytes, &image_file)?;
+        let grid = pgm.occupancy(&info, unknown);
+        Ok(RosMap {
+            info,
+            image_path,
+            grid,
+        })
+    }
+
+    /// A cell-corner coordinate `(u, v)` (cells from the lower-left corner) in the map frame.
+    pub fn to_world(&self, u: f64, v: f64) -> Vec3 {
+        let [x, y, yaw] = self.info.origin;
+        let (s, c) = yaw.sin_cos();
+        let (u, v) = (u * self.info.resolution, v * self.info.resolution);
+        Vec3::new(x + c * u - s * v, y + s * u + c * v, 0.0)
+    }
+
+    /// The corners of a rectangle of cells, counter-clockwise, in the map frame.
+    pub fn corners(&self, r: &CellRectangle) -> [Vec3; 4] {
+        let h = self.grid.height as f64;
+        let (u0, u1) = (r.c0 as f64, r.c1 as f64);
+        let (v0, v1) = (h - r.r1 as f64, h - r.r0 as f64);
+        [
+            self.to_world(u0, v0),
+            self.to_world(u1, v0),
+            self.to_world(u1, v1),
+            self.to_world(u0, v1),
+        ]
+    }
+
+    /// The whole image's outline (the workspace boundary), counter-clockwise.
+    pub fn outline(&self) -> [Vec3; 4] {
+        self.corners(&CellRectangle {
+            c0: 0,
+            c1: self.grid.width,
+            r0: 0,
+            r1: self.grid.height,
+        })
+    }
+}
+
+impl RosMapInfo {
+    /// Parses the `map_server` keys (see the module's documentation); `file` names the YAML in
+    /// errors.
+    pub fn parse(text: &str, file: &str) -> Result<RosMapInfo, InputError> {
+        let y = MapYaml {
+            entries: flat_yaml(text, file)?,
+            file,
+        };
+        let image = match y.get("image") {
+            Some(YamlValue::Scalar(s)) if !s.is_empty() => PathBuf::from(s),
+            Some(_) => return Err(y.err("image", "expected a file name")),
+            None => return Err(y.err("image", "missing (map_server needs it)")),
+        };
+        let resolution = y.number("resolution", None)?;
+        if !(resolution > 0.0) {
+            return Err(y.err(
+                "resolution",
+                format!("is {resolution}, expected metres per cell > 0"),
+            ));
+        }
+        let origin = y.origin()?;
+        let negate = y.number("negate", Some(0.0))?;
+        if negate != 0.0 && negate != 1.0 {
+            return Err(y.err("negate", format!("is {negate}, expected 0 or 1")));
+        }
+        let occupied_thresh = y.number("occupied_thresh", Some(0.65))?;
+        let free_thresh = y.number("free_thresh", Some(0.196))?;
+        if !(0.0..=1.0).contains(&free_thresh)
+            || !(0.0..=1.0).contains(&occupied_thresh)
+            || free_thresh > occupied_thresh
+        {
+            return Err(y.err("free_thresh", format!("free_thresh = {free_thresh} and occupied_thresh = {occupied_thresh}: expected 0 ≤ free_thresh ≤ occupied_thresh ≤ 1")));
+        }
+        y.mode()?;
+        Ok(RosMapInfo {
+            image,
+            resolution,
+            origin,
+            negate: negate == 1.0,
+            occupied_thresh,
+            free_thresh,
+        })
+    }
+}
+
+/// The parsed `key: value` lines of a map.yaml, and the file's name for errors.
+struct MapYaml<'a> {
+    entries: Vec<(String, YamlValue)>,
+    file: &'a str,
+}
+
+impl MapYaml<'_> {
+    fn get(&self, key: &str) -> Option<&YamlValue> {
+        self.entries.iter().find(|(k, _)| k == key).map(|(_, v)| v)
+    }
+
+    fn err(&self, field: impl Into<String>, message: impl Into<String>) -> InputError {
+        InputError::new(self.file, field, message)
+    }
+
+    /// A finite number (`default` when absent; required when `None`).
+    fn number(&self, key: &str, default: Option<f64>) -> Result<f64, InputError> {
+        match self.get(key) {
+            None => default.ok_or_else(|| self.err(key, "missing (map_server needs it)")),
+            Some(YamlValue::Scalar(s)) => self.parse_number(key, s),
+            Some(YamlValue::List(_)) => Err(self.err(key, "is a list, expected a number")),
+        }
+    }
+
+    fn parse_number(&self, field: &str, s: &str) -> Result<f64, InputError> {
+        s.parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| self.err(field, format!("`{s}` is not a number")))
+    }
+
+    /// `origin: [x, y, yaw]`.
+    fn origin(&self) -> Result<[f64; 3], InputError> {
+        match self.get("origin") {
+            Some(YamlValue::List(v)) if v.len() == 3 => {
+                let mut o = [0.0; 3];
+                for (k, s) in v.iter().enumerate() {
+                    o[k] = self.parse_number(&format!("origin[{k}]"), s)?;
+                }
+                Ok(o)
+            }
+            Some(_) => Err(self.err("origin", "expected [x, y, yaw]")),
+            None => Err(self.err("origin", "missing (map_server needs it)")),
+        }
+    }
+
+    /// `mode`: `trinary` (the default) or `scale`, which read the same way here.
+    fn mode(&self) -> Result<(), InputError> {
+        match self.get("mode") {
+            None => Ok(()),
+            Some(YamlValue::Scalar(m)) if m == "trinary" || m == "scale" => Ok(()),
+            Some(YamlValue::Scalar(m)) => Err(self.err(
+                "mode",
+                format!("`{m}` is not supported (coplan reads `trinary` and `scale` maps)"),
+            )),
+            Some(YamlValue::List(_)) => Err(self.err("mode", "expected a word")),
+        }
+    }
+}
+
+/// A value of the flat YAML subset.
+#[derive(Clone, Debug, PartialEq)]
+enum YamlValue {
+    Scalar(String),
+    List(Vec<String>),
+}
+
+/// A scalar without its quotes.
+fn unquote(s: &str) -> String {
+    let s = s.trim();
+    for q in ['"', '\''] {
+        if s.len() >= 2 && s.starts_with(q) && s.ends_with(q) {
+            return s[1..s.len() - 1].to_string();
+        }
+    }
+    s.to_string()
+}
+
+/// `key: value` lines; `#` starts a comment outside quotes; duplicate keys are errors.
+fn flat_yaml(text: &str, file: &str) -> Result<Vec<(String, YamlValue)>, InputError> {
+    let mut out: Vec<(String, YamlValue)> = Vec::new();
+    for (n, raw) in text.lines().enumerate() {
+        let line = strip_comment(raw).trim_end();
+        if line.trim().is_empty() || line.trim() == "---" {
+            continue;
+        }
+        let at = format!("line {}", n + 1);
+        let Some((key, value)) = line.split_once(':') else {
+            return Err(InputError::new(file, at, "expected `key: value`"));
+        };
+        let key = key.trim().to_string();
+        if key.is_empty() || line.starts_with(char::is_whitespace) {
+            return Err(InputError::new(
+                file,
+                at,
+                "expected a top-level `key: value` (map_server's map.yaml is flat)",
+            ));
+        }
+        let value = value.trim();
+        let parsed = if let Some(inner) = value.strip_prefix('[') {
+            let Some(inner) = inner.strip_suffix(']') else {
+                return Err(InputError::new(file, key, "an unclosed `[` list"));
+            };
+            YamlValue::List(
+                inner
+                    .split(',')
+                    .map(unquote)
+                    .filter(|s| !s.is_empty())
+                    .collect(),
+            )
+        } else {
+            YamlValue::Scalar(unquote(value))
+        };
+        if out.iter().any(|(k, _)| *k == key) {
+            return Err(InputError::new(file, key, "appears twice"));
+        }
+        out.push((key, parsed));
+    }
+    Ok(out)
+}
+
+/// The line up to a `#` that is not inside quotes.
+fn strip_comment(line: &str) -> &str {
+    let mut quote: Option<char> = None;
+    for (i, ch) in line.char_indices() {
+        match (quote, ch) {
+            (None, '"' | '\'') => quote = Some(ch),
+            (Some(q), c) if c == q => quote = None,
+            (None, '#') => return &line[..i],
+            _ => {}
+        }
+    }
+    line
+}
+
+/// A greyscale image.
+struct Pgm {
+    width: usize,
+    height: usize,
+    max: u32,
+    pixels: Vec<u32>,
+}
+
+impl Pgm {
+    /// `P5` (binary) or `P2` (ASCII) PGM.
+    fn parse(bytes: &[u8], file: &str) -> Result<Pgm, InputError> {
+        let bad = |m: String| InputError::new(file, "-", m);
+        let mut pos = 0;
+        let magic = pgm_token(bytes, &mut pos).ok_or_else(|| bad("empty file".into()))?;
+        let binary = match magic.as_str() {
+            "P5" => true,
+            "P2" => false,
+            other => {
+                return Err(bad(format!(
+                    "`{other}` is not a PGM image (expected P5 or P2)"
+                )))
+            }
+        };
+        let mut header = [0usize; 3];
+        for (k, name) in ["width", "height", "maximum value"].iter().enumerate() {
+            let t = pgm_token(bytes, &mut pos)
+                .ok_or_else(|| bad(format!("the header ends before its {name}")))?;
+            header[k] = t
+                .parse()
+                .map_err(|_| bad(format!("the header's {name} `{t}` is not a whole number")))?;
+        }
+        let [width, height, max] = header;
+        if width == 0 || height == 0 || width.saturating_mul(height) > MAX_MAP_CELLS {
+            return Err(bad(format!(
+                "{width} x {height} pixels: expected 1 to {MAX_MAP_CELLS} cells"
+            )));
+        }
+        if max == 0 || max > 65535 {
+            return Err(bad(format!("maximum value {max}: expected 1 to 65535")));
+        }
+        let n = width * height;
+        let pixels = if binary {
+            pos += 1; // the single whitespace after the header
+            let size = if max < 256 { 1 } else { 2 };
+            let data = bytes.get(pos..pos + n * size).ok_or_else(|| {
+                bad(format!(
+                    "the pixel data is shorter than {width} x {height} x {size} bytes"
+                ))
+            })?;
+            if size == 1 {
+                data.iter().map(|&b| b as u32).collect()
+            } else {
+                data.chunks_exact(2)
+                    .map(|c| u32::from(c[0]) << 8 | u32::from(c[1]))
+                    .collect()
+            }
+        } else {
+            let mut px = Vec::with_capacity(n);
+            for k in 0..n {
+                let t = pgm_token(bytes, &mut pos)
+                    .ok_or_else(|| bad(format!("the image ends after {k} of {n} pixels")))?;
+                px.push(
+                    t.parse()
+                        .map_err(|_| bad(format!("pixel {k} `{t}` is not a whole number")))?,
+                );
+            }
+            px
+        };
+        if let Some((k, v)) = pixels.iter().enumerate().find(|(_, &v)| v > max as u32) {
+            return Err(bad(format!(
+                "pixel {k} is {v}, above the maximum value {max}"
+            )));
+        }
+        Ok(Pgm {
+            width,
+            height,
+            max: max as u32,
+            pixels,
+        })
+    }
+
+    /// `map_server`'s trinary decision per pixel.
+    fn occupancy(&self, info: &RosMapInfo, unknown: UnknownCells) -> OccupancyGrid {
+        let m = f64::from(self.max);
+        let occupied = self
+            .pixels
+            .iter()
+            .map(|&v| {
+                let v = f64::from(v);
+                let p = if info.negate { v / m } else { (m - v) / m };
+                if p > info.occupied_thresh {
+                    true
+                } else if p < info.free_thresh {
+                    false
+                } else {
+                    unknown == UnknownCells::Obstacle
+                }
+            })
+            .collect();
+        OccupancyGrid {
+            width: self.width,
+            height: self.height,
+            occupied,
+        }
+    }
+}
+
+/// The next whitespace-separated header or ASCII token (`#` comments skipped).
+fn pgm_token(bytes: &[u8], pos: &mut usize) -> Option<String> {
+    loop {
+        while *pos < bytes.len() && bytes[*pos].is_ascii_whitespace() {
+            *pos += 1;
+        }
+        if *pos < bytes.len() && bytes[*pos] == b'#' {
+            while *pos < bytes.len() && bytes[*pos] != b'\n' {
+                *pos += 1;
+            }
+            continue;
+        }
+        break;
+    }
+    let start = *pos;
+    while *pos < bytes.len() && !bytes[*pos].is_ascii_whitespace() {
+        *pos += 1;
+    }
+    (*pos > start).then(|| String::from_utf8_lossy(&bytes[start..*pos]).into_owned())
+}
+
+impl OccupancyGrid {
+    /// The grid with `k × k` blocks merged: a block is occupied when any of its cells is (the
+    /// last row and column of blocks may be smaller). `k = 1` is the grid itself.
+    pub fn coarsened(&self, k: usize) -> OccupancyGrid {
+        let k = k.max(1);
+        let (w, h) = (self.width.div_ceil(k), self.height.div_ceil(k));
+        let mut occupied = vec![false; w * h];
+        for r in 0..self.height {
+            for c in 0..self.width {
+                if self.occupied[r * self.width + c] {
+                    occupied[(r / k) * w + c / k] = true;
+                }
+            }
+        }
+        OccupancyGrid {
+            width: w,
+            height: h,
+            occupied,
+        }
+    }
+
+    /// Disjoint rectangles whose union is exactly the occupied cells (see the module's
+    /// documentation).
+    pub fn occupied_rectangles(&self) -> Vec<CellRectangle> {
+        let mut done: Vec<CellRectangle> = Vec::new();
+        // rectangles still growing downwards, keyed by their columns
+        let mut open: Vec<CellRectangle> = Vec::new();
+        for r in 0..self.height {
+            let row = &self.occupied[r * self.width..(r + 1) * self.width];
+            let mut runs = Vec::new();
+            let mut c = 0;
+            while c < self.width {
+                if row[c] {
+                    let c0 = c;
+                    while c < self.width && row[c] {
+                        c += 1;
+                    }
+                    runs.push((c0, c));
+                } else {
+                    c += 1;
+                }
+            }
+            let mut next = Vec::with_capacity(runs.len());
+            for (c0, c1) in runs {
+                match open.iter().position(|o| o.c0 == c0 && o.c1 == c1) {
+                    Some(i) => {
+                        let mut o = open.swap_remove(i);
+                        o.r1 = r + 1;
+                        next.push(o);
+                    }
+                    None => next.push(CellRectangle {
+                        c0,
+                        c1,
+                        r0: r,
+                        r1: r + 1,
+                    }),
+                }
+            }
+            done.append(&mut open);
+            open = next;
+        }
+        done.append(&mut open);
+        done.sort_by_key(|o| (o.r0, o.c0));
+        done
+    }
+}
+
+impl RosMap {
+    /// The obstacles' rectangles in cells of the map (after merging `coarsen × coarsen`
+    /// blocks, see [`OccupancyGrid::coarsened`]).
+    pub fn obstacle_rectangles(&self, coarsen: usize) -> Vec<CellRectangle> {
+        let k = coarsen.max(1);
+        let (w, h) = (self.grid.width, self.grid.height);
+        self.grid
+            .coarsened(k)
+            .occupied_rectangles()
+            .into_iter()
+            .map(|r| CellRectangle {
+                c0: r.c0 * k,
+                c1: (r.c1 * k).min(w),
+                r0: r.r0 * k,
+                r1: (r.r1 * k).min(h),
+            })
+            .collect()
+    }
+
+    /// The `[world]` table of a scenario: `boundary` (the image's outline) and one
+    /// `[[world.obstacles]]` polygon per rectangle, named `PREFIX-1`, `PREFIX-2`, ...
+    pub fn world_table(&self, rects: &[CellRectangle], prefix: &str) -> toml::Table {
+        let point = |p: &Vec3| toml::Value::Array(vec![p.x.into(), p.y.into()]);
+        let polygon = |corners: &[Vec3; 4]| toml::Value::Array(corners.iter().map(point).collect());
+        let obstacles = rects
+            .iter()
+            .enumerate()
+            .map(|(i, r)| {
+                let mut t = toml::Table::new();
+                t.insert("name".into(), format!("{prefix}-{}", i + 1).into());
+                t.insert("polygon".into(), polygon(&self.corners(r)));
+                toml::Value::Table(t)
+            })
+            .collect();
+        let mut world = toml::Table::new();
+        world.insert("boundary".into(), polygon(&self.outline()));
+        world.insert("obstacles".into(), toml::Value::Array(obstacles));
+        world
+    }
+}
+
+/// `base` (a scenario's TOML text, `file` naming it) with the map's obstacles appended to
+/// `[[world.obstacles]]` and its outline as `world.boundary` unless the scenario gives a
+/// boundary. The result is checked by loading it as a scenario.
+pub fn merge_into_scenario(
+    base: &str,
+    file: &str,
+    world: toml::Table,
+) -> Result<String, InputError> {
+    let mut doc: toml::Table = base.parse().map_err(|e: toml::de::Error| {
+        InputError::new(file, "-", format!("TOML syntax error: {}", e.message()))
+    })?;
+    let entry = doc
+        .entry("world")
+        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    let toml::Value::Table(target) = entry else {
+        return Err(InputError::new(file, "world", "is not a table"));
+    };
+    let has_boundary = target.contains_key("boundary") || target.contains_key("boundary_box");
+    for (key, value) in world {
+        match (key.as_str(), target.get_mut(&key)) {
+            ("boundary", _) if has_boundary => {}
+            ("obstacles", Some(toml::Value::Array(existing))) => {
+                if let toml::Value::Array(new) = value {
+                    existing.extend(new);
+                }
+            }
+            ("obstacles", Some(_)) => {
+                return Err(InputError::new(
+                    file,
+                    "world.obstacles",
+                    "is not an array of tables",
+                ))
+            }
+            _ => {
+                target.insert(key, value);
+            }
+        }
+    }
+    let text = toml::to_string(&doc).expect("a TOML table serializes");
+    crate::scenario::Scenario::from_str(&text, file, false)?;
+    Ok(text)
+}

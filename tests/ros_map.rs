@@ -1,0 +1,342 @@
+//! ROS map import against brute force: random occupancy images (binary 8- and 16-bit and ASCII
+//! PGM, random thresholds, `negate`, a rotated origin) become rectangles that cover exactly the
+//! occupied cells, every cell decided as `map_server` does; bad maps are refused naming the file
+//! and the field; an imported map merged into a scenario plans secure.
+
+use coplan::geometry::{ConvexPolygon, Vec3};
+use coplan::ros_map::{RosMap, UnknownCells};
+use rand::{Rng, SeedableRng};
+use std::path::{Path, PathBuf};
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("coplan-ros-map-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+struct Image {
+    width: usize,
+    height: usize,
+    max: u32,
+    pixels: Vec<u32>,
+}
+
+fn write_pgm(path: &Path, im: &Image, ascii: bool) {
+    let mut out = Vec::new();
+    let magic = if ascii { "P2" } else { "P5" };
+    out.extend(
+        format!(
+            "{magic}\n# made by a test\n{} {}\n{}\n",
+            im.width, im.height, im.max
+        )
+        .bytes(),
+    );
+    if ascii {
+        for row in im.pixels.chunks(im.width) {
+            let line: Vec<String> = row.iter().map(u32::to_string).collect();
+            out.extend(line.join(" ").bytes());
+            out.push(b'\n');
+        }
+    } else {
+        for &v in &im.pixels {
+            if im.max < 256 {
+                out.push(v as u8);
+            } else {
+                out.extend([(v >> 8) as u8, v as u8]);
+            }
+        }
+    }
+    std::fs::write(path, out).unwrap();
+}
+
+/// `map_server`'s decision, written out again.
+fn expected_obstacle(
+    v: u32,
+    max: u32,
+    negate: bool,
+    occ: f64,
+    free: f64,
+    unknown: UnknownCells,
+) -> bool {
+    let p = if negate {
+        v as f64 / max as f64
+    } else {
+        (max - v) as f64 / max as f64
+    };
+    if p > occ {
+        true
+    } else if p < free {
+        false
+    } else {
+        unknown == UnknownCells::Obstacle
+    }
+}
+
+#[test]
+fn random_maps_become_exact_rectangle_covers() {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let dir = tmp("random");
+    for case in 0..60 {
+        let (width, height) = (rng.random_range(1..30), rng.random_range(1..30));
+        let max = if case % 3 == 2 { 65535 } else { 255 };
+        // blobs of dark pixels on light ones, with grey (unknown) noise
+        let pixels: Vec<u32> = (0..width * height)
+            .map(|_| match rng.random_range(0..10) {
+                0..=2 => 0,
+                3 => max / 2,
+                _ => max,
+            })
+            .collect();
+        let im = Image {
+            width,
+            height,
+            max,
+            pixels,
+        };
+        let ascii = case % 4 == 1;
+        write_pgm(&dir.join("map.pgm"), &im, ascii);
+        let negate = case % 5 == 4;
+        let (occ, free) = (rng.random_range(0.5..0.9), rng.random_range(0.05..0.4));
+        let (ox, oy, yaw): (f64, f64, f64) = (
+            rng.random_range(-5.0..5.0),
+            rng.random_range(-5.0..5.0),
+            rng.random_range(-3.0..3.0),
+        );
+        let res = rng.random_range(0.05..0.5);
+        let yaml = format!(
+            "image: map.pgm  # the image\nresolution: {res}\norigin: [{ox}, {oy}, {yaw}]\nnegate: {}\noccupied_thresh: {occ}\nfree_thresh: {free}\nmode: trinary\n",
+            u8::from(negate)
+        );
+        std::fs::write(dir.join("map.yaml"), yaml).unwrap();
+        let unknown = if case % 2 == 0 {
+            UnknownCells::Obstacle
+        } else {
+            UnknownCells::Free
+        };
+        let map = RosMap::load(&dir.join("map.yaml"), unknown).unwrap();
+        assert_eq!((map.grid.width, map.grid.height), (width, height));
+        let rects = map.obstacle_rectangles(1);
+        let polys: Vec<ConvexPolygon> = rects
+            .iter()
+            .map(|r| {
+                let c = map.corners(r);
+                ConvexPolygon::new(&c.map(|p| [p.x, p.y])).unwrap()
+            })
+            .collect();
+        let (s, c) = yaw.sin_cos();
+        for row in 0..height {
+            for col in 0..width {
+                // the cell's centre, from the ROS conventions directly
+                let (u, v) = (
+                    (col as f64 + 0.5) * res,
+                    ((height - 1 - row) as f64 + 0.5) * res,
+                );
+                let centre = Vec3::new(ox + c * u - s * v, oy + s * u + c * v, 0.0);
+                let want = expected_obstacle(
+                    im.pixels[row * width + col],
+                    max,
+                    negate,
+                    occ,
+                    free,
+                    unknown,
+                );
+                let covering = polys
+                    .iter()
+                    .filter(|p| p.signed_distance(&centre) < 0.0)
+                    .count();
+                assert_eq!(
+                    covering,
+                    usize::from(want),
+                    "case {case}, cell ({row}, {col})"
+                );
+            }
+        }
+        // coarsening covers every obstacle cell with fewer rectangles
+        let coarse = map.obstacle_rectangles(3);
+        assert!(coarse.len() <= rects.len().max(1));
+        for r in &rects {
+            for row in r.r0..r.r1 {
+                for col in r.c0..r.c1 {
+                    assert!(coarse
+                        .iter()
+                        .any(|q| q.r0 <= row && row < q.r1 && q.c0 <= col && col < q.c1));
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn bad_maps_name_the_file_and_the_field() {
+    let dir = tmp("bad");
+    let im = Image {
+        width: 4,
+        height: 3,
+        max: 255,
+        pixels: vec![255; 12],
+    };
+    write_pgm(&dir.join("ok.pgm"), &im, false);
+    let check = |yaml: &str, field: &str, words: &str| {
+        std::fs::write(dir.join("m.yaml"), yaml).unwrap();
+        let e = RosMap::load(&dir.join("m.yaml"), UnknownCells::Obstacle).unwrap_err();
+        assert!(
+            e.file.ends_with("m.yaml") || e.file.ends_with(".pgm"),
+            "{e}"
+        );
+        assert_eq!(e.field, field, "{e}");
+        assert!(e.message.contains(words), "{e}");
+    };
+    check(
+        "image: ok.pgm\norigin: [0, 0, 0]\n",
+        "resolution",
+        "missing",
+    );
+    check(
+        "image: ok.pgm\nresolution: -1\norigin: [0, 0, 0]\n",
+        "resolution",
+        "> 0",
+    );
+    check(
+        "image: ok.pgm\nresolution: 0.1\norigin: [0, 0]\n",
+        "origin",
+        "[x, y, yaw]",
+    );
+    check(
+        "image: ok.pgm\nresolution: 0.1\norigin: [0, x, 0]\n",
+        "origin[1]",
+        "not a number",
+    );
+    check(
+        "image: ok.pgm\nresolution: 0.1\nresolution: 0.2\norigin: [0, 0, 0]\n",
+        "resolution",
+        "twice",
+    );
+    check(
+        "image: ok.pgm\nresolution: 0.1\norigin: [0, 0, 0]\nmode: raw\n",
+        "mode",
+        "not supported",
+    );
+    check(
+        "image: missing.pgm\nresolution: 0.1\norigin: [0, 0, 0]\n",
+        "image",
+        "cannot read",
+    );
+    check(
+        "image: ok.pgm\nresolution: 0.1\norigin: [0, 0, 0]\nnegate: 2\n",
+        "negate",
+        "0 or 1",
+    );
+    // broken images: the image file is named
+    std::fs::write(dir.join("short.pgm"), b"P5\n4 3\n255\n\x00\x00").unwrap();
+    check(
+        "image: short.pgm\nresolution: 0.1\norigin: [0, 0, 0]\n",
+        "-",
+        "shorter",
+    );
+    std::fs::write(dir.join("png.pgm"), b"\x89PNG....").unwrap();
+    check(
+        "image: png.pgm\nresolution: 0.1\norigin: [0, 0, 0]\n",
+        "-",
+        "not a PGM",
+    );
+    std::fs::write(dir.join("big.pgm"), b"P2\n2 1\n10\n3 11\n").unwrap();
+    check(
+        "image: big.pgm\nresolution: 0.1\norigin: [0, 0, 0]\n",
+        "-",
+        "above the maximum",
+    );
+}
+
+/// A warehouse map (a 10 m square at 0.25 m, two racks and a wall stub) imported into a
+/// scenario with two robots and a meeting: the merged file loads and plans with every
+/// constraint met, and no trajectory point is in an occupied cell.
+#[test]
+fn an_imported_map_plans_secure() {
+    let dir = tmp("e2e");
+    let (w, h) = (40usize, 40usize);
+    let mut pixels = vec![254u32; w * h];
+    let mut block = |c0: usize, c1: usize, r0: usize, r1: usize| {
+        for r in r0..r1 {
+            for c in c0..c1 {
+                pixels[r * w + c] = 0;
+            }
+        }
+    };
+    block(8, 12, 8, 30); // a rack (rows from the top)
+    block(24, 28, 10, 32); // another
+    block(14, 22, 36, 40); // a stub of wall at the bottom edge
+    let im = Image {
+        width: w,
+        height: h,
+        max: 255,
+        pixels,
+    };
+    write_pgm(&dir.join("warehouse.pgm"), &im, false);
+    std::fs::write(
+        dir.join("warehouse.yaml"),
+        "image: warehouse.pgm\nresolution: 0.25\norigin: [0.0, 0.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n",
+    )
+    .unwrap();
+    let base = "name = \"warehouse-map\"\n[time]\nhorizon = 30.0\nsteps = 60\n[motion]\nvmax = 0.6\n[sensing]\nobservation_radius = 1.5\n[[agents]]\nname = \"a\"\nstart = [1, 1]\ngoal = [1, 9]\n[[agents]]\nname = \"b\"\nstart = [9, 1]\ngoal = [9, 9]\n[[schedule]]\nagents = [\"a\", \"b\"]\nwindow = [12.0, 18.0]\n";
+    std::fs::write(dir.join("robots.toml"), base).unwrap();
+    let out = dir.join("scenario.toml");
+    let _ = std::fs::remove_file(&out);
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_coplan"))
+        .arg("import-map")
+        .arg(dir.join("warehouse.yaml"))
+        .arg("--into")
+        .arg(dir.join("robots.toml"))
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let mut s = coplan::scenario::Scenario::from_file(&out).unwrap();
+    assert_eq!(s.obstacles.len(), 3);
+    let settings = coplan::admm::Settings::for_scenario(&s);
+    let planned = coplan::pipeline::plan(&mut s, &settings, None, 1e-4, |_| {}).unwrap();
+    assert!(
+        planned.secure(),
+        "{:?}",
+        planned.report.failures().collect::<Vec<_>>()
+    );
+    let n = s.steps + 1;
+    for p in &planned.solution.positions {
+        let (c, r) = (
+            (p.x / 0.25).floor() as usize,
+            h - 1 - (p.y / 0.25).floor().min(39.0) as usize,
+        );
+        assert_ne!(
+            im.pixels[r * w + c.min(39)],
+            0,
+            "{p:?} is in an occupied cell"
+        );
+    }
+    assert_eq!(planned.solution.positions.len(), 2 * n);
+    // a start in a rack is refused by the scenario loader, naming the agent
+    std::fs::write(
+        dir.join("robots.toml"),
+        base.replace("start = [1, 1]", "start = [2.5, 5]"),
+    )
+    .unwrap();
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_coplan"))
+        .args(["import-map"])
+        .arg(dir.join("warehouse.yaml"))
+        .arg("--into")
+        .arg(dir.join("robots.toml"))
+        .arg("-o")
+        .arg(dir.join("refused.toml"))
+        .output()
+        .unwrap();
+    assert_eq!(run.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        err.contains("agents[0].start") && err.contains("map-"),
+        "{err}"
+    );
+    assert!(!dir.join("refused.toml").exists());
+}
