@@ -3,8 +3,9 @@
 //!
 //! `cargo bench --bench corpus` runs 34 seeds per family (306 scenarios) in both formulations
 //! and prints the per-family table of `BENCHMARKS.md`. `COPLAN_CORPUS_SEEDS=N` changes the seeds
-//! per family, `COPLAN_CORPUS_FORMULATIONS=focal` runs one formulation, `COPLAN_CORPUS_FAILURES=1`
-//! lists every failure with its reason.
+//! per family, `COPLAN_CORPUS_FORMULATIONS=focal` runs one formulation,
+//! `COPLAN_CORPUS_FAMILIES=walls,passage` some families, `COPLAN_CORPUS_FAILURES=1` lists every
+//! failure with its reason.
 
 use coplan::corpus::{planted_is_secure, run_case_screened, table};
 use coplan::generate::corpus;
@@ -25,7 +26,17 @@ fn main() {
     let screening: Option<f64> = std::env::var("COPLAN_CORPUS_SCREENING")
         .ok()
         .and_then(|v| v.parse().ok());
-    let cases = corpus(seeds);
+    let families: Option<Vec<String>> = std::env::var("COPLAN_CORPUS_FAMILIES")
+        .ok()
+        .map(|v| v.split(',').map(str::to_string).collect());
+    let cases: Vec<_> = corpus(seeds)
+        .into_iter()
+        .filter(|g| {
+            families
+                .as_ref()
+                .is_none_or(|f| f.iter().any(|n| n == g.family.name()))
+        })
+        .collect();
     let bad_planted = cases
         .iter()
         .filter(|g| !matches!(planted_is_secure(g), Ok(true)))

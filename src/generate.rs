@@ -44,11 +44,14 @@ pub enum Family {
     FixedWindows,
     /// Wide windows (up to 12 steps either side of the planted step).
     WideWindows,
+    /// Non-convex walls (L, U and T `outline`s) next to the planted paths, and non-convex
+    /// forbidden zones.
+    Walls,
 }
 
 impl Family {
     /// Every family, in table order.
-    pub const ALL: [Family; 9] = [
+    pub const ALL: [Family; 10] = [
         Family::Corridor,
         Family::Lanes,
         Family::Patrol,
@@ -58,6 +61,7 @@ impl Family {
         Family::Exploration,
         Family::FixedWindows,
         Family::WideWindows,
+        Family::Walls,
     ];
 
     /// The family's name on the command line.
@@ -72,6 +76,7 @@ impl Family {
             Family::Exploration => "exploration",
             Family::FixedWindows => "fixed-windows",
             Family::WideWindows => "wide-windows",
+            Family::Walls => "walls",
         }
     }
 
@@ -152,6 +157,8 @@ struct Params {
     hug: bool,
     zones: usize,
     exploration: bool,
+    /// Obstacles and some zones are non-convex outlines (L, U, T).
+    outlines: bool,
 }
 
 fn params(family: Family, rng: &mut ChaCha8Rng) -> Params {
@@ -185,6 +192,7 @@ fn params(family: Family, rng: &mut ChaCha8Rng) -> Params {
         hug: false,
         zones: rng.random_range(1..=4),
         exploration: false,
+        outlines: false,
     };
     match family {
         Family::Corridor => {
@@ -220,6 +228,12 @@ fn params(family: Family, rng: &mut ChaCha8Rng) -> Params {
         }
         Family::FixedWindows => p.window = (0, 0),
         Family::WideWindows => p.window = (4, 12),
+        Family::Walls => {
+            p.obstacles = rng.random_range(2..=5);
+            p.clearance = rng.random_range(0.25..0.4);
+            p.hug = true;
+            p.outlines = true;
+        }
     }
     p
 }
@@ -279,6 +293,8 @@ struct WaypointSpec {
 
 enum Shape {
     Polygon(Vec<[f64; 2]>),
+    /// A simple, non-convex polygon (written as `outline`).
+    Outline(Vec<[f64; 2]>),
     Box(Vec3, Vec3),
     Point(Vec3),
     Halfspace(Vec3, f64),
@@ -759,19 +775,23 @@ impl World {
             } else {
                 self.random_point(rng)
             };
-            let shape = self.random_shape(size, center, rng);
-            let zone = shape_zone(&shape);
-            if self.clearance_to_paths(&zone) < p.clearance {
+            let shape = if p.outlines {
+                random_outline(size, center, rng)
+            } else {
+                self.random_shape(size, center, rng)
+            };
+            let zones = shape_zones(&shape);
+            if zones
+                .iter()
+                .any(|z| self.clearance_to_paths(z) < p.clearance)
+            {
                 continue;
             }
             let apart = self.obstacles.iter().all(|o| {
-                let oz = shape_zone(o);
-                sample_points(&shape)
-                    .iter()
-                    .all(|q| oz.signed_distance(q) > 0.3)
-                    && sample_points(o)
-                        .iter()
-                        .all(|q| zone.signed_distance(q) > 0.3)
+                let others = shape_zones(o);
+                let far = |zs: &[Zone], q: &Vec3| zs.iter().all(|z| z.signed_distance(q) > 0.3);
+                sample_points(&shape).iter().all(|q| far(&others, q))
+                    && sample_points(o).iter().all(|q| far(&zones, q))
             });
             let inside_world = sample_points(&shape).iter().all(|q| {
                 q.x > 0.05 && q.y > 0.05 && q.x < self.extent.x - 0.05 && q.y < self.extent.y - 0.05
@@ -818,11 +838,15 @@ impl World {
                     Some(off) => Shape::Halfspace(n, round6(off)),
                     None => continue,
                 }
+            } else if p.outlines && kind < 6 {
+                let size = rng.random_range(0.4..1.2);
+                random_outline(size, self.random_point(rng), rng)
             } else {
                 let size = rng.random_range(0.2..1.0);
                 self.random_shape(size, self.random_point(rng), rng)
             };
-            if self.focal_margin(&shape_zone(&shape), p) >= needed {
+            let zones = shape_zones(&shape);
+            if zones.iter().all(|z| self.focal_margin(z, p) >= needed) {
                 self.zones.push(shape);
             }
         }
@@ -993,8 +1017,70 @@ fn orientation(v: &[[f64; 2]]) -> f64 {
         .sum()
 }
 
+/// The zones a shape loads as: one, or an outline's convex parts as the loader makes them.
+fn shape_zones(s: &Shape) -> Vec<Zone> {
+    match s {
+        Shape::Outline(v) => crate::geometry::decompose::overlapping_convex_parts(v)
+            .expect("a generated outline is simple")
+            .into_iter()
+            .map(Zone::Polygon)
+            .collect(),
+        other => vec![shape_zone(other)],
+    }
+}
+
+/// A random L, U or T of overall size about `2 size` around `center`, its arms `0.2` to
+/// `0.45 size` thick, rotated at random.
+fn random_outline(size: f64, center: Vec3, rng: &mut ChaCha8Rng) -> Shape {
+    let (w, h) = (
+        rng.random_range(1.2..2.2) * size,
+        rng.random_range(1.2..2.2) * size,
+    );
+    let th = rng.random_range(0.2..0.45) * size;
+    let local: Vec<[f64; 2]> = match rng.random_range(0..3) {
+        0 => vec![[0.0, 0.0], [w, 0.0], [w, th], [th, th], [th, h], [0.0, h]],
+        1 => vec![
+            [0.0, 0.0],
+            [w, 0.0],
+            [w, h],
+            [w - th, h],
+            [w - th, th],
+            [th, th],
+            [th, h],
+            [0.0, h],
+        ],
+        _ => vec![
+            [0.0, 0.0],
+            [w, 0.0],
+            [w, th],
+            [(w + th) / 2.0, th],
+            [(w + th) / 2.0, h],
+            [(w - th) / 2.0, h],
+            [(w - th) / 2.0, th],
+            [0.0, th],
+        ],
+    };
+    let rot = rng.random_range(0.0..std::f64::consts::TAU);
+    let (s, c) = rot.sin_cos();
+    let mut v: Vec<[f64; 2]> = local
+        .iter()
+        .map(|q| {
+            let (x, y) = (q[0] - w / 2.0, q[1] - h / 2.0);
+            [
+                round6(center.x + c * x - s * y),
+                round6(center.y + s * x + c * y),
+            ]
+        })
+        .collect();
+    if rng.random_bool(0.5) {
+        v.reverse();
+    }
+    Shape::Outline(v)
+}
+
 fn shape_zone(s: &Shape) -> Zone {
     match s {
+        Shape::Outline(_) => unreachable!("an outline is several zones (shape_zones)"),
         Shape::Polygon(v) => Zone::Polygon(
             crate::geometry::ConvexPolygon::new(v).expect("a regular polygon is convex"),
         ),
@@ -1014,7 +1100,9 @@ fn shape_zone(s: &Shape) -> Zone {
 /// Vertices (or corners) of a bounded shape, for the separation tests between obstacles.
 fn sample_points(s: &Shape) -> Vec<Vec3> {
     match s {
-        Shape::Polygon(v) => v.iter().map(|q| Vec3::new(q[0], q[1], 0.0)).collect(),
+        Shape::Polygon(v) | Shape::Outline(v) => {
+            v.iter().map(|q| Vec3::new(q[0], q[1], 0.0)).collect()
+        }
         Shape::Box(lo, hi) => (0..8)
             .map(|i| {
                 Vec3::new(
@@ -1034,6 +1122,10 @@ fn shape_text(s: &Shape, dim: usize) -> String {
         Shape::Polygon(v) => {
             let pts: Vec<String> = v.iter().map(|q| format!("[{}, {}]", q[0], q[1])).collect();
             format!("polygon = [{}]", pts.join(", "))
+        }
+        Shape::Outline(v) => {
+            let pts: Vec<String> = v.iter().map(|q| format!("[{}, {}]", q[0], q[1])).collect();
+            format!("outline = [{}]", pts.join(", "))
         }
         Shape::Box(lo, hi) => format!(
             "box = {{ min = {}, max = {} }}",

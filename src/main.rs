@@ -62,7 +62,7 @@ enum Command {
     /// Generate a scenario around a planted plan that meets every constraint (feasible by
     /// construction).
     #[command(
-        after_help = "Families: corridor, lanes, patrol, sensors, passage, drones3d, exploration,\nfixed-windows, wide-windows. The same family and seed give the same scenario everywhere.\n\nExamples:\n  coplan generate lanes --seed 7 -o lanes7.toml --planted lanes7-planted.json\n  coplan verify lanes7.toml lanes7-planted.json\n  coplan plan lanes7.toml -o lanes7-plan.json"
+        after_help = "Families: corridor, lanes, patrol, sensors, passage, drones3d, exploration,\nfixed-windows, wide-windows, walls. The same family and seed give the same scenario everywhere.\n\nExamples:\n  coplan generate lanes --seed 7 -o lanes7.toml --planted lanes7-planted.json\n  coplan verify lanes7.toml lanes7-planted.json\n  coplan plan lanes7.toml -o lanes7-plan.json"
     )]
     Generate(GenerateArgs),
     /// Export a plan for other tools: CSV rows, or ROS 2 nav_msgs/Path messages (JSON).

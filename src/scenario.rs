@@ -763,19 +763,22 @@ impl Validator<'_> {
             .into_iter()
             .map(|o| {
                 let zone = match o.zone {
-                    Zone::Polygon(p) => Zone::Polygon(
-                        p.offset(r)
-                            .expect("growing a convex polygon keeps it convex"),
-                    ),
+                    // growing keeps a polygon convex; only rounding on a degenerate sliver fails
+                    Zone::Polygon(p) => Zone::Polygon(p.offset(r).map_err(|e| {
+                        self.err(
+                            format!("world.obstacles[{}]", o.source),
+                            format!("cannot grow `{}` by motion.radius = {r} m: {e}", o.name),
+                        )
+                    })?),
                     Zone::Box { min, max } => {
                         let (lo, hi) = grow(&min, &max, r);
                         Zone::Box { min: lo, max: hi }
                     }
                     other => other,
                 };
-                NamedZone { zone, ..o }
+                Ok(NamedZone { zone, ..o })
             })
-            .collect();
+            .collect::<Result<Vec<_>, InputError>>()?;
         Ok((boundary, obstacles))
     }
 

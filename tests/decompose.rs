@@ -178,3 +178,88 @@ fn random_rectilinear_polygons_decompose_exactly() {
         check(&poly, &mut rng);
     }
 }
+
+/// L, U and T outlines rotated at random and rounded to 1e-6 m (as scenario files carry them):
+/// rounding leaves vertices almost collinear, and thin slivers between them. The grown parts
+/// that the loader uses must still cover the polygon and stay within `√2 δ` of it (bevelled
+/// corners; a plain offset's acute corners reach much farther).
+#[test]
+fn rounded_outlines_give_covering_grown_parts() {
+    use coplan::geometry::decompose::{overlapping_convex_parts, PART_OVERLAP};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    for case in 0..300 {
+        let (w, h): (f64, f64) = (rng.random_range(0.5..3.0), rng.random_range(0.5..3.0));
+        let th = rng.random_range(0.05..w.min(h) / 3.0);
+        let local: Vec<P2> = match case % 3 {
+            0 => vec![[0.0, 0.0], [w, 0.0], [w, th], [th, th], [th, h], [0.0, h]],
+            1 => vec![
+                [0.0, 0.0],
+                [w, 0.0],
+                [w, h],
+                [w - th, h],
+                [w - th, th],
+                [th, th],
+                [th, h],
+                [0.0, h],
+            ],
+            _ => vec![
+                [0.0, 0.0],
+                [w, 0.0],
+                [w, th],
+                [(w + th) / 2.0, th],
+                [(w + th) / 2.0, h],
+                [(w - th) / 2.0, h],
+                [(w - th) / 2.0, th],
+                [0.0, th],
+            ],
+        };
+        let (s, c) = rng.random_range(0.0..std::f64::consts::TAU).sin_cos();
+        let (cx, cy) = (rng.random_range(0.0..10.0), rng.random_range(0.0..10.0));
+        let round = |v: f64| (v * 1e6).round() / 1e6;
+        let poly: Vec<P2> = local
+            .iter()
+            .map(|q| {
+                [
+                    round(cx + c * q[0] - s * q[1]),
+                    round(cy + s * q[0] + c * q[1]),
+                ]
+            })
+            .collect();
+        let parts = overlapping_convex_parts(&poly).unwrap_or_else(|e| panic!("{e}: {poly:?}"));
+        let (lo, hi) = poly
+            .iter()
+            .fold(([f64::MAX; 2], [f64::MIN; 2]), |(lo, hi), p| {
+                (
+                    [lo[0].min(p[0]), lo[1].min(p[1])],
+                    [hi[0].max(p[0]), hi[1].max(p[1])],
+                )
+            });
+        let delta = PART_OVERLAP * (hi[0] - lo[0]).hypot(hi[1] - lo[1]);
+        for p in &parts {
+            for v in p.vertices() {
+                let outside = if inside(&poly, [v.x, v.y]) {
+                    0.0
+                } else {
+                    distance_to_boundary(&poly, [v.x, v.y])
+                };
+                assert!(
+                    outside <= 2.0 * delta * 1.01,
+                    "case {case}: a vertex {outside} m out"
+                );
+            }
+        }
+        for _ in 0..300 {
+            let p = [
+                cx + rng.random_range(-3.5..3.5),
+                cy + rng.random_range(-3.5..3.5),
+            ];
+            if inside(&poly, p) {
+                let q = Vec3::new(p[0], p[1], 0.0);
+                assert!(
+                    parts.iter().any(|z| z.signed_distance(&q) <= 0.0),
+                    "case {case}: {p:?} uncovered"
+                );
+            }
+        }
+    }
+}

@@ -17,7 +17,7 @@
 //!   zone is then more than `r` from it.
 //!
 //! The screened lists are rebuilt with the workspace: when a window's choice changes, and
-//! whenever some point has moved more than `r / 2` since the lists were made ([`moved_far`],
+//! whenever some point has moved more than `r / 2` since the lists were made (`moved_far`,
 //! checked every iteration at the cost of one pass over the points). Until then every
 //! constraint left out is still more than `r / 2` from its set: a point that moved less than
 //! `r / 2` is more than `r / 2 + m` from an obstacle it was more than `r + m` from, and an

@@ -31,14 +31,17 @@ use super::polygon::ConvexPolygon;
 /// bounding-box diagonal.
 pub const PART_OVERLAP: f64 = 1e-3;
 
-/// [`convex_parts`], each part grown by [`PART_OVERLAP`] of the polygon's size (its edges moved
-/// outward, `ConvexPolygon::offset`): what the scenario loader uses.
+/// [`convex_parts`], each part grown by `δ` = [`PART_OVERLAP`] of the polygon's size (its edges
+/// moved outward, its corners bevelled: within `√2 δ` of the part): what the scenario loader
+/// uses.
 ///
 /// Exact parts meet along their shared edges, and a path along a shared edge touches both
 /// parts without entering either: a zero-width corridor through the middle of a wall, which a
 /// shortest-path search finds and a check with any tolerance accepts. Grown parts overlap, so
-/// every point of a shared edge is `δ` deep in both. The union grows by `δ` everywhere, so
+/// every point of a shared edge is `δ` deep in both. The union grows by `δ` to `√2 δ`, so
 /// avoiding it still avoids the polygon (conservative for obstacles and for forbidden zones).
+/// A part thinner than `δ/10` (a sliver between almost collinear vertices) is left out: it lies
+/// within `δ/10` of its neighbours, which cover it once grown.
 /// A convex polygon is returned whole and not grown.
 pub fn overlapping_convex_parts(points: &[P2]) -> Result<Vec<ConvexPolygon>, DecomposeError> {
     let parts = convex_parts(points)?;
@@ -53,13 +56,76 @@ pub fn overlapping_convex_parts(points: &[P2]) -> Result<Vec<ConvexPolygon>, Dec
         }
     }
     let delta = PART_OVERLAP * (hi[0] - lo[0]).hypot(hi[1] - lo[1]);
-    Ok(parts
+    // a sliver (two edges almost collinear: rounding made it) thinner than δ/10 lies within
+    // δ/10 of its neighbours, which cover it once grown; growing it alone can fail
+    let thick = |p: &ConvexPolygon| {
+        let v = p.vertices();
+        let area2: f64 = (0..v.len())
+            .map(|i| {
+                let (a, b) = (v[i], v[(i + 1) % v.len()]);
+                a.x * b.y - a.y * b.x
+            })
+            .sum();
+        let diameter = v
+            .iter()
+            .flat_map(|a| v.iter().map(move |b| (a - b).norm()))
+            .fold(0.0, f64::max);
+        area2 / diameter >= 0.1 * delta
+    };
+    let grown: Vec<ConvexPolygon> = parts
         .into_iter()
-        .map(|p| {
-            p.offset(delta)
-                .expect("growing a convex polygon keeps it convex")
-        })
-        .collect())
+        .filter(thick)
+        .map(|p| grown_part(&p, delta).ok_or(DecomposeError::Degenerate(0)))
+        .collect::<Result<_, _>>()?;
+    if grown.is_empty() {
+        return Err(DecomposeError::ZeroArea);
+    }
+    Ok(grown)
+}
+
+/// `part` grown by `delta` with bevelled corners: its edges moved out by `delta`, then every
+/// corner cut by the line at distance `delta` from the vertex across its outward bisector.
+/// The result contains the part's Minkowski sum with the disc of radius `delta` and lies within
+/// `√2 delta` of the part: a plain offset's corner reaches `delta / sin(θ/2)` out, far beyond
+/// the polygon for the acute corners that triangulation diagonals make.
+fn grown_part(part: &ConvexPolygon, delta: f64) -> Option<ConvexPolygon> {
+    let mut pts: Vec<P2> = part
+        .offset(delta)
+        .ok()?
+        .vertices()
+        .iter()
+        .map(|v| [v.x, v.y])
+        .collect();
+    let v = part.vertices();
+    let n = v.len();
+    for i in 0..n {
+        let (a, b, c) = (v[(i + n - 1) % n], v[i], v[(i + 1) % n]);
+        let bisector = (b - a).normalize() - (c - b).normalize();
+        if bisector.norm() < 1e-12 {
+            continue;
+        }
+        let u = bisector.normalize();
+        pts = clip_halfplane(&pts, [u.x, u.y], u.x * b.x + u.y * b.y + delta);
+    }
+    ConvexPolygon::new(&pts).ok()
+}
+
+/// The convex polygon `pts` cut to `{x : nᵀx ≤ c}` (Sutherland-Hodgman, one edge).
+fn clip_halfplane(pts: &[P2], n: P2, c: f64) -> Vec<P2> {
+    let g = |p: P2| n[0] * p[0] + n[1] * p[1] - c;
+    let mut out = Vec::with_capacity(pts.len() + 1);
+    for i in 0..pts.len() {
+        let (p, q) = (pts[i], pts[(i + 1) % pts.len()]);
+        let (gp, gq) = (g(p), g(q));
+        if gp <= 0.0 {
+            out.push(p);
+        }
+        if (gp < 0.0 && gq > 0.0) || (gp > 0.0 && gq < 0.0) {
+            let t = gp / (gp - gq);
+            out.push([p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])]);
+        }
+    }
+    out
 }
 
 /// Most vertices of one polygon that is decomposed (validation is quadratic in the count).

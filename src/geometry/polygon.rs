@@ -120,8 +120,12 @@ impl ConvexPolygon {
             let (n0, d0) = lines[(i + n - 1) % n];
             let (n1, d1) = lines[i];
             let det = n0.x * n1.y - n0.y * n1.x;
-            if det.abs() < 1e-14 {
-                continue; // collinear edges: the vertex between them adds nothing
+            // nearly collinear edges (a turn under 1e-6 rad): their lines meet at a point that
+            // rounding moves along them by ~1e-16/det, enough to make the polygon turn the
+            // other way there; the vertex is left out, which cuts a sliver at most 1e-6 of the
+            // edges' length thick
+            if det.abs() < 1e-6 {
+                continue;
             }
             pts.push([(d0 * n1.y - d1 * n0.y) / det, (n0.x * d1 - n1.x * d0) / det]);
         }
