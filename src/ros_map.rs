@@ -104,8 +104,7 @@ impl RosMap {
         let bytes = std::fs::read(&image_path).map_err(|e| {
             InputError::new(&file, "image", format!("cannot read {image_file}: {e}"))
         })?;
-        let pgm = Pgm::parse(&bytes, &image_file)?;
-        let grid = pgm.occupancy(&info, unknown);
+        let grid = OccupancyGrid::from_pgm(&bytes, &image_file, &info, unknown)?;
         Ok(RosMap {
             info,
             image_path,
@@ -454,6 +453,17 @@ fn pgm_token(bytes: &[u8], pos: &mut usize) -> Option<String> {
 }
 
 impl OccupancyGrid {
+    /// The cells of a PGM image (`file` names it in errors) as `map_server` reads them with
+    /// `info`'s thresholds.
+    pub fn from_pgm(
+        bytes: &[u8],
+        file: &str,
+        info: &RosMapInfo,
+        unknown: UnknownCells,
+    ) -> Result<OccupancyGrid, InputError> {
+        Ok(Pgm::parse(bytes, file)?.occupancy(info, unknown))
+    }
+
     /// The grid with `k × k` blocks merged: a block is occupied when any of its cells is (the
     /// last row and column of blocks may be smaller). `k = 1` is the grid itself.
     pub fn coarsened(&self, k: usize) -> OccupancyGrid {

@@ -7,8 +7,9 @@
 //!
 //! The method (Hertel & Mehlhorn, 1983):
 //! 1. **Validate**: at least 3 distinct vertices, non-zero area, and a simple boundary (no two
-//!    non-adjacent edges touch; checked pairwise, hence the [`MAX_DECOMPOSED_VERTICES`] limit).
-//!    Collinear vertices are dropped; the result is counter-clockwise.
+//!    non-adjacent edges within `1e-12` of the polygon's size of each other, no edge folded
+//!    back onto the previous one; checked pairwise, hence the [`MAX_DECOMPOSED_VERTICES`]
+//!    limit). Collinear vertices are dropped; the result is counter-clockwise.
 //! 2. **Triangulate by ear clipping**: a convex vertex whose triangle with its two neighbours
 //!    contains no other vertex (boundary included) is an ear; cutting it off leaves a simple
 //!    polygon with one vertex less. Every simple polygon with more than 3 vertices has two ears
@@ -19,7 +20,8 @@
 //!    vertex has at most two essential diagonals), at most four times the fewest possible.
 //!
 //! 4. **Overlap** ([`overlapping_convex_parts`], what scenarios use): every part grown by a
-//!    thousandth of the polygon's size, so that no path fits between two parts.
+//!    thousandth of the polygon's size (edges moved out, corners bevelled), so that no path
+//!    fits between two parts.
 //!
 //! Degenerate cases: an already convex polygon is returned whole (one part); vertices closer
 //! than `1e-12` of the polygon's size count as repeated; a boundary that touches itself at a
@@ -31,17 +33,14 @@ use super::polygon::ConvexPolygon;
 /// bounding-box diagonal.
 pub const PART_OVERLAP: f64 = 1e-3;
 
-/// [`convex_parts`], each part grown by `δ` = [`PART_OVERLAP`] of the polygon's size (its edges
-/// moved outward, its corners bevelled: within `√2 δ` of the part): what the scenario loader
-/// uses.
+/// [`convex_parts`], each part grown by `δ` = [`PART_OVERLAP`] of the polygon's size (edges
+/// moved out, corners bevelled: within `√2 δ` of the part): what the scenario loader uses.
 ///
 /// Exact parts meet along their shared edges, and a path along a shared edge touches both
 /// parts without entering either: a zero-width corridor through the middle of a wall, which a
 /// shortest-path search finds and a check with any tolerance accepts. Grown parts overlap, so
 /// every point of a shared edge is `δ` deep in both. The union grows by `δ` to `√2 δ`, so
 /// avoiding it still avoids the polygon (conservative for obstacles and for forbidden zones).
-/// A part thinner than `δ/10` (a sliver between almost collinear vertices) is left out: it lies
-/// within `δ/10` of its neighbours, which cover it once grown.
 /// A convex polygon is returned whole and not grown.
 pub fn overlapping_convex_parts(points: &[P2]) -> Result<Vec<ConvexPolygon>, DecomposeError> {
     let parts = convex_parts(points)?;
@@ -56,25 +55,8 @@ pub fn overlapping_convex_parts(points: &[P2]) -> Result<Vec<ConvexPolygon>, Dec
         }
     }
     let delta = PART_OVERLAP * (hi[0] - lo[0]).hypot(hi[1] - lo[1]);
-    // a sliver (two edges almost collinear: rounding made it) thinner than δ/10 lies within
-    // δ/10 of its neighbours, which cover it once grown; growing it alone can fail
-    let thick = |p: &ConvexPolygon| {
-        let v = p.vertices();
-        let area2: f64 = (0..v.len())
-            .map(|i| {
-                let (a, b) = (v[i], v[(i + 1) % v.len()]);
-                a.x * b.y - a.y * b.x
-            })
-            .sum();
-        let diameter = v
-            .iter()
-            .flat_map(|a| v.iter().map(move |b| (a - b).norm()))
-            .fold(0.0, f64::max);
-        area2 / diameter >= 0.1 * delta
-    };
     let grown: Vec<ConvexPolygon> = parts
         .into_iter()
-        .filter(thick)
         .map(|p| grown_part(&p, delta).ok_or(DecomposeError::Degenerate(0)))
         .collect::<Result<_, _>>()?;
     if grown.is_empty() {
@@ -83,12 +65,19 @@ pub fn overlapping_convex_parts(points: &[P2]) -> Result<Vec<ConvexPolygon>, Dec
     Ok(grown)
 }
 
-/// `part` grown by `delta` with bevelled corners: its edges moved out by `delta`, then every
-/// corner cut by the line at distance `delta` from the vertex across its outward bisector.
-/// The result contains the part's Minkowski sum with the disc of radius `delta` and lies within
-/// `√2 delta` of the part: a plain offset's corner reaches `delta / sin(θ/2)` out, far beyond
-/// the polygon for the acute corners that triangulation diagonals make.
+/// `part` grown by `delta`, within `√2 delta` of it and containing its Minkowski sum with the
+/// disc of radius `delta`: the bevelled offset, or where rounding breaks that (a sliver), the
+/// octagon hull. A plain offset would not do: its corner at an acute angle `θ` (triangulation
+/// diagonals make them) reaches `delta / sin(θ/2)` out.
 fn grown_part(part: &ConvexPolygon, delta: f64) -> Option<ConvexPolygon> {
+    bevelled_offset(part, delta).or_else(|| octagon_hull(part, delta))
+}
+
+/// The part's edges moved out by `delta`, each corner then cut by the line at distance `delta`
+/// from the vertex across its outward bisector: contains the Minkowski sum with the disc of
+/// radius `delta`, within `√2 delta` of the part, few vertices. `None` where rounding breaks
+/// it (nearly collinear edges of a sliver).
+fn bevelled_offset(part: &ConvexPolygon, delta: f64) -> Option<ConvexPolygon> {
     let mut pts: Vec<P2> = part
         .offset(delta)
         .ok()?
@@ -126,6 +115,50 @@ fn clip_halfplane(pts: &[P2], n: P2, c: f64) -> Vec<P2> {
         }
     }
     out
+}
+
+/// The hull of a regular octagon of circumradius `delta / cos(π/8)` around every vertex:
+/// contains the Minkowski sum with the disc of radius `delta`, within `1.08 delta` of the
+/// part, and well defined however thin the part is.
+fn octagon_hull(part: &ConvexPolygon, delta: f64) -> Option<ConvexPolygon> {
+    let r = delta / (std::f64::consts::PI / 8.0).cos();
+    let mut pts: Vec<P2> = part
+        .vertices()
+        .iter()
+        .flat_map(|v| {
+            (0..8).map(move |k| {
+                let a = std::f64::consts::FRAC_PI_4 * k as f64;
+                [v.x + r * a.cos(), v.y + r * a.sin()]
+            })
+        })
+        .collect();
+    pts.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
+    pts.dedup();
+    ConvexPolygon::new(&convex_hull(&pts)).ok()
+}
+
+/// The convex hull of points sorted by x then y, counter-clockwise, without collinear points
+/// (Andrew's monotone chain).
+fn convex_hull(sorted: &[P2]) -> Vec<P2> {
+    let mut hull: Vec<P2> = Vec::with_capacity(sorted.len() + 1);
+    for pass in 0..2 {
+        let start = hull.len();
+        let points: Box<dyn Iterator<Item = &P2>> = if pass == 0 {
+            Box::new(sorted.iter())
+        } else {
+            Box::new(sorted.iter().rev())
+        };
+        for &p in points {
+            while hull.len() >= start + 2
+                && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0
+            {
+                hull.pop();
+            }
+            hull.push(p);
+        }
+        hull.pop();
+    }
+    hull
 }
 
 /// Most vertices of one polygon that is decomposed (validation is quadratic in the count).
@@ -203,7 +236,7 @@ fn validated_ring(points: &[P2]) -> Result<Vec<P2>, DecomposeError> {
             }
         }
     }
-    simple_boundary(points)?;
+    simple_boundary(points, tol)?;
     let area2: f64 = (0..n)
         .map(|i| cross([0.0, 0.0], points[i], points[(i + 1) % n]))
         .sum();
@@ -214,18 +247,31 @@ fn validated_ring(points: &[P2]) -> Result<Vec<P2>, DecomposeError> {
     if area2 < 0.0 {
         ring.reverse();
     }
-    // collinear vertices carry no shape and make degenerate ears
-    let mut out: Vec<P2> = Vec::with_capacity(ring.len());
-    for i in 0..ring.len() {
-        let (a, b, c) = (
-            ring[(i + ring.len() - 1) % ring.len()],
-            ring[i],
-            ring[(i + 1) % ring.len()],
-        );
+    // collinear vertices carry no shape and make degenerate ears; each is judged against its
+    // neighbours as they are after the removals before it (two nearly coincident vertices at a
+    // corner each look collinear with the other's neighbour)
+    let mut out = ring;
+    let mut i = 0;
+    while out.len() >= 3 && i < out.len() {
+        let n = out.len();
+        let (a, b, c) = (out[(i + n - 1) % n], out[i], out[(i + 1) % n]);
         let len = (c[0] - a[0]).hypot(c[1] - a[1]);
         if cross(a, b, c).abs() > 1e-12 * scale * len {
-            out.push(b);
+            i += 1;
+            continue;
         }
+        if (b[0] - a[0]) * (c[0] - b[0]) + (b[1] - a[1]) * (c[1] - b[1]) < 0.0 {
+            // straight back: the two edges lie on each other (a spike of no width)
+            return Err(DecomposeError::NotSimple(
+                (i + n - 1) % n,
+                i,
+                i,
+                (i + 1) % n,
+            ));
+        }
+        out.remove(i);
+        // the vertex before may have become collinear with the new neighbours
+        i = i.saturating_sub(1);
     }
     if out.len() < 3 {
         return Err(DecomposeError::TooFewVertices(out.len()));
@@ -254,8 +300,21 @@ fn segments_meet(p1: P2, p2: P2, q1: P2, q2: P2) -> bool {
     on(q1, q2, p1, d1) || on(q1, q2, p2, d2) || on(p1, p2, q1, d3) || on(p1, p2, q2, d4)
 }
 
-/// No two non-adjacent edges meet; adjacent edges meet only at their shared vertex.
-fn simple_boundary(p: &[P2]) -> Result<(), DecomposeError> {
+/// The distance from `p` to the segment `ab`.
+fn point_segment_distance(p: P2, a: P2, b: P2) -> f64 {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let l2 = dx * dx + dy * dy;
+    let t = if l2 > 0.0 {
+        (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (p[0] - a[0] - t * dx).hypot(p[1] - a[1] - t * dy)
+}
+
+/// No two non-adjacent edges come within `tol` of each other (closer than that, rounding
+/// decides whether they touch); adjacent edges meet only at their shared vertex.
+fn simple_boundary(p: &[P2], tol: f64) -> Result<(), DecomposeError> {
     let n = p.len();
     for i in 0..n {
         let (a, b) = (p[i], p[(i + 1) % n]);
@@ -272,6 +331,10 @@ fn simple_boundary(p: &[P2]) -> Result<(), DecomposeError> {
                 along(shared, far_1, far_2)
             } else {
                 segments_meet(a, b, c, d)
+                    || point_segment_distance(a, c, d) <= tol
+                    || point_segment_distance(b, c, d) <= tol
+                    || point_segment_distance(c, a, b) <= tol
+                    || point_segment_distance(d, a, b) <= tol
             };
             if meets {
                 return Err(DecomposeError::NotSimple(i, (i + 1) % n, j, (j + 1) % n));

@@ -125,6 +125,11 @@ impl ConvexPolygon {
             // other way there; the vertex is left out, which cuts a sliver at most 1e-6 of the
             // edges' length thick
             if det.abs() < 1e-6 {
+                if n0.dot(&n1) < 0.0 {
+                    // not collinear but a needle's tip (the edges turn back): its offset corner
+                    // lies beyond reach of rounding; leaving it out would cut the needle off
+                    return Err(PolygonError::ZeroArea);
+                }
                 continue;
             }
             pts.push([(d0 * n1.y - d1 * n0.y) / det, (n0.x * d1 - n1.x * d0) / det]);
