@@ -1019,13 +1019,26 @@ fn orientation(v: &[[f64; 2]]) -> f64 {
 
 /// The zones a shape loads as: one, or an outline's convex parts as the loader makes them.
 fn shape_zones(s: &Shape) -> Vec<Zone> {
+    let one = |z: Zone| vec![z];
     match s {
         Shape::Outline(v) => crate::geometry::decompose::overlapping_convex_parts(v)
             .expect("a generated outline is simple")
             .into_iter()
             .map(Zone::Polygon)
             .collect(),
-        other => vec![shape_zone(other)],
+        Shape::Polygon(v) => one(Zone::Polygon(
+            crate::geometry::ConvexPolygon::new(v).expect("a regular polygon is convex"),
+        )),
+        Shape::Box(lo, hi) if lo.z == hi.z => one(Zone::Polygon(
+            crate::geometry::ConvexPolygon::rectangle([lo.x, lo.y], [hi.x, hi.y])
+                .expect("a box has area"),
+        )),
+        Shape::Box(lo, hi) => one(Zone::Box { min: *lo, max: *hi }),
+        Shape::Point(q) => one(Zone::Point(*q)),
+        Shape::Halfspace(n, o) => one(Zone::Halfspace {
+            normal: *n,
+            offset: *o,
+        }),
     }
 }
 
@@ -1076,25 +1089,6 @@ fn random_outline(size: f64, center: Vec3, rng: &mut ChaCha8Rng) -> Shape {
         v.reverse();
     }
     Shape::Outline(v)
-}
-
-fn shape_zone(s: &Shape) -> Zone {
-    match s {
-        Shape::Outline(_) => unreachable!("an outline is several zones (shape_zones)"),
-        Shape::Polygon(v) => Zone::Polygon(
-            crate::geometry::ConvexPolygon::new(v).expect("a regular polygon is convex"),
-        ),
-        Shape::Box(lo, hi) if lo.z == hi.z => Zone::Polygon(
-            crate::geometry::ConvexPolygon::rectangle([lo.x, lo.y], [hi.x, hi.y])
-                .expect("a box has area"),
-        ),
-        Shape::Box(lo, hi) => Zone::Box { min: *lo, max: *hi },
-        Shape::Point(q) => Zone::Point(*q),
-        Shape::Halfspace(n, o) => Zone::Halfspace {
-            normal: *n,
-            offset: *o,
-        },
-    }
 }
 
 /// Vertices (or corners) of a bounded shape, for the separation tests between obstacles.

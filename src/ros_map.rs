@@ -77,7 +77,7 @@ pub struct CellRectangle {
     pub r1: usize,
 }
 
-/// A map read from disk: its description, its cells and what the import made of them.
+/// A map read from disk: its description, the image it names and its cells.
 #[derive(Clone, Debug)]
 pub struct RosMap {
     /// The YAML's content.

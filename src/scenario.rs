@@ -815,15 +815,8 @@ impl Validator<'_> {
         dim: &mut Option<(usize, String)>,
         allow_open: bool,
     ) -> Result<Vec<NamedZone>, InputError> {
-        let alone = [
-            z.polygon.is_some(),
-            z.point.is_some(),
-            z.halfspace.is_some(),
-            z.box_.is_some(),
-        ]
-        .iter()
-        .all(|b| !b);
-        if let (Some(pts), true) = (&z.outline, alone) {
+        self.one_shape(field, z, allow_open)?;
+        if let Some(pts) = &z.outline {
             let f = format!("{field}.outline");
             let v2 = self.polygon_points(&f, pts, dim)?;
             let parts = crate::geometry::decompose::overlapping_convex_parts(&v2)
@@ -901,13 +894,8 @@ impl Validator<'_> {
         Ok((lo, hi))
     }
 
-    fn zone(
-        &self,
-        field: &str,
-        z: &RawZone,
-        dim: &mut Option<(usize, String)>,
-        allow_open: bool,
-    ) -> Result<Zone, InputError> {
+    /// Exactly one shape field is given.
+    fn one_shape(&self, field: &str, z: &RawZone, allow_open: bool) -> Result<(), InputError> {
         let count = [
             z.polygon.is_some(),
             z.outline.is_some(),
@@ -931,6 +919,17 @@ impl Validator<'_> {
                 ),
             ));
         }
+        Ok(())
+    }
+
+    /// A zone that is not an `outline` (checked by `one_shape` first).
+    fn zone(
+        &self,
+        field: &str,
+        z: &RawZone,
+        dim: &mut Option<(usize, String)>,
+        allow_open: bool,
+    ) -> Result<Zone, InputError> {
         if let Some(p) = &z.polygon {
             return Ok(Zone::Polygon(self.polygon(
                 &format!("{field}.polygon"),
@@ -950,7 +949,7 @@ impl Validator<'_> {
             });
         }
         if !allow_open {
-            return Err(self.err(field, "an obstacle is a `polygon` or a `box`"));
+            return Err(self.err(field, "an obstacle is a `polygon`, an `outline` or a `box`"));
         }
         if let Some(p) = &z.point {
             return Ok(Zone::Point(self.point(
@@ -959,7 +958,7 @@ impl Validator<'_> {
                 dim,
             )?));
         }
-        let h = z.halfspace.as_ref().expect("counted above");
+        let h = z.halfspace.as_ref().expect("one shape (one_shape)");
         let n = self.point(&format!("{field}.halfspace.normal"), &h.normal, dim)?;
         if !h.offset.is_finite() {
             return Err(self.err(

@@ -300,47 +300,55 @@ pub fn observations_of(s: &Scenario, ch: &crate::refine::Choices) -> Vec<Observa
     out
 }
 
-/// The obstacles whose bounding boxes come within twice the margin of obstacle `i`'s: the
-/// neighbours its constraint must not project into (`OutsideObstacle::with_neighbours`).
-fn touching_obstacles(s: &Scenario, i: usize) -> Vec<crate::geometry::Zone> {
+/// Per obstacle, the obstacles whose bounding boxes come within twice the margin of its own:
+/// the neighbours its constraints must not project into (`OutsideObstacle::with_neighbours`).
+/// Made once per constraint build and shared by every constraint of an obstacle.
+pub(crate) fn touching_obstacles(s: &Scenario) -> Vec<std::sync::Arc<[crate::geometry::Zone]>> {
     use crate::geometry::Zone;
     let bounds = |z: &Zone| match z {
         Zone::Polygon(p) => Some(p.bounding_box()),
         Zone::Box { min, max } => Some((*min, *max)),
         Zone::Point(_) | Zone::Halfspace { .. } => None,
     };
-    let Some((lo, hi)) = bounds(&s.obstacles[i].zone) else {
-        return Vec::new();
-    };
+    let boxes: Vec<_> = s.obstacles.iter().map(|z| bounds(&z.zone)).collect();
     let reach = 2.0 * s.security.margin;
-    s.obstacles
-        .iter()
-        .enumerate()
-        .filter(|&(j, z)| {
-            j != i
-                && bounds(&z.zone).is_some_and(|(l, h)| {
-                    (0..3).all(|k| l[k] <= hi[k] + reach && h[k] >= lo[k] - reach)
-                })
+    let near = |(lo, hi): (Vec3, Vec3), (l, h): (Vec3, Vec3)| {
+        (0..3).all(|k| l[k] <= hi[k] + reach && h[k] >= lo[k] - reach)
+    };
+    (0..s.obstacles.len())
+        .map(|i| {
+            let Some(own) = boxes[i] else {
+                return Vec::new().into();
+            };
+            (0..s.obstacles.len())
+                .filter(|&j| j != i && boxes[j].is_some_and(|b| near(own, b)))
+                .map(|j| s.obstacles[j].zone.clone())
+                .collect()
         })
-        .map(|(_, z)| z.zone.clone())
         .collect()
 }
 
-/// C2 outside an obstacle: the constraint of `key`, its face chosen at `positions`.
+/// C2 outside an obstacle: the constraint of `key`, its face chosen at `positions`;
+/// `neighbours` from [`touching_obstacles`].
 pub(crate) fn obstacle_constraint(
     s: &Scenario,
     key: ObstacleKey,
     positions: &[Vec3],
+    neighbours: &[std::sync::Arc<[crate::geometry::Zone]>],
 ) -> Constraint {
     let (z, agent) = (&s.obstacles[key.obstacle], &s.agents[key.agent]);
     let at = &positions[key.agent * (s.steps + 1) + key.step];
-    let neighbours = touching_obstacles(s, key.obstacle);
     outside_obstacle(
         PointRef {
             agent: key.agent,
             step: key.step,
         },
-        OutsideObstacle::with_neighbours(z.zone.clone(), neighbours, at, s.security.margin),
+        OutsideObstacle::with_neighbours(
+            z.zone.clone(),
+            neighbours[key.obstacle].clone(),
+            at,
+            s.security.margin,
+        ),
         format!("obstacle {} {} step {}", z.name, agent.name, key.step),
     )
 }
@@ -431,8 +439,12 @@ pub fn layout(s: &Scenario) -> Layout {
 /// travelled at constant speed on each leg. Without waypoints or obstacles this is the straight
 /// line at constant speed.
 pub fn initial_guess(s: &Scenario) -> Vec<Vec3> {
-    let graph = route_graph(s);
-    let targets: Vec<Vec<(f64, Vec3)>> = (0..s.agents.len())
+    routes(s, route_graph(s).as_ref(), waypoint_targets(s))
+}
+
+/// Per agent, its waypoints reached at the middle of their windows.
+fn waypoint_targets(s: &Scenario) -> Vec<Vec<(f64, Vec3)>> {
+    (0..s.agents.len())
         .map(|a| {
             s.waypoints
                 .iter()
@@ -440,8 +452,7 @@ pub fn initial_guess(s: &Scenario) -> Vec<Vec3> {
                 .map(|w| (0.5 * (w.window[0] + w.window[1]), w.position))
                 .collect()
         })
-        .collect();
-    routes(s, graph.as_ref(), targets)
+        .collect()
 }
 
 /// [`initial_guess`] that also goes to every meeting of `ch`: each waypoint at its chosen step,
@@ -453,7 +464,7 @@ pub fn initial_guess(s: &Scenario) -> Vec<Vec3> {
 /// find that detour itself).
 pub fn meeting_guess(s: &Scenario, ch: &crate::refine::Choices) -> Vec<Vec3> {
     let graph = route_graph(s);
-    let plain = initial_guess(s);
+    let plain = routes(s, graph.as_ref(), waypoint_targets(s));
     let n = s.steps + 1;
     let at = |a: usize, j: usize| plain[a * n + j];
     let mut targets: Vec<Vec<(f64, Vec3)>> = vec![Vec::new(); s.agents.len()];

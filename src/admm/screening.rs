@@ -271,8 +271,9 @@ goal = [29, 1]
                 "r = {r}"
             );
             let all = near_obstacles(&s, &x, f64::INFINITY);
+            let neighbours = super::super::problem::touching_obstacles(&s);
             for key in all.iter().filter(|k| kept.binary_search(k).is_err()) {
-                let c = super::super::problem::obstacle_constraint(&s, *key, &x);
+                let c = super::super::problem::obstacle_constraint(&s, *key, &x, &neighbours);
                 let p = x[key.agent * (s.steps + 1) + key.step];
                 let (mut v, mut jac) = ([0.0; 3], [0.0; 6]);
                 c.map.evaluate(&[p], s.dim, &mut v, &mut jac);

@@ -166,8 +166,9 @@ pub(super) fn build(
     let n_base = carried.base.len();
     let mut constraints = carried.base;
     let obstacles = screening::near_obstacles(s, positions, r);
+    let neighbours = problem::touching_obstacles(s);
     let (obstacle_constraints, kept_obstacles) = screen(&obstacles, carried.obstacles, |k| {
-        problem::obstacle_constraint(s, k, positions)
+        problem::obstacle_constraint(s, k, positions, &neighbours)
     });
     constraints.extend(obstacle_constraints);
     let separations = screening::near_pairs(s, positions, r);

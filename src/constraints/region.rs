@@ -71,7 +71,7 @@ pub fn outside_obstacle(point: PointRef, set: OutsideObstacle, label: String) ->
 pub struct OutsideObstacle {
     zone: Zone,
     faces: Vec<(Vec3, f64)>,
-    neighbours: Vec<Zone>,
+    neighbours: std::sync::Arc<[Zone]>,
     face: usize,
     margin: f64,
     hysteresis: f64,
@@ -84,13 +84,19 @@ impl OutsideObstacle {
         Self::with_neighbours(zone, Vec::new(), at, margin)
     }
 
-    /// [`OutsideObstacle::new`] for an obstacle that touches or overlaps `neighbours`.
-    pub fn with_neighbours(zone: Zone, neighbours: Vec<Zone>, at: &Vec3, margin: f64) -> Self {
+    /// [`OutsideObstacle::new`] for an obstacle that touches or overlaps `neighbours` (shared
+    /// by every constraint of the obstacle).
+    pub fn with_neighbours(
+        zone: Zone,
+        neighbours: impl Into<std::sync::Arc<[Zone]>>,
+        at: &Vec3,
+        margin: f64,
+    ) -> Self {
         let faces = zone.outward_faces();
         let mut o = Self {
             zone,
             faces,
-            neighbours,
+            neighbours: neighbours.into(),
             face: 0,
             margin,
             hysteresis: 0.05 * margin.max(1e-3),

@@ -25,7 +25,7 @@
 //!
 //! Degenerate cases: an already convex polygon is returned whole (one part); vertices closer
 //! than `1e-12` of the polygon's size count as repeated; a boundary that touches itself at a
-//! point (two rings sharing a vertex) is refused as not simple.
+//! point (two rings sharing a vertex) is refused, as a repeated vertex.
 
 use super::polygon::ConvexPolygon;
 
@@ -59,9 +59,6 @@ pub fn overlapping_convex_parts(points: &[P2]) -> Result<Vec<ConvexPolygon>, Dec
         .into_iter()
         .map(|p| grown_part(&p, delta).ok_or(DecomposeError::Degenerate(0)))
         .collect::<Result<_, _>>()?;
-    if grown.is_empty() {
-        return Err(DecomposeError::ZeroArea);
-    }
     Ok(grown)
 }
 
@@ -302,40 +299,27 @@ fn segments_meet(p1: P2, p2: P2, q1: P2, q2: P2) -> bool {
 
 /// The distance from `p` to the segment `ab`.
 fn point_segment_distance(p: P2, a: P2, b: P2) -> f64 {
-    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-    let l2 = dx * dx + dy * dy;
-    let t = if l2 > 0.0 {
-        (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / l2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (p[0] - a[0] - t * dx).hypot(p[1] - a[1] - t * dy)
+    let v = |q: P2| super::Vec3::new(q[0], q[1], 0.0);
+    (v(p) - super::polygon::closest_on_segment(&v(p), &v(a), &v(b))).norm()
 }
 
 /// No two non-adjacent edges come within `tol` of each other (closer than that, rounding
-/// decides whether they touch); adjacent edges meet only at their shared vertex.
+/// decides whether they touch). Adjacent edges folded back onto each other are refused by
+/// the collinear-vertex pass of [`validated_ring`].
 fn simple_boundary(p: &[P2], tol: f64) -> Result<(), DecomposeError> {
     let n = p.len();
     for i in 0..n {
         let (a, b) = (p[i], p[(i + 1) % n]);
         for j in i + 1..n {
             let (c, d) = (p[j], p[(j + 1) % n]);
-            let adjacent = j == i + 1 || (i == 0 && j == n - 1);
-            let meets = if adjacent {
-                // folded back onto itself: the far vertex lies on the other edge
-                let (shared, far_1, far_2) = if j == i + 1 { (b, a, d) } else { (a, b, c) };
-                let along = |x: P2, y: P2, z: P2| {
-                    cross(x, y, z) == 0.0
-                        && (y[0] - x[0]) * (z[0] - x[0]) + (y[1] - x[1]) * (z[1] - x[1]) > 0.0
-                };
-                along(shared, far_1, far_2)
-            } else {
-                segments_meet(a, b, c, d)
-                    || point_segment_distance(a, c, d) <= tol
-                    || point_segment_distance(b, c, d) <= tol
-                    || point_segment_distance(c, a, b) <= tol
-                    || point_segment_distance(d, a, b) <= tol
-            };
+            if j == i + 1 || (i == 0 && j == n - 1) {
+                continue;
+            }
+            let meets = segments_meet(a, b, c, d)
+                || point_segment_distance(a, c, d) <= tol
+                || point_segment_distance(b, c, d) <= tol
+                || point_segment_distance(c, a, b) <= tol
+                || point_segment_distance(d, a, b) <= tol;
             if meets {
                 return Err(DecomposeError::NotSimple(i, (i + 1) % n, j, (j + 1) % n));
             }
