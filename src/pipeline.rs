@@ -305,7 +305,7 @@ fn refine_timed(
     sol: &mut Solution,
 ) -> Result<(), admm::SolveError> {
     let t = std::time::Instant::now();
-    refine_solution(s, settings, objective, sol)?;
+    refine_solution(s, settings, objective, sol, None)?;
     sol.times.refinement += t.elapsed().as_secs_f64();
     Ok(())
 }
@@ -329,8 +329,11 @@ fn keep_better(best: &mut Option<Solution>, sol: Solution) -> bool {
 
 /// A warm start from a plan close to the answer (a re-plan after a small change): the
 /// refinement straight from `init`, with each window's step the one nearest its set at
-/// `init` (what ADMM's first iteration would choose). `None` when it does not reach the
-/// tolerance; [`optimize`] then runs ADMM from `init`.
+/// `init` (what ADMM's first iteration would choose). First only the agents the change
+/// touches move ([`crate::refine::agents_to_replan`]: those whose constraints `init` breaks,
+/// and their schedule partners), the others stay as they were; when that does not reach the
+/// tolerance, every agent moves. `None` when neither reaches it; [`optimize`] then runs ADMM
+/// from `init`.
 fn warm_start(
     s: &Scenario,
     settings: &Settings,
@@ -338,11 +341,11 @@ fn warm_start(
     init: &[Vec3],
 ) -> Result<Option<Solution>, admm::SolveError> {
     let t = std::time::Instant::now();
-    let positions = problem::with_endpoints(s, init);
-    let choices = problem::choices(s, &problem::base_constraints(s, &positions));
+    let (positions, choices, moving) = warm_point(s, settings, init);
+    let n_moving = moving.iter().filter(|&&m| m).count();
     let mut grad = vec![Vec3::zeros(); positions.len()];
     let value = objective.value_gradient(&positions, &mut grad);
-    let mut sol = Solution {
+    let start = Solution {
         observations: problem::observations_of(s, &choices),
         positions,
         status: admm::SolverStatus::Stalled,
@@ -359,27 +362,75 @@ fn warm_start(
         objective_admm: value,
         times: Default::default(),
     };
-    sol.times.initial_guess = t.elapsed().as_secs_f64();
-    let t = std::time::Instant::now();
-    refine_solution(s, settings, objective, &mut sol)?;
-    sol.times.refinement = t.elapsed().as_secs_f64();
-    // no ADMM ran: its residuals are the refinement's violation and zero
-    (sol.primal_residual, sol.dual_residual) = (sol.max_violation, 0.0);
-    Ok((sol.status == admm::SolverStatus::Converged).then_some(sol))
+    let initial_guess = t.elapsed().as_secs_f64();
+    let local = (n_moving > 0 && n_moving < s.agents.len()).then_some(moving);
+    for moving in [local, None] {
+        let t = std::time::Instant::now();
+        let mut sol = start.clone();
+        let replanned = moving.is_some();
+        refine_solution(s, settings, objective, &mut sol, moving)?;
+        sol.times.initial_guess = initial_guess;
+        sol.times.refinement = t.elapsed().as_secs_f64();
+        // no ADMM ran: its residuals are the refinement's violation and zero
+        (sol.primal_residual, sol.dual_residual) = (sol.max_violation, 0.0);
+        if sol.status == admm::SolverStatus::Converged {
+            return Ok(Some(sol));
+        }
+        if !replanned {
+            break;
+        }
+    }
+    Ok(None)
+}
+
+/// The agents a re-plan from `init` (`optimize` with `init`) moves first: those whose
+/// constraints `init` breaks in `s` and their schedule partners; the others keep their
+/// trajectories unless that local re-plan falls short. All false: `init` already meets every
+/// constraint of `s`.
+pub fn agents_to_replan(s: &Scenario, settings: &Settings, init: &[Vec3]) -> Vec<bool> {
+    warm_point(s, settings, init).2
+}
+
+/// A warm start's point (`init` with the scenario's start and goal), its window steps
+/// (each window's nearest step, then [`crate::refine::warm_choices`]) and the agents it moves
+/// ([`crate::refine::agents_to_replan`]).
+fn warm_point(
+    s: &Scenario,
+    settings: &Settings,
+    init: &[Vec3],
+) -> (Vec<Vec3>, crate::refine::Choices, Vec<bool>) {
+    let positions = problem::with_endpoints(s, init);
+    let choices = problem::choices(s, &problem::base_constraints(s, &positions));
+    let choices = if settings.reachability {
+        crate::refine::warm_choices(s, &positions, choices, settings.tolerance)
+    } else {
+        choices
+    };
+    let moving = crate::refine::agents_to_replan(
+        s,
+        &positions,
+        &choices,
+        settings.reachability,
+        settings.tolerance,
+    );
+    (positions, choices, moving)
 }
 
 /// The refinement step of [`optimize`], in place.
+/// `moving` restricts it to some agents (a local re-plan), `None` moves every agent.
 fn refine_solution(
     s: &Scenario,
     settings: &Settings,
     objective: &dyn Objective,
     sol: &mut Solution,
+    moving: Option<Vec<bool>>,
 ) -> Result<(), admm::SolveError> {
     if !settings.refine || sol.status == admm::SolverStatus::TimeLimit {
         return Ok(());
     }
     let refine_settings = crate::refine::RefineSettings {
         reachability: settings.reachability,
+        moving_agents: moving,
         ..match s.objective.kind {
             ObjectiveKind::Length => Default::default(),
             // the exploration objective's quadratic model is only its length part: a few

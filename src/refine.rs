@@ -30,7 +30,7 @@
 //! zones drop out of the subproblem: a segment whose obstacle is farther than `Δ√dim + m`
 //! cannot reach it, an interval whose focal margin exceeds `2Δ√dim` cannot lose it.
 
-use crate::constraints::{Layout, PointRef};
+use crate::constraints::PointRef;
 use crate::geometry::polygon::closest_on_segment;
 use crate::geometry::{focal::min_focal_sum, zone::box_halfspaces, Vec3, Zone};
 use crate::objective::Objective;
@@ -54,6 +54,10 @@ pub struct RefineSettings {
     pub trust_fraction: f64,
     /// Enforce the reachability constraints. Default true.
     pub reachability: bool,
+    /// The agents whose trajectories the refinement moves (a local re-plan, see
+    /// [`agents_to_replan`]); the others are constants of every SOCP. `None` (the default):
+    /// every agent.
+    pub moving_agents: Option<Vec<bool>>,
 }
 
 impl Default for RefineSettings {
@@ -64,6 +68,7 @@ impl Default for RefineSettings {
             slack_weight: 1e4,
             trust_fraction: 0.1,
             reachability: true,
+            moving_agents: None,
         }
     }
 }
@@ -178,10 +183,59 @@ impl Socp {
     }
 }
 
+/// The SOCP's variables: the interior points of the moving agents, `dim` columns each (agent
+/// after agent, in step order). The start and goal, and every point of an agent that does not
+/// move, are constants.
+#[derive(Clone, Debug)]
+struct FreePoints {
+    steps: usize,
+    dim: usize,
+    /// The first column of each agent's points, `None` for an agent that does not move.
+    first: Vec<Option<usize>>,
+    n_vars: usize,
+}
+
+impl FreePoints {
+    fn new(s: &Scenario, moving: Option<&[bool]>) -> Self {
+        let per_agent = s.steps.saturating_sub(1) * s.dim;
+        let mut n_vars = 0;
+        let first = (0..s.agents.len())
+            .map(|a| {
+                moving.is_none_or(|m| m[a]).then(|| {
+                    n_vars += per_agent;
+                    n_vars - per_agent
+                })
+            })
+            .collect();
+        FreePoints {
+            steps: s.steps,
+            dim: s.dim,
+            first,
+            n_vars,
+        }
+    }
+
+    /// The first column of a free point, `None` for a constant one.
+    fn column(&self, p: PointRef) -> Option<usize> {
+        let first = self.first[p.agent]?;
+        (p.step > 0 && p.step < self.steps).then(|| first + (p.step - 1) * self.dim)
+    }
+
+    /// Every free point with its first column.
+    fn columns(&self) -> impl Iterator<Item = (PointRef, usize)> + '_ {
+        (0..self.first.len()).flat_map(move |agent| {
+            (1..self.steps).filter_map(move |step| {
+                let p = PointRef { agent, step };
+                self.column(p).map(|c| (p, c))
+            })
+        })
+    }
+}
+
 /// The refinement's view of the scenario at the current point.
 struct Model<'a> {
     s: &'a Scenario,
-    layout: Layout,
+    layout: FreePoints,
     x0: &'a [Vec3],
     delta: f64,
     slack_weight: f64,
@@ -490,6 +544,9 @@ impl Model<'_> {
         for (a, _) in self.s.agents.iter().enumerate() {
             for step in 1..self.s.steps {
                 let p = PointRef { agent: a, step };
+                if !self.free(p) {
+                    continue;
+                }
                 let x = self.point(p);
                 for (n, d) in &faces {
                     // inside: nᵀx ≤ d − m; rows only where the trust region can reach the face
@@ -638,25 +695,20 @@ fn most_separating_face(faces: &[(Vec3, f64)], x: &Vec3, y: &Vec3) -> Option<(Ve
 
 /// The quadratic model's matrix `B` (upper triangle, CSC) over the first `nv` variables, of an
 /// objective whose model is banded per agent and coordinate.
-fn hessian(layout: &Layout, model: &[(f64, usize)], n_total: usize) -> CscMatrix<f64> {
+fn hessian(layout: &FreePoints, model: &[(f64, usize)], n_total: usize) -> CscMatrix<f64> {
     let (mut i, mut j, mut v) = (Vec::new(), Vec::new(), Vec::new());
-    for a in 0..layout.n_agents {
-        for step in 1..layout.steps {
-            let Some(c) = layout.column(PointRef { agent: a, step }) else {
+    for (p, c) in layout.columns() {
+        for &(coef, lag) in model {
+            let Some(c2) = layout.column(PointRef {
+                agent: p.agent,
+                step: p.step + lag,
+            }) else {
                 continue;
             };
-            for &(coef, lag) in model {
-                let Some(c2) = layout.column(PointRef {
-                    agent: a,
-                    step: step + lag,
-                }) else {
-                    continue;
-                };
-                for k in 0..layout.dim {
-                    i.push(c + k);
-                    j.push(c2 + k);
-                    v.push(coef);
-                }
+            for k in 0..layout.dim {
+                i.push(c + k);
+                j.push(c2 + k);
+                v.push(coef);
             }
         }
     }
@@ -680,7 +732,7 @@ fn round(
     delta: f64,
     settings: &RefineSettings,
 ) -> Result<Option<(Vec<f64>, f64)>, RefineError> {
-    let layout = crate::admm::problem::layout(s);
+    let layout = FreePoints::new(s, settings.moving_agents.as_deref());
     let motion = s.agents.iter().map(|a| a.vmax).fold(0.0, f64::max) * s.dt;
     let mut forced = Forced::default();
     let mut trial = x0.to_vec();
@@ -705,7 +757,7 @@ fn round(
         if model.near >= model.reach() {
             return Ok(Some((d, slack)));
         }
-        step_to(s, x0, &d, &mut trial);
+        step_to(&model.layout, x0, &d, &mut trial);
         let broken = model.broken_rows(&trial, ch, settings.reachability);
         if broken.obstacles.is_empty()
             && broken.separations.is_empty()
@@ -729,14 +781,11 @@ fn solve_round(
     settings: &RefineSettings,
 ) -> Result<Option<(Vec<f64>, f64)>, RefineError> {
     let (s, layout, delta) = (model.s, &model.layout, model.delta);
-    let nv = layout.n_vars();
+    let nv = layout.n_vars;
     let mut socp = Socp::new(nv);
-    for a in 0..s.agents.len() {
-        for step in 1..s.steps {
-            let c = layout.column(PointRef { agent: a, step }).expect("free");
-            for k in 0..s.dim {
-                socp.q[c + k] = grad[a * (s.steps + 1) + step][k];
-            }
+    for (p, c) in layout.columns() {
+        for k in 0..s.dim {
+            socp.q[c + k] = grad[p.agent * (s.steps + 1) + p.step][k];
         }
     }
     model.velocity(&mut socp);
@@ -811,6 +860,11 @@ pub fn refine(
         out.stationary = true;
         return Ok(out);
     }
+    let free = FreePoints::new(s, settings.moving_agents.as_deref());
+    // what the agents that do not move break, no round can mend: the stopping test allows it
+    let fixed_violation = settings.moving_agents.as_deref().map_or(0.0, |moving| {
+        fixed_violation(s, &x, ch, settings.reachability, moving)
+    });
     let mut trial = x.clone();
     let mut grad_trial = grad.clone();
     let mut failures = 0;
@@ -827,7 +881,7 @@ pub fn refine(
             continue;
         };
         failures = 0;
-        step_to(s, &x, &d, &mut trial);
+        step_to(&free, &x, &d, &mut trial);
         let new_value = objective_at(objective, &trial, &mut grad_trial);
         let new_viol = violations(s, &trial, ch, settings.reachability);
         // exact-penalty merit on the true constraints (not the model's slack)
@@ -853,7 +907,9 @@ pub fn refine(
         std::mem::swap(&mut grad, &mut grad_trial);
         value = new_value;
         viol = new_viol;
-        if viol.max <= 1e-7 && decrease.abs() <= settings.rel_tol * value.abs().max(1e-12) {
+        if viol.max <= fixed_violation.max(1e-7)
+            && decrease.abs() <= settings.rel_tol * value.abs().max(1e-12)
+        {
             out.stationary = true;
             break;
         }
@@ -886,15 +942,12 @@ fn penalty_scaled(
 }
 
 /// `trial = x + d` on the free points (`d` over the free variables).
-fn step_to(s: &Scenario, x: &[Vec3], d: &[f64], trial: &mut [Vec3]) {
-    let n = s.steps + 1;
-    let layout = crate::admm::problem::layout(s);
-    for a in 0..s.agents.len() {
-        for step in 1..s.steps {
-            let c = layout.column(PointRef { agent: a, step }).expect("free");
-            for k in 0..s.dim {
-                trial[a * n + step][k] = x[a * n + step][k] + d[c + k];
-            }
+fn step_to(layout: &FreePoints, x: &[Vec3], d: &[f64], trial: &mut [Vec3]) {
+    let n = layout.steps + 1;
+    for (p, c) in layout.columns() {
+        let i = p.agent * n + p.step;
+        for k in 0..layout.dim {
+            trial[i][k] = x[i][k] + d[c + k];
         }
     }
 }
@@ -1009,26 +1062,86 @@ struct Violations {
 }
 
 fn violations(s: &Scenario, x: &[Vec3], ch: &Choices, reachability: bool) -> Violations {
+    let mut v = Violations { sum: 0.0, max: 0.0 };
+    for_each_violation(s, x, ch, reachability, |_, e| {
+        v.sum += e;
+        v.max = v.max.max(e);
+    });
+    v
+}
+
+/// The largest violation at `x` of a constraint that involves none of the `moving` agents.
+fn fixed_violation(
+    s: &Scenario,
+    x: &[Vec3],
+    ch: &Choices,
+    reachability: bool,
+    moving: &[bool],
+) -> f64 {
+    let mut max = 0.0_f64;
+    for_each_violation(s, x, ch, reachability, |agents, e| {
+        if !agents.iter().any(|&a| moving[a]) {
+            max = max.max(e);
+        }
+    });
+    max
+}
+
+/// The agents a re-plan from `x` has to move: every agent with a constraint `x` breaks (by
+/// more than `tol`; both agents of a co-observation or a separation), and their partners in
+/// the schedule (a moved meeting moves both). Empty when `x` meets every constraint.
+pub fn agents_to_replan(
+    s: &Scenario,
+    x: &[Vec3],
+    ch: &Choices,
+    reachability: bool,
+    tol: f64,
+) -> Vec<bool> {
+    let mut broken = vec![false; s.agents.len()];
+    for_each_violation(s, x, ch, reachability, |agents, e| {
+        if e > tol {
+            for &a in agents {
+                broken[a] = true;
+            }
+        }
+    });
+    let mut moving = broken.clone();
+    for c in &s.schedule {
+        let [a, b] = c.agents;
+        if broken[a] || broken[b] {
+            (moving[a], moving[b]) = (true, true);
+        }
+    }
+    moving
+}
+
+/// Calls `f(agents, e)` for every violation `e > 0` of the refinement's (tightened)
+/// constraints at `x`, with the agents it involves.
+fn for_each_violation(
+    s: &Scenario,
+    x: &[Vec3],
+    ch: &Choices,
+    reachability: bool,
+    mut f: impl FnMut(&[usize], f64),
+) {
     let n = s.steps + 1;
     let m = s.security.margin;
     let at = |a: usize, j: usize| x[a * n + j];
-    let mut v = Violations { sum: 0.0, max: 0.0 };
-    let mut add = |e: f64| {
+    let mut add = |agents: &[usize], e: f64| {
         if e > 0.0 {
-            v.sum += e;
-            v.max = v.max.max(e);
+            f(agents, e);
         }
     };
     for (a, agent) in s.agents.iter().enumerate() {
         let limit = agent.vmax * s.dt * (1.0 - 1e-4);
         for j in 0..s.steps {
             let (p, q) = (at(a, j), at(a, j + 1));
-            add((q - p).norm() - limit);
+            add(&[a], (q - p).norm() - limit);
             if j > 0 {
-                add(s.boundary.signed_distance(&p) + m);
+                add(&[a], s.boundary.signed_distance(&p) + m);
             }
             for o in &s.obstacles {
-                add(m - best_separation(&o.zone, &p, &q));
+                add(&[a], m - best_separation(&o.zone, &p, &q));
             }
         }
     }
@@ -1037,17 +1150,21 @@ fn violations(s: &Scenario, x: &[Vec3], ch: &Choices, reachability: bool) -> Vio
             for a in 0..b {
                 for j in 0..s.steps {
                     let (p, q) = (at(a, j) - at(b, j), at(a, j + 1) - at(b, j + 1));
-                    add(s.separation - segment_distance_to_origin(&p, &q));
+                    add(&[a, b], s.separation - segment_distance_to_origin(&p, &q));
                 }
             }
         }
     }
     for (w, &j) in s.waypoints.iter().zip(&ch.waypoints) {
-        add((at(w.agent, j) - w.position).norm() - 0.5 * w.radius);
+        add(
+            &[w.agent],
+            (at(w.agent, j) - w.position).norm() - 0.5 * w.radius,
+        );
     }
     let r = s.observation_radius;
     for (c, &j) in s.schedule.iter().zip(&ch.schedule) {
-        add((at(c.agents[0], j) - at(c.agents[1], j)).norm() - (r - m).max(0.5 * r));
+        let e = (at(c.agents[0], j) - at(c.agents[1], j)).norm() - (r - m).max(0.5 * r);
+        add(&c.agents, e);
     }
     for &crate::scenario::SensorObservationAt {
         agent: a,
@@ -1056,7 +1173,10 @@ fn violations(s: &Scenario, x: &[Vec3], ch: &Choices, reachability: bool) -> Vio
     } in &ch.sensors
     {
         let sen = &s.sensors[k];
-        add((at(a, j) - sen.position).norm() - (sen.radius - m).max(0.5 * sen.radius));
+        add(
+            &[a],
+            (at(a, j) - sen.position).norm() - (sen.radius - m).max(0.5 * sen.radius),
+        );
     }
     if reachability {
         for (a, agent) in s.agents.iter().enumerate() {
@@ -1064,12 +1184,14 @@ fn violations(s: &Scenario, x: &[Vec3], ch: &Choices, reachability: bool) -> Vio
             for w in steps.windows(2) {
                 let need = agent.vmax * (w[1] - w[0]) as f64 * s.dt + 2.0 * m;
                 for z in &s.forbidden {
-                    add(need - min_focal_sum(&z.zone, &at(a, w[0]), &at(a, w[1])).phi);
+                    add(
+                        &[a],
+                        need - min_focal_sum(&z.zone, &at(a, w[0]), &at(a, w[1])).phi,
+                    );
                 }
             }
         }
     }
-    v
 }
 
 /// The distance from the origin to the segment `[p, q]`.
@@ -1109,6 +1231,67 @@ fn observation_steps(s: &Scenario, ch: &Choices, a: usize) -> Vec<usize> {
     steps.sort_unstable();
     steps.dedup();
     steps
+}
+
+/// The reachability shortfall of agent `a`'s intervals at `x` under `ch`: the sum over its
+/// intervals and the zones of `2a + 2m − φ` where positive (zero: every interval is clear).
+fn reachability_shortfall(s: &Scenario, x: &[Vec3], ch: &Choices, a: usize) -> f64 {
+    let (n, m) = (s.steps + 1, s.security.margin);
+    let vmax = s.agents[a].vmax;
+    observation_steps(s, ch, a)
+        .windows(2)
+        .map(|w| {
+            let need = vmax * (w[1] - w[0]) as f64 * s.dt + 2.0 * m;
+            s.forbidden
+                .iter()
+                .map(|z| {
+                    let phi = min_focal_sum(&z.zone, &x[a * n + w[0]], &x[a * n + w[1]]).phi;
+                    (need - phi).max(0.0)
+                })
+                .sum::<f64>()
+        })
+        .sum()
+}
+
+/// Window steps for a warm start from `x` (a plan for a slightly different scenario): from
+/// `ch` (each window's nearest step), every co-observation whose agents have an interval `x`
+/// does not clear moves to the step of its window, among those where `x` meets it (to `tol`), that
+/// lowers the two agents' reachability shortfall most (two passes, entries in order). A plan
+/// that was secure under other window steps gets them back, so a re-plan moves only the
+/// agents the change touches.
+pub fn warm_choices(s: &Scenario, x: &[Vec3], mut ch: Choices, tol: f64) -> Choices {
+    let n = s.steps + 1;
+    let limit = (s.observation_radius - s.security.margin).max(0.5 * s.observation_radius) + tol;
+    let mut shortfall: Vec<f64> = (0..s.agents.len())
+        .map(|a| reachability_shortfall(s, x, &ch, a))
+        .collect();
+    for _pass in 0..2 {
+        for (i, c) in s.schedule.iter().enumerate() {
+            let [a, b] = c.agents;
+            if shortfall[a] + shortfall[b] <= 0.0 {
+                continue;
+            }
+            let (mut best, mut best_steps) = (shortfall[a] + shortfall[b], ch.schedule[i]);
+            let mut best_pair = (shortfall[a], shortfall[b]);
+            for step in c.steps.0..=c.steps.1 {
+                if step == best_steps || (x[a * n + step] - x[b * n + step]).norm() > limit {
+                    continue;
+                }
+                let old = std::mem::replace(&mut ch.schedule[i], step);
+                let pair = (
+                    reachability_shortfall(s, x, &ch, a),
+                    reachability_shortfall(s, x, &ch, b),
+                );
+                ch.schedule[i] = old;
+                if pair.0 + pair.1 < best {
+                    (best, best_steps, best_pair) = (pair.0 + pair.1, step, pair);
+                }
+            }
+            ch.schedule[i] = best_steps;
+            (shortfall[a], shortfall[b]) = best_pair;
+        }
+    }
+    ch
 }
 
 /// Window steps that balance each agent's observation gaps: every `[[schedule]]` entry and
@@ -1218,7 +1401,7 @@ mod tests {
         let forced = Forced::default();
         let model = Model {
             s: &s,
-            layout: crate::admm::problem::layout(&s),
+            layout: FreePoints::new(&s, None),
             x0: &x,
             delta: 1.0,
             slack_weight: 1.0,
@@ -1255,7 +1438,7 @@ mod tests {
             let forced = Forced::default();
             let mut full = Model {
                 s: &s,
-                layout: crate::admm::problem::layout(&s),
+                layout: FreePoints::new(&s, None),
                 x0: &x,
                 delta,
                 slack_weight: settings.slack_weight,
@@ -1270,7 +1453,7 @@ mod tests {
             // the length objective is quadratic: its value at the step is the model's
             let value = |d: &[f64]| {
                 let mut trial = x.clone();
-                step_to(&s, &x, d, &mut trial);
+                step_to(&FreePoints::new(&s, None), &x, d, &mut trial);
                 objective_at(&objective, &trial, &mut grad.clone())
             };
             let (v_lazy, v_full) = (value(&d_lazy), value(&d_full));
