@@ -283,16 +283,18 @@ fn admm_from(
     progress: &mut (impl FnMut(&Progress) + Send),
 ) -> Result<Solution, admm::SolveError> {
     let t_init = std::time::Instant::now();
-    let initial = match start {
-        Start::Given => init.expect("given").to_vec(),
-        Start::Routes => problem::initial_guess(s),
+    let (initial, choices) = match start {
+        Start::Given => (init.expect("given").to_vec(), None),
+        Start::Routes => (problem::initial_guess(s), None),
         Start::Timed => {
+            // ADMM starts from the window steps the guess was built for
             let ch = crate::refine::balanced_choices(s);
-            crate::refine::timed_initial_guess(s, &problem::meeting_guess(s, &ch), &ch)
+            let guess = crate::refine::timed_initial_guess(s, &problem::meeting_guess(s, &ch), &ch);
+            (guess, Some(ch))
         }
     };
     let initial_guess = t_init.elapsed().as_secs_f64();
-    let mut sol = admm::solve(s, settings, objective, &initial, progress)?;
+    let mut sol = admm::solve_from(s, settings, objective, &initial, choices.as_ref(), progress)?;
     sol.times.initial_guess = initial_guess;
     Ok(sol)
 }

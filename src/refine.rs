@@ -731,7 +731,7 @@ fn round(
     ch: &Choices,
     delta: f64,
     settings: &RefineSettings,
-) -> Result<Option<(Vec<f64>, f64)>, RefineError> {
+) -> Result<Option<RoundStep>, RefineError> {
     let layout = FreePoints::new(s, settings.moving_agents.as_deref());
     let motion = s.agents.iter().map(|a| a.vmax).fold(0.0, f64::max) * s.dt;
     let mut forced = Forced::default();
@@ -751,25 +751,35 @@ fn round(
             },
             forced: &forced,
         };
-        let Some((d, slack)) = solve_round(&model, grad, objective, ch, settings)? else {
+        let Some(step) = solve_round(&model, grad, objective, ch, settings)? else {
             return Ok(None);
         };
         if model.near >= model.reach() {
-            return Ok(Some((d, slack)));
+            return Ok(Some(step));
         }
-        step_to(&model.layout, x0, &d, &mut trial);
+        step_to(&model.layout, x0, &step.d, &mut trial);
         let broken = model.broken_rows(&trial, ch, settings.reachability);
         if broken.obstacles.is_empty()
             && broken.separations.is_empty()
             && broken.reachability.is_empty()
         {
-            return Ok(Some((d, slack)));
+            return Ok(Some(step));
         }
         forced.obstacles.extend(broken.obstacles);
         forced.separations.extend(broken.separations);
         forced.reachability.extend(broken.reachability);
     }
     unreachable!("the third attempt writes every row")
+}
+
+/// The step a round's SOCP found.
+struct RoundStep {
+    /// Over the free variables.
+    d: Vec<f64>,
+    /// The largest slack.
+    max_slack: f64,
+    /// How much the step lowers the objective's quadratic model (`−gᵀd − ½dᵀBd`).
+    model_decrease: f64,
 }
 
 /// One SOCP of [`round`] under `model`'s rows.
@@ -779,7 +789,7 @@ fn solve_round(
     objective: &dyn Objective,
     ch: &Choices,
     settings: &RefineSettings,
-) -> Result<Option<(Vec<f64>, f64)>, RefineError> {
+) -> Result<Option<RoundStep>, RefineError> {
     let (s, layout, delta) = (model.s, &model.layout, model.delta);
     let nv = layout.n_vars;
     let mut socp = Socp::new(nv);
@@ -796,8 +806,13 @@ fn solve_round(
     if settings.reachability {
         model.reachability(&mut socp, ch);
     }
-    // trust region |d_i| ≤ Δ, slacks ≥ 0
+    // trust region |d_i| ≤ Δ (no rows when Δ spans the world: the boundary rows bound every
+    // point then), slacks ≥ 0
+    let trust_rows = delta < s.world_size();
     for c in 0..socp.n {
+        if c < nv && !trust_rows {
+            continue;
+        }
         if c < nv {
             socp.nonpositive(&Affine {
                 terms: vec![(c, 1.0)],
@@ -826,11 +841,25 @@ fn solve_round(
     solver.solve();
     match solver.solution.status {
         IpStatus::Solved | IpStatus::AlmostSolved => {}
-        _ => return Ok(None),
+        other => {
+            if std::env::var_os("COPLAN_TRACE_REFINE").is_some() {
+                eprintln!(
+                    "refine: the SOCP ({} variables, {} rows) ended {other:?} after {} iterations",
+                    socp.n, socp.rows, solver.info.iterations
+                );
+            }
+            return Ok(None);
+        }
     }
     let v = &solver.solution.x;
     let max_slack = v[nv..].iter().copied().fold(0.0, f64::max);
-    Ok(Some((v[..nv].to_vec(), max_slack)))
+    // the model's objective change: Clarabel's objective less the slacks' cost
+    let slack_cost: f64 = (nv..socp.n).map(|c| socp.q[c] * v[c]).sum();
+    Ok(Some(RoundStep {
+        d: v[..nv].to_vec(),
+        max_slack,
+        model_decrease: slack_cost - solver.solution.obj_val,
+    }))
 }
 
 /// Refines `positions` (agent-major, start and goal included) under the choices `ch`.
@@ -873,7 +902,12 @@ pub fn refine(
         out.rounds += 1;
         let t_round = std::time::Instant::now();
         let solved = round(s, &x, &grad, objective, ch, delta, settings)?;
-        let Some((d, slack)) = solved else {
+        let Some(RoundStep {
+            d,
+            max_slack: slack,
+            model_decrease,
+        }) = solved
+        else {
             // the interior-point solver gave up (e.g. a start that breaks a constraint without
             // slack by more than the trust region can repair): try a smaller step
             failures += 1;
@@ -881,6 +915,13 @@ pub fn refine(
             continue;
         };
         failures = 0;
+        let small = settings.rel_tol * value.abs().max(1e-12);
+        if viol.max <= fixed_violation.max(1e-7) && model_decrease <= small {
+            // a feasible point where the model itself promises less than the stopping test's
+            // decrease: stationary (further rounds would be rejected at the rounding level)
+            out.stationary = true;
+            break;
+        }
         step_to(&free, &x, &d, &mut trial);
         let new_value = objective_at(objective, &trial, &mut grad_trial);
         let new_viol = violations(s, &trial, ch, settings.reachability);
@@ -907,9 +948,7 @@ pub fn refine(
         std::mem::swap(&mut grad, &mut grad_trial);
         value = new_value;
         viol = new_viol;
-        if viol.max <= fixed_violation.max(1e-7)
-            && decrease.abs() <= settings.rel_tol * value.abs().max(1e-12)
-        {
+        if viol.max <= fixed_violation.max(1e-7) && decrease.abs() <= small {
             out.stationary = true;
             break;
         }
@@ -1357,9 +1396,12 @@ pub fn balanced_choices(s: &Scenario) -> Choices {
 }
 
 /// An initial guess that respects the time structure: from `positions` (e.g. the obstacle-aware
-/// straight routes), the SOCP rounds without the reachability constraints, with the length
-/// objective, under the choices `ch`: every meeting, waypoint and sensor observation at its
-/// chosen step, reachable at the agents' speeds (slack where that is impossible).
+/// straight routes), two SOCP rounds with the length objective under the choices `ch`: every
+/// meeting, waypoint and sensor observation at its chosen step, reachable at the agents'
+/// speeds, and every reachability interval of `ch` clear of the zones (slack where that is
+/// impossible). Without the reachability rows (before session 7) ADMM started from a point
+/// that broke them by up to 0.4 m and, on a fleet of 100 robots × 400 steps, never got
+/// feasible from it (529 iterations, about 100 s, before the second start).
 pub fn timed_initial_guess(s: &Scenario, positions: &[Vec3], ch: &Choices) -> Vec<Vec3> {
     let length = crate::objective::length::SquaredLength {
         weight: 1.0,
@@ -1370,7 +1412,7 @@ pub fn timed_initial_guess(s: &Scenario, positions: &[Vec3], ch: &Choices) -> Ve
         max_rounds: 2,
         rel_tol: 1e-3,
         trust_fraction: 1.0,
-        reachability: false,
+        reachability: true,
         ..Default::default()
     };
     match refine(s, &length, positions, ch, &settings) {
@@ -1383,6 +1425,42 @@ pub fn timed_initial_guess(s: &Scenario, positions: &[Vec3], ch: &Choices) -> Ve
 mod tests {
     use super::*;
     use crate::generate::{generate, Family};
+
+    /// The timed initial guess clears the reachability intervals of the window steps it was
+    /// built for (its SOCP carries their rows), on generated scenarios whose planted plans
+    /// show that the steps allow it: ADMM then starts without a reachability violation.
+    #[test]
+    fn the_timed_guess_clears_its_reachability_intervals() {
+        let (mut clear, mut total) = (0, 0);
+        for family in [
+            Family::Lanes,
+            Family::Corridor,
+            Family::Patrol,
+            Family::Passage,
+        ] {
+            for seed in 0..6 {
+                let g = generate(family, seed);
+                let s = Scenario::from_str(&g.toml, "generated.toml", false).unwrap();
+                let ch = balanced_choices(&s);
+                let start = crate::admm::problem::meeting_guess(&s, &ch);
+                let before: f64 = (0..s.agents.len())
+                    .map(|a| reachability_shortfall(&s, &start, &ch, a))
+                    .sum();
+                let guess = timed_initial_guess(&s, &start, &ch);
+                let after: f64 = (0..s.agents.len())
+                    .map(|a| reachability_shortfall(&s, &guess, &ch, a))
+                    .sum();
+                assert!(
+                    after <= before + 1e-9,
+                    "{family:?} {seed}: {before} -> {after}"
+                );
+                total += 1;
+                clear += usize::from(after <= 1e-7);
+            }
+        }
+        eprintln!("{clear} of {total} timed guesses clear every interval");
+        assert!(clear * 10 >= total * 9, "only {clear} of {total} clear");
+    }
 
     /// Two drones swapping heights straight through each other: the relative segment passes
     /// through the origin along z, and the separation row's normal is still a unit vector.
@@ -1447,9 +1525,10 @@ mod tests {
             };
             full.near = full.reach();
             let full = solve_round(&full, &grad, &objective, &ch, &settings).unwrap();
-            let (Some((d_lazy, _)), Some((d_full, _))) = (lazy, full) else {
+            let (Some(lazy), Some(full)) = (lazy, full) else {
                 continue;
             };
+            let (d_lazy, d_full) = (lazy.d, full.d);
             // the length objective is quadratic: its value at the step is the model's
             let value = |d: &[f64]| {
                 let mut trial = x.clone();

@@ -408,9 +408,22 @@ pub fn solve(
     initial: &[Vec3],
     progress: impl FnMut(&Progress) + Send,
 ) -> Result<Solution, SolveError> {
+    solve_from(s, settings, objective, initial, None, progress)
+}
+
+/// [`solve`], with the windows' initial steps `choices` (those `initial` was built for)
+/// instead of each window's nearest step at `initial`.
+pub fn solve_from(
+    s: &Scenario,
+    settings: &Settings,
+    objective: &dyn Objective,
+    initial: &[Vec3],
+    choices: Option<&crate::refine::Choices>,
+    progress: impl FnMut(&Progress) + Send,
+) -> Result<Solution, SolveError> {
     // on a worker thread of rayon's pool, so that the parallel loops of an iteration queue
     // their tasks locally (the global queue allocates as it grows)
-    rayon::scope(|_| solve_here(s, settings, objective, initial, progress))
+    rayon::scope(|_| solve_here(s, settings, objective, initial, choices, progress))
 }
 
 fn solve_here(
@@ -418,12 +431,13 @@ fn solve_here(
     settings: &Settings,
     objective: &dyn Objective,
     initial: &[Vec3],
+    choices: Option<&crate::refine::Choices>,
     mut progress: impl FnMut(&Progress),
 ) -> Result<Solution, SolveError> {
     settings.validate()?;
     let t0 = Instant::now();
     let positions = problem::with_endpoints(s, initial);
-    let mut run = Run::new(s, settings, objective, positions)?;
+    let mut run = Run::new(s, settings, objective, positions, choices)?;
     if s.steps < 2 {
         // no free point: nothing to optimize
         (run.primal, run.dual) = (0.0, 0.0);
@@ -494,9 +508,10 @@ impl<'a> Run<'a> {
         settings: &'a Settings,
         objective: &'a dyn Objective,
         positions: Vec<Vec3>,
+        choices: Option<&crate::refine::Choices>,
     ) -> Result<Self, SolveError> {
         let t = Instant::now();
-        let base = problem::base_constraints(s, &positions);
+        let base = problem::base_constraints_from(s, &positions, choices);
         let mut times = PhaseTimes::default();
         lap(&mut times.setup, t);
         let st = build(

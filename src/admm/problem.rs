@@ -53,12 +53,29 @@ fn nearest_block(points: &[Vec3], target: &dyn Fn(usize) -> f64) -> usize {
 /// [`super::screening`]) with the windowed ones' initial choices made from `positions`
 /// (agent-major points).
 pub fn base_constraints(s: &Scenario, positions: &[Vec3]) -> Vec<Constraint> {
+    base_constraints_from(s, positions, None)
+}
+
+/// [`base_constraints`], the waypoints' and co-observations' initial steps taken from `start`
+/// when given (the steps an initial guess was built for, e.g. the timed guess's balanced
+/// steps) instead of each window's nearest step at `positions`.
+pub fn base_constraints_from(
+    s: &Scenario,
+    positions: &[Vec3],
+    start: Option<&crate::refine::Choices>,
+) -> Vec<Constraint> {
     let mut out = Vec::new();
     motion_constraints(s, &mut out);
-    waypoint_constraints(s, positions, &mut out);
-    co_observation_constraints(s, positions, &mut out);
+    waypoint_constraints(s, positions, start.map(|c| &c.waypoints[..]), &mut out);
+    co_observation_constraints(s, positions, start.map(|c| &c.schedule[..]), &mut out);
     sensor_constraints(s, positions, &mut out);
     out
+}
+
+/// The block of `step` in the window `steps`, when given and inside it.
+fn given_block(step: Option<usize>, steps: (usize, usize)) -> Option<usize> {
+    step.filter(|&j| (steps.0..=steps.1).contains(&j))
+        .map(|j| j - steps.0)
 }
 
 /// A window choice's hysteresis: 5 % of the radius it is about.
@@ -126,7 +143,12 @@ fn motion_constraints(s: &Scenario, out: &mut Vec<Constraint>) {
 }
 
 /// C3: each waypoint at a step of its window.
-fn waypoint_constraints(s: &Scenario, positions: &[Vec3], out: &mut Vec<Constraint>) {
+fn waypoint_constraints(
+    s: &Scenario,
+    positions: &[Vec3],
+    start: Option<&[usize]>,
+    out: &mut Vec<Constraint>,
+) {
     let n = s.steps + 1;
     for (i, w) in s.waypoints.iter().enumerate() {
         let pts = window_points(w.agent, w.steps);
@@ -134,7 +156,8 @@ fn waypoint_constraints(s: &Scenario, positions: &[Vec3], out: &mut Vec<Constrai
             .iter()
             .map(|p| positions[p.agent * n + p.step])
             .collect();
-        let chosen = nearest_block(&pos, &|b| (pos[b] - w.position).norm());
+        let chosen = given_block(start.map(|st| st[i]), w.steps)
+            .unwrap_or_else(|| nearest_block(&pos, &|b| (pos[b] - w.position).norm()));
         let visit = WindowedVisit {
             points: pts,
             position: w.position,
@@ -150,7 +173,12 @@ fn waypoint_constraints(s: &Scenario, positions: &[Vec3], out: &mut Vec<Constrai
 }
 
 /// C4: each scheduled co-observation at a step of its window.
-fn co_observation_constraints(s: &Scenario, positions: &[Vec3], out: &mut Vec<Constraint>) {
+fn co_observation_constraints(
+    s: &Scenario,
+    positions: &[Vec3],
+    start: Option<&[usize]>,
+    out: &mut Vec<Constraint>,
+) {
     let n = s.steps + 1;
     let margin = s.security.margin;
     for (i, c) in s.schedule.iter().enumerate() {
@@ -171,7 +199,8 @@ fn co_observation_constraints(s: &Scenario, positions: &[Vec3], out: &mut Vec<Co
                     - positions[pts[2 * b + 1].agent * n + pts[2 * b + 1].step]
             })
             .collect();
-        let chosen = nearest_block(&diffs, &|b| diffs[b].norm());
+        let chosen = given_block(start.map(|st| st[i]), c.steps)
+            .unwrap_or_else(|| nearest_block(&diffs, &|b| diffs[b].norm()));
         let r = s.observation_radius;
         let observation = CoObservation {
             schedule: i,
