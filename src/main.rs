@@ -136,8 +136,11 @@ struct PlanArgs {
     #[arg(long)]
     figure: Option<PathBuf>,
     /// Start from this plan's (or schedule's) trajectories instead of straight lines. A
-    /// re-plan after a small change (a moved goal, a new zone): the refinement runs from it
-    /// first, ADMM only when that does not reach the tolerance.
+    /// re-plan after a small change (a moved goal, a new zone): the refinement runs from it,
+    /// first moving only the agents whose start or goal moved or whose constraints it breaks
+    /// (and their schedule partners), then every agent, and ADMM only when that does not reach
+    /// the tolerance. A plan that meets every constraint with the same starts and goals is
+    /// kept as it is.
     #[arg(long)]
     init: Option<PathBuf>,
     /// Drop the reachability constraints (for comparison).

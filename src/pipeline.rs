@@ -331,11 +331,12 @@ fn keep_better(best: &mut Option<Solution>, sol: Solution) -> bool {
 
 /// A warm start from a plan close to the answer (a re-plan after a small change): the
 /// refinement straight from `init`, with each window's step the one nearest its set at
-/// `init` (what ADMM's first iteration would choose). First only the agents the change
-/// touches move ([`crate::refine::agents_to_replan`]: those whose constraints `init` breaks,
-/// and their schedule partners), the others stay as they were; when that does not reach the
-/// tolerance, every agent moves. `None` when neither reaches it; [`optimize`] then runs ADMM
-/// from `init`.
+/// `init` (what ADMM's first iteration would choose) or, where that leaves an interval
+/// uncleared, the one [`crate::refine::warm_choices`] restores. First only the agents the change
+/// touches move ([`agents_to_replan`]: those whose start or goal moved or whose constraints
+/// `init` breaks, and their schedule partners), the others stay as they were; when that does
+/// not reach the tolerance, every agent moves. When no agent is touched, `init` is the plan.
+/// `None` when neither reaches the tolerance; [`optimize`] then runs ADMM from `init`.
 fn warm_start(
     s: &Scenario,
     settings: &Settings,
@@ -365,7 +366,18 @@ fn warm_start(
         times: Default::default(),
     };
     let initial_guess = t.elapsed().as_secs_f64();
-    let local = (n_moving > 0 && n_moving < s.agents.len()).then_some(moving);
+    if n_moving == 0 {
+        // `init` meets every constraint of `s`: it is the plan (a change that only relaxes
+        // the scenario is not re-optimized; a cold run does that)
+        let mut sol = start;
+        sol.status = admm::SolverStatus::Converged;
+        sol.max_violation =
+            crate::refine::max_violation(s, &sol.positions, &sol.choices, settings.reachability);
+        (sol.primal_residual, sol.dual_residual) = (sol.max_violation, 0.0);
+        sol.times.initial_guess = initial_guess;
+        return Ok(Some(sol));
+    }
+    let local = (n_moving < s.agents.len()).then_some(moving);
     for moving in [local, None] {
         let t = std::time::Instant::now();
         let mut sol = start.clone();
@@ -385,10 +397,10 @@ fn warm_start(
     Ok(None)
 }
 
-/// The agents a re-plan from `init` (`optimize` with `init`) moves first: those whose
-/// constraints `init` breaks in `s` and their schedule partners; the others keep their
-/// trajectories unless that local re-plan falls short. All false: `init` already meets every
-/// constraint of `s`.
+/// The agents a re-plan from `init` (`optimize` with `init`) moves first: those whose start or
+/// goal moved or whose constraints `init` breaks in `s`, and their schedule partners; the
+/// others keep their trajectories unless that local re-plan falls short. All false: `init`
+/// already meets every constraint of `s` with the same endpoints, and is kept as it is.
 pub fn agents_to_replan(s: &Scenario, settings: &Settings, init: &[Vec3]) -> Vec<bool> {
     warm_point(s, settings, init).2
 }
@@ -408,12 +420,21 @@ fn warm_point(
     } else {
         choices
     };
-    let moving = crate::refine::agents_to_replan(
+    // an agent whose start or goal is not where `init` has it is re-planned, even when the
+    // new endpoint breaks no constraint (a moved goal within one step's reach)
+    let n = s.steps + 1;
+    let moved: Vec<bool> = (0..s.agents.len())
+        .map(|a| {
+            init[a * n] != positions[a * n] || init[a * n + s.steps] != positions[a * n + s.steps]
+        })
+        .collect();
+    let moving = crate::refine::agents_to_replan_from(
         s,
         &positions,
         &choices,
         settings.reachability,
         settings.tolerance,
+        moved,
     );
     (positions, choices, moving)
 }

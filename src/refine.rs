@@ -839,8 +839,14 @@ fn solve_round(
     let mut solver = DefaultSolver::new(&p, &socp.q, &a, &socp.b, &socp.cones, ip)
         .map_err(|e| RefineError::Solver(e.to_string()))?;
     solver.solve();
+    let info = &solver.info;
     match solver.solution.status {
         IpStatus::Solved | IpStatus::AlmostSolved => {}
+        // stopped short of the duality-gap tolerance at a primal-feasible point (on the
+        // largest fleets the gap stalls at ~1e-4 of an objective whose scale is the step's
+        // decrease, near zero): the step is usable, and the merit test judges it
+        IpStatus::NumericalError | IpStatus::InsufficientProgress | IpStatus::MaxIterations
+            if info.res_primal <= 1e-7 && solver.solution.x.iter().all(|v| v.is_finite()) => {}
         other => {
             if std::env::var_os("COPLAN_TRACE_REFINE").is_some() {
                 eprintln!(
@@ -1109,6 +1115,12 @@ fn violations(s: &Scenario, x: &[Vec3], ch: &Choices, reachability: bool) -> Vio
     v
 }
 
+/// The largest violation at `x` of the refinement's (tightened) constraints under `ch`, metres
+/// (zero when every one is met).
+pub fn max_violation(s: &Scenario, x: &[Vec3], ch: &Choices, reachability: bool) -> f64 {
+    violations(s, x, ch, reachability).max
+}
+
 /// The largest violation at `x` of a constraint that involves none of the `moving` agents.
 fn fixed_violation(
     s: &Scenario,
@@ -1136,7 +1148,20 @@ pub fn agents_to_replan(
     reachability: bool,
     tol: f64,
 ) -> Vec<bool> {
-    let mut broken = vec![false; s.agents.len()];
+    agents_to_replan_from(s, x, ch, reachability, tol, vec![false; s.agents.len()])
+}
+
+/// [`agents_to_replan`], with the agents in `touched` (e.g. those whose start or goal moved)
+/// counted as breaking a constraint.
+pub fn agents_to_replan_from(
+    s: &Scenario,
+    x: &[Vec3],
+    ch: &Choices,
+    reachability: bool,
+    tol: f64,
+    touched: Vec<bool>,
+) -> Vec<bool> {
+    let mut broken = touched;
     for_each_violation(s, x, ch, reachability, |agents, e| {
         if e > tol {
             for &a in agents {

@@ -143,3 +143,18 @@ fn a_secure_plan_restarted_on_its_own_scenario_moves_nobody() {
     }
     assert!(checked >= 20, "only {checked} secure plans checked");
 }
+
+/// A plan that meets every constraint of the scenario with the same starts and goals is kept as
+/// it is: re-planning it changes nothing and runs no round.
+#[test]
+fn an_unbroken_plan_is_kept_as_it_is() {
+    let s = load("warehouse_waypoints.toml", |t| t);
+    let settings = Settings::for_scenario(&s);
+    let cold = pipeline::optimize(&s, &settings, None, |_| {}).unwrap();
+    assert!(secure(&s, &cold, &settings));
+    let again = pipeline::optimize(&s, &settings, Some(&cold.positions), |_| {}).unwrap();
+    assert_eq!(again.positions, cold.positions);
+    assert_eq!((again.iterations, again.refine_rounds), (0, 0));
+    assert!(again.max_violation <= settings.tolerance);
+    assert!(secure(&s, &again, &settings));
+}
