@@ -45,7 +45,9 @@ use clarabel::solver::{
 pub struct RefineSettings {
     /// Most SOCP rounds. Default 30.
     pub max_rounds: usize,
-    /// Stop when a round lowers the objective by less than this fraction. Default 1e-6.
+    /// Stop when a round lowers the objective by less than this fraction. Default 1e-4 (0.01 %;
+    /// on the generated corpus the objectives agree with those of 1e-6 to three digits, and on
+    /// the largest fleets a round takes seconds).
     pub rel_tol: f64,
     /// Penalty per metre of slack, relative to the objective's gradient scale (its largest
     /// component, or objective / world size, at least 1). Default 1e4.
@@ -64,7 +66,7 @@ impl Default for RefineSettings {
     fn default() -> Self {
         Self {
             max_rounds: 30,
-            rel_tol: 1e-6,
+            rel_tol: 1e-4,
             slack_weight: 1e4,
             trust_fraction: 0.1,
             reachability: true,
@@ -1421,7 +1423,7 @@ pub fn balanced_choices(s: &Scenario) -> Choices {
 }
 
 /// An initial guess that respects the time structure: from `positions` (e.g. the obstacle-aware
-/// straight routes), two SOCP rounds with the length objective under the choices `ch`: every
+/// straight routes), one SOCP round with the length objective under the choices `ch`: every
 /// meeting, waypoint and sensor observation at its chosen step, reachable at the agents'
 /// speeds, and every reachability interval of `ch` clear of the zones (slack where that is
 /// impossible). Without the reachability rows (before session 7) ADMM started from a point
@@ -1434,7 +1436,7 @@ pub fn timed_initial_guess(s: &Scenario, positions: &[Vec3], ch: &Choices) -> Ve
         steps: s.steps,
     };
     let settings = RefineSettings {
-        max_rounds: 2,
+        max_rounds: 1,
         rel_tol: 1e-3,
         trust_fraction: 1.0,
         reachability: true,
