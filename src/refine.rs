@@ -952,11 +952,16 @@ pub fn refine(
                 out.rounds, t_round.elapsed().as_secs_f64() * 1e3, new_viol.max
             );
         }
+        // a round that mends violations lowers the merit a lot and the objective not at all:
+        // when its step, optimal for the model, stayed well inside the trust region, the
+        // next round has nothing left to gain either
+        let objective_settled =
+            (value - new_value).abs() <= small && d.iter().all(|v| v.abs() < 0.5 * delta);
         std::mem::swap(&mut x, &mut trial);
         std::mem::swap(&mut grad, &mut grad_trial);
         value = new_value;
         viol = new_viol;
-        if viol.max <= fixed_violation.max(1e-7) && decrease.abs() <= small {
+        if viol.max <= fixed_violation.max(1e-7) && (decrease.abs() <= small || objective_settled) {
             out.stationary = true;
             break;
         }
