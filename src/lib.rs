@@ -36,4 +36,5 @@ pub mod render;
 pub mod ros_map;
 pub mod scenario;
 pub mod schedule;
+pub mod teams;
 pub mod verify;

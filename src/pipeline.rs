@@ -212,7 +212,53 @@ pub fn diagnose(s: &Scenario, report: &Report) -> Vec<String> {
 /// the straight segments' clearance of obstacles (ADMM constrains the steps only), repairs an ADMM result
 /// short of the tolerance, and reaches the local optimum ADMM only approaches (exactly for
 /// `length`; eight rounds of a trust-region polish for exploration).
+///
+/// A scenario whose agents form independent teams ([`crate::teams`]: no co-observation chain
+/// between them, no separation, the `length` objective) is solved team by team, the teams
+/// concurrently, and merged.
 pub fn optimize(
+    s: &Scenario,
+    settings: &Settings,
+    init: Option<&[Vec3]>,
+    progress: impl FnMut(&Progress) + Send,
+) -> Result<Solution, admm::SolveError> {
+    match crate::teams::independent_teams(s) {
+        Some(teams) => optimize_teams(s, settings, init, progress, &teams),
+        None => optimize_together(s, settings, init, progress),
+    }
+}
+
+/// [`optimize`] of independent teams: each its own scenario, solved concurrently (rayon),
+/// merged in team order (deterministic: each team's solve is).
+fn optimize_teams(
+    s: &Scenario,
+    settings: &Settings,
+    init: Option<&[Vec3]>,
+    progress: impl FnMut(&Progress) + Send,
+    teams: &[Vec<usize>],
+) -> Result<Solution, admm::SolveError> {
+    use rayon::prelude::*;
+    let t0 = std::time::Instant::now();
+    let progress = std::sync::Mutex::new(progress);
+    let parts = teams
+        .par_iter()
+        .map(|team| {
+            let sub = crate::teams::team_scenario(s, team);
+            let sub_init = init.map(|x| crate::teams::team_positions(s, team, x));
+            optimize_together(&sub, settings, sub_init.as_deref(), |p| {
+                if let Ok(mut report) = progress.lock() {
+                    report(p);
+                }
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut sol = crate::teams::merge(s, teams, parts);
+    sol.seconds = t0.elapsed().as_secs_f64();
+    Ok(sol)
+}
+
+/// [`optimize`] of the whole scenario as one problem.
+fn optimize_together(
     s: &Scenario,
     settings: &Settings,
     init: Option<&[Vec3]>,

@@ -1,0 +1,206 @@
+//! Independent sub-teams (issue 13, item 4): agents that never observe each other, directly or
+//! through a chain of `[[schedule]]` entries, are separate problems when nothing else couples
+//! them. [`optimize`](crate::pipeline::optimize) solves each team as a scenario of its own,
+//! concurrently, and merges the results.
+//!
+//! # When a scenario splits
+//! The teams are the connected components of the graph whose vertices are the agents and whose
+//! edges are the co-observations. Everything else a constraint sees belongs to one agent
+//! (speed, boundary, obstacles, waypoints, sensors, its reachability intervals), except
+//! - `[motion] separation > 0`: every pair of agents is coupled, so the scenario does not split;
+//! - the exploration objective: the agents share one uncertainty field (covering a cell twice
+//!   is worth less than once), so it does not split either.
+//!
+//! With the `length` objective the objective is a sum over agents, so the merged plan is what
+//! one solve of the whole scenario aims at; its iterates differ (ADMM's penalty adapts per
+//! team), so the plans are not bit-identical to an unsplit run. The merged plan is audited
+//! whole, like any other.
+
+use crate::admm::Solution;
+use crate::scenario::{ObjectiveKind, Scenario};
+
+/// The scenario's independent teams (agent indices, ascending, teams ordered by their first
+/// agent), or `None` when it does not split (one team, a separation, or exploration).
+pub fn independent_teams(s: &Scenario) -> Option<Vec<Vec<usize>>> {
+    if s.separation > 0.0 || s.objective.kind == ObjectiveKind::Exploration {
+        return None;
+    }
+    let mut root: Vec<usize> = (0..s.agents.len()).collect();
+    fn find(root: &mut [usize], mut a: usize) -> usize {
+        while root[a] != a {
+            root[a] = root[root[a]];
+            a = root[a];
+        }
+        a
+    }
+    for c in &s.schedule {
+        let (a, b) = (find(&mut root, c.agents[0]), find(&mut root, c.agents[1]));
+        // the smaller index is the root, so a team is named by its first agent
+        root[a.max(b)] = a.min(b);
+    }
+    let mut teams: Vec<Vec<usize>> = Vec::new();
+    let mut team_of_root = vec![usize::MAX; s.agents.len()];
+    for a in 0..s.agents.len() {
+        let r = find(&mut root, a);
+        if team_of_root[r] == usize::MAX {
+            team_of_root[r] = teams.len();
+            teams.push(Vec::new());
+        }
+        teams[team_of_root[r]].push(a);
+    }
+    (teams.len() > 1).then_some(teams)
+}
+
+/// The scenario of one team: its agents (in order), their waypoints, the co-observations among
+/// them, every sensor with its agent list restricted to them, and the planned sensor
+/// observations of its agents; the world, the timing and the settings unchanged.
+pub fn team_scenario(s: &Scenario, team: &[usize]) -> Scenario {
+    let index = |a: usize| team.iter().position(|&t| t == a);
+    let mut sub = s.clone();
+    sub.agents = team.iter().map(|&a| s.agents[a].clone()).collect();
+    sub.waypoints = s
+        .waypoints
+        .iter()
+        .filter_map(|w| {
+            index(w.agent).map(|agent| crate::scenario::Waypoint { agent, ..w.clone() })
+        })
+        .collect();
+    sub.schedule = s
+        .schedule
+        .iter()
+        .filter_map(|c| {
+            let (a, b) = (index(c.agents[0])?, index(c.agents[1])?);
+            Some(crate::scenario::ScheduledObservation {
+                agents: [a, b],
+                ..c.clone()
+            })
+        })
+        .collect();
+    for sensor in &mut sub.sensors {
+        sensor.agents = sensor.agents.iter().filter_map(|&a| index(a)).collect();
+    }
+    sub.planned_sensor_observations = s
+        .planned_sensor_observations
+        .iter()
+        .filter_map(|o| {
+            index(o.agent).map(|agent| crate::scenario::SensorObservationAt { agent, ..*o })
+        })
+        .collect();
+    sub
+}
+
+/// Team `team`'s share of agent-major `positions` of the whole scenario.
+pub fn team_positions(
+    s: &Scenario,
+    team: &[usize],
+    positions: &[crate::geometry::Vec3],
+) -> Vec<crate::geometry::Vec3> {
+    let n = s.steps + 1;
+    team.iter()
+        .flat_map(|&a| positions[a * n..(a + 1) * n].iter().copied())
+        .collect()
+}
+
+/// One solution of the whole scenario from the teams' solutions (`parts[k]` solves
+/// `team_scenario(s, &teams[k])`): trajectories and window steps put back in place, the
+/// observations and the objective recomputed for the whole scenario, the status the worst of
+/// the teams', counts and violations their maxima (the teams ran concurrently), phase times
+/// their sums.
+pub fn merge(s: &Scenario, teams: &[Vec<usize>], parts: Vec<Solution>) -> Solution {
+    let n = s.steps + 1;
+    let mut positions = vec![crate::geometry::Vec3::zeros(); s.agents.len() * n];
+    let mut choices = crate::refine::Choices {
+        waypoints: vec![0; s.waypoints.len()],
+        schedule: vec![0; s.schedule.len()],
+        sensors: Vec::new(),
+    };
+    for (team, part) in teams.iter().zip(&parts) {
+        for (k, &a) in team.iter().enumerate() {
+            positions[a * n..(a + 1) * n].copy_from_slice(&part.positions[k * n..(k + 1) * n]);
+        }
+        let sub_waypoints = s
+            .waypoints
+            .iter()
+            .enumerate()
+            .filter(|(_, w)| team.contains(&w.agent));
+        for ((i, _), &step) in sub_waypoints.zip(&part.choices.waypoints) {
+            choices.waypoints[i] = step;
+        }
+        let sub_schedule = s
+            .schedule
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| team.contains(&c.agents[0]));
+        for ((i, _), &step) in sub_schedule.zip(&part.choices.schedule) {
+            choices.schedule[i] = step;
+        }
+        choices.sensors.extend(part.choices.sensors.iter().map(|o| {
+            crate::scenario::SensorObservationAt {
+                agent: team[o.agent],
+                ..*o
+            }
+        }));
+    }
+    // the order of a whole solve: sensor by sensor, each in its agent list's order
+    choices.sensors.sort_by_key(|o| {
+        let sensor = &s.sensors[o.sensor];
+        let rank = sensor
+            .agents
+            .iter()
+            .position(|&a| a == o.agent)
+            .unwrap_or(usize::MAX);
+        (o.sensor, rank, o.agent, o.step)
+    });
+    let objective = crate::pipeline::objective_for(s);
+    let mut grad = vec![crate::geometry::Vec3::zeros(); positions.len()];
+    let value = objective.value_gradient(&positions, &mut grad);
+    let worst_part = (0..parts.len())
+        .max_by(|&i, &j| status_rank(&parts[i]).cmp(&status_rank(&parts[j])))
+        .expect("two teams or more");
+    let max = |f: fn(&Solution) -> f64| parts.iter().map(f).fold(0.0, f64::max);
+    let mut times = crate::admm::PhaseTimes::default();
+    for p in &parts {
+        add_times(&mut times, &p.times);
+    }
+    Solution {
+        observations: crate::admm::problem::observations_of(s, &choices),
+        positions,
+        status: parts[worst_part].status,
+        iterations: parts.iter().map(|p| p.iterations).max().unwrap_or(0),
+        polish_iterations: parts.iter().map(|p| p.polish_iterations).max().unwrap_or(0),
+        seconds: max(|p| p.seconds),
+        objective: value,
+        max_violation: max(|p| p.max_violation),
+        primal_residual: max(|p| p.primal_residual),
+        dual_residual: max(|p| p.dual_residual),
+        worst: parts[worst_part].worst.clone(),
+        choices,
+        refine_rounds: parts.iter().map(|p| p.refine_rounds).max().unwrap_or(0),
+        objective_admm: parts.iter().map(|p| p.objective_admm).sum(),
+        times,
+    }
+}
+
+/// How far a status is from converged (0 converged, higher worse).
+fn status_rank(sol: &Solution) -> u8 {
+    use crate::admm::SolverStatus::*;
+    match sol.status {
+        Converged => 0,
+        TimeLimit => 1,
+        IterationLimit => 2,
+        Stalled => 3,
+    }
+}
+
+fn add_times(total: &mut crate::admm::PhaseTimes, t: &crate::admm::PhaseTimes) {
+    total.setup += t.setup;
+    total.evaluation += t.evaluation;
+    total.assembly += t.assembly;
+    total.factorization += t.factorization;
+    total.solve += t.solve;
+    total.projection += t.projection;
+    total.objective += t.objective;
+    total.refinement += t.refinement;
+    total.initial_guess += t.initial_guess;
+    total.admm += t.admm;
+}
