@@ -204,3 +204,79 @@ fn add_times(total: &mut crate::admm::PhaseTimes, t: &crate::admm::PhaseTimes) {
     total.initial_guess += t.initial_guess;
     total.admm += t.admm;
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::admm::problem;
+    use crate::generate::{generate, Family};
+
+    /// The premise of the per-agent split (ARCHITECTURE.md, "Beyond one machine"): every
+    /// constraint ADMM carries touches one agent's points, except a co-observation, which
+    /// touches exactly its two agents. Over generated scenarios of every family.
+    #[test]
+    fn only_co_observations_couple_agents() {
+        let mut coupling = 0;
+        for family in Family::ALL {
+            for seed in 0..3 {
+                let g = generate(family, seed);
+                let s = Scenario::from_str(&g.toml, "generated.toml", false).unwrap();
+                let x = problem::initial_guess(&s);
+                let mut constraints = problem::base_constraints(&s, &x);
+                let keys: Vec<_> = (0..s.agents.len())
+                    .flat_map(|agent| {
+                        let steps = problem::observation_steps(
+                            &s,
+                            &problem::realized_observations(&s, &constraints),
+                            agent,
+                        );
+                        let zones = s.forbidden.len();
+                        steps
+                            .windows(2)
+                            .flat_map(move |w| {
+                                (0..zones).map(move |zone| {
+                                    crate::admm::screening::ReachabilityKey {
+                                        agent,
+                                        from: w[0],
+                                        to: w[1],
+                                        zone,
+                                    }
+                                })
+                            })
+                            .collect::<Vec<_>>()
+                    })
+                    .collect();
+                constraints.extend(problem::reachability_constraints(
+                    &s,
+                    &keys,
+                    crate::scenario::Formulation::Focal,
+                ));
+                for c in &constraints {
+                    let mut agents: Vec<usize> = c.map.points().iter().map(|p| p.agent).collect();
+                    agents.sort_unstable();
+                    agents.dedup();
+                    if c.label.starts_with("schedule[") {
+                        let i: usize = c.label["schedule[".len()..]
+                            .split(']')
+                            .next()
+                            .unwrap()
+                            .parse()
+                            .unwrap();
+                        let mut pair = s.schedule[i].agents.to_vec();
+                        pair.sort_unstable();
+                        assert_eq!(agents, pair, "{family:?} {seed}: {}", c.label);
+                        coupling += 1;
+                    } else {
+                        assert_eq!(
+                            agents.len(),
+                            1,
+                            "{family:?} {seed}: {} couples {agents:?}",
+                            c.label
+                        );
+                    }
+                }
+            }
+        }
+        assert!(coupling > 0, "some co-observation was checked");
+    }
+}
