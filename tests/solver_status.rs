@@ -36,6 +36,16 @@ fn converged_reaches_the_known_optimum() {
             "step {j}: {p:?}"
         );
     }
+    // over-relaxed ADMM (the option, not the default) converges too, refinement off; its dual
+    // residual is met farther from the optimum (2.022 here), which the refinement closes
+    let relaxed = run(FREE, |s| s.relaxation = 1.6);
+    assert_eq!(relaxed.status, SolverStatus::Converged);
+    assert!(relaxed.max_violation <= 1e-4);
+    assert!(
+        (relaxed.objective - 2.0).abs() < 0.05,
+        "{}",
+        relaxed.objective
+    );
     let sol = run(VIA, |_| {});
     assert_eq!(sol.status, SolverStatus::Converged);
     assert!(sol.max_violation <= 1e-4);
@@ -82,6 +92,8 @@ fn settings_outside_their_domain_are_typed_errors() {
             s.rho_update_period = 0
         }),
         ("max_iterations", |s: &mut Settings| s.max_iterations = 0),
+        ("relaxation", |s: &mut Settings| s.relaxation = 2.0),
+        ("relaxation", |s: &mut Settings| s.relaxation = f64::NAN),
     ] {
         let mut settings = Settings::for_scenario(&s);
         tune(&mut settings);

@@ -101,6 +101,11 @@ pub struct Settings {
     /// [`screening`]; the refinement and the verifier check every one). `f64::INFINITY` carries
     /// every constraint. Default: [`screening::default_distance`].
     pub screening: f64,
+    /// Over-relaxation α of the z- and u-updates: `D̂ = α D + (1 − α) z_prev` takes the place
+    /// of `D` in them (1: plain ADMM), in (0, 2); polishing always uses 1. Default 1: OSQP's
+    /// 1.6 gave more iterations on the generated corpus (median 73 against 61, every plan still
+    /// secure; BENCHMARKS.md "Scale").
+    pub relaxation: f64,
 }
 
 impl Settings {
@@ -126,6 +131,7 @@ impl Settings {
             polish_rho: 1e6,
             objective_tolerance: 1e-5,
             screening: screening::default_distance(s),
+            relaxation: 1.0,
         }
     }
 
@@ -167,6 +173,9 @@ impl Settings {
         }
         if !(self.screening > 0.0) {
             return invalid("screening", "positive (inf: no screening)", self.screening);
+        }
+        if !(self.relaxation > 0.0 && self.relaxation < 2.0) {
+            return invalid("relaxation", "in (0, 2)", self.relaxation);
         }
         if !(self.rho_max > 0.0 && self.polish_rho > 0.0) {
             return invalid(
@@ -712,14 +721,21 @@ impl<'a> Run<'a> {
         if self.polishing {
             st.u.iter_mut().for_each(|u| *u = 0.0);
         }
+        // over-relaxation (α = 1: plain ADMM); polishing keeps the plain update
+        let alpha = if self.polishing {
+            1.0
+        } else {
+            self.settings.relaxation
+        };
+        let relaxed = |d: f64, z_prev: f64| alpha * d + (1.0 - alpha) * z_prev;
         for i in 0..st.z.len() {
-            st.z[i] = st.d[i] + st.u[i];
+            st.z[i] = relaxed(st.d[i], self.z_old[i]) + st.u[i];
         }
         let t = Instant::now();
         project_all(st);
         lap(&mut self.times.projection, t);
         for i in 0..st.u.len() {
-            st.u[i] += st.d[i] - st.z[i];
+            st.u[i] += relaxed(st.d[i], self.z_old[i]) - st.z[i];
         }
         self.primal =
             st.d.iter()
