@@ -878,11 +878,10 @@ pub fn refine(
     ch: &Choices,
     settings: &RefineSettings,
 ) -> Result<Refined, RefineError> {
-    let mut x = positions.to_vec();
+    let x = positions.to_vec();
     let mut grad = vec![Vec3::zeros(); x.len()];
-    let mut value = objective_at(objective, &x, &mut grad);
-    let mut viol = violations(s, &x, ch, settings.reachability);
-    let mut delta = settings.trust_fraction * s.world_size();
+    let value = objective_at(objective, &x, &mut grad);
+    let viol = violations(s, &x, ch, settings.reachability);
     let settings = &penalty_scaled(s, settings, &grad, value);
     let mut out = Refined {
         positions: x.clone(),
@@ -897,80 +896,149 @@ pub fn refine(
         out.stationary = true;
         return Ok(out);
     }
-    let free = FreePoints::new(s, settings.moving_agents.as_deref());
-    // what the agents that do not move break, no round can mend: the stopping test allows it
-    let fixed_violation = settings.moving_agents.as_deref().map_or(0.0, |moving| {
-        fixed_violation(s, &x, ch, settings.reachability, moving)
-    });
-    let mut trial = x.clone();
-    let mut grad_trial = grad.clone();
-    let mut failures = 0;
-    let trace = std::env::var_os("COPLAN_TRACE_REFINE").is_some();
-    while out.rounds < settings.max_rounds && failures < 3 {
-        out.rounds += 1;
-        let t_round = std::time::Instant::now();
-        let solved = round(s, &x, &grad, objective, ch, delta, settings)?;
-        let Some(RoundStep {
-            d,
-            max_slack: slack,
-            model_decrease,
-        }) = solved
-        else {
-            // the interior-point solver gave up (e.g. a start that breaks a constraint without
-            // slack by more than the trust region can repair): try a smaller step
-            failures += 1;
-            delta *= 0.5;
-            continue;
-        };
-        failures = 0;
-        let small = settings.rel_tol * value.abs().max(1e-12);
-        if viol.max <= fixed_violation.max(1e-7) && model_decrease <= small {
-            // a feasible point where the model itself promises less than the stopping test's
-            // decrease: stationary (further rounds would be rejected at the rounding level)
-            out.stationary = true;
-            break;
+    let run = Refinement {
+        s,
+        objective,
+        ch,
+        settings,
+        free: FreePoints::new(s, settings.moving_agents.as_deref()),
+        // what the agents that do not move break, no round can mend: the stopping test
+        // allows it
+        fixed_violation: settings.moving_agents.as_deref().map_or(0.0, |moving| {
+            fixed_violation(s, &x, ch, settings.reachability, moving)
+        }),
+        trace: std::env::var_os("COPLAN_TRACE_REFINE").is_some(),
+    };
+    let mut at = Current {
+        trial: x.clone(),
+        grad_trial: grad.clone(),
+        x,
+        grad,
+        value,
+        viol,
+    };
+    let mut delta = settings.trust_fraction * s.world_size();
+    (out.rounds, out.stationary) = run.rounds(&mut at, &mut delta)?;
+    out.positions = at.x;
+    out.objective = at.value;
+    out.max_slack = at.viol.max;
+    out.violation_sum = at.viol.sum;
+    Ok(out)
+}
+
+/// What stays fixed through a refinement's rounds.
+struct Refinement<'a> {
+    s: &'a Scenario,
+    objective: &'a dyn Objective,
+    ch: &'a Choices,
+    settings: &'a RefineSettings,
+    free: FreePoints,
+    /// The largest violation of a constraint of agents that do not move.
+    fixed_violation: f64,
+    trace: bool,
+}
+
+/// The refinement's current point, and the buffers of a trial step.
+struct Current {
+    x: Vec<Vec3>,
+    grad: Vec<Vec3>,
+    value: f64,
+    viol: Violations,
+    trial: Vec<Vec3>,
+    grad_trial: Vec<Vec3>,
+}
+
+impl Refinement<'_> {
+    /// The SOCP rounds from `at` with trust region `delta`, until the stopping test, the round
+    /// limit, or three solver failures in a row: the rounds solved and whether it stopped
+    /// stationary.
+    fn rounds(&self, at: &mut Current, delta: &mut f64) -> Result<(usize, bool), RefineError> {
+        let (s, settings) = (self.s, self.settings);
+        let (mut rounds, mut failures) = (0, 0);
+        while rounds < settings.max_rounds && failures < 3 {
+            rounds += 1;
+            let t_round = std::time::Instant::now();
+            let solved = round(
+                s,
+                &at.x,
+                &at.grad,
+                self.objective,
+                self.ch,
+                *delta,
+                settings,
+            )?;
+            let Some(step) = solved else {
+                // the interior-point solver gave up (e.g. a start that breaks a constraint
+                // without slack by more than the trust region can repair): a smaller step
+                failures += 1;
+                *delta *= 0.5;
+                continue;
+            };
+            failures = 0;
+            let small = settings.rel_tol * at.value.abs().max(1e-12);
+            if self.feasible(&at.viol) && step.model_decrease <= small {
+                // a feasible point where the model itself promises less than the stopping
+                // test's decrease: stationary (more rounds would be rejected at rounding level)
+                return Ok((rounds, true));
+            }
+            match self.try_step(at, &step, *delta, small) {
+                Some(stationary) => {
+                    if self.trace {
+                        eprintln!(
+                            "refine round {rounds}: SOCP {:.1} ms, objective {:.6}, model slack {:.1e}, violation {:.1e}, trust {:.3}",
+                            t_round.elapsed().as_secs_f64() * 1e3,
+                            at.value,
+                            step.max_slack,
+                            at.viol.max,
+                            *delta
+                        );
+                    }
+                    if stationary {
+                        return Ok((rounds, true));
+                    }
+                }
+                None => {
+                    // the model overestimated the decrease (a nonquadratic objective): shrink
+                    *delta *= 0.5;
+                    if *delta < 1e-6 * s.world_size() {
+                        return Ok((rounds, true));
+                    }
+                }
+            }
         }
-        step_to(&free, &x, &d, &mut trial);
-        let new_value = objective_at(objective, &trial, &mut grad_trial);
-        let new_viol = violations(s, &trial, ch, settings.reachability);
-        // exact-penalty merit on the true constraints (not the model's slack)
-        let merit_old = value + settings.slack_weight * viol.sum;
+        Ok((rounds, false))
+    }
+
+    /// Whether `viol` meets every constraint (but what the agents that do not move break).
+    fn feasible(&self, viol: &Violations) -> bool {
+        viol.max <= self.fixed_violation.max(1e-7)
+    }
+
+    /// Takes `step` from `at` when the exact-penalty merit on the true constraints (not the
+    /// model's slack) does not increase: `Some(stationary)`, stationary when the stopping test
+    /// is met; `None` (the point unchanged) when the merit rose.
+    fn try_step(&self, at: &mut Current, step: &RoundStep, delta: f64, small: f64) -> Option<bool> {
+        let (s, settings) = (self.s, self.settings);
+        step_to(&self.free, &at.x, &step.d, &mut at.trial);
+        let new_value = objective_at(self.objective, &at.trial, &mut at.grad_trial);
+        let new_viol = violations(s, &at.trial, self.ch, settings.reachability);
+        let merit_old = at.value + settings.slack_weight * at.viol.sum;
         let merit_new = new_value + settings.slack_weight * new_viol.sum;
         if merit_new > merit_old + 1e-12 * merit_old.abs().max(1.0) {
-            // the model overestimated the decrease (a nonquadratic objective): shrink
-            delta *= 0.5;
-            if delta < 1e-6 * s.world_size() {
-                out.stationary = true;
-                break;
-            }
-            continue;
+            return None;
         }
         let decrease = merit_old - merit_new;
-        if trace {
-            eprintln!(
-                "refine round {}: SOCP {:.1} ms, objective {new_value:.6} (merit decrease {decrease:.2e}), model slack {slack:.1e}, violation {:.1e}, trust {delta:.3}",
-                out.rounds, t_round.elapsed().as_secs_f64() * 1e3, new_viol.max
-            );
-        }
         // a round that mends violations lowers the merit a lot and the objective not at all:
         // when its step, optimal for the model, stayed well inside the trust region, the
         // next round has nothing left to gain either
         let objective_settled =
-            (value - new_value).abs() <= small && d.iter().all(|v| v.abs() < 0.5 * delta);
-        std::mem::swap(&mut x, &mut trial);
-        std::mem::swap(&mut grad, &mut grad_trial);
-        value = new_value;
-        viol = new_viol;
-        if viol.max <= fixed_violation.max(1e-7) && (decrease.abs() <= small || objective_settled) {
-            out.stationary = true;
-            break;
-        }
+            (at.value - new_value).abs() <= small && step.d.iter().all(|v| v.abs() < 0.5 * delta);
+        std::mem::swap(&mut at.x, &mut at.trial);
+        std::mem::swap(&mut at.grad, &mut at.grad_trial);
+        at.value = new_value;
+        at.viol = new_viol;
+        Some(self.feasible(&at.viol) && (decrease.abs() <= small || objective_settled))
     }
-    out.positions = x;
-    out.objective = value;
-    out.max_slack = viol.max;
-    out.violation_sum = viol.sum;
-    Ok(out)
 }
 
 /// The settings with the exact penalty's weight scaled: the penalty must outweigh the
