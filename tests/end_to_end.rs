@@ -2,6 +2,8 @@
 //! `coplan plan` end to end on the bundled scenarios, checked by an audit that recomputes every
 //! constraint from the plan file alone.
 
+mod common;
+
 use coplan::plan::PlanFile;
 use coplan::scenario::Scenario;
 use std::path::{Path, PathBuf};
@@ -219,20 +221,7 @@ fn plans_do_not_depend_on_the_thread_count() {
                 "coplan-threads-{}-{name}-{threads}.json",
                 std::process::id()
             ));
-            let o = Command::new(env!("CARGO_BIN_EXE_coplan"))
-                .env("RAYON_NUM_THREADS", threads)
-                .args(["plan", scenario(name).to_str().unwrap(), "-o"])
-                .arg(&out)
-                .arg("--quiet")
-                .output()
-                .unwrap();
-            assert_eq!(o.status.code(), Some(0), "{name}, {threads} threads");
-            std::fs::read_to_string(&out)
-                .unwrap()
-                .lines()
-                .filter(|l| !l.contains("\"seconds\""))
-                .collect::<Vec<_>>()
-                .join("\n")
+            common::plan_with_threads(&scenario(name), &out, threads)
         };
         assert_eq!(plan("1"), plan("2"), "{name}: 1 and 2 threads");
     }

@@ -3,10 +3,12 @@
 //! merged into a plan the independent verifier accepts, with each team's trajectories those of
 //! its own scenario solved alone, and the same plan with 1 and 2 threads.
 
+mod common;
+
+use common::{plan_with_threads, secure};
 use coplan::admm::Settings;
 use coplan::generate::{generate, Family};
 use coplan::pipeline;
-use coplan::plan::PlanFile;
 use coplan::scenario::Scenario;
 use coplan::teams::{independent_teams, team_scenario};
 use rand::{Rng, SeedableRng};
@@ -95,13 +97,6 @@ fn separation_and_exploration_keep_a_scenario_whole() {
     );
 }
 
-fn secure(s: &Scenario, sol: &coplan::admm::Solution, settings: &Settings) -> bool {
-    let (file, _) = pipeline::plan_file(s, sol, settings, 1e-4);
-    let loaded = PlanFile::parse(&file.to_json(), "plan.json", s).unwrap();
-    let report = coplan::verify::audit(s, &loaded, 1e-4);
-    report.constraints_ok() && report.secure()
-}
-
 /// Generated scenarios that split: the merged plan is secure by the verifier, every team's
 /// trajectories are those of its own scenario planned alone, and the objective is the sum.
 #[test]
@@ -148,21 +143,7 @@ fn a_split_plan_does_not_depend_on_the_thread_count() {
     let path = dir.join("wide.toml");
     std::fs::write(&path, &g.toml).unwrap();
     let plan = |threads: &str| {
-        let out = dir.join(format!("plan-{threads}.json"));
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_coplan"))
-            .env("RAYON_NUM_THREADS", threads)
-            .args(["plan", path.to_str().unwrap(), "-o"])
-            .arg(&out)
-            .arg("--quiet")
-            .output()
-            .unwrap();
-        assert_eq!(o.status.code(), Some(0), "{threads} threads");
-        std::fs::read_to_string(&out)
-            .unwrap()
-            .lines()
-            .filter(|l| !l.contains("\"seconds\""))
-            .collect::<Vec<_>>()
-            .join("\n")
+        plan_with_threads(&path, &dir.join(format!("plan-{threads}.json")), threads)
     };
     assert_eq!(plan("1"), plan("2"));
 }

@@ -2,9 +2,11 @@
 //! after a small change the refinement alone, started from the old plan, gives a secure plan
 //! (no ADMM iteration); from a poor initial plan it falls back to ADMM and is still secure.
 
+mod common;
+
+use common::secure;
 use coplan::admm::Settings;
 use coplan::pipeline;
-use coplan::plan::PlanFile;
 use coplan::scenario::Scenario;
 
 fn load(name: &str, edit: impl Fn(String) -> String) -> Scenario {
@@ -13,14 +15,6 @@ fn load(name: &str, edit: impl Fn(String) -> String) -> Scenario {
         .join(name);
     let text = edit(std::fs::read_to_string(&path).unwrap());
     Scenario::from_str(&text, name, false).unwrap()
-}
-
-fn secure(s: &Scenario, sol: &coplan::admm::Solution, settings: &Settings) -> bool {
-    let (file, _) = pipeline::plan_file(s, sol, settings, 1e-4);
-    // the independent verifier, on the plan as written
-    let loaded = PlanFile::parse(&file.to_json(), "plan.json", s).unwrap();
-    let report = coplan::verify::audit(s, &loaded, 1e-4);
-    report.constraints_ok() && report.secure()
 }
 
 #[test]
