@@ -424,10 +424,10 @@ fn warm_start(
         return Ok(Some(sol));
     }
     let local = (n_moving < s.agents.len()).then_some(moving);
-    for moving in [local, None] {
+    // the touched agents first (when not all), then every agent
+    for moving in local.into_iter().map(Some).chain([None]) {
         let t = std::time::Instant::now();
         let mut sol = start.clone();
-        let replanned = moving.is_some();
         refine_solution(s, settings, objective, &mut sol, moving)?;
         sol.times.initial_guess = initial_guess;
         sol.times.refinement = t.elapsed().as_secs_f64();
@@ -435,9 +435,6 @@ fn warm_start(
         (sol.primal_residual, sol.dual_residual) = (sol.max_violation, 0.0);
         if sol.status == admm::SolverStatus::Converged {
             return Ok(Some(sol));
-        }
-        if !replanned {
-            break;
         }
     }
     Ok(None)
@@ -474,7 +471,7 @@ fn warm_point(
             init[a * n] != positions[a * n] || init[a * n + s.steps] != positions[a * n + s.steps]
         })
         .collect();
-    let moving = crate::refine::agents_to_replan_from(
+    let moving = crate::refine::agents_to_replan(
         s,
         &positions,
         &choices,

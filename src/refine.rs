@@ -237,7 +237,7 @@ impl FreePoints {
 /// The refinement's view of the scenario at the current point.
 struct Model<'a> {
     s: &'a Scenario,
-    layout: FreePoints,
+    layout: &'a FreePoints,
     x0: &'a [Vec3],
     delta: f64,
     slack_weight: f64,
@@ -721,59 +721,6 @@ fn objective_at(objective: &dyn Objective, x: &[Vec3], grad: &mut [Vec3]) -> f64
     objective.value_gradient(x, grad)
 }
 
-/// Solves one SOCP round from `x0`; returns the step `d` and the largest slack, or `None` when
-/// the solver did not solve it. Rows farther than a few steps of motion from the current point
-/// are left out until a step breaks them ([`Forced`]); after two such repairs every row the
-/// trust region can reach is written.
-fn round(
-    s: &Scenario,
-    x0: &[Vec3],
-    grad: &[Vec3],
-    objective: &dyn Objective,
-    ch: &Choices,
-    delta: f64,
-    settings: &RefineSettings,
-) -> Result<Option<RoundStep>, RefineError> {
-    let layout = FreePoints::new(s, settings.moving_agents.as_deref());
-    let motion = s.agents.iter().map(|a| a.vmax).fold(0.0, f64::max) * s.dt;
-    let mut forced = Forced::default();
-    let mut trial = x0.to_vec();
-    let reach = delta * (s.dim as f64).sqrt();
-    for attempt in 0.. {
-        let model = Model {
-            s,
-            layout: layout.clone(),
-            x0,
-            delta,
-            slack_weight: settings.slack_weight,
-            near: if attempt < 2 {
-                (4.0 * motion).min(reach)
-            } else {
-                reach
-            },
-            forced: &forced,
-        };
-        let Some(step) = solve_round(&model, grad, objective, ch, settings)? else {
-            return Ok(None);
-        };
-        if model.near >= model.reach() {
-            return Ok(Some(step));
-        }
-        step_to(&model.layout, x0, &step.d, &mut trial);
-        let broken = model.broken_rows(&trial, ch, settings.reachability);
-        if broken.obstacles.is_empty()
-            && broken.separations.is_empty()
-            && broken.reachability.is_empty()
-        {
-            return Ok(Some(step));
-        }
-        forced.obstacles.extend(broken.obstacles);
-        forced.separations.extend(broken.separations);
-        forced.reachability.extend(broken.reachability);
-    }
-    unreachable!("the third attempt writes every row")
-}
-
 /// The step a round's SOCP found.
 struct RoundStep {
     /// Over the free variables.
@@ -792,7 +739,7 @@ fn solve_round(
     ch: &Choices,
     settings: &RefineSettings,
 ) -> Result<Option<RoundStep>, RefineError> {
-    let (s, layout, delta) = (model.s, &model.layout, model.delta);
+    let (s, layout, delta) = (model.s, model.layout, model.delta);
     let nv = layout.n_vars;
     let mut socp = Socp::new(nv);
     for (p, c) in layout.columns() {
@@ -810,26 +757,20 @@ fn solve_round(
     }
     // trust region |d_i| ≤ Δ (no rows when Δ spans the world: the boundary rows bound every
     // point then), slacks ≥ 0
-    let trust_rows = delta < s.world_size();
-    for c in 0..socp.n {
-        if c < nv && !trust_rows {
-            continue;
-        }
-        if c < nv {
+    let trust_rows = if delta < s.world_size() { 0..nv } else { 0..0 };
+    for c in trust_rows {
+        for sign in [1.0, -1.0] {
             socp.nonpositive(&Affine {
-                terms: vec![(c, 1.0)],
+                terms: vec![(c, sign)],
                 constant: -delta,
             });
-            socp.nonpositive(&Affine {
-                terms: vec![(c, -1.0)],
-                constant: -delta,
-            });
-        } else {
-            socp.nonpositive(&Affine {
-                terms: vec![(c, -1.0)],
-                constant: 0.0,
-            });
         }
+    }
+    for c in nv..socp.n {
+        socp.nonpositive(&Affine {
+            terms: vec![(c, -1.0)],
+            constant: 0.0,
+        });
     }
     let p = hessian(layout, &objective.hessian_model(), socp.n);
     let a = CscMatrix::new_from_triplets(socp.rows, socp.n, socp.ai, socp.aj, socp.av);
@@ -853,7 +794,7 @@ fn solve_round(
             if std::env::var_os("COPLAN_TRACE_REFINE").is_some() {
                 eprintln!(
                     "refine: the SOCP ({} variables, {} rows) ended {other:?} after {} iterations",
-                    socp.n, socp.rows, solver.info.iterations
+                    socp.n, socp.rows, info.iterations
                 );
             }
             return Ok(None);
@@ -917,8 +858,8 @@ pub fn refine(
         value,
         viol,
     };
-    let mut delta = settings.trust_fraction * s.world_size();
-    (out.rounds, out.stationary) = run.rounds(&mut at, &mut delta)?;
+    let delta = settings.trust_fraction * s.world_size();
+    (out.rounds, out.stationary) = run.rounds(&mut at, delta)?;
     out.positions = at.x;
     out.objective = at.value;
     out.max_slack = at.viol.max;
@@ -952,26 +893,18 @@ impl Refinement<'_> {
     /// The SOCP rounds from `at` with trust region `delta`, until the stopping test, the round
     /// limit, or three solver failures in a row: the rounds solved and whether it stopped
     /// stationary.
-    fn rounds(&self, at: &mut Current, delta: &mut f64) -> Result<(usize, bool), RefineError> {
+    fn rounds(&self, at: &mut Current, mut delta: f64) -> Result<(usize, bool), RefineError> {
         let (s, settings) = (self.s, self.settings);
         let (mut rounds, mut failures) = (0, 0);
         while rounds < settings.max_rounds && failures < 3 {
             rounds += 1;
             let t_round = std::time::Instant::now();
-            let solved = round(
-                s,
-                &at.x,
-                &at.grad,
-                self.objective,
-                self.ch,
-                *delta,
-                settings,
-            )?;
+            let solved = self.round(&at.x, &at.grad, delta)?;
             let Some(step) = solved else {
                 // the interior-point solver gave up (e.g. a start that breaks a constraint
                 // without slack by more than the trust region can repair): a smaller step
                 failures += 1;
-                *delta *= 0.5;
+                delta *= 0.5;
                 continue;
             };
             failures = 0;
@@ -981,7 +914,7 @@ impl Refinement<'_> {
                 // test's decrease: stationary (more rounds would be rejected at rounding level)
                 return Ok((rounds, true));
             }
-            match self.try_step(at, &step, *delta, small) {
+            match self.try_step(at, &step, delta, small) {
                 Some(stationary) => {
                     if self.trace {
                         eprintln!(
@@ -990,7 +923,7 @@ impl Refinement<'_> {
                             at.value,
                             step.max_slack,
                             at.viol.max,
-                            *delta
+                            delta
                         );
                     }
                     if stationary {
@@ -999,14 +932,64 @@ impl Refinement<'_> {
                 }
                 None => {
                     // the model overestimated the decrease (a nonquadratic objective): shrink
-                    *delta *= 0.5;
-                    if *delta < 1e-6 * s.world_size() {
+                    delta *= 0.5;
+                    if delta < 1e-6 * s.world_size() {
                         return Ok((rounds, true));
                     }
                 }
             }
         }
         Ok((rounds, false))
+    }
+
+    /// Solves one SOCP round from `x0`; returns the step, or `None` when the solver did not
+    /// solve it. Rows farther than a few steps of motion from the current point are left out
+    /// until a step breaks them ([`Forced`]); after two such repairs every row the trust region
+    /// can reach is written.
+    fn round(
+        &self,
+        x0: &[Vec3],
+        grad: &[Vec3],
+        delta: f64,
+    ) -> Result<Option<RoundStep>, RefineError> {
+        let (s, ch, settings) = (self.s, self.ch, self.settings);
+        let motion = s.agents.iter().map(|a| a.vmax).fold(0.0, f64::max) * s.dt;
+        let mut forced = Forced::default();
+        let mut trial = x0.to_vec();
+        let reach = delta * (s.dim as f64).sqrt();
+        for attempt in 0.. {
+            let model = Model {
+                s,
+                layout: &self.free,
+                x0,
+                delta,
+                slack_weight: settings.slack_weight,
+                near: if attempt < 2 {
+                    (4.0 * motion).min(reach)
+                } else {
+                    reach
+                },
+                forced: &forced,
+            };
+            let Some(step) = solve_round(&model, grad, self.objective, ch, settings)? else {
+                return Ok(None);
+            };
+            if model.near >= model.reach() {
+                return Ok(Some(step));
+            }
+            step_to(model.layout, x0, &step.d, &mut trial);
+            let broken = model.broken_rows(&trial, ch, settings.reachability);
+            if broken.obstacles.is_empty()
+                && broken.separations.is_empty()
+                && broken.reachability.is_empty()
+            {
+                return Ok(Some(step));
+            }
+            forced.obstacles.extend(broken.obstacles);
+            forced.separations.extend(broken.separations);
+            forced.reachability.extend(broken.reachability);
+        }
+        unreachable!("the third attempt writes every row")
     }
 
     /// Whether `viol` meets every constraint (but what the agents that do not move break).
@@ -1213,22 +1196,11 @@ fn fixed_violation(
     max
 }
 
-/// The agents a re-plan from `x` has to move: every agent with a constraint `x` breaks (by
-/// more than `tol`; both agents of a co-observation or a separation), and their partners in
-/// the schedule (a moved meeting moves both). Empty when `x` meets every constraint.
+/// The agents a re-plan from `x` has to move: every agent in `touched` (e.g. those whose start
+/// or goal moved) or with a constraint `x` breaks (by more than `tol`; both agents of a
+/// co-observation or a separation), and their partners in the schedule (a moved meeting moves
+/// both). All false when nothing is touched and `x` meets every constraint.
 pub fn agents_to_replan(
-    s: &Scenario,
-    x: &[Vec3],
-    ch: &Choices,
-    reachability: bool,
-    tol: f64,
-) -> Vec<bool> {
-    agents_to_replan_from(s, x, ch, reachability, tol, vec![false; s.agents.len()])
-}
-
-/// [`agents_to_replan`], with the agents in `touched` (e.g. those whose start or goal moved)
-/// counted as breaking a constraint.
-pub fn agents_to_replan_from(
     s: &Scenario,
     x: &[Vec3],
     ch: &Choices,
@@ -1318,15 +1290,10 @@ fn for_each_violation(
         );
     }
     if reachability {
-        for (a, agent) in s.agents.iter().enumerate() {
-            let steps = observation_steps(s, ch, a);
-            for w in steps.windows(2) {
-                let need = agent.vmax * (w[1] - w[0]) as f64 * s.dt + 2.0 * m;
+        for a in 0..s.agents.len() {
+            for w in observation_steps(s, ch, a).windows(2) {
                 for z in &s.forbidden {
-                    add(
-                        &[a],
-                        need - min_focal_sum(&z.zone, &at(a, w[0]), &at(a, w[1])).phi,
-                    );
+                    add(&[a], focal_shortfall(s, x, a, (w[0], w[1]), &z.zone));
                 }
             }
         }
@@ -1372,21 +1339,31 @@ fn observation_steps(s: &Scenario, ch: &Choices, a: usize) -> Vec<usize> {
     steps
 }
 
+/// `2a + 2m − φ` of agent `a`'s interval between observations at steps `from` and `to`
+/// against `zone` at `x`: positive when the interval's ellipse, grown by the margin, meets the
+/// zone.
+fn focal_shortfall(
+    s: &Scenario,
+    x: &[Vec3],
+    a: usize,
+    (from, to): (usize, usize),
+    zone: &Zone,
+) -> f64 {
+    let n = s.steps + 1;
+    let need = s.agents[a].vmax * (to - from) as f64 * s.dt + 2.0 * s.security.margin;
+    need - min_focal_sum(zone, &x[a * n + from], &x[a * n + to]).phi
+}
+
 /// The reachability shortfall of agent `a`'s intervals at `x` under `ch`: the sum over its
-/// intervals and the zones of `2a + 2m − φ` where positive (zero: every interval is clear).
+/// intervals and the zones of [`focal_shortfall`] where positive (zero: every interval is
+/// clear).
 fn reachability_shortfall(s: &Scenario, x: &[Vec3], ch: &Choices, a: usize) -> f64 {
-    let (n, m) = (s.steps + 1, s.security.margin);
-    let vmax = s.agents[a].vmax;
     observation_steps(s, ch, a)
         .windows(2)
         .map(|w| {
-            let need = vmax * (w[1] - w[0]) as f64 * s.dt + 2.0 * m;
             s.forbidden
                 .iter()
-                .map(|z| {
-                    let phi = min_focal_sum(&z.zone, &x[a * n + w[0]], &x[a * n + w[1]]).phi;
-                    (need - phi).max(0.0)
-                })
+                .map(|z| focal_shortfall(s, x, a, (w[0], w[1]), &z.zone).max(0.0))
                 .sum::<f64>()
         })
         .sum()
@@ -1579,7 +1556,7 @@ mod tests {
         let forced = Forced::default();
         let model = Model {
             s: &s,
-            layout: FreePoints::new(&s, None),
+            layout: &FreePoints::new(&s, None),
             x0: &x,
             delta: 1.0,
             slack_weight: 1.0,
@@ -1612,11 +1589,20 @@ mod tests {
             objective.value_gradient(&x, &mut grad);
             let settings = RefineSettings::default();
             let delta = settings.trust_fraction * s.world_size();
-            let lazy = round(&s, &x, &grad, &objective, &ch, delta, &settings).unwrap();
+            let run = Refinement {
+                s: &s,
+                objective: &objective,
+                ch: &ch,
+                settings: &settings,
+                free: FreePoints::new(&s, None),
+                fixed_violation: 0.0,
+                trace: false,
+            };
+            let lazy = run.round(&x, &grad, delta).unwrap();
             let forced = Forced::default();
             let mut full = Model {
                 s: &s,
-                layout: FreePoints::new(&s, None),
+                layout: &run.free,
                 x0: &x,
                 delta,
                 slack_weight: settings.slack_weight,
