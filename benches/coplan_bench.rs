@@ -92,7 +92,7 @@ fn main() {
         ("focal", coplan::scenario::Formulation::Focal),
         ("paper", coplan::scenario::Formulation::Paper),
     ] {
-        let mut settings = coplan::admm::Settings::for_scenario(&s);
+        let mut settings = coplan::solve::admm::Settings::for_scenario(&s);
         settings.formulation = formulation;
         // without the refinement too: what it costs and what it gains
         settings.refine = false;
@@ -114,7 +114,7 @@ fn main() {
             let sol = coplan::pipeline::optimize(&s, &settings, None, |_| {}).unwrap();
             let (_file, report) = coplan::pipeline::plan_file(&s, &sol, &settings, 1e-4);
             black_box(report.secure());
-            iters = sol.iterations;
+            iters = sol.admm_iterations();
             times.push(t.elapsed().as_secs_f64() * 1e3);
         }
         let m = median(times);
@@ -127,14 +127,14 @@ fn main() {
     // the ten-agent scenario (10 agents, 80 steps, 3 forbidden zones, exploration)
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/ten_agents.toml");
     let s = coplan::scenario::Scenario::from_file(&path).unwrap();
-    let settings = coplan::admm::Settings::for_scenario(&s);
+    let settings = coplan::solve::admm::Settings::for_scenario(&s);
     let mut times = Vec::new();
     let mut iters = 0;
     for _ in 0..5 {
         let t = Instant::now();
         let sol = coplan::pipeline::optimize(&s, &settings, None, |_| {}).unwrap();
         black_box(coplan::pipeline::plan_file(&s, &sol, &settings, 1e-4));
-        iters = sol.iterations;
+        iters = sol.admm_iterations();
         times.push(t.elapsed().as_secs_f64() * 1e3);
     }
     println!(
@@ -152,7 +152,7 @@ fn main() {
     // the verifier: the paper plan, and a 50-agent / 400-step plan with 5 zones and 10 obstacles
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper.toml");
     let s = coplan::scenario::Scenario::from_file(&path).unwrap();
-    let settings = coplan::admm::Settings::for_scenario(&s);
+    let settings = coplan::solve::admm::Settings::for_scenario(&s);
     let sol = coplan::pipeline::optimize(&s, &settings, None, |_| {}).unwrap();
     let (file, _) = coplan::pipeline::plan_file(&s, &sol, &settings, 1e-4);
     let text = file.to_json();
@@ -393,7 +393,7 @@ fn iteration_scaling() {
     for &agents in &[3usize, 10, 25, 50] {
         for &steps in &[40usize, 100, 200, 400] {
             let s = generated(agents, steps);
-            let mut settings = coplan::admm::Settings::for_scenario(&s);
+            let mut settings = coplan::solve::admm::Settings::for_scenario(&s);
             settings.max_iterations = 40;
             settings.max_polish_iterations = 0;
             // ADMM alone: the refinement's SOCPs are not iterations
@@ -402,7 +402,7 @@ fn iteration_scaling() {
             for _ in 0..3 {
                 let t = Instant::now();
                 let sol = coplan::pipeline::optimize(&s, &settings, None, |_| {}).unwrap();
-                per.push(t.elapsed().as_secs_f64() * 1e3 / sol.iterations.max(1) as f64);
+                per.push(t.elapsed().as_secs_f64() * 1e3 / sol.admm_iterations().max(1) as f64);
             }
             let m = median(per);
             println!("{agents:>6} {steps:>5}  {m:10.3}");

@@ -7,9 +7,12 @@
 //! `COPLAN_CORPUS_FAMILIES=walls,passage` some families, `COPLAN_CORPUS_FAILURES=1` lists every
 //! failure with its reason.
 
-use coplan::corpus::{planted_is_secure, run_case_screened, table};
+#[path = "common/corpus.rs"]
+#[allow(dead_code)] // each includer uses its part
+mod corpus;
 use coplan::generate::corpus;
 use coplan::scenario::Formulation;
+use corpus::{planted_is_secure, run_case_screened, table};
 
 fn main() {
     let seeds: usize = std::env::var("COPLAN_CORPUS_SEEDS")

@@ -110,7 +110,7 @@ fn peak_mb() -> f64 {
 fn run_case(agents: usize, steps: usize, zones: usize, obstacles: usize) {
     let text = fleet(agents, steps, zones, obstacles);
     let s = coplan::scenario::Scenario::from_str(&text, "fleet.toml", false).expect("loads");
-    let settings = coplan::admm::Settings::for_scenario(&s);
+    let settings = coplan::solve::admm::Settings::for_scenario(&s);
     let t0 = Instant::now();
     let sol = coplan::pipeline::optimize(&s, &settings, None, |_| {}).expect("solves");
     let optimize = t0.elapsed().as_secs_f64();
@@ -133,11 +133,11 @@ fn run_case(agents: usize, steps: usize, zones: usize, obstacles: usize) {
     let warm_ok = warm_report.constraints_ok() && warm_report.secure();
     let vars = agents * (steps - 1) * s.dim;
     let p = &sol.times;
-    let iters = sol.iterations.max(1) as f64;
+    let iters = sol.admm_iterations().max(1) as f64;
     println!(
         "{agents}\t{steps}\t{vars}\t{}\t{}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.2}\t{:.2}\t{:.2}\t{:.2}\t{:.2}\t{:.0}\t{}\t{:.4}\t{:.2} ({:.2}x, {}, {} it)",
         s.schedule.len(),
-        sol.iterations,
+        sol.admm_iterations(),
         1e3 * (p.admm - p.setup) / iters,
         1e3 * p.evaluation / iters,
         1e3 * p.assembly / iters,
@@ -161,7 +161,7 @@ fn run_case(agents: usize, steps: usize, zones: usize, obstacles: usize) {
         warm_seconds,
         warm_seconds / (optimize + verify),
         if warm_ok { "secure" } else { "NOT SECURE" },
-        warm.iterations
+        warm.admm_iterations()
     );
 }
 

@@ -1,12 +1,13 @@
 //! A custom objective: the paper's path length plus a penalty on flying high (`w Σ z²` in
 //! 3-D, here `w Σ y²` on the paper's map: keep to the bottom of the field), optimized by the
-//! ADMM solver with every constraint of the scenario, then verified.
+//! whole optimizer (`pipeline::optimize_with`) with every constraint of the scenario, then
+//! verified.
 //! `cargo run --release --example custom_objective`
 
-use coplan::admm::Settings;
 use coplan::geometry::Vec3;
 use coplan::objective::{Objective, Sum};
 use coplan::scenario::Scenario;
+use coplan::solve::admm::Settings;
 use std::path::Path;
 
 /// `weight Σ_j y_j²` over every point.
@@ -33,37 +34,24 @@ impl Objective for KeepLow {
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper.toml");
     let scenario = Scenario::from_file(&path)?;
-    let settings = Settings {
-        refine: false, // the refinement knows the built-in objectives only
-        ..Settings::for_scenario(&scenario)
-    };
+    let settings = Settings::for_scenario(&scenario);
     let objective = Sum::new(vec![
-        coplan::pipeline::objective_for(&scenario),
+        coplan::objective::for_scenario(&scenario),
         Box::new(KeepLow { weight: 0.01 }),
     ]);
-    // straight lines from start to goal as the initial guess
-    let n = scenario.steps + 1;
-    let initial: Vec<Vec3> = scenario
-        .agents
-        .iter()
-        .flat_map(|a| (0..n).map(move |j| a.start.lerp(&a.goal, j as f64 / (n - 1) as f64)))
-        .collect();
-    let solution = coplan::admm::solve(&scenario, &settings, &objective, &initial, |_| {})?;
-    let (_, report) = coplan::pipeline::plan_file(&scenario, &solution, &settings, 1e-4);
+    // the whole optimizer with this objective: the timed and routed starts, ADMM, the
+    // refinement (a few trust-region rounds: KeepLow's model is not its exact Hessian) and the
+    // window repair; KeepLow states no per-agent split, so the agents are solved together
+    let outcome = coplan::pipeline::optimize_with(&scenario, &settings, &objective, None, |_| {})?;
+    let (_, report) = coplan::pipeline::plan_file(&scenario, &outcome, &settings, 1e-4);
     println!(
-        "status {:?}, objective {:.3}, max violation {:.1e} m, secure: {}",
-        solution.status,
-        solution.objective,
-        solution.max_violation,
+        "status {}, objective {:.3}, max violation {:.1e} m, {} refinement rounds, secure: {}",
+        outcome.status.as_str(),
+        outcome.objective,
+        outcome.max_violation,
+        outcome.refine_rounds,
         report.secure()
     );
+    assert!(report.constraints_ok() && report.secure());
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn runs() {
-        super::main().unwrap();
-    }
 }

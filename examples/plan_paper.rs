@@ -1,8 +1,8 @@
 //! Plan the paper scenario from the library and print each reachability interval's margin.
 //! `cargo run --release --example plan_paper`
 
-use coplan::admm::Settings;
 use coplan::scenario::Scenario;
+use coplan::solve::admm::Settings;
 use std::path::Path;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -12,9 +12,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let solution = coplan::pipeline::optimize(&scenario, &settings, None, |_| {})?;
     let (plan, report) = coplan::pipeline::plan_file(&scenario, &solution, &settings, 1e-4);
     println!(
-        "status {:?}, {} iterations, verdict {}",
+        "status {:?}, {} ADMM iterations, verdict {}",
         solution.status,
-        solution.iterations,
+        solution.admm_iterations(),
         plan.solver
             .as_ref()
             .map(|s| s.verdict.as_str())

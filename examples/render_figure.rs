@@ -2,8 +2,8 @@
 //! written next to each other in the system's temporary directory.
 //! `cargo run --release --example render_figure`
 
-use coplan::admm::Settings;
 use coplan::scenario::Scenario;
+use coplan::solve::admm::Settings;
 use std::path::Path;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

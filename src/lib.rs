@@ -2,13 +2,13 @@
 //! reachability constraints, after Yang & Tron. See `ARCHITECTURE.md` for the module map.
 //!
 //! The data flow: a [`scenario::Scenario`] (validated input) → [`schedule`] (the grid
-//! co-observation planner, when the scenario has no schedule) → [`admm`] (the trajectory
-//! optimizer over the [`constraints`]) → [`plan::PlanFile`] → [`verify`] (the independent
+//! co-observation planner, when the scenario has no schedule) → [`solve`] (the trajectory
+//! optimizer: [`solve::admm`] over the [`solve::constraints`], then [`solve::refine`]) → [`plan::PlanFile`] → [`verify`] (the independent
 //! verifier, which derives the observations itself) → [`render`] (figures).
 //! [`pipeline::plan`] runs the whole chain, as `coplan plan` does:
 //!
 //! ```
-//! use coplan::{admm::Settings, pipeline, scenario::Scenario};
+//! use coplan::{pipeline, scenario::Scenario, solve::admm::Settings};
 //! let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
 //! let mut s = Scenario::from_file(&dir.join("scenarios/paper.toml")).unwrap();
 //! let settings = Settings::for_scenario(&s);
@@ -21,9 +21,6 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
 #![warn(missing_docs)]
 
-pub mod admm;
-pub mod constraints;
-pub mod corpus;
 pub mod export;
 pub mod generate;
 pub mod geometry;
@@ -31,10 +28,9 @@ pub mod objective;
 pub mod pipeline;
 pub mod plan;
 pub mod reachability;
-pub mod refine;
 pub mod render;
 pub mod ros_map;
 pub mod scenario;
 pub mod schedule;
-pub mod teams;
+pub mod solve;
 pub mod verify;

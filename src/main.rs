@@ -2,10 +2,10 @@
 //! (0 success, 2 bad input, 3 no secure plan / attack or violation found, 4 not implemented yet).
 
 use clap::{Parser, Subcommand};
-use coplan::admm::Settings;
 use coplan::pipeline::{PlanEvent, ScheduleResult, ScheduleStep};
 use coplan::plan::{write_atomic, PlanFile};
 use coplan::scenario::{Formulation, InputError, Scenario};
+use coplan::solve::admm::Settings;
 use coplan::verify::attack::Witness;
 use std::fmt::Write as _;
 use std::io::IsTerminal;

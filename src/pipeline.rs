@@ -1,34 +1,17 @@
 //! scenario → (schedule) → optimizer → plan → verifier: what `coplan plan` runs.
 
-use crate::admm::{self, problem, Progress, Settings, Solution};
 use crate::geometry::Vec3;
-use crate::objective::{exploration::FieldUncertainty, length::SquaredLength, Objective, Sum};
+use crate::objective::Objective;
 use crate::plan::{
     point_to_vec, AgentTrajectory, LoadedPlan, PlanFile, ReachabilityInterval, RealizedObservation,
     SolverBlock, PLAN_FORMAT,
 };
-use crate::scenario::{Formulation, ObjectiveKind, Scenario};
+use crate::scenario::{Formulation, Scenario};
+use crate::solve::admm::{self, Progress, Settings};
+use crate::solve::outcome::{Outcome, PlanStatus};
+use crate::solve::problem::{with_endpoints, Problem};
+use crate::solve::OptimizeError;
 use crate::verify::{self, Report};
-
-/// The objective of a scenario: exploration (plus a small `length` term for smooth paths) or
-/// length alone.
-pub fn objective_for(s: &Scenario) -> Box<dyn Objective> {
-    let length = SquaredLength {
-        weight: 1.0,
-        n_agents: s.agents.len(),
-        steps: s.steps,
-    };
-    match s.objective.kind {
-        ObjectiveKind::Length => Box::new(length),
-        ObjectiveKind::Exploration => Box::new(Sum::new(vec![
-            Box::new(FieldUncertainty::new(s)),
-            Box::new(SquaredLength {
-                weight: s.objective.length_weight,
-                ..length
-            }),
-        ])),
-    }
-}
 
 /// The plan's `reachability` block as the verifier computed it.
 pub fn reachability_block(s: &Scenario, report: &Report) -> Vec<ReachabilityInterval> {
@@ -77,12 +60,7 @@ pub fn verified_plan(s: &Scenario, loaded: &LoadedPlan, tol: f64) -> (PlanFile, 
 
 /// The plan file of a solution, with its reachability intervals and solver block (verdict from
 /// the independent audit).
-pub fn plan_file(
-    s: &Scenario,
-    sol: &Solution,
-    settings: &Settings,
-    tol: f64,
-) -> (PlanFile, Report) {
+pub fn plan_file(s: &Scenario, sol: &Outcome, settings: &Settings, tol: f64) -> (PlanFile, Report) {
     let n = s.steps + 1;
     let agents = s
         .agents
@@ -123,16 +101,18 @@ pub fn plan_file(
     file.reachability = reachability_block(s, &report);
     let verdict = report.verdict();
     let worst = report.worst_margin();
+    let admm = sol.admm.as_ref();
     file.solver = Some(SolverBlock {
-        converged: sol.status == admm::SolverStatus::Converged,
-        iterations: sol.iterations,
+        converged: sol.converged(),
+        iterations: sol.admm_iterations(),
         seconds: sol.seconds,
         objective: sol.objective,
         max_violation: sol.max_violation,
         status: sol.status.as_str().into(),
-        primal_residual: sol.primal_residual,
-        dual_residual: sol.dual_residual,
-        polish_iterations: sol.polish_iterations,
+        admm_status: admm.map(|a| a.status.as_str().into()),
+        primal_residual: admm.map(|a| a.primal_residual),
+        dual_residual: admm.map(|a| a.dual_residual),
+        polish_iterations: admm.map_or(0, |a| a.polish_iterations),
         formulation: match settings.formulation {
             crate::scenario::Formulation::Paper => "paper".into(),
             crate::scenario::Formulation::Focal => "focal".into(),
@@ -143,7 +123,7 @@ pub fn plan_file(
         margin_obstacles: Some(report.worst_obstacle_margin()).filter(|m| m.is_finite()),
         margin_strict: Some(report.worst_strict_margin()).filter(|m| m.is_finite()),
         refine_rounds: sol.refine_rounds,
-        objective_admm: Some(sol.objective_admm).filter(|v| v.is_finite()),
+        objective_admm: admm.map(|a| a.objective).filter(|v| v.is_finite()),
         diagnosis: diagnose(s, &report),
     });
     (file, report)
@@ -154,9 +134,9 @@ pub fn plan_file(
 enum Start {
     /// The caller's trajectories (`--init`, or the grid planner's).
     Given,
-    /// The obstacle-aware routes of [`problem::initial_guess`].
+    /// The obstacle-aware routes of [`crate::solve::guess::initial_guess`].
     Routes,
-    /// [`crate::refine::timed_initial_guess`] from the routes.
+    /// [`crate::solve::refine::timed_initial_guess`] from the routes.
     Timed,
 }
 
@@ -199,7 +179,7 @@ pub fn diagnose(s: &Scenario, report: &Report) -> Vec<String> {
     out
 }
 
-/// Runs the optimizer: ADMM, then the convex-concave refinement ([`crate::refine`]).
+/// Runs the optimizer: ADMM, then the convex-concave refinement ([`crate::solve::refine`]).
 ///
 /// Without `init`, up to two starts are tried, the second only when the first ends short of
 /// the tolerance: for the `length` objective the timed initial guess first, then the plain
@@ -213,7 +193,7 @@ pub fn diagnose(s: &Scenario, report: &Report) -> Vec<String> {
 /// short of the tolerance, and reaches the local optimum ADMM only approaches (exactly for
 /// `length`; eight rounds of a trust-region polish for exploration).
 ///
-/// A scenario whose agents form independent teams ([`crate::teams`]: no co-observation chain
+/// A scenario whose agents form independent teams ([`crate::solve::teams`]: no co-observation chain
 /// between them, no separation, the `length` objective) is solved team by team, the teams
 /// concurrently, and merged.
 pub fn optimize(
@@ -221,10 +201,24 @@ pub fn optimize(
     settings: &Settings,
     init: Option<&[Vec3]>,
     progress: impl FnMut(&Progress) + Send,
-) -> Result<Solution, admm::SolveError> {
-    match crate::teams::independent_teams(s) {
-        Some(teams) => optimize_teams(s, settings, init, progress, &teams),
-        None => optimize_together(s, settings, init, progress),
+) -> Result<Outcome, OptimizeError> {
+    let objective = crate::objective::for_scenario(s);
+    optimize_with(s, settings, objective.as_ref(), init, progress)
+}
+
+/// [`optimize`] with the caller's objective instead of the scenario's: the same starts, the
+/// refinement (its model exact when [`Objective::exact_quadratic_model`]) and the split into
+/// teams (when [`Objective::for_agents`] gives each team's share).
+pub fn optimize_with(
+    s: &Scenario,
+    settings: &Settings,
+    objective: &dyn Objective,
+    init: Option<&[Vec3]>,
+    progress: impl FnMut(&Progress) + Send,
+) -> Result<Outcome, OptimizeError> {
+    match crate::solve::teams::independent_teams(s, objective) {
+        Some(teams) => optimize_teams(s, settings, objective, init, progress, &teams),
+        None => optimize_together(s, settings, objective, init, progress),
     }
 }
 
@@ -233,26 +227,34 @@ pub fn optimize(
 fn optimize_teams(
     s: &Scenario,
     settings: &Settings,
+    objective: &dyn Objective,
     init: Option<&[Vec3]>,
     progress: impl FnMut(&Progress) + Send,
     teams: &[Vec<usize>],
-) -> Result<Solution, admm::SolveError> {
+) -> Result<Outcome, OptimizeError> {
     use rayon::prelude::*;
     let t0 = std::time::Instant::now();
     let progress = std::sync::Mutex::new(progress);
     let parts = teams
         .par_iter()
         .map(|team| {
-            let sub = crate::teams::team_scenario(s, team);
-            let sub_init = init.map(|x| crate::teams::team_positions(s, team, x));
-            optimize_together(&sub, settings, sub_init.as_deref(), |p| {
-                if let Ok(mut report) = progress.lock() {
-                    report(p);
-                }
-            })
+            let sub = crate::solve::teams::team_scenario(s, team);
+            let sub_init = init.map(|x| crate::solve::teams::team_positions(s, team, x));
+            let sub_objective = objective.for_agents(team).expect("a separable objective");
+            optimize_together(
+                &sub,
+                settings,
+                sub_objective.as_ref(),
+                sub_init.as_deref(),
+                |p| {
+                    if let Ok(mut report) = progress.lock() {
+                        report(p);
+                    }
+                },
+            )
         })
         .collect::<Result<Vec<_>, _>>()?;
-    let mut sol = crate::teams::merge(s, teams, parts);
+    let mut sol = crate::solve::teams::merge(s, objective, teams, parts);
     sol.seconds = t0.elapsed().as_secs_f64();
     Ok(sol)
 }
@@ -261,43 +263,42 @@ fn optimize_teams(
 fn optimize_together(
     s: &Scenario,
     settings: &Settings,
+    objective: &dyn Objective,
     init: Option<&[Vec3]>,
     mut progress: impl FnMut(&Progress) + Send,
-) -> Result<Solution, admm::SolveError> {
-    let objective = objective_for(s);
+) -> Result<Outcome, OptimizeError> {
     let t0 = std::time::Instant::now();
+    let problem = &Problem::new(s);
     if let (Some(init), true) = (init, settings.warm_refine && settings.refine) {
-        if let Some(mut sol) = warm_start(s, settings, objective.as_ref(), init)? {
+        if let Some(mut sol) = warm_start(problem, settings, objective, init)? {
             sol.seconds = t0.elapsed().as_secs_f64();
             return Ok(sol);
         }
     }
+    // a shortest-path start suits an objective whose model is exact (length); exploration
+    // covers the field better from the plain routes
     let starts = match (
         init.is_some(),
         settings.timed_initial_guess,
-        s.objective.kind,
+        objective.exact_quadratic_model(),
     ) {
         (true, _, _) => vec![Start::Given],
         (false, false, _) => vec![Start::Routes],
-        (false, true, ObjectiveKind::Length) => vec![Start::Timed, Start::Routes],
-        (false, true, ObjectiveKind::Exploration) => vec![Start::Routes, Start::Timed],
+        (false, true, true) => vec![Start::Timed, Start::Routes],
+        (false, true, false) => vec![Start::Routes, Start::Timed],
     };
-    let objective = objective.as_ref();
-    let (mut best, mut deferred): (Option<Solution>, Vec<Solution>) = (None, Vec::new());
+    let (mut best, mut deferred): (Option<Outcome>, Vec<Outcome>) = (None, Vec::new());
     let n_starts = starts.len();
     for (i, start) in starts.into_iter().enumerate() {
-        let mut sol = admm_from(s, settings, objective, start, init, &mut progress)?;
+        let mut sol = admm_from(problem, settings, objective, start, init, &mut progress)?;
         // an ADMM run short of the tolerance is refined (and its windows repaired, the costly
         // part) only when no later start converges
-        let short = !matches!(
-            sol.status,
-            admm::SolverStatus::Converged | admm::SolverStatus::TimeLimit
-        );
+        let short = !matches!(sol.status, PlanStatus::Converged | PlanStatus::TimeLimit);
         if short && i + 1 < n_starts {
             deferred.push(sol);
             continue;
         }
-        refine_timed(s, settings, objective, &mut sol)?;
+        refine_timed(problem, settings, objective, &mut sol)?;
         if keep_better(&mut best, sol) {
             break;
         }
@@ -305,11 +306,11 @@ fn optimize_together(
     for mut sol in deferred {
         if best
             .as_ref()
-            .is_some_and(|b| b.status == admm::SolverStatus::Converged)
+            .is_some_and(|b| b.status == PlanStatus::Converged)
         {
             break;
         }
-        refine_timed(s, settings, objective, &mut sol)?;
+        refine_timed(problem, settings, objective, &mut sol)?;
         if keep_better(&mut best, sol) {
             break;
         }
@@ -321,54 +322,63 @@ fn optimize_together(
 
 /// The initial guess of `start` and ADMM from it.
 fn admm_from(
-    s: &Scenario,
+    problem: &Problem,
     settings: &Settings,
     objective: &dyn Objective,
     start: Start,
     init: Option<&[Vec3]>,
     progress: &mut (impl FnMut(&Progress) + Send),
-) -> Result<Solution, admm::SolveError> {
+) -> Result<Outcome, OptimizeError> {
+    use crate::solve::guess;
     let t_init = std::time::Instant::now();
     let (initial, choices) = match start {
         Start::Given => (init.expect("given").to_vec(), None),
-        Start::Routes => (problem::initial_guess(s), None),
+        Start::Routes => (guess::initial_guess(problem), None),
         Start::Timed => {
             // ADMM starts from the window steps the guess was built for
-            let ch = crate::refine::balanced_choices(s);
-            let guess = crate::refine::timed_initial_guess(s, &problem::meeting_guess(s, &ch), &ch);
-            (guess, Some(ch))
+            let ch = crate::solve::choices::balanced_choices(problem.scenario);
+            let start = guess::meeting_guess(problem, &ch);
+            (guess::timed_initial_guess(problem, &start, &ch), Some(ch))
         }
     };
     let initial_guess = t_init.elapsed().as_secs_f64();
-    let mut sol = admm::solve_from(s, settings, objective, &initial, choices.as_ref(), progress)?;
+    let sol = admm::solve(
+        problem,
+        settings,
+        objective,
+        &initial,
+        choices.as_ref(),
+        progress,
+    )?;
+    let mut sol = Outcome::from_admm(sol);
     sol.times.initial_guess = initial_guess;
     Ok(sol)
 }
 
 /// [`refine_solution`], its time added to the solution's.
 fn refine_timed(
-    s: &Scenario,
+    problem: &Problem,
     settings: &Settings,
     objective: &dyn Objective,
-    sol: &mut Solution,
-) -> Result<(), admm::SolveError> {
+    sol: &mut Outcome,
+) -> Result<(), OptimizeError> {
     let t = std::time::Instant::now();
-    refine_solution(s, settings, objective, sol, None)?;
+    refine_solution(problem, settings, objective, sol, None)?;
     sol.times.refinement += t.elapsed().as_secs_f64();
     Ok(())
 }
 
 /// Keeps `sol` in `best` when it is better (converged over not, then the smaller violation);
 /// true when the search is over (`sol` converged or hit the time limit).
-fn keep_better(best: &mut Option<Solution>, sol: Solution) -> bool {
-    let ok = |x: &Solution| x.status == admm::SolverStatus::Converged;
+fn keep_better(best: &mut Option<Outcome>, sol: Outcome) -> bool {
+    let ok = |x: &Outcome| x.status == PlanStatus::Converged;
     let better = match best.as_ref() {
         None => true,
         Some(b) => {
             (ok(&sol) && !ok(b)) || (ok(&sol) == ok(b) && sol.max_violation < b.max_violation)
         }
     };
-    let done = ok(&sol) || sol.status == admm::SolverStatus::TimeLimit;
+    let done = ok(&sol) || sol.status == PlanStatus::TimeLimit;
     if better {
         *best = Some(sol);
     }
@@ -378,48 +388,47 @@ fn keep_better(best: &mut Option<Solution>, sol: Solution) -> bool {
 /// A warm start from a plan close to the answer (a re-plan after a small change): the
 /// refinement straight from `init`, with each window's step the one nearest its set at
 /// `init` (what ADMM's first iteration would choose) or, where that leaves an interval
-/// uncleared, the one [`crate::refine::warm_choices`] restores. First only the agents the change
+/// uncleared, the one [`crate::solve::choices::warm_choices`] restores. First only the agents the change
 /// touches move ([`agents_to_replan`]: those whose start or goal moved or whose constraints
 /// `init` breaks, and their schedule partners), the others stay as they were; when that does
 /// not reach the tolerance, every agent moves. When no agent is touched, `init` is the plan.
 /// `None` when neither reaches the tolerance; [`optimize`] then runs ADMM from `init`.
 fn warm_start(
-    s: &Scenario,
+    problem: &Problem,
     settings: &Settings,
     objective: &dyn Objective,
     init: &[Vec3],
-) -> Result<Option<Solution>, admm::SolveError> {
+) -> Result<Option<Outcome>, OptimizeError> {
+    let s = problem.scenario;
     let t = std::time::Instant::now();
-    let (positions, choices, moving) = warm_point(s, settings, init);
+    let (positions, choices, moving) = warm_point(problem, settings, init);
     let n_moving = moving.iter().filter(|&&m| m).count();
     let mut grad = vec![Vec3::zeros(); positions.len()];
     let value = objective.value_gradient(&positions, &mut grad);
-    let start = Solution {
-        observations: problem::observations_of(s, &choices),
+    let start = Outcome {
+        observations: crate::solve::choices::observations_of(s, &choices),
         positions,
-        status: admm::SolverStatus::Stalled,
-        iterations: 0,
-        polish_iterations: 0,
-        seconds: 0.0,
+        choices,
+        status: PlanStatus::Stalled,
         objective: value,
         max_violation: f64::INFINITY,
-        primal_residual: f64::INFINITY,
-        dual_residual: 0.0,
-        worst: None,
-        choices,
         refine_rounds: 0,
-        objective_admm: value,
+        seconds: 0.0,
         times: Default::default(),
+        admm: None,
     };
     let initial_guess = t.elapsed().as_secs_f64();
     if n_moving == 0 {
         // `init` meets every constraint of `s`: it is the plan (a change that only relaxes
         // the scenario is not re-optimized; a cold run does that)
         let mut sol = start;
-        sol.status = admm::SolverStatus::Converged;
-        sol.max_violation =
-            crate::refine::max_violation(s, &sol.positions, &sol.choices, settings.reachability);
-        (sol.primal_residual, sol.dual_residual) = (sol.max_violation, 0.0);
+        sol.status = PlanStatus::Converged;
+        sol.max_violation = crate::solve::refine::max_violation(
+            problem,
+            &sol.positions,
+            &sol.choices,
+            settings.reachability,
+        );
         sol.times.initial_guess = initial_guess;
         return Ok(Some(sol));
     }
@@ -428,12 +437,10 @@ fn warm_start(
     for moving in local.into_iter().map(Some).chain([None]) {
         let t = std::time::Instant::now();
         let mut sol = start.clone();
-        refine_solution(s, settings, objective, &mut sol, moving)?;
+        refine_solution(problem, settings, objective, &mut sol, moving)?;
         sol.times.initial_guess = initial_guess;
         sol.times.refinement = t.elapsed().as_secs_f64();
-        // no ADMM ran: its residuals are the refinement's violation and zero
-        (sol.primal_residual, sol.dual_residual) = (sol.max_violation, 0.0);
-        if sol.status == admm::SolverStatus::Converged {
+        if sol.status == PlanStatus::Converged {
             return Ok(Some(sol));
         }
     }
@@ -445,21 +452,22 @@ fn warm_start(
 /// others keep their trajectories unless that local re-plan falls short. All false: `init`
 /// already meets every constraint of `s` with the same endpoints, and is kept as it is.
 pub fn agents_to_replan(s: &Scenario, settings: &Settings, init: &[Vec3]) -> Vec<bool> {
-    warm_point(s, settings, init).2
+    warm_point(&Problem::new(s), settings, init).2
 }
 
 /// A warm start's point (`init` with the scenario's start and goal), its window steps
-/// (each window's nearest step, then [`crate::refine::warm_choices`]) and the agents it moves
-/// ([`crate::refine::agents_to_replan`]).
+/// (each window's nearest step, then [`crate::solve::choices::warm_choices`]) and the agents it moves
+/// ([`crate::solve::refine::agents_to_replan`]).
 fn warm_point(
-    s: &Scenario,
+    problem: &Problem,
     settings: &Settings,
     init: &[Vec3],
-) -> (Vec<Vec3>, crate::refine::Choices, Vec<bool>) {
-    let positions = problem::with_endpoints(s, init);
-    let choices = problem::choices(s, &problem::base_constraints(s, &positions));
+) -> (Vec<Vec3>, crate::solve::choices::Choices, Vec<bool>) {
+    let s = problem.scenario;
+    let positions = with_endpoints(s, init);
+    let choices = admm::window_steps_at(problem, &positions);
     let choices = if settings.reachability {
-        crate::refine::warm_choices(s, &positions, choices, settings.tolerance)
+        crate::solve::refine::warm_choices(problem, &positions, choices, settings.tolerance)
     } else {
         choices
     };
@@ -471,8 +479,8 @@ fn warm_point(
             init[a * n] != positions[a * n] || init[a * n + s.steps] != positions[a * n + s.steps]
         })
         .collect();
-    let moving = crate::refine::agents_to_replan(
-        s,
+    let moving = crate::solve::refine::agents_to_replan(
+        problem,
         &positions,
         &choices,
         settings.reachability,
@@ -485,42 +493,40 @@ fn warm_point(
 /// The refinement step of [`optimize`], in place.
 /// `moving` restricts it to some agents (a local re-plan), `None` moves every agent.
 fn refine_solution(
-    s: &Scenario,
+    problem: &Problem,
     settings: &Settings,
     objective: &dyn Objective,
-    sol: &mut Solution,
+    sol: &mut Outcome,
     moving: Option<Vec<bool>>,
-) -> Result<(), admm::SolveError> {
-    if !settings.refine || sol.status == admm::SolverStatus::TimeLimit {
+) -> Result<(), OptimizeError> {
+    if !settings.refine || sol.status == PlanStatus::TimeLimit {
+        measure_final(problem, settings, sol);
         return Ok(());
     }
-    let refine_settings = crate::refine::RefineSettings {
+    let s = problem.scenario;
+    let refine_settings = crate::solve::refine::RefineSettings {
         reachability: settings.reachability,
         moving_agents: moving,
-        ..match s.objective.kind {
-            ObjectiveKind::Length => Default::default(),
-            // the exploration objective's quadratic model is only its length part: a few
-            // rounds (segments, feasibility, a polish), with a looser stopping test
-            ObjectiveKind::Exploration => crate::refine::RefineSettings {
-                max_rounds: 8,
-                rel_tol: 1e-4,
-                ..Default::default()
-            },
-        }
+        ..crate::solve::refine::RefineSettings::for_objective(objective)
     };
-    let mut refined =
-        crate::refine::refine(s, objective, &sol.positions, &sol.choices, &refine_settings)?;
+    let mut refined = crate::solve::refine::refine(
+        problem,
+        objective,
+        &sol.positions,
+        &sol.choices,
+        &refine_settings,
+    )?;
     if refined.max_slack > settings.tolerance && settings.reachability {
-        let (r, ch) = crate::refine::repair_windows(
-            s,
+        let (r, ch) = crate::solve::refine::repair_windows(
+            problem,
             objective,
             refined,
             &sol.choices,
             &refine_settings,
-            40,
+            crate::solve::refine::REPAIR_BUDGET,
         )?;
         refined = r;
-        sol.observations = problem::observations_of(s, &ch);
+        sol.observations = crate::solve::choices::observations_of(s, &ch);
         sol.choices = ch;
     }
     if refined.max_slack.is_finite() {
@@ -529,12 +535,32 @@ fn refine_solution(
         sol.refine_rounds = refined.rounds;
         sol.max_violation = refined.max_slack;
         sol.status = if refined.max_slack <= settings.tolerance {
-            admm::SolverStatus::Converged
+            PlanStatus::Converged
         } else {
-            admm::SolverStatus::Stalled
+            PlanStatus::Stalled
         };
+    } else {
+        measure_final(problem, settings, sol);
     }
     Ok(())
+}
+
+/// The final plan's own violation and status where the refinement did not measure them
+/// (it did not run, or it failed): the optimizer's tightened constraints at the plan, every
+/// one of them (ADMM's figure is of its screened, point-wise constraints). A plan that falls
+/// short is `stalled` when ADMM thought it converged, else keeps ADMM's reason.
+fn measure_final(problem: &Problem, settings: &Settings, sol: &mut Outcome) {
+    sol.max_violation = crate::solve::refine::max_violation(
+        problem,
+        &sol.positions,
+        &sol.choices,
+        settings.reachability,
+    );
+    if sol.max_violation <= settings.tolerance {
+        sol.status = PlanStatus::Converged;
+    } else if sol.status == PlanStatus::Converged {
+        sol.status = PlanStatus::Stalled;
+    }
 }
 
 /// What the schedule step of `coplan plan` did.
@@ -652,7 +678,7 @@ pub struct Planned {
     /// What the schedule step did.
     pub schedule: ScheduleStep,
     /// The optimizer's result.
-    pub solution: Solution,
+    pub solution: Outcome,
     /// The plan file, with its verdict from the independent verifier.
     pub file: PlanFile,
     /// The independent verifier's report on the plan.
@@ -676,7 +702,7 @@ impl Planned {
 /// # fn main() -> Result<(), Box<dyn std::error::Error>> {
 /// let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper.toml");
 /// let mut s = coplan::scenario::Scenario::from_file(&path)?;
-/// let settings = coplan::admm::Settings::for_scenario(&s);
+/// let settings = coplan::solve::admm::Settings::for_scenario(&s);
 /// let planned = coplan::pipeline::plan(&mut s, &settings, None, 1e-4, |_| {})?;
 /// assert!(planned.secure());
 /// println!("{}", planned.file.to_json());
@@ -689,7 +715,7 @@ pub fn plan(
     init: Option<&[Vec3]>,
     tol: f64,
     mut on: impl FnMut(PlanEvent) + Send,
-) -> Result<Planned, admm::SolveError> {
+) -> Result<Planned, OptimizeError> {
     let scheduled = schedule_if_needed(s);
     on(PlanEvent::Scheduled(&scheduled.step, s));
     // the grid plan's trajectories are a coarse start for ADMM, not a plan to re-plan from

@@ -53,26 +53,33 @@ pub struct ReachabilityInterval {
 /// The `solver` block coplan writes (informative: never trusted by the verifier).
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Default)]
 pub struct SolverBlock {
-    /// Whether the optimizer converged.
+    /// Whether the final plan meets every constraint of the optimizer (`status` is
+    /// `converged`).
     pub converged: bool,
-    /// Iterations.
+    /// ADMM's iterations, polishing included (0 when no ADMM ran).
     pub iterations: usize,
     /// Wall-clock seconds.
     pub seconds: f64,
-    /// The objective's value.
+    /// The objective's value at the final plan.
     pub objective: f64,
-    /// The largest constraint violation, metres.
+    /// The largest violation of the optimizer's (tightened) constraints at the final plan,
+    /// metres.
     pub max_violation: f64,
+    /// How the final plan stands against the optimizer's (tightened) constraints:
     /// `converged`, `iteration_limit`, `time_limit` or `stalled` (added field).
     #[serde(default)]
     pub status: String,
-    /// The last primal residual.
-    #[serde(default)]
-    pub primal_residual: f64,
-    /// The last dual residual.
-    #[serde(default)]
-    pub dual_residual: f64,
-    /// Iterations of the polishing phase, included in `iterations` (added field).
+    /// How the ADMM run the plan came from ended (same words); absent when no ADMM ran, as
+    /// in a warm start the refinement finished (added field).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub admm_status: Option<String>,
+    /// ADMM's last primal residual; absent (or `null`) when no ADMM ran.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub primal_residual: Option<f64>,
+    /// ADMM's last dual residual; absent (or `null`) when no ADMM ran.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dual_residual: Option<f64>,
+    /// Iterations of ADMM's polishing phase, included in `iterations` (added field).
     #[serde(default)]
     pub polish_iterations: usize,
     /// `focal` or `paper`.

@@ -3,8 +3,8 @@
 //! locked (before that, a change of the realized observations rebuilds the reachability
 //! constraints, which allocates by design).
 
-use coplan::admm::Settings;
 use coplan::scenario::{Formulation, Scenario};
+use coplan::solve::admm::Settings;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 

@@ -2,9 +2,12 @@
 //! planted solutions, every family, both formulations. `cargo bench --bench corpus` runs the
 //! full corpus (306 scenarios) and prints the table of BENCHMARKS.md.
 
-use coplan::corpus::{planted_is_secure, run_case, CaseResult};
+#[path = "../benches/common/corpus.rs"]
+#[allow(dead_code)] // each includer uses its part
+mod corpus;
 use coplan::generate::{generate, Family, Generated};
 use coplan::scenario::{Formulation, Scenario};
+use corpus::{planted_is_secure, run_case, CaseResult};
 
 /// Five seeds per family (45 scenarios), disjoint from the benchmark's seeds 0..34.
 fn subset() -> Vec<Generated> {

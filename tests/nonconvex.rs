@@ -2,10 +2,10 @@
 //! (`NAME#1`, ...), planned around, verified, and refused with the file's field when they are not
 //! simple polygons.
 
-use coplan::admm::Settings;
 use coplan::geometry::Vec3;
 use coplan::pipeline;
 use coplan::scenario::Scenario;
+use coplan::solve::admm::Settings;
 
 /// An L-shaped wall between the agents' starts and goals, and a U-shaped forbidden zone beside
 /// r2's goal.
@@ -150,10 +150,10 @@ fn overlapping_rectangles_are_planned_around() {
 /// the other.
 #[test]
 fn a_point_between_two_parts_is_projected_out_of_both() {
-    use coplan::constraints::region::OutsideObstacle;
-    use coplan::constraints::ConstraintSet;
     use coplan::geometry::decompose::overlapping_convex_parts;
     use coplan::geometry::Zone;
+    use coplan::solve::constraints::obstacle::OutsideObstacle;
+    use coplan::solve::constraints::ConstraintSet;
     let parts =
         overlapping_convex_parts(&[[3., 3.], [7., 3.], [7., 4.], [4., 4.], [4., 7.], [3., 7.]])
             .unwrap();

@@ -2,18 +2,18 @@
 //! Jacobian and the objectives' gradients.
 #![allow(clippy::needless_range_loop)]
 
-use coplan::constraints::{
+use coplan::geometry::{ConvexPolygon, Vec3, Zone};
+use coplan::objective::{exploration::FieldUncertainty, length::SquaredLength, Objective};
+use coplan::scenario::Scenario;
+use coplan::solve::constraints::{
+    boundary::Position,
     coobservation::StackedDifferences,
     reachability::{FocalReachability, PaperReachability},
-    region::Position,
     separation::AgentDifference,
     velocity::StepDifference,
     waypoint::StackedPositions,
     ConstraintMap, PointRef,
 };
-use coplan::geometry::{ConvexPolygon, Vec3, Zone};
-use coplan::objective::{exploration::FieldUncertainty, length::SquaredLength, Objective};
-use coplan::scenario::Scenario;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 

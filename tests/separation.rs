@@ -2,10 +2,10 @@
 //! measures the closest approach along the segments (and fails a plan that comes closer), and
 //! the loader refuses ends that are already too close.
 
-use coplan::admm::Settings;
 use coplan::pipeline;
 use coplan::plan::PlanFile;
 use coplan::scenario::Scenario;
+use coplan::solve::admm::Settings;
 
 /// Two robots swap ends along one line (the straight plan drives them through each other), a
 /// third crosses their path, all with `separation` between every two.

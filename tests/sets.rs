@@ -1,13 +1,13 @@
 //! Every projection of the ADMM sets lands in its set and is the nearest point (brute force on
 //! random inputs), and the obstacle constraint's face projection leaves the grown obstacle.
 
-use coplan::constraints::region::OutsideObstacle;
-use coplan::constraints::separation::{project_outside_ball, OutsideBall};
-use coplan::constraints::sets::{
+use coplan::geometry::{ConvexPolygon, Vec3, Zone};
+use coplan::solve::constraints::obstacle::OutsideObstacle;
+use coplan::solve::constraints::separation::{project_outside_ball, OutsideBall};
+use coplan::solve::constraints::sets::{
     Ball, HalfLine, InsideRegion, Origin, ProjectableSet, WindowedBalls,
 };
-use coplan::constraints::{ConstraintSet, WindowChoice};
-use coplan::geometry::{ConvexPolygon, Vec3, Zone};
+use coplan::solve::constraints::{ConstraintSet, WindowChoice};
 use rand::{Rng, SeedableRng};
 
 fn rng() -> rand_chacha::ChaCha8Rng {

@@ -1,8 +1,8 @@
 //! Every `SolverStatus` driven on small problems with known optima.
 
-use coplan::admm::{solve, Settings, SolverStatus};
 use coplan::geometry::Vec3;
 use coplan::scenario::Scenario;
+use coplan::solve::admm::{solve, Settings, SolverStatus};
 
 /// One agent from (0, 0) to (4, 0) in 8 steps: the squared-length optimum is the straight line at
 /// constant speed, objective Σ |Δx|² = 8 · 0.5² = 2.
@@ -12,15 +12,23 @@ const FREE: &str = "name = \"free\"\n[time]\nhorizon = 8.0\nsteps = 8\n[motion]\
 /// would be 8 · |(0.5, 0.375)|² = 3.125.
 const VIA: &str = "name = \"via\"\n[time]\nhorizon = 8.0\nsteps = 8\n[motion]\nvmax = 1.0\n[objective]\nkind = \"length\"\n[world]\nboundary = [[-1,-2],[5,-2],[5,2],[-1,2]]\n[[agents]]\nname = \"a\"\nstart = [0.0, 0.0]\ngoal = [4.0, 0.0]\n[[waypoints]]\nagent = \"a\"\nposition = [2.0, 1.5]\nwindow = [4.0, 4.0]\n";
 
-fn run(text: &str, tune: impl Fn(&mut Settings)) -> coplan::admm::Solution {
+fn run(text: &str, tune: impl Fn(&mut Settings)) -> coplan::solve::admm::Solution {
     let s = Scenario::from_str(text, "case.toml", false).unwrap();
     let mut settings = Settings::for_scenario(&s);
     settings.refine = false;
     tune(&mut settings);
-    let objective = coplan::pipeline::objective_for(&s);
+    let objective = coplan::objective::for_scenario(&s);
     // a deliberately bad start: every point at (1, -1)
     let initial = vec![Vec3::new(1.0, -1.0, 0.0); s.agents.len() * (s.steps + 1)];
-    solve(&s, &settings, objective.as_ref(), &initial, |_| {}).unwrap()
+    solve(
+        &coplan::solve::Problem::new(&s),
+        &settings,
+        objective.as_ref(),
+        &initial,
+        None,
+        |_| {},
+    )
+    .unwrap()
 }
 
 #[test]
@@ -81,7 +89,7 @@ fn the_time_limit_stops_a_run_before_it_converges() {
 #[test]
 fn settings_outside_their_domain_are_typed_errors() {
     let s = Scenario::from_str(FREE, "case.toml", false).unwrap();
-    let objective = coplan::pipeline::objective_for(&s);
+    let objective = coplan::objective::for_scenario(&s);
     for (field, tune) in [
         (
             "rho",
@@ -98,8 +106,15 @@ fn settings_outside_their_domain_are_typed_errors() {
         let mut settings = Settings::for_scenario(&s);
         tune(&mut settings);
         let initial = vec![Vec3::zeros(); s.steps + 1];
-        match solve(&s, &settings, objective.as_ref(), &initial, |_| {}) {
-            Err(coplan::admm::SolveError::Settings(e)) => assert_eq!(e.field, field),
+        match solve(
+            &coplan::solve::Problem::new(&s),
+            &settings,
+            objective.as_ref(),
+            &initial,
+            None,
+            |_| {},
+        ) {
+            Err(coplan::solve::admm::SolveError::Settings(e)) => assert_eq!(e.field, field),
             other => panic!("{field}: {:?}", other.map(|s| s.status)),
         }
     }

@@ -1,4 +1,4 @@
-//! Independent sub-teams (`coplan::teams`): found as the connected components of the schedule
+//! Independent sub-teams (`coplan::solve::teams`): found as the connected components of the schedule
 //! graph (checked against a breadth-first search on random schedules), solved one by one and
 //! merged into a plan the independent verifier accepts, with each team's trajectories those of
 //! its own scenario solved alone, and the same plan with 1 and 2 threads.
@@ -6,11 +6,11 @@
 mod common;
 
 use common::{plan_with_threads, secure};
-use coplan::admm::Settings;
 use coplan::generate::{generate, Family};
 use coplan::pipeline;
 use coplan::scenario::Scenario;
-use coplan::teams::{independent_teams, team_scenario};
+use coplan::solve::admm::Settings;
+use coplan::solve::teams::{independent_teams, team_scenario};
 use rand::{Rng, SeedableRng};
 
 /// A generated lanes scenario with `[[schedule]]` entries replaced by `pairs`.
@@ -69,7 +69,7 @@ fn teams_are_the_connected_components_of_the_schedule() {
                 expected.push(c);
             }
         }
-        match independent_teams(&s) {
+        match independent_teams(&s, coplan::objective::for_scenario(&s).as_ref()) {
             None => assert_eq!(expected.len(), 1, "{pairs:?}: {expected:?} not split"),
             Some(teams) => assert_eq!(teams, expected, "{pairs:?}"),
         }
@@ -79,10 +79,13 @@ fn teams_are_the_connected_components_of_the_schedule() {
 #[test]
 fn separation_and_exploration_keep_a_scenario_whole() {
     let mut s = with_schedule(4, &[(0, 1), (2, 3)]);
-    assert_eq!(independent_teams(&s), Some(vec![vec![0, 1], vec![2, 3]]));
+    assert_eq!(
+        independent_teams(&s, coplan::objective::for_scenario(&s).as_ref()),
+        Some(vec![vec![0, 1], vec![2, 3]])
+    );
     s.separation = 0.1;
     assert_eq!(
-        independent_teams(&s),
+        independent_teams(&s, coplan::objective::for_scenario(&s).as_ref()),
         None,
         "a separation couples every pair"
     );
@@ -91,7 +94,7 @@ fn separation_and_exploration_keep_a_scenario_whole() {
     e.schedule.clear();
     assert!(e.agents.len() > 1);
     assert_eq!(
-        independent_teams(&e),
+        independent_teams(&e, coplan::objective::for_scenario(&e).as_ref()),
         None,
         "the agents share the uncertainty field"
     );
@@ -111,7 +114,8 @@ fn merged_teams_are_each_team_planned_alone() {
     ] {
         let g = generate(family, seed);
         let s = Scenario::from_str(&g.toml, "generated.toml", false).unwrap();
-        let teams = independent_teams(&s).expect("this scenario splits");
+        let teams = independent_teams(&s, coplan::objective::for_scenario(&s).as_ref())
+            .expect("this scenario splits");
         let settings = Settings::for_scenario(&s);
         let merged = pipeline::optimize(&s, &settings, None, |_| {}).unwrap();
         assert!(secure(&s, &merged, &settings), "{family:?} {seed}");

@@ -5,9 +5,9 @@
 mod common;
 
 use common::secure;
-use coplan::admm::Settings;
 use coplan::pipeline;
 use coplan::scenario::Scenario;
+use coplan::solve::admm::Settings;
 
 fn load(name: &str, edit: impl Fn(String) -> String) -> Scenario {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -23,13 +23,13 @@ fn a_moved_goal_is_replanned_from_the_old_plan_without_admm() {
     let settings = Settings::for_scenario(&before);
     let cold = pipeline::optimize(&before, &settings, None, |_| {}).unwrap();
     assert!(secure(&before, &cold, &settings));
-    assert!(cold.iterations > 0);
+    assert!(cold.admm_iterations() > 0);
     let after = load("warehouse_waypoints.toml", |t| {
         t.replacen("goal = [5.5, 7.0]", "goal = [5.0, 6.5]", 1)
     });
     assert_ne!(before.agents[1].goal, after.agents[1].goal, "the edit took");
     let warm = pipeline::optimize(&after, &settings, Some(&cold.positions), |_| {}).unwrap();
-    assert_eq!(warm.iterations, 0, "the refinement alone re-planned");
+    assert_eq!(warm.admm_iterations(), 0, "the refinement alone re-planned");
     assert!(secure(&after, &warm, &settings), "the warm plan is secure");
     let n = after.steps + 1;
     assert_eq!(warm.positions[n + after.steps], after.agents[1].goal);
@@ -48,14 +48,14 @@ fn a_poor_initial_plan_falls_back_to_admm() {
         .collect();
     let sol = pipeline::optimize(&s, &settings, Some(&parked), |_| {}).unwrap();
     assert!(
-        sol.iterations > 0,
+        sol.admm_iterations() > 0,
         "the warm refinement fell short, ADMM ran"
     );
     assert!(secure(&s, &sol, &settings));
     // and without the warm path, ADMM from the same start is secure too
     settings.warm_refine = false;
     let admm = pipeline::optimize(&s, &settings, Some(&parked), |_| {}).unwrap();
-    assert!(admm.iterations > 0 && secure(&s, &admm, &settings));
+    assert!(admm.admm_iterations() > 0 && secure(&s, &admm, &settings));
 }
 
 /// Moving one goal of a ten-agent fleet re-plans only the agents the change touches (that
@@ -84,7 +84,7 @@ fn a_moved_goal_moves_only_the_agents_it_touches() {
     let moving = pipeline::agents_to_replan(&after, &settings, &cold.positions);
     assert!(moving[moved] && moving.contains(&false), "{moving:?}");
     let warm = pipeline::optimize(&after, &settings, Some(&cold.positions), |_| {}).unwrap();
-    assert_eq!(warm.iterations, 0, "the refinement alone re-planned");
+    assert_eq!(warm.admm_iterations(), 0, "the refinement alone re-planned");
     assert!(secure(&after, &warm, &settings), "the warm plan is secure");
     let n = after.steps + 1;
     let trajectory = |x: &[coplan::geometry::Vec3], a: usize| x[a * n..(a + 1) * n].to_vec();
@@ -111,7 +111,7 @@ fn a_moved_goal_moves_only_the_agents_it_touches() {
 }
 
 /// A secure plan, taken as the warm start of its own scenario, needs no agent moved: the
-/// window steps the warm start picks (`coplan::refine::warm_choices`) clear every interval
+/// window steps the warm start picks (`coplan::solve::refine::warm_choices`) clear every interval
 /// the plan's own steps cleared. Over generated scenarios of every family.
 #[test]
 fn a_secure_plan_restarted_on_its_own_scenario_moves_nobody() {
@@ -148,7 +148,7 @@ fn an_unbroken_plan_is_kept_as_it_is() {
     assert!(secure(&s, &cold, &settings));
     let again = pipeline::optimize(&s, &settings, Some(&cold.positions), |_| {}).unwrap();
     assert_eq!(again.positions, cold.positions);
-    assert_eq!((again.iterations, again.refine_rounds), (0, 0));
+    assert_eq!((again.admm_iterations(), again.refine_rounds), (0, 0));
     assert!(again.max_violation <= settings.tolerance);
     assert!(secure(&s, &again, &settings));
 }

@@ -171,7 +171,7 @@ struct ProgressForwarder {
 }
 
 impl ProgressForwarder {
-    fn forward(&mut self, p: &coplan::admm::Progress) {
+    fn forward(&mut self, p: &coplan::solve::admm::Progress) {
         let Some(cb) = &self.callback else { return };
         if self.error.is_some() || p.iteration % 10 != 0 {
             return;

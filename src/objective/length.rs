@@ -4,6 +4,7 @@ use super::Objective;
 use crate::geometry::Vec3;
 
 /// The `length` objective: `weight · Σ_i Σ_j |x_i,j+1 − x_i,j|²` (docs/objective.md).
+#[derive(Clone, Copy, Debug)]
 pub struct SquaredLength {
     /// The weight.
     pub weight: f64,
@@ -33,5 +34,15 @@ impl Objective for SquaredLength {
     /// `2w` at the ends, which are fixed anyway; `4w` is an upper bound there too).
     fn hessian_model(&self) -> Vec<(f64, usize)> {
         vec![(4.0 * self.weight, 0), (-2.0 * self.weight, 1)]
+    }
+    fn exact_quadratic_model(&self) -> bool {
+        true
+    }
+    /// A sum over agents: the same weight over the team's agents.
+    fn for_agents(&self, agents: &[usize]) -> Option<Box<dyn Objective>> {
+        Some(Box::new(SquaredLength {
+            n_agents: agents.len(),
+            ..*self
+        }))
     }
 }

@@ -1,14 +1,14 @@
 //! Helpers shared by the integration tests (each test crate uses some of them).
 #![allow(dead_code)]
 
-use coplan::admm::{Settings, Solution};
 use coplan::plan::PlanFile;
 use coplan::scenario::Scenario;
+use coplan::solve::{admm::Settings, Outcome};
 use std::path::Path;
 
 /// Whether the independent verifier accepts `sol`'s plan file as written: every constraint met
 /// and no attack.
-pub fn secure(s: &Scenario, sol: &Solution, settings: &Settings) -> bool {
+pub fn secure(s: &Scenario, sol: &Outcome, settings: &Settings) -> bool {
     let (file, _) = coplan::pipeline::plan_file(s, sol, settings, 1e-4);
     let loaded = PlanFile::parse(&file.to_json(), "plan.json", s).unwrap();
     let report = coplan::verify::audit(s, &loaded, 1e-4);

@@ -1,13 +1,22 @@
-//! The ADMM constraint abstraction (paper §II-B): each constraint is a map `D(x)` of a few
-//! trajectory points with its Jacobian ([`ConstraintMap`]), and a simple set ζ that `D(x)` must
-//! lie in, with a projection onto it ([`ConstraintSet`], step (3b)). A [`Constraint`] pairs the
-//! two with its label and the observation or visit it realizes.
+//! The constraints of the optimizer, one file per kind, each holding every face of its kind:
+//! - its ADMM constraint (paper §II-B): a map `D(x)` of a few trajectory points with its
+//!   Jacobian ([`ConstraintMap`]) and a simple set ζ that `D(x)` must lie in, with a projection
+//!   onto it ([`ConstraintSet`], step (3b)); a [`Constraint`] pairs the two with its label and
+//!   the observation or visit it realizes; and its builder from the [`Problem`];
+//! - its rows in the refinement's SOCP (`socp_rows`, and for the screened kinds the lazy
+//!   `broken_rows` test), written through a [`Linearization`];
+//! - its exact violation at a point (`violation`/`violations`, metres, tightened as the SOCP),
+//!   which the refinement's merit, its stopping test and the warm start's choice of agents use.
+//!
+//! This module lists the kinds in the order their constraints, rows and violations are written
+//! ([`admm_base_constraints`], [`socp_rows`], [`broken_rows`], [`for_each_violation`]): adding
+//! a kind means its file and a line in each list here.
 //!
 //! | kind | file | D(x) | ζ | convex |
 //! |---|---|---|---|---|
 //! | C1 velocity | [`velocity`] | `x_{j+1} − x_j` | ball of radius `vmax dt` | yes |
-//! | C2 boundary | [`region`] | `x_j` | inside the boundary | yes |
-//! | C2 obstacle | [`region`] | `x_j` | outside the obstacle | no |
+//! | C2 boundary | [`boundary`] | `x_j` | inside the boundary | yes |
+//! | C2 obstacle | [`obstacle`] | `x_j` | outside the obstacle | no |
 //! | C3 waypoint | [`waypoint`] | `[x_j]_{j ∈ window}` | some block within the radius | no |
 //! | C4 co-observation | [`coobservation`] | `[x_aj − x_bj]_{j ∈ window}` | some block in the observation ball | no |
 //! | sensor observation | [`sensor`] | `[x_j]_{j ∈ window}` | some block within the sensor's radius | no |
@@ -15,9 +24,12 @@
 //!
 //! Start and goal are fixed: they are constants, not variables.
 
+#[cfg(test)]
+mod agreement;
+pub mod boundary;
 pub mod coobservation;
+pub mod obstacle;
 pub mod reachability;
-pub mod region;
 pub mod sensor;
 pub mod separation;
 pub mod sets;
@@ -25,39 +37,13 @@ pub mod velocity;
 pub mod waypoint;
 
 use crate::geometry::Vec3;
-
-/// A trajectory point: `agent` at `step`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub struct PointRef {
-    /// The agent's index in the scenario.
-    pub agent: usize,
-    /// The time step, `0..=steps`.
-    pub step: usize,
-}
-
-/// Where each agent's free points live in the stacked variable vector `x`.
-#[derive(Clone, Debug)]
-pub struct Layout {
-    /// Number of agents.
-    pub n_agents: usize,
-    /// Number of time steps (each agent has `steps + 1` points, the first and last fixed).
-    pub steps: usize,
-    /// Spatial dimension, 2 or 3.
-    pub dim: usize,
-}
-
-impl Layout {
-    /// Number of free variables: every agent's points 1..steps−1, `dim` coordinates each.
-    pub fn n_vars(&self) -> usize {
-        self.n_agents * (self.steps - 1) * self.dim
-    }
-
-    /// The first column of a free point, `None` for the fixed start and goal.
-    pub fn column(&self, p: PointRef) -> Option<usize> {
-        (p.step > 0 && p.step < self.steps)
-            .then(|| (p.agent * (self.steps - 1) + p.step - 1) * self.dim)
-    }
-}
+use crate::solve::choices::Choices;
+pub use crate::solve::problem::PointRef;
+use crate::solve::problem::Problem;
+use crate::solve::socp::{
+    linearization::{Forced, Linearization},
+    Socp,
+};
 
 /// A constraint map `D(x)` and its Jacobian (one per kind, see the module table). Maps are
 /// immutable: everything that changes during a solve lives in the [`ConstraintSet`].
@@ -248,5 +234,143 @@ impl WindowChoice {
         if d_best < d_chosen - self.hysteresis {
             self.chosen = best;
         }
+    }
+}
+
+/// The points of agent `agent` over the window `range` of steps.
+pub(crate) fn window_points(agent: usize, range: (usize, usize)) -> Vec<PointRef> {
+    (range.0..=range.1)
+        .map(|step| PointRef { agent, step })
+        .collect()
+}
+
+/// The block of a window whose point is nearest its target (`target(b)`, the first on a tie).
+pub(crate) fn nearest_block(points: &[Vec3], target: &dyn Fn(usize) -> f64) -> usize {
+    (0..points.len())
+        .min_by(|a, b| target(*a).total_cmp(&target(*b)))
+        .unwrap_or(0)
+}
+
+/// The block of `step` in the window `steps`, when given and inside it.
+pub(crate) fn given_block(step: Option<usize>, steps: (usize, usize)) -> Option<usize> {
+    step.filter(|&j| (steps.0..=steps.1).contains(&j))
+        .map(|j| j - steps.0)
+}
+
+/// A window choice's hysteresis: 5 % of the radius it is about.
+pub(crate) fn hysteresis(radius: f64) -> f64 {
+    0.05 * radius
+}
+
+/// The constraints ADMM carries whole, in order: per agent C1 (speed) and the boundary, then
+/// C3 (waypoints), C4 (co-observations) and the sensor observations, the windowed ones' initial
+/// steps from `start` when given (the steps an initial guess was built for), else each window's
+/// nearest step at `positions` (agent-major points). The obstacles, separations and
+/// reachability constraints are screened (`solve::admm::screening`).
+pub fn admm_base_constraints(
+    problem: &Problem,
+    positions: &[Vec3],
+    start: Option<&Choices>,
+) -> Vec<Constraint> {
+    let s = problem.scenario;
+    let mut out = Vec::new();
+    let regions = boundary::regions(s);
+    for a in 0..s.agents.len() {
+        out.extend((0..s.steps).filter_map(|j| velocity::admm_constraint(problem, a, j)));
+        for step in 1..s.steps {
+            let p = PointRef { agent: a, step };
+            out.push(boundary::admm_constraint(problem, &regions, p));
+        }
+    }
+    waypoint::admm_constraints(
+        problem,
+        positions,
+        start.map(|c| &c.waypoints[..]),
+        &mut out,
+    );
+    coobservation::admm_constraints(problem, positions, start.map(|c| &c.schedule[..]), &mut out);
+    sensor::admm_constraints(problem, positions, &mut out);
+    out
+}
+
+/// Every kind's rows of one refinement round, in order (the reachability rows when
+/// `reachability`).
+pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp, ch: &Choices, reachability: bool) {
+    velocity::socp_rows(lin, socp);
+    boundary::socp_rows(lin, socp);
+    obstacle::socp_rows(lin, socp);
+    separation::socp_rows(lin, socp);
+    waypoint::socp_rows(lin, socp, ch);
+    coobservation::socp_rows(lin, socp, ch);
+    sensor::socp_rows(lin, socp, ch);
+    if reachability {
+        reachability::socp_rows(lin, socp, ch);
+    }
+}
+
+/// The left-out rows that `trial` breaks (empty: the round's step is the full SOCP's), each
+/// checked as the row it would have been, on the free points.
+pub(crate) fn broken_rows(
+    lin: &Linearization,
+    trial: &[Vec3],
+    ch: &Choices,
+    reachability: bool,
+) -> Forced {
+    let mut out = Forced::default();
+    obstacle::broken_rows(lin, trial, &mut out);
+    if lin.s.separation > 0.0 {
+        separation::broken_rows(lin, trial, &mut out);
+    }
+    if reachability {
+        reachability::broken_rows(lin, trial, ch, &mut out);
+    }
+    out
+}
+
+/// Calls `f(agents, e)` for every violation `e > 0` of the optimizer's (tightened) constraints
+/// at `x` under `ch`, with the agents it involves; the reachability intervals when
+/// `reachability`.
+pub(crate) fn for_each_violation(
+    problem: &Problem,
+    x: &[Vec3],
+    ch: &Choices,
+    reachability: bool,
+    mut f: impl FnMut(&[usize], f64),
+) {
+    let s = problem.scenario;
+    let n = s.steps + 1;
+    let at = |a: usize, j: usize| x[a * n + j];
+    let mut add = |agents: &[usize], e: f64| {
+        if e > 0.0 {
+            f(agents, e);
+        }
+    };
+    for a in 0..s.agents.len() {
+        for j in 0..s.steps {
+            let (p, q) = (at(a, j), at(a, j + 1));
+            add(&[a], velocity::violation(problem, a, &p, &q));
+            if j > 0 {
+                add(&[a], boundary::violation(problem, &p));
+            }
+            for o in &s.obstacles {
+                add(&[a], obstacle::violation(problem, &o.zone, &p, &q));
+            }
+        }
+    }
+    if s.separation > 0.0 {
+        for b in 0..s.agents.len() {
+            for a in 0..b {
+                for j in 0..s.steps {
+                    let (p, q) = (at(a, j) - at(b, j), at(a, j + 1) - at(b, j + 1));
+                    add(&[a, b], separation::violation(problem, &p, &q));
+                }
+            }
+        }
+    }
+    waypoint::violations(s, x, ch, &mut add);
+    coobservation::violations(problem, x, ch, &mut add);
+    sensor::violations(problem, x, ch, &mut add);
+    if reachability {
+        reachability::violations(problem, x, ch, &mut add);
     }
 }

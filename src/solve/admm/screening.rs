@@ -28,9 +28,13 @@
 //! verifier check every constraint of the scenario, screened or not. `r = ∞` writes every
 //! constraint.
 
-use super::problem::{layout, observation_steps, Observation};
 use crate::geometry::{focal::min_focal_sum, Vec3};
 use crate::scenario::Scenario;
+use crate::solve::choices::{observation_steps, Choices};
+use crate::solve::constraints::{
+    obstacle::ObstacleKey, reachability::ReachabilityKey, separation::SeparationKey,
+};
+use crate::solve::problem::Problem;
 
 /// Scenarios with more obstacle, separation and reachability constraints than this are
 /// screened by default ([`default_distance`]).
@@ -60,22 +64,6 @@ pub fn default_distance(s: &Scenario) -> f64 {
     10.0 * s.agents.iter().map(|a| a.vmax).fold(0.0, f64::max) * s.dt
 }
 
-/// An obstacle constraint: agent, step and obstacle (ordered so, as the constraints are written).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
-pub(crate) struct ObstacleKey {
-    pub agent: usize,
-    pub step: usize,
-    pub obstacle: usize,
-}
-
-/// A separation constraint: the step and the two agents (`first < second`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
-pub(crate) struct SeparationKey {
-    pub step: usize,
-    pub first: usize,
-    pub second: usize,
-}
-
 /// The separation constraints (`[motion] separation = d > 0`) of the pairs of agents within
 /// `d + 2r` of each other at a free step, in order. A pair farther apart stays more than `d + r`
 /// apart while neither point moves `r / 2` ([`moved_far`]).
@@ -101,15 +89,6 @@ pub(crate) fn near_pairs(s: &Scenario, positions: &[Vec3], r: f64) -> Vec<Separa
         }
     }
     out
-}
-
-/// A reachability constraint: agent, the interval's observation steps, and the zone.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
-pub(crate) struct ReachabilityKey {
-    pub agent: usize,
-    pub from: usize,
-    pub to: usize,
-    pub zone: usize,
 }
 
 /// The obstacle constraints of the free points within `r` of their obstacle (grown by the
@@ -142,15 +121,16 @@ pub(crate) struct Interval {
     pub to: usize,
 }
 
-/// The intervals between consecutive `observations` of every agent with a free end, in order.
-pub(crate) fn intervals(s: &Scenario, observations: &[Observation]) -> Vec<Interval> {
-    let layout = layout(s);
+/// The intervals between consecutive observations of every agent under `ch` with a free end,
+/// in order.
+pub(crate) fn intervals(problem: &Problem, ch: &Choices) -> Vec<Interval> {
+    let (s, layout) = (problem.scenario, &problem.points);
     let mut out = Vec::new();
     for agent in 0..s.agents.len() {
-        for w in observation_steps(s, observations, agent).windows(2) {
+        for w in observation_steps(s, ch, agent).windows(2) {
             let free = |step| {
                 layout
-                    .column(crate::constraints::PointRef { agent, step })
+                    .column(crate::solve::constraints::PointRef { agent, step })
                     .is_some()
             };
             if free(w[0]) || free(w[1]) {
@@ -178,15 +158,16 @@ fn focal_within(s: &Scenario, z: usize, x1: &Vec3, x2: &Vec3, need: f64, slack: 
 /// The reachability constraints of `intervals` whose zone is within `r` of the interval's
 /// ellipse at `positions` (`need = 2a + 2m` is what the focal sum must reach), in order.
 pub(crate) fn near_zones(
-    s: &Scenario,
+    problem: &Problem,
     intervals: &[Interval],
     positions: &[Vec3],
     r: f64,
 ) -> Vec<ReachabilityKey> {
+    let s = problem.scenario;
     let n = s.steps + 1;
     let mut out = Vec::new();
     for &Interval { agent, from, to } in intervals {
-        let need = s.agents[agent].vmax * (to - from) as f64 * s.dt + 2.0 * s.security.margin;
+        let need = problem.need(agent, from, to);
         let (x1, x2) = (&positions[agent * n + from], &positions[agent * n + to]);
         for zone in 0..s.forbidden.len() {
             if r.is_infinite() || focal_within(s, zone, x1, x2, need, 2.0 * r) {
@@ -271,9 +252,9 @@ goal = [29, 1]
                 "r = {r}"
             );
             let all = near_obstacles(&s, &x, f64::INFINITY);
-            let neighbours = super::super::problem::touching_obstacles(&s);
+            let problem = Problem::new(&s);
             for key in all.iter().filter(|k| kept.binary_search(k).is_err()) {
-                let c = super::super::problem::obstacle_constraint(&s, *key, &x, &neighbours);
+                let c = crate::solve::constraints::obstacle::admm_constraint(&problem, *key, &x);
                 let p = x[key.agent * (s.steps + 1) + key.step];
                 let (mut v, mut jac) = ([0.0; 3], [0.0; 6]);
                 c.map.evaluate(&[p], s.dim, &mut v, &mut jac);
@@ -339,6 +320,7 @@ goal = [29, 1]
     #[test]
     fn small_moves_keep_left_out_constraints_clear() {
         let s = scenario();
+        let problem = Problem::new(&s);
         let x = straight(&s);
         let n = s.steps + 1;
         let intervals: Vec<Interval> = (0..2)
@@ -355,7 +337,10 @@ goal = [29, 1]
         let mut checked = 0;
         for _ in 0..200 {
             let r = rng.random_range(0.2..4.0);
-            let (obstacles, zones) = (near_obstacles(&s, &x, r), near_zones(&s, &intervals, &x, r));
+            let (obstacles, zones) = (
+                near_obstacles(&s, &x, r),
+                near_zones(&problem, &intervals, &x, r),
+            );
             let moved: Vec<Vec3> = x
                 .iter()
                 .map(|p| {
@@ -375,7 +360,7 @@ goal = [29, 1]
                     checked += 1;
                 }
             }
-            for k in near_zones(&s, &intervals, &moved, f64::INFINITY) {
+            for k in near_zones(&problem, &intervals, &moved, f64::INFINITY) {
                 if zones.binary_search(&k).is_err() {
                     let (x1, x2) = (moved[k.agent * n + k.from], moved[k.agent * n + k.to]);
                     let need = s.agents[k.agent].vmax * (k.to - k.from) as f64 * s.dt + 2.0 * m;

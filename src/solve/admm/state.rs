@@ -1,14 +1,20 @@
 //! The constraints of one solve and their ADMM variables `D`, `z`, `u`, built at a point and
 //! rebuilt (screened again) when the window choices change or the points move far.
 
-use super::problem;
-use super::screening::{self, ObstacleKey, ReachabilityKey, SeparationKey};
+use super::screening;
 use super::workspace::Workspace;
 use super::{lap, project_all, PhaseTimes, Settings, SolveError};
-use crate::constraints::Constraint;
 use crate::geometry::Vec3;
 use crate::objective::Objective;
-use crate::scenario::Scenario;
+use crate::scenario::{Scenario, SensorObservationAt};
+use crate::solve::choices::{observations_of, Choices, Observation};
+use crate::solve::constraints::{
+    obstacle::{self, ObstacleKey},
+    reachability::{self, ReachabilityKey},
+    separation::{self, SeparationKey},
+    Constraint, Realizes,
+};
+use crate::solve::problem::Problem;
 use std::time::Instant;
 
 /// The constraints of a solve and their ADMM variables. `constraints` holds the base
@@ -154,7 +160,7 @@ fn keep_rows<K: Ord>(keys: &[K], carried: Vec<(K, Rows)>) -> Vec<(usize, Rows)> 
 /// intervals; `z` the projection of `D(x)` and `u` zero, except for carried constraints, which
 /// keep theirs.
 pub(super) fn build(
-    s: &Scenario,
+    problem: &Problem,
     settings: &Settings,
     carried: Carried,
     objective: &dyn Objective,
@@ -162,33 +168,37 @@ pub(super) fn build(
     times: &mut PhaseTimes,
 ) -> Result<State, SolveError> {
     let t = Instant::now();
+    let s = problem.scenario;
     let r = settings.screening;
     let n_base = carried.base.len();
     let mut constraints = carried.base;
     let obstacles = screening::near_obstacles(s, positions, r);
-    let neighbours = problem::touching_obstacles(s);
     let (obstacle_constraints, kept_obstacles) = screen(&obstacles, carried.obstacles, |k| {
-        problem::obstacle_constraint(s, k, positions, &neighbours)
+        obstacle::admm_constraint(problem, k, positions)
     });
     constraints.extend(obstacle_constraints);
     let separations = screening::near_pairs(s, positions, r);
     let (separation_constraints, kept_separations) =
         screen(&separations, carried.separations, |k| {
-            problem::separation_constraint(s, k, positions)
+            separation::admm_constraint(problem, k, positions)
         });
     constraints.extend(separation_constraints);
     let intervals = if settings.reachability {
-        screening::intervals(s, &problem::realized_observations(s, &constraints))
+        screening::intervals(problem, &choices(s, &constraints))
     } else {
         Vec::new()
     };
-    let zones = screening::near_zones(s, &intervals, positions, r);
-    constraints.extend(problem::reachability_constraints(
-        s,
+    let zones = screening::near_zones(problem, &intervals, positions, r);
+    constraints.extend(reachability::admm_constraints(
+        problem,
         &zones,
         settings.formulation,
     ));
-    let ws = Workspace::new(problem::layout(s), &constraints, &objective.hessian_model())?;
+    let ws = Workspace::new(
+        problem.points.clone(),
+        &constraints,
+        &objective.hessian_model(),
+    )?;
     let rows = ws.total_rows;
     let mut st = State {
         constraints,
@@ -225,4 +235,31 @@ pub(super) fn build(
     st.zones = zones;
     lap(&mut times.setup, t);
     Ok(st)
+}
+
+/// The step chosen by every windowed constraint, for the refinement (which keeps them): each
+/// constraint reports what it realizes ([`Constraint::realized`]).
+pub(crate) fn choices(s: &Scenario, constraints: &[Constraint]) -> Choices {
+    let mut out = Choices {
+        waypoints: vec![0; s.waypoints.len()],
+        schedule: vec![0; s.schedule.len()],
+        sensors: Vec::new(),
+    };
+    for r in constraints.iter().filter_map(Constraint::realized) {
+        match r.what {
+            Realizes::Waypoint { index } => out.waypoints[index] = r.step,
+            Realizes::CoObservation { index } => out.schedule[index] = r.step,
+            Realizes::Sensor { agent, sensor } => out.sensors.push(SensorObservationAt {
+                agent,
+                sensor,
+                step: r.step,
+            }),
+        }
+    }
+    out
+}
+
+/// The observations realized by the windowed constraints' current choices.
+pub(crate) fn realized_observations(s: &Scenario, constraints: &[Constraint]) -> Vec<Observation> {
+    observations_of(s, &choices(s, constraints))
 }

@@ -10,16 +10,16 @@
 //! (Gauss-Newton on `min |D(x) − Π(D(x))|²`, objective dropped) runs when ADMM stops above
 //! tolerance.
 
-pub(crate) mod problem;
 pub mod screening;
-mod state;
+pub(crate) mod state;
 pub(crate) mod workspace;
 
-use crate::constraints::{Constraint, Realized, Realizes};
 use crate::geometry::Vec3;
 use crate::objective::Objective;
 use crate::scenario::{Formulation, Scenario};
-use problem::Observation;
+use crate::solve::choices::{Choices, Observation};
+use crate::solve::constraints::{admm_base_constraints, Constraint, Realized, Realizes};
+use crate::solve::problem::{with_endpoints, Problem};
 use state::{build, Carried, State};
 use std::time::Instant;
 
@@ -69,12 +69,12 @@ pub struct Settings {
     pub reachability: bool,
     /// The reachability map: the exact focal map or the paper's. Default: the scenario's `[security] formulation`.
     pub formulation: Formulation,
-    /// Run the convex-concave refinement ([`crate::refine`]) after ADMM. Default true.
+    /// Run the convex-concave refinement ([`crate::solve::refine`]) after ADMM. Default true.
     pub refine: bool,
     /// With an initial plan (`coplan plan --init`), try the refinement straight from it
     /// first, ADMM only when that falls short ([`crate::pipeline::optimize`]). Default true.
     pub warm_refine: bool,
-    /// Start from [`crate::refine::timed_initial_guess`] (meetings, waypoints and sensor
+    /// Start from [`crate::solve::guess::timed_initial_guess`] (meetings, waypoints and sensor
     /// observations at balanced steps of their windows) when no initial plan is given.
     /// Default true.
     pub timed_initial_guess: bool,
@@ -293,7 +293,7 @@ pub struct Solution {
     /// The constraint with the largest violation and its amount.
     pub worst: Option<WorstConstraint>,
     /// The step chosen in every window (what the refinement keeps).
-    pub choices: crate::refine::Choices,
+    pub choices: Choices,
     /// SOCP rounds of the refinement after ADMM (0 when it did not run).
     pub refine_rounds: usize,
     /// The objective ADMM (with polishing) stopped at, before the refinement.
@@ -404,49 +404,47 @@ pub enum SolveError {
         /// The linear algebra library's message.
         detail: String,
     },
-    /// The refinement's SOCP could not be set up or solved.
-    #[error("refinement: {0}")]
-    Refine(#[from] crate::refine::RefineError),
 }
 
-/// Runs ADMM from `initial` (agent-major points; start and goal are taken from the scenario).
+/// The window steps ADMM starts from at `positions` (agent-major, endpoints included) when
+/// given no steps: each window's step nearest its set (a waypoint's or a sensor's position, the
+/// partner of a co-observation), the grid planner's sensor observations at their steps.
+pub fn window_steps_at(problem: &Problem, positions: &[Vec3]) -> Choices {
+    state::choices(
+        problem.scenario,
+        &admm_base_constraints(problem, positions, None),
+    )
+}
+
+/// Runs ADMM on `problem` from `initial` (agent-major points; start and goal are taken from
+/// the scenario), the windows' initial steps `choices` when given (those `initial` was built
+/// for) instead of each window's nearest step at `initial`.
 pub fn solve(
-    s: &Scenario,
+    problem: &Problem,
     settings: &Settings,
     objective: &dyn Objective,
     initial: &[Vec3],
-    progress: impl FnMut(&Progress) + Send,
-) -> Result<Solution, SolveError> {
-    solve_from(s, settings, objective, initial, None, progress)
-}
-
-/// [`solve`], with the windows' initial steps `choices` (those `initial` was built for)
-/// instead of each window's nearest step at `initial`.
-pub fn solve_from(
-    s: &Scenario,
-    settings: &Settings,
-    objective: &dyn Objective,
-    initial: &[Vec3],
-    choices: Option<&crate::refine::Choices>,
+    choices: Option<&Choices>,
     progress: impl FnMut(&Progress) + Send,
 ) -> Result<Solution, SolveError> {
     // on a worker thread of rayon's pool, so that the parallel loops of an iteration queue
     // their tasks locally (the global queue allocates as it grows)
-    rayon::scope(|_| solve_here(s, settings, objective, initial, choices, progress))
+    rayon::scope(|_| solve_here(problem, settings, objective, initial, choices, progress))
 }
 
 fn solve_here(
-    s: &Scenario,
+    problem: &Problem,
     settings: &Settings,
     objective: &dyn Objective,
     initial: &[Vec3],
-    choices: Option<&crate::refine::Choices>,
+    choices: Option<&Choices>,
     mut progress: impl FnMut(&Progress),
 ) -> Result<Solution, SolveError> {
     settings.validate()?;
     let t0 = Instant::now();
-    let positions = problem::with_endpoints(s, initial);
-    let mut run = Run::new(s, settings, objective, positions, choices)?;
+    let s = problem.scenario;
+    let positions = with_endpoints(s, initial);
+    let mut run = Run::new(problem, settings, objective, positions, choices)?;
     if s.steps < 2 {
         // no free point: nothing to optimize
         (run.primal, run.dual) = (0.0, 0.0);
@@ -463,6 +461,7 @@ fn solve_here(
 /// The solver's state across iterations: the constraint state, the iterate, every buffer
 /// (allocated once) and the counters. One method per phase of an iteration.
 struct Run<'a> {
+    problem: &'a Problem<'a>,
     s: &'a Scenario,
     settings: &'a Settings,
     objective: &'a dyn Objective,
@@ -513,18 +512,19 @@ fn realized_interval_ends(constraints: &[Constraint]) -> impl Iterator<Item = Re
 
 impl<'a> Run<'a> {
     fn new(
-        s: &'a Scenario,
+        problem: &'a Problem<'a>,
         settings: &'a Settings,
         objective: &'a dyn Objective,
         positions: Vec<Vec3>,
-        choices: Option<&crate::refine::Choices>,
+        choices: Option<&Choices>,
     ) -> Result<Self, SolveError> {
         let t = Instant::now();
-        let base = problem::base_constraints_from(s, &positions, choices);
+        let s = problem.scenario;
+        let base = admm_base_constraints(problem, &positions, choices);
         let mut times = PhaseTimes::default();
         lap(&mut times.setup, t);
         let st = build(
-            s,
+            problem,
             settings,
             Carried::base(base),
             objective,
@@ -536,6 +536,7 @@ impl<'a> Run<'a> {
         let mut grad = vec![Vec3::zeros(); positions.len()];
         let objective_value = objective.value_gradient(&positions, &mut grad);
         Ok(Self {
+            problem,
             s,
             settings,
             objective,
@@ -779,7 +780,7 @@ impl<'a> Run<'a> {
     fn rebuild(&mut self) -> Result<(), SolveError> {
         let carried = self.st.carry();
         self.st = build(
-            self.s,
+            self.problem,
             self.settings,
             carried,
             self.objective,
@@ -848,14 +849,14 @@ impl<'a> Run<'a> {
             status = SolverStatus::Converged;
         }
         Solution {
-            choices: problem::choices(s, &st.constraints),
+            choices: state::choices(s, &st.constraints),
             refine_rounds: 0,
             objective_admm: objective_value,
             times: PhaseTimes {
                 admm: t0.elapsed().as_secs_f64(),
                 ..self.times
             },
-            observations: problem::realized_observations(s, &st.constraints),
+            observations: state::realized_observations(s, &st.constraints),
             positions: self.positions,
             status,
             iterations: self.iterations,

@@ -8,21 +8,25 @@
 //! edges are the co-observations. Everything else a constraint sees belongs to one agent
 //! (speed, boundary, obstacles, waypoints, sensors, its reachability intervals), except
 //! - `[motion] separation > 0`: every pair of agents is coupled, so the scenario does not split;
-//! - the exploration objective: the agents share one uncertainty field (covering a cell twice
-//!   is worth less than once), so it does not split either.
+//! - an objective that couples agents ([`Objective::for_agents`] is `None`), as exploration
+//!   does: the agents share one uncertainty field (covering a cell twice is worth less than
+//!   once), so it does not split either. The objective says so itself: no match on its kind.
 //!
 //! With the `length` objective the objective is a sum over agents, so the merged plan is what
 //! one solve of the whole scenario aims at; its iterates differ (ADMM's penalty adapts per
 //! team), so the plans are not bit-identical to an unsplit run. The merged plan is audited
 //! whole, like any other.
 
-use crate::admm::Solution;
-use crate::scenario::{ObjectiveKind, Scenario};
+use crate::objective::Objective;
+use crate::scenario::Scenario;
+use crate::solve::admm::PhaseTimes;
+use crate::solve::outcome::{AdmmRun, Outcome};
 
 /// The scenario's independent teams (agent indices, ascending, teams ordered by their first
-/// agent), or `None` when it does not split (one team, a separation, or exploration).
-pub fn independent_teams(s: &Scenario) -> Option<Vec<Vec<usize>>> {
-    if s.separation > 0.0 || s.objective.kind == ObjectiveKind::Exploration {
+/// agent), or `None` when it does not split (one team, a separation, or an objective that
+/// couples agents).
+pub fn independent_teams(s: &Scenario, objective: &dyn Objective) -> Option<Vec<Vec<usize>>> {
+    if s.separation > 0.0 {
         return None;
     }
     let mut root: Vec<usize> = (0..s.agents.len()).collect();
@@ -48,7 +52,11 @@ pub fn independent_teams(s: &Scenario) -> Option<Vec<Vec<usize>>> {
         }
         teams[team_of_root[r]].push(a);
     }
-    (teams.len() > 1).then_some(teams)
+    // an objective that couples agents cannot be solved team by team
+    let separable = teams
+        .iter()
+        .all(|team| objective.for_agents(team).is_some());
+    (teams.len() > 1 && separable).then_some(teams)
 }
 
 /// The scenario of one team: its agents (in order), their waypoints, the co-observations among
@@ -106,10 +114,15 @@ pub fn team_positions(
 /// observations and the objective recomputed for the whole scenario, the status the worst of
 /// the teams', counts and violations their maxima (the teams ran concurrently), phase times
 /// their sums.
-pub fn merge(s: &Scenario, teams: &[Vec<usize>], parts: Vec<Solution>) -> Solution {
+pub fn merge(
+    s: &Scenario,
+    objective: &dyn Objective,
+    teams: &[Vec<usize>],
+    parts: Vec<Outcome>,
+) -> Outcome {
     let n = s.steps + 1;
     let mut positions = vec![crate::geometry::Vec3::zeros(); s.agents.len() * n];
-    let mut choices = crate::refine::Choices {
+    let mut choices = crate::solve::choices::Choices {
         waypoints: vec![0; s.waypoints.len()],
         schedule: vec![0; s.schedule.len()],
         sensors: Vec::new(),
@@ -151,48 +164,61 @@ pub fn merge(s: &Scenario, teams: &[Vec<usize>], parts: Vec<Solution>) -> Soluti
             .unwrap_or(usize::MAX);
         (o.sensor, rank, o.agent, o.step)
     });
-    let objective = crate::pipeline::objective_for(s);
     let mut grad = vec![crate::geometry::Vec3::zeros(); positions.len()];
     let value = objective.value_gradient(&positions, &mut grad);
     let worst_part = (0..parts.len())
-        .max_by(|&i, &j| status_rank(&parts[i]).cmp(&status_rank(&parts[j])))
+        .max_by(|&i, &j| parts[i].status.rank().cmp(&parts[j].status.rank()))
         .expect("two teams or more");
-    let max = |f: fn(&Solution) -> f64| parts.iter().map(f).fold(0.0, f64::max);
-    let mut times = crate::admm::PhaseTimes::default();
+    let max = |f: fn(&Outcome) -> f64| parts.iter().map(f).fold(0.0, f64::max);
+    let mut times = PhaseTimes::default();
     for p in &parts {
         add_times(&mut times, &p.times);
     }
-    Solution {
-        observations: crate::admm::problem::observations_of(s, &choices),
+    Outcome {
+        observations: crate::solve::choices::observations_of(s, &choices),
         positions,
+        choices,
         status: parts[worst_part].status,
-        iterations: parts.iter().map(|p| p.iterations).max().unwrap_or(0),
-        polish_iterations: parts.iter().map(|p| p.polish_iterations).max().unwrap_or(0),
-        seconds: max(|p| p.seconds),
         objective: value,
         max_violation: max(|p| p.max_violation),
-        primal_residual: max(|p| p.primal_residual),
-        dual_residual: max(|p| p.dual_residual),
-        worst: parts[worst_part].worst.clone(),
-        choices,
         refine_rounds: parts.iter().map(|p| p.refine_rounds).max().unwrap_or(0),
-        objective_admm: parts.iter().map(|p| p.objective_admm).sum(),
+        seconds: max(|p| p.seconds),
         times,
+        admm: merge_admm(&parts),
     }
 }
 
-/// How far a status is from converged (0 converged, higher worse).
-fn status_rank(sol: &Solution) -> u8 {
-    use crate::admm::SolverStatus::*;
-    match sol.status {
-        Converged => 0,
-        TimeLimit => 1,
-        IterationLimit => 2,
-        Stalled => 3,
-    }
+/// The teams' ADMM runs as one: the worst status, counts, residuals and violations their
+/// maxima, objectives their sums; `None` when some team ran no ADMM.
+fn merge_admm(parts: &[Outcome]) -> Option<AdmmRun> {
+    let runs: Vec<&AdmmRun> = parts
+        .iter()
+        .map(|p| p.admm.as_ref())
+        .collect::<Option<_>>()?;
+    let rank = |r: &AdmmRun| {
+        use crate::solve::admm::SolverStatus::*;
+        match r.status {
+            Converged => 0,
+            TimeLimit => 1,
+            IterationLimit => 2,
+            Stalled => 3,
+        }
+    };
+    let worst = runs.iter().copied().max_by_key(|r| rank(r))?;
+    let max = |f: fn(&AdmmRun) -> f64| runs.iter().map(|r| f(r)).fold(0.0, f64::max);
+    Some(AdmmRun {
+        status: worst.status,
+        iterations: runs.iter().map(|r| r.iterations).max().unwrap_or(0),
+        polish_iterations: runs.iter().map(|r| r.polish_iterations).max().unwrap_or(0),
+        primal_residual: max(|r| r.primal_residual),
+        dual_residual: max(|r| r.dual_residual),
+        objective: runs.iter().map(|r| r.objective).sum(),
+        max_violation: max(|r| r.max_violation),
+        worst: worst.worst.clone(),
+    })
 }
 
-fn add_times(total: &mut crate::admm::PhaseTimes, t: &crate::admm::PhaseTimes) {
+fn add_times(total: &mut PhaseTimes, t: &PhaseTimes) {
     total.setup += t.setup;
     total.evaluation += t.evaluation;
     total.assembly += t.assembly;
@@ -208,8 +234,10 @@ fn add_times(total: &mut crate::admm::PhaseTimes, t: &crate::admm::PhaseTimes) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::admm::problem;
     use crate::generate::{generate, Family};
+    use crate::solve::admm::state;
+    use crate::solve::constraints::{admm_base_constraints, reachability};
+    use crate::solve::problem::Problem;
 
     /// The premise of the per-agent split (ARCHITECTURE.md, "Beyond one machine"): every
     /// constraint ADMM carries touches one agent's points, except a co-observation, which
@@ -221,33 +249,32 @@ mod tests {
             for seed in 0..3 {
                 let g = generate(family, seed);
                 let s = Scenario::from_str(&g.toml, "generated.toml", false).unwrap();
-                let x = problem::initial_guess(&s);
-                let mut constraints = problem::base_constraints(&s, &x);
+                let problem = Problem::new(&s);
+                let x = crate::solve::guess::initial_guess(&problem);
+                let mut constraints = admm_base_constraints(&problem, &x, None);
                 let keys: Vec<_> = (0..s.agents.len())
                     .flat_map(|agent| {
-                        let steps = problem::observation_steps(
+                        let steps = crate::solve::choices::observation_steps(
                             &s,
-                            &problem::realized_observations(&s, &constraints),
+                            &state::choices(&s, &constraints),
                             agent,
                         );
                         let zones = s.forbidden.len();
                         steps
                             .windows(2)
                             .flat_map(move |w| {
-                                (0..zones).map(move |zone| {
-                                    crate::admm::screening::ReachabilityKey {
-                                        agent,
-                                        from: w[0],
-                                        to: w[1],
-                                        zone,
-                                    }
+                                (0..zones).map(move |zone| reachability::ReachabilityKey {
+                                    agent,
+                                    from: w[0],
+                                    to: w[1],
+                                    zone,
                                 })
                             })
                             .collect::<Vec<_>>()
                     })
                     .collect();
-                constraints.extend(problem::reachability_constraints(
-                    &s,
+                constraints.extend(reachability::admm_constraints(
+                    &problem,
                     &keys,
                     crate::scenario::Formulation::Focal,
                 ));

@@ -4,8 +4,9 @@
 //! the factorization and the solve, and per-constraint scratch. An iteration allocates nothing.
 
 use super::{lap, PhaseTimes, SolveError};
-use crate::constraints::{Constraint, Layout, PointRef};
 use crate::geometry::Vec3;
+use crate::solve::constraints::{Constraint, PointRef};
+use crate::solve::problem::FreePoints;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, SymbolicCholesky};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
@@ -104,7 +105,7 @@ impl Pattern {
 /// The x-update's workspace (see the module doc).
 pub struct Workspace {
     /// Where the free variables live.
-    pub layout: Layout,
+    pub layout: FreePoints,
     /// One slot per constraint, in the solver's order.
     pub slots: Vec<ConstraintSlot>,
     /// Rows of the stacked `D`.
@@ -206,7 +207,7 @@ impl Workspace {
     /// model (`(coefficient, lag)`: `coefficient` on the entries between the steps `j` and
     /// `j + lag` of every agent).
     pub fn new(
-        layout: Layout,
+        layout: FreePoints,
         constraints: &[Constraint],
         hessian_model: &[(f64, usize)],
     ) -> Result<Self, SolveError> {
@@ -226,7 +227,7 @@ impl Workspace {
         for slot in &mut slots {
             slot.targets.iter_mut().for_each(|i| *i = position[*i]);
         }
-        let dim = layout.dim;
+        let dim = layout.dim();
         Ok(Self {
             layout,
             slots,
@@ -258,8 +259,8 @@ impl Workspace {
     /// (in parallel over the constraints; each writes only its own buffers).
     pub fn evaluate(&mut self, constraints: &[Constraint], positions: &[Vec3], d: &mut [f64]) {
         use rayon::prelude::*;
-        let dim = self.layout.dim;
-        let n = self.layout.steps + 1;
+        let dim = self.layout.dim();
+        let n = self.layout.steps() + 1;
         constraints
             .par_iter()
             .zip(self.local_points.par_iter_mut())
@@ -337,21 +338,21 @@ impl Workspace {
 
 /// The objective's Hessian model entries `(pattern entry, coefficient)`.
 fn objective_entries(
-    layout: &Layout,
+    layout: &FreePoints,
     hessian_model: &[(f64, usize)],
     pattern: &mut Pattern,
 ) -> Vec<(usize, f64)> {
     let mut out = Vec::new();
     for &(coef, lag) in hessian_model {
-        for agent in 0..layout.n_agents {
-            for j in 1..layout.steps {
+        for agent in 0..layout.n_agents() {
+            for j in 1..layout.steps() {
                 let p = PointRef { agent, step: j };
                 let q = PointRef {
                     agent,
                     step: j + lag,
                 };
                 if let (Some(cp), Some(cq)) = (layout.column(p), layout.column(q)) {
-                    for k in 0..layout.dim {
+                    for k in 0..layout.dim() {
                         out.push((pattern.entry(cp + k, cq + k), coef));
                     }
                 }
@@ -364,11 +365,11 @@ fn objective_entries(
 /// Each constraint's slot (rows, columns, the pattern entries of its `JᵀJ` products), and the
 /// total number of rows.
 fn constraint_slots(
-    layout: &Layout,
+    layout: &FreePoints,
     constraints: &[Constraint],
     pattern: &mut Pattern,
 ) -> (Vec<ConstraintSlot>, usize) {
-    let dim = layout.dim;
+    let dim = layout.dim();
     let mut slots = Vec::with_capacity(constraints.len());
     let mut offset = 0;
     for c in constraints {

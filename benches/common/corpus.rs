@@ -4,13 +4,16 @@
 //! A case *succeeds* when the optimizer reports convergence, the audit finds every constraint
 //! met (tolerance 1e-3 m, the outside checkers' tolerance), no straight segment cuts an
 //! obstacle, and the free-space model finds no attack.
+//!
+//! A driver above the library, like `main`: shared by `benches/corpus.rs` and `tests/corpus.rs`
+//! (each includes this file), it is not part of the library.
 
-use crate::admm::Settings;
-use crate::generate::{Family, Generated};
-use crate::geometry::Vec3;
-use crate::pipeline;
-use crate::plan::{LoadedPlan, PlanFile, PLAN_FORMAT};
-use crate::scenario::{Formulation, Scenario};
+use coplan::generate::{Family, Generated};
+use coplan::geometry::Vec3;
+use coplan::pipeline;
+use coplan::plan::{LoadedPlan, PlanFile, PLAN_FORMAT};
+use coplan::scenario::{Formulation, Scenario};
+use coplan::solve::admm::Settings;
 use std::fmt::Write as _;
 use std::time::Instant;
 
@@ -89,7 +92,7 @@ pub fn run_case_screened(
     };
     let (plan, report) = pipeline::plan_file(&s, &sol, &settings, AUDIT_TOLERANCE);
     result.seconds = t0.elapsed().as_secs_f64();
-    result.iterations = sol.iterations;
+    result.iterations = sol.admm_iterations();
     let planted = planted_objective(&s, &g.planted);
     // a planted plan that stands still (one agent, goal = start) has objective 0
     result.objective_ratio = if planted.abs() <= 1e-12 && sol.objective.abs() <= 1e-9 {
@@ -127,7 +130,7 @@ pub fn run_case_screened(
 
 /// The scenario's objective at the planted trajectories.
 pub fn planted_objective(s: &Scenario, planted: &[Vec<Vec3>]) -> f64 {
-    let objective = pipeline::objective_for(s);
+    let objective = coplan::objective::for_scenario(s);
     let points: Vec<Vec3> = planted.concat();
     let mut grad = vec![Vec3::zeros(); points.len()];
     objective.value_gradient(&points, &mut grad)
@@ -135,7 +138,7 @@ pub fn planted_objective(s: &Scenario, planted: &[Vec<Vec3>]) -> f64 {
 
 /// Whether the independent verifier calls the planted plan of `g` secure with every constraint
 /// met (a check of the generator itself).
-pub fn planted_is_secure(g: &Generated) -> Result<bool, crate::scenario::InputError> {
+pub fn planted_is_secure(g: &Generated) -> Result<bool, coplan::scenario::InputError> {
     let s = Scenario::from_str(&g.toml, "generated", false)?;
     let file = PlanFile {
         format: PLAN_FORMAT.into(),
@@ -145,7 +148,7 @@ pub fn planted_is_secure(g: &Generated) -> Result<bool, crate::scenario::InputEr
         observations: g
             .planted_observations
             .iter()
-            .map(|(a, by, step)| crate::plan::RealizedObservation {
+            .map(|(a, by, step)| coplan::plan::RealizedObservation {
                 agent: format!("a{a}"),
                 by: by.clone(),
                 step: *step,
@@ -158,7 +161,7 @@ pub fn planted_is_secure(g: &Generated) -> Result<bool, crate::scenario::InputEr
         file,
         trajectories: g.planted.clone(),
     };
-    let report = crate::verify::audit(&s, &plan, 1e-6);
+    let report = coplan::verify::audit(&s, &plan, 1e-6);
     Ok(report.constraints_ok() && report.secure() && report.segment_crossings.is_empty())
 }
 

@@ -1,5 +1,7 @@
-//! Reachability constraints between two consecutive observations of one agent (paper §III-IV),
-//! in the two formulations of `[security] formulation`.
+//! Reachability constraints between two consecutive observations of one agent (paper §III-IV):
+//! ADMM's maps in the two formulations of `[security] formulation`; the refinement's row, the
+//! focal sum linearized (an inner approximation, `φ` is convex); the exact violation, the
+//! focal shortfall `2a + 2m − φ`.
 
 use super::{
     sets::{HalfLine, Origin, ProjectableSet, TightenedSet},
@@ -7,6 +9,13 @@ use super::{
 };
 use crate::geometry::{focal::min_focal_sum, ReachabilityEllipse, Vec3, Zone};
 use crate::reachability::{plane::plane_residual, point::point_residual};
+use crate::scenario::Formulation;
+use crate::solve::choices::{observation_steps, Choices};
+use crate::solve::problem::Problem;
+use crate::solve::socp::{
+    linearization::{Forced, Linearization},
+    Affine, Socp,
+};
 
 /// Focal formulation: `D = φ(x_{t1}, x_{t2}) − 2a` (one row), with
 /// `φ = min_{p ∈ Z} |p − x1| + |p − x2|` and its envelope gradient
@@ -218,5 +227,164 @@ fn signed_distance_gradient(zone: &Zone, p: &Vec3) -> (f64, Vec3) {
             (sd, g)
         }
         _ => (0.0, Vec3::zeros()),
+    }
+}
+
+/// A reachability constraint of ADMM: agent, the interval's observation steps, and the zone.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub(crate) struct ReachabilityKey {
+    pub agent: usize,
+    pub from: usize,
+    pub to: usize,
+    pub zone: usize,
+}
+
+/// ADMM's reachability constraint of each key, in `formulation`.
+pub(crate) fn admm_constraints(
+    problem: &Problem,
+    keys: &[ReachabilityKey],
+    formulation: Formulation,
+) -> Vec<Constraint> {
+    let s = problem.scenario;
+    let margin = problem.limits.margin;
+    keys.iter()
+        .map(|k| {
+            let (agent, z) = (&s.agents[k.agent], &s.forbidden[k.zone]);
+            let pts = [
+                PointRef {
+                    agent: k.agent,
+                    step: k.from,
+                },
+                PointRef {
+                    agent: k.agent,
+                    step: k.to,
+                },
+            ];
+            let semi = agent.vmax * (k.to - k.from) as f64 * s.dt / 2.0;
+            let name = format!("reachability {} {}-{} {}", agent.name, k.from, k.to, z.name);
+            match formulation {
+                Formulation::Focal => FocalReachability {
+                    points: pts,
+                    zone: z.zone.clone(),
+                    semi_major: semi,
+                }
+                .constraint(margin, name),
+                Formulation::Paper => {
+                    PaperReachability::new(pts, z.zone.clone(), semi, margin).constraint(name)
+                }
+            }
+        })
+        .collect()
+}
+
+/// Whether the row of agent `a`'s interval from step `from` against zone `z` (`key`), with
+/// focal sum `phi` needing `need`, is written (see [`Linearization::row_status`]; each end
+/// moves at most the trust region's reach, the focal sum by at most twice that).
+fn row(lin: &Linearization, key: (usize, usize, usize), phi: f64, need: f64) -> Option<bool> {
+    lin.row_status(phi - need, 2.0, lin.forced.reachability.contains(&key))
+}
+
+/// The refinement's rows: `φ(x⁰) + ∇φᵀd ≥ 2a + 2m − σ` per interval with a free end and zone.
+pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp, ch: &Choices) {
+    let s = lin.s;
+    for a in 0..s.agents.len() {
+        let steps = observation_steps(s, ch, a);
+        for w in steps.windows(2) {
+            let (p, q) = (
+                PointRef {
+                    agent: a,
+                    step: w[0],
+                },
+                PointRef {
+                    agent: a,
+                    step: w[1],
+                },
+            );
+            if !lin.free(p) && !lin.free(q) {
+                continue;
+            }
+            let need = lin.problem.need(a, w[0], w[1]);
+            for (zi, z) in s.forbidden.iter().enumerate() {
+                let f = min_focal_sum(&z.zone, &lin.point(p), &lin.point(q));
+                if row(lin, (a, w[0], zi), f.phi, need) != Some(true) {
+                    continue;
+                }
+                // φ0 + g·d ≥ need − σ  ⇔  need − φ0 − g·d − σ ≤ 0
+                let mut e = Affine {
+                    terms: Vec::new(),
+                    constant: need - f.phi,
+                };
+                for (i, pt) in [p, q].iter().enumerate() {
+                    if let Some(c) = lin.layout.column(*pt) {
+                        for k in 0..s.dim {
+                            e.terms.push((c + k, -f.gradient[3 * i + k]));
+                        }
+                    }
+                }
+                e.terms.push((socp.slack(lin.slack_weight), -1.0));
+                socp.nonpositive(&e);
+            }
+        }
+    }
+}
+
+/// The left-out rows that `trial` breaks, each checked as the row it would have been (the
+/// focal sum linearized at `x⁰`), on the free points.
+pub(crate) fn broken_rows(lin: &Linearization, trial: &[Vec3], ch: &Choices, out: &mut Forced) {
+    let (s, n) = (lin.s, lin.s.steps + 1);
+    for a in 0..s.agents.len() {
+        for w in observation_steps(s, ch, a).windows(2) {
+            let need = lin.problem.need(a, w[0], w[1]);
+            for (zi, z) in s.forbidden.iter().enumerate() {
+                let (p, q) = (&lin.x0[a * n + w[0]], &lin.x0[a * n + w[1]]);
+                let f = min_focal_sum(&z.zone, p, q);
+                if row(lin, (a, w[0], zi), f.phi, need) != Some(false) {
+                    continue;
+                }
+                let mut linear = f.phi;
+                for (i, &step) in [w[0], w[1]].iter().enumerate() {
+                    if lin.free(PointRef { agent: a, step }) {
+                        let d = trial[a * n + step] - lin.x0[a * n + step];
+                        linear += (0..s.dim)
+                            .map(|k| f.gradient[3 * i + k] * d[k])
+                            .sum::<f64>();
+                    }
+                }
+                if linear < need - 1e-9 {
+                    out.reachability.insert((a, w[0], zi));
+                }
+            }
+        }
+    }
+}
+
+/// The exact violation of agent `a`'s interval between observations at steps `from` and `to`
+/// against `zone` at `x`: the focal shortfall `2a + 2m − φ`, positive when the interval's
+/// ellipse, grown by the margin, meets the zone.
+pub(crate) fn focal_shortfall(
+    problem: &Problem,
+    x: &[Vec3],
+    a: usize,
+    (from, to): (usize, usize),
+    zone: &Zone,
+) -> f64 {
+    let n = problem.scenario.steps + 1;
+    problem.need(a, from, to) - min_focal_sum(zone, &x[a * n + from], &x[a * n + to]).phi
+}
+
+/// The exact violations of every interval under `ch` and zone at `x`: `f(agent, shortfall)`.
+pub(crate) fn violations(
+    problem: &Problem,
+    x: &[Vec3],
+    ch: &Choices,
+    f: &mut impl FnMut(&[usize], f64),
+) {
+    let s = problem.scenario;
+    for a in 0..s.agents.len() {
+        for w in observation_steps(s, ch, a).windows(2) {
+            for z in &s.forbidden {
+                f(&[a], focal_shortfall(problem, x, a, (w[0], w[1]), &z.zone));
+            }
+        }
     }
 }

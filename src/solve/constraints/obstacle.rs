@@ -1,0 +1,298 @@
+//! C2 outside a convex obstacle: `D = x_j`, ζ = the outside of the obstacle grown by the
+//! margin, one face chosen (ADMM); each straight segment beyond its most separating face (the
+//! refinement); the best separation of the segment over the faces (the exact violation).
+
+use super::{boundary::Position, Constraint, ConstraintSet, PointRef};
+use crate::geometry::{Vec3, Zone};
+use crate::solve::problem::Problem;
+use crate::solve::socp::{
+    linearization::{Forced, Linearization},
+    Socp,
+};
+
+/// An obstacle constraint of ADMM: agent, step and obstacle (ordered so, as the constraints
+/// are written).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub(crate) struct ObstacleKey {
+    pub agent: usize,
+    pub step: usize,
+    pub obstacle: usize,
+}
+
+/// C2 outside an obstacle: `D = x_j`, ζ = this set.
+pub fn outside_obstacle(point: PointRef, set: OutsideObstacle, label: String) -> Constraint {
+    Constraint::new(Position { point: [point] }, set, label)
+}
+
+/// ζ = the outside of a convex obstacle grown by the margin.
+///
+/// The outside of a convex obstacle is the union of the halfspaces beyond its faces
+/// (`nᵢᵀx ≥ dᵢ + m`), a nonconvex set. The projection keeps one face chosen (initially the most
+/// separating face at the initial guess) and projects onto that halfspace:
+/// `Π(p) = p + (dᵢ + m − nᵢᵀp) nᵢ` when `nᵢᵀp < dᵢ + m`. While the point is clear of the obstacle
+/// the choice moves to the most separating face when it beats the chosen one by more than the
+/// hysteresis. Projecting on a fixed halfspace makes the iteration behave like a convex one and
+/// keeps consecutive points on the same side (so their segment clears that face too); the nearest
+/// point of the whole outside would jump across thin obstacles. Degenerate: a zone without faces
+/// (a point or a halfspace is never an obstacle) leaves `v` unchanged.
+///
+/// **Touching obstacles** (the convex parts of a non-convex polygon, or obstacles a scenario lets
+/// overlap): a face whose projection would put the point within the margin of a touching
+/// obstacle (a *neighbour*) is no way out, and is chosen only when every face is like that.
+/// Without this rule two parts that share an edge each choose the shared edge, and the point
+/// stays between them, inside the union. A chosen face that leads into a neighbour is left for
+/// the best face that does not, even while the point is inside.
+pub struct OutsideObstacle {
+    zone: Zone,
+    faces: Vec<(Vec3, f64)>,
+    neighbours: std::sync::Arc<[Zone]>,
+    face: usize,
+    margin: f64,
+    hysteresis: f64,
+}
+
+impl OutsideObstacle {
+    /// The outward faces `(nᵢ, dᵢ)` of a polygon or box obstacle, and the face most separating
+    /// `at` chosen.
+    pub fn new(zone: Zone, at: &Vec3, margin: f64) -> Self {
+        Self::with_neighbours(zone, Vec::new(), at, margin)
+    }
+
+    /// [`OutsideObstacle::new`] for an obstacle that touches or overlaps `neighbours` (shared
+    /// by every constraint of the obstacle).
+    pub fn with_neighbours(
+        zone: Zone,
+        neighbours: impl Into<std::sync::Arc<[Zone]>>,
+        at: &Vec3,
+        margin: f64,
+    ) -> Self {
+        let faces = zone.outward_faces();
+        let mut o = Self {
+            zone,
+            faces,
+            neighbours: neighbours.into(),
+            face: 0,
+            margin,
+            hysteresis: 0.05 * margin.max(1e-3),
+        };
+        o.face = o.most_separating(at).0;
+        o
+    }
+
+    /// The chosen face.
+    pub fn face(&self) -> usize {
+        self.face
+    }
+
+    /// Whether projecting `p` onto face `i` puts it within the margin of a neighbour.
+    fn leads_into_neighbour(&self, p: &Vec3, i: usize) -> bool {
+        let (n, d) = self.faces[i];
+        let g = n.dot(p) - d;
+        let q = if g < self.margin {
+            p + (self.margin - g) * n
+        } else {
+            *p
+        };
+        self.neighbours
+            .iter()
+            .any(|z| z.signed_distance(&q) < self.margin)
+    }
+
+    /// The most separating face among those that do not lead into a neighbour (among all when
+    /// every face does), and its separation.
+    fn most_separating(&self, p: &Vec3) -> (usize, f64) {
+        let best = |allowed: &dyn Fn(usize) -> bool| {
+            self.faces
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| allowed(*i))
+                .map(|(i, (n, d))| (i, n.dot(p) - d))
+                .max_by(|a, b| a.1.total_cmp(&b.1))
+        };
+        if !self.neighbours.is_empty() {
+            if let Some(b) = best(&|i| !self.leads_into_neighbour(p, i)) {
+                return b;
+            }
+        }
+        best(&|_| true).unwrap_or((0, f64::INFINITY))
+    }
+}
+
+impl ConstraintSet for OutsideObstacle {
+    fn project(&mut self, v: &mut [f64]) {
+        if self.faces.is_empty() {
+            return;
+        }
+        let mut p = Vec3::new(v[0], v[1], v[2]);
+        let (best, sep) = self.most_separating(&p);
+        let (n, d) = self.faces[self.face];
+        let current = n.dot(&p) - d;
+        if sep >= self.margin && sep > current + self.hysteresis {
+            self.face = best;
+            return;
+        }
+        if best != self.face
+            && !self.neighbours.is_empty()
+            && self.leads_into_neighbour(&p, self.face)
+        {
+            self.face = best;
+        }
+        let (n, d) = self.faces[self.face];
+        let current = n.dot(&p) - d;
+        if current < self.margin {
+            p += (self.margin - current) * n;
+            v.copy_from_slice(p.as_slice());
+        }
+    }
+    fn violation(&self, v: &[f64]) -> f64 {
+        // inside the obstacle: the depth (points on its boundary are allowed)
+        let p = Vec3::new(v[0], v[1], v[2]);
+        if self.zone.contains(&p) {
+            (-self.zone.signed_distance(&p)).max(0.0)
+        } else {
+            0.0
+        }
+    }
+    fn is_convex(&self) -> bool {
+        false
+    }
+}
+
+/// ADMM's constraint of `key`, its face chosen at `positions`.
+pub(crate) fn admm_constraint(
+    problem: &Problem,
+    key: ObstacleKey,
+    positions: &[Vec3],
+) -> Constraint {
+    let s = problem.scenario;
+    let (z, agent) = (&s.obstacles[key.obstacle], &s.agents[key.agent]);
+    let p = PointRef {
+        agent: key.agent,
+        step: key.step,
+    };
+    outside_obstacle(
+        p,
+        OutsideObstacle::with_neighbours(
+            z.zone.clone(),
+            problem.neighbours[key.obstacle].clone(),
+            &positions[problem.points.index(p)],
+            s.security.margin,
+        ),
+        format!("obstacle {} {} step {}", z.name, agent.name, key.step),
+    )
+}
+
+/// The face most separating the segment `[x, y]`: the largest `min(nᵀx − d, nᵀy − d)`.
+fn most_separating_face(faces: &[(Vec3, f64)], x: &Vec3, y: &Vec3) -> Option<(Vec3, f64)> {
+    faces
+        .iter()
+        .max_by(|f, g| {
+            let sf = (f.0.dot(x) - f.1).min(f.0.dot(y) - f.1);
+            let sg = (g.0.dot(x) - g.1).min(g.0.dot(y) - g.1);
+            sf.total_cmp(&sg)
+        })
+        .copied()
+}
+
+/// Whether the segment `j..j+1` of agent `a` gets a row for obstacle `o`: `Some(true)` when
+/// within [`Linearization::near`] or forced, `Some(false)` when left out though the trust
+/// region could reach it, `None` when it cannot be reached.
+fn row(lin: &Linearization, o: usize, a: usize, j: usize) -> Option<bool> {
+    let n = lin.s.steps + 1;
+    let (x, y) = (lin.x0[a * n + j], lin.x0[a * n + j + 1]);
+    let zone = &lin.s.obstacles[o].zone;
+    let far = zone.distance(&x).min(zone.distance(&y)) - 0.5 * (y - x).norm();
+    let m = lin.s.security.margin;
+    if far > lin.reach() + m + 1e-9 {
+        None
+    } else {
+        Some(far <= lin.near + m + 1e-9 || lin.forced.obstacles.contains(&(o, a, j)))
+    }
+}
+
+/// The refinement's rows: one separating face per straight segment and obstacle (the most
+/// separating at `x⁰`), both free endpoints beyond it by the margin, with one slack.
+pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp) {
+    let m = lin.s.security.margin;
+    for (oi, o) in lin.s.obstacles.iter().enumerate() {
+        let faces = o.zone.outward_faces();
+        for (a, _) in lin.s.agents.iter().enumerate() {
+            for j in 0..lin.s.steps {
+                let pts = [
+                    PointRef { agent: a, step: j },
+                    PointRef {
+                        agent: a,
+                        step: j + 1,
+                    },
+                ];
+                if !pts.iter().any(|p| lin.free(*p)) || row(lin, oi, a, j) != Some(true) {
+                    continue;
+                }
+                let (x, y) = (lin.point(pts[0]), lin.point(pts[1]));
+                let Some((n, d)) = most_separating_face(&faces, &x, &y) else {
+                    continue;
+                };
+                let slack = socp.slack(lin.slack_weight);
+                for p in pts.iter().filter(|p| lin.free(**p)) {
+                    // nᵀx ≥ d + m − σ  ⇔  −nᵀx − σ + d + m ≤ 0
+                    let mut e = lin.dot(&(-n), p.to_owned());
+                    e.constant += d + m;
+                    e.terms.push((slack, -1.0));
+                    socp.nonpositive(&e);
+                }
+            }
+        }
+    }
+}
+
+/// The left-out rows that `trial` breaks, each checked as the row it would have been (the face
+/// chosen at `x⁰`), on the free points.
+pub(crate) fn broken_rows(lin: &Linearization, trial: &[Vec3], out: &mut Forced) {
+    let (s, n, m) = (lin.s, lin.s.steps + 1, lin.s.security.margin);
+    for (o, obstacle) in s.obstacles.iter().enumerate() {
+        let faces = obstacle.zone.outward_faces();
+        for a in 0..s.agents.len() {
+            for j in 0..s.steps {
+                if row(lin, o, a, j) != Some(false) {
+                    continue;
+                }
+                let (x, y) = (&lin.x0[a * n + j], &lin.x0[a * n + j + 1]);
+                let Some((nrm, d)) = most_separating_face(&faces, x, y) else {
+                    continue;
+                };
+                let broken = [j, j + 1].iter().any(|&step| {
+                    lin.free(PointRef { agent: a, step })
+                        && nrm.dot(&trial[a * n + step]) - d < m - 1e-9
+                });
+                if broken {
+                    out.obstacles.insert((o, a, j));
+                }
+            }
+        }
+    }
+}
+
+/// The largest separation `min(nᵀp − d, nᵀq − d)` of the segment `[p, q]` over the obstacle's
+/// faces (positive: the whole segment is beyond one face, so outside the obstacle).
+fn best_separation(zone: &Zone, p: &Vec3, q: &Vec3) -> f64 {
+    use crate::geometry::zone::box_halfspaces;
+    let sep = |n: &Vec3, d: f64| (n.dot(p) - d).min(n.dot(q) - d);
+    match zone {
+        Zone::Polygon(poly) => (0..poly.vertices().len())
+            .map(|i| {
+                let (n, d) = poly.edge_halfplane(i);
+                sep(&n, d)
+            })
+            .fold(f64::NEG_INFINITY, f64::max),
+        Zone::Box { min, max } => box_halfspaces(min, max)
+            .map(|(n, d)| sep(&n, d))
+            .fold(f64::NEG_INFINITY, f64::max),
+        _ => f64::INFINITY,
+    }
+}
+
+/// The exact violation of the segment `[p, q]` against `zone`: the margin less its best
+/// separation (positive: the segment is not beyond one face by the margin).
+pub(crate) fn violation(problem: &Problem, zone: &Zone, p: &Vec3, q: &Vec3) -> f64 {
+    problem.limits.margin - best_separation(zone, p, q)
+}

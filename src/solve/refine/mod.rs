@@ -1,0 +1,582 @@
+//! Convex-concave refinement after ADMM: from the point and the discrete choices ADMM found
+//! (the step used in every window, the side of every obstacle), a sequence of second-order cone
+//! programs (SOCPs, solved by Clarabel's interior-point method) that reaches a local optimum
+//! with every constraint met to the solver's precision.
+//!
+//! # Why it is exact and monotone
+//! With the window steps fixed, every constraint but the reachability ones is convex in the
+//! trajectory: speed (`|x_{j+1} − x_j| ≤ vmax dt`, a second-order cone), the boundary (linear),
+//! waypoints, co-observations and sensors (cones), and an obstacle once a separating face is
+//! chosen for each straight segment (both endpoints beyond that face's line or plane: linear,
+//! and the whole segment is then outside, which is the continuous safety the audit checks).
+//! The reachability constraint `φ(x1, x2) ≥ 2a + 2m` is *reverse convex*: the focal minimum
+//! `φ(x1, x2) = min_{p∈Z} |p − x1| + |p − x2|` is jointly convex in the foci (a partial
+//! minimization of a jointly convex function over a convex set). Its linearization
+//! `φ(x⁰) + ∇φ(x⁰)ᵀ(x − x⁰)` is therefore a lower bound of `φ`, and asking it to be
+//! `≥ 2a + 2m` is an *inner* approximation: every solution of the SOCP is feasible for the true
+//! constraint (the convex-concave procedure). The current point is feasible for the next SOCP
+//! (each face is re-chosen as the most separating one at the current point), so the objective
+//! never increases; the iteration stops when it decreases by less than `rel_tol`.
+//!
+//! # The subproblem
+//! Variables `d = x − x⁰` (free points only) and a slack `σ ≥ 0` per constraint with a choice in
+//! it (obstacle faces, windows, reachability), penalized by `slack_weight · σ` (an exact
+//! penalty: when ADMM stopped infeasible, or a straight segment cuts an obstacle corner, the
+//! first SOCPs repair it). A round is accepted when the exact-penalty merit
+//! `Φ + slack_weight · Σ violations` of the true constraints decreases. Objective: the
+//! scenario's objective's quadratic model `gᵀd + ½ dᵀB d` (exact for `length`; for exploration a
+//! step is accepted only when the true objective decreases, else the trust region halves). A
+//! trust region `|d_i| ≤ Δ` keeps the linearization honest and lets far-away obstacles and
+//! zones drop out of the subproblem: a segment whose obstacle is farther than `Δ√dim + m`
+//! cannot reach it, an interval whose focal margin exceeds `2Δ√dim` cannot lose it.
+
+mod repair;
+pub(crate) mod replan;
+
+pub use repair::repair_windows;
+pub use replan::{agents_to_replan, warm_choices};
+
+use crate::geometry::Vec3;
+use crate::objective::Objective;
+use crate::scenario::Scenario;
+use crate::solve::choices::Choices;
+use crate::solve::constraints;
+use crate::solve::problem::{FreePoints, Problem};
+use crate::solve::socp::linearization::{quadratic_model, Forced, Linearization};
+use crate::solve::socp::{Affine, ClarabelSolver, ConicError, ConicSolver, ConicStatus, Socp};
+
+/// Settings of the refinement, with validated defaults.
+#[derive(Clone, Debug)]
+pub struct RefineSettings {
+    /// Most SOCP rounds. Default 30.
+    pub max_rounds: usize,
+    /// Stop when a round lowers the objective by less than this fraction. Default 1e-4 (0.01 %;
+    /// on the generated corpus the objectives agree with those of 1e-6 to three digits, and on
+    /// the largest fleets a round takes seconds).
+    pub rel_tol: f64,
+    /// Penalty per metre of slack, relative to the objective's gradient scale (its largest
+    /// component, or objective / world size, at least 1). Default 1e4.
+    pub slack_weight: f64,
+    /// Initial trust-region half-width, as a fraction of the world size. Default 0.1.
+    pub trust_fraction: f64,
+    /// Enforce the reachability constraints. Default true.
+    pub reachability: bool,
+    /// The agents whose trajectories the refinement moves (a local re-plan, see
+    /// [`agents_to_replan`]); the others are constants of every SOCP. `None` (the default):
+    /// every agent.
+    pub moving_agents: Option<Vec<bool>>,
+}
+
+impl Default for RefineSettings {
+    fn default() -> Self {
+        Self {
+            max_rounds: 30,
+            rel_tol: 1e-4,
+            slack_weight: 1e4,
+            trust_fraction: 0.1,
+            reachability: true,
+            moving_agents: None,
+        }
+    }
+}
+
+impl RefineSettings {
+    /// The defaults for `objective`: when its quadratic model is exact (length) the rounds run
+    /// to the stopping test; otherwise (exploration: the model is only its length part) a few
+    /// rounds (segments, feasibility, a polish).
+    pub fn for_objective(objective: &dyn Objective) -> Self {
+        if objective.exact_quadratic_model() {
+            Self::default()
+        } else {
+            Self {
+                max_rounds: 8,
+                ..Self::default()
+            }
+        }
+    }
+
+    /// Checks every field; the first invalid one is the error.
+    pub fn validate(&self) -> Result<(), RefineError> {
+        let invalid = |field: &'static str, requirement: &'static str, value: f64| {
+            Err(RefineError::Settings {
+                field,
+                requirement,
+                value,
+            })
+        };
+        if self.max_rounds == 0 {
+            return invalid("max_rounds", "at least 1", 0.0);
+        }
+        if !(self.rel_tol >= 0.0 && self.rel_tol.is_finite()) {
+            return invalid("rel_tol", "non-negative and finite", self.rel_tol);
+        }
+        if !(self.slack_weight > 0.0 && self.slack_weight.is_finite()) {
+            return invalid("slack_weight", "positive and finite", self.slack_weight);
+        }
+        if !(self.trust_fraction > 0.0 && self.trust_fraction.is_finite()) {
+            return invalid("trust_fraction", "positive and finite", self.trust_fraction);
+        }
+        Ok(())
+    }
+}
+
+/// Most window-step candidates [`repair_windows`] tries after a refinement that stops short.
+pub const REPAIR_BUDGET: usize = 40;
+
+/// Why the refinement could not run.
+#[derive(Clone, Debug, thiserror::Error)]
+pub enum RefineError {
+    /// The conic solver rejected the subproblem's data.
+    #[error(transparent)]
+    Solver(#[from] ConicError),
+    /// A setting outside its domain ([`RefineSettings::validate`]).
+    #[error("{field} must be {requirement}, got {value}")]
+    Settings {
+        /// The settings field, e.g. `max_rounds`.
+        field: &'static str,
+        /// What it must be.
+        requirement: &'static str,
+        /// The value given.
+        value: f64,
+    },
+}
+
+/// What the refinement did.
+#[derive(Clone, Debug)]
+pub struct Refined {
+    /// The refined trajectories (agent-major, start and goal included).
+    pub positions: Vec<Vec3>,
+    /// SOCP rounds solved.
+    pub rounds: usize,
+    /// The objective before and after.
+    pub objective_before: f64,
+    /// The objective after.
+    pub objective: f64,
+    /// The largest violation of the refinement's (tightened) constraints at the result, in
+    /// metres (a focal shortfall for reachability): zero when every constraint is met.
+    pub max_slack: f64,
+    /// The sum of those violations (the merit's penalty term).
+    pub violation_sum: f64,
+    /// Whether the stopping test was met (the last round changed the objective by less than
+    /// `rel_tol`).
+    pub stationary: bool,
+}
+
+/// The step a round's SOCP found.
+struct RoundStep {
+    /// Over the free variables.
+    d: Vec<f64>,
+    /// The largest slack.
+    max_slack: f64,
+    /// How much the step lowers the objective's quadratic model (`−gᵀd − ½dᵀBd`).
+    model_decrease: f64,
+}
+
+/// One SOCP of [`Refinement::round`] under the rows `lin` writes.
+fn solve_round(
+    lin: &Linearization,
+    grad: &[Vec3],
+    objective: &dyn Objective,
+    ch: &Choices,
+    settings: &RefineSettings,
+) -> Result<Option<RoundStep>, RefineError> {
+    let (s, layout, delta) = (lin.s, lin.layout, lin.delta);
+    let nv = layout.n_vars();
+    let mut socp = Socp::new(nv);
+    for (p, c) in layout.columns() {
+        for k in 0..s.dim {
+            socp.q[c + k] = grad[layout.index(p)][k];
+        }
+    }
+    constraints::socp_rows(lin, &mut socp, ch, settings.reachability);
+    // trust region |d_i| ≤ Δ (no rows when Δ spans the world: the boundary rows bound every
+    // point then), slacks ≥ 0
+    let trust_rows = if delta < s.world_size() { 0..nv } else { 0..0 };
+    for c in trust_rows {
+        for sign in [1.0, -1.0] {
+            socp.nonpositive(&Affine {
+                terms: vec![(c, sign)],
+                constant: -delta,
+            });
+        }
+    }
+    for c in nv..socp.n {
+        socp.nonpositive(&Affine {
+            terms: vec![(c, -1.0)],
+            constant: 0.0,
+        });
+    }
+    let p = quadratic_model(layout, &objective.hessian_model(), socp.n);
+    let (n, rows) = (socp.n, socp.rows);
+    let slack_q = socp.q[nv..].to_vec();
+    let sol = ClarabelSolver.solve(p, socp)?;
+    let usable = match sol.status {
+        ConicStatus::Solved => true,
+        // stopped short of the duality-gap tolerance at a primal-feasible point (on the
+        // largest fleets the gap stalls at ~1e-4 of an objective whose scale is the step's
+        // decrease, near zero): the step is usable, and the merit test judges it
+        ConicStatus::Stopped => sol.primal_residual <= 1e-7 && sol.x.iter().all(|v| v.is_finite()),
+        ConicStatus::Failed => false,
+    };
+    if !usable {
+        if std::env::var_os("COPLAN_TRACE_REFINE").is_some() {
+            eprintln!(
+                "refine: the SOCP ({n} variables, {rows} rows) ended {} after {} iterations",
+                sol.detail, sol.iterations
+            );
+        }
+        return Ok(None);
+    }
+    let v = &sol.x;
+    let max_slack = v[nv..].iter().copied().fold(0.0, f64::max);
+    // the model's objective change: the SOCP's objective less the slacks' cost
+    let slack_cost: f64 = (nv..n).map(|c| slack_q[c - nv] * v[c]).sum();
+    Ok(Some(RoundStep {
+        d: v[..nv].to_vec(),
+        max_slack,
+        model_decrease: slack_cost - sol.objective,
+    }))
+}
+
+/// Refines `positions` (agent-major, start and goal included) under the choices `ch`.
+pub fn refine(
+    problem: &Problem,
+    objective: &dyn Objective,
+    positions: &[Vec3],
+    ch: &Choices,
+    settings: &RefineSettings,
+) -> Result<Refined, RefineError> {
+    settings.validate()?;
+    let s = problem.scenario;
+    let x = positions.to_vec();
+    let mut grad = vec![Vec3::zeros(); x.len()];
+    let value = objective.value_gradient(&x, &mut grad);
+    let viol = violations(problem, &x, ch, settings.reachability);
+    let settings = &penalty_scaled(s, settings, &grad, value);
+    let mut out = Refined {
+        positions: x.clone(),
+        rounds: 0,
+        objective_before: value,
+        objective: value,
+        max_slack: viol.max,
+        violation_sum: viol.sum,
+        stationary: false,
+    };
+    if s.steps < 2 {
+        out.stationary = true;
+        return Ok(out);
+    }
+    let run = Refinement {
+        problem,
+        s,
+        objective,
+        ch,
+        settings,
+        free: FreePoints::of_agents(s, settings.moving_agents.as_deref()),
+        // what the agents that do not move break, no round can mend: the stopping test
+        // allows it
+        fixed_violation: settings.moving_agents.as_deref().map_or(0.0, |moving| {
+            replan::fixed_violation(problem, &x, ch, settings.reachability, moving)
+        }),
+        trace: std::env::var_os("COPLAN_TRACE_REFINE").is_some(),
+    };
+    let mut at = Current {
+        trial: x.clone(),
+        grad_trial: grad.clone(),
+        x,
+        grad,
+        value,
+        viol,
+    };
+    let delta = settings.trust_fraction * s.world_size();
+    (out.rounds, out.stationary) = run.rounds(&mut at, delta)?;
+    out.positions = at.x;
+    out.objective = at.value;
+    out.max_slack = at.viol.max;
+    out.violation_sum = at.viol.sum;
+    Ok(out)
+}
+
+/// What stays fixed through a refinement's rounds.
+struct Refinement<'a> {
+    problem: &'a Problem<'a>,
+    s: &'a Scenario,
+    objective: &'a dyn Objective,
+    ch: &'a Choices,
+    settings: &'a RefineSettings,
+    free: FreePoints,
+    /// The largest violation of a constraint of agents that do not move.
+    fixed_violation: f64,
+    trace: bool,
+}
+
+/// The refinement's current point, and the buffers of a trial step.
+struct Current {
+    x: Vec<Vec3>,
+    grad: Vec<Vec3>,
+    value: f64,
+    viol: Violations,
+    trial: Vec<Vec3>,
+    grad_trial: Vec<Vec3>,
+}
+
+impl Refinement<'_> {
+    /// The SOCP rounds from `at` with trust region `delta`, until the stopping test, the round
+    /// limit, or three solver failures in a row: the rounds solved and whether it stopped
+    /// stationary.
+    fn rounds(&self, at: &mut Current, mut delta: f64) -> Result<(usize, bool), RefineError> {
+        let (s, settings) = (self.s, self.settings);
+        let (mut rounds, mut failures) = (0, 0);
+        while rounds < settings.max_rounds && failures < 3 {
+            rounds += 1;
+            let t_round = std::time::Instant::now();
+            let solved = self.round(&at.x, &at.grad, delta)?;
+            let Some(step) = solved else {
+                // the interior-point solver gave up (e.g. a start that breaks a constraint
+                // without slack by more than the trust region can repair): a smaller step
+                failures += 1;
+                delta *= 0.5;
+                continue;
+            };
+            failures = 0;
+            let small = settings.rel_tol * at.value.abs().max(1e-12);
+            if self.feasible(&at.viol) && step.model_decrease <= small {
+                // a feasible point where the model itself promises less than the stopping
+                // test's decrease: stationary (more rounds would be rejected at rounding level)
+                return Ok((rounds, true));
+            }
+            match self.try_step(at, &step, delta, small) {
+                Some(stationary) => {
+                    if self.trace {
+                        eprintln!(
+                            "refine round {rounds}: SOCP {:.1} ms, objective {:.6}, model slack {:.1e}, violation {:.1e}, trust {:.3}",
+                            t_round.elapsed().as_secs_f64() * 1e3,
+                            at.value,
+                            step.max_slack,
+                            at.viol.max,
+                            delta
+                        );
+                    }
+                    if stationary {
+                        return Ok((rounds, true));
+                    }
+                }
+                None => {
+                    // the model overestimated the decrease (a nonquadratic objective): shrink
+                    delta *= 0.5;
+                    if delta < 1e-6 * s.world_size() {
+                        return Ok((rounds, true));
+                    }
+                }
+            }
+        }
+        Ok((rounds, false))
+    }
+
+    /// Solves one SOCP round from `x0`; returns the step, or `None` when the solver did not
+    /// solve it. Rows farther than a few steps of motion from the current point are left out
+    /// until a step breaks them ([`Forced`]); after two such repairs every row the trust region
+    /// can reach is written.
+    fn round(
+        &self,
+        x0: &[Vec3],
+        grad: &[Vec3],
+        delta: f64,
+    ) -> Result<Option<RoundStep>, RefineError> {
+        let (s, ch, settings) = (self.s, self.ch, self.settings);
+        let motion = s.agents.iter().map(|a| a.vmax).fold(0.0, f64::max) * s.dt;
+        let mut forced = Forced::default();
+        let mut trial = x0.to_vec();
+        let reach = delta * (s.dim as f64).sqrt();
+        for attempt in 0.. {
+            let model = Linearization {
+                problem: self.problem,
+                s,
+                layout: &self.free,
+                x0,
+                delta,
+                slack_weight: settings.slack_weight,
+                near: if attempt < 2 {
+                    (4.0 * motion).min(reach)
+                } else {
+                    reach
+                },
+                forced: &forced,
+            };
+            let Some(step) = solve_round(&model, grad, self.objective, ch, settings)? else {
+                return Ok(None);
+            };
+            if model.near >= model.reach() {
+                return Ok(Some(step));
+            }
+            step_to(model.layout, x0, &step.d, &mut trial);
+            let broken = constraints::broken_rows(&model, &trial, ch, settings.reachability);
+            if broken.is_empty() {
+                return Ok(Some(step));
+            }
+            forced.extend(broken);
+        }
+        unreachable!("the third attempt writes every row")
+    }
+
+    /// Whether `viol` meets every constraint (but what the agents that do not move break).
+    fn feasible(&self, viol: &Violations) -> bool {
+        viol.max <= self.fixed_violation.max(1e-7)
+    }
+
+    /// Takes `step` from `at` when the exact-penalty merit on the true constraints (not the
+    /// model's slack) does not increase: `Some(stationary)`, stationary when the stopping test
+    /// is met; `None` (the point unchanged) when the merit rose.
+    fn try_step(&self, at: &mut Current, step: &RoundStep, delta: f64, small: f64) -> Option<bool> {
+        let settings = self.settings;
+        step_to(&self.free, &at.x, &step.d, &mut at.trial);
+        let new_value = self.objective.value_gradient(&at.trial, &mut at.grad_trial);
+        let new_viol = violations(self.problem, &at.trial, self.ch, settings.reachability);
+        let merit_old = at.value + settings.slack_weight * at.viol.sum;
+        let merit_new = new_value + settings.slack_weight * new_viol.sum;
+        if merit_new > merit_old + 1e-12 * merit_old.abs().max(1.0) {
+            return None;
+        }
+        let decrease = merit_old - merit_new;
+        // a round that mends violations lowers the merit a lot and the objective not at all:
+        // when its step, optimal for the model, stayed well inside the trust region, the
+        // next round has nothing left to gain either
+        let objective_settled =
+            (at.value - new_value).abs() <= small && step.d.iter().all(|v| v.abs() < 0.5 * delta);
+        std::mem::swap(&mut at.x, &mut at.trial);
+        std::mem::swap(&mut at.grad, &mut at.grad_trial);
+        at.value = new_value;
+        at.viol = new_viol;
+        Some(self.feasible(&at.viol) && (decrease.abs() <= small || objective_settled))
+    }
+}
+
+/// The settings with the exact penalty's weight scaled: the penalty must outweigh the
+/// constraints' multipliers, which scale like the objective's gradient, so the weight is
+/// relative to it (a 100 km world has gradients 10^5 times a 1 m one's).
+fn penalty_scaled(
+    s: &Scenario,
+    settings: &RefineSettings,
+    grad: &[Vec3],
+    value: f64,
+) -> RefineSettings {
+    let grad_scale = grad
+        .iter()
+        .map(|g| g.amax())
+        .fold(value.abs() / s.world_size(), f64::max)
+        .max(1.0);
+    RefineSettings {
+        slack_weight: settings.slack_weight * grad_scale,
+        ..settings.clone()
+    }
+}
+
+/// `trial = x + d` on the free points (`d` over the free variables).
+fn step_to(layout: &FreePoints, x: &[Vec3], d: &[f64], trial: &mut [Vec3]) {
+    for (p, c) in layout.columns() {
+        let i = layout.index(p);
+        for k in 0..layout.dim() {
+            trial[i][k] = x[i][k] + d[c + k];
+        }
+    }
+}
+
+/// Sum and largest of the constraints' true violations, in the refinement's units (metres; a
+/// focal shortfall `2a + 2m − φ` for reachability), with the same tightening as the SOCP.
+struct Violations {
+    sum: f64,
+    max: f64,
+}
+
+fn violations(problem: &Problem, x: &[Vec3], ch: &Choices, reachability: bool) -> Violations {
+    let mut v = Violations { sum: 0.0, max: 0.0 };
+    constraints::for_each_violation(problem, x, ch, reachability, |_, e| {
+        v.sum += e;
+        v.max = v.max.max(e);
+    });
+    v
+}
+
+/// The largest violation at `x` of the refinement's (tightened) constraints under `ch`, metres
+/// (zero when every one is met).
+pub fn max_violation(problem: &Problem, x: &[Vec3], ch: &Choices, reachability: bool) -> f64 {
+    violations(problem, x, ch, reachability).max
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::generate::{generate, Family};
+
+    /// The SOCP with the far rows left out until they break gives the step of the SOCP with
+    /// every row the trust region reaches, to the interior-point precision (lazy constraint
+    /// generation is exact), from the
+    /// balanced straight-route start of generated scenarios with obstacles near the paths.
+    #[test]
+    fn lazy_rows_give_the_full_socp_step() {
+        let mut compared = 0;
+        for (family, seed) in (0..4).flat_map(|k| [(Family::Passage, k), (Family::Drones3d, k)]) {
+            let g = generate(family, seed);
+            let s = Scenario::from_str(&g.toml, "generated.toml", false).unwrap();
+            let problem = Problem::new(&s);
+            let x = crate::solve::guess::initial_guess(&problem);
+            let ch = crate::solve::choices::balanced_choices(&s);
+            let objective = crate::objective::length::SquaredLength {
+                weight: 1.0,
+                n_agents: s.agents.len(),
+                steps: s.steps,
+            };
+            let mut grad = vec![Vec3::zeros(); x.len()];
+            objective.value_gradient(&x, &mut grad);
+            let settings = RefineSettings::default();
+            let delta = settings.trust_fraction * s.world_size();
+            let run = Refinement {
+                problem: &problem,
+                s: &s,
+                objective: &objective,
+                ch: &ch,
+                settings: &settings,
+                free: FreePoints::all(&s),
+                fixed_violation: 0.0,
+                trace: false,
+            };
+            let lazy = run.round(&x, &grad, delta).unwrap();
+            let forced = Forced::default();
+            let mut full = Linearization {
+                problem: &problem,
+                s: &s,
+                layout: &run.free,
+                x0: &x,
+                delta,
+                slack_weight: settings.slack_weight,
+                near: 0.0,
+                forced: &forced,
+            };
+            full.near = full.reach();
+            let full = solve_round(&full, &grad, &objective, &ch, &settings).unwrap();
+            let (Some(lazy), Some(full)) = (lazy, full) else {
+                continue;
+            };
+            let (d_lazy, d_full) = (lazy.d, full.d);
+            // the length objective is quadratic: its value at the step is the model's
+            let value = |d: &[f64]| {
+                let mut trial = x.clone();
+                step_to(&FreePoints::all(&s), &x, d, &mut trial);
+                objective.value_gradient(&trial, &mut grad.clone())
+            };
+            let (v_lazy, v_full) = (value(&d_lazy), value(&d_full));
+            assert!(
+                (v_lazy - v_full).abs() <= 1e-5 * v_full.abs(),
+                "{family:?} {seed}: objective {v_lazy} with lazy rows, {v_full} with all"
+            );
+            let gap = d_lazy
+                .iter()
+                .zip(&d_full)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(gap < 1e-2, "{family:?} {seed}: steps differ by {gap:.2e} m");
+            compared += 1;
+        }
+        assert!(compared >= 6, "only {compared} rounds solved");
+    }
+}

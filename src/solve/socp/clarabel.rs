@@ -1,0 +1,69 @@
+//! The Clarabel backend of [`ConicSolver`]: the program's triplets as Clarabel's compressed
+//! columns, its cones as Clarabel's, and Clarabel's status mapped onto [`ConicStatus`].
+
+use super::{Cone, ConicError, ConicSolution, ConicSolver, ConicStatus, Quadratic, Socp};
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
+
+/// Clarabel's interior-point method (pure Rust, its own sparse LDL), silent, at most 100
+/// iterations.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ClarabelSolver;
+
+/// Clarabel's statuses in the refinement's terms.
+fn status(s: SolverStatus) -> ConicStatus {
+    match s {
+        SolverStatus::Solved | SolverStatus::AlmostSolved => ConicStatus::Solved,
+        SolverStatus::NumericalError
+        | SolverStatus::InsufficientProgress
+        | SolverStatus::MaxIterations => ConicStatus::Stopped,
+        _ => ConicStatus::Failed,
+    }
+}
+
+/// Clarabel's name of a status (for traces).
+fn name(s: SolverStatus) -> &'static str {
+    match s {
+        SolverStatus::Solved => "Solved",
+        SolverStatus::AlmostSolved => "AlmostSolved",
+        SolverStatus::NumericalError => "NumericalError",
+        SolverStatus::InsufficientProgress => "InsufficientProgress",
+        SolverStatus::MaxIterations => "MaxIterations",
+        SolverStatus::PrimalInfeasible => "PrimalInfeasible",
+        SolverStatus::DualInfeasible => "DualInfeasible",
+        _ => "another status",
+    }
+}
+
+fn cone(c: &Cone) -> SupportedConeT<f64> {
+    match *c {
+        Cone::Nonnegative(k) => SupportedConeT::NonnegativeConeT(k),
+        Cone::SecondOrder(k) => SupportedConeT::SecondOrderConeT(k),
+    }
+}
+
+impl ConicSolver for ClarabelSolver {
+    fn solve(&self, p: Quadratic, socp: Socp) -> Result<ConicSolution, ConicError> {
+        let pm = CscMatrix::new_from_triplets(p.n, p.n, p.i, p.j, p.v);
+        let a = CscMatrix::new_from_triplets(socp.rows, socp.n, socp.ai, socp.aj, socp.av);
+        let cones: Vec<SupportedConeT<f64>> = socp.cones.iter().map(cone).collect();
+        let settings = DefaultSettingsBuilder::default()
+            .verbose(false)
+            .max_iter(100)
+            .build()
+            .map_err(|e| ConicError(e.to_string()))?;
+        let mut solver = DefaultSolver::new(&pm, &socp.q, &a, &socp.b, &cones, settings)
+            .map_err(|e| ConicError(e.to_string()))?;
+        solver.solve();
+        Ok(ConicSolution {
+            status: status(solver.solution.status),
+            detail: name(solver.solution.status),
+            objective: solver.solution.obj_val,
+            primal_residual: solver.info.res_primal,
+            iterations: solver.info.iterations,
+            x: std::mem::take(&mut solver.solution.x),
+        })
+    }
+}

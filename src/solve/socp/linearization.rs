@@ -1,0 +1,177 @@
+//! One refinement round's view of the problem: the linearization point `x⁰`, the free
+//! points and their columns, the trust region and which far rows are written. Every constraint
+//! kind writes its SOCP rows through it (`solve::constraints::*::socp_rows`), as affine
+//! expressions of the step `d = x − x⁰`.
+
+use super::{Affine, Quadratic, Socp};
+use crate::geometry::Vec3;
+use crate::scenario::Scenario;
+use crate::solve::constraints::PointRef;
+use crate::solve::problem::{FreePoints, Problem};
+use std::collections::HashSet;
+
+/// The refinement's view of the problem at the current point.
+pub struct Linearization<'a> {
+    /// The problem.
+    pub problem: &'a Problem<'a>,
+    /// The scenario (the problem's).
+    pub s: &'a Scenario,
+    /// The SOCP's variables.
+    pub layout: &'a FreePoints,
+    /// The linearization point (agent-major, every point).
+    pub x0: &'a [Vec3],
+    /// The trust region's half-width per coordinate.
+    pub delta: f64,
+    /// The exact penalty per unit of slack.
+    pub slack_weight: f64,
+    /// Obstacle, separation and reachability rows are written only where the step could break
+    /// them within this distance (at most [`Linearization::reach`]), or where they are
+    /// [`Forced`].
+    pub near: f64,
+    /// The far rows a previous attempt of this round found broken.
+    pub forced: &'a Forced,
+}
+
+/// Rows a round's SOCP left out (farther than [`Linearization::near`]) until its step broke
+/// them: lazy constraint generation. The SOCP without them is a relaxation, so a step that
+/// meets every left-out constraint is the step of the full SOCP; one that breaks some is solved
+/// again with them.
+#[derive(Default)]
+pub struct Forced {
+    /// `(obstacle, agent, j)`: the segment from step `j` to `j + 1`.
+    pub obstacles: HashSet<(usize, usize, usize)>,
+    /// `(first agent, second agent, j)`: their segments from step `j` to `j + 1`.
+    pub separations: HashSet<(usize, usize, usize)>,
+    /// `(agent, from step, zone)`.
+    pub reachability: HashSet<(usize, usize, usize)>,
+}
+
+impl Forced {
+    /// Whether no row is forced.
+    pub fn is_empty(&self) -> bool {
+        self.obstacles.is_empty() && self.separations.is_empty() && self.reachability.is_empty()
+    }
+
+    /// Adds `other`'s rows.
+    pub fn extend(&mut self, other: Forced) {
+        self.obstacles.extend(other.obstacles);
+        self.separations.extend(other.separations);
+        self.reachability.extend(other.reachability);
+    }
+}
+
+impl Linearization<'_> {
+    /// Coordinate `k` of point `p` as an affine expression of `d`.
+    pub fn coord(&self, p: PointRef, k: usize) -> Affine {
+        let x = self.x0[self.layout.index(p)][k];
+        match self.layout.column(p) {
+            Some(c) => Affine {
+                terms: vec![(c + k, 1.0)],
+                constant: x,
+            },
+            None => Affine {
+                terms: Vec::new(),
+                constant: x,
+            },
+        }
+    }
+
+    /// Point `p` at `x⁰`.
+    pub fn point(&self, p: PointRef) -> Vec3 {
+        self.x0[self.layout.index(p)]
+    }
+
+    /// Whether `p` is a variable of the SOCP.
+    pub fn free(&self, p: PointRef) -> bool {
+        self.layout.column(p).is_some()
+    }
+
+    /// `nᵀx_p` as an affine expression.
+    pub fn dot(&self, n: &Vec3, p: PointRef) -> Affine {
+        let mut e = Affine::default();
+        for k in 0..self.s.dim {
+            let c = self.coord(p, k);
+            e.constant += n[k] * c.constant;
+            e.terms.extend(c.terms.iter().map(|&(j, v)| (j, v * n[k])));
+        }
+        e
+    }
+
+    /// The farthest any point can move in this round: the trust region's diagonal.
+    pub fn reach(&self) -> f64 {
+        self.delta * (self.s.dim as f64).sqrt()
+    }
+
+    /// `|x_p − x_q| ≤ limit (+ σ)` (q a point, or a fixed position).
+    pub fn distance_cone(
+        &self,
+        socp: &mut Socp,
+        p: PointRef,
+        q: Result<PointRef, Vec3>,
+        limit: f64,
+        slack: bool,
+    ) {
+        let es: Vec<Affine> = (0..self.s.dim)
+            .map(|k| {
+                let mut e = self.coord(p, k);
+                match q {
+                    Ok(q) => {
+                        let c = self.coord(q, k);
+                        e.constant -= c.constant;
+                        e.terms.extend(c.terms.iter().map(|&(j, v)| (j, -v)));
+                    }
+                    Err(pos) => e.constant -= pos[k],
+                }
+                e
+            })
+            .collect();
+        let mut t = Affine {
+            terms: Vec::new(),
+            constant: limit,
+        };
+        if slack {
+            t.terms.push((socp.slack(self.slack_weight), 1.0));
+        }
+        socp.cone(&t, &es);
+    }
+
+    /// Whether a row whose constraint is `gap` from binding, a gap that changes by at most
+    /// `scale` times a point's move, is written: `Some(true)` within [`Linearization::near`]
+    /// (scaled) or `forced`, `Some(false)` when left out though the trust region could reach
+    /// it, `None` when it cannot.
+    pub fn row_status(&self, gap: f64, scale: f64, forced: bool) -> Option<bool> {
+        if gap > scale * self.reach() + 1e-9 {
+            None
+        } else {
+            Some(gap <= scale * self.near + 1e-9 || forced)
+        }
+    }
+}
+
+/// The quadratic model's matrix `B` (upper triangle) over the free variables of `layout`, of an
+/// objective whose model is banded per agent and coordinate (`(coefficient, lag)` pairs), in an
+/// `n_total`-variable program.
+pub fn quadratic_model(layout: &FreePoints, model: &[(f64, usize)], n_total: usize) -> Quadratic {
+    let (mut i, mut j, mut v) = (Vec::new(), Vec::new(), Vec::new());
+    for (p, c) in layout.columns() {
+        for &(coef, lag) in model {
+            let Some(c2) = layout.column(PointRef {
+                agent: p.agent,
+                step: p.step + lag,
+            }) else {
+                continue;
+            };
+            for k in 0..layout.dim() {
+                i.push(c + k);
+                j.push(c2 + k);
+                v.push(coef);
+            }
+        }
+    }
+    Quadratic {
+        n: n_total,
+        i,
+        j,
+        v,
+    }
+}
