@@ -92,8 +92,8 @@ fn main() {
         ("focal", coplan::scenario::Formulation::Focal),
         ("paper", coplan::scenario::Formulation::Paper),
     ] {
-        let mut settings = coplan::solve::admm::Settings::for_scenario(&s);
-        settings.formulation = formulation;
+        let mut settings = coplan::solve::Settings::for_scenario(&s);
+        settings.admm.formulation = formulation;
         // without the refinement too: what it costs and what it gains
         settings.refine = false;
         let sol = coplan::pipeline::optimize(&s, &settings, None, |_| {}).unwrap();
@@ -127,7 +127,7 @@ fn main() {
     // the ten-agent scenario (10 agents, 80 steps, 3 forbidden zones, exploration)
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/ten_agents.toml");
     let s = coplan::scenario::Scenario::from_file(&path).unwrap();
-    let settings = coplan::solve::admm::Settings::for_scenario(&s);
+    let settings = coplan::solve::Settings::for_scenario(&s);
     let mut times = Vec::new();
     let mut iters = 0;
     for _ in 0..5 {
@@ -152,7 +152,7 @@ fn main() {
     // the verifier: the paper plan, and a 50-agent / 400-step plan with 5 zones and 10 obstacles
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper.toml");
     let s = coplan::scenario::Scenario::from_file(&path).unwrap();
-    let settings = coplan::solve::admm::Settings::for_scenario(&s);
+    let settings = coplan::solve::Settings::for_scenario(&s);
     let sol = coplan::pipeline::optimize(&s, &settings, None, |_| {}).unwrap();
     let (file, _) = coplan::pipeline::plan_file(&s, &sol, &settings, 1e-4);
     let text = file.to_json();
@@ -393,9 +393,9 @@ fn iteration_scaling() {
     for &agents in &[3usize, 10, 25, 50] {
         for &steps in &[40usize, 100, 200, 400] {
             let s = generated(agents, steps);
-            let mut settings = coplan::solve::admm::Settings::for_scenario(&s);
-            settings.max_iterations = 40;
-            settings.max_polish_iterations = 0;
+            let mut settings = coplan::solve::Settings::for_scenario(&s);
+            settings.admm.max_iterations = 40;
+            settings.admm.max_polish_iterations = 0;
             // ADMM alone: the refinement's SOCPs are not iterations
             settings.refine = false;
             let mut per = Vec::new();

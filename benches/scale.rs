@@ -110,7 +110,7 @@ fn peak_mb() -> f64 {
 fn run_case(agents: usize, steps: usize, zones: usize, obstacles: usize) {
     let text = fleet(agents, steps, zones, obstacles);
     let s = coplan::scenario::Scenario::from_str(&text, "fleet.toml", false).expect("loads");
-    let settings = coplan::solve::admm::Settings::for_scenario(&s);
+    let settings = coplan::solve::Settings::for_scenario(&s);
     let t0 = Instant::now();
     let sol = coplan::pipeline::optimize(&s, &settings, None, |_| {}).expect("solves");
     let optimize = t0.elapsed().as_secs_f64();

@@ -7,7 +7,7 @@
 use coplan::geometry::Vec3;
 use coplan::objective::{Objective, Sum};
 use coplan::scenario::Scenario;
-use coplan::solve::admm::Settings;
+use coplan::solve::Settings;
 use std::path::Path;
 
 /// `weight Σ_j y_j²` over every point.

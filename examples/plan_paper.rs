@@ -2,7 +2,7 @@
 //! `cargo run --release --example plan_paper`
 
 use coplan::scenario::Scenario;
-use coplan::solve::admm::Settings;
+use coplan::solve::Settings;
 use std::path::Path;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

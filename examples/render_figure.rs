@@ -3,7 +3,7 @@
 //! `cargo run --release --example render_figure`
 
 use coplan::scenario::Scenario;
-use coplan::solve::admm::Settings;
+use coplan::solve::Settings;
 use std::path::Path;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

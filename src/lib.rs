@@ -8,7 +8,7 @@
 //! [`pipeline::plan`] runs the whole chain, as `coplan plan` does:
 //!
 //! ```
-//! use coplan::{pipeline, scenario::Scenario, solve::admm::Settings};
+//! use coplan::{pipeline, scenario::Scenario, solve::Settings};
 //! let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
 //! let mut s = Scenario::from_file(&dir.join("scenarios/paper.toml")).unwrap();
 //! let settings = Settings::for_scenario(&s);

@@ -5,7 +5,7 @@ use clap::{Parser, Subcommand};
 use coplan::pipeline::{PlanEvent, ScheduleResult, ScheduleStep};
 use coplan::plan::{write_atomic, PlanFile};
 use coplan::scenario::{Formulation, InputError, Scenario};
-use coplan::solve::admm::Settings;
+use coplan::solve::Settings;
 use coplan::verify::attack::Witness;
 use std::fmt::Write as _;
 use std::io::IsTerminal;
@@ -582,7 +582,7 @@ fn plan_with_progress(
 ) -> Result<coplan::pipeline::Planned, ExitCode> {
     let show = !args.quiet && !args.verbose && std::io::stderr().is_terminal();
     let bar = if show {
-        let total = (settings.max_iterations + settings.max_polish_iterations) as u64;
+        let total = (settings.admm.max_iterations + settings.admm.max_polish_iterations) as u64;
         let bar = indicatif::ProgressBar::new(total);
         bar.set_style(
             indicatif::ProgressStyle::with_template(

@@ -7,10 +7,11 @@ use crate::plan::{
     SolverBlock, PLAN_FORMAT,
 };
 use crate::scenario::{Formulation, Scenario};
-use crate::solve::admm::{self, Progress, Settings};
+use crate::solve::admm::{self, Progress};
 use crate::solve::outcome::{Outcome, PlanStatus};
 use crate::solve::problem::{with_endpoints, Problem};
 use crate::solve::OptimizeError;
+use crate::solve::Settings;
 use crate::verify::{self, Report};
 
 /// The plan's `reachability` block as the verifier computed it.
@@ -113,11 +114,11 @@ pub fn plan_file(s: &Scenario, sol: &Outcome, settings: &Settings, tol: f64) -> 
         primal_residual: admm.map(|a| a.primal_residual),
         dual_residual: admm.map(|a| a.dual_residual),
         polish_iterations: admm.map_or(0, |a| a.polish_iterations),
-        formulation: match settings.formulation {
+        formulation: match settings.admm.formulation {
             crate::scenario::Formulation::Paper => "paper".into(),
             crate::scenario::Formulation::Focal => "focal".into(),
         },
-        reachability: settings.reachability,
+        reachability: settings.admm.reachability,
         verdict: verdict.into(),
         margin_free: worst.is_finite().then_some(worst),
         margin_obstacles: Some(report.worst_obstacle_margin()).filter(|m| m.is_finite()),
@@ -344,7 +345,7 @@ fn admm_from(
     let initial_guess = t_init.elapsed().as_secs_f64();
     let sol = admm::solve(
         problem,
-        settings,
+        &settings.admm,
         objective,
         &initial,
         choices.as_ref(),
@@ -427,7 +428,7 @@ fn warm_start(
             problem,
             &sol.positions,
             &sol.choices,
-            settings.reachability,
+            settings.admm.reachability,
         );
         sol.times.initial_guess = initial_guess;
         return Ok(Some(sol));
@@ -466,8 +467,8 @@ fn warm_point(
     let s = problem.scenario;
     let positions = with_endpoints(s, init);
     let choices = admm::window_steps_at(problem, &positions);
-    let choices = if settings.reachability {
-        crate::solve::refine::warm_choices(problem, &positions, choices, settings.tolerance)
+    let choices = if settings.admm.reachability {
+        crate::solve::refine::warm_choices(problem, &positions, choices, settings.admm.tolerance)
     } else {
         choices
     };
@@ -483,8 +484,8 @@ fn warm_point(
         problem,
         &positions,
         &choices,
-        settings.reachability,
-        settings.tolerance,
+        settings.admm.reachability,
+        settings.admm.tolerance,
         moved,
     );
     (positions, choices, moving)
@@ -505,7 +506,7 @@ fn refine_solution(
     }
     let s = problem.scenario;
     let refine_settings = crate::solve::refine::RefineSettings {
-        reachability: settings.reachability,
+        reachability: settings.admm.reachability,
         moving_agents: moving,
         ..crate::solve::refine::RefineSettings::for_objective(objective)
     };
@@ -516,7 +517,7 @@ fn refine_solution(
         &sol.choices,
         &refine_settings,
     )?;
-    if refined.max_slack > settings.tolerance && settings.reachability {
+    if refined.max_slack > settings.admm.tolerance && settings.admm.reachability {
         let (r, ch) = crate::solve::refine::repair_windows(
             problem,
             objective,
@@ -534,7 +535,7 @@ fn refine_solution(
         sol.objective = refined.objective;
         sol.refine_rounds = refined.rounds;
         sol.max_violation = refined.max_slack;
-        sol.status = if refined.max_slack <= settings.tolerance {
+        sol.status = if refined.max_slack <= settings.admm.tolerance {
             PlanStatus::Converged
         } else {
             PlanStatus::Stalled
@@ -554,9 +555,9 @@ fn measure_final(problem: &Problem, settings: &Settings, sol: &mut Outcome) {
         problem,
         &sol.positions,
         &sol.choices,
-        settings.reachability,
+        settings.admm.reachability,
     );
-    if sol.max_violation <= settings.tolerance {
+    if sol.max_violation <= settings.admm.tolerance {
         sol.status = PlanStatus::Converged;
     } else if sol.status == PlanStatus::Converged {
         sol.status = PlanStatus::Stalled;
@@ -637,22 +638,22 @@ impl PlanOptions {
     /// The optimizer's settings: the scenario's defaults, then these overrides, validated.
     pub fn settings(&self, s: &Scenario) -> Result<Settings, admm::SettingsError> {
         let mut settings = Settings::for_scenario(s);
-        settings.reachability = s.security.reachability && self.reachability.unwrap_or(true);
+        settings.admm.reachability = s.security.reachability && self.reachability.unwrap_or(true);
         // the balanced window steps are part of the security machinery: the baseline of
         // ref. [9] starts from the plain routes
-        settings.timed_initial_guess = settings.reachability;
-        settings.time_limit = self.time_limit;
+        settings.timed_initial_guess = settings.admm.reachability;
+        settings.admm.time_limit = self.time_limit;
         if let Some(n) = self.max_iterations {
-            settings.max_iterations = n;
+            settings.admm.max_iterations = n;
         }
         if let Some(r) = self.screening {
-            settings.screening = r;
+            settings.admm.screening = r;
         }
         if let Some(t) = self.tolerance {
-            settings.tolerance = t;
+            settings.admm.tolerance = t;
         }
         if let Some(f) = self.formulation {
-            settings.formulation = f;
+            settings.admm.formulation = f;
         }
         settings.validate()?;
         Ok(settings)
@@ -702,7 +703,7 @@ impl Planned {
 /// # fn main() -> Result<(), Box<dyn std::error::Error>> {
 /// let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper.toml");
 /// let mut s = coplan::scenario::Scenario::from_file(&path)?;
-/// let settings = coplan::solve::admm::Settings::for_scenario(&s);
+/// let settings = coplan::solve::Settings::for_scenario(&s);
 /// let planned = coplan::pipeline::plan(&mut s, &settings, None, 1e-4, |_| {})?;
 /// assert!(planned.secure());
 /// println!("{}", planned.file.to_json());

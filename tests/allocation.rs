@@ -4,7 +4,7 @@
 //! constraints, which allocates by design).
 
 use coplan::scenario::{Formulation, Scenario};
-use coplan::solve::admm::Settings;
+use coplan::solve::Settings;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -38,16 +38,16 @@ fn allocations_per_iteration(
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(file);
     let s = Scenario::from_file(&path).unwrap();
     let mut settings = Settings::for_scenario(&s);
-    settings.formulation = formulation;
+    settings.admm.formulation = formulation;
     settings.refine = false;
     settings.timed_initial_guess = false;
     // never converged, never stalled: every iteration runs
-    settings.tolerance = 1e-300;
-    settings.dual_tolerance = 1e-300;
-    settings.max_iterations = iterations;
-    settings.max_polish_iterations = 20;
-    settings.stall_limit = iterations;
-    let lock_after = settings.lock_after;
+    settings.admm.tolerance = 1e-300;
+    settings.admm.dual_tolerance = 1e-300;
+    settings.admm.max_iterations = iterations;
+    settings.admm.max_polish_iterations = 20;
+    settings.admm.stall_limit = iterations;
+    let lock_after = settings.admm.lock_after;
     // room for every report, so that recording one does not allocate
     let mut counts = Vec::with_capacity(2 * (iterations + 20));
     coplan::pipeline::optimize(&s, &settings, None, |p| {

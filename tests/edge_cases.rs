@@ -117,7 +117,7 @@ fn a_zone_touching_the_reach_exactly_is_an_attack_at_full_speed() {
 
 fn run(text: &str) -> (Scenario, coplan::verify::Report) {
     let s = scenario(text);
-    let settings = coplan::solve::admm::Settings::for_scenario(&s);
+    let settings = coplan::solve::Settings::for_scenario(&s);
     let sol = coplan::pipeline::optimize(&s, &settings, None, |_| {}).unwrap();
     assert!(sol
         .positions
@@ -224,7 +224,7 @@ fn a_robot_radius_keeps_the_centres_away_from_obstacles_and_the_boundary() {
         "{:?}",
         r.failures().collect::<Vec<_>>()
     );
-    let settings = coplan::solve::admm::Settings::for_scenario(&s);
+    let settings = coplan::solve::Settings::for_scenario(&s);
     let sol = coplan::pipeline::optimize(&s, &settings, None, |_| {}).unwrap();
     for p in &sol.positions {
         for o in &original.obstacles {

@@ -5,7 +5,7 @@
 use coplan::geometry::Vec3;
 use coplan::pipeline;
 use coplan::scenario::Scenario;
-use coplan::solve::admm::Settings;
+use coplan::solve::Settings;
 
 /// An L-shaped wall between the agents' starts and goals, and a U-shaped forbidden zone beside
 /// r2's goal.

@@ -18,7 +18,7 @@ fn plans() -> Vec<(String, Scenario, coplan::plan::PlanFile)> {
         .into_iter()
         .map(|p| {
             let s = Scenario::from_file(&p).unwrap();
-            let settings = coplan::solve::admm::Settings::for_scenario(&s);
+            let settings = coplan::solve::Settings::for_scenario(&s);
             let sol = coplan::pipeline::optimize(&s, &settings, None, |_| {}).unwrap();
             let (file, _) = coplan::pipeline::plan_file(&s, &sol, &settings, 1e-4);
             (

@@ -297,7 +297,7 @@ fn an_imported_map_plans_secure() {
     );
     let mut s = coplan::scenario::Scenario::from_file(&out).unwrap();
     assert_eq!(s.obstacles.len(), 3);
-    let settings = coplan::solve::admm::Settings::for_scenario(&s);
+    let settings = coplan::solve::Settings::for_scenario(&s);
     let planned = coplan::pipeline::plan(&mut s, &settings, None, 1e-4, |_| {}).unwrap();
     assert!(
         planned.secure(),

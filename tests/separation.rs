@@ -5,7 +5,7 @@
 use coplan::pipeline;
 use coplan::plan::PlanFile;
 use coplan::scenario::Scenario;
-use coplan::solve::admm::Settings;
+use coplan::solve::Settings;
 
 /// Two robots swap ends along one line (the straight plan drives them through each other), a
 /// third crosses their path, all with `separation` between every two.

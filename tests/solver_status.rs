@@ -15,7 +15,6 @@ const VIA: &str = "name = \"via\"\n[time]\nhorizon = 8.0\nsteps = 8\n[motion]\nv
 fn run(text: &str, tune: impl Fn(&mut Settings)) -> coplan::solve::admm::Solution {
     let s = Scenario::from_str(text, "case.toml", false).unwrap();
     let mut settings = Settings::for_scenario(&s);
-    settings.refine = false;
     tune(&mut settings);
     let objective = coplan::objective::for_scenario(&s);
     // a deliberately bad start: every point at (1, -1)

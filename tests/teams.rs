@@ -9,8 +9,8 @@ use common::{plan_with_threads, secure};
 use coplan::generate::{generate, Family};
 use coplan::pipeline;
 use coplan::scenario::Scenario;
-use coplan::solve::admm::Settings;
 use coplan::solve::teams::{independent_teams, team_scenario};
+use coplan::solve::Settings;
 use rand::{Rng, SeedableRng};
 
 /// A generated lanes scenario with `[[schedule]]` entries replaced by `pairs`.

@@ -379,8 +379,8 @@ fn the_paper_plan_without_reachability_has_a_checked_witness_and_with_it_none() 
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper.toml");
     let s = Scenario::from_file(&path).unwrap();
     for reachability in [false, true] {
-        let mut settings = coplan::solve::admm::Settings::for_scenario(&s);
-        settings.reachability = reachability;
+        let mut settings = coplan::solve::Settings::for_scenario(&s);
+        settings.admm.reachability = reachability;
         let sol = coplan::pipeline::optimize(&s, &settings, None, |_| {}).unwrap();
         let (file, _) = coplan::pipeline::plan_file(&s, &sol, &settings, 1e-4);
         let loaded = PlanFile::parse(&file.to_json(), "plan.json", &s).unwrap();
@@ -402,7 +402,7 @@ fn each_interval_reports_its_nearest_zone_and_exact_clearance() {
     let mut checked = 0;
     for name in ["paper.toml", "ten_agents.toml", "drones3d.toml"] {
         let mut s = Scenario::from_file(&dir.join("scenarios").join(name)).unwrap();
-        let settings = coplan::solve::admm::Settings::for_scenario(&s);
+        let settings = coplan::solve::Settings::for_scenario(&s);
         let planned = coplan::pipeline::plan(&mut s, &settings, None, 1e-4, |_| {}).unwrap();
         for iv in &planned.report.intervals {
             let e = ReachabilityEllipse::new(iv.foci[0], iv.foci[1], iv.semi_major);

@@ -7,7 +7,7 @@ mod common;
 use common::secure;
 use coplan::pipeline;
 use coplan::scenario::Scenario;
-use coplan::solve::admm::Settings;
+use coplan::solve::Settings;
 
 fn load(name: &str, edit: impl Fn(String) -> String) -> Scenario {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -123,7 +123,7 @@ fn a_secure_plan_restarted_on_its_own_scenario_moves_nobody() {
             let s = Scenario::from_str(&g.toml, "generated.toml", false).unwrap();
             let settings = Settings::for_scenario(&s);
             let cold = pipeline::optimize(&s, &settings, None, |_| {}).unwrap();
-            if !secure(&s, &cold, &settings) || !settings.reachability {
+            if !secure(&s, &cold, &settings) || !settings.admm.reachability {
                 continue;
             }
             let moving = pipeline::agents_to_replan(&s, &settings, &cold.positions);
@@ -149,6 +149,6 @@ fn an_unbroken_plan_is_kept_as_it_is() {
     let again = pipeline::optimize(&s, &settings, Some(&cold.positions), |_| {}).unwrap();
     assert_eq!(again.positions, cold.positions);
     assert_eq!((again.admm_iterations(), again.refine_rounds), (0, 0));
-    assert!(again.max_violation <= settings.tolerance);
+    assert!(again.max_violation <= settings.admm.tolerance);
     assert!(secure(&s, &again, &settings));
 }

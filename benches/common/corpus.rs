@@ -13,7 +13,7 @@ use coplan::geometry::Vec3;
 use coplan::pipeline;
 use coplan::plan::{LoadedPlan, PlanFile, PLAN_FORMAT};
 use coplan::scenario::{Formulation, Scenario};
-use coplan::solve::admm::Settings;
+use coplan::solve::Settings;
 use std::fmt::Write as _;
 use std::time::Instant;
 
@@ -76,11 +76,11 @@ pub fn run_case_screened(
     };
     result.size = s.agents.len() * s.steps;
     let mut settings = Settings::for_scenario(&s);
-    settings.formulation = formulation;
+    settings.admm.formulation = formulation;
     // as `coplan plan`: the grid plan's trajectories start ADMM, no warm refinement
     settings.warm_refine = false;
     if let Some(r) = screening {
-        settings.screening = r;
+        settings.admm.screening = r;
     }
     let init = pipeline::schedule_if_needed(&mut s);
     let sol = match pipeline::optimize(&s, &settings, init.trajectories.as_deref(), |_| {}) {

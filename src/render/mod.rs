@@ -39,7 +39,7 @@ pub enum RenderError {
 /// ```
 /// let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
 /// let mut s = coplan::scenario::Scenario::from_file(&dir.join("scenarios/paper.toml")).unwrap();
-/// let settings = coplan::solve::admm::Settings::for_scenario(&s);
+/// let settings = coplan::solve::Settings::for_scenario(&s);
 /// let planned = coplan::pipeline::plan(&mut s, &settings, None, 1e-4, |_| {}).unwrap();
 /// let svg = coplan::render::figure(&s, &planned.file, &[], "svg").unwrap();
 /// assert!(String::from_utf8(svg).unwrap().starts_with("<svg"));

@@ -20,8 +20,43 @@ pub mod teams;
 pub use outcome::{Outcome, PlanStatus};
 pub use problem::Problem;
 
-use admm::SolveError;
+use crate::scenario::Scenario;
+use admm::{SettingsError, SolveError};
 use refine::RefineError;
+
+/// The optimizer's settings: ADMM's own ([`admm::Settings`], whose tolerance, reachability
+/// switch and formulation every phase uses) and which phases of the chain run, with validated
+/// defaults.
+#[derive(Clone, Debug)]
+pub struct Settings {
+    /// ADMM's settings.
+    pub admm: admm::Settings,
+    /// Run the convex-concave refinement ([`refine`]) after ADMM. Default true.
+    pub refine: bool,
+    /// With an initial plan (`coplan plan --init`), try the refinement straight from it first,
+    /// ADMM only when that falls short ([`crate::pipeline::optimize`]). Default true.
+    pub warm_refine: bool,
+    /// Start from [`guess::timed_initial_guess`] (meetings, waypoints and sensor observations
+    /// at balanced steps of their windows) when no initial plan is given. Default true.
+    pub timed_initial_guess: bool,
+}
+
+impl Settings {
+    /// The defaults, with the scenario's security settings.
+    pub fn for_scenario(s: &Scenario) -> Self {
+        Self {
+            admm: admm::Settings::for_scenario(s),
+            refine: true,
+            warm_refine: true,
+            timed_initial_guess: true,
+        }
+    }
+
+    /// Checks every field; the first invalid one is the error.
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        self.admm.validate()
+    }
+}
 
 /// Why the optimizer could not run (as opposed to a status, which says how a run that did
 /// happen ended).

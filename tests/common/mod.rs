@@ -3,7 +3,7 @@
 
 use coplan::plan::PlanFile;
 use coplan::scenario::Scenario;
-use coplan::solve::{admm::Settings, Outcome};
+use coplan::solve::{Outcome, Settings};
 use std::path::Path;
 
 /// Whether the independent verifier accepts `sol`'s plan file as written: every constraint met

@@ -69,15 +69,6 @@ pub struct Settings {
     pub reachability: bool,
     /// The reachability map: the exact focal map or the paper's. Default: the scenario's `[security] formulation`.
     pub formulation: Formulation,
-    /// Run the convex-concave refinement ([`crate::solve::refine`]) after ADMM. Default true.
-    pub refine: bool,
-    /// With an initial plan (`coplan plan --init`), try the refinement straight from it
-    /// first, ADMM only when that falls short ([`crate::pipeline::optimize`]). Default true.
-    pub warm_refine: bool,
-    /// Start from [`crate::solve::guess::timed_initial_guess`] (meetings, waypoints and sensor
-    /// observations at balanced steps of their windows) when no initial plan is given.
-    /// Default true.
-    pub timed_initial_guess: bool,
     /// Levenberg-Marquardt trials per x-update before the iteration counts as stalled
     /// (the damping grows ×4 per rejected trial). Default 8.
     pub lm_trials: usize,
@@ -121,9 +112,6 @@ impl Settings {
             lock_after: 50,
             reachability: s.security.reachability,
             formulation: s.security.formulation,
-            refine: true,
-            warm_refine: true,
-            timed_initial_guess: true,
             lm_trials: 8,
             stall_limit: 200,
             rho_update_period: 10,

@@ -6,8 +6,7 @@
 use super::{Affine, Quadratic, Socp};
 use crate::geometry::Vec3;
 use crate::scenario::Scenario;
-use crate::solve::constraints::PointRef;
-use crate::solve::problem::{FreePoints, Problem};
+use crate::solve::problem::{FreePoints, PointRef, Problem};
 use std::collections::HashSet;
 
 /// The refinement's view of the problem at the current point.
