@@ -137,7 +137,7 @@ enum Start {
     Given,
     /// The obstacle-aware routes of [`crate::solve::guess::initial_guess`].
     Routes,
-    /// [`crate::solve::refine::timed_initial_guess`] from the routes.
+    /// [`crate::solve::guess::timed_initial_guess`] from the routes.
     Timed,
 }
 

@@ -51,7 +51,7 @@ fn coincident_foci_and_degenerate_ellipses_stay_finite() {
 
 #[test]
 fn the_focal_minimum_is_convex_so_its_linearization_is_a_lower_bound() {
-    // the refinement's inner approximation rests on this (src/refine.rs)
+    // the refinement's inner approximation rests on this (src/solve/refine/mod.rs)
     use rand::{Rng, SeedableRng};
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
     let v = |r: &mut rand_chacha::ChaCha8Rng| {

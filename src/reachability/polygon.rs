@@ -6,7 +6,7 @@ use crate::geometry::{ConvexPolygon, ReachabilityEllipse};
 
 /// One segment residual per edge (counter-clockwise order). The foci-outside part of §IV-D is
 /// the obstacle constraint C2 applied to the two foci (in the optimizer,
-/// [`crate::solve::constraints::region`]).
+/// [`crate::solve::constraints::obstacle`]).
 pub fn polygon_residuals(
     e: &ReachabilityEllipse,
     poly: &ConvexPolygon,

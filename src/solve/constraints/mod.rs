@@ -9,7 +9,7 @@
 //!   which the refinement's merit, its stopping test and the warm start's choice of agents use.
 //!
 //! This module lists the kinds in the order their constraints, rows and violations are written
-//! ([`admm_base_constraints`], [`socp_rows`], [`broken_rows`], [`for_each_violation`]): adding
+//! ([`admm_base_constraints`], `socp_rows`, `broken_rows`, `for_each_violation`): adding
 //! a kind means its file and a line in each list here.
 //!
 //! | kind | file | D(x) | ζ | convex |

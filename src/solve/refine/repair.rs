@@ -32,7 +32,7 @@ fn blocking_intervals(problem: &Problem, x: &[Vec3], ch: &Choices) -> Vec<(usize
 /// goal step leaves the whole horizon unobserved). The co-observations and scheduled sensor
 /// observations at the ends of a blocking interval are moved to other steps of their windows,
 /// the candidates tried in order of the longest observation gap they leave (as
-/// [`balanced_choices`] scores them), each with a few refinement rounds; a candidate is kept when
+/// [`crate::solve::choices::balanced_choices`] scores them), each with a few refinement rounds; a candidate is kept when
 /// it lowers the sum of violations. At most `budget` candidates are tried.
 pub fn repair_windows(
     problem: &Problem,
