@@ -4,93 +4,48 @@
 //! its peak memory is its own) and prints the table of BENCHMARKS.md; with
 //! `COPLAN_SCALE_PLOT=path.png` it also draws time per iteration against agents × steps.
 //! `COPLAN_SCALE_MAX=N` stops after the sizes with at most `N` agent-steps;
-//! `COPLAN_SCALE_TOML=agents,steps,zones,obstacles` prints one fleet scenario.
+//! `COPLAN_SCALE_FAMILIES=lanes,aisles` runs some families only;
+//! `COPLAN_SCALE_TOML=family,agents,steps` prints one fleet scenario.
 //!
-//! The family (`fleet`): agents in lanes 3 m apart drive north at half their top speed;
-//! neighbours have 2 s co-observation windows, every 2 s alternately left and right (each
-//! agent is observable every 2 s), forbidden zones and obstacles sit between the lanes. The
-//! straight lanes with the observations at the windows' ends are a planted secure plan (each
-//! interval's ellipse then stays 0.5 m clear of the zones).
+//! The families (issue 23; `benches/common/fleets.rs`): `lanes` (agents in lanes 3 m apart
+//! drive north at half their top speed; neighbours have 2 s co-observation windows, every 2 s
+//! alternately left and right; forbidden zones and obstacles between the lanes: the family of
+//! issue 13, at its sizes), `tight-lanes`, `aisles`, `crossing`, `mixed-sensors` and
+//! `towers-3d`, each at 10 × 80, 30 × 160 and 100 × 400. Each line has the CPU seconds of its
+//! process beside the wall times.
 
+#[path = "common/fleets.rs"]
+mod fleets;
+
+use fleets::Fleet;
 use std::time::Instant;
 
-/// `(agents, steps, zones, obstacles)`.
-const SIZES: &[(usize, usize, usize, usize)] = &[
-    (3, 40, 1, 0),
-    (10, 80, 3, 3),
-    (10, 160, 3, 3),
-    (30, 160, 6, 6),
-    (50, 200, 8, 10),
-    (50, 400, 8, 10),
-    (100, 400, 12, 10),
+/// `(agents, steps)` of the lanes family (the bench's sizes since issue 13).
+const LANE_SIZES: &[(usize, usize)] = &[
+    (3, 40),
+    (10, 80),
+    (10, 160),
+    (30, 160),
+    (50, 200),
+    (50, 400),
+    (100, 400),
 ];
 
-/// The fleet scenario's TOML.
-fn fleet(agents: usize, steps: usize, zones: usize, obstacles: usize) -> String {
-    let dt = 0.5;
-    let horizon = steps as f64 * dt;
-    let vmax = 1.0;
-    let height = 0.5 * vmax * horizon + 2.0;
-    let lane = |i: usize| 1.5 + 3.0 * i as f64;
-    let width = 3.0 * agents as f64;
-    let mut t = format!(
-        "name = \"fleet-{agents}x{steps}\"\n[time]\nhorizon = {horizon}\nsteps = {steps}\n\
-         [motion]\nvmax = {vmax}\n[sensing]\nobservation_radius = 3.5\n[world]\n\
-         boundary = [[0,0],[{width},0],[{width},{height}],[0,{height}]]\n"
-    );
-    let gaps = agents.saturating_sub(1).max(1);
-    let square = |x: f64, y: f64, h: f64| {
-        format!(
-            "polygon = [[{},{}],[{},{}],[{},{}],[{},{}]]\n",
-            x - h,
-            y - h,
-            x + h,
-            y - h,
-            x + h,
-            y + h,
-            x - h,
-            y + h
-        )
-    };
-    for k in 0..zones {
-        let x = lane((k * gaps) / zones.max(1)) + 1.5;
-        let y = height * (k + 1) as f64 / (zones + 1) as f64;
-        t += &format!(
-            "[[world.forbidden]]\nname = \"z{k}\"\n{}",
-            square(x, y, 0.1)
-        );
-    }
-    for k in 0..obstacles {
-        let x = lane((k * gaps + gaps / 2) / obstacles.max(1) % gaps) + 1.5;
-        let y = height * (k as f64 + 0.5) / obstacles as f64;
-        t += &format!(
-            "[[world.obstacles]]\nname = \"o{k}\"\n{}",
-            square(x, y, 0.2)
-        );
-    }
-    for i in 0..agents {
-        t += &format!(
-            "[[agents]]\nname = \"a{i}\"\nstart = [{}, 1]\ngoal = [{}, {}]\n",
-            lane(i),
-            lane(i),
-            height - 1.0
-        );
-    }
-    let mut w = 0.0;
-    let mut parity = 0;
-    while w + 2.0 <= horizon {
-        for i in (parity..agents.saturating_sub(1)).step_by(2) {
-            t += &format!(
-                "[[schedule]]\nagents = [\"a{i}\", \"a{}\"]\nwindow = [{w}, {}]\n",
-                i + 1,
-                w + 2.0
-            );
-        }
-        w += 2.0;
-        parity = 1 - parity;
-    }
-    t += "[objective]\nkind = \"length\"\n";
-    t
+/// `(agents, steps)` of the other families.
+const SIZES: &[(usize, usize)] = &[(10, 80), (30, 160), (100, 400)];
+
+/// This process's CPU time (user + system), seconds.
+fn cpu_seconds() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    // the fields after the command's closing parenthesis: utime and stime are the 12th and 13th
+    let after = stat.rsplit(')').next().unwrap_or("");
+    let f: Vec<f64> = after
+        .split_whitespace()
+        .map(|v| v.parse().unwrap_or(0.0))
+        .collect();
+    f.get(11)
+        .zip(f.get(12))
+        .map_or(f64::NAN, |(u, s)| (u + s) / 100.0)
 }
 
 /// The peak resident memory of this process, MB (`VmHWM`).
@@ -107,8 +62,8 @@ fn peak_mb() -> f64 {
 }
 
 /// One case, in this process: prints one tab-separated line.
-fn run_case(agents: usize, steps: usize, zones: usize, obstacles: usize) {
-    let text = fleet(agents, steps, zones, obstacles);
+fn run_case(family: Fleet, agents: usize, steps: usize) {
+    let text = family.toml(agents, steps);
     let s = coplan::scenario::Scenario::from_str(&text, "fleet.toml", false).expect("loads");
     let settings = coplan::solve::Settings::for_scenario(&s);
     let t0 = Instant::now();
@@ -118,9 +73,10 @@ fn run_case(agents: usize, steps: usize, zones: usize, obstacles: usize) {
     let (_file, report) = coplan::pipeline::plan_file(&s, &sol, &settings, 1e-4);
     let verify = t1.elapsed().as_secs_f64();
     // a re-plan after moving the first agent's goal 0.5 m, warm-started from this plan
+    let goal = &s.agents[0].goal;
     let moved = text.replacen(
-        &format!("goal = [1.5, {}]", s.agents[0].goal.y),
-        &format!("goal = [2, {}]", s.agents[0].goal.y),
+        &format!("goal = [{}, {}", goal.x, goal.y),
+        &format!("goal = [{}, {}", goal.x + 0.5, goal.y),
         1,
     );
     let s2 = coplan::scenario::Scenario::from_str(&moved, "fleet.toml", false).expect("loads");
@@ -131,11 +87,13 @@ fn run_case(agents: usize, steps: usize, zones: usize, obstacles: usize) {
     let (_f, warm_report) = coplan::pipeline::plan_file(&s2, &warm, &settings, 1e-4);
     let warm_seconds = t2.elapsed().as_secs_f64();
     let warm_ok = warm_report.constraints_ok() && warm_report.secure();
+    let cpu = cpu_seconds();
     let vars = agents * (steps - 1) * s.dim;
     let p = &sol.times;
     let iters = sol.admm_iterations().max(1) as f64;
     println!(
-        "{agents}\t{steps}\t{vars}\t{}\t{}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.2}\t{:.2}\t{:.2}\t{:.2}\t{:.2}\t{:.0}\t{}\t{:.4}\t{:.2} ({:.2}x, {}, {} it)",
+        "{}\t{agents}\t{steps}\t{vars}\t{}\t{}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.2}\t{:.2}\t{:.2}\t{:.2}\t{:.2}\t{:.0}\t{}\t{:.4}\t{:.2} ({:.2}x, {}, {} it)\t{:.2}\t{}",
+        family.name(),
         s.schedule.len(),
         sol.admm_iterations(),
         1e3 * (p.admm - p.setup) / iters,
@@ -161,75 +119,116 @@ fn run_case(agents: usize, steps: usize, zones: usize, obstacles: usize) {
         warm_seconds,
         warm_seconds / (optimize + verify),
         if warm_ok { "secure" } else { "NOT SECURE" },
-        warm.admm_iterations()
+        warm.admm_iterations(),
+        cpu,
+        sol.refine_rounds
     );
 }
 
 fn main() {
-    // `COPLAN_SCALE_TOML=agents,steps,zones,obstacles` prints that fleet scenario (to profile
+    // `COPLAN_SCALE_TOML=family,agents,steps` prints that fleet scenario (to profile
     // `coplan plan` on it)
     if let Ok(case) = std::env::var("COPLAN_SCALE_TOML") {
-        let v: Vec<usize> = case
-            .split(',')
-            .map(|x| x.parse().expect("a size"))
-            .collect();
-        print!("{}", fleet(v[0], v[1], v[2], v[3]));
+        let (family, agents, steps) = parse_case(&case);
+        print!("{}", family.toml(agents, steps));
         return;
     }
     if let Ok(case) = std::env::var("COPLAN_SCALE_CASE") {
-        let v: Vec<usize> = case
-            .split(',')
-            .map(|x| x.parse().expect("a size"))
-            .collect();
-        run_case(v[0], v[1], v[2], v[3]);
+        let (family, agents, steps) = parse_case(&case);
+        run_case(family, agents, steps);
         return;
     }
     let max: usize = std::env::var("COPLAN_SCALE_MAX")
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(usize::MAX);
-    println!("agents\tsteps\tvariables\twindows\titerations\tms/iter\tevaluation\tassembly\tfactorization\tsolve\tprojection\tobjective\tbookkeeping\tsetup s\tinitial guess s\trefinement s\tverify s\ttotal s\tpeak MB\tverdict\tworst margin m\twarm re-plan s");
-    let mut points = Vec::new();
-    for &(a, st, z, o) in SIZES.iter().filter(|c| c.0 * c.1 <= max) {
-        let out = std::process::Command::new(std::env::current_exe().expect("this binary"))
-            .env("COPLAN_SCALE_CASE", format!("{a},{st},{z},{o}"))
-            .output()
-            .expect("runs");
-        let line = String::from_utf8_lossy(&out.stdout).trim().to_string();
-        if !out.status.success() || line.is_empty() {
-            println!(
-                "{a}\t{st}\tFAILED: {}",
-                String::from_utf8_lossy(&out.stderr).trim()
-            );
-            continue;
+    // `COPLAN_SCALE_FAMILIES=lanes,aisles` runs those families only (default: every one)
+    let families: Vec<Fleet> = match std::env::var("COPLAN_SCALE_FAMILIES") {
+        Ok(list) => list
+            .split(',')
+            .map(|n| Fleet::from_name(n.trim()).expect("a family name"))
+            .collect(),
+        Err(_) => Fleet::ALL.to_vec(),
+    };
+    println!("family\tagents\tsteps\tvariables\twindows\titerations\tms/iter\tevaluation\tassembly\tfactorization\tsolve\tprojection\tobjective\tbookkeeping\tsetup s\tinitial guess s\trefinement s\tverify s\ttotal s\tpeak MB\tverdict\tworst margin m\twarm re-plan s\tCPU s\tSOCP rounds");
+    let mut lanes = Vec::new();
+    for family in families {
+        let sizes = if family == Fleet::Lanes {
+            LANE_SIZES
+        } else {
+            SIZES
+        };
+        let mut points = Vec::new();
+        for &(a, st) in sizes.iter().filter(|c| c.0 * c.1 <= max) {
+            if let Some(p) = run_in_child(family, a, st) {
+                points.push(p);
+            }
         }
-        println!("{line}");
-        let ms: f64 = line
-            .split('\t')
-            .nth(5)
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(f64::NAN);
-        points.push(((a * st) as f64, ms));
-    }
-    let n = points.len() as f64;
-    if n >= 2.0 {
-        let (mx, my) = points.iter().fold((0.0, 0.0), |acc, p| {
-            (acc.0 + p.0.ln() / n, acc.1 + p.1.ln() / n)
-        });
-        let slope = points
-            .iter()
-            .map(|p| (p.0.ln() - mx) * (p.1.ln() - my))
-            .sum::<f64>()
-            / points.iter().map(|p| (p.0.ln() - mx).powi(2)).sum::<f64>();
-        println!(
-            "fitted exponent of ms/iteration (ADMM iterations, setup excluded) vs agents x steps: {slope:.3}"
-        );
+        if let Some(slope) = exponent(&points) {
+            println!(
+                "{}: fitted exponent of ms/iteration (ADMM iterations, setup excluded) vs agents x steps: {slope:.3}",
+                family.name()
+            );
+        }
+        if family == Fleet::Lanes {
+            lanes = points;
+        }
     }
     if let Ok(path) = std::env::var("COPLAN_SCALE_PLOT") {
-        let png = coplan::render::png::svg_to_png(&plot(&points), 2.0).expect("rasterizes");
+        let png = coplan::render::png::svg_to_png(&plot(&lanes), 2.0).expect("rasterizes");
         std::fs::write(&path, png).expect("writes the plot");
         println!("plot: {path}");
     }
+}
+
+/// `family,agents,steps`.
+fn parse_case(case: &str) -> (Fleet, usize, usize) {
+    let v: Vec<&str> = case.split(',').collect();
+    let family = Fleet::from_name(v[0]).expect("a family name");
+    (
+        family,
+        v[1].parse().expect("agents"),
+        v[2].parse().expect("steps"),
+    )
+}
+
+/// One case in its own process (so that its peak memory is its own): prints its line and
+/// returns `(agents × steps, ms per iteration)`.
+fn run_in_child(family: Fleet, a: usize, st: usize) -> Option<(f64, f64)> {
+    let out = std::process::Command::new(std::env::current_exe().expect("this binary"))
+        .env("COPLAN_SCALE_CASE", format!("{},{a},{st}", family.name()))
+        .output()
+        .expect("runs");
+    let line = String::from_utf8_lossy(&out.stdout).trim().to_string();
+    if !out.status.success() || line.is_empty() {
+        println!(
+            "{}\t{a}\t{st}\tFAILED: {}",
+            family.name(),
+            String::from_utf8_lossy(&out.stderr).trim()
+        );
+        return None;
+    }
+    println!("{line}");
+    let ms: f64 = line.split('\t').nth(6).and_then(|v| v.parse().ok())?;
+    Some(((a * st) as f64, ms))
+}
+
+/// The least-squares slope of log(ms/iteration) against log(agents × steps).
+fn exponent(points: &[(f64, f64)]) -> Option<f64> {
+    let n = points.len() as f64;
+    if n < 2.0 {
+        return None;
+    }
+    let (mx, my) = points.iter().fold((0.0, 0.0), |acc, p| {
+        (acc.0 + p.0.ln() / n, acc.1 + p.1.ln() / n)
+    });
+    Some(
+        points
+            .iter()
+            .map(|p| (p.0.ln() - mx) * (p.1.ln() - my))
+            .sum::<f64>()
+            / points.iter().map(|p| (p.0.ln() - mx).powi(2)).sum::<f64>(),
+    )
 }
 
 /// A log-log plot of ms/iteration against agents × steps, as SVG.
