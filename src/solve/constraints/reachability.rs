@@ -361,6 +361,12 @@ pub(crate) fn broken_rows(lin: &Linearization, trial: &[Vec3], ch: &Choices, out
 /// The exact violation of agent `a`'s interval between observations at steps `from` and `to`
 /// against `zone` at `x`: the focal shortfall `2a + 2m − φ`, positive when the interval's
 /// ellipse, grown by the margin, meets the zone.
+///
+/// Exact when positive. `φ ≥ dist(x1, Z) + dist(x2, Z)` (the focal point is in `Z`), so when
+/// that bound already reaches `2a + 2m` the zone is clear and the minimization is skipped: the
+/// value is then `2a + 2m` less the bound, not positive but only an upper bound of the exact
+/// (negative) slack. Every caller uses the positive part (a violation, a shortfall sum); with
+/// hundreds of zones (cages in a warehouse) the bound decides nearly every pair.
 pub(crate) fn focal_shortfall(
     problem: &Problem,
     x: &[Vec3],
@@ -369,7 +375,13 @@ pub(crate) fn focal_shortfall(
     zone: &Zone,
 ) -> f64 {
     let n = problem.scenario.steps + 1;
-    problem.need(a, from, to) - min_focal_sum(zone, &x[a * n + from], &x[a * n + to]).phi
+    let (x1, x2) = (&x[a * n + from], &x[a * n + to]);
+    let need = problem.need(a, from, to);
+    let bound = zone.distance(x1) + zone.distance(x2);
+    if bound >= need {
+        return need - bound;
+    }
+    need - min_focal_sum(zone, x1, x2).phi
 }
 
 /// The exact violations of every interval under `ch` and zone at `x`: `f(agent, shortfall)`.

@@ -57,17 +57,37 @@ pub fn agents_to_replan(
 /// The reachability shortfall of agent `a`'s intervals at `x` under `ch`: the sum over its
 /// intervals and the zones of [`focal_shortfall`] where positive (zero: every interval is
 /// clear).
+#[cfg(test)]
 pub(crate) fn reachability_shortfall(problem: &Problem, x: &[Vec3], ch: &Choices, a: usize) -> f64 {
-    let s = problem.scenario;
-    observation_steps(s, ch, a)
-        .windows(2)
-        .map(|w| {
-            s.forbidden
-                .iter()
-                .map(|z| focal_shortfall(problem, x, a, (w[0], w[1]), &z.zone).max(0.0))
-                .sum::<f64>()
-        })
-        .sum()
+    IntervalShortfalls::default().of_agent(problem, x, ch, a)
+}
+
+/// The shortfall of each interval `(agent, from, to)` at one point, computed once: a warm start
+/// tries every step of every window, and each try changes at most two intervals of each of its
+/// agents (with hundreds of intervals and zones per agent, recomputing them all took minutes on
+/// a warehouse of 100 robots). The sums are taken interval by interval in order, as without the
+/// cache, so the result is the same to the bit.
+#[derive(Default)]
+struct IntervalShortfalls {
+    known: std::collections::HashMap<(usize, usize, usize), f64>,
+}
+
+impl IntervalShortfalls {
+    /// [`reachability_shortfall`] of agent `a` under `ch`.
+    fn of_agent(&mut self, problem: &Problem, x: &[Vec3], ch: &Choices, a: usize) -> f64 {
+        let s = problem.scenario;
+        observation_steps(s, ch, a)
+            .windows(2)
+            .map(|w| {
+                *self.known.entry((a, w[0], w[1])).or_insert_with(|| {
+                    s.forbidden
+                        .iter()
+                        .map(|z| focal_shortfall(problem, x, a, (w[0], w[1]), &z.zone).max(0.0))
+                        .sum::<f64>()
+                })
+            })
+            .sum()
+    }
 }
 
 /// Window steps for a warm start from `x` (a plan for a slightly different scenario): from
@@ -80,8 +100,9 @@ pub fn warm_choices(problem: &Problem, x: &[Vec3], mut ch: Choices, tol: f64) ->
     let s = problem.scenario;
     let n = s.steps + 1;
     let limit = problem.limits.observation_radius + tol;
+    let mut known = IntervalShortfalls::default();
     let mut shortfall: Vec<f64> = (0..s.agents.len())
-        .map(|a| reachability_shortfall(problem, x, &ch, a))
+        .map(|a| known.of_agent(problem, x, &ch, a))
         .collect();
     for _pass in 0..2 {
         for (i, c) in s.schedule.iter().enumerate() {
@@ -97,8 +118,8 @@ pub fn warm_choices(problem: &Problem, x: &[Vec3], mut ch: Choices, tol: f64) ->
                 }
                 let old = std::mem::replace(&mut ch.schedule[i], step);
                 let pair = (
-                    reachability_shortfall(problem, x, &ch, a),
-                    reachability_shortfall(problem, x, &ch, b),
+                    known.of_agent(problem, x, &ch, a),
+                    known.of_agent(problem, x, &ch, b),
                 );
                 ch.schedule[i] = old;
                 if pair.0 + pair.1 < best {
