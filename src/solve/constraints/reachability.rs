@@ -284,6 +284,15 @@ fn row(lin: &Linearization, key: (usize, usize, usize), phi: f64, need: f64) -> 
     lin.row_status(phi - need, 2.0, lin.forced.reachability.contains(&key))
 }
 
+/// Whether the zone is out of the trust region's reach for the interval with foci `x1`, `x2`
+/// by the cheap bound `φ ≥ dist(x1, Z) + dist(x2, Z)`: its row would be `None` in [`row`]
+/// (with a rounding allowance, so that the bound never decides a row the exact focal sum would
+/// write). With a thousand zones (a crossing's cells) the bound decides nearly every pair.
+fn out_of_reach(lin: &Linearization, zone: &Zone, x1: &Vec3, x2: &Vec3, need: f64) -> bool {
+    let bound = zone.distance(x1) + zone.distance(x2);
+    bound - need > 2.0 * lin.reach() + 1e-9 + 1e-9 * (1.0 + bound)
+}
+
 /// The refinement's rows: `φ(x⁰) + ∇φᵀd ≥ 2a + 2m − σ` per interval with a free end and zone.
 pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp, ch: &Choices) {
     let s = lin.s;
@@ -305,6 +314,9 @@ pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp, ch: &Choices) {
             }
             let need = lin.problem.need(a, w[0], w[1]);
             for (zi, z) in s.forbidden.iter().enumerate() {
+                if out_of_reach(lin, &z.zone, &lin.point(p), &lin.point(q), need) {
+                    continue;
+                }
                 let f = min_focal_sum(&z.zone, &lin.point(p), &lin.point(q));
                 if row(lin, (a, w[0], zi), f.phi, need) != Some(true) {
                     continue;
@@ -337,6 +349,9 @@ pub(crate) fn broken_rows(lin: &Linearization, trial: &[Vec3], ch: &Choices, out
             let need = lin.problem.need(a, w[0], w[1]);
             for (zi, z) in s.forbidden.iter().enumerate() {
                 let (p, q) = (&lin.x0[a * n + w[0]], &lin.x0[a * n + w[1]]);
+                if out_of_reach(lin, &z.zone, p, q, need) {
+                    continue;
+                }
                 let f = min_focal_sum(&z.zone, p, q);
                 if row(lin, (a, w[0], zi), f.phi, need) != Some(false) {
                     continue;
