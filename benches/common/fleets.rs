@@ -115,6 +115,29 @@ fn header(name: &str, steps: usize, vmax: f64, radius: f64, w: f64, h: f64) -> S
     )
 }
 
+/// Agents `a0 …` driving north on their lanes (x = `lane(i)`) from `y0` to `y1`, with their own
+/// top speed where `vmax(i)` gives one.
+fn northbound(
+    agents: usize,
+    lane: impl Fn(usize) -> f64,
+    y0: f64,
+    y1: f64,
+    vmax: impl Fn(usize) -> Option<f64>,
+) -> String {
+    let mut t = String::new();
+    for i in 0..agents {
+        let x = lane(i);
+        let _ = write!(
+            t,
+            "[[agents]]\nname = \"a{i}\"\nstart = [{x}, {y0}]\ngoal = [{x}, {y1}]\n"
+        );
+        if let Some(v) = vmax(i) {
+            let _ = writeln!(t, "vmax = {v}");
+        }
+    }
+    t
+}
+
 /// Chained meetings of `agents` (named `prefix{i}`) in `window`-second windows every `every`
 /// seconds, alternating between the pairs `(2k, 2k+1)` and `(2k+1, 2k+2)`.
 fn chained(prefix: &str, agents: usize, horizon: f64, window: f64, every: f64) -> String {
@@ -159,15 +182,7 @@ pub fn lanes(agents: usize, steps: usize, zones: usize, obstacles: usize) -> Str
         let y = height * (k as f64 + 0.5) / obstacles as f64;
         t += &square("obstacles", &format!("o{k}"), x, y, 0.2);
     }
-    for i in 0..agents {
-        let _ = write!(
-            t,
-            "[[agents]]\nname = \"a{i}\"\nstart = [{}, 1]\ngoal = [{}, {}]\n",
-            lane(i),
-            lane(i),
-            height - 1.0
-        );
-    }
+    t += &northbound(agents, lane, 1.0, height - 1.0, |_| None);
     t += &chained("a", agents, horizon, 2.0, 2.0);
     t + "[objective]\nkind = \"length\"\n"
 }
@@ -204,15 +219,7 @@ fn tight_lanes(agents: usize, steps: usize) -> String {
             t += &square("obstacles", &format!("o{i}"), x, height - y, 0.3);
         }
     }
-    for i in 0..agents {
-        let _ = write!(
-            t,
-            "[[agents]]\nname = \"a{i}\"\nstart = [{}, 1]\ngoal = [{}, {}]\n",
-            lane(i),
-            lane(i),
-            height - 1.0
-        );
-    }
+    t += &northbound(agents, lane, 1.0, height - 1.0, |_| None);
     t += &chained("a", agents, horizon, 2.0, 2.0);
     t + "[objective]\nkind = \"length\"\n"
 }
@@ -247,15 +254,7 @@ fn aisles(agents: usize, steps: usize) -> String {
             }
         }
     }
-    for i in 0..agents {
-        let _ = write!(
-            t,
-            "[[agents]]\nname = \"a{i}\"\nstart = [{}, 0.5]\ngoal = [{}, {}]\n",
-            aisle(i),
-            aisle(i),
-            height - 0.5
-        );
-    }
+    t += &northbound(agents, aisle, 0.5, height - 0.5, |_| None);
     t += &chained("a", agents, horizon, 2.0, 2.0);
     t + "[objective]\nkind = \"length\"\n"
 }
@@ -338,16 +337,9 @@ fn mixed_sensors(agents: usize, steps: usize) -> String {
         let y = height * (0.3 + 0.4 * ((i / 3) % 2) as f64);
         t += &square("forbidden", &format!("z{i}"), lane(i) + 1.5, y, 0.1);
     }
-    for i in 0..agents {
-        let vmax = [0.6, 1.0, 1.4][i % 3];
-        let _ = write!(
-            t,
-            "[[agents]]\nname = \"a{i}\"\nstart = [{}, 1]\ngoal = [{}, {}]\nvmax = {vmax}\n",
-            lane(i),
-            lane(i),
-            height - 1.0
-        );
-    }
+    t += &northbound(agents, lane, 1.0, height - 1.0, |i| {
+        Some([0.6, 1.0, 1.4][i % 3])
+    });
     t += &chained("a", agents, horizon, 2.0, 4.0);
     // a camera on every lane every 2 s of travel, watching its agent as it passes
     for i in 0..agents {

@@ -46,6 +46,18 @@ impl PlanStatus {
     }
 }
 
+impl From<SolverStatus> for PlanStatus {
+    /// An ADMM run's status as the plan's, before anything after ADMM ran.
+    fn from(s: SolverStatus) -> Self {
+        match s {
+            SolverStatus::Converged => PlanStatus::Converged,
+            SolverStatus::TimeLimit => PlanStatus::TimeLimit,
+            SolverStatus::IterationLimit => PlanStatus::IterationLimit,
+            SolverStatus::Stalled => PlanStatus::Stalled,
+        }
+    }
+}
+
 /// How an ADMM run ended (what [`Solution`] reports of ADMM itself).
 #[derive(Clone, Debug)]
 pub struct AdmmRun {
@@ -98,17 +110,11 @@ impl Outcome {
     /// An ADMM run's result as the optimizer's, before anything after ADMM ran: its point, and
     /// its own status as the plan's (`max_violation` ADMM's until the final one is measured).
     pub fn from_admm(sol: Solution) -> Self {
-        let status = match sol.status {
-            SolverStatus::Converged => PlanStatus::Converged,
-            SolverStatus::TimeLimit => PlanStatus::TimeLimit,
-            SolverStatus::IterationLimit => PlanStatus::IterationLimit,
-            SolverStatus::Stalled => PlanStatus::Stalled,
-        };
         Outcome {
+            status: sol.status.into(),
             positions: sol.positions,
             observations: sol.observations,
             choices: sol.choices,
-            status,
             objective: sol.objective,
             max_violation: sol.max_violation,
             refine_rounds: 0,

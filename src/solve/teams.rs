@@ -20,7 +20,7 @@
 use crate::objective::Objective;
 use crate::scenario::Scenario;
 use crate::solve::admm::PhaseTimes;
-use crate::solve::outcome::{AdmmRun, Outcome};
+use crate::solve::outcome::{AdmmRun, Outcome, PlanStatus};
 
 /// The scenario's independent teams (agent indices, ascending, teams ordered by their first
 /// agent), or `None` when it does not split (one team, a separation, or an objective that
@@ -195,16 +195,10 @@ fn merge_admm(parts: &[Outcome]) -> Option<AdmmRun> {
         .iter()
         .map(|p| p.admm.as_ref())
         .collect::<Option<_>>()?;
-    let rank = |r: &AdmmRun| {
-        use crate::solve::admm::SolverStatus::*;
-        match r.status {
-            Converged => 0,
-            TimeLimit => 1,
-            IterationLimit => 2,
-            Stalled => 3,
-        }
-    };
-    let worst = runs.iter().copied().max_by_key(|r| rank(r))?;
+    let worst = runs
+        .iter()
+        .copied()
+        .max_by_key(|r| PlanStatus::from(r.status).rank())?;
     let max = |f: fn(&AdmmRun) -> f64| runs.iter().map(|r| f(r)).fold(0.0, f64::max);
     Some(AdmmRun {
         status: worst.status,

@@ -158,7 +158,6 @@ fn socp_violation(problem: &Problem, kind: Kind, x: &[Vec3], ch: &Choices) -> f6
     let forced = Forced::default();
     let lin = Linearization {
         problem,
-        s,
         layout: &problem.points,
         x0: x,
         delta: 1e3 * s.world_size(),

@@ -97,17 +97,17 @@ pub(crate) fn admm_constraint(
 /// The refinement's rows: `nᵀx ≤ d − m` per face of the boundary and free point, written only
 /// where the trust region can reach the face.
 pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp) {
-    let m = lin.s.security.margin;
-    let faces: Vec<(Vec3, f64)> = match &lin.s.boundary {
+    let m = lin.s().security.margin;
+    let faces: Vec<(Vec3, f64)> = match &lin.s().boundary {
         Boundary::Polygon(poly) => (0..poly.vertices().len())
             .map(|i| poly.edge_halfplane(i))
             .collect(),
         Boundary::Box { min, max } => box_halfspaces(min, max)
-            .filter(|(n, _)| n.z == 0.0 || lin.s.dim == 3)
+            .filter(|(n, _)| n.z == 0.0 || lin.s().dim == 3)
             .collect(),
     };
-    for (a, _) in lin.s.agents.iter().enumerate() {
-        for step in 1..lin.s.steps {
+    for (a, _) in lin.s().agents.iter().enumerate() {
+        for step in 1..lin.s().steps {
             let p = PointRef { agent: a, step };
             if !lin.free(p) {
                 continue;

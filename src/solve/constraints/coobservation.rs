@@ -133,7 +133,7 @@ pub(crate) fn admm_constraints(
 /// The refinement's rows: `|x_a − x_b| ≤ max(r − m, r / 2) + σ` at each co-observation's
 /// chosen step.
 pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp, ch: &Choices) {
-    for (c, &step) in lin.s.schedule.iter().zip(&ch.schedule) {
+    for (c, &step) in lin.s().schedule.iter().zip(&ch.schedule) {
         let p = PointRef {
             agent: c.agents[0],
             step,

@@ -318,9 +318,7 @@ pub(crate) fn broken_rows(
 ) -> Forced {
     let mut out = Forced::default();
     obstacle::broken_rows(lin, trial, &mut out);
-    if lin.s.separation > 0.0 {
-        separation::broken_rows(lin, trial, &mut out);
-    }
+    separation::broken_rows(lin, trial, &mut out);
     if reachability {
         reachability::broken_rows(lin, trial, ch, &mut out);
     }

@@ -198,11 +198,11 @@ fn most_separating_face(faces: &[(Vec3, f64)], x: &Vec3, y: &Vec3) -> Option<(Ve
 /// within [`Linearization::near`] or forced, `Some(false)` when left out though the trust
 /// region could reach it, `None` when it cannot be reached.
 fn row(lin: &Linearization, o: usize, a: usize, j: usize) -> Option<bool> {
-    let n = lin.s.steps + 1;
+    let n = lin.s().steps + 1;
     let (x, y) = (lin.x0[a * n + j], lin.x0[a * n + j + 1]);
-    let zone = &lin.s.obstacles[o].zone;
+    let zone = &lin.s().obstacles[o].zone;
     let far = zone.distance(&x).min(zone.distance(&y)) - 0.5 * (y - x).norm();
-    let m = lin.s.security.margin;
+    let m = lin.s().security.margin;
     if far > lin.reach() + m + 1e-9 {
         None
     } else {
@@ -213,11 +213,11 @@ fn row(lin: &Linearization, o: usize, a: usize, j: usize) -> Option<bool> {
 /// The refinement's rows: one separating face per straight segment and obstacle (the most
 /// separating at `x⁰`), both free endpoints beyond it by the margin, with one slack.
 pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp) {
-    let m = lin.s.security.margin;
-    for (oi, o) in lin.s.obstacles.iter().enumerate() {
+    let m = lin.s().security.margin;
+    for (oi, o) in lin.s().obstacles.iter().enumerate() {
         let faces = o.zone.outward_faces();
-        for (a, _) in lin.s.agents.iter().enumerate() {
-            for j in 0..lin.s.steps {
+        for (a, _) in lin.s().agents.iter().enumerate() {
+            for j in 0..lin.s().steps {
                 let pts = [
                     PointRef { agent: a, step: j },
                     PointRef {
@@ -248,7 +248,7 @@ pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp) {
 /// The left-out rows that `trial` breaks, each checked as the row it would have been (the face
 /// chosen at `x⁰`), on the free points.
 pub(crate) fn broken_rows(lin: &Linearization, trial: &[Vec3], out: &mut Forced) {
-    let (s, n, m) = (lin.s, lin.s.steps + 1, lin.s.security.margin);
+    let (s, n, m) = (lin.s(), lin.s().steps + 1, lin.s().security.margin);
     for (o, obstacle) in s.obstacles.iter().enumerate() {
         let faces = obstacle.zone.outward_faces();
         for a in 0..s.agents.len() {

@@ -295,7 +295,7 @@ fn out_of_reach(lin: &Linearization, zone: &Zone, x1: &Vec3, x2: &Vec3, need: f6
 
 /// The refinement's rows: `φ(x⁰) + ∇φᵀd ≥ 2a + 2m − σ` per interval with a free end and zone.
 pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp, ch: &Choices) {
-    let s = lin.s;
+    let s = lin.s();
     for a in 0..s.agents.len() {
         let steps = observation_steps(s, ch, a);
         for w in steps.windows(2) {
@@ -343,7 +343,7 @@ pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp, ch: &Choices) {
 /// The left-out rows that `trial` breaks, each checked as the row it would have been (the
 /// focal sum linearized at `x⁰`), on the free points.
 pub(crate) fn broken_rows(lin: &Linearization, trial: &[Vec3], ch: &Choices, out: &mut Forced) {
-    let (s, n) = (lin.s, lin.s.steps + 1);
+    let (s, n) = (lin.s(), lin.s().steps + 1);
     for a in 0..s.agents.len() {
         for w in observation_steps(s, ch, a).windows(2) {
             let need = lin.problem.need(a, w[0], w[1]);

@@ -77,7 +77,7 @@ pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp, ch: &Choices) {
     } in &ch.sensors
     {
         let p = PointRef { agent: a, step };
-        let sen = &lin.s.sensors[k];
+        let sen = &lin.s().sensors[k];
         if lin.free(p) {
             let limit = lin.problem.limits.sensor_radius(sen.radius);
             lin.distance_cone(socp, p, Err(sen.position), limit, true);

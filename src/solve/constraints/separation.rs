@@ -146,7 +146,7 @@ pub(crate) fn admm_constraint(
 /// origin, and the unit normal of the halfspace `nᵀ(x_a − x_b) ≥ d` its row keeps (towards
 /// the segment's closest point; along the segment's normal when that is the origin).
 fn normal(lin: &Linearization, a: usize, b: usize, j: usize) -> (f64, Vec3) {
-    let n = lin.s.steps + 1;
+    let n = lin.s().steps + 1;
     let p = lin.x0[a * n + j] - lin.x0[b * n + j];
     let q = lin.x0[a * n + j + 1] - lin.x0[b * n + j + 1];
     let d = q - p;
@@ -165,22 +165,19 @@ fn normal(lin: &Linearization, a: usize, b: usize, j: usize) -> (f64, Vec3) {
     (dist, normal)
 }
 
-/// As [`Linearization::obstacle_row`], for the separation row of agents `a < b` over step `j..j+1`
-/// (each agent moves at most [`Linearization::reach`], so their distance by at most twice that).
+/// Whether the separation row of agents `a < b` over step `j..j+1` is written (see
+/// [`Linearization::row_status`]; each agent moves at most [`Linearization::reach`], so their
+/// distance by at most twice that).
 fn row(lin: &Linearization, a: usize, b: usize, j: usize) -> Option<bool> {
     let (dist, _) = normal(lin, a, b, j);
-    let gap = dist - lin.s.separation;
-    if gap > 2.0 * lin.reach() + 1e-9 {
-        None
-    } else {
-        Some(gap <= 2.0 * lin.near + 1e-9 || lin.forced.separations.contains(&(a, b, j)))
-    }
+    let forced = lin.forced.separations.contains(&(a, b, j));
+    lin.row_status(dist - lin.s().separation, 2.0, forced)
 }
 
 /// `[motion] separation`: one halfspace per pair and segment, `nᵀ(x_a − x_b) ≥ d − σ` at both
 /// ends (the whole relative segment then clears the ball of radius `d`).
 pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp) {
-    let s = lin.s;
+    let s = lin.s();
     if s.separation <= 0.0 {
         return;
     }
@@ -212,7 +209,7 @@ pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp) {
 
 /// The left-out rows that `trial` breaks (the halfspace chosen at `x⁰`).
 pub(crate) fn broken_rows(lin: &Linearization, trial: &[Vec3], out: &mut Forced) {
-    let (s, n) = (lin.s, lin.s.steps + 1);
+    let (s, n) = (lin.s(), lin.s().steps + 1);
     if s.separation <= 0.0 {
         return;
     }
@@ -265,7 +262,6 @@ mod tests {
         let forced = Forced::default();
         let model = Linearization {
             problem: &problem,
-            s: &s,
             layout: &problem.points,
             x0: &x,
             delta: 1.0,

@@ -82,9 +82,9 @@ pub(crate) fn admm_constraint(problem: &Problem, a: usize, j: usize) -> Option<C
 
 /// The refinement's rows: `|x_{j+1} − x_j| ≤ vmax dt (1 − 1e-4)` per step with a free end.
 pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp) {
-    for a in 0..lin.s.agents.len() {
+    for a in 0..lin.s().agents.len() {
         let limit = lin.problem.step_limit(a);
-        for j in 0..lin.s.steps {
+        for j in 0..lin.s().steps {
             let (p, q) = (
                 PointRef {
                     agent: a,

@@ -109,7 +109,7 @@ pub(crate) fn admm_constraints(
 
 /// The refinement's rows: `|x_j − w| ≤ r_w / 2 + σ` at each waypoint's chosen step.
 pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp, ch: &Choices) {
-    for (w, &step) in lin.s.waypoints.iter().zip(&ch.waypoints) {
+    for (w, &step) in lin.s().waypoints.iter().zip(&ch.waypoints) {
         let p = PointRef {
             agent: w.agent,
             step,

@@ -180,7 +180,7 @@ fn solve_round(
     ch: &Choices,
     settings: &RefineSettings,
 ) -> Result<Option<RoundStep>, RefineError> {
-    let (s, layout, delta) = (lin.s, lin.layout, lin.delta);
+    let (s, layout, delta) = (lin.s(), lin.layout, lin.delta);
     let nv = layout.n_vars();
     let mut socp = Socp::new(nv);
     for (p, c) in layout.columns() {
@@ -268,7 +268,6 @@ pub fn refine(
     }
     let run = Refinement {
         problem,
-        s,
         objective,
         ch,
         settings,
@@ -300,7 +299,6 @@ pub fn refine(
 /// What stays fixed through a refinement's rounds.
 struct Refinement<'a> {
     problem: &'a Problem<'a>,
-    s: &'a Scenario,
     objective: &'a dyn Objective,
     ch: &'a Choices,
     settings: &'a RefineSettings,
@@ -325,7 +323,7 @@ impl Refinement<'_> {
     /// limit, or three solver failures in a row: the rounds solved and whether it stopped
     /// stationary.
     fn rounds(&self, at: &mut Current, mut delta: f64) -> Result<(usize, bool), RefineError> {
-        let (s, settings) = (self.s, self.settings);
+        let (s, settings) = (self.problem.scenario, self.settings);
         let (mut rounds, mut failures) = (0, 0);
         while rounds < settings.max_rounds && failures < 3 {
             rounds += 1;
@@ -383,7 +381,7 @@ impl Refinement<'_> {
         grad: &[Vec3],
         delta: f64,
     ) -> Result<Option<RoundStep>, RefineError> {
-        let (s, ch, settings) = (self.s, self.ch, self.settings);
+        let (s, ch, settings) = (self.problem.scenario, self.ch, self.settings);
         let motion = s.agents.iter().map(|a| a.vmax).fold(0.0, f64::max) * s.dt;
         let mut forced = Forced::default();
         let mut trial = x0.to_vec();
@@ -391,7 +389,6 @@ impl Refinement<'_> {
         for attempt in 0.. {
             let model = Linearization {
                 problem: self.problem,
-                s,
                 layout: &self.free,
                 x0,
                 delta,
@@ -532,7 +529,6 @@ mod tests {
             let delta = settings.trust_fraction * s.world_size();
             let run = Refinement {
                 problem: &problem,
-                s: &s,
                 objective: &objective,
                 ch: &ch,
                 settings: &settings,
@@ -544,7 +540,6 @@ mod tests {
             let forced = Forced::default();
             let mut full = Linearization {
                 problem: &problem,
-                s: &s,
                 layout: &run.free,
                 x0: &x,
                 delta,

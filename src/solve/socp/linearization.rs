@@ -13,8 +13,6 @@ use std::collections::HashSet;
 pub struct Linearization<'a> {
     /// The problem.
     pub problem: &'a Problem<'a>,
-    /// The scenario (the problem's).
-    pub s: &'a Scenario,
     /// The SOCP's variables.
     pub layout: &'a FreePoints,
     /// The linearization point (agent-major, every point).
@@ -59,7 +57,12 @@ impl Forced {
     }
 }
 
-impl Linearization<'_> {
+impl<'a> Linearization<'a> {
+    /// The scenario (the problem's).
+    pub fn s(&self) -> &'a Scenario {
+        self.problem.scenario
+    }
+
     /// Coordinate `k` of point `p` as an affine expression of `d`.
     pub fn coord(&self, p: PointRef, k: usize) -> Affine {
         let x = self.x0[self.layout.index(p)][k];
@@ -88,7 +91,7 @@ impl Linearization<'_> {
     /// `nᵀx_p` as an affine expression.
     pub fn dot(&self, n: &Vec3, p: PointRef) -> Affine {
         let mut e = Affine::default();
-        for k in 0..self.s.dim {
+        for k in 0..self.s().dim {
             let c = self.coord(p, k);
             e.constant += n[k] * c.constant;
             e.terms.extend(c.terms.iter().map(|&(j, v)| (j, v * n[k])));
@@ -98,7 +101,7 @@ impl Linearization<'_> {
 
     /// The farthest any point can move in this round: the trust region's diagonal.
     pub fn reach(&self) -> f64 {
-        self.delta * (self.s.dim as f64).sqrt()
+        self.delta * (self.s().dim as f64).sqrt()
     }
 
     /// `|x_p − x_q| ≤ limit (+ σ)` (q a point, or a fixed position).
@@ -110,7 +113,7 @@ impl Linearization<'_> {
         limit: f64,
         slack: bool,
     ) {
-        let es: Vec<Affine> = (0..self.s.dim)
+        let es: Vec<Affine> = (0..self.s().dim)
             .map(|k| {
                 let mut e = self.coord(p, k);
                 match q {
