@@ -5,7 +5,8 @@
 //! and prints the per-family table of `BENCHMARKS.md`. `COPLAN_CORPUS_SEEDS=N` changes the seeds
 //! per family, `COPLAN_CORPUS_FORMULATIONS=focal` runs one formulation,
 //! `COPLAN_CORPUS_FAMILIES=walls,passage` some families, `COPLAN_CORPUS_FAILURES=1` lists every
-//! failure with its reason.
+//! failure with its reason, `COPLAN_CORPUS_CASES=path.tsv` writes one line per case (family,
+//! seed, formulation, secure, objective / planted, iterations, seconds) to compare two builds.
 
 #[path = "common/corpus.rs"]
 #[allow(dead_code)] // each includer uses its part
@@ -80,6 +81,26 @@ fn main() {
                 eprintln!("{:?}: {}/{}", f, i + 1, cases.len());
             }
             results.push(r);
+        }
+    }
+    if let Ok(path) = std::env::var("COPLAN_CORPUS_CASES") {
+        let lines: String = results
+            .iter()
+            .map(|r| {
+                format!(
+                    "{}\t{}\t{:?}\t{}\t{:.9}\t{}\t{:.3}\n",
+                    r.family.name(),
+                    r.seed,
+                    r.formulation,
+                    r.success,
+                    r.objective_ratio,
+                    r.iterations,
+                    r.seconds
+                )
+            })
+            .collect();
+        if let Err(e) = std::fs::write(&path, lines) {
+            eprintln!("cannot write {path}: {e}");
         }
     }
     println!("{}", table(&results));

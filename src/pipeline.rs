@@ -291,7 +291,15 @@ fn optimize_together(
     let (mut best, mut deferred): (Option<Outcome>, Vec<Outcome>) = (None, Vec::new());
     let n_starts = starts.len();
     for (i, start) in starts.into_iter().enumerate() {
-        let mut sol = admm_from(problem, settings, objective, start, init, &mut progress)?;
+        let mut sol = match admm_from(problem, settings, objective, start, init, &mut progress)? {
+            Attempt::Certified(mut sol) => {
+                // the timed guess is the global minimum for its window steps: ADMM and the
+                // refinement could not improve on it
+                sol.seconds = t0.elapsed().as_secs_f64();
+                return Ok(sol);
+            }
+            Attempt::Admm(sol) => sol,
+        };
         // an ADMM run short of the tolerance is refined (and its windows repaired, the costly
         // part) only when no later start converges
         let short = !matches!(sol.status, PlanStatus::Converged | PlanStatus::TimeLimit);
@@ -321,7 +329,44 @@ fn optimize_together(
     Ok(sol)
 }
 
-/// The initial guess of `start` and ADMM from it.
+/// What [`admm_from`] ended with.
+enum Attempt {
+    /// The timed initial guess, certified optimal for its window steps
+    /// ([`crate::solve::refine::Refined::certified`]: the run's objective has an exact model,
+    /// every constraint is met and no row that depends on the linearization point binds):
+    /// the plan, without ADMM or the refinement.
+    Certified(Outcome),
+    /// ADMM's result, to be refined.
+    Admm(Outcome),
+}
+
+/// The certified timed guess `refined` (under the window steps `ch`) as the optimizer's result.
+fn certified_outcome(
+    problem: &Problem,
+    ch: crate::solve::choices::Choices,
+    refined: crate::solve::refine::Refined,
+    initial_guess: f64,
+) -> Outcome {
+    let times = crate::solve::admm::PhaseTimes {
+        initial_guess,
+        ..Default::default()
+    };
+    Outcome {
+        observations: crate::solve::choices::observations_of(problem.scenario, &ch),
+        positions: refined.positions,
+        choices: ch,
+        status: PlanStatus::Converged,
+        objective: refined.objective,
+        max_violation: refined.max_slack,
+        refine_rounds: refined.rounds,
+        seconds: 0.0,
+        times,
+        admm: None,
+    }
+}
+
+/// The initial guess of `start` and ADMM from it; no ADMM when the timed guess is certified
+/// optimal and the refinement is on (off, the caller asked for ADMM's answer).
 fn admm_from(
     problem: &Problem,
     settings: &Settings,
@@ -329,7 +374,7 @@ fn admm_from(
     start: Start,
     init: Option<&[Vec3]>,
     progress: &mut (impl FnMut(&Progress) + Send),
-) -> Result<Outcome, OptimizeError> {
+) -> Result<Attempt, OptimizeError> {
     use crate::solve::guess;
     let t_init = std::time::Instant::now();
     let (initial, choices) = match start {
@@ -339,7 +384,16 @@ fn admm_from(
             // ADMM starts from the window steps the guess was built for
             let ch = crate::solve::choices::balanced_choices(problem.scenario);
             let start = guess::meeting_guess(problem, &ch);
-            (guess::timed_initial_guess(problem, &start, &ch), Some(ch))
+            let timed = guess::timed_initial_guess(problem, &start, &ch, objective);
+            // (the certificate is about the guess's objective: the run's only when exact)
+            if settings.refine && objective.exact_quadratic_model() && timed.certified() {
+                let refined = timed.refined.expect("a certified guess has its round");
+                let t = t_init.elapsed().as_secs_f64();
+                return Ok(Attempt::Certified(certified_outcome(
+                    problem, ch, refined, t,
+                )));
+            }
+            (timed.positions, Some(ch))
         }
     };
     let initial_guess = t_init.elapsed().as_secs_f64();
@@ -353,7 +407,7 @@ fn admm_from(
     )?;
     let mut sol = Outcome::from_admm(sol);
     sol.times.initial_guess = initial_guess;
-    Ok(sol)
+    Ok(Attempt::Admm(sol))
 }
 
 /// [`refine_solution`], its time added to the solution's.

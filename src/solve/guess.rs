@@ -6,6 +6,7 @@
 use super::choices::Choices;
 use super::refine::{refine, RefineSettings};
 use crate::geometry::Vec3;
+use crate::objective::Objective;
 use crate::scenario::Scenario;
 use crate::solve::problem::Problem;
 
@@ -126,19 +127,48 @@ fn point_along(path: &[Vec3], mut d: f64) -> Vec3 {
     *path.last().expect("non-empty")
 }
 
+/// The timed initial guess and whether it is already the answer.
+#[derive(Clone, Debug)]
+pub struct TimedGuess {
+    /// The trajectories (agent-major).
+    pub positions: Vec<Vec3>,
+    /// The round's refinement result when it ran (its objective, violation and certificate).
+    pub refined: Option<crate::solve::refine::Refined>,
+}
+
+impl TimedGuess {
+    /// Whether the guess is certified optimal for its window steps
+    /// ([`crate::solve::refine::Refined::certified`]) under the objective its round used: the
+    /// run's when that one's model is exact, else the length objective.
+    pub fn certified(&self) -> bool {
+        self.refined.as_ref().is_some_and(|r| r.certified)
+    }
+}
+
 /// An initial guess that respects the time structure: from `positions` (e.g. the obstacle-aware
-/// straight routes), one SOCP round with the length objective under the choices `ch`: every
+/// straight routes), one SOCP round under the choices `ch`, with `objective` when its model is
+/// exact (so that the round may certify the answer) and the length objective otherwise: every
 /// meeting, waypoint and sensor observation at its chosen step, reachable at the agents'
 /// speeds, and every reachability interval of `ch` clear of the zones (slack where that is
 /// impossible). Without the reachability rows (before session 7) ADMM started from a point
 /// that broke them by up to 0.4 m and, on a fleet of 100 robots × 400 steps, never got
 /// feasible from it (529 iterations, about 100 s, before the second start).
-pub fn timed_initial_guess(problem: &Problem, positions: &[Vec3], ch: &Choices) -> Vec<Vec3> {
+pub fn timed_initial_guess(
+    problem: &Problem,
+    positions: &[Vec3],
+    ch: &Choices,
+    objective: &dyn Objective,
+) -> TimedGuess {
     let s = problem.scenario;
     let length = crate::objective::length::SquaredLength {
         weight: 1.0,
         n_agents: s.agents.len(),
         steps: s.steps,
+    };
+    let objective = if objective.exact_quadratic_model() {
+        objective
+    } else {
+        &length
     };
     let settings = RefineSettings {
         max_rounds: 1,
@@ -147,9 +177,18 @@ pub fn timed_initial_guess(problem: &Problem, positions: &[Vec3], ch: &Choices) 
         reachability: true,
         ..Default::default()
     };
-    match refine(problem, &length, positions, ch, &settings) {
-        Ok(r) if r.max_slack.is_finite() => r.positions,
-        _ => positions.to_vec(),
+    // the start and goal exactly the scenario's (a route's last point is computed, and may be
+    // an ulp off): the round's certificate is about the scenario's own endpoints
+    let positions = &crate::solve::problem::with_endpoints(s, positions);
+    match refine(problem, objective, positions, ch, &settings) {
+        Ok(r) if r.max_slack.is_finite() => TimedGuess {
+            positions: r.positions.clone(),
+            refined: Some(r),
+        },
+        _ => TimedGuess {
+            positions: positions.to_vec(),
+            refined: None,
+        },
     }
 }
 
@@ -181,7 +220,9 @@ mod tests {
                 let before: f64 = (0..s.agents.len())
                     .map(|a| reachability_shortfall(&problem, &start, &ch, a))
                     .sum();
-                let guess = timed_initial_guess(&problem, &start, &ch);
+                let objective = crate::objective::for_scenario(&s);
+                let guess =
+                    timed_initial_guess(&problem, &start, &ch, objective.as_ref()).positions;
                 let after: f64 = (0..s.agents.len())
                     .map(|a| reachability_shortfall(&problem, &guess, &ch, a))
                     .sum();

@@ -8,7 +8,8 @@ use crate::geometry::Vec3;
 use crate::scenario::Scenario;
 use crate::solve::choices::Choices;
 use crate::solve::problem::Problem;
-use crate::solve::socp::{linearization::Linearization, Socp};
+use crate::solve::socp::linearization::{DistanceRow, Linearization};
+use crate::solve::socp::Socp;
 
 /// Stacked `D = [x_{a,j} − x_{b,j}]_{j ∈ window}` (3 rows per step). Points are ordered
 /// `a_j0, b_j0, a_j1, b_j1, …`.
@@ -144,7 +145,7 @@ pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp, ch: &Choices) {
         };
         if lin.free(p) || lin.free(q) {
             let limit = lin.problem.limits.observation_radius;
-            lin.distance_cone(socp, p, Ok(q), limit, true);
+            lin.distance_cone(socp, p, Ok(q), limit, DistanceRow::in_window(c.steps));
         }
     }
 }

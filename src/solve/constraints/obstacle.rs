@@ -238,7 +238,7 @@ pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp) {
                     let mut e = lin.dot(&(-n), p.to_owned());
                     e.constant += d + m;
                     e.terms.push((slack, -1.0));
-                    socp.nonpositive(&e);
+                    socp.nonpositive_local(&e);
                 }
             }
         }

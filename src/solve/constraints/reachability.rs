@@ -334,7 +334,7 @@ pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp, ch: &Choices) {
                     }
                 }
                 e.terms.push((socp.slack(lin.slack_weight), -1.0));
-                socp.nonpositive(&e);
+                socp.nonpositive_local(&e);
             }
         }
     }

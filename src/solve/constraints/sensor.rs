@@ -12,7 +12,8 @@ use crate::geometry::Vec3;
 use crate::scenario::SensorObservationAt;
 use crate::solve::choices::Choices;
 use crate::solve::problem::Problem;
-use crate::solve::socp::{linearization::Linearization, Socp};
+use crate::solve::socp::linearization::{DistanceRow, Linearization};
+use crate::solve::socp::Socp;
 
 /// ADMM's sensor observations: each scheduled agent in range at a step of the sensor's window
 /// (initially the step nearest the sensor at `positions`), and the grid planner's planned
@@ -80,7 +81,14 @@ pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp, ch: &Choices) {
         let sen = &lin.s().sensors[k];
         if lin.free(p) {
             let limit = lin.problem.limits.sensor_radius(sen.radius);
-            lin.distance_cone(socp, p, Err(sen.position), limit, true);
+            // a planned observation (the grid planner's, of a sensor without an agents list)
+            // has its one step; a scheduled one the step chosen in the sensor's window
+            let row = if sen.agents.is_empty() {
+                DistanceRow::AtFixedStep
+            } else {
+                DistanceRow::in_window(sen.steps)
+            };
+            lin.distance_cone(socp, p, Err(sen.position), limit, row);
         }
     }
 }

@@ -200,7 +200,7 @@ pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp) {
                     e.constant += eb.constant + s.separation;
                     e.terms.extend(eb.terms);
                     e.terms.push((slack, -1.0));
-                    socp.nonpositive(&e);
+                    socp.nonpositive_local(&e);
                 }
             }
         }

@@ -8,7 +8,8 @@ use super::{
 };
 use crate::geometry::Vec3;
 use crate::solve::problem::{Problem, Tightened};
-use crate::solve::socp::{linearization::Linearization, Socp};
+use crate::solve::socp::linearization::{DistanceRow, Linearization};
+use crate::solve::socp::Socp;
 
 /// `D = x_{j+1} − x_j` (3 rows; the unused third row is 0 in 2-D).
 pub struct StepDifference {
@@ -93,7 +94,7 @@ pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp) {
                 PointRef { agent: a, step: j },
             );
             if lin.free(p) || lin.free(q) {
-                lin.distance_cone(socp, p, Ok(q), limit, false);
+                lin.distance_cone(socp, p, Ok(q), limit, DistanceRow::Speed);
             }
         }
     }

@@ -7,7 +7,8 @@ use crate::geometry::Vec3;
 use crate::scenario::Scenario;
 use crate::solve::choices::Choices;
 use crate::solve::problem::{Problem, Tightened};
-use crate::solve::socp::{linearization::Linearization, Socp};
+use crate::solve::socp::linearization::{DistanceRow, Linearization};
+use crate::solve::socp::Socp;
 
 /// Stacked `D = [x_j]_{j ∈ window}` (3 rows per step), one point per block. Also the map of
 /// sensor observations ([`super::sensor`]).
@@ -116,7 +117,13 @@ pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp, ch: &Choices) {
         };
         if lin.free(p) {
             let limit = Tightened::waypoint_radius(w.radius);
-            lin.distance_cone(socp, p, Err(w.position), limit, true);
+            lin.distance_cone(
+                socp,
+                p,
+                Err(w.position),
+                limit,
+                DistanceRow::in_window(w.steps),
+            );
         }
     }
 }

@@ -29,6 +29,27 @@
 //! trust region `|d_i| ≤ Δ` keeps the linearization honest and lets far-away obstacles and
 //! zones drop out of the subproblem: a segment whose obstacle is farther than `Δ√dim + m`
 //! cannot reach it, an interval whose focal margin exceeds `2Δ√dim` cannot lose it.
+//!
+//! # The certificate
+//! Some rows depend on the point `x⁰` the SOCP is built at or on the window steps (the *local*
+//! rows: the linearized reachability and separation rows, the obstacle faces chosen at `x⁰`,
+//! the trust region, and the co-observations, sensor observations and waypoints at a step
+//! chosen in a window of more than one step); the others (speed cones, boundary, the
+//! constraints of one-step windows) are the same convex constraints at every point and for
+//! every choice of window steps. Let `x*` be a round's solution, with no slack, meeting every
+//! true constraint, and let the local rows' multipliers vanish (`Σ_local |z_i| |a_i| ≤ 1e-6` of
+//! the gradient scale, [`Socp::local_dual_bound`]). Then `x*` meets the optimality conditions
+//! of the convex program `C` of the other rows alone, so it minimizes the objective over `C`
+//! when the model is exact (the length objective). Every trajectory that meets the true
+//! constraints, with any window steps, lies in `C`, and `x*` is one of them: `x*` is the
+//! *global* minimum (over the agents the round moves), and no later round, nor ADMM, can
+//! improve on it. The refinement then stops without the confirming round, and the optimizer
+//! skips ADMM after a certified timed initial guess ([`Refined::certified`]). Typical case: a
+//! fleet whose straight routes at constant speed already meet every constraint. It is never
+//! claimed for the exploration objective (its model is inexact).
+//! (A first version counted only the linearized rows as local: the certificate then held for
+//! the guess's window steps only, and skipping ADMM lost up to 10 % of the objective where
+//! ADMM's choice of steps was better.)
 
 mod repair;
 pub(crate) mod replan;
@@ -160,7 +181,28 @@ pub struct Refined {
     /// Whether the stopping test was met (the last round changed the objective by less than
     /// `rel_tol`).
     pub stationary: bool,
+    /// Whether the result is *certified optimal for its window steps* (see the module doc,
+    /// "The certificate"): the objective's model is exact, every constraint is met, and the
+    /// last SOCP's rows that depend on its linearization point carry no multiplier. Then the
+    /// result is the global minimum of the objective under the window steps `ch`, and no
+    /// further round (nor ADMM) can improve on it.
+    pub certified: bool,
 }
+
+/// How [`Refinement::rounds`] ended.
+struct Stop {
+    rounds: usize,
+    stationary: bool,
+    certified: bool,
+}
+
+/// The largest [`Socp::local_dual_bound`] (relative to the objective's gradient scale) of a
+/// certified round. At a certified point the bound is at the interior-point tolerance (1e-12
+/// to 3e-9 on the bench's fleets); where a linearized row binds it is 1e-1 to 1e1.
+const CERTIFIED_LOCAL_DUAL: f64 = 1e-6;
+
+/// The largest slack of a certified round, metres.
+const CERTIFIED_SLACK: f64 = 1e-9;
 
 /// The step a round's SOCP found.
 struct RoundStep {
@@ -170,6 +212,9 @@ struct RoundStep {
     max_slack: f64,
     /// How much the step lowers the objective's quadratic model (`−gᵀd − ½dᵀBd`).
     model_decrease: f64,
+    /// The local rows' share of the optimality conditions at the step
+    /// ([`Socp::local_dual_bound`]), relative to the objective's gradient scale.
+    local_dual: f64,
 }
 
 /// One SOCP of [`Refinement::round`] under the rows `lin` writes.
@@ -194,7 +239,7 @@ fn solve_round(
     let trust_rows = if delta < s.world_size() { 0..nv } else { 0..0 };
     for c in trust_rows {
         for sign in [1.0, -1.0] {
-            socp.nonpositive(&Affine {
+            socp.nonpositive_local(&Affine {
                 terms: vec![(c, sign)],
                 constant: -delta,
             });
@@ -209,6 +254,8 @@ fn solve_round(
     let p = quadratic_model(layout, &objective.hessian_model(), socp.n);
     let (n, rows) = (socp.n, socp.rows);
     let slack_q = socp.q[nv..].to_vec();
+    let local_norms = socp.local_row_norms();
+    let local_rows = std::mem::take(&mut socp.local_rows);
     let sol = ClarabelSolver.solve(p, socp)?;
     let usable = match sol.status {
         ConicStatus::Solved => true,
@@ -229,12 +276,15 @@ fn solve_round(
     }
     let v = &sol.x;
     let max_slack = v[nv..].iter().copied().fold(0.0, f64::max);
+    let grad_scale = grad.iter().map(|g| g.amax()).fold(1.0, f64::max);
+    let local_dual = Socp::local_dual_bound(&local_rows, &local_norms, &sol.z) / grad_scale;
     // the model's objective change: the SOCP's objective less the slacks' cost
     let slack_cost: f64 = (nv..n).map(|c| slack_q[c - nv] * v[c]).sum();
     Ok(Some(RoundStep {
         d: v[..nv].to_vec(),
         max_slack,
         model_decrease: slack_cost - sol.objective,
+        local_dual,
     }))
 }
 
@@ -261,6 +311,7 @@ pub fn refine(
         max_slack: viol.max,
         violation_sum: viol.sum,
         stationary: false,
+        certified: false,
     };
     if s.steps < 2 {
         out.stationary = true;
@@ -288,7 +339,8 @@ pub fn refine(
         viol,
     };
     let delta = settings.trust_fraction * s.world_size();
-    (out.rounds, out.stationary) = run.rounds(&mut at, delta)?;
+    let stop = run.rounds(&mut at, delta)?;
+    (out.rounds, out.stationary, out.certified) = (stop.rounds, stop.stationary, stop.certified);
     out.positions = at.x;
     out.objective = at.value;
     out.max_slack = at.viol.max;
@@ -319,12 +371,16 @@ struct Current {
 }
 
 impl Refinement<'_> {
-    /// The SOCP rounds from `at` with trust region `delta`, until the stopping test, the round
-    /// limit, or three solver failures in a row: the rounds solved and whether it stopped
-    /// stationary.
-    fn rounds(&self, at: &mut Current, mut delta: f64) -> Result<(usize, bool), RefineError> {
+    /// The SOCP rounds from `at` with trust region `delta`, until the stopping test, the
+    /// certificate, the round limit, or three solver failures in a row.
+    fn rounds(&self, at: &mut Current, mut delta: f64) -> Result<Stop, RefineError> {
         let (s, settings) = (self.problem.scenario, self.settings);
         let (mut rounds, mut failures) = (0, 0);
+        let stop = |rounds, stationary, certified| Stop {
+            rounds,
+            stationary,
+            certified,
+        };
         while rounds < settings.max_rounds && failures < 3 {
             rounds += 1;
             let t_round = std::time::Instant::now();
@@ -341,34 +397,48 @@ impl Refinement<'_> {
             if self.feasible(&at.viol) && step.model_decrease <= small {
                 // a feasible point where the model itself promises less than the stopping
                 // test's decrease: stationary (more rounds would be rejected at rounding level)
-                return Ok((rounds, true));
+                // (certified when the SOCP's own optimum, within the interior-point
+                // tolerance of this point, is)
+                let at_optimum = step.model_decrease <= 1e-8 * at.value.abs().max(1.0);
+                return Ok(stop(rounds, true, at_optimum && self.certifies(&step)));
             }
             match self.try_step(at, &step, delta, small) {
                 Some(stationary) => {
                     if self.trace {
                         eprintln!(
-                            "refine round {rounds}: SOCP {:.1} ms, objective {:.6}, model slack {:.1e}, violation {:.1e}, trust {:.3}",
+                            "refine round {rounds}: SOCP {:.1} ms, objective {:.6}, model slack {:.1e}, local multipliers {:.1e}, violation {:.1e}, trust {:.3}",
                             t_round.elapsed().as_secs_f64() * 1e3,
                             at.value,
                             step.max_slack,
+                            step.local_dual,
                             at.viol.max,
                             delta
                         );
                     }
-                    if stationary {
-                        return Ok((rounds, true));
+                    let certified = self.feasible(&at.viol) && self.certifies(&step);
+                    if stationary || certified {
+                        return Ok(stop(rounds, true, certified));
                     }
                 }
                 None => {
                     // the model overestimated the decrease (a nonquadratic objective): shrink
                     delta *= 0.5;
                     if delta < 1e-6 * s.world_size() {
-                        return Ok((rounds, true));
+                        return Ok(stop(rounds, true, false));
                     }
                 }
             }
         }
-        Ok((rounds, false))
+        Ok(stop(rounds, false, false))
+    }
+
+    /// Whether `step` (taken, at a point that meets every constraint) certifies its point
+    /// optimal for the window steps: an exact quadratic model, no slack, and no multiplier on
+    /// a row that depends on the linearization point.
+    fn certifies(&self, step: &RoundStep) -> bool {
+        self.objective.exact_quadratic_model()
+            && step.max_slack <= CERTIFIED_SLACK
+            && step.local_dual <= CERTIFIED_LOCAL_DUAL
     }
 
     /// Solves one SOCP round from `x0`; returns the step, or `None` when the solver did not

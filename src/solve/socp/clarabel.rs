@@ -64,6 +64,7 @@ impl ConicSolver for ClarabelSolver {
             primal_residual: solver.info.res_primal,
             iterations: solver.info.iterations,
             x: std::mem::take(&mut solver.solution.x),
+            z: std::mem::take(&mut solver.solution.z),
         })
     }
 }

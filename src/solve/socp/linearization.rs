@@ -29,6 +29,31 @@ pub struct Linearization<'a> {
     pub forced: &'a Forced,
 }
 
+/// What a [`Linearization::distance_cone`] is, for its slack and for the refinement's
+/// certificate (its local rows, [`crate::solve::socp::Socp::local_rows`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DistanceRow {
+    /// A speed limit: no slack (a start always meets it), the same at every choice.
+    Speed,
+    /// An observation or waypoint whose window has one step: with a slack, the same at every
+    /// choice.
+    AtFixedStep,
+    /// An observation or waypoint at the step chosen in a longer window: with a slack, and
+    /// local (another choice moves it).
+    AtChosenStep,
+}
+
+impl DistanceRow {
+    /// The row of a constraint whose window spans `steps` (first and last, inclusive).
+    pub fn in_window(steps: (usize, usize)) -> Self {
+        if steps.0 == steps.1 {
+            DistanceRow::AtFixedStep
+        } else {
+            DistanceRow::AtChosenStep
+        }
+    }
+}
+
 /// Rows a round's SOCP left out (farther than [`Linearization::near`]) until its step broke
 /// them: lazy constraint generation. The SOCP without them is a relaxation, so a step that
 /// meets every left-out constraint is the step of the full SOCP; one that breaks some is solved
@@ -111,7 +136,7 @@ impl<'a> Linearization<'a> {
         p: PointRef,
         q: Result<PointRef, Vec3>,
         limit: f64,
-        slack: bool,
+        kind: DistanceRow,
     ) {
         let es: Vec<Affine> = (0..self.s().dim)
             .map(|k| {
@@ -131,10 +156,14 @@ impl<'a> Linearization<'a> {
             terms: Vec::new(),
             constant: limit,
         };
-        if slack {
+        if kind != DistanceRow::Speed {
             t.terms.push((socp.slack(self.slack_weight), 1.0));
         }
-        socp.cone(&t, &es);
+        if kind == DistanceRow::AtChosenStep {
+            socp.cone_local(&t, &es);
+        } else {
+            socp.cone(&t, &es);
+        }
     }
 
     /// Whether a row whose constraint is `gap` from binding, a gap that changes by at most

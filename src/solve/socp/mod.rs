@@ -48,6 +48,10 @@ pub struct Socp {
     pub cones: Vec<Cone>,
     /// The linear objective `q`.
     pub q: Vec<f64>,
+    /// The rows that depend on the point the program is built at (linearized reverse-convex
+    /// constraints, chosen obstacle faces, the trust region) or on a window's chosen step, for
+    /// [`Socp::local_dual_bound`].
+    pub local_rows: Vec<usize>,
 }
 
 impl Socp {
@@ -62,6 +66,7 @@ impl Socp {
             b: Vec::new(),
             cones: Vec::new(),
             q: vec![0.0; n_vars],
+            local_rows: Vec::new(),
         }
     }
 
@@ -89,6 +94,42 @@ impl Socp {
             Some(Cone::Nonnegative(k)) => *k += 1,
             _ => self.cones.push(Cone::Nonnegative(1)),
         }
+    }
+
+    /// `e ≤ 0`, a row that depends on the point the program is built at (see
+    /// [`Socp::local_rows`]).
+    pub fn nonpositive_local(&mut self, e: &Affine) {
+        self.local_rows.push(self.rows);
+        self.nonpositive(e);
+    }
+
+    /// The norms `|a_i|` of the local rows (in [`Socp::local_rows`] order).
+    pub fn local_row_norms(&self) -> Vec<f64> {
+        let mut sq = vec![0.0; self.rows];
+        for (&i, &a) in self.ai.iter().zip(&self.av) {
+            sq[i] += a * a;
+        }
+        self.local_rows.iter().map(|&i| sq[i].sqrt()).collect()
+    }
+
+    /// `Σ_local z_i |a_i|` for the duals `z` of a solution: a bound on `|Σ_local a_iᵀ z_i|`,
+    /// how far the point is from meeting the optimality conditions of the same program without
+    /// its local rows.
+    /// When it is zero the local rows carry no multiplier, so the point is optimal for any
+    /// program that keeps the other rows and whose local rows the point meets (see
+    /// [`crate::solve::refine`]'s certificate).
+    pub fn local_dual_bound(rows: &[usize], norms: &[f64], z: &[f64]) -> f64 {
+        rows.iter()
+            .zip(norms)
+            .map(|(&i, &n)| z.get(i).copied().unwrap_or(f64::INFINITY).abs() * n)
+            .sum()
+    }
+
+    /// `|(e_1, …, e_k)| ≤ t`, rows that depend on the point the program is built at or on a
+    /// choice (see [`Socp::local_rows`]).
+    pub fn cone_local(&mut self, t: &Affine, es: &[Affine]) {
+        self.local_rows.extend(self.rows..self.rows + 1 + es.len());
+        self.cone(t, es);
     }
 
     /// `|(e_1, …, e_k)| ≤ t`.
@@ -164,6 +205,8 @@ pub struct ConicSolution {
     pub detail: &'static str,
     /// The primal point.
     pub x: Vec<f64>,
+    /// The duals of the rows (`z ∈ K*`), in row order.
+    pub z: Vec<f64>,
     /// The objective `½ xᵀPx + qᵀx`.
     pub objective: f64,
     /// The primal residual the backend reports.
