@@ -497,8 +497,11 @@ fn run_plan(args: &PlanArgs) -> Result<ExitCode, ExitCode> {
     let block = file.solver.as_ref().expect("written above");
     eprintln!("{}", plan_summary(&s, block, &planned.report, args));
     if !planned.secure() {
-        for line in &block.diagnosis {
-            eprintln!("  why: {line}");
+        // `--quiet` is the summary line alone (the reasons are in the plan's solver block)
+        if !args.quiet {
+            for line in &block.diagnosis {
+                eprintln!("  why: {line}");
+            }
         }
         return Ok(Exit::NotSecure.into());
     }
@@ -553,6 +556,7 @@ fn report_schedule_step(step: &ScheduleStep, s: &Scenario, args: &PlanArgs) {
                 eprintln!("note: no [[schedule]] in {}: the grid planner found one ({} co-observations, {} sensor observations, {} x {} grid, cell {} m) in {:.3} s", args.scenario.display(), gp.co_observations.len(), gp.sensor_observations.len(), gp.grid.nx, gp.grid.ny, gp.grid.cell, gp.seconds);
             }
         }
+        ScheduleStep::Infeasible(_) if quiet => {}
         ScheduleStep::Infeasible(inf) => {
             eprintln!("no secure plan: the scenario has no [[schedule]] and the grid planner proves none exists on its grid within the horizon (arrival ticks {:?} infeasible); `coplan schedule {} --suggest-sensors` proposes extra sensors", inf.infeasible, args.scenario.display());
             for coplan::schedule::Culprit { agent: a, .. } in &inf.culprits {
@@ -629,9 +633,19 @@ fn plan_summary(
     report: &coplan::verify::Report,
     args: &PlanArgs,
 ) -> String {
+    // the violation of the scenario as written (what the verdict judges); the optimizer's own
+    // figure, of its tightened limits, only when it fell short of them
+    let tightened = if block.converged {
+        String::new()
+    } else {
+        format!(
+            " ({:.1e} m of the optimizer's tightened limits)",
+            block.max_violation
+        )
+    };
     format!(
-        "{}: {} ({}), objective {:.4}, {} iterations ({} polishing, {} refinement rounds), {:.3} s, max violation {:.1e} m, worst reachability margin {}{}{}",
-        s.name, block.verdict, block.status, block.objective, block.iterations, block.polish_iterations, block.refine_rounds, block.seconds, block.max_violation,
+        "{}: {} ({}), objective {:.4}, {} iterations ({} polishing, {} refinement rounds), {:.3} s, max violation {:.1e} m{tightened}, worst reachability margin {}{}{}",
+        s.name, block.verdict, block.status, block.objective, block.iterations, block.polish_iterations, block.refine_rounds, block.seconds, report.max_violation(),
         match report.worst_margin() {
             m if m.is_finite() => format!("{m:.4} m"),
             _ => "n/a (no forbidden zone)".to_string(),

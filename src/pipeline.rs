@@ -99,6 +99,7 @@ pub fn plan_file(s: &Scenario, sol: &Outcome, settings: &Settings, tol: f64) -> 
             .collect(),
     };
     let report = verify::audit(s, &loaded, tol);
+    list_counted_observations(s, &report, &mut file.observations);
     file.reachability = reachability_block(s, &report);
     let verdict = report.verdict();
     let worst = report.worst_margin();
@@ -141,6 +142,33 @@ enum Start {
     Timed,
 }
 
+/// Appends to the plan's `observations` every observation the verifier counted that the list
+/// lacks (agent and step), so that every reachability interval the plan lists ends at a listed
+/// observation: a sensor without an `agents` list requires nobody, but an agent it sees in
+/// range is observed there, and the verifier splits the agent's interval at that step. The
+/// claims added are exactly the counted ones, so the audit's counting and verdict are the same
+/// with them.
+fn list_counted_observations(
+    s: &Scenario,
+    report: &Report,
+    observations: &mut Vec<RealizedObservation>,
+) {
+    for counted in report.observations.iter().flatten() {
+        let name = &s.agents[counted.agent].name;
+        let listed = counted.by == "base"
+            || observations
+                .iter()
+                .any(|o| &o.agent == name && o.step == counted.step);
+        if !listed {
+            observations.push(RealizedObservation {
+                agent: name.clone(),
+                by: counted.by.clone(),
+                step: counted.step,
+            });
+        }
+    }
+}
+
 /// What blocks a plan that falls short, in words a user can act on: which constraint, which
 /// agent, at what time, and what would help. Empty for a secure plan.
 pub fn diagnose(s: &Scenario, report: &Report) -> Vec<String> {
@@ -155,11 +183,15 @@ pub fn diagnose(s: &Scenario, report: &Report) -> Vec<String> {
                 "waypoint" => "the waypoint is not reached in its window: widen the window or give it a radius",
                 "obstacle" | "segment" => "the path is squeezed against an obstacle: more steps (shorter segments), a wider passage, or a smaller margin would help",
                 "boundary" => "the path is pushed out of the boundary: check that the windows' meeting points are inside it",
-                "claimed observation" => "the plan claims an observation the scenario does not schedule: it is not counted",
+                "claimed observation" => "the plan lists an observation that the scenario does not schedule or the trajectories do not realize: it is not counted",
                 "start" | "goal" => "the trajectory does not start or end where the scenario says",
                 _ => "",
             };
-            format!("{} (short by {:.2e} m): {hint}", c.label, -c.margin)
+            if c.margin.is_finite() {
+                format!("{} (short by {:.2e} m): {hint}", c.label, -c.margin)
+            } else {
+                format!("{}: {hint}", c.label)
+            }
         })
         .collect();
     for i in report.intervals.iter().filter(|i| i.focal_margin <= 0.0) {

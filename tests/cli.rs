@@ -163,6 +163,24 @@ fn quiet_prints_only_the_summary_and_the_plan_on_stdout_stays_json() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(err.lines().count(), 1, "{err}");
     assert!(err.contains("secure") && err.contains("iterations"));
+    // a plan that falls short: one line too (its reasons are in the plan's solver block), and
+    // `why:` lines without --quiet
+    let short = tmp("q-attackable.json");
+    let args = [
+        "plan",
+        &paper,
+        "-o",
+        short.to_str().unwrap(),
+        "--no-reachability",
+    ];
+    let o = coplan(&[&args[..], &["--quiet"]].concat());
+    assert_eq!(o.status.code(), Some(3));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("attackable"), "{err}");
+    let o = coplan(&args);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.lines().any(|l| l.contains("why:")), "{err}");
     let o = coplan(&["plan", &paper, "-o", "-", "-v"]);
     assert_eq!(o.status.code(), Some(0));
     let v: serde_json::Value =

@@ -226,3 +226,76 @@ fn plans_do_not_depend_on_the_thread_count() {
         assert_eq!(plan("1"), plan("2"), "{name}: 1 and 2 threads");
     }
 }
+
+/// Every reachability interval a plan file lists starts and ends at an observation the file
+/// lists (or at the start and goal), checked by reading the file back: on the bundled
+/// scenarios, on a warehouse whose aisle camera lists no agents (it requires nobody, but the
+/// agents it sees in range are observed, and their intervals split there), and on a few
+/// generated scenarios of every family.
+#[test]
+fn plan_files_list_every_observation_their_intervals_use() {
+    let warehouse = std::fs::read_to_string(scenario("warehouse_waypoints.toml")).unwrap();
+    let camera = "agents = [\"picker1\", \"picker2\"]\n";
+    let open_camera = warehouse.replacen(
+        &format!("radius = 1.5\nwindow = [4.0, 10.0]\n{camera}"),
+        "radius = 1.5\nwindow = [4.0, 10.0]\n",
+        1,
+    );
+    assert_ne!(
+        open_camera, warehouse,
+        "the camera's agents list was removed"
+    );
+    let mut cases: Vec<(String, String)> = vec![("open camera".into(), open_camera)];
+    for name in ["paper.toml", "warehouse_waypoints.toml", "ten_agents.toml"] {
+        cases.push((
+            name.into(),
+            std::fs::read_to_string(scenario(name)).unwrap(),
+        ));
+    }
+    for g in coplan::generate::corpus(1) {
+        cases.push((format!("{}-{}", g.family.name(), g.seed), g.toml));
+    }
+    let mut sensor_sightings = 0;
+    for (name, toml) in &cases {
+        let mut s = Scenario::from_str(toml, "case.toml", false).unwrap();
+        coplan::pipeline::schedule_if_needed(&mut s);
+        let settings = coplan::solve::Settings::for_scenario(&s);
+        let sol = coplan::pipeline::optimize(&s, &settings, None, |_| {}).unwrap();
+        let (file, _) = coplan::pipeline::plan_file(&s, &sol, &settings, 1e-4);
+        let back = PlanFile::parse(&file.to_json(), "plan.json", &s)
+            .unwrap()
+            .file;
+        for i in &back.reachability {
+            let listed = |step: usize| {
+                back.observations
+                    .iter()
+                    .any(|o| o.agent == i.agent && o.step == step)
+            };
+            assert!(
+                i.from_step == 0 || listed(i.from_step),
+                "{name}: {}'s interval {}-{} starts at no listed observation",
+                i.agent,
+                i.from_step,
+                i.to_step
+            );
+            assert!(
+                i.to_step == s.steps || listed(i.to_step),
+                "{name}: {}'s interval {}-{} ends at no listed observation",
+                i.agent,
+                i.from_step,
+                i.to_step
+            );
+        }
+        if name == "open camera" {
+            sensor_sightings = back
+                .observations
+                .iter()
+                .filter(|o| o.by == "sensor:1")
+                .count();
+        }
+    }
+    assert!(
+        sensor_sightings > 0,
+        "the open camera saw nobody: the case tests nothing"
+    );
+}

@@ -225,6 +225,33 @@ fn forged_observations_are_violations_and_never_counted() {
     assert!(r3.constraints_ok() && r3.secure());
 }
 
+/// A claim of a scheduled meeting that the trajectories miss names the schedule entry it
+/// claims and by how much it misses (not "not backed by the schedule", not an infinite
+/// shortfall).
+#[test]
+fn a_missed_meeting_claim_names_its_entry_and_its_shortfall() {
+    let (s, mut trajs) = meeting_case();
+    // b stays 0.3 m too far at the claimed step 3 (the meeting still holds at step 4)
+    trajs[1][3] = [1.5, 2.0];
+    let r = audit(&s, &plan(&s, &trajs, &[("a", "b", 3)]), 1e-4);
+    let claim = r
+        .failures()
+        .find(|c| c.kind == "claimed observation")
+        .expect("the missed claim is a failure");
+    assert!(
+        claim.label.contains("claims schedule[0]"),
+        "{}",
+        claim.label
+    );
+    assert!(
+        claim.margin.is_finite() && claim.margin < 0.0,
+        "{}",
+        claim.margin
+    );
+    let why = coplan::pipeline::diagnose(&s, &r);
+    assert!(!why.iter().any(|l| l.contains("inf m")), "{why:?}");
+}
+
 #[test]
 fn a_sensor_claimed_outside_its_window_or_for_another_agent_is_not_counted() {
     let s = two_agents("[[sensors]]\nposition = [2.0, 0.0]\nradius = 0.5\nwindow = [1.0, 1.0]\nagents = [\"a\"]\n[[world.forbidden]]\nname = \"z\"\npoint = [2.0, -1.55]\n");

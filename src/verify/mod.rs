@@ -170,6 +170,16 @@ impl Report {
             "attackable"
         }
     }
+    /// The largest violation of a constraint of the scenario as written, metres (0 when every
+    /// check has a non-negative margin; a check without a finite margin, e.g. an observation
+    /// claim no entry backs, counts as a failure but not here).
+    pub fn max_violation(&self) -> f64 {
+        self.checks
+            .iter()
+            .map(|c| -c.margin)
+            .filter(|v| v.is_finite())
+            .fold(0.0, f64::max)
+    }
     /// The failed checks.
     pub fn failures(&self) -> impl Iterator<Item = &Check> {
         self.checks.iter().filter(|c| !c.ok)

@@ -144,10 +144,11 @@ pub fn derive(
             .map(|a| vec![base(a, 0), base(a, s.steps)])
             .collect(),
     };
-    for e in entries(s) {
-        counter.count(&e, checks);
+    let entries = entries(s);
+    for e in &entries {
+        counter.count(e, checks);
     }
-    counter.unbacked_claims(checks);
+    counter.unbacked_claims(&entries, checks);
     let mut counted = counter.counted;
     for obs in counted.iter_mut() {
         // one entry per step, the most precise observer (smallest radius)
@@ -246,20 +247,44 @@ impl Counter<'_> {
         }
     }
 
-    /// A failed check per claim of the plan that no entry backs.
-    fn unbacked_claims(&self, checks: &mut Vec<Check>) {
+    /// A failed check per claim of the plan that no entry backs: naming the entry it claims
+    /// when there is one (its agents and window match; the observation does not hold at the
+    /// claimed step, by the margin given), else saying that none schedules it.
+    fn unbacked_claims(&self, entries: &[Entry], checks: &mut Vec<Check>) {
+        let s = self.s;
         for (i, c) in self.claimed.iter().enumerate() {
-            if !self.backed[i] {
-                checks.push(Check {
-                    kind: "claimed observation",
-                    label: format!(
-                        "observations[{i}] ({:?} by {:?} at step {}) is not backed by the scenario's schedule or sensors",
-                        c.agent, c.by, c.step
-                    ),
-                    margin: f64::NEG_INFINITY,
-                    ok: false,
-                });
+            if self.backed[i] {
+                continue;
             }
+            let claimed = entries.iter().find(|e| {
+                (e.steps.0..=e.steps.1).contains(&c.step)
+                    && e.pairs
+                        .iter()
+                        .any(|&(a, o)| c.agent == s.agents[a].name && c.by == observer_name(s, o))
+            });
+            let what = format!(
+                "observations[{i}] ({:?} by {:?} at step {})",
+                c.agent, c.by, c.step
+            );
+            let (label, margin) = match claimed {
+                Some(e) if c.step <= s.steps => (
+                    format!(
+                        "{what} claims {}, which does not hold at that step (not counted)",
+                        e.label
+                    ),
+                    self.margin(e, c.step),
+                ),
+                _ => (
+                    format!("{what} is not backed by the scenario's schedule or sensors"),
+                    f64::NEG_INFINITY,
+                ),
+            };
+            checks.push(Check {
+                kind: "claimed observation",
+                label,
+                margin,
+                ok: false,
+            });
         }
     }
 }
