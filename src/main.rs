@@ -643,8 +643,17 @@ fn plan_summary(
             block.max_violation
         )
     };
+    let reduced = match block.security_margin {
+        Some(m) if m < s.security.margin => {
+            format!(
+                ", security margin reduced to {m:.1e} m (no plan met {:.1e} m)",
+                s.security.margin
+            )
+        }
+        _ => String::new(),
+    };
     format!(
-        "{}: {} ({}), objective {:.4}, {} iterations ({} polishing, {} refinement rounds), {:.3} s, max violation {:.1e} m{tightened}, worst reachability margin {}{}{}",
+        "{}: {} ({}), objective {:.4}, {} iterations ({} polishing, {} refinement rounds), {:.3} s, max violation {:.1e} m{tightened}{reduced}, worst reachability margin {}{}{}",
         s.name, block.verdict, block.status, block.objective, block.iterations, block.polish_iterations, block.refine_rounds, block.seconds, report.max_violation(),
         match report.worst_margin() {
             m if m.is_finite() => format!("{m:.4} m"),

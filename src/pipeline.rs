@@ -124,6 +124,7 @@ pub fn plan_file(s: &Scenario, sol: &Outcome, settings: &Settings, tol: f64) -> 
         margin_free: worst.is_finite().then_some(worst),
         margin_obstacles: Some(report.worst_obstacle_margin()).filter(|m| m.is_finite()),
         margin_strict: Some(report.worst_strict_margin()).filter(|m| m.is_finite()),
+        security_margin: Some(s.security.margin),
         refine_rounds: sol.refine_rounds,
         objective_admm: admm.map(|a| a.objective).filter(|v| v.is_finite()),
         diagnosis: diagnose(s, &report),
@@ -813,10 +814,68 @@ pub fn plan(
     let init = init.map(<[Vec3]>::to_vec).or(scheduled.trajectories);
     let solution = optimize(s, &warm, init.as_deref(), |p| on(PlanEvent::Iteration(p)))?;
     let (file, report) = plan_file(s, &solution, settings, tol);
-    Ok(Planned {
+    let mut planned = Planned {
         schedule: scheduled.step,
         solution,
         file,
         report,
-    })
+    };
+    // a plan short of the optimizer's tightened constraints (or insecure because of them) is
+    // re-planned with smaller margins; nothing to gain when the schedule is proven impossible
+    // or the reachability constraints are off
+    for margin in smaller_margins(s.security.margin) {
+        let converged = planned.solution.status == PlanStatus::Converged;
+        let hopeless = matches!(planned.schedule, ScheduleStep::Infeasible(_));
+        if hopeless || (converged && (planned.secure() || !settings.admm.reachability)) {
+            break;
+        }
+        if let Some(better) = with_margin(s, settings, tol, &planned, margin, &mut on)? {
+            planned = better;
+        }
+    }
+    Ok(planned)
+}
+
+/// The margins [`plan`] retries with when the scenario's leaves no plan that meets the
+/// optimizer's constraints: a tenth of it, then none (the verifier's tolerance is then the only
+/// allowance, and the plan's constraints hold exactly).
+fn smaller_margins(margin: f64) -> Vec<f64> {
+    if margin > 0.0 {
+        vec![0.1 * margin, 0.0]
+    } else {
+        Vec::new()
+    }
+}
+
+/// A re-plan of `planned` (its trajectories as the warm start) with the optimizer's margin set
+/// to `margin`, judged on the scenario as written; `Some` when it is better (secure and
+/// converged, or secure where `planned` was not).
+fn with_margin(
+    s: &Scenario,
+    settings: &Settings,
+    tol: f64,
+    planned: &Planned,
+    margin: f64,
+    on: &mut (impl FnMut(PlanEvent) + Send),
+) -> Result<Option<Planned>, OptimizeError> {
+    let mut relaxed = s.clone();
+    relaxed.security.margin = margin;
+    let warm = Settings {
+        warm_refine: true,
+        ..settings.clone()
+    };
+    let init = &planned.solution.positions;
+    let solution = optimize(&relaxed, &warm, Some(init), |p| on(PlanEvent::Iteration(p)))?;
+    let (mut file, report) = plan_file(s, &solution, settings, tol);
+    if let Some(block) = file.solver.as_mut() {
+        block.security_margin = Some(margin);
+    }
+    let candidate = Planned {
+        schedule: planned.schedule.clone(),
+        solution,
+        file,
+        report,
+    };
+    let rank = |p: &Planned| (p.secure(), p.solution.status == PlanStatus::Converged);
+    Ok((rank(&candidate) > rank(planned)).then_some(candidate))
 }

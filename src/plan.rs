@@ -106,6 +106,11 @@ pub struct SolverBlock {
     /// The objective where ADMM stopped, before the refinement (added field).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub objective_admm: Option<f64>,
+    /// The security margin the optimizer tightened its constraints by, metres (added field):
+    /// the scenario's `[security] margin`, or less when no plan met the constraints tightened
+    /// by it ([`crate::pipeline::plan`] retries with smaller margins).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub security_margin: Option<f64>,
     /// When the plan falls short: what blocks it, where, and what would help (added field).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub diagnosis: Vec<String>,

@@ -452,3 +452,50 @@ fn the_paper_scenario_without_schedule_plans_end_to_end_and_verifies() {
         .unwrap();
     assert_eq!(v.status.code(), Some(0));
 }
+
+/// The hand-over from the grid to the optimizer (issue 24): every schedule the grid planner
+/// finds on random tiny grids (cells equal to the observation radius in half of them, the case
+/// that leaves the optimizer no room: neighbours exactly a radius apart) ends in a secure plan
+/// that meets every constraint, the grid's trajectories as the optimizer's start, as
+/// `coplan plan` runs it. Before the fix 2 of 60 failed, short by 2e-4 m: the optimizer's step
+/// limit was 1e-4 below `vmax dt`, so agents following the grid at full speed fell behind;
+/// with that fixed, 5 of 200 were secure only beyond the optimizer's tightened radius, which
+/// the retry with a smaller security margin now meets.
+#[test]
+fn every_schedule_the_grid_finds_ends_in_a_secure_plan() {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(24);
+    let (mut planned, mut case, mut failures, mut reduced) = (0, 0, Vec::new(), 0);
+    while planned < 200 {
+        case += 1;
+        let Some(mut s) = tiny_case(&mut rng, case) else {
+            continue;
+        };
+        let settings = coplan::solve::Settings::for_scenario(&s);
+        let planned_case = coplan::pipeline::plan(&mut s, &settings, None, 1e-4, |_| {}).unwrap();
+        if !matches!(
+            planned_case.schedule,
+            coplan::pipeline::ScheduleStep::Planned(_)
+        ) {
+            continue;
+        }
+        planned += 1;
+        let (file, report) = (planned_case.file, planned_case.report);
+        let block = file.solver.unwrap();
+        if block.security_margin < Some(s.security.margin) {
+            reduced += 1;
+        }
+        if !(report.constraints_ok() && report.secure() && block.status == "converged") {
+            failures.push(format!(
+                "case {case}: {} ({}), {:?}",
+                block.verdict, block.status, block.diagnosis
+            ));
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "{} of {planned} found schedules fail in the optimizer:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
+    eprintln!("{planned} schedules planned, {reduced} with a reduced security margin");
+}

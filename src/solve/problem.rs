@@ -122,15 +122,18 @@ impl Tightened {
     }
 
     /// The longest step an agent of top speed `vmax` may take in the optimizer: `vmax dt` less
-    /// a relative 1e-4 (`step_length` is `vmax dt`).
+    /// a relative 1e-9, for rounding (`step_length` is `vmax dt`). It was 1e-4 until issue 24:
+    /// an agent that follows a grid schedule at full speed then fell 1e-4 of a cell behind per
+    /// tick, and two agents meeting exactly a radius apart missed by 2e-4 m.
     pub fn step_length(step_length: f64) -> f64 {
-        step_length * (1.0 - 1e-4)
+        step_length * (1.0 - 1e-9)
     }
 
-    /// A waypoint's tightened radius: half its radius (a visit anywhere inside it counts, and
-    /// half leaves room for rounding and the straight segments).
-    pub fn waypoint_radius(radius: f64) -> f64 {
-        0.5 * radius
+    /// A waypoint's tightened radius `max(r_w − m, r_w / 2)`, as a sensor's. (Until issue 24 it
+    /// was `r_w / 2` whatever the margin: on patrols, whose waypoints have radii of a metre,
+    /// that cost 2-4 % of the objective against an NLP solver on the scenario as written.)
+    pub fn waypoint_radius(&self, radius: f64) -> f64 {
+        (radius - self.margin).max(0.5 * radius)
     }
 
     /// A sensor's tightened radius `max(r_s − m, r_s / 2)`.

@@ -214,7 +214,7 @@ fn exact_violation(problem: &Problem, kind: Kind, x: &[Vec3], ch: &Choices) -> f
                 }
             }
         }
-        Kind::Waypoint => waypoint::violations(s, x, ch, &mut add),
+        Kind::Waypoint => waypoint::violations(problem, x, ch, &mut add),
         Kind::CoObservation => coobservation::violations(problem, x, ch, &mut add),
         Kind::Sensor => sensor::violations(problem, x, ch, &mut add),
         Kind::Reachability => reachability::violations(problem, x, ch, &mut add),

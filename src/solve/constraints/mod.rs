@@ -365,7 +365,7 @@ pub(crate) fn for_each_violation(
             }
         }
     }
-    waypoint::violations(s, x, ch, &mut add);
+    waypoint::violations(problem, x, ch, &mut add);
     coobservation::violations(problem, x, ch, &mut add);
     sensor::violations(problem, x, ch, &mut add);
     if reachability {

@@ -1,12 +1,12 @@
 //! C3: waypoints with time windows. ADMM: the stacked window points, some block within the
 //! radius (a union of balls, one block chosen); the refinement: the chosen step's point within
-//! half the radius (a cone with a slack); the exact violation: its distance beyond that.
+//! the radius tightened by the margin, `max(r − m, r / 2)` (a cone with a slack); the exact
+//! violation: its distance beyond that.
 
 use super::{sets::WindowedBalls, Constraint, ConstraintMap, PointRef, Realizes, WindowChoice};
 use crate::geometry::Vec3;
-use crate::scenario::Scenario;
 use crate::solve::choices::Choices;
-use crate::solve::problem::{Problem, Tightened};
+use crate::solve::problem::Problem;
 use crate::solve::socp::linearization::{DistanceRow, Linearization};
 use crate::solve::socp::Socp;
 
@@ -98,7 +98,7 @@ pub(crate) fn admm_constraints(
             points: pts,
             position: w.position,
             radius: w.radius,
-            tightened: Tightened::waypoint_radius(w.radius),
+            tightened: problem.limits.waypoint_radius(w.radius),
             choice: WindowChoice::new(chosen, super::hysteresis(w.radius)),
         };
         out.push(visit.constraint(
@@ -108,7 +108,8 @@ pub(crate) fn admm_constraints(
     }
 }
 
-/// The refinement's rows: `|x_j − w| ≤ r_w / 2 + σ` at each waypoint's chosen step.
+/// The refinement's rows: `|x_j − w| ≤ max(r_w − m, r_w / 2) + σ` at each waypoint's chosen
+/// step.
 pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp, ch: &Choices) {
     for (w, &step) in lin.s().waypoints.iter().zip(&ch.waypoints) {
         let p = PointRef {
@@ -116,7 +117,7 @@ pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp, ch: &Choices) {
             step,
         };
         if lin.free(p) {
-            let limit = Tightened::waypoint_radius(w.radius);
+            let limit = lin.problem.limits.waypoint_radius(w.radius);
             lin.distance_cone(
                 socp,
                 p,
@@ -129,16 +130,18 @@ pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp, ch: &Choices) {
 }
 
 /// The exact violations of the waypoints at `x` under `ch`: `f(agent, e)` per waypoint, `e`
-/// its chosen step's distance beyond half the radius.
+/// its chosen step's distance beyond the tightened radius.
 pub(crate) fn violations(
-    s: &Scenario,
+    problem: &Problem,
     x: &[Vec3],
     ch: &Choices,
     f: &mut impl FnMut(&[usize], f64),
 ) {
+    let s = problem.scenario;
     let n = s.steps + 1;
     for (w, &j) in s.waypoints.iter().zip(&ch.waypoints) {
-        let e = (x[w.agent * n + j] - w.position).norm() - Tightened::waypoint_radius(w.radius);
+        let radius = problem.limits.waypoint_radius(w.radius);
+        let e = (x[w.agent * n + j] - w.position).norm() - radius;
         f(&[w.agent], e);
     }
 }
