@@ -164,7 +164,8 @@ fn main() {
                 points.push(p);
             }
         }
-        if let Some(slope) = exponent(&points) {
+        // (none when no ADMM ran: a certified timed guess is the plan)
+        if let Some(slope) = exponent(&points).filter(|v| v.is_finite()) {
             println!(
                 "{}: fitted exponent of ms/iteration (ADMM iterations, setup excluded) vs agents x steps: {slope:.3}",
                 family.name()

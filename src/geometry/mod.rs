@@ -6,6 +6,7 @@
 //! paper (§IV-A, the map `P = [I 0]`). Since every rotation used here maps that plane onto itself,
 //! 2-D inputs give 2-D outputs exactly (zero `z`).
 
+pub mod box_index;
 pub mod decompose;
 pub mod ellipse;
 pub mod focal;

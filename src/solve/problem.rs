@@ -155,6 +155,8 @@ pub struct Problem<'a> {
     /// ([``OutsideObstacle::with_neighbours` in `solve::constraints::obstacle``]): those whose
     /// bounding boxes come within twice the margin of its own, one shared list per obstacle.
     pub neighbours: Vec<Arc<[Zone]>>,
+    /// The obstacles' boxes in a grid, to visit only the obstacles near a segment.
+    pub obstacle_index: crate::geometry::box_index::BoxIndex,
     /// Per agent, [`Problem::step_limit`].
     step_limits: Vec<f64>,
     route_graph: OnceLock<Option<VisibilityGraph>>,
@@ -168,6 +170,9 @@ impl<'a> Problem<'a> {
             points: FreePoints::all(s),
             limits: Tightened::new(s),
             neighbours: touching_obstacles(s),
+            obstacle_index: crate::geometry::box_index::BoxIndex::new(
+                s.obstacles.iter().map(|o| &o.zone),
+            ),
             step_limits: s
                 .agents
                 .iter()

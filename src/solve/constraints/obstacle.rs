@@ -210,37 +210,63 @@ fn row(lin: &Linearization, o: usize, a: usize, j: usize) -> Option<bool> {
     }
 }
 
+/// The `(obstacle, agent, j)` triples, in that order, whose segment `j..j+1` the trust region
+/// may bring to the obstacle: those whose obstacle's box comes within `reach + m + |y − x| / 2`
+/// of the segment's box ([`Problem::obstacle_index`](crate::solve::problem::Problem)). Every
+/// other triple is one [`row`] answers `None` for (its obstacle is farther than that from both
+/// endpoints), so the rows are those of a scan over every obstacle, in the same order; a
+/// warehouse of 800 racks visits a few dozen per segment instead of all.
+fn reachable_segments(lin: &Linearization) -> Vec<(usize, usize, usize)> {
+    let (s, n, m) = (lin.s(), lin.s().steps + 1, lin.s().security.margin);
+    let (mut near, mut out) = (Vec::new(), Vec::new());
+    for a in 0..s.agents.len() {
+        for j in 0..s.steps {
+            let (x, y) = (&lin.x0[a * n + j], &lin.x0[a * n + j + 1]);
+            let r = lin.reach() + m + 0.5 * (y - x).norm() + 1e-9;
+            lin.problem.obstacle_index.near_segment(x, y, r, &mut near);
+            out.extend(near.iter().map(|&o| (o, a, j)));
+        }
+    }
+    out.sort_unstable();
+    out
+}
+
+/// Every obstacle's outward faces, computed once per call.
+fn all_faces(lin: &Linearization) -> Vec<Vec<(Vec3, f64)>> {
+    lin.s()
+        .obstacles
+        .iter()
+        .map(|o| o.zone.outward_faces())
+        .collect()
+}
+
 /// The refinement's rows: one separating face per straight segment and obstacle (the most
 /// separating at `x⁰`), both free endpoints beyond it by the margin, with one slack.
 pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp) {
     let m = lin.s().security.margin;
-    for (oi, o) in lin.s().obstacles.iter().enumerate() {
-        let faces = o.zone.outward_faces();
-        for (a, _) in lin.s().agents.iter().enumerate() {
-            for j in 0..lin.s().steps {
-                let pts = [
-                    PointRef { agent: a, step: j },
-                    PointRef {
-                        agent: a,
-                        step: j + 1,
-                    },
-                ];
-                if !pts.iter().any(|p| lin.free(*p)) || row(lin, oi, a, j) != Some(true) {
-                    continue;
-                }
-                let (x, y) = (lin.point(pts[0]), lin.point(pts[1]));
-                let Some((n, d)) = most_separating_face(&faces, &x, &y) else {
-                    continue;
-                };
-                let slack = socp.slack(lin.slack_weight);
-                for p in pts.iter().filter(|p| lin.free(**p)) {
-                    // nᵀx ≥ d + m − σ  ⇔  −nᵀx − σ + d + m ≤ 0
-                    let mut e = lin.dot(&(-n), p.to_owned());
-                    e.constant += d + m;
-                    e.terms.push((slack, -1.0));
-                    socp.nonpositive_local(&e);
-                }
-            }
+    let faces = all_faces(lin);
+    for (oi, a, j) in reachable_segments(lin) {
+        let pts = [
+            PointRef { agent: a, step: j },
+            PointRef {
+                agent: a,
+                step: j + 1,
+            },
+        ];
+        if !pts.iter().any(|p| lin.free(*p)) || row(lin, oi, a, j) != Some(true) {
+            continue;
+        }
+        let (x, y) = (lin.point(pts[0]), lin.point(pts[1]));
+        let Some((n, d)) = most_separating_face(&faces[oi], &x, &y) else {
+            continue;
+        };
+        let slack = socp.slack(lin.slack_weight);
+        for p in pts.iter().filter(|p| lin.free(**p)) {
+            // nᵀx ≥ d + m − σ  ⇔  −nᵀx − σ + d + m ≤ 0
+            let mut e = lin.dot(&(-n), p.to_owned());
+            e.constant += d + m;
+            e.terms.push((slack, -1.0));
+            socp.nonpositive_local(&e);
         }
     }
 }
@@ -248,26 +274,21 @@ pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp) {
 /// The left-out rows that `trial` breaks, each checked as the row it would have been (the face
 /// chosen at `x⁰`), on the free points.
 pub(crate) fn broken_rows(lin: &Linearization, trial: &[Vec3], out: &mut Forced) {
-    let (s, n, m) = (lin.s(), lin.s().steps + 1, lin.s().security.margin);
-    for (o, obstacle) in s.obstacles.iter().enumerate() {
-        let faces = obstacle.zone.outward_faces();
-        for a in 0..s.agents.len() {
-            for j in 0..s.steps {
-                if row(lin, o, a, j) != Some(false) {
-                    continue;
-                }
-                let (x, y) = (&lin.x0[a * n + j], &lin.x0[a * n + j + 1]);
-                let Some((nrm, d)) = most_separating_face(&faces, x, y) else {
-                    continue;
-                };
-                let broken = [j, j + 1].iter().any(|&step| {
-                    lin.free(PointRef { agent: a, step })
-                        && nrm.dot(&trial[a * n + step]) - d < m - 1e-9
-                });
-                if broken {
-                    out.obstacles.insert((o, a, j));
-                }
-            }
+    let (n, m) = (lin.s().steps + 1, lin.s().security.margin);
+    let faces = all_faces(lin);
+    for (o, a, j) in reachable_segments(lin) {
+        if row(lin, o, a, j) != Some(false) {
+            continue;
+        }
+        let (x, y) = (&lin.x0[a * n + j], &lin.x0[a * n + j + 1]);
+        let Some((nrm, d)) = most_separating_face(&faces[o], x, y) else {
+            continue;
+        };
+        let broken = [j, j + 1].iter().any(|&step| {
+            lin.free(PointRef { agent: a, step }) && nrm.dot(&trial[a * n + step]) - d < m - 1e-9
+        });
+        if broken {
+            out.obstacles.insert((o, a, j));
         }
     }
 }
@@ -295,4 +316,71 @@ fn best_separation(zone: &Zone, p: &Vec3, q: &Vec3) -> f64 {
 /// separation (positive: the segment is not beyond one face by the margin).
 pub(crate) fn violation(problem: &Problem, zone: &Zone, p: &Vec3, q: &Vec3) -> f64 {
     problem.limits.margin - best_separation(zone, p, q)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::generate::{generate, Family};
+    use crate::scenario::Scenario;
+    use crate::solve::problem::{FreePoints, Problem};
+
+    /// The index visits every `(obstacle, agent, j)` a scan over every obstacle would give a
+    /// row (`row` not `None`), at trust regions from small to the whole world, on generated
+    /// scenarios with obstacles (2-D and 3-D) and on the bench's warehouse of racks.
+    #[test]
+    fn the_obstacle_index_misses_no_reachable_segment() {
+        let mut checked = 0;
+        for (family, seed) in (0..3).flat_map(|k| {
+            [
+                Family::Passage,
+                Family::Walls,
+                Family::Drones3d,
+                Family::Corridor,
+            ]
+            .map(|f| (f, k))
+        }) {
+            let g = generate(family, seed);
+            let s = Scenario::from_str(&g.toml, "generated.toml", false).unwrap();
+            if s.obstacles.is_empty() {
+                continue;
+            }
+            let problem = Problem::new(&s);
+            let x = crate::solve::guess::initial_guess(&problem);
+            let layout = FreePoints::all(&s);
+            let forced = Forced::default();
+            for fraction in [0.005, 0.05, 1.0] {
+                let lin = Linearization {
+                    problem: &problem,
+                    layout: &layout,
+                    x0: &x,
+                    delta: fraction * s.world_size(),
+                    slack_weight: 1.0,
+                    near: 0.0,
+                    forced: &forced,
+                };
+                let indexed = reachable_segments(&lin);
+                let mut scanned = Vec::new();
+                for o in 0..s.obstacles.len() {
+                    for a in 0..s.agents.len() {
+                        for j in 0..s.steps {
+                            if row(&lin, o, a, j).is_some() {
+                                scanned.push((o, a, j));
+                            }
+                        }
+                    }
+                }
+                assert!(
+                    scanned.iter().all(|t| indexed.binary_search(t).is_ok()),
+                    "{family:?} {seed} at trust {fraction}: a reachable segment is not visited"
+                );
+                assert!(
+                    indexed.windows(2).all(|w| w[0] < w[1]),
+                    "sorted, no repeats"
+                );
+                checked += scanned.len();
+            }
+        }
+        assert!(checked > 100, "only {checked} reachable segments");
+    }
 }
