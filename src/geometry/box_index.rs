@@ -22,6 +22,8 @@ pub struct BoxIndex {
     /// Per cell (row-major), the boxes whose footprint overlaps it.
     cells: Vec<Vec<usize>>,
     unbounded: Vec<usize>,
+    /// The footprint of every box together.
+    extent: (Vec3, Vec3),
 }
 
 /// A zone's bounding box (`None` for a half-space).
@@ -49,6 +51,7 @@ impl BoxIndex {
                 ny: 0,
                 cells: Vec::new(),
                 unbounded,
+                extent: (Vec3::zeros(), Vec3::zeros()),
             };
         };
         let (lo, hi) = bounded
@@ -71,6 +74,7 @@ impl BoxIndex {
             ny,
             cells: vec![Vec::new(); nx * ny],
             unbounded,
+            extent: (lo, hi),
         };
         for i in 0..index.boxes.len() {
             if let Some((a, b)) = index.boxes[i] {
@@ -102,6 +106,12 @@ impl BoxIndex {
     /// and without repeats, into `out` (cleared first).
     pub fn overlapping(&self, lo: &Vec3, hi: &Vec3, out: &mut Vec<usize>) {
         out.clear();
+        let (elo, ehi) = self.extent;
+        if self.nx > 0 && lo.x <= elo.x && lo.y <= elo.y && hi.x >= ehi.x && hi.y >= ehi.y {
+            // the query covers every box
+            out.extend(0..self.boxes.len());
+            return;
+        }
         out.extend_from_slice(&self.unbounded);
         if self.nx > 0 && lo.x <= hi.x && lo.y <= hi.y {
             let (x0, y0, x1, y1) = self.cell_range(lo, hi);
@@ -177,5 +187,8 @@ mod tests {
                 .collect();
             assert_eq!(out, expected);
         }
+        // a query over everything (a trust region spanning the world) returns every zone
+        index.overlapping(&Vec3::repeat(-1e9), &Vec3::repeat(1e9), &mut out);
+        assert_eq!(out, (0..zones.len()).collect::<Vec<_>>());
     }
 }

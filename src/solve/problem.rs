@@ -157,6 +157,9 @@ pub struct Problem<'a> {
     pub neighbours: Vec<Arc<[Zone]>>,
     /// The obstacles' boxes in a grid, to visit only the obstacles near a segment.
     pub obstacle_index: crate::geometry::box_index::BoxIndex,
+    /// The obstacles that are not axis-aligned boxes (polygons), in order: the exact violation
+    /// visits them all.
+    pub polygon_obstacles: Vec<usize>,
     /// Per agent, [`Problem::step_limit`].
     step_limits: Vec<f64>,
     route_graph: OnceLock<Option<VisibilityGraph>>,
@@ -173,6 +176,9 @@ impl<'a> Problem<'a> {
             obstacle_index: crate::geometry::box_index::BoxIndex::new(
                 s.obstacles.iter().map(|o| &o.zone),
             ),
+            polygon_obstacles: (0..s.obstacles.len())
+                .filter(|&o| !matches!(s.obstacles[o].zone, Zone::Box { .. }))
+                .collect(),
             step_limits: s
                 .agents
                 .iter()

@@ -343,6 +343,7 @@ pub(crate) fn for_each_violation(
             f(agents, e);
         }
     };
+    let mut near = Vec::new();
     for a in 0..s.agents.len() {
         for j in 0..s.steps {
             let (p, q) = (at(a, j), at(a, j + 1));
@@ -350,8 +351,12 @@ pub(crate) fn for_each_violation(
             if j > 0 {
                 add(&[a], boundary::violation(problem, &p));
             }
-            for o in &s.obstacles {
-                add(&[a], obstacle::violation(problem, &o.zone, &p, &q));
+            obstacle::candidates(problem, &p, &q, &mut near);
+            for &o in &near {
+                add(
+                    &[a],
+                    obstacle::violation(problem, &s.obstacles[o].zone, &p, &q),
+                );
             }
         }
     }

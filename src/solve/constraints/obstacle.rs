@@ -218,17 +218,25 @@ fn row(lin: &Linearization, o: usize, a: usize, j: usize) -> Option<bool> {
 /// warehouse of 800 racks visits a few dozen per segment instead of all.
 fn reachable_segments(lin: &Linearization) -> Vec<(usize, usize, usize)> {
     let (s, n, m) = (lin.s(), lin.s().steps + 1, lin.s().security.margin);
-    let (mut near, mut out) = (Vec::new(), Vec::new());
+    // per obstacle, its segments in (agent, j) order: the triples come out sorted without a
+    // sort (a trust region spanning the world makes every pair a candidate)
+    let mut per_obstacle: Vec<Vec<(usize, usize)>> = vec![Vec::new(); s.obstacles.len()];
+    let mut near = Vec::new();
     for a in 0..s.agents.len() {
         for j in 0..s.steps {
             let (x, y) = (&lin.x0[a * n + j], &lin.x0[a * n + j + 1]);
             let r = lin.reach() + m + 0.5 * (y - x).norm() + 1e-9;
             lin.problem.obstacle_index.near_segment(x, y, r, &mut near);
-            out.extend(near.iter().map(|&o| (o, a, j)));
+            for &o in &near {
+                per_obstacle[o].push((a, j));
+            }
         }
     }
-    out.sort_unstable();
-    out
+    per_obstacle
+        .into_iter()
+        .enumerate()
+        .flat_map(|(o, segments)| segments.into_iter().map(move |(a, j)| (o, a, j)))
+        .collect()
 }
 
 /// Every obstacle's outward faces, computed once per call.
@@ -312,6 +320,21 @@ fn best_separation(zone: &Zone, p: &Vec3, q: &Vec3) -> f64 {
     }
 }
 
+/// The obstacles whose exact [`violation`] of the segment `[p, q]` may be positive, in order,
+/// into `out`: every polygon (its best face separation is not bounded by its box), and the
+/// boxes whose footprint comes within the margin of the segment's box (a box farther than
+/// that along `x` or `y` is separated by its face on that side by more than the margin).
+pub(crate) fn candidates(problem: &Problem, p: &Vec3, q: &Vec3, out: &mut Vec<usize>) {
+    let m = problem.limits.margin;
+    problem.obstacle_index.near_segment(p, q, m + 1e-9, out);
+    let boxes_only = out.len();
+    out.extend(problem.polygon_obstacles.iter().copied());
+    if out.len() > boxes_only {
+        out.sort_unstable();
+        out.dedup();
+    }
+}
+
 /// The exact violation of the segment `[p, q]` against `zone`: the margin less its best
 /// separation (positive: the segment is not beyond one face by the margin).
 pub(crate) fn violation(problem: &Problem, zone: &Zone, p: &Vec3, q: &Vec3) -> f64 {
@@ -382,5 +405,54 @@ mod tests {
             }
         }
         assert!(checked > 100, "only {checked} reachable segments");
+    }
+
+    /// Every obstacle whose exact violation of a segment is positive is a candidate, for
+    /// random segments around the obstacles of generated scenarios (boxes and polygons).
+    #[test]
+    fn every_violated_obstacle_is_a_candidate() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(23);
+        let (mut violated, mut skipped) = (0, 0);
+        let families = [Family::Passage, Family::Walls, Family::Drones3d];
+        for (family, seed) in (0..3).flat_map(|k| families.map(|f| (f, k))) {
+            let g = generate(family, seed);
+            let s = Scenario::from_str(&g.toml, "generated.toml", false).unwrap();
+            let problem = Problem::new(&s);
+            let (lo, hi) = s.boundary.bounding_box();
+            let mut out = Vec::new();
+            for _ in 0..2000 {
+                let z = if s.dim == 3 {
+                    rng.random_range(lo.z..hi.z)
+                } else {
+                    0.0
+                };
+                let p = Vec3::new(
+                    rng.random_range(lo.x..hi.x),
+                    rng.random_range(lo.y..hi.y),
+                    z,
+                );
+                let dz = if s.dim == 3 { 0.5 } else { 0.0 };
+                let step = Vec3::new(
+                    rng.random_range(-0.5..0.5),
+                    rng.random_range(-0.5..0.5),
+                    rng.random_range(-0.5..0.5) * dz,
+                );
+                let q = p + step;
+                candidates(&problem, &p, &q, &mut out);
+                for (o, obstacle) in s.obstacles.iter().enumerate() {
+                    if violation(&problem, &obstacle.zone, &p, &q) > 0.0 {
+                        assert!(out.contains(&o), "{family:?} {seed}: obstacle {o} missed");
+                        violated += 1;
+                    } else if !out.contains(&o) {
+                        skipped += 1;
+                    }
+                }
+            }
+        }
+        assert!(
+            violated > 50 && skipped > 1000,
+            "{violated} violated, {skipped} skipped"
+        );
     }
 }
