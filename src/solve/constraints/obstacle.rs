@@ -210,17 +210,28 @@ fn row(lin: &Linearization, o: usize, a: usize, j: usize) -> Option<bool> {
     }
 }
 
-/// The `(obstacle, agent, j)` triples, in that order, whose segment `j..j+1` the trust region
+/// Calls `f(obstacle, agent, j)`, in that order, for the segments `j..j+1` the trust region
 /// may bring to the obstacle: those whose obstacle's box comes within `reach + m + |y − x| / 2`
 /// of the segment's box ([`Problem::obstacle_index`](crate::solve::problem::Problem)). Every
 /// other triple is one [`row`] answers `None` for (its obstacle is farther than that from both
 /// endpoints), so the rows are those of a scan over every obstacle, in the same order; a
-/// warehouse of 800 racks visits a few dozen per segment instead of all.
-fn reachable_segments(lin: &Linearization) -> Vec<(usize, usize, usize)> {
+/// warehouse of 800 racks visits a few dozen per segment instead of all. A trust region that
+/// spans the world reaches every pair: then the plain scan, without lists.
+fn for_each_reachable_segment(lin: &Linearization, mut f: impl FnMut(usize, usize, usize)) {
     let (s, n, m) = (lin.s(), lin.s().steps + 1, lin.s().security.margin);
-    // per obstacle, its segments in (agent, j) order: the triples come out sorted without a
-    // sort (a trust region spanning the world makes every pair a candidate)
-    let mut per_obstacle: Vec<Vec<(usize, usize)>> = vec![Vec::new(); s.obstacles.len()];
+    if lin.reach() >= s.world_size() {
+        for o in 0..s.obstacles.len() {
+            for a in 0..s.agents.len() {
+                for j in 0..s.steps {
+                    f(o, a, j);
+                }
+            }
+        }
+        return;
+    }
+    // per obstacle, its segments in (agent, j) order: the triples come out in order without a
+    // sort
+    let mut per_obstacle: Vec<Vec<(u32, u32)>> = vec![Vec::new(); s.obstacles.len()];
     let mut near = Vec::new();
     for a in 0..s.agents.len() {
         for j in 0..s.steps {
@@ -228,15 +239,15 @@ fn reachable_segments(lin: &Linearization) -> Vec<(usize, usize, usize)> {
             let r = lin.reach() + m + 0.5 * (y - x).norm() + 1e-9;
             lin.problem.obstacle_index.near_segment(x, y, r, &mut near);
             for &o in &near {
-                per_obstacle[o].push((a, j));
+                per_obstacle[o].push((a as u32, j as u32));
             }
         }
     }
-    per_obstacle
-        .into_iter()
-        .enumerate()
-        .flat_map(|(o, segments)| segments.into_iter().map(move |(a, j)| (o, a, j)))
-        .collect()
+    for (o, segments) in per_obstacle.into_iter().enumerate() {
+        for (a, j) in segments {
+            f(o, a as usize, j as usize);
+        }
+    }
 }
 
 /// Every obstacle's outward faces, computed once per call.
@@ -253,7 +264,7 @@ fn all_faces(lin: &Linearization) -> Vec<Vec<(Vec3, f64)>> {
 pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp) {
     let m = lin.s().security.margin;
     let faces = all_faces(lin);
-    for (oi, a, j) in reachable_segments(lin) {
+    for_each_reachable_segment(lin, |oi, a, j| {
         let pts = [
             PointRef { agent: a, step: j },
             PointRef {
@@ -262,11 +273,11 @@ pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp) {
             },
         ];
         if !pts.iter().any(|p| lin.free(*p)) || row(lin, oi, a, j) != Some(true) {
-            continue;
+            return;
         }
         let (x, y) = (lin.point(pts[0]), lin.point(pts[1]));
         let Some((n, d)) = most_separating_face(&faces[oi], &x, &y) else {
-            continue;
+            return;
         };
         let slack = socp.slack(lin.slack_weight);
         for p in pts.iter().filter(|p| lin.free(**p)) {
@@ -276,7 +287,7 @@ pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp) {
             e.terms.push((slack, -1.0));
             socp.nonpositive_local(&e);
         }
-    }
+    });
 }
 
 /// The left-out rows that `trial` breaks, each checked as the row it would have been (the face
@@ -284,13 +295,13 @@ pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp) {
 pub(crate) fn broken_rows(lin: &Linearization, trial: &[Vec3], out: &mut Forced) {
     let (n, m) = (lin.s().steps + 1, lin.s().security.margin);
     let faces = all_faces(lin);
-    for (o, a, j) in reachable_segments(lin) {
+    for_each_reachable_segment(lin, |o, a, j| {
         if row(lin, o, a, j) != Some(false) {
-            continue;
+            return;
         }
         let (x, y) = (&lin.x0[a * n + j], &lin.x0[a * n + j + 1]);
         let Some((nrm, d)) = most_separating_face(&faces[o], x, y) else {
-            continue;
+            return;
         };
         let broken = [j, j + 1].iter().any(|&step| {
             lin.free(PointRef { agent: a, step }) && nrm.dot(&trial[a * n + step]) - d < m - 1e-9
@@ -298,7 +309,7 @@ pub(crate) fn broken_rows(lin: &Linearization, trial: &[Vec3], out: &mut Forced)
         if broken {
             out.obstacles.insert((o, a, j));
         }
-    }
+    });
 }
 
 /// The largest separation `min(nᵀp − d, nᵀq − d)` of the segment `[p, q]` over the obstacle's
@@ -382,7 +393,8 @@ mod tests {
                     near: 0.0,
                     forced: &forced,
                 };
-                let indexed = reachable_segments(&lin);
+                let mut indexed = Vec::new();
+                for_each_reachable_segment(&lin, |o, a, j| indexed.push((o, a, j)));
                 let mut scanned = Vec::new();
                 for o in 0..s.obstacles.len() {
                     for a in 0..s.agents.len() {
