@@ -154,13 +154,13 @@ fn list_counted_observations(
     report: &Report,
     observations: &mut Vec<RealizedObservation>,
 ) {
+    let mut listed: std::collections::HashSet<(String, usize)> = observations
+        .iter()
+        .map(|o| (o.agent.clone(), o.step))
+        .collect();
     for counted in report.observations.iter().flatten() {
         let name = &s.agents[counted.agent].name;
-        let listed = counted.by == "base"
-            || observations
-                .iter()
-                .any(|o| &o.agent == name && o.step == counted.step);
-        if !listed {
+        if counted.by != "base" && listed.insert((name.clone(), counted.step)) {
             observations.push(RealizedObservation {
                 agent: name.clone(),
                 by: counted.by.clone(),
@@ -222,10 +222,13 @@ pub fn diagnose(s: &Scenario, report: &Report) -> Vec<String> {
 /// start's ADMM runs before the first result is refined: the refinement of a result short of
 /// the tolerance (with its window repair) is the costly part, and it is spent only when the
 /// second start does not converge either (on a fleet of 100 robots × 400 steps the whole plan
-/// took 540 s with the repair first, 152 s without). The refinement always runs: it enforces
-/// the straight segments' clearance of obstacles (ADMM constrains the steps only), repairs an ADMM result
-/// short of the tolerance, and reaches the local optimum ADMM only approaches (exactly for
-/// `length`; eight rounds of a trust-region polish for exploration).
+/// took 540 s with the repair first, 152 s without). The refinement runs after every ADMM
+/// run: it enforces the straight segments' clearance of obstacles (ADMM constrains the steps
+/// only), repairs an ADMM result short of the tolerance, and reaches the local optimum ADMM
+/// only approaches (exactly for `length`; eight rounds of a trust-region polish for
+/// exploration). When the timed guess's own SOCP round certifies it optimal
+/// ([`crate::solve::refine::Refined::certified`]), it is the plan, and neither ADMM nor the
+/// refinement runs.
 ///
 /// A scenario whose agents form independent teams ([`crate::solve::teams`]: no co-observation chain
 /// between them, no separation, the `length` objective) is solved team by team, the teams
@@ -326,8 +329,8 @@ fn optimize_together(
     for (i, start) in starts.into_iter().enumerate() {
         let mut sol = match admm_from(problem, settings, objective, start, init, &mut progress)? {
             Attempt::Certified(mut sol) => {
-                // the timed guess is the global minimum for its window steps: ADMM and the
-                // refinement could not improve on it
+                // the timed guess is the global minimum: ADMM and the refinement could not
+                // improve on it
                 sol.seconds = t0.elapsed().as_secs_f64();
                 return Ok(sol);
             }
@@ -364,16 +367,17 @@ fn optimize_together(
 
 /// What [`admm_from`] ended with.
 enum Attempt {
-    /// The timed initial guess, certified optimal for its window steps
+    /// The timed initial guess, certified optimal
     /// ([`crate::solve::refine::Refined::certified`]: the run's objective has an exact model,
-    /// every constraint is met and no row that depends on the linearization point binds):
-    /// the plan, without ADMM or the refinement.
+    /// every constraint is met and no row that depends on the linearization point or on a
+    /// window's chosen step binds): the plan, without ADMM or the refinement.
     Certified(Outcome),
     /// ADMM's result, to be refined.
     Admm(Outcome),
 }
 
-/// The certified timed guess `refined` (under the window steps `ch`) as the optimizer's result.
+/// The certified timed guess `refined` (found under the window steps `ch`) as the optimizer's
+/// result.
 fn certified_outcome(
     problem: &Problem,
     ch: crate::solve::choices::Choices,
@@ -408,7 +412,7 @@ fn admm_from(
     init: Option<&[Vec3]>,
     progress: &mut (impl FnMut(&Progress) + Send),
 ) -> Result<Attempt, OptimizeError> {
-    use crate::solve::guess;
+    use crate::solve::guess::{self, TimedGuess};
     let t_init = std::time::Instant::now();
     let (initial, choices) = match start {
         Start::Given => (init.expect("given").to_vec(), None),
@@ -419,14 +423,15 @@ fn admm_from(
             let start = guess::meeting_guess(problem, &ch);
             let timed = guess::timed_initial_guess(problem, &start, &ch, objective);
             // (the certificate is about the guess's objective: the run's only when exact)
-            if settings.refine && objective.exact_quadratic_model() && timed.certified() {
-                let refined = timed.refined.expect("a certified guess has its round");
-                let t = t_init.elapsed().as_secs_f64();
-                return Ok(Attempt::Certified(certified_outcome(
-                    problem, ch, refined, t,
-                )));
+            match timed {
+                TimedGuess::Refined(r)
+                    if r.certified && settings.refine && objective.exact_quadratic_model() =>
+                {
+                    let t = t_init.elapsed().as_secs_f64();
+                    return Ok(Attempt::Certified(certified_outcome(problem, ch, r, t)));
+                }
+                timed => (timed.into_positions(), Some(ch)),
             }
-            (timed.positions, Some(ch))
         }
     };
     let initial_guess = t_init.elapsed().as_secs_f64();

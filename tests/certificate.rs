@@ -43,9 +43,12 @@ fn a_certified_plan_is_not_beaten_by_another_start() {
         let ch = balanced_choices(&s);
         let start = guess::meeting_guess(&problem, &ch);
         let timed = guess::timed_initial_guess(&problem, &start, &ch, objective.as_ref());
-        let Some(refined) = timed.refined.filter(|r| r.certified) else {
-            not_certified += 1;
-            continue;
+        let refined = match timed {
+            guess::TimedGuess::Refined(r) if r.certified => r,
+            _ => {
+                not_certified += 1;
+                continue;
+            }
         };
         certified += 1;
         // the whole optimizer takes the certified guess as its plan

@@ -127,21 +127,24 @@ fn point_along(path: &[Vec3], mut d: f64) -> Vec3 {
     *path.last().expect("non-empty")
 }
 
-/// The timed initial guess and whether it is already the answer.
+/// The timed initial guess, and whether it is already the answer.
 #[derive(Clone, Debug)]
-pub struct TimedGuess {
-    /// The trajectories (agent-major).
-    pub positions: Vec<Vec3>,
-    /// The round's refinement result when it ran (its objective, violation and certificate).
-    pub refined: Option<crate::solve::refine::Refined>,
+pub enum TimedGuess {
+    /// The round's result (its trajectories, objective, violation and certificate; the
+    /// certificate is about the objective the round used: the run's when that one's model is
+    /// exact, else the length objective).
+    Refined(crate::solve::refine::Refined),
+    /// The round could not run: the trajectories it started from.
+    Unrefined(Vec<Vec3>),
 }
 
 impl TimedGuess {
-    /// Whether the guess is certified optimal for its window steps
-    /// ([`crate::solve::refine::Refined::certified`]) under the objective its round used: the
-    /// run's when that one's model is exact, else the length objective.
-    pub fn certified(&self) -> bool {
-        self.refined.as_ref().is_some_and(|r| r.certified)
+    /// The trajectories (agent-major).
+    pub fn into_positions(self) -> Vec<Vec3> {
+        match self {
+            TimedGuess::Refined(r) => r.positions,
+            TimedGuess::Unrefined(x) => x,
+        }
     }
 }
 
@@ -181,14 +184,8 @@ pub fn timed_initial_guess(
     // an ulp off): the round's certificate is about the scenario's own endpoints
     let positions = &crate::solve::problem::with_endpoints(s, positions);
     match refine(problem, objective, positions, ch, &settings) {
-        Ok(r) if r.max_slack.is_finite() => TimedGuess {
-            positions: r.positions.clone(),
-            refined: Some(r),
-        },
-        _ => TimedGuess {
-            positions: positions.to_vec(),
-            refined: None,
-        },
+        Ok(r) if r.max_slack.is_finite() => TimedGuess::Refined(r),
+        _ => TimedGuess::Unrefined(positions.to_vec()),
     }
 }
 
@@ -222,7 +219,7 @@ mod tests {
                     .sum();
                 let objective = crate::objective::for_scenario(&s);
                 let guess =
-                    timed_initial_guess(&problem, &start, &ch, objective.as_ref()).positions;
+                    timed_initial_guess(&problem, &start, &ch, objective.as_ref()).into_positions();
                 let after: f64 = (0..s.agents.len())
                     .map(|a| reachability_shortfall(&problem, &guess, &ch, a))
                     .sum();

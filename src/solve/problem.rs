@@ -117,7 +117,7 @@ impl Tightened {
         let r = s.observation_radius;
         Self {
             margin,
-            observation_radius: (r - margin).max(0.5 * r),
+            observation_radius: shrunk(r, margin),
         }
     }
 
@@ -133,13 +133,19 @@ impl Tightened {
     /// was `r_w / 2` whatever the margin: on patrols, whose waypoints have radii of a metre,
     /// that cost 2-4 % of the objective against an NLP solver on the scenario as written.)
     pub fn waypoint_radius(&self, radius: f64) -> f64 {
-        (radius - self.margin).max(0.5 * radius)
+        shrunk(radius, self.margin)
     }
 
     /// A sensor's tightened radius `max(r_s − m, r_s / 2)`.
     pub fn sensor_radius(&self, radius: f64) -> f64 {
-        (radius - self.margin).max(0.5 * radius)
+        shrunk(radius, self.margin)
     }
+}
+
+/// A radius `r` tightened by the margin `m`, `max(r − m, r / 2)`: by the margin, or to half
+/// where the margin would swallow the set.
+fn shrunk(r: f64, m: f64) -> f64 {
+    (r - m).max(0.5 * r)
 }
 
 /// One scenario's optimization problem, built once ([`Problem::new`]) and borrowed by every

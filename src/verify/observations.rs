@@ -96,6 +96,13 @@ fn entries(s: &Scenario) -> Vec<Entry> {
     out
 }
 
+/// Whether claim `c` names one of entry `e`'s (observed agent, observer) pairs.
+fn names_a_pair_of(s: &Scenario, c: &crate::plan::RealizedObservation, e: &Entry) -> bool {
+    e.pairs
+        .iter()
+        .any(|&(a, o)| c.agent == s.agents[a].name && c.by == observer_name(s, o))
+}
+
 fn observer_name(s: &Scenario, o: Result<usize, usize>) -> String {
     match o {
         Ok(b) => s.agents[b].name.clone(),
@@ -188,9 +195,7 @@ impl Counter<'_> {
             let ok = !self.backed[i]
                 && window.contains(&c.step)
                 && self.margin(e, c.step) >= -tol
-                && e.pairs
-                    .iter()
-                    .any(|&(a, o)| c.agent == s.agents[a].name && c.by == observer_name(s, o));
+                && names_a_pair_of(s, c, e);
             ok.then_some(c.step)
         });
         let best = window.clone().max_by(|&i, &j| {
@@ -256,12 +261,9 @@ impl Counter<'_> {
             if self.backed[i] {
                 continue;
             }
-            let claimed = entries.iter().find(|e| {
-                (e.steps.0..=e.steps.1).contains(&c.step)
-                    && e.pairs
-                        .iter()
-                        .any(|&(a, o)| c.agent == s.agents[a].name && c.by == observer_name(s, o))
-            });
+            let claimed = entries
+                .iter()
+                .find(|e| (e.steps.0..=e.steps.1).contains(&c.step) && names_a_pair_of(s, c, e));
             let what = format!(
                 "observations[{i}] ({:?} by {:?} at step {})",
                 c.agent, c.by, c.step

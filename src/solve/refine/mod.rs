@@ -181,11 +181,11 @@ pub struct Refined {
     /// Whether the stopping test was met (the last round changed the objective by less than
     /// `rel_tol`).
     pub stationary: bool,
-    /// Whether the result is *certified optimal for its window steps* (see the module doc,
-    /// "The certificate"): the objective's model is exact, every constraint is met, and the
-    /// last SOCP's rows that depend on its linearization point carry no multiplier. Then the
-    /// result is the global minimum of the objective under the window steps `ch`, and no
-    /// further round (nor ADMM) can improve on it.
+    /// Whether the result is *certified optimal* (see the module doc, "The certificate"): the
+    /// objective's model is exact, every constraint is met, and the last SOCP's rows that
+    /// depend on its linearization point or on a window's chosen step carry no multiplier.
+    /// Then the result is the global minimum of the objective (over the agents the refinement
+    /// moves, whatever the window steps), and no further round, nor ADMM, can improve on it.
     pub certified: bool,
 }
 
@@ -254,8 +254,7 @@ fn solve_round(
     let p = quadratic_model(layout, &objective.hessian_model(), socp.n);
     let (n, rows) = (socp.n, socp.rows);
     let slack_q = socp.q[nv..].to_vec();
-    let local_norms = socp.local_row_norms();
-    let local_rows = std::mem::take(&mut socp.local_rows);
+    let local = socp.local_rows_with_norms();
     let sol = ClarabelSolver.solve(p, socp)?;
     let usable = match sol.status {
         ConicStatus::Solved => true,
@@ -276,8 +275,7 @@ fn solve_round(
     }
     let v = &sol.x;
     let max_slack = v[nv..].iter().copied().fold(0.0, f64::max);
-    let grad_scale = grad.iter().map(|g| g.amax()).fold(1.0, f64::max);
-    let local_dual = Socp::local_dual_bound(&local_rows, &local_norms, &sol.z) / grad_scale;
+    let local_dual = Socp::local_dual_bound(&local, &sol.z) / gradient_scale(grad).max(1.0);
     // the model's objective change: the SOCP's objective less the slacks' cost
     let slack_cost: f64 = (nv..n).map(|c| slack_q[c - nv] * v[c]).sum();
     Ok(Some(RoundStep {
@@ -433,8 +431,8 @@ impl Refinement<'_> {
     }
 
     /// Whether `step` (taken, at a point that meets every constraint) certifies its point
-    /// optimal for the window steps: an exact quadratic model, no slack, and no multiplier on
-    /// a row that depends on the linearization point.
+    /// optimal: an exact quadratic model, no slack, and no multiplier on a local row (one that
+    /// depends on the linearization point or on a window's chosen step).
     fn certifies(&self, step: &RoundStep) -> bool {
         self.objective.exact_quadratic_model()
             && step.max_slack <= CERTIFIED_SLACK
@@ -527,15 +525,18 @@ fn penalty_scaled(
     grad: &[Vec3],
     value: f64,
 ) -> RefineSettings {
-    let grad_scale = grad
-        .iter()
-        .map(|g| g.amax())
-        .fold(value.abs() / s.world_size(), f64::max)
+    let grad_scale = gradient_scale(grad)
+        .max(value.abs() / s.world_size())
         .max(1.0);
     RefineSettings {
         slack_weight: settings.slack_weight * grad_scale,
         ..settings.clone()
     }
+}
+
+/// The objective's gradient scale: its largest component.
+fn gradient_scale(grad: &[Vec3]) -> f64 {
+    grad.iter().map(|g| g.amax()).fold(0.0, f64::max)
 }
 
 /// `trial = x + d` on the free points (`d` over the free variables).

@@ -103,25 +103,26 @@ impl Socp {
         self.nonpositive(e);
     }
 
-    /// The norms `|a_i|` of the local rows (in [`Socp::local_rows`] order).
-    pub fn local_row_norms(&self) -> Vec<f64> {
+    /// The local rows ([`Socp::local_rows`]) with their norms `|a_i|`, for
+    /// [`Socp::local_dual_bound`] once the program is handed to a solver.
+    pub fn local_rows_with_norms(&self) -> Vec<(usize, f64)> {
         let mut sq = vec![0.0; self.rows];
         for (&i, &a) in self.ai.iter().zip(&self.av) {
             sq[i] += a * a;
         }
-        self.local_rows.iter().map(|&i| sq[i].sqrt()).collect()
+        self.local_rows.iter().map(|&i| (i, sq[i].sqrt())).collect()
     }
 
-    /// `Σ_local z_i |a_i|` for the duals `z` of a solution: a bound on `|Σ_local a_iᵀ z_i|`,
-    /// how far the point is from meeting the optimality conditions of the same program without
-    /// its local rows.
+    /// `Σ_local |z_i| |a_i|` for the duals `z` of a solution (`local` from
+    /// [`Socp::local_rows_with_norms`]): a bound on `|Σ_local a_iᵀ z_i|`, how far the point is
+    /// from meeting the optimality conditions of the same program without its local rows.
     /// When it is zero the local rows carry no multiplier, so the point is optimal for any
     /// program that keeps the other rows and whose local rows the point meets (see
     /// [`crate::solve::refine`]'s certificate).
-    pub fn local_dual_bound(rows: &[usize], norms: &[f64], z: &[f64]) -> f64 {
-        rows.iter()
-            .zip(norms)
-            .map(|(&i, &n)| z.get(i).copied().unwrap_or(f64::INFINITY).abs() * n)
+    pub fn local_dual_bound(local: &[(usize, f64)], z: &[f64]) -> f64 {
+        local
+            .iter()
+            .map(|&(i, n)| z.get(i).copied().unwrap_or(f64::INFINITY).abs() * n)
             .sum()
     }
 
