@@ -1,15 +1,19 @@
 //! The point-to-ellipse projection on arbitrary (often near-degenerate) foci, semi-major axes
 //! and queries: finite, on the ellipse, and never farther than a few boundary samples.
-#![no_main]
+// `tests/fuzz_corpus.rs` includes this file to replay the committed corpus on stable.
+#![cfg_attr(not(test), no_main)]
 use coplan::geometry::{ReachabilityEllipse, Vec3};
-use libfuzzer_sys::fuzz_target;
 
 fn num(b: &[u8], i: usize) -> f64 {
     let v = i16::from_le_bytes([b[2 * i], b[2 * i + 1]]) as f64;
     v / 4096.0
 }
 
-fuzz_target!(|data: &[u8]| {
+#[cfg(not(test))]
+libfuzzer_sys::fuzz_target!(|data: &[u8]| check(data));
+
+/// One input: returns, or panics on a broken invariant.
+pub fn check(data: &[u8]) {
     if data.len() < 20 {
         return;
     }
@@ -44,4 +48,4 @@ fuzz_target!(|data: &[u8]| {
             2.0 * a
         );
     }
-});
+}

@@ -1,9 +1,13 @@
 //! The grid schedule planner on tiny generated grids: it returns (found, infeasible or a clear
 //! error), and a found schedule passes the independent brute-force checker.
-#![no_main]
-use libfuzzer_sys::fuzz_target;
+// `tests/fuzz_corpus.rs` includes this file to replay the committed corpus on stable.
+#![cfg_attr(not(test), no_main)]
 
-fuzz_target!(|data: &[u8]| {
+#[cfg(not(test))]
+libfuzzer_sys::fuzz_target!(|data: &[u8]| check(data));
+
+/// One input: returns, or panics on a broken invariant.
+pub fn check(data: &[u8]) {
     if data.len() < 8 {
         return;
     }
@@ -34,4 +38,4 @@ fuzz_target!(|data: &[u8]| {
             "the brute-force checker rejects a found schedule: {bad:?}"
         );
     }
-});
+}

@@ -1,15 +1,19 @@
 //! Every reachability map (the paper's point, plane and segment residuals, and the focal
 //! minimum) on arbitrary foci and zones: finite values and gradients, and the focal minimum
 //! never above the focal sum of a point of the zone.
-#![no_main]
+// `tests/fuzz_corpus.rs` includes this file to replay the committed corpus on stable.
+#![cfg_attr(not(test), no_main)]
 use coplan::geometry::{focal::min_focal_sum, ConvexPolygon, Vec3, Zone};
-use libfuzzer_sys::fuzz_target;
 
 fn num(b: &[u8], i: usize) -> f64 {
     i16::from_le_bytes([b[2 * i], b[2 * i + 1]]) as f64 / 2048.0
 }
 
-fuzz_target!(|data: &[u8]| {
+#[cfg(not(test))]
+libfuzzer_sys::fuzz_target!(|data: &[u8]| check(data));
+
+/// One input: returns, or panics on a broken invariant.
+pub fn check(data: &[u8]) {
     if data.len() < 26 {
         return;
     }
@@ -57,4 +61,4 @@ fuzz_target!(|data: &[u8]| {
         "φ {} above a zone point's sum {sq}",
         f.phi
     );
-});
+}

@@ -1,11 +1,15 @@
 //! The ROS map reader on arbitrary bytes: the part before the first NUL is the map.yaml, the
 //! rest the PGM image. An error or a grid, never a panic; a grid's rectangles cover exactly its
 //! obstacle cells, and coarsened ones cover every one of them.
-#![no_main]
+// `tests/fuzz_corpus.rs` includes this file to replay the committed corpus on stable.
+#![cfg_attr(not(test), no_main)]
 use coplan::ros_map::{OccupancyGrid, RosMapInfo, UnknownCells};
-use libfuzzer_sys::fuzz_target;
 
-fuzz_target!(|data: &[u8]| {
+#[cfg(not(test))]
+libfuzzer_sys::fuzz_target!(|data: &[u8]| check(data));
+
+/// One input: returns, or panics on a broken invariant.
+pub fn check(data: &[u8]) {
     let split = data.iter().position(|&b| b == 0).unwrap_or(data.len());
     let Ok(yaml) = std::str::from_utf8(&data[..split]) else {
         return;
@@ -38,4 +42,4 @@ fuzz_target!(|data: &[u8]| {
             assert_eq!(covered[k], u8::from(o), "cell {k}");
         }
     }
-});
+}

@@ -1,9 +1,13 @@
 //! The scenario loader and validator on arbitrary text, as TOML and as JSON: an error or a
 //! scenario, never a panic; a loaded scenario passes the loader's own invariants.
-#![no_main]
-use libfuzzer_sys::fuzz_target;
+// `tests/fuzz_corpus.rs` includes this file to replay the committed corpus on stable.
+#![cfg_attr(not(test), no_main)]
 
-fuzz_target!(|data: &[u8]| {
+#[cfg(not(test))]
+libfuzzer_sys::fuzz_target!(|data: &[u8]| check(data));
+
+/// One input: returns, or panics on a broken invariant.
+pub fn check(data: &[u8]) {
     let Ok(text) = std::str::from_utf8(data) else {
         return;
     };
@@ -22,4 +26,4 @@ fuzz_target!(|data: &[u8]| {
             }
         }
     }
-});
+}
