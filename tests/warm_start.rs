@@ -35,11 +35,14 @@ fn a_moved_goal_is_replanned_from_the_old_plan_without_admm() {
     assert_eq!(warm.positions[n + after.steps], after.agents[1].goal);
 }
 
+/// A poor initial plan (every agent parked at its start: far from secure and from the goals)
+/// still ends secure. The warm refinement repairs it (its rows never make a step longer or an
+/// obstacle deeper than the start has them, so its first program is always feasible) to a
+/// local optimum near the start; with the warm path off, ADMM runs from it instead.
 #[test]
-fn a_poor_initial_plan_falls_back_to_admm() {
+fn a_poor_initial_plan_still_ends_secure() {
     let s = load("paper.toml", |t| t);
     let mut settings = Settings::for_scenario(&s);
-    // every agent parked at its start: far from secure and from the goals
     let n = s.steps + 1;
     let parked: Vec<_> = s
         .agents
@@ -47,12 +50,7 @@ fn a_poor_initial_plan_falls_back_to_admm() {
         .flat_map(|a| std::iter::repeat_n(a.start, n))
         .collect();
     let sol = pipeline::optimize(&s, &settings, Some(&parked), |_| {}).unwrap();
-    assert!(
-        sol.admm_iterations() > 0,
-        "the warm refinement fell short, ADMM ran"
-    );
     assert!(secure(&s, &sol, &settings));
-    // and without the warm path, ADMM from the same start is secure too
     settings.warm_refine = false;
     let admm = pipeline::optimize(&s, &settings, Some(&parked), |_| {}).unwrap();
     assert!(admm.admm_iterations() > 0 && secure(&s, &admm, &settings));

@@ -7,7 +7,7 @@ use crate::geometry::{Vec3, Zone};
 use crate::solve::problem::Problem;
 use crate::solve::socp::{
     linearization::{Forced, Linearization},
-    Socp,
+    Affine, Socp,
 };
 
 /// An obstacle constraint of ADMM: agent, step and obstacle (ordered so, as the constraints
@@ -260,7 +260,15 @@ fn all_faces(lin: &Linearization) -> Vec<Vec<(Vec3, f64)>> {
 }
 
 /// The refinement's rows: one separating face per straight segment and obstacle (the most
-/// separating at `x⁰`), both free endpoints beyond it by the margin, with one slack.
+/// separating at `x⁰`), both free endpoints beyond it by the margin.
+///
+/// A row never lets its segment get closer to the face than it is at `x⁰`: with `s⁰` the free
+/// endpoints' least separation `nᵀx⁰ − d`, a row that `x⁰` meets (`s⁰ ≥ m`) has no slack, and
+/// one that it misses has a slack `σ ≤ m − s⁰` (it may repair the shortfall, not deepen it).
+/// `d = 0` still meets every row. Without the bound the exact penalty could trade an
+/// obstacle's depth against a window's shortfall, and a round from a start that goes round a
+/// thin wall (the timed guess from the obstacle-aware routes, a door in a hospital floor) pulled
+/// paths through the wall, where no later round could bring them back to its right side.
 pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp) {
     let m = lin.s().security.margin;
     let faces = all_faces(lin);
@@ -279,12 +287,36 @@ pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp) {
         let Some((n, d)) = most_separating_face(&faces[oi], &x, &y) else {
             return;
         };
-        let slack = socp.slack(lin.slack_weight);
-        for p in pts.iter().filter(|p| lin.free(**p)) {
+        let free: Vec<PointRef> = pts.into_iter().filter(|p| lin.free(*p)).collect();
+        let s0 = free
+            .iter()
+            .map(|p| n.dot(&lin.point(*p)) - d)
+            .fold(f64::INFINITY, f64::min);
+        // a shortfall within the solver's precision lowers the row to x⁰ instead (a slack
+        // boxed in [0, 1e-12] is degenerate for an interior-point method)
+        let tiny = 1e-7 * lin.s().world_size();
+        let shortfall = m - s0;
+        let floor = if shortfall > 0.0 && shortfall <= tiny {
+            s0
+        } else {
+            m
+        };
+        let slack = (shortfall > tiny).then(|| {
+            let sigma = socp.slack(lin.slack_weight);
+            // σ ≤ m − s⁰
+            socp.nonpositive_local(&Affine {
+                terms: vec![(sigma, 1.0)],
+                constant: -shortfall,
+            });
+            sigma
+        });
+        for p in free {
             // nᵀx ≥ d + m − σ  ⇔  −nᵀx − σ + d + m ≤ 0
-            let mut e = lin.dot(&(-n), p.to_owned());
-            e.constant += d + m;
-            e.terms.push((slack, -1.0));
+            let mut e = lin.dot(&(-n), p);
+            e.constant += d + floor;
+            if let Some(sigma) = slack {
+                e.terms.push((sigma, -1.0));
+            }
             socp.nonpositive_local(&e);
         }
     });

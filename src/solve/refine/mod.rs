@@ -22,7 +22,9 @@
 //! Variables `d = x − x⁰` (free points only) and a slack `σ ≥ 0` per constraint with a choice in
 //! it (obstacle faces, windows, reachability), penalized by `slack_weight · σ` (an exact
 //! penalty: when ADMM stopped infeasible, or a straight segment cuts an obstacle corner, the
-//! first SOCPs repair it). A round is accepted when the exact-penalty merit
+//! first SOCPs repair it). Obstacle faces and speed limits are never made worse than at `x⁰`:
+//! a row `x⁰` meets has no slack, one it misses has a slack of at most its shortfall, so `d = 0`
+//! is always feasible and a round cannot buy a window's shortfall with a path through a wall. A round is accepted when the exact-penalty merit
 //! `Φ + slack_weight · Σ violations` of the true constraints decreases. Objective: the
 //! scenario's objective's quadratic model `gᵀd + ½ dᵀB d` (exact for `length`; for exploration a
 //! step is accepted only when the true objective decreases, else the trust region halves). A
@@ -212,6 +214,8 @@ struct RoundStep {
     max_slack: f64,
     /// How much the step lowers the objective's quadratic model (`−gᵀd − ½dᵀBd`).
     model_decrease: f64,
+    /// The slacks' share of the SOCP's objective (`Σ weight · σ`).
+    slack_cost: f64,
     /// The local rows' share of the optimality conditions at the step
     /// ([`Socp::local_dual_bound`]), relative to the objective's gradient scale.
     local_dual: f64,
@@ -282,6 +286,7 @@ fn solve_round(
         d: v[..nv].to_vec(),
         max_slack,
         model_decrease: slack_cost - sol.objective,
+        slack_cost,
         local_dual,
     }))
 }
@@ -404,10 +409,11 @@ impl Refinement<'_> {
                 Some(stationary) => {
                     if self.trace {
                         eprintln!(
-                            "refine round {rounds}: SOCP {:.1} ms, objective {:.6}, model slack {:.1e}, local multipliers {:.1e}, violation {:.1e}, trust {:.3}",
+                            "refine round {rounds}: SOCP {:.1} ms, objective {:.6}, model slack {:.1e} (cost {:.1e}), local multipliers {:.1e}, violation {:.1e}, trust {:.3}",
                             t_round.elapsed().as_secs_f64() * 1e3,
                             at.value,
                             step.max_slack,
+                            step.slack_cost,
                             step.local_dual,
                             at.viol.max,
                             delta
@@ -623,21 +629,25 @@ mod tests {
             let (Some(lazy), Some(full)) = (lazy, full) else {
                 continue;
             };
-            let (d_lazy, d_full) = (lazy.d, full.d);
+            let (d_lazy, d_full) = (&lazy.d, &full.d);
             // the length objective is quadratic: its value at the step is the model's
             let value = |d: &[f64]| {
                 let mut trial = x.clone();
                 step_to(&FreePoints::all(&s), &x, d, &mut trial);
                 objective.value_gradient(&trial, &mut grad.clone())
             };
-            let (v_lazy, v_full) = (value(&d_lazy), value(&d_full));
+            let (v_lazy, v_full) = (value(d_lazy), value(d_full));
+            // the SOCPs minimize the model plus the slacks' cost, so where slack remains (the
+            // routes miss windows here) the objective is determined to the solver's precision
+            // of the whole, not of its own value
+            let slack_cost = lazy.slack_cost.max(full.slack_cost);
             assert!(
-                (v_lazy - v_full).abs() <= 1e-5 * v_full.abs(),
-                "{family:?} {seed}: objective {v_lazy} with lazy rows, {v_full} with all"
+                (v_lazy - v_full).abs() <= 1e-5 * v_full.abs() + 1e-7 * slack_cost,
+                "{family:?} {seed}: objective {v_lazy} with lazy rows, {v_full} with all (slack cost {slack_cost:.3e})"
             );
             let gap = d_lazy
                 .iter()
-                .zip(&d_full)
+                .zip(d_full)
                 .map(|(a, b)| (a - b).abs())
                 .fold(0.0, f64::max);
             assert!(gap < 1e-2, "{family:?} {seed}: steps differ by {gap:.2e} m");

@@ -33,7 +33,10 @@ pub struct Linearization<'a> {
 /// certificate (its local rows, [`crate::solve::socp::Socp::local_rows`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum DistanceRow {
-    /// A speed limit: no slack (a start always meets it), the same at every choice.
+    /// A speed limit, the same at every choice: no slack where `x⁰` meets it, else a slack of
+    /// at most `x⁰`'s excess (a round may shorten a step that is too long, never lengthen it,
+    /// and `d = 0` meets the row: a start whose legs are too fast for their times, the meeting
+    /// routes of the timed guess, still gives a feasible program).
     Speed,
     /// An observation or waypoint whose window has one step: with a slack, the same at every
     /// choice.
@@ -158,6 +161,26 @@ impl<'a> Linearization<'a> {
         };
         if kind != DistanceRow::Speed {
             t.terms.push((socp.slack(self.slack_weight), 1.0));
+        } else {
+            // at d = 0 every e is its constant: x⁰'s step. An excess within the solver's
+            // precision widens the limit instead (a slack boxed in [0, 1e-12] is degenerate for
+            // an interior-point method)
+            let now = es
+                .iter()
+                .map(|e| e.constant * e.constant)
+                .sum::<f64>()
+                .sqrt();
+            if now <= limit * (1.0 + 1e-7) {
+                t.constant = limit.max(now);
+            } else {
+                let sigma = socp.slack(self.slack_weight);
+                // σ ≤ |x⁰_p − x⁰_q| − limit
+                socp.nonpositive_local(&Affine {
+                    terms: vec![(sigma, 1.0)],
+                    constant: limit - now,
+                });
+                t.terms.push((sigma, 1.0));
+            }
         }
         if kind == DistanceRow::AtChosenStep {
             socp.cone_local(&t, &es);
