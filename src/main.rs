@@ -62,7 +62,7 @@ enum Command {
     /// Generate a scenario around a planted plan that meets every constraint (feasible by
     /// construction).
     #[command(
-        after_help = "Families: corridor, lanes, patrol, sensors, passage, drones3d, exploration,\nfixed-windows, wide-windows, walls. The same family and seed give the same scenario everywhere.\n\nExamples:\n  coplan generate lanes --seed 7 -o lanes7.toml --planted lanes7-planted.json\n  coplan verify lanes7.toml lanes7-planted.json\n  coplan plan lanes7.toml -o lanes7-plan.json"
+        after_help = "Families: corridor, lanes, patrol, sensors, passage, drones3d, exploration,\nfixed-windows, wide-windows, walls, floors. The same family and seed give the same scenario everywhere.\n\nExamples:\n  coplan generate lanes --seed 7 -o lanes7.toml --planted lanes7-planted.json\n  coplan verify lanes7.toml lanes7-planted.json\n  coplan plan lanes7.toml -o lanes7-plan.json"
     )]
     Generate(GenerateArgs),
     /// Export a plan for other tools: CSV rows, or ROS 2 nav_msgs/Path messages (JSON).
@@ -547,6 +547,25 @@ fn plan_settings(s: &Scenario, args: &PlanArgs) -> Result<Settings, ExitCode> {
     })
 }
 
+/// Ticks as ranges: `[3, 4, 5, 9]` is `3-5, 9`.
+fn tick_list(ticks: &[usize]) -> String {
+    let mut parts: Vec<String> = Vec::new();
+    let mut i = 0;
+    while i < ticks.len() {
+        let mut j = i;
+        while j + 1 < ticks.len() && ticks[j + 1] == ticks[j] + 1 {
+            j += 1;
+        }
+        parts.push(if j > i {
+            format!("{}-{}", ticks[i], ticks[j])
+        } else {
+            ticks[i].to_string()
+        });
+        i = j + 1;
+    }
+    parts.join(", ")
+}
+
 /// Reports what the schedule step did.
 fn report_schedule_step(step: &ScheduleStep, s: &Scenario, args: &PlanArgs) {
     let quiet = args.quiet;
@@ -558,13 +577,13 @@ fn report_schedule_step(step: &ScheduleStep, s: &Scenario, args: &PlanArgs) {
         }
         ScheduleStep::Infeasible(_) if quiet => {}
         ScheduleStep::Infeasible(inf) => {
-            eprintln!("no secure plan: the scenario has no [[schedule]] and the grid planner proves none exists on its grid within the horizon (arrival ticks {:?} infeasible); `coplan schedule {} --suggest-sensors` proposes extra sensors", inf.infeasible, args.scenario.display());
+            // a proof about the grid (cell centres, whole ticks), not about the scenario: the
+            // optimizer still plans with the agents observed at start and goal only, and the
+            // verifier's verdict on that plan is the answer
+            eprintln!("note: no [[schedule]] in {}, and the grid planner proves that none exists on its grid ({} x {} cells of {:.3} m, arrival ticks {} infeasible); the agents are observed only at start and goal, and the verifier judges that plan; `coplan schedule {} --suggest-sensors` proposes extra sensors", args.scenario.display(), inf.grid.nx, inf.grid.ny, inf.grid.cell, tick_list(&inf.infeasible), args.scenario.display());
             for coplan::schedule::Culprit { agent: a, .. } in &inf.culprits {
-                eprintln!("  {} cannot be secured", s.agents[*a].name);
+                eprintln!("  on the grid, {} cannot be secured", s.agents[*a].name);
             }
-            eprintln!(
-                "  the plan is still written (observed at start and goal only), with its verdict"
-            );
         }
         ScheduleStep::Unavailable(e) => {
             if !quiet {

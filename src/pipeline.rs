@@ -779,11 +779,11 @@ pub struct Planned {
 }
 
 impl Planned {
-    /// Every constraint met and secure, and no proof that no secure schedule exists.
+    /// Every constraint met and secure: the independent verifier's verdict on the plan. (The
+    /// grid planner's proof that no schedule exists is about its grid, cell centres and whole
+    /// ticks: a plan observed at start and goal only can still be secure, and then it is.)
     pub fn secure(&self) -> bool {
-        self.report.constraints_ok()
-            && self.report.secure()
-            && !matches!(self.schedule, ScheduleStep::Infeasible(_))
+        self.report.constraints_ok() && self.report.secure()
     }
 }
 

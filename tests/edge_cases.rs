@@ -264,8 +264,14 @@ fn a_forbidden_zone_outside_the_boundary_is_warned_about() {
         w[0].starts_with("world.forbidden[2] (far): lies 22.000 m outside"),
         "{w:?}"
     );
-    for f in std::fs::read_dir(&dir).unwrap() {
-        let s = coplan::scenario::Scenario::from_file(&f.unwrap().path()).unwrap();
+    // every bundled scenario (scenarios/hard/ holds the known-hard ones, checked below)
+    let files = std::fs::read_dir(&dir)
+        .unwrap()
+        .chain(std::fs::read_dir(dir.join("hard")).unwrap())
+        .map(|f| f.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"));
+    for f in files {
+        let s = coplan::scenario::Scenario::from_file(&f).unwrap();
         assert!(s.warnings().is_empty(), "{}: {:?}", s.name, s.warnings());
     }
 }

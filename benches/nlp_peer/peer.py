@@ -17,7 +17,9 @@ The NLP model (what an NLP user would write):
 - boundary: every edge halfplane shrunk by the margin (box: per axis);
 - obstacles: per straight segment and obstacle, both endpoints beyond one face (the most
   separating face at the start point) by the margin: the whole segment is outside;
-- waypoints, co-observations, sensors at the step coplan used, tightened as coplan tightens;
+- waypoints, co-observations, sensors at the step coplan used, tightened as coplan tightens
+  (max(r - m, r/2)); a third solve takes the scenario as written (no margin, no tightening):
+  the ratio coplan / that NLP is what coplan's tightening costs;
 - reachability, for every interval between consecutive observations and every forbidden zone:
   a separating hyperplane with unit normal n (a variable) such that every vertex v of the zone
   has n.v >= h(n), h the support function of the ellipse with the interval's foci and semi-major
@@ -97,7 +99,7 @@ def add(opti, c):
     opti.subject_to(c)
 
 
-def solve(scn, plan, cold=False):
+def solve(scn, plan, cold=False, as_written=False):
     t_build = time.perf_counter()
     dim = len(scn["agents"][0]["start"])
     T, N = scn["time"]["horizon"], scn["time"]["steps"]
@@ -115,7 +117,9 @@ def solve(scn, plan, cold=False):
         lo, hi = world["boundary_box"]["min"], world["boundary_box"]["max"]
         size = math.dist(lo, hi)
         bfaces = [f for f in box_faces(lo, hi) if dim == 3 or abs(f[0][2] if len(f[0]) > 2 else 0) == 0]
-    margin = scn.get("security", {}).get("margin", 2e-3 * size)
+    margin = 0.0 if as_written else scn.get("security", {}).get("margin", 2e-3 * size)
+    # coplan tightens a radius r to max(r - m, r/2); as written, nothing is tightened
+    tight = (lambda r: r) if as_written else (lambda r: max(r - margin, 0.5 * r))
     names = [a["name"] for a in scn["agents"]]
     idx = {n: i for i, n in enumerate(names)}
     traj = {a["name"]: a["trajectory"] for a in plan["agents"]}
@@ -138,7 +142,7 @@ def solve(scn, plan, cold=False):
                     opti.set_initial(v, traj[a["name"]][j])
                 pts.append(v)
         X.append(pts)
-        lim = (vmax_i * dt * (1 - 1e-4)) ** 2
+        lim = (vmax_i * dt * (1.0 if as_written else 1 - 1e-4)) ** 2
         for j in range(N):
             d = pts[j + 1] - pts[j]
             add(opti, ca.dot(d, d) <= lim)
@@ -175,7 +179,7 @@ def solve(scn, plan, cold=False):
             if k not in used and o["step"] == step and {o["agent"], o["by"]} == {a, b}:
                 used.add(k)
         d = X[idx[a]][step] - X[idx[b]][step]
-        lim = max(r_obs - margin, 0.5 * r_obs)
+        lim = tight(r_obs)
         add(opti, ca.dot(d, d) <= lim ** 2)
         obs_steps[a].add(step)
         obs_steps[b].add(step)
@@ -184,7 +188,7 @@ def solve(scn, plan, cold=False):
         for a in sen.get("agents", []):
             step = min(range(lo_, hi_ + 1), key=lambda j: math.dist(traj[a][j], sen["position"]))
             d = X[idx[a]][step] - ca.DM(sen["position"])
-            lim = max(sen["radius"] - margin, 0.5 * sen["radius"])
+            lim = tight(sen["radius"])
             add(opti, ca.dot(d, d) <= lim ** 2)
             obs_steps[a].add(step)
     for w in scn.get("waypoints", []):
@@ -193,7 +197,7 @@ def solve(scn, plan, cold=False):
         step = min(range(lo_, hi_ + 1), key=lambda j: math.dist(traj[a][j], w["position"]))
         rad = w.get("radius", 1e-3 * size)
         d = X[idx[a]][step] - ca.DM(w["position"])
-        add(opti, ca.dot(d, d) <= (0.5 * rad) ** 2)
+        add(opti, ca.dot(d, d) <= tight(rad) ** 2)
     # reachability
     for i, a in enumerate(scn["agents"]):
         vmax_i = a.get("vmax", vmax)
@@ -266,9 +270,12 @@ def run(path, label):
         return {"case": label, "coplan": "skipped (exploration objective)"}
     status, value, t_nlp, _ = solve(scn, plan)
     cold_status, cold_value, _, t_cold = solve(scn, plan, cold=True)
+    # the scenario as written: no margin, no tightened radius (from coplan's plan)
+    written_status, written_value, _, _ = solve(scn, plan, as_written=True)
     return {"case": label, "coplan": "secure", "coplan_objective": length(plan), "coplan_s": t_coplan,
             "nlp_status": status, "nlp_objective": value, "nlp_s": t_nlp,
-            "cold_status": cold_status, "cold_objective": cold_value, "cold_s": t_cold}
+            "cold_status": cold_status, "cold_objective": cold_value, "cold_s": t_cold,
+            "written_status": written_status, "written_objective": written_value}
 
 
 def main():
@@ -306,6 +313,12 @@ def main():
         cratio = sorted(r["coplan_objective"] / r["cold_objective"] for r in cold) or [float("nan")]
         times = sorted(r["cold_s"] / r["coplan_s"] for r in cold) or [float("nan")]
         print(f"| {fam} | {len(rs)} | {ratios[len(ratios)//2]:.6f} | {ratios[-1]:.6f} | {len(cold)} | {cratio[len(cratio)//2]:.4f} | {times[len(times)//2]:.1f} |")
+    written = sorted(r["coplan_objective"] / r["written_objective"] for r in rows
+                     if r.get("written_status") == "solved" and r["written_objective"] > 0)
+    if written:
+        q = lambda f: written[min(len(written) - 1, int(f * len(written)))]
+        print(f"\ncoplan / NLP on the scenario as written (no margin, radii untightened; the NLP from coplan's plan and steps): "
+              f"{len(written)} cases, median {q(0.5):.5f}, p90 {q(0.9):.5f}, max {written[-1]:.5f}")
 
 
 if __name__ == "__main__":

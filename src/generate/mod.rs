@@ -18,6 +18,8 @@
 //! family, the seed draws the sizes (1 to 12 agents, 30 to 200 steps), shapes (clockwise and
 //! counter-clockwise polygons, octagonal boundaries) and windows.
 
+mod floors;
+
 use crate::geometry::{focal::min_focal_sum, Vec3, Zone};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -47,11 +49,14 @@ pub enum Family {
     /// Non-convex walls (L, U and T `outline`s) next to the planted paths, and non-convex
     /// forbidden zones.
     Walls,
+    /// Floors: straight walls across the field with doors where the planted paths cross them,
+    /// their pieces turning into L and U outlines (wards) where the paths leave room.
+    Floors,
 }
 
 impl Family {
     /// Every family, in table order.
-    pub const ALL: [Family; 10] = [
+    pub const ALL: [Family; 11] = [
         Family::Corridor,
         Family::Lanes,
         Family::Patrol,
@@ -62,6 +67,7 @@ impl Family {
         Family::FixedWindows,
         Family::WideWindows,
         Family::Walls,
+        Family::Floors,
     ];
 
     /// The family's name on the command line.
@@ -77,6 +83,7 @@ impl Family {
             Family::FixedWindows => "fixed-windows",
             Family::WideWindows => "wide-windows",
             Family::Walls => "walls",
+            Family::Floors => "floors",
         }
     }
 
@@ -159,6 +166,8 @@ struct Params {
     exploration: bool,
     /// Obstacles and some zones are non-convex outlines (L, U, T).
     outlines: bool,
+    /// Walls across the field with doors at the planted crossings (`floors.rs`).
+    walls: usize,
 }
 
 fn params(family: Family, rng: &mut ChaCha8Rng) -> Params {
@@ -193,6 +202,7 @@ fn params(family: Family, rng: &mut ChaCha8Rng) -> Params {
         zones: rng.random_range(1..=4),
         exploration: false,
         outlines: false,
+        walls: 0,
     };
     match family {
         Family::Corridor => {
@@ -234,6 +244,12 @@ fn params(family: Family, rng: &mut ChaCha8Rng) -> Params {
             p.hug = true;
             p.outlines = true;
         }
+        Family::Floors => {
+            p.walls = rng.random_range(1..=3);
+            p.obstacles = rng.random_range(0..=2);
+            p.clearance = rng.random_range(0.25..0.4);
+            p.outlines = true;
+        }
     }
     p
 }
@@ -244,6 +260,7 @@ pub fn generate(family: Family, seed: u64) -> Generated {
     let p = params(family, &mut rng);
     let mut w = World::new(&p, &mut rng);
     w.plant(&p, &mut rng);
+    w.place_walls(&p, &mut rng);
     w.place_obstacles(&p, &mut rng);
     w.place_zones(&p, &mut rng, family);
     Generated {
