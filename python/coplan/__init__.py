@@ -293,12 +293,12 @@ class Plan:
         """Audits these trajectories again from the scenario alone."""
         return verify(self.scenario, self.trajectories, tol=tol, strict=strict)
 
-    def figure(self, format: str = "svg") -> "str | bytes":
-        """coplan's own figure of the plan: ``svg`` or ``html`` text, or ``png`` bytes."""
-        if format not in ("svg", "html", "png"):
-            raise InputError(f"figure: -: format is {format!r}, expected 'svg', 'html' or 'png'")
-        data = bytes(_coplan.render(self.scenario._native, self.to_json(), format))
-        return data if format == "png" else data.decode("utf-8")
+    def figure(self, format: str = "svg") -> str:
+        """coplan's own figure of the plan: ``svg`` or ``html`` text."""
+        if format not in ("svg", "html"):
+            raise InputError(f"figure: -: format is {format!r}, expected 'svg' or 'html'")
+        data = _coplan.render(self.scenario._native, self.to_json(), format)
+        return bytes(data).decode("utf-8")
 
     def plot(self, ax=None, *, ellipses: bool = True, observations: bool = True):
         """Draws the plan on a matplotlib axes (a new figure when ``ax`` is None) and returns
