@@ -7,7 +7,7 @@ use crate::geometry::{Vec3, Zone};
 use crate::solve::problem::Problem;
 use crate::solve::socp::{
     linearization::{Forced, Linearization},
-    Affine, Socp,
+    Socp,
 };
 
 /// An obstacle constraint of ADMM: agent, step and obstacle (ordered so, as the constraints
@@ -271,6 +271,9 @@ fn all_faces(lin: &Linearization) -> Vec<Vec<(Vec3, f64)>> {
 /// paths through the wall, where no later round could bring them back to its right side.
 pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp) {
     let m = lin.s().security.margin;
+    // a shortfall within the solver's precision lowers the row to x⁰ instead (a slack boxed in
+    // [0, 1e-12] is degenerate for an interior-point method)
+    let tiny = 1e-7 * lin.s().world_size();
     let faces = all_faces(lin);
     for_each_reachable_segment(lin, |oi, a, j| {
         let pts = [
@@ -287,30 +290,20 @@ pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp) {
         let Some((n, d)) = most_separating_face(&faces[oi], &x, &y) else {
             return;
         };
-        let free: Vec<PointRef> = pts.into_iter().filter(|p| lin.free(*p)).collect();
+        let free = [(pts[0], x), (pts[1], y)].map(|(p, at)| lin.free(p).then_some((p, at)));
         let s0 = free
             .iter()
-            .map(|p| n.dot(&lin.point(*p)) - d)
+            .flatten()
+            .map(|(_, at)| n.dot(at) - d)
             .fold(f64::INFINITY, f64::min);
-        // a shortfall within the solver's precision lowers the row to x⁰ instead (a slack
-        // boxed in [0, 1e-12] is degenerate for an interior-point method)
-        let tiny = 1e-7 * lin.s().world_size();
         let shortfall = m - s0;
         let floor = if shortfall > 0.0 && shortfall <= tiny {
             s0
         } else {
             m
         };
-        let slack = (shortfall > tiny).then(|| {
-            let sigma = socp.slack(lin.slack_weight);
-            // σ ≤ m − s⁰
-            socp.nonpositive_local(&Affine {
-                terms: vec![(sigma, 1.0)],
-                constant: -shortfall,
-            });
-            sigma
-        });
-        for p in free {
+        let slack = (shortfall > tiny).then(|| socp.bounded_slack(lin.slack_weight, shortfall));
+        for (p, _) in free.into_iter().flatten() {
             // nᵀx ≥ d + m − σ  ⇔  −nᵀx − σ + d + m ≤ 0
             let mut e = lin.dot(&(-n), p);
             e.constant += d + floor;

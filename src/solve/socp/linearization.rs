@@ -173,13 +173,8 @@ impl<'a> Linearization<'a> {
             if now <= limit * (1.0 + 1e-7) {
                 t.constant = limit.max(now);
             } else {
-                let sigma = socp.slack(self.slack_weight);
-                // σ ≤ |x⁰_p − x⁰_q| − limit
-                socp.nonpositive_local(&Affine {
-                    terms: vec![(sigma, 1.0)],
-                    constant: limit - now,
-                });
-                t.terms.push((sigma, 1.0));
+                t.terms
+                    .push((socp.bounded_slack(self.slack_weight, now - limit), 1.0));
             }
         }
         if kind == DistanceRow::AtChosenStep {

@@ -77,6 +77,18 @@ impl Socp {
         self.n - 1
     }
 
+    /// A new slack variable costing `weight` per unit and bounded by `max` (`σ ≤ max`, a local
+    /// row: `max` is a shortfall at the point the program is built at); its column. A row with
+    /// such a slack may repair its shortfall at `x⁰` but never deepen it.
+    pub fn bounded_slack(&mut self, weight: f64, max: f64) -> usize {
+        let sigma = self.slack(weight);
+        self.nonpositive_local(&Affine {
+            terms: vec![(sigma, 1.0)],
+            constant: -max,
+        });
+        sigma
+    }
+
     fn row(&mut self, a: &[(usize, f64)], b: f64) {
         for &(j, v) in a {
             self.ai.push(self.rows);
