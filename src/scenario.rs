@@ -257,6 +257,14 @@ pub const MAX_AGENT_STEPS: usize = 2_000_000;
 pub const MAX_FIELD_CELLS: f64 = 1e6;
 /// Most cells of the schedule planner's grid (`[grid] cell`).
 pub const MAX_GRID_CELLS: f64 = 2e5;
+/// The default `[security] margin`, as a fraction of the world's diagonal. The margin is a
+/// numerical device: the optimizer's constraints tightened by it hold at the final plan to the
+/// SOCP's accuracy (about 1e-9 m), so it only needs to be well above that and well below any
+/// distance that matters. It was 2e-3 until issue 24: 0.02-0.04 m on the generated scenarios,
+/// which cost a median 1.8 % of the objective (p90 3.4 %) against an NLP solver on the scenario
+/// as written; at 2e-5 the cost is a median 0.02 % (p90 0.04 %) and the corpus is as secure.
+/// A margin a user wants for robots that track their plan inexactly is theirs to set.
+pub const DEFAULT_MARGIN: f64 = 2e-5;
 
 /// The workspace boundary (C2: every agent stays inside).
 #[derive(Clone, Debug, PartialEq)]
@@ -1465,7 +1473,7 @@ impl Validator<'_> {
         Ok(objective)
     }
 
-    /// `[security]`; the default margin is 2e-3 of the world's size.
+    /// `[security]`; the default margin is [`DEFAULT_MARGIN`] of the world's size.
     fn security(&self, rs: RawSecurity, world_size: f64) -> Result<Security, InputError> {
         let nonneg = |field: &str, v: Option<f64>, default: f64| -> Result<f64, InputError> {
             match v {
@@ -1489,7 +1497,7 @@ impl Validator<'_> {
         Ok(Security {
             reachability: rs.reachability.unwrap_or(true),
             formulation,
-            margin: nonneg("security.margin", rs.margin, 2e-3 * world_size)?,
+            margin: nonneg("security.margin", rs.margin, DEFAULT_MARGIN * world_size)?,
         })
     }
 

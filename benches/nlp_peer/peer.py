@@ -117,7 +117,9 @@ def solve(scn, plan, cold=False, as_written=False):
         lo, hi = world["boundary_box"]["min"], world["boundary_box"]["max"]
         size = math.dist(lo, hi)
         bfaces = [f for f in box_faces(lo, hi) if dim == 3 or abs(f[0][2] if len(f[0]) > 2 else 0) == 0]
-    margin = 0.0 if as_written else scn.get("security", {}).get("margin", 2e-3 * size)
+    # the margin coplan tightened by: the plan says (the scenario's, or less after a retry)
+    used = plan.get("solver", {}).get("security_margin")
+    margin = 0.0 if as_written else (used if used is not None else scn.get("security", {}).get("margin", 2e-5 * size))
     # coplan tightens a radius r to max(r - m, r/2); as written, nothing is tightened
     tight = (lambda r: r) if as_written else (lambda r: max(r - margin, 0.5 * r))
     names = [a["name"] for a in scn["agents"]]
