@@ -816,7 +816,8 @@ pub fn plan(
         warm_refine: settings.warm_refine && init.is_some(),
         ..settings.clone()
     };
-    let init = init.map(<[Vec3]>::to_vec).or(scheduled.trajectories);
+    let grid = init.is_none().then_some(scheduled.trajectories).flatten();
+    let init = init.map(<[Vec3]>::to_vec).or_else(|| grid.clone());
     let solution = optimize(s, &warm, init.as_deref(), |p| on(PlanEvent::Iteration(p)))?;
     let (file, report) = plan_file(s, &solution, settings, tol);
     let mut planned = Planned {
@@ -825,6 +826,17 @@ pub fn plan(
         file,
         report,
     };
+    // ADMM from the grid plan may lose a meeting the grid plan keeps (ADMM's penalty trades
+    // one constraint against another; the hospital floor's three robots ended violated): the
+    // refinement from the grid plan itself, whose every segment already meets the schedule,
+    // then keeps it met while it shortens the paths
+    let done = |p: &Planned| p.solution.status == PlanStatus::Converged && p.secure();
+    if let (Some(grid), false) = (&grid, done(&planned)) {
+        let margin = s.security.margin;
+        if let Some(better) = replan_from(s, settings, tol, &planned, margin, grid, &mut on)? {
+            planned = better;
+        }
+    }
     // a plan short of the optimizer's tightened constraints (or insecure because of them) is
     // re-planned with smaller margins; nothing to gain when the schedule is proven impossible
     // or the reachability constraints are off
@@ -834,7 +846,8 @@ pub fn plan(
         if hopeless || (converged && (planned.secure() || !settings.admm.reachability)) {
             break;
         }
-        if let Some(better) = with_margin(s, settings, tol, &planned, margin, &mut on)? {
+        let init = planned.solution.positions.clone();
+        if let Some(better) = replan_from(s, settings, tol, &planned, margin, &init, &mut on)? {
             planned = better;
         }
     }
@@ -852,15 +865,16 @@ fn smaller_margins(margin: f64) -> Vec<f64> {
     }
 }
 
-/// A re-plan of `planned` (its trajectories as the warm start) with the optimizer's margin set
-/// to `margin`, judged on the scenario as written; `Some` when it is better (secure and
-/// converged, or secure where `planned` was not).
-fn with_margin(
+/// A re-plan warm-started from `init` (`planned`'s trajectories, or the grid plan's) with the
+/// optimizer's margin set to `margin`, judged on the scenario as written; `Some` when it is
+/// better than `planned` (secure and converged, or secure where `planned` was not).
+fn replan_from(
     s: &Scenario,
     settings: &Settings,
     tol: f64,
     planned: &Planned,
     margin: f64,
+    init: &[Vec3],
     on: &mut (impl FnMut(PlanEvent) + Send),
 ) -> Result<Option<Planned>, OptimizeError> {
     let mut relaxed = s.clone();
@@ -869,7 +883,6 @@ fn with_margin(
         warm_refine: true,
         ..settings.clone()
     };
-    let init = &planned.solution.positions;
     let solution = optimize(&relaxed, &warm, Some(init), |p| on(PlanEvent::Iteration(p)))?;
     let (mut file, report) = plan_file(s, &solution, settings, tol);
     if let Some(block) = file.solver.as_mut() {
