@@ -3,7 +3,7 @@
 
 use clap::{Parser, Subcommand};
 use coplan::pipeline::{PlanEvent, ScheduleResult, ScheduleStep};
-use coplan::plan::{write_atomic, PlanFile};
+use coplan::plan::{write_atomic, write_atomic_all, PlanFile};
 use coplan::scenario::{Formulation, InputError, Scenario};
 use coplan::solve::Settings;
 use coplan::verify::attack::Witness;
@@ -11,6 +11,22 @@ use std::fmt::Write as _;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Set when a message could not be written to standard error (a full device, a closed pipe):
+/// the run still finishes its work, and [`main`] then ends with exit status 2.
+static STDERR_FAILED: AtomicBool = AtomicBool::new(false);
+
+/// `eprintln!` that never panics (the standard one does when standard error cannot be written):
+/// a failed write sets [`STDERR_FAILED`]. Every message of the command line goes through it.
+macro_rules! eprintln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        if writeln!(std::io::stderr(), $($arg)*).is_err() {
+            STDERR_FAILED.store(true, Ordering::Relaxed);
+        }
+    }};
+}
 
 /// coplan's exit statuses (docs/formats.md, "Command line").
 #[derive(Clone, Copy, Debug)]
@@ -379,10 +395,37 @@ fn summarize(out: &mut String, report: &coplan::verify::Report, strict: bool) {
 
 /// Whether two paths name the same file (after resolving both, when they exist).
 fn same_file(a: &Path, b: &Path) -> bool {
-    match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
-        (Ok(x), Ok(y)) => x == y,
-        _ => a == b,
+    resolved(a) == resolved(b)
+}
+
+/// `p` with its links and `..` resolved, also when the file does not exist yet (its folder is
+/// resolved and its name appended).
+fn resolved(p: &Path) -> PathBuf {
+    if let Ok(c) = std::fs::canonicalize(p) {
+        return c;
     }
+    let parent = p
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    match (std::fs::canonicalize(parent), p.file_name()) {
+        (Ok(dir), Some(name)) => dir.join(name),
+        _ => p.to_path_buf(),
+    }
+}
+
+/// Refuses two outputs of one command that are the same file (one would be lost).
+fn refuse_same_output(flags: [&str; 2], a: &Path, b: &Path) -> Result<(), ExitCode> {
+    if same_file(a, b) {
+        eprintln!(
+            "error: {}: {} and {} name the same file; one of the two outputs would be lost",
+            b.display(),
+            flags[0],
+            flags[1]
+        );
+        return Err(Exit::BadInput.into());
+    }
+    Ok(())
 }
 
 /// Refuses an output path that would overwrite one of the inputs.
@@ -438,6 +481,22 @@ fn emit(text: &str) -> Result<(), ExitCode> {
         })
 }
 
+/// `--tol` when the audit accepts it for `s` ([`coplan::verify::checked_tolerance`]).
+fn checked_tolerance(s: &Scenario, tol: f64) -> Result<f64, ExitCode> {
+    coplan::verify::checked_tolerance(s, tol).map_err(|e| {
+        eprintln!("error: --tol: {e}");
+        Exit::BadInput.into()
+    })
+}
+
+/// Writes every output or none ([`write_atomic_all`]); the error names the one that failed.
+fn write_outputs(outputs: &[(&Path, &[u8])]) -> Result<(), ExitCode> {
+    write_atomic_all(outputs).map_err(|(path, e)| {
+        eprintln!("error: {}: cannot write: {e}", path.display());
+        Exit::BadInput.into()
+    })
+}
+
 fn write_output(path: &Path, data: &[u8]) -> Result<(), ExitCode> {
     write_atomic(path, data).map_err(|e| {
         eprintln!("error: {}: cannot write: {e}", path.display());
@@ -447,7 +506,7 @@ fn write_output(path: &Path, data: &[u8]) -> Result<(), ExitCode> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    match cli.command {
+    let code = match cli.command {
         Command::Plan(args) => plan_command(args),
         Command::Verify(args) => verify_command(args),
         Command::Schedule(args) => schedule_command(args),
@@ -455,7 +514,12 @@ fn main() -> ExitCode {
         Command::Export(args) => export_command(args),
         Command::Render(args) => render_command(args),
         Command::ImportMap(args) => import_map_command(args),
+    };
+    // a verdict or an error the user could not read is not a success
+    if STDERR_FAILED.load(Ordering::Relaxed) {
+        return Exit::BadInput.into();
     }
+    code
 }
 
 /// `coplan plan`: check the outputs, load, schedule, optimize, write, summarize.
@@ -468,6 +532,7 @@ fn plan_command(args: PlanArgs) -> ExitCode {
 fn run_plan(args: &PlanArgs) -> Result<ExitCode, ExitCode> {
     check_plan_outputs(args)?;
     let mut s = load(&args.scenario)?;
+    checked_tolerance(&s, args.tol)?;
     let settings = plan_settings(&s, args)?;
     let init = match &args.init {
         Some(p) => Some(
@@ -481,18 +546,24 @@ fn run_plan(args: &PlanArgs) -> Result<ExitCode, ExitCode> {
     let planned = plan_with_progress(&mut s, &settings, init.as_deref(), args)?;
     let file = &planned.file;
     let json = file.to_json();
-    if args.output == "-" {
-        emit(&json)?;
-    } else {
-        write_output(Path::new(&args.output), json.as_bytes())?;
-    }
-    if let Some(fig) = &args.figure {
-        let bytes =
+    // the plan and its figure are written together or not at all
+    let figure = match &args.figure {
+        Some(fig) => Some((
+            fig.as_path(),
             coplan::render::figure(&s, file, &[], &lowercase_extension(fig)).map_err(|e| {
                 eprintln!("error: {}: {e}", fig.display());
                 Exit::BadInput
-            })?;
-        write_output(fig, &bytes)?;
+            })?,
+        )),
+        None => None,
+    };
+    let mut outputs: Vec<(&Path, &[u8])> = figure.iter().map(|(p, b)| (*p, &b[..])).collect();
+    if args.output != "-" {
+        outputs.insert(0, (Path::new(&args.output), json.as_bytes()));
+    }
+    write_outputs(&outputs)?;
+    if args.output == "-" {
+        emit(&json)?;
     }
     let block = file.solver.as_ref().expect("written above");
     eprintln!("{}", plan_summary(&s, block, &planned.report, args));
@@ -524,6 +595,9 @@ fn check_plan_outputs(args: &PlanArgs) -> Result<(), ExitCode> {
             inputs.push(i.as_path());
         }
         refuse_overwrite("--output", Path::new(&args.output), &inputs)?;
+        if let Some(fig) = &args.figure {
+            refuse_same_output(["--output", "--figure"], Path::new(&args.output), fig)?;
+        }
     }
     Ok(())
 }
@@ -714,6 +788,7 @@ fn run_verify(args: VerifyArgs) -> Result<ExitCode, ExitCode> {
         refuse_overwrite("--attacks", a, &[scenario.as_path(), plan.as_path()])?;
     }
     let mut s = load(&scenario)?;
+    checked_tolerance(&s, tol)?;
     // a scenario without [[schedule]]: the same grid planner run as `coplan plan`
     // (deterministic) reconstructs the schedule, so the verdict stays derived from the
     // scenario alone
@@ -1048,6 +1123,11 @@ fn generate_command(args: GenerateArgs) -> ExitCode {
         );
         return Exit::BadInput.into();
     };
+    if let (Some(o), Some(p)) = (&output, &planted) {
+        if let Err(c) = refuse_same_output(["--output", "--planted"], o, p) {
+            return c;
+        }
+    }
     let g = coplan::generate::generate(f, seed);
     let s = match Scenario::from_str(&g.toml, "generated", false) {
         Ok(s) => s,
@@ -1056,21 +1136,19 @@ fn generate_command(args: GenerateArgs) -> ExitCode {
             return Exit::Internal.into();
         }
     };
-    if let Some(p) = &planted {
-        if let Err(c) = write_output(p, g.planted_plan_json(s.dt).as_bytes()) {
-            return c;
-        }
+    // the scenario and its planted plan are written together or not at all
+    let plan_json = g.planted_plan_json(s.dt);
+    let outputs: Vec<(&Path, &[u8])> = output
+        .iter()
+        .map(|p| (p.as_path(), g.toml.as_bytes()))
+        .chain(planted.iter().map(|p| (p.as_path(), plan_json.as_bytes())))
+        .collect();
+    if let Err(c) = write_outputs(&outputs) {
+        return c;
     }
-    match &output {
-        Some(p) => {
-            if let Err(c) = write_output(p, g.toml.as_bytes()) {
-                return c;
-            }
-        }
-        None => {
-            if let Err(c) = emit(&g.toml) {
-                return c;
-            }
+    if output.is_none() {
+        if let Err(c) = emit(&g.toml) {
+            return c;
         }
     }
     Exit::Success.into()
@@ -1189,7 +1267,19 @@ fn import_map_command(args: ImportMapArgs) -> ExitCode {
             UnknownArg::Free => coplan::ros_map::UnknownCells::Free,
         };
         let map = coplan::ros_map::RosMap::load(&args.map, unknown).map_err(|e| input_error(&e))?;
+        if let Some(o) = &args.output {
+            refuse_overwrite("--output", o, &[map.image_path.as_path()])?;
+        }
         let rects = map.obstacle_rectangles(args.coarsen);
+        if rects.len() > coplan::ros_map::MAX_MAP_OBSTACLES {
+            eprintln!(
+                "error: {}: image: {} obstacle rectangles, more than the {} an import writes; --coarsen K merges K x K cells first",
+                args.map.display(),
+                rects.len(),
+                coplan::ros_map::MAX_MAP_OBSTACLES
+            );
+            return Err(Exit::BadInput.into());
+        }
         let world = map.world_table(&rects, &args.prefix);
         let text = match &args.into {
             Some(base) => {

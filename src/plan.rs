@@ -233,14 +233,64 @@ impl PlanFile {
 /// Writes `contents` to `path` atomically (temporary file in the same folder, then rename), so a
 /// failed run never leaves a partial file.
 pub fn write_atomic(path: &Path, contents: &[u8]) -> std::io::Result<()> {
-    // anything that exists and is not a regular file (a device, a pipe) is written in place,
-    // never replaced; a symlink is followed (its target is what gets written)
-    match std::fs::metadata(path) {
-        Ok(m) if !m.is_file() => {
-            use std::io::Write;
-            let mut f = std::fs::OpenOptions::new().write(true).open(path)?;
-            return f.write_all(contents).and_then(|_| f.flush());
+    write_atomic_all(&[(path, contents)]).map_err(|(_, e)| e)
+}
+
+/// Writes every `(path, contents)` or none: each regular file goes to a temporary file in its
+/// folder first, and only when all of them are written are they renamed over their targets (a
+/// missing folder or a full disk for the last output leaves none of them behind). Anything that
+/// exists and is not a regular file (a device, a pipe) is written in place, never replaced,
+/// after the others are staged; a symlink is followed (its target is what gets written). The
+/// error names the output that failed.
+pub fn write_atomic_all<'a>(
+    outputs: &[(&'a Path, &[u8])],
+) -> Result<(), (&'a Path, std::io::Error)> {
+    type Staged<'p> = (std::path::PathBuf, std::path::PathBuf, &'p Path);
+    let mut staged: Vec<Staged<'a>> = Vec::new();
+    let discard = |staged: &[Staged]| {
+        for (tmp, _, _) in staged {
+            let _ = std::fs::remove_file(tmp);
         }
+    };
+    let mut in_place = Vec::new();
+    for &(path, contents) in outputs {
+        match staged_file(path, contents) {
+            Ok(Some((tmp, target))) => staged.push((tmp, target, path)),
+            Ok(None) => in_place.push((path, contents)),
+            Err(e) => {
+                discard(&staged);
+                return Err((path, e));
+            }
+        }
+    }
+    for (path, contents) in in_place {
+        use std::io::Write;
+        let written = std::fs::OpenOptions::new()
+            .write(true)
+            .open(path)
+            .and_then(|mut f| f.write_all(contents).and_then(|_| f.flush()));
+        if let Err(e) = written {
+            discard(&staged);
+            return Err((path, e));
+        }
+    }
+    for (i, (tmp, target, path)) in staged.iter().enumerate() {
+        if let Err(e) = std::fs::rename(tmp, target) {
+            discard(&staged[i..]);
+            return Err((path, e));
+        }
+    }
+    Ok(())
+}
+
+/// `contents` in a temporary file next to `path`'s target: `(temporary, target)`, or `None`
+/// when `path` exists and is not a regular file (written in place). Nothing is left on error.
+fn staged_file(
+    path: &Path,
+    contents: &[u8],
+) -> std::io::Result<Option<(std::path::PathBuf, std::path::PathBuf)>> {
+    match std::fs::metadata(path) {
+        Ok(m) if !m.is_file() => return Ok(None),
         _ => {}
     }
     let target = match std::fs::symlink_metadata(path) {
@@ -256,12 +306,11 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> std::io::Result<()> {
         .map(|n| n.to_string_lossy().to_string())
         .unwrap_or_else(|| "out".into());
     let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    // the temporary file is removed on every error path (a full disk leaves nothing behind)
-    let written = std::fs::write(&tmp, contents).and_then(|_| std::fs::rename(&tmp, &target));
-    if written.is_err() {
+    if let Err(e) = std::fs::write(&tmp, contents) {
         let _ = std::fs::remove_file(&tmp);
+        return Err(e);
     }
-    written
+    Ok(Some((tmp, target)))
 }
 
 #[derive(Deserialize)]

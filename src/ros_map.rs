@@ -27,6 +27,20 @@ use std::path::{Path, PathBuf};
 /// Most cells of an imported map (a 4000 × 4000 image at 5 cm is 200 m square).
 pub const MAX_MAP_CELLS: usize = 16_000_000;
 
+/// Most obstacles an import writes (rectangles after `--coarsen`): a noisy scan or a
+/// checkerboard makes one per cell, and each becomes a polygon of the scenario.
+pub const MAX_MAP_OBSTACLES: usize = 100_000;
+
+/// The largest `map.yaml` read (map_server's are a few hundred bytes; checked before reading).
+pub const MAX_YAML_BYTES: u64 = 64 << 10;
+
+/// The largest image file read: a `P2` (ASCII) PGM of [`MAX_MAP_CELLS`] cells at up to four
+/// characters a cell, with its header (checked before reading).
+pub const MAX_IMAGE_BYTES: u64 = 4 * MAX_MAP_CELLS as u64 + 4096;
+
+/// The range of `resolution` accepted, metres per cell.
+pub const RESOLUTION_RANGE: (f64, f64) = (1e-6, 1e4);
+
 /// What a `map.yaml` says.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RosMapInfo {
@@ -92,8 +106,10 @@ impl RosMap {
     /// Reads `map.yaml` and its image; unknown cells as `unknown` says.
     pub fn load(yaml: &Path, unknown: UnknownCells) -> Result<RosMap, InputError> {
         let file = yaml.display().to_string();
-        let text = std::fs::read_to_string(yaml)
+        let bytes = read_bounded(yaml, MAX_YAML_BYTES)
             .map_err(|e| InputError::new(&file, "-", format!("cannot read the file: {e}")))?;
+        let text = String::from_utf8(bytes)
+            .map_err(|_| InputError::new(&file, "-", "is not UTF-8 text"))?;
         let info = RosMapInfo::parse(&text, &file)?;
         let image_path = if info.image.is_absolute() {
             info.image.clone()
@@ -101,10 +117,11 @@ impl RosMap {
             yaml.parent().unwrap_or(Path::new(".")).join(&info.image)
         };
         let image_file = image_path.display().to_string();
-        let bytes = std::fs::read(&image_path).map_err(|e| {
+        let bytes = read_bounded(&image_path, MAX_IMAGE_BYTES).map_err(|e| {
             InputError::new(&file, "image", format!("cannot read {image_file}: {e}"))
         })?;
         let grid = OccupancyGrid::from_pgm(&bytes, &image_file, &info, unknown)?;
+        info.check_extent(&file, grid.width, grid.height)?;
         Ok(RosMap {
             info,
             image_path,
@@ -158,10 +175,11 @@ impl RosMapInfo {
             None => return Err(y.err("image", "missing (map_server needs it)")),
         };
         let resolution = y.number("resolution", None)?;
-        if !(resolution > 0.0) {
+        let (lo, hi) = RESOLUTION_RANGE;
+        if !(lo..=hi).contains(&resolution) {
             return Err(y.err(
                 "resolution",
-                format!("is {resolution}, expected metres per cell > 0"),
+                format!("is {resolution}, expected metres per cell from {lo:e} to {hi:e}"),
             ));
         }
         let origin = y.origin()?;
@@ -186,6 +204,48 @@ impl RosMapInfo {
             occupied_thresh,
             free_thresh,
         })
+    }
+}
+
+/// A regular file's bytes, refused before reading when it is larger than `max` (or not a
+/// regular file: `/dev/zero` or a pipe would be read without end).
+fn read_bounded(path: &Path, max: u64) -> std::io::Result<Vec<u8>> {
+    use std::io::Read;
+    let refuse = |m: String| std::io::Error::new(std::io::ErrorKind::InvalidInput, m);
+    let f = std::fs::File::open(path)?;
+    let meta = f.metadata()?;
+    if !meta.is_file() {
+        return Err(refuse("not a regular file".into()));
+    }
+    if meta.len() > max {
+        return Err(refuse(format!(
+            "{} bytes, more than the {max} an import reads",
+            meta.len()
+        )));
+    }
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    f.take(max + 1).read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > max {
+        return Err(refuse(format!("more than the {max} bytes an import reads")));
+    }
+    Ok(bytes)
+}
+
+impl RosMapInfo {
+    /// Refuses a map whose corners, `origin + (width, height) · resolution`, lie beyond
+    /// [`crate::scenario::MAX_COORDINATE`]: the scenario it makes would not load.
+    pub fn check_extent(&self, file: &str, width: usize, height: usize) -> Result<(), InputError> {
+        let limit = crate::scenario::MAX_COORDINATE;
+        let span = (width as f64).hypot(height as f64) * self.resolution;
+        let reach = self.origin[0].abs().max(self.origin[1].abs()) + span;
+        if !(reach <= limit) {
+            return Err(InputError::new(
+                file,
+                "origin",
+                format!("origin ({}, {}) with {width} x {height} cells of {} m reaches {reach:.3e} m, beyond the {limit:e} m coordinates a scenario may have", self.origin[0], self.origin[1], self.resolution),
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -270,6 +330,7 @@ fn unquote(s: &str) -> String {
 /// `key: value` lines; `#` starts a comment outside quotes; duplicate keys are errors.
 fn flat_yaml(text: &str, file: &str) -> Result<Vec<(String, YamlValue)>, InputError> {
     let mut out: Vec<(String, YamlValue)> = Vec::new();
+    let mut seen = std::collections::HashSet::new();
     for (n, raw) in text.lines().enumerate() {
         let line = strip_comment(raw).trim_end();
         if line.trim().is_empty() || line.trim() == "---" {
@@ -302,7 +363,7 @@ fn flat_yaml(text: &str, file: &str) -> Result<Vec<(String, YamlValue)>, InputEr
         } else {
             YamlValue::Scalar(unquote(value))
         };
-        if out.iter().any(|(k, _)| *k == key) {
+        if !seen.insert(key.clone()) {
             return Err(InputError::new(file, key, "appears twice"));
         }
         out.push((key, parsed));
@@ -505,11 +566,16 @@ impl OccupancyGrid {
                     c += 1;
                 }
             }
+            // `open` and `runs` are both sorted by first column: one merge pass (a rectangle
+            // continues when a run has exactly its columns)
             let mut next = Vec::with_capacity(runs.len());
+            let mut previous = std::mem::take(&mut open).into_iter().peekable();
             for (c0, c1) in runs {
-                match open.iter().position(|o| o.c0 == c0 && o.c1 == c1) {
-                    Some(i) => {
-                        let mut o = open.swap_remove(i);
+                while previous.peek().is_some_and(|o| o.c0 < c0) {
+                    done.extend(previous.next());
+                }
+                match previous.next_if(|o| o.c0 == c0 && o.c1 == c1) {
+                    Some(mut o) => {
                         o.r1 = r + 1;
                         next.push(o);
                     }
@@ -521,7 +587,7 @@ impl OccupancyGrid {
                     }),
                 }
             }
-            done.append(&mut open);
+            done.extend(previous);
             open = next;
         }
         done.append(&mut open);

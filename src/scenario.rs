@@ -257,6 +257,8 @@ pub const MAX_AGENT_STEPS: usize = 2_000_000;
 pub const MAX_FIELD_CELLS: f64 = 1e6;
 /// Most cells of the schedule planner's grid (`[grid] cell`).
 pub const MAX_GRID_CELLS: f64 = 2e5;
+/// The longest name (of the scenario, an agent, a zone or a sensor), in characters.
+pub const MAX_NAME_CHARS: usize = 1000;
 /// The default `[security] margin`, as a fraction of the world's diagonal. The margin is a
 /// numerical device: the optimizer's constraints tightened by it hold at the final plan to the
 /// SOCP's accuracy (about 1e-9 m), so it only needs to be well above that and well below any
@@ -1018,6 +1020,44 @@ impl Validator<'_> {
         })
     }
 
+    /// Every name at most [`MAX_NAME_CHARS`] characters: names are drawn
+    /// into figures and printed in messages (a zone name of a million characters made a PNG
+    /// figure run for over a minute).
+    fn name_lengths(&self, raw: &RawScenario) -> Result<(), InputError> {
+        let mut names: Vec<(String, &str)> = vec![("name".into(), raw.name.as_str())];
+        names.extend(
+            raw.description
+                .iter()
+                .map(|d| ("description".into(), d.as_str())),
+        );
+        for (i, a) in raw.agents.iter().enumerate() {
+            names.push((format!("agents[{i}].name"), a.name.as_str()));
+        }
+        for (kind, zs) in [
+            ("obstacles", &raw.world.obstacles),
+            ("forbidden", &raw.world.forbidden),
+        ] {
+            for (i, z) in zs.iter().enumerate() {
+                names.push((format!("world.{kind}[{i}].name"), z.name.as_str()));
+            }
+        }
+        for (i, k) in raw.sensors.iter().enumerate() {
+            if let Some(n) = &k.name {
+                names.push((format!("sensors[{i}].name"), n.as_str()));
+            }
+        }
+        for (field, text) in names {
+            let n = text.chars().count();
+            if n > MAX_NAME_CHARS {
+                return Err(self.err(
+                    field,
+                    format!("{n} characters, more than the {MAX_NAME_CHARS} a name may have"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
     fn agent_ref(&self, field: &str, name: &str, agents: &[Agent]) -> Result<usize, InputError> {
         agents.iter().position(|a| a.name == name).ok_or_else(|| {
             let known: Vec<&str> = agents.iter().map(|a| a.name.as_str()).collect();
@@ -1032,6 +1072,7 @@ impl Validator<'_> {
         if raw.name.trim().is_empty() {
             return Err(self.err("name", "must not be empty"));
         }
+        self.name_lengths(&raw)?;
         let (horizon, dt, steps) = self.time(&raw.time)?;
         let vmax = self.positive("motion.vmax", raw.motion.vmax)?;
         let observation_radius = match &raw.sensing {

@@ -402,3 +402,334 @@ fn a_yaml_scenario_is_refused_not_read_as_toml_and_verify_separates_the_verdicts
     );
     assert!(!text.contains("-0.000e0"), "{text}");
 }
+
+/// Issue 26, class 8: a standard error that cannot be written (`2>/dev/full`) is reported by
+/// the exit status, 2, never a panic (exit 101), and the work is still done.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_full_standard_error_is_exit_2_not_a_panic() {
+    let full = || {
+        std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .unwrap()
+    };
+    let run = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_coplan"))
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(full())
+            .status()
+            .unwrap()
+            .code()
+    };
+    let plan = tmp("full-stderr-plan.json");
+    let p = plan.to_str().unwrap();
+    let _ = std::fs::remove_file(&plan);
+    assert_eq!(run(&["plan", &paper(), "-o", p, "--quiet"]), Some(2));
+    assert!(plan.exists(), "the plan is still written");
+    assert_eq!(run(&["verify", &paper(), p]), Some(2));
+    let unscheduled =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper_unscheduled.toml");
+    assert_eq!(
+        run(&["schedule", unscheduled.to_str().unwrap(), "-o", "/dev/null"]),
+        Some(2)
+    );
+    // an input error whose message cannot be shown is still exit 2
+    assert_eq!(run(&["verify", "no-such-scenario.toml", p]), Some(2));
+}
+
+/// Issue 26, class 12: a tolerance the audit would allow every constraint (`inf`, `1e308`, or
+/// more than a thousandth of the world's diagonal) is refused before any work, naming `--tol`;
+/// a plan that misses a constraint by a few centimetres can no longer be called secure by it.
+#[test]
+fn an_unbounded_tolerance_is_refused() {
+    let plan = tmp("tol-plan.json");
+    let p = plan.to_str().unwrap();
+    for tol in ["inf", "1e308", "NaN", "-1e-4", "0.5"] {
+        let _ = std::fs::remove_file(&plan);
+        let flag = format!("--tol={tol}");
+        assert_input_error(&coplan(&["plan", &paper(), "-o", p, &flag]), "--tol");
+        assert!(!plan.exists(), "--tol {tol}: nothing written");
+    }
+    let o = coplan(&["plan", &paper(), "-o", p, "--quiet"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    // a plan whose first robot starts 5 cm off its start is violated at the default tolerance
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&plan).unwrap()).unwrap();
+    let x = &mut v["agents"][0]["trajectory"][0][0];
+    *x = serde_json::json!(x.as_f64().unwrap() + 0.05);
+    let moved = tmp("tol-moved.json");
+    std::fs::write(&moved, v.to_string()).unwrap();
+    let m = moved.to_str().unwrap();
+    assert_eq!(coplan(&["verify", &paper(), m]).status.code(), Some(3));
+    assert_input_error(&coplan(&["verify", &paper(), m, "--tol", "1e308"]), "--tol");
+    assert_input_error(&coplan(&["verify", &paper(), m, "--tol", "inf"]), "--tol");
+}
+
+/// Issue 26, classes 5 and 9: the outputs of one command are written together or not at all
+/// (a figure in a missing folder leaves no plan; an unwritable scenario leaves no planted
+/// plan), and two outputs naming the same file are refused before any work.
+#[test]
+fn outputs_are_written_together_or_not_at_all() {
+    let plan = tmp("together-plan.json");
+    let p = plan.to_str().unwrap();
+    let _ = std::fs::remove_file(&plan);
+    let missing = tmp("no-such-folder").join("f.svg");
+    let o = coplan(&[
+        "plan",
+        &paper(),
+        "-o",
+        p,
+        "--figure",
+        missing.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_input_error(&o, "f.svg");
+    assert!(!plan.exists(), "no plan without its figure");
+
+    let planted = tmp("together-planted.json");
+    let _ = std::fs::remove_file(&planted);
+    let unwritable = tmp("no-such-folder").join("s.toml");
+    let o = coplan(&[
+        "generate",
+        "lanes",
+        "--seed",
+        "1",
+        "-o",
+        unwritable.to_str().unwrap(),
+        "--planted",
+        planted.to_str().unwrap(),
+    ]);
+    assert_input_error(&o, "s.toml");
+    assert!(!planted.exists(), "no planted plan without its scenario");
+
+    let same = tmp("together-same");
+    let _ = std::fs::remove_file(&same);
+    let dotted = same
+        .parent()
+        .unwrap()
+        .join(".")
+        .join(same.file_name().unwrap());
+    let o = coplan(&[
+        "generate",
+        "lanes",
+        "--seed",
+        "1",
+        "-o",
+        same.to_str().unwrap(),
+        "--planted",
+        dotted.to_str().unwrap(),
+    ]);
+    assert_input_error(&o, "--planted");
+    assert!(!same.exists());
+    let svg = tmp("together-same.svg");
+    let o = coplan(&[
+        "plan",
+        &paper(),
+        "-o",
+        svg.to_str().unwrap(),
+        "--figure",
+        svg.to_str().unwrap(),
+    ]);
+    assert_input_error(&o, "--figure");
+}
+
+/// A `map.yaml` (with `extra` lines) and its binary PGM of `w × h` cells, dark where `occupied`
+/// says, in a fresh folder; the YAML's path.
+fn ros_map(
+    name: &str,
+    w: usize,
+    h: usize,
+    occupied: impl Fn(usize, usize) -> bool,
+    extra: &str,
+) -> PathBuf {
+    let dir = tmp(name);
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut pgm = format!("P5\n{w} {h}\n255\n").into_bytes();
+    for r in 0..h {
+        for c in 0..w {
+            pgm.push(if occupied(r, c) { 0 } else { 254 });
+        }
+    }
+    std::fs::write(dir.join("m.pgm"), pgm).unwrap();
+    let yaml = dir.join("m.yaml");
+    std::fs::write(
+        &yaml,
+        format!("image: m.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\n{extra}"),
+    )
+    .unwrap();
+    yaml
+}
+
+/// Issue 26, class 1: `import-map -o` naming the map's image (or a link to it) is refused, and
+/// the image is left as it was.
+#[test]
+fn import_map_never_overwrites_its_image() {
+    let yaml = ros_map("map-own-image", 20, 20, |r, _| r == 10, "");
+    let image = yaml.with_file_name("m.pgm");
+    let before = std::fs::read(&image).unwrap();
+    let y = yaml.to_str().unwrap();
+    assert_input_error(
+        &coplan(&["import-map", y, "-o", image.to_str().unwrap()]),
+        "--output",
+    );
+    #[cfg(unix)]
+    {
+        let link = yaml.with_file_name("link.toml");
+        let _ = std::fs::remove_file(&link);
+        std::os::unix::fs::symlink(&image, &link).unwrap();
+        assert_input_error(
+            &coplan(&["import-map", y, "-o", link.to_str().unwrap()]),
+            "--output",
+        );
+    }
+    assert_eq!(std::fs::read(&image).unwrap(), before);
+}
+
+/// Issue 26, class 2: a resolution or origin whose map would lie beyond the coordinates a
+/// scenario may have (or not be a number at all) is refused, naming the field; what an import
+/// writes, coplan reads.
+#[test]
+fn import_map_refuses_resolutions_and_origins_out_of_range() {
+    for (name, yaml, field) in [
+        (
+            "res-huge",
+            "image: m.pgm\nresolution: 1e308\norigin: [0.0, 0.0, 0.0]\n",
+            "resolution",
+        ),
+        (
+            "res-tiny",
+            "image: m.pgm\nresolution: 1e-320\norigin: [0.0, 0.0, 0.0]\n",
+            "resolution",
+        ),
+        (
+            "origin-far",
+            "image: m.pgm\nresolution: 0.05\norigin: [1e300, 0.0, 0.0]\n",
+            "origin",
+        ),
+        (
+            "origin-edge",
+            "image: m.pgm\nresolution: 1000\norigin: [999000.0, 0.0, 0.0]\n",
+            "origin",
+        ),
+    ] {
+        let y = ros_map(name, 20, 20, |r, _| r == 10, "");
+        std::fs::write(&y, yaml).unwrap();
+        assert_input_error(&coplan(&["import-map", y.to_str().unwrap()]), field);
+    }
+    // at the edge of the range the import loads back as a scenario's world
+    let y = ros_map("origin-ok", 20, 20, |r, _| r == 10, "");
+    let out = y.with_file_name("world.toml");
+    let o = coplan(&[
+        "import-map",
+        y.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+}
+
+/// Issue 26, classes 3, 4 and 7: sizes are checked before the work. A map of one obstacle per
+/// cell is refused with the hint to coarsen (it used to run out of memory); a wide image
+/// imports in linear time; a YAML of 100,000 keys and an image that is a device are refused
+/// before reading.
+#[test]
+fn import_map_checks_sizes_before_the_work() {
+    let checker = ros_map("checker", 700, 700, |r, c| (r + c) % 2 == 0, "");
+    let o = coplan(&["import-map", checker.to_str().unwrap()]);
+    assert_input_error(&o, "image");
+    assert!(stderr(&o).contains("--coarsen"), "{}", stderr(&o));
+    let o = coplan(&["import-map", checker.to_str().unwrap(), "--coarsen", "4"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+
+    // 40,000 runs a row over ten rows: the rectangles' merge was quadratic in the runs of a
+    // row (hours here), it is one pass now (no timing is asserted: it finishes or hangs)
+    let wide = ros_map(
+        "wide",
+        160_000,
+        20,
+        |r, c| (5..15).contains(&r) && c % 4 == 0,
+        "",
+    );
+    let o = coplan(&["import-map", wide.to_str().unwrap(), "-o", "/dev/null"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+
+    let keys: String = (0..100_000).map(|i| format!("extra{i}: {i}\n")).collect();
+    let many = ros_map("many-keys", 10, 10, |_, _| false, &keys);
+    assert_input_error(
+        &coplan(&["import-map", many.to_str().unwrap()]),
+        "cannot read",
+    );
+
+    #[cfg(unix)]
+    {
+        let dev = ros_map("dev-zero", 10, 10, |_, _| false, "");
+        std::fs::write(
+            &dev,
+            "image: /dev/zero\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\n",
+        )
+        .unwrap();
+        assert_input_error(&coplan(&["import-map", dev.to_str().unwrap()]), "image");
+    }
+}
+
+/// Issue 26, class 11: a name longer than a figure can draw (a zone name of a million
+/// characters made the PNG figure run for over a minute) is refused at load, naming the field.
+#[test]
+fn names_longer_than_the_limit_are_refused() {
+    let long = "z".repeat(coplan::scenario::MAX_NAME_CHARS + 1);
+    let s = variant(
+        "long-name.toml",
+        &[],
+        &format!("\n[[world.forbidden]]\nname = \"{long}\"\npoint = [5.0, 9.0]\n"),
+    );
+    assert_input_error(
+        &coplan(&["verify", s.to_str().unwrap(), "x.json"]),
+        "world.forbidden[",
+    );
+    let ok = variant(
+        "long-enough.toml",
+        &[],
+        &format!(
+            "\n[[world.forbidden]]\nname = \"{}\"\npoint = [5.0, 9.0]\n",
+            &long[1..]
+        ),
+    );
+    assert!(coplan::scenario::Scenario::from_file(&ok).is_ok());
+}
+
+/// Issue 26, class 10: a plan cut short by `--time-limit` is a file coplan reads back: `verify`,
+/// `export` and `plan --init` accept it (its solver block had `"primal_residual": null`).
+#[test]
+fn a_plan_cut_short_by_the_time_limit_reads_back() {
+    let plan = tmp("time-limit.json");
+    let p = plan.to_str().unwrap();
+    let o = coplan(&["plan", &paper(), "-o", p, "--time-limit", "1e-9", "--quiet"]);
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&plan).unwrap();
+    assert!(!text.contains("null"), "no field left unknown");
+    for args in [
+        vec!["verify", &paper(), p],
+        vec!["export", &paper(), p, "--csv", "-o", "/dev/null"],
+    ] {
+        let o = coplan(&args);
+        assert!(
+            matches!(o.status.code(), Some(0 | 3)),
+            "{args:?}: {}",
+            stderr(&o)
+        );
+    }
+    let again = tmp("time-limit-again.json");
+    let o = coplan(&[
+        "plan",
+        &paper(),
+        "--init",
+        p,
+        "-o",
+        again.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+}

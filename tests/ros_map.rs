@@ -194,7 +194,7 @@ fn bad_maps_name_the_file_and_the_field() {
     check(
         "image: ok.pgm\nresolution: -1\norigin: [0, 0, 0]\n",
         "resolution",
-        "> 0",
+        "expected metres per cell from",
     );
     check(
         "image: ok.pgm\nresolution: 0.1\norigin: [0, 0]\n",

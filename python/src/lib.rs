@@ -234,7 +234,7 @@ fn plan(
         callback: progress,
         error: None,
     };
-    let tol = options.audit_tolerance();
+    let tol = checked_tolerance(&s, options.audit_tolerance())?;
     let planned = py.detach(|| {
         pipeline::plan(&mut s, &settings, init.as_deref(), tol, |event| {
             if let PlanEvent::Iteration(p) = event {
@@ -281,6 +281,11 @@ fn with_schedule(s: &Scenario) -> Scenario {
     s
 }
 
+/// `tol` when the audit accepts it for `s`, else `InputError` naming `tol`.
+fn checked_tolerance(s: &Scenario, tol: f64) -> PyResult<f64> {
+    verify::checked_tolerance(s, tol).map_err(|e| InputError::new_err(format!("tol: {e}")))
+}
+
 /// Audits trajectories (agents × points × dim) against the scenario: `verify --json`'s report.
 #[pyfunction]
 #[pyo3(signature = (scenario, trajectories, *, tol=1e-4, strict=false))]
@@ -293,6 +298,7 @@ fn verify_trajectories(
 ) -> PyResult<String> {
     let s = py.detach(|| with_schedule(&scenario.inner));
     let loaded = loaded_from_arrays(&s, trajectories, "trajectories")?;
+    let tol = checked_tolerance(&s, tol)?;
     Ok(py.detach(|| report_json(&s, &verify::audit(&s, &loaded, tol), strict)))
 }
 
@@ -309,6 +315,7 @@ fn verify_plan_text(
 ) -> PyResult<String> {
     let s = py.detach(|| with_schedule(&scenario.inner));
     let loaded = PlanFile::parse(text, file, &s).map_err(input_error)?;
+    let tol = checked_tolerance(&s, tol)?;
     Ok(py.detach(|| report_json(&s, &verify::audit(&s, &loaded, tol), strict)))
 }
 

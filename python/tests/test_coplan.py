@@ -60,6 +60,15 @@ def test_load_path_dict_and_text_agree(paper):
     assert from_dict.geometry == paper.geometry
 
 
+def test_an_unbounded_tolerance_is_refused():
+    s = coplan.load(PAPER)
+    for tol in (float("inf"), 1e308, float("nan"), -1.0):
+        with pytest.raises(coplan.InputError, match="tol: .* is not a tolerance the audit accepts"):
+            coplan.plan(s, tol=tol)
+    with pytest.raises(coplan.InputError, match="tol: "):
+        coplan.verify(s, coplan.plan(s).trajectories, tol=1e308)
+
+
 def test_bad_scenarios_raise_input_error_naming_file_and_field(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text(PAPER.read_text().replace("vmax = 0.5", "vmax = -1.0", 1))

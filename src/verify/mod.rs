@@ -186,6 +186,31 @@ impl Report {
     }
 }
 
+/// The largest constraint tolerance an audit accepts, as a fraction of the world's diagonal.
+pub const MAX_TOLERANCE: f64 = 1e-3;
+
+/// A constraint tolerance the audit refuses (`--tol`, or the library's `tol`).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{value} m is not a tolerance the audit accepts: it must be a finite number from 0 to {max:.3e} m ({MAX_TOLERANCE} of the world's diagonal); a larger one would call a plan secure that misses a meeting or cuts a wall by that much")]
+pub struct ToleranceError {
+    /// The tolerance given.
+    pub value: f64,
+    /// The largest accepted for the scenario.
+    pub max: f64,
+}
+
+/// `tol` when an audit of `s` accepts it: finite, non-negative and at most [`MAX_TOLERANCE`]
+/// of the world's diagonal (the audit allows every constraint that much, so an unbounded one,
+/// `inf` or `1e308`, would make every plan secure).
+pub fn checked_tolerance(s: &Scenario, tol: f64) -> Result<f64, ToleranceError> {
+    let max = MAX_TOLERANCE * s.world_size();
+    if tol.is_finite() && (0.0..=max).contains(&tol) {
+        Ok(tol)
+    } else {
+        Err(ToleranceError { value: tol, max })
+    }
+}
+
 /// Audits `plan` against `s` with tolerance `tol` (metres): every constraint, and the
 /// reachability of every forbidden zone between the observations it derives itself from the
 /// scenario and the trajectories (the plan's own lists are checked, never trusted).
