@@ -655,3 +655,134 @@ fn planar_jacobians_equal_the_full_ones_in_the_plane() {
         }
     }
 }
+
+/// The shortest path's length over the visibility graph of every vertex of `obstacles` (no
+/// vertex left out): the reference for [`VisibilityGraph`], which keeps only the vertices a
+/// shortest path can bend round.
+fn brute_force_shortest(
+    g: &coplan::geometry::visibility::VisibilityGraph,
+    obstacles: &[ConvexPolygon],
+    a: &Vec3,
+    b: &Vec3,
+) -> Option<f64> {
+    let mut nodes = vec![*a, *b];
+    nodes.extend(obstacles.iter().flat_map(|p| p.vertices().iter().copied()));
+    let n = nodes.len();
+    let mut dist = vec![f64::INFINITY; n];
+    let mut done = vec![false; n];
+    dist[0] = 0.0;
+    while let Some(u) = (0..n)
+        .filter(|&i| !done[i] && dist[i].is_finite())
+        .min_by(|&i, &j| dist[i].total_cmp(&dist[j]))
+    {
+        done[u] = true;
+        for v in 0..n {
+            if !done[v] && g.visible(&nodes[u], &nodes[v]) {
+                dist[v] = dist[v].min(dist[u] + (nodes[u] - nodes[v]).norm());
+            }
+        }
+    }
+    dist[1].is_finite().then_some(dist[1])
+}
+
+/// Issue 26, class 6: the visibility graph leaves out the vertices no shortest path bends
+/// round (reflex corners of an outline, vertices inside or on other parts, collinear ones), so
+/// a many-sided outline is cheap; its shortest paths equal those over every vertex, on random
+/// star outlines split as the loader splits them and on squares that touch at corners; and on
+/// exact parts (which meet along shared edges) it never passes between two parts.
+#[test]
+fn visibility_graph_paths_equal_the_paths_over_every_vertex() {
+    use coplan::geometry::decompose::overlapping_convex_parts;
+    exact_parts_leave_no_corridor();
+    use coplan::geometry::visibility::VisibilityGraph;
+    let mut r = rng(26);
+    let mut compared = 0;
+    for case in 0..60 {
+        let obstacles: Vec<ConvexPolygon> = if case % 3 == 2 {
+            // unit squares on a grid, some touching at a corner (a pinch a path may pass
+            // through); none share an edge (a zero-width corridor between them is not a path
+            // round their union, and the graph no longer offers it)
+            let mut at: Vec<(i32, i32)> = Vec::new();
+            for _ in 0..8 {
+                let c = (r.random_range(0..5), r.random_range(0..5));
+                if at.iter().all(|d| (c.0 - d.0).abs() + (c.1 - d.1).abs() > 1) {
+                    at.push(c);
+                }
+            }
+            at.iter()
+                .map(|&(x, y)| {
+                    let (x, y) = (x as f64, y as f64);
+                    ConvexPolygon::rectangle([x, y], [x + 1.0, y + 1.0]).unwrap()
+                })
+                .collect()
+        } else {
+            let k = r.random_range(6..40);
+            let (cx, cy) = (r.random_range(1.5..3.5), r.random_range(1.5..3.5));
+            let star: Vec<[f64; 2]> = (0..k)
+                .map(|i| {
+                    let a =
+                        std::f64::consts::TAU * (i as f64 + r.random_range(0.0..0.5)) / k as f64;
+                    let rad = r.random_range(0.3..1.4);
+                    [cx + rad * a.cos(), cy + rad * a.sin()]
+                })
+                .collect();
+            // as the loader splits outlines: parts grown to overlap, so no corridor runs
+            // between them (exact parts meet along shared edges: the all-vertex graph would
+            // pass between them)
+            overlapping_convex_parts(&star).unwrap()
+        };
+        let g = VisibilityGraph::new(&obstacles, 0.0);
+        let all: usize = obstacles.iter().map(|p| p.vertices().len()).sum();
+        assert!(g.nodes().len() <= all);
+        for _ in 0..8 {
+            let mut free = || loop {
+                let p = Vec3::new(r.random_range(-1.0..6.0), r.random_range(-1.0..6.0), 0.0);
+                if obstacles.iter().all(|o| o.signed_distance(&p) > 1e-6) {
+                    return p;
+                }
+            };
+            let (a, b) = (free(), free());
+            let want = brute_force_shortest(&g, &obstacles, &a, &b);
+            let got = g.shortest_path(&a, &b).map(|(_, d)| d);
+            match (want, got) {
+                (Some(w), Some(d)) => {
+                    assert!((w - d).abs() <= 1e-9 * (1.0 + w), "case {case}: {d} vs {w}");
+                    compared += 1;
+                }
+                (None, None) => {}
+                other => panic!("case {case}: {other:?}"),
+            }
+        }
+    }
+    assert!(compared > 300, "{compared}");
+}
+
+/// A wall split into exact parts that share an edge: the shortest path goes round the wall,
+/// not along the shared edge through it.
+fn exact_parts_leave_no_corridor() {
+    use coplan::geometry::decompose::convex_parts;
+    use coplan::geometry::visibility::VisibilityGraph;
+    // an L: the corner square and two arms, cut into parts that meet along edges
+    let l = [
+        [0.0, 0.0],
+        [3.0, 0.0],
+        [3.0, 1.0],
+        [1.0, 1.0],
+        [1.0, 3.0],
+        [0.0, 3.0],
+    ];
+    let parts = convex_parts(&l).unwrap();
+    assert!(parts.len() >= 2);
+    let g = VisibilityGraph::new(&parts, 0.0);
+    let (a, b) = (Vec3::new(2.0, 1.5, 0.0), Vec3::new(-0.5, -0.5, 0.0));
+    let (_, d) = g.shortest_path(&a, &b).unwrap();
+    // round the arm's end (3, 1), (3, 0) or over the top (1, 3), (0, 3); never through the L
+    let round = (a - Vec3::new(3.0, 1.0, 0.0)).norm() + 1.0 + (Vec3::new(3.0, 0.0, 0.0) - b).norm();
+    let round2 = (a - Vec3::new(1.0, 3.0, 0.0)).norm()
+        + (Vec3::new(1.0, 3.0, 0.0) - Vec3::new(0.0, 3.0, 0.0)).norm()
+        + (Vec3::new(0.0, 3.0, 0.0) - b).norm();
+    assert!(
+        (d - round.min(round2)).abs() < 1e-9,
+        "{d} vs {round} / {round2}"
+    );
+}

@@ -249,10 +249,28 @@ fn touching_obstacles(s: &Scenario) -> Vec<Arc<[Zone]>> {
             };
             (0..s.obstacles.len())
                 .filter(|&j| j != i && boxes[j].is_some_and(|b| near(own, b)))
+                .filter(|&j| !separated(&s.obstacles[i].zone, &s.obstacles[j].zone, reach))
                 .map(|j| s.obstacles[j].zone.clone())
                 .collect()
         })
         .collect()
+}
+
+/// Whether two polygon obstacles are more than `reach` apart along one of their edge normals
+/// (a lower bound on their distance, so `false` may still be apart: the neighbour lists are
+/// conservative). The parts of a many-sided outline have overlapping bounding boxes though
+/// most of them are far apart: a star of 1000 vertices gave every part 500 neighbours.
+fn separated(a: &Zone, b: &Zone, reach: f64) -> bool {
+    let (Zone::Polygon(pa), Zone::Polygon(pb)) = (a, b) else {
+        return false; // boxes: their bounding boxes are exact
+    };
+    let gap = |p: &crate::geometry::ConvexPolygon, q: &crate::geometry::ConvexPolygon| {
+        (0..p.vertices().len()).any(|i| {
+            let (n, d) = p.edge_halfplane(i);
+            q.vertices().iter().all(|v| n.dot(v) - d > reach)
+        })
+    };
+    gap(pa, pb) || gap(pb, pa)
 }
 
 /// `positions` (agent-major) with every agent's first and last point at its start and goal.

@@ -46,6 +46,8 @@ pub struct OutsideObstacle {
     zone: Zone,
     faces: Vec<(Vec3, f64)>,
     neighbours: std::sync::Arc<[Zone]>,
+    /// Each neighbour's bounding box grown by the margin (`None`: no box, always tested).
+    neighbour_boxes: Vec<Option<(Vec3, Vec3)>>,
     face: usize,
     margin: f64,
     hysteresis: f64,
@@ -67,10 +69,24 @@ impl OutsideObstacle {
         margin: f64,
     ) -> Self {
         let faces = zone.outward_faces();
+        let neighbours: std::sync::Arc<[Zone]> = neighbours.into();
+        let grown = Vec3::new(margin, margin, margin);
+        let neighbour_boxes = neighbours
+            .iter()
+            .map(|z| match z {
+                Zone::Polygon(p) => {
+                    let (lo, hi) = p.bounding_box();
+                    Some((lo - grown, hi + grown))
+                }
+                Zone::Box { min, max } => Some((min - grown, max + grown)),
+                _ => None,
+            })
+            .collect();
         let mut o = Self {
             zone,
             faces,
-            neighbours: neighbours.into(),
+            neighbours,
+            neighbour_boxes,
             face: 0,
             margin,
             hysteresis: 0.05 * margin.max(1e-3),
@@ -95,26 +111,34 @@ impl OutsideObstacle {
         };
         self.neighbours
             .iter()
-            .any(|z| z.signed_distance(&q) < self.margin)
+            .zip(&self.neighbour_boxes)
+            .any(|(z, b)| {
+                // a neighbour whose box is farther than the margin is not entered
+                let far = b.is_some_and(|(lo, hi)| (0..3).any(|k| q[k] < lo[k] || q[k] > hi[k]));
+                !far && z.signed_distance(&q) < self.margin
+            })
     }
 
     /// The most separating face among those that do not lead into a neighbour (among all when
     /// every face does), and its separation.
     fn most_separating(&self, p: &Vec3) -> (usize, f64) {
-        let best = |allowed: &dyn Fn(usize) -> bool| {
-            self.faces
-                .iter()
-                .enumerate()
-                .filter(|(i, _)| allowed(*i))
-                .map(|(i, (n, d))| (i, n.dot(p) - d))
-                .max_by(|a, b| a.1.total_cmp(&b.1))
-        };
-        if !self.neighbours.is_empty() {
-            if let Some(b) = best(&|i| !self.leads_into_neighbour(p, i)) {
-                return b;
-            }
+        let separations = self.faces.iter().map(|(n, d)| n.dot(p) - d).enumerate();
+        // the most separating face (the last of equals)
+        let best = separations
+            .clone()
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .unwrap_or((0, f64::INFINITY));
+        if self.neighbours.is_empty() || !self.leads_into_neighbour(p, best.0) {
+            return best;
         }
-        best(&|_| true).unwrap_or((0, f64::INFINITY))
+        // the faces in the same order of preference, tested for neighbours only until one is
+        // allowed (a many-sided part has hundreds of faces; the first few decide)
+        let mut order: Vec<(usize, f64)> = separations.collect();
+        order.sort_by(|a, b| b.1.total_cmp(&a.1).then(b.0.cmp(&a.0)));
+        order
+            .into_iter()
+            .find(|&(i, _)| !self.leads_into_neighbour(p, i))
+            .unwrap_or(best)
     }
 }
 
