@@ -257,6 +257,12 @@ pub const MAX_AGENT_STEPS: usize = 2_000_000;
 pub const MAX_FIELD_CELLS: f64 = 1e6;
 /// Most cells of the schedule planner's grid (`[grid] cell`).
 pub const MAX_GRID_CELLS: f64 = 2e5;
+/// A point as the scenario writes it: `[x, y]` in 2-D, `[x, y, z]` in 3-D.
+fn point_text(p: &Vec3, dim: usize) -> String {
+    let c: Vec<String> = p.iter().take(dim).map(|v| v.to_string()).collect();
+    format!("[{}]", c.join(", "))
+}
+
 /// The longest name (of the scenario, an agent, a zone or a sensor), in characters.
 pub const MAX_NAME_CHARS: usize = 1000;
 /// The default `[security] margin`, as a fraction of the world's diagonal. The margin is a
@@ -1328,7 +1334,10 @@ impl Validator<'_> {
                 if !boundary.contains(&p) {
                     return Err(self.err(
                         format!("{f}.{what}"),
-                        format!("[{}, {}, {}] is outside the world boundary", p.x, p.y, p.z),
+                        format!(
+                            "{} is outside the world boundary",
+                            point_text(&p, dim.as_ref().map_or(3, |d| d.0))
+                        ),
                     ));
                 }
                 for z in obstacles {

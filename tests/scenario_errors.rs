@@ -58,7 +58,12 @@ const CASES: &[(&str, &str, &str)] = &[
         "world.forbidden[0].polygon",
         "coincide",
     ),
-    ("start_outside.toml", "agents[0].start", "outside"),
+    // a 2-D point printed as written, not with a z of 0 (issue 28)
+    (
+        "start_outside.toml",
+        "agents[0].start",
+        "[-1, 0.5] is outside",
+    ),
     (
         "start_in_obstacle.toml",
         "agents[0].start",

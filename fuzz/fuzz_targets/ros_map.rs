@@ -1,9 +1,10 @@
 //! The ROS map reader on arbitrary bytes: the part before the first NUL is the map.yaml, the
 //! rest the PGM image. An error or a grid, never a panic; a grid's rectangles cover exactly its
-//! obstacle cells, and coarsened ones cover every one of them.
+//! obstacle cells, and coarsened ones cover every one of them; a map whose extent passes its
+//! check writes only finite coordinates within a scenario's limit.
 // `tests/fuzz_corpus.rs` includes this file to replay the committed corpus on stable.
 #![cfg_attr(not(test), no_main)]
-use coplan::ros_map::{OccupancyGrid, RosMapInfo, UnknownCells};
+use coplan::ros_map::{OccupancyGrid, RosMap, RosMapInfo, UnknownCells};
 
 #[cfg(not(test))]
 libfuzzer_sys::fuzz_target!(|data: &[u8]| check(data));
@@ -41,5 +42,30 @@ pub fn check(data: &[u8]) {
         for (k, &o) in grid.occupied.iter().enumerate() {
             assert_eq!(covered[k], u8::from(o), "cell {k}");
         }
+        // a map whose extent passes its check writes coordinates a scenario may have
+        if info
+            .check_extent("fuzz.yaml", grid.width, grid.height)
+            .is_ok()
+        {
+            let map = RosMap {
+                info: info.clone(),
+                image_path: "fuzz.pgm".into(),
+                grid,
+            };
+            let world = map.world_table(&rects, "map");
+            let limit = coplan::scenario::MAX_COORDINATE * (1.0 + 1e-9);
+            assert!(coordinates_within(&toml::Value::Table(world), limit));
+        }
+    }
+}
+
+/// Whether every number of `v` is finite and at most `limit` in size.
+fn coordinates_within(v: &toml::Value, limit: f64) -> bool {
+    match v {
+        toml::Value::Float(x) => x.is_finite() && x.abs() <= limit,
+        toml::Value::Integer(i) => (*i as f64).abs() <= limit,
+        toml::Value::Array(a) => a.iter().all(|x| coordinates_within(x, limit)),
+        toml::Value::Table(t) => t.values().all(|x| coordinates_within(x, limit)),
+        _ => true,
     }
 }

@@ -7,7 +7,7 @@ the GIL released during solves); this module gives it numpy arrays and objects::
     import coplan
     s = coplan.load("scenarios/paper.toml")
     p = coplan.plan(s)
-    p.verdict, p.margins["free"], p.trajectories.shape   # 'secure', 0.01..., (4, 41, 2)
+    p.verdict, p.margins["free"], p.trajectories.shape   # 'secure', 0.00038..., (3, 41, 2)
     coplan.verify(s, p.trajectories).secure               # the independent verifier: True
 
 Errors raise :class:`InputError` (a ``ValueError``; the message names the file, the field and
@@ -17,6 +17,7 @@ the problem, as the command line prints it) or :class:`SolveError` (a ``RuntimeE
 from __future__ import annotations
 
 import json
+import math
 import os
 from dataclasses import dataclass, field
 from typing import Any, Callable, Iterable, Mapping, Optional, Sequence, Union
@@ -115,14 +116,45 @@ def _scenario_from_source(text: str, file: str, is_json: bool) -> Scenario:
     return Scenario(_coplan.load_scenario(text, file, is_json))
 
 
+def _plain(value: Any) -> Any:
+    """numpy numbers and arrays (anything with ``tolist``) as plain Python values, for JSON."""
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    raise TypeError(f"Object of type {type(value).__name__} is not JSON serializable")
+
+
+def _non_finite_field(value: Any, path: str = "") -> Optional[str]:
+    """The scenario field (``agents[0].start``) of the first NaN or infinity in a dict scenario."""
+    if isinstance(value, Mapping):
+        for k, v in value.items():
+            found = _non_finite_field(v, f"{path}.{k}" if path else str(k))
+            if found is not None:
+                return found
+        return None
+    if hasattr(value, "tolist") and not isinstance(value, (str, bytes)):
+        value = value.tolist()
+    if isinstance(value, (list, tuple)):
+        for i, v in enumerate(value):
+            found = _non_finite_field(v, f"{path}[{i}]")
+            if found is not None:
+                return found
+        return None
+    if isinstance(value, float) and not math.isfinite(value):
+        return path or "-"
+    return None
+
+
 def load(source: Union[Scenario, PathLike, Mapping[str, Any]]) -> Scenario:
     """A scenario from a file (TOML, or JSON by a ``.json`` extension), a dict in the scenario
     format (``docs/formats.md``), or a :class:`Scenario` (returned as is)."""
     if isinstance(source, Scenario):
         return source
     if isinstance(source, Mapping):
+        bad = _non_finite_field(source)
+        if bad is not None:
+            raise InputError(f"<dict>: {bad}: is not a finite number")
         try:
-            text = json.dumps(source, allow_nan=False)
+            text = json.dumps(source, allow_nan=False, default=_plain)
         except (TypeError, ValueError) as e:
             raise InputError(f"<dict>: -: cannot be written as JSON: {e}") from None
         return Scenario(_coplan.load_scenario(text, "<dict>", True))

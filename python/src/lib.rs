@@ -15,14 +15,16 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+// named `coplan.InputError` (the package re-exports them), so that they pickle: a process
+// pool or a Ray worker that raises one hands the caller the same class (issue 28)
 create_exception!(
-    _coplan,
+    coplan,
     InputError,
     PyValueError,
     "A scenario, plan or option coplan refuses; the message names the file, the field and the problem."
 );
 create_exception!(
-    _coplan,
+    coplan,
     SolveError,
     PyRuntimeError,
     "The optimizer failed (a singular linear system, a refinement SOCP that could not be solved)."

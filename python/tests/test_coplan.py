@@ -60,6 +60,32 @@ def test_load_path_dict_and_text_agree(paper):
     assert from_dict.geometry == paper.geometry
 
 
+def test_numpy_values_in_a_dict_scenario_load_and_a_nan_names_its_field():
+    import tomllib
+
+    d = tomllib.loads(PAPER.read_text())
+    d["time"]["steps"] = np.int64(d["time"]["steps"])
+    d["agents"][0]["start"] = np.array(d["agents"][0]["start"])
+    d["motion"]["vmax"] = np.float32(d["motion"]["vmax"])
+    assert coplan.load(d).geometry == coplan.load(PAPER).geometry
+    d["agents"][1]["goal"] = [1.0, float("nan")]
+    with pytest.raises(coplan.InputError, match=r"<dict>: agents\[1\]\.goal\[1\]: is not a finite number"):
+        coplan.load(d)
+
+
+def test_errors_pickle_as_the_same_class():
+    import pickle
+
+    try:
+        coplan.loads("not toml [", file="t.toml")
+    except coplan.InputError as e:
+        back = pickle.loads(pickle.dumps(e))
+        assert type(back) is coplan.InputError and str(back) == str(e)
+    else:
+        raise AssertionError("no InputError")
+    assert type(pickle.loads(pickle.dumps(coplan.SolveError("x")))) is coplan.SolveError
+
+
 def test_an_unbounded_tolerance_is_refused():
     s = coplan.load(PAPER)
     for tol in (float("inf"), 1e308, float("nan"), -1.0):
