@@ -8,7 +8,7 @@ use clarabel::solver::{
 };
 
 /// Clarabel's interior-point method (pure Rust, its own sparse LDL), silent, at most 100
-/// iterations.
+/// iterations, iterative refinement only when a run without it stops short.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct ClarabelSolver;
 
@@ -45,26 +45,43 @@ fn cone(c: &Cone) -> SupportedConeT<f64> {
 }
 
 impl ConicSolver for ClarabelSolver {
+    /// Solves without Clarabel's iterative refinement of each KKT solve first, and again with
+    /// it when that run stops short of its tolerances (numerical trouble, slow progress, the
+    /// iteration limit).
+    ///
+    /// Measured (issue 23, session 11): refinement off makes the two large SOCPs of a plan
+    /// (the timed guess and the refinement's round) 25-35 % faster and a whole 30 × 160 plan
+    /// 17-25 % faster on the lanes, tight-lanes, crossing and towers-3d fleets, with the same
+    /// ADMM iterations; over the 748 corpus runs (both formulations) every verdict is the same
+    /// and every objective within 5e-6 (exploration, whose model is inexact; the others equal).
     fn solve(&self, p: Quadratic, socp: Socp) -> Result<ConicSolution, ConicError> {
         let pm = CscMatrix::new_from_triplets(p.n, p.n, p.i, p.j, p.v);
         let a = CscMatrix::new_from_triplets(socp.rows, socp.n, socp.ai, socp.aj, socp.av);
         let cones: Vec<SupportedConeT<f64>> = socp.cones.iter().map(cone).collect();
-        let settings = DefaultSettingsBuilder::default()
-            .verbose(false)
-            .max_iter(100)
-            .build()
-            .map_err(|e| ConicError(e.to_string()))?;
-        let mut solver = DefaultSolver::new(&pm, &socp.q, &a, &socp.b, &cones, settings)
-            .map_err(|e| ConicError(e.to_string()))?;
-        solver.solve();
-        Ok(ConicSolution {
-            status: status(solver.solution.status),
-            detail: name(solver.solution.status),
-            objective: solver.solution.obj_val,
-            primal_residual: solver.info.res_primal,
-            iterations: solver.info.iterations,
-            x: std::mem::take(&mut solver.solution.x),
-            z: std::mem::take(&mut solver.solution.z),
-        })
+        let run = |refine: bool| -> Result<ConicSolution, ConicError> {
+            let settings = DefaultSettingsBuilder::default()
+                .verbose(false)
+                .max_iter(100)
+                .iterative_refinement_enable(refine)
+                .build()
+                .map_err(|e| ConicError(e.to_string()))?;
+            let mut solver = DefaultSolver::new(&pm, &socp.q, &a, &socp.b, &cones, settings)
+                .map_err(|e| ConicError(e.to_string()))?;
+            solver.solve();
+            Ok(ConicSolution {
+                status: status(solver.solution.status),
+                detail: name(solver.solution.status),
+                objective: solver.solution.obj_val,
+                primal_residual: solver.info.res_primal,
+                iterations: solver.info.iterations,
+                x: std::mem::take(&mut solver.solution.x),
+                z: std::mem::take(&mut solver.solution.z),
+            })
+        };
+        let fast = run(false)?;
+        if fast.status == ConicStatus::Stopped {
+            return run(true);
+        }
+        Ok(fast)
     }
 }
