@@ -176,3 +176,38 @@ fn html_runs_in_headless_chromium_and_draws_the_agents() {
         );
     }
 }
+
+/// Issue 28, item 8: every agent of a 12-robot fleet has its own colour in the SVG and HTML
+/// figures (the palette had ten, so r1 and r11 were both blue).
+#[test]
+fn twelve_agents_get_twelve_colours() {
+    let mut text = String::from(
+        "name = \"twelve\"\n[time]\nhorizon = 4.0\nsteps = 4\n[motion]\nvmax = 1.0\n[world]\nboundary = [[0, 0], [26, 0], [26, 6], [0, 6]]\n",
+    );
+    for i in 0..12 {
+        let x = 1.0 + 2.0 * i as f64;
+        text += &format!("[[agents]]\nname = \"r{i}\"\nstart = [{x}, 1.0]\ngoal = [{x}, 4.0]\n");
+    }
+    let s = Scenario::from_str(&text, "twelve.toml", false).unwrap();
+    let settings = coplan::solve::Settings::for_scenario(&s);
+    let sol = coplan::pipeline::optimize(&s, &settings, None, |_| {}).unwrap();
+    let (file, _) = coplan::pipeline::plan_file(&s, &sol, &settings, 1e-4);
+    let svg = String::from_utf8(coplan::render::figure(&s, &file, &[], "svg").unwrap()).unwrap();
+    let colours: std::collections::HashSet<&str> = svg
+        .split("<polyline ")
+        .skip(1)
+        .filter(|l| l.contains("stroke-width=\"2\"/>") || l.contains("stroke-width=\"2\">"))
+        .filter_map(|l| l.split("stroke=\"").nth(1)?.split('"').next())
+        .collect();
+    assert_eq!(colours.len(), 12, "{colours:?}");
+    let html = String::from_utf8(coplan::render::figure(&s, &file, &[], "html").unwrap()).unwrap();
+    let list = html
+        .split("\"colours\":[")
+        .nth(1)
+        .unwrap()
+        .split(']')
+        .next()
+        .unwrap();
+    let distinct: std::collections::HashSet<&str> = list.split(',').collect();
+    assert_eq!(distinct.len(), 12, "{list}");
+}

@@ -26,6 +26,20 @@ def _halfspace_polygon(normal, offset, lo, hi):
     return out
 
 
+def agent_colour(i: int):
+    """Agent ``i``'s colour, distinct for every agent (as coplan's own figures): ``tab10`` for
+    the first ten, then hues a golden angle apart at two lightnesses."""
+    import colorsys
+
+    import matplotlib.pyplot as plt
+
+    if i < 10:
+        return plt.cm.tab10(i)
+    k = i - 10
+    hue = ((k * 137.507764 + 15.0) % 360.0) / 360.0
+    return colorsys.hls_to_rgb(hue, 0.38 if k % 2 == 0 else 0.55, 0.7)
+
+
 def _draw_zone(ax, zone, lo, hi, colour, alpha, label, edge="none"):
     from matplotlib.patches import Polygon, Rectangle
 
@@ -111,7 +125,7 @@ def plot_plan(plan, ax=None, *, ellipses=True, observations=True):
         _draw_zone(ax, z["zone"], lo, hi, _OBSTACLE_COLOUR, 0.6, "obstacle" if k == 0 else None)
     for k, z in enumerate(g["forbidden"]):
         _draw_zone(ax, z["zone"], lo, hi, _ZONE_COLOUR, 0.25, "forbidden zone" if k == 0 else None)
-    colours = [plt.cm.tab10(i % 10) for i in range(len(plan.agents))]
+    colours = [agent_colour(i) for i in range(len(plan.agents))]
     if ellipses:
         _draw_ellipses(ax, plan, colours)
     if observations:

@@ -324,3 +324,11 @@ def test_stubs_cover_the_native_module():
     native = [n for n in dir(coplan._coplan) if not n.startswith("_")]
     missing = [n for n in native if f"def {n}(" not in stub and f"class {n}" not in stub]
     assert not missing, missing
+
+
+def test_twelve_agents_get_twelve_colours():
+    pytest.importorskip("matplotlib")
+    from coplan._plot import agent_colour
+
+    colours = {tuple(round(c, 4) for c in agent_colour(i)[:3]) for i in range(12)}
+    assert len(colours) == 12

@@ -44,6 +44,7 @@ pub fn render(s: &Scenario, plan: &PlanFile, attacks: &[Witness]) -> String {
         "sensors": s.sensors.iter().map(|x| serde_json::json!({"name": x.name, "p": [x.position.x, x.position.y, x.position.z], "r": x.radius})).collect::<Vec<_>>(),
         "waypoints": s.waypoints.iter().map(|w| serde_json::json!({"agent": w.agent, "p": [w.position.x, w.position.y, w.position.z], "r": w.radius, "window": w.window})).collect::<Vec<_>>(),
         "plan": plan,
+        "colours": (0..plan.agents.len()).map(super::agent_colour).collect::<Vec<_>>(),
         "attacks": attacks.iter().map(|w| w.iter().map(|(t, p)| [*t, p.x, p.y, p.z]).collect::<Vec<_>>()).collect::<Vec<_>>(),
         "verdict": plan.solver.as_ref().map(|b| b.verdict.clone()).unwrap_or_else(|| "unverified".into()),
     });
@@ -69,7 +70,7 @@ canvas{border:1px solid #ccc;background:#fff;display:block}
 const D = __DATA__;
 const P = D.plan, cv = document.getElementById("c"), ctx = cv.getContext("2d");
 const slider = document.getElementById("t"), tip = document.getElementById("tip");
-const colours = ["#1f77b4","#d62728","#2ca02c","#9467bd","#ff7f0e","#17becf","#8c564b","#e377c2","#7f7f7f","#bcbd22"];
+const colours = D.colours; // one per agent, distinct (render::agent_colour)
 document.getElementById("title").textContent = D.name + " — " + D.verdict + " — " + P.agents.length + " agents";
 slider.max = D.steps;
 // the canvas fills the window (at least 600 px wide), 0.78 of it tall

@@ -2,6 +2,41 @@
 //! ellipses coloured by margin, attack witnesses), PNG rasterized from it with an embedded font,
 //! and a self-contained animated HTML page.
 
+/// The ten colours of the first ten agents (matplotlib's `tab10`, the Python plot's too).
+const FIRST_COLOURS: [&str; 10] = [
+    "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf", "#8c564b", "#e377c2",
+    "#7f7f7f", "#bcbd22",
+];
+
+/// Agent `i`'s colour, distinct for every agent of a fleet: the ten of `tab10`, then hues a
+/// golden angle apart at two lightnesses (with 12 robots, r1 and r11 were both blue).
+pub(crate) fn agent_colour(i: usize) -> String {
+    if let Some(c) = FIRST_COLOURS.get(i) {
+        return (*c).to_string();
+    }
+    let k = i - FIRST_COLOURS.len();
+    let hue = (k as f64 * 137.507_764 + 15.0) % 360.0;
+    let lightness = if k % 2 == 0 { 0.38 } else { 0.55 };
+    hsl_hex(hue, 0.7, lightness)
+}
+
+/// `#rrggbb` of a hue (degrees), saturation and lightness (both in [0, 1]).
+fn hsl_hex(h: f64, s: f64, l: f64) -> String {
+    let c = (1.0 - (2.0 * l - 1.0).abs()) * s;
+    let x = c * (1.0 - ((h / 60.0) % 2.0 - 1.0).abs());
+    let (r, g, b) = match (h / 60.0) as u32 {
+        0 => (c, x, 0.0),
+        1 => (x, c, 0.0),
+        2 => (0.0, c, x),
+        3 => (0.0, x, c),
+        4 => (x, 0.0, c),
+        _ => (c, 0.0, x),
+    };
+    let m = l - c / 2.0;
+    let byte = |v: f64| ((v + m).clamp(0.0, 1.0) * 255.0).round() as u8;
+    format!("#{:02x}{:02x}{:02x}", byte(r), byte(g), byte(b))
+}
+
 pub(crate) mod html;
 #[cfg(feature = "png")]
 pub mod png;

@@ -7,11 +7,6 @@ use crate::scenario::{Boundary, Scenario};
 use crate::verify::attack::Witness;
 use std::fmt::Write;
 
-const COLOURS: [&str; 10] = [
-    "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf", "#8c564b", "#e377c2",
-    "#7f7f7f", "#bcbd22",
-];
-
 fn vec_of(p: &[f64]) -> Vec3 {
     Vec3::new(p[0], p[1], p.get(2).copied().unwrap_or(0.0))
 }
@@ -287,7 +282,7 @@ impl Canvas {
             ));
         }
         for (i, w) in s.waypoints.iter().enumerate() {
-            let c = COLOURS[w.agent % COLOURS.len()];
+            let c = super::agent_colour(w.agent);
             let (x, y) = self.tx(&w.position);
             let r = (w.radius * self.px).max(1.0);
             self.line(format_args!(
@@ -364,7 +359,7 @@ impl Canvas {
     /// Every agent's trajectory, start (dot), goal (square), name, and legend entry.
     fn trajectories(&mut self, plan: &PlanFile) {
         for (i, a) in plan.agents.iter().enumerate() {
-            let c = COLOURS[i % COLOURS.len()];
+            let c = super::agent_colour(i);
             let pts: Vec<Vec3> = a.trajectory.iter().map(|p| vec_of(p)).collect();
             let d = self.points(pts.iter());
             self.line(format_args!(
@@ -519,7 +514,7 @@ impl Canvas {
     fn time_ticks(&mut self, s: &Scenario, plan: &PlanFile) {
         let every = (1.0 / s.dt).round().max(1.0) as usize;
         for (i, a) in plan.agents.iter().enumerate() {
-            let c = COLOURS[i % COLOURS.len()];
+            let c = super::agent_colour(i);
             for (j, p) in a.trajectory.iter().enumerate().step_by(every) {
                 let (x, y) = self.tx(&vec_of(p));
                 let t = j as f64 * s.dt;
