@@ -77,7 +77,7 @@ class Scenario:
         return self._native.dt
 
     @property
-    def agents(self) -> list:
+    def agents(self) -> list[str]:
         """The agents' names, in scenario order (the first axis of every trajectory array)."""
         return list(self._native.agent_names)
 
@@ -104,6 +104,15 @@ class Scenario:
     def __reduce__(self):
         text, file, is_json = self._native.source
         return (_scenario_from_source, (text, file, is_json))
+
+    def __eq__(self, other: object) -> bool:
+        """Scenarios read from the same text (and file name) are equal: a pickled one too."""
+        if not isinstance(other, Scenario):
+            return NotImplemented
+        return tuple(self._native.source) == tuple(other._native.source)
+
+    def __hash__(self) -> int:
+        return hash(tuple(self._native.source))
 
     def __repr__(self) -> str:
         return (
@@ -203,9 +212,10 @@ class Report:
         return "secure" if self.data["secure"] else "attackable"
 
     @property
-    def checks(self) -> list:
-        """Every constraint check: ``kind``, ``label``, ``margin`` (metres), ``ok``."""
-        return self.data["checks"]
+    def checks(self) -> list[dict]:
+        """Every constraint check: ``kind``, ``label``, ``margin`` (metres; ``inf`` where the
+        JSON has no finite one, as for a check with nothing to constrain), ``ok``."""
+        return [dict(c, margin=_number(c["margin"])) for c in self.data["checks"]]
 
     @property
     def failures(self) -> list:
@@ -228,7 +238,7 @@ class Report:
         return [a for a in self.attacks if a["model"] == model]
 
     @property
-    def margins(self) -> dict:
+    def margins(self) -> dict[str, float]:
         """The worst margin of each check kind and attacker model, metres."""
         out: dict = {}
         for c in self.checks:
@@ -257,9 +267,12 @@ def _number(v: Optional[float]) -> float:
     return np.inf if v is None else float(v)
 
 
-@dataclass
+@dataclass(eq=False)
 class Plan:
-    """A plan: trajectories and the verifier's report on them (``coplan plan``'s plan file)."""
+    """A plan: trajectories and the verifier's report on them (``coplan plan``'s plan file).
+
+    Two plans are equal when their scenario, plan file, schedule and schedule step are; a plan
+    pickles as itself, its ``trajectories`` read-only again."""
 
     scenario: Scenario
     data: dict
@@ -274,13 +287,28 @@ class Plan:
         ).reshape(len(self.data["agents"]), self.scenario.steps + 1, self.scenario.dim)
         self.trajectories.setflags(write=False)
 
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Plan):
+            return NotImplemented
+        return (self.scenario, self.data, self.schedule, self.schedule_step) == (
+            other.scenario,
+            other.data,
+            other.schedule,
+            other.schedule_step,
+        )
+
+    __hash__ = None  # type: ignore[assignment]  (mutable data)
+
+    def __reduce__(self):
+        return (Plan, (self.scenario, self.data, self.report, self.schedule, self.schedule_step))
+
     @property
     def times(self) -> np.ndarray:
         """The time of every point, ``(steps + 1,)``, seconds."""
         return self.scenario.times
 
     @property
-    def agents(self) -> list:
+    def agents(self) -> list[str]:
         """The agents' names, the first axis of :attr:`trajectories`."""
         return [a["name"] for a in self.data["agents"]]
 
@@ -295,7 +323,7 @@ class Plan:
         return self.report.secure and self.schedule_step != "infeasible"
 
     @property
-    def margins(self) -> dict:
+    def margins(self) -> dict[str, float]:
         """The worst margin of each check kind and attacker model, metres (see :class:`Report`)."""
         return self.report.margins
 
@@ -491,7 +519,7 @@ def plan_many(
     ray: Optional[bool] = None,
     workers: Optional[int] = None,
     **settings,
-) -> list:
+) -> list[Plan]:
     """Plans many scenarios (a parameter sweep, a Monte Carlo study); returns the plans in the
     order given. Keywords are :func:`plan`'s.
 

@@ -332,3 +332,13 @@ def test_twelve_agents_get_twelve_colours():
 
     colours = {tuple(round(c, 4) for c in agent_colour(i)[:3]) for i in range(12)}
     assert len(colours) == 12
+
+
+def test_an_unpickled_plan_equals_the_original_and_stays_read_only(paper):
+    p = coplan.plan(paper)
+    back = pickle.loads(pickle.dumps(p))
+    assert back == p and back.scenario == paper
+    assert not back.trajectories.flags.writeable
+    with pytest.raises(ValueError):
+        back.trajectories[0, 0, 0] = 1.0
+    assert all(isinstance(c["margin"], float) for c in p.report.checks)
