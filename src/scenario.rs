@@ -155,6 +155,7 @@ struct World {
     boundary: Boundary,
     obstacles: Vec<NamedZone>,
     forbidden: Vec<NamedZone>,
+    footprint: Option<Footprint>,
 }
 
 #[derive(Deserialize, Debug)]
@@ -330,6 +331,17 @@ pub struct NamedZone {
     pub source: usize,
 }
 
+/// The world as written, before `[motion] radius` shrank the boundary and grew the obstacles.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Footprint {
+    /// The robots' radius, metres.
+    pub radius: f64,
+    /// The boundary as written.
+    pub boundary: Boundary,
+    /// The obstacles as written (convex parts, in the same order as `Scenario::obstacles`).
+    pub obstacles: Vec<NamedZone>,
+}
+
 /// A robot: its name, start, goal and speed limit.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Agent {
@@ -473,6 +485,9 @@ pub struct Scenario {
     pub boundary: Boundary,
     /// Obstacles (convex; grown by the robot radius when one is given).
     pub obstacles: Vec<NamedZone>,
+    /// With `[motion] radius`, the boundary and obstacles as the file gives them (`boundary`
+    /// and `obstacles` are then the limits of the robots' centres): what figures draw.
+    pub footprint: Option<Footprint>,
     /// Forbidden (protected) zones.
     pub forbidden: Vec<NamedZone>,
     /// The agents.
@@ -1134,6 +1149,7 @@ impl Validator<'_> {
             boundary: world.boundary,
             obstacles: world.obstacles,
             forbidden: world.forbidden,
+            footprint: world.footprint,
             agents,
             waypoints,
             schedule,
@@ -1220,7 +1236,13 @@ impl Validator<'_> {
             let f = format!("world.obstacles[{i}]");
             obstacles.extend(self.zone_parts(&f, i, z, dim, false)?);
         }
+        let written = (boundary.clone(), obstacles.clone());
         let (boundary, obstacles) = self.footprint(&raw.motion, boundary, obstacles)?;
+        let footprint = (boundary != written.0 || obstacles != written.1).then(|| Footprint {
+            radius: raw.motion.radius.unwrap_or(0.0),
+            boundary: written.0,
+            obstacles: written.1,
+        });
         let mut forbidden = Vec::new();
         for (i, z) in raw.world.forbidden.iter().enumerate() {
             let f = format!("world.forbidden[{i}]");
@@ -1230,6 +1252,7 @@ impl Validator<'_> {
             boundary,
             obstacles,
             forbidden,
+            footprint,
         };
         self.unique_zone_names(&world)?;
         Ok(world)

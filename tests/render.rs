@@ -211,3 +211,34 @@ fn twelve_agents_get_twelve_colours() {
     let distinct: std::collections::HashSet<&str> = list.split(',').collect();
     assert_eq!(distinct.len(), 12, "{list}");
 }
+
+/// Issue 28, item 7: with `[motion] radius` the figure draws the obstacles and boundary as the
+/// scenario writes them (the same grey polygons as without a radius) and the limits of the
+/// robots' centres (grown obstacles, shrunk boundary) dashed on top.
+#[test]
+fn a_robot_radius_draws_the_walls_as_written() {
+    let paper =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper.toml"))
+            .unwrap();
+    let grown = paper.replace("vmax = 0.5", "vmax = 0.5\nradius = 0.2");
+    assert_ne!(grown, paper);
+    let svg = |text: &str| {
+        let s = Scenario::from_str(text, "paper.toml", false).unwrap();
+        let settings = coplan::solve::Settings::for_scenario(&s);
+        let sol = coplan::pipeline::optimize(&s, &settings, None, |_| {}).unwrap();
+        let (file, _) = coplan::pipeline::plan_file(&s, &sol, &settings, 1e-4);
+        String::from_utf8(coplan::render::figure(&s, &file, &[], "svg").unwrap()).unwrap()
+    };
+    let grey = |svg: &str| -> Vec<String> {
+        svg.lines()
+            .filter(|l| l.contains(r##"fill="#888""##))
+            .map(str::to_string)
+            .collect()
+    };
+    let (plain, with_radius) = (svg(&paper), svg(&grown));
+    assert!(!grey(&plain).is_empty());
+    assert_eq!(grey(&plain), grey(&with_radius), "the obstacles as written");
+    assert!(!plain.contains("stroke-dasharray=\"3 3\""));
+    assert!(with_radius.contains("stroke-dasharray=\"3 3\""));
+    assert!(with_radius.contains("radius 0.2 m"));
+}

@@ -125,6 +125,15 @@ def plot_plan(plan, ax=None, *, ellipses=True, observations=True):
         _draw_zone(ax, z["zone"], lo, hi, _OBSTACLE_COLOUR, 0.6, "obstacle" if k == 0 else None)
     for k, z in enumerate(g["forbidden"]):
         _draw_zone(ax, z["zone"], lo, hi, _ZONE_COLOUR, 0.25, "forbidden zone" if k == 0 else None)
+    limits = g.get("centre_limits")
+    if limits:
+        # with [motion] radius: where the robots' centres may go, dashed over the walls as written
+        label = f"robot centres' limit (radius {limits['radius']:g} m)"
+        for k, z in enumerate([limits["boundary"]] + [o["zone"] for o in limits["obstacles"]]):
+            _draw_zone(ax, z, lo, hi, "none", 1.0, label if k == 0 else None, edge="#555")
+            if ax.patches:
+                ax.patches[-1].set_linestyle("--")
+                ax.patches[-1].set_linewidth(0.8)
     colours = [agent_colour(i) for i in range(len(plan.agents))]
     if ellipses:
         _draw_ellipses(ax, plan, colours)

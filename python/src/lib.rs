@@ -402,7 +402,7 @@ fn zone_json(z: &coplan::geometry::Zone, dim: usize) -> serde_json::Value {
 /// What a plot needs: boundary, obstacles, forbidden zones, agents, waypoints, sensors.
 fn geometry_json(s: &Scenario) -> serde_json::Value {
     let d = s.dim;
-    let boundary = match &s.boundary {
+    let boundary_json = |b: &Boundary| match b {
         Boundary::Polygon(poly) => zone_json(&coplan::geometry::Zone::Polygon(poly.clone()), d),
         Boundary::Box { min, max } => {
             serde_json::json!({"kind": "box", "min": point(min, d), "max": point(max, d)})
@@ -414,10 +414,23 @@ fn geometry_json(s: &Scenario) -> serde_json::Value {
             .map(|z| serde_json::json!({"name": z.name, "zone": zone_json(&z.zone, d)}))
             .collect()
     };
+    // the world as written; with `[motion] radius`, the limits of the robots' centres too
+    let (boundary, obstacles) = match &s.footprint {
+        Some(f) => (&f.boundary, &f.obstacles),
+        None => (&s.boundary, &s.obstacles),
+    };
+    let centre_limits = s.footprint.as_ref().map(|f| {
+        serde_json::json!({
+            "radius": f.radius,
+            "boundary": boundary_json(&s.boundary),
+            "obstacles": named(&s.obstacles),
+        })
+    });
     serde_json::json!({
         "dim": d,
-        "boundary": boundary,
-        "obstacles": named(&s.obstacles),
+        "boundary": boundary_json(boundary),
+        "obstacles": named(obstacles),
+        "centre_limits": centre_limits,
         "forbidden": named(&s.forbidden),
         "agents": s.agents.iter().map(|a| serde_json::json!({
             "name": a.name, "start": point(&a.start, d), "goal": point(&a.goal, d), "vmax": a.vmax,

@@ -26,8 +26,10 @@ fn zone_json(z: &Zone) -> serde_json::Value {
 /// The HTML page for a plan and the attack witness paths `attacks` (timed points, as the
 /// attacks file has them: drawn as far as the slider's time).
 pub fn render(s: &Scenario, plan: &PlanFile, attacks: &[Witness]) -> String {
-    let (lo, hi) = s.boundary.bounding_box();
-    let boundary = match &s.boundary {
+    // the boundary as written (with `[motion] radius`, not the shrunk limit of the centres)
+    let written = s.footprint.as_ref().map_or(&s.boundary, |f| &f.boundary);
+    let (lo, hi) = written.bounding_box();
+    let boundary = match written {
         Boundary::Polygon(p) => p.vertices().iter().map(|v| [v.x, v.y]).collect::<Vec<_>>(),
         Boundary::Box { min, max } => vec![
             [min.x, min.y],
@@ -39,7 +41,8 @@ pub fn render(s: &Scenario, plan: &PlanFile, attacks: &[Witness]) -> String {
     let data = serde_json::json!({
         "name": s.name, "dim": s.dim, "dt": s.dt, "steps": s.steps,
         "bbox": [[lo.x, lo.y, lo.z], [hi.x, hi.y, hi.z]], "boundary": boundary,
-        "obstacles": s.obstacles.iter().map(|o| serde_json::json!({"name": o.name, "zone": zone_json(&o.zone)})).collect::<Vec<_>>(),
+        // the obstacles as written (with `[motion] radius`, not the grown limits of the centres)
+        "obstacles": s.footprint.as_ref().map_or(&s.obstacles, |f| &f.obstacles).iter().map(|o| serde_json::json!({"name": o.name, "zone": zone_json(&o.zone)})).collect::<Vec<_>>(),
         "forbidden": s.forbidden.iter().map(|o| serde_json::json!({"name": o.name, "zone": zone_json(&o.zone)})).collect::<Vec<_>>(),
         "sensors": s.sensors.iter().map(|x| serde_json::json!({"name": x.name, "p": [x.position.x, x.position.y, x.position.z], "r": x.radius})).collect::<Vec<_>>(),
         "waypoints": s.waypoints.iter().map(|w| serde_json::json!({"agent": w.agent, "p": [w.position.x, w.position.y, w.position.z], "r": w.radius, "window": w.window})).collect::<Vec<_>>(),

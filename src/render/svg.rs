@@ -92,10 +92,20 @@ struct Canvas {
 
 const BOUNDARY_STYLE: &str = r##"fill="none" stroke="#222" stroke-width="2""##;
 
+/// The limits of the robots' centres with `[motion] radius` (the shrunk boundary, the grown
+/// obstacles): thin and dashed, so that the walls drawn are the scenario's own.
+const CENTRE_LIMIT_STYLE: &str =
+    r##"fill="none" stroke="#555" stroke-width="0.8" stroke-dasharray="3 3""##;
+
+/// The boundary as the scenario writes it (before `[motion] radius` shrank it).
+fn drawn_boundary(s: &Scenario) -> &Boundary {
+    s.footprint.as_ref().map_or(&s.boundary, |f| &f.boundary)
+}
+
 impl Canvas {
     fn new(s: &Scenario, view: View) -> Self {
         let flat = |p: &Vec3| flatten(view, p);
-        let (blo, bhi) = s.boundary.bounding_box();
+        let (blo, bhi) = drawn_boundary(s).bounding_box();
         let (lo, hi) = (flat(&blo), flat(&bhi));
         let (w, h) = (hi.x - lo.x, hi.y - lo.y);
         let px = 640.0 / w.max(h);
@@ -169,17 +179,25 @@ impl Canvas {
         ));
     }
 
-    /// The workspace boundary and the axis ticks (every metre, or coarser).
-    fn boundary_and_ticks(&mut self, s: &Scenario) {
-        match &s.boundary {
-            Boundary::Polygon(p) => self.polygon(p.vertices(), BOUNDARY_STYLE),
+    /// A boundary's outline in `style`.
+    fn boundary(&mut self, b: &Boundary, style: &str) {
+        match b {
+            Boundary::Polygon(p) => self.polygon(p.vertices(), style),
             Boundary::Box { min, max } => self.polygon(
                 &zone_outline(&Zone::Box {
                     min: *min,
                     max: *max,
                 }),
-                BOUNDARY_STYLE,
+                style,
             ),
+        }
+    }
+
+    /// The workspace boundary and the axis ticks (every metre, or coarser).
+    fn boundary_and_ticks(&mut self, s: &Scenario) {
+        self.boundary(drawn_boundary(s), BOUNDARY_STYLE);
+        if s.footprint.is_some() {
+            self.boundary(&s.boundary, CENTRE_LIMIT_STYLE);
         }
         let (lo, hi) = (self.lo, self.hi);
         let step = ((hi.x - lo.x).max(hi.y - lo.y) / 8.0).ceil().max(1.0);
@@ -219,10 +237,21 @@ impl Canvas {
     /// Obstacles (grey), forbidden zones (orange; points as dots, halfspaces as one line of
     /// text at the bottom: separate lines at one place overlapped).
     fn obstacles_and_zones(&mut self, s: &Scenario) {
-        for z in &s.obstacles {
+        let written = s.footprint.as_ref().map_or(&s.obstacles, |f| &f.obstacles);
+        for z in written {
             let pts = zone_outline(&z.zone);
             self.polygon(&pts, r##"fill="#888" fill-opacity="0.6" stroke="#444""##);
             self.label(&pts, &z.name);
+        }
+        if let Some(f) = &s.footprint {
+            for z in &s.obstacles {
+                self.polygon(&zone_outline(&z.zone), CENTRE_LIMIT_STYLE);
+            }
+            let (pad, y) = (self.pad, self.height - 42.0);
+            self.line(format_args!(
+                r##"<text x="{pad}" y="{y:.1}" fill="#555">dashed: the limits of the robots' centres (radius {} m)</text>"##,
+                f.radius
+            ));
         }
         let mut halfspaces: Vec<String> = Vec::new();
         for z in &s.forbidden {
