@@ -115,8 +115,10 @@ def plot_plan(plan, ax=None, *, ellipses=True, observations=True):
     import matplotlib.pyplot as plt
     from matplotlib.patches import Circle
 
-    if ax is None:
-        _, ax = plt.subplots(figsize=(7, 7))
+    own_figure = ax is None
+    if own_figure:
+        fig, ax = plt.subplots(figsize=(8.5, 7))
+        fig.subplots_adjust(left=0.08, right=0.72)  # room for the legend on the right
     g = plan.scenario.geometry
     lo, hi = _bounds(g)
     pad = 0.05 * float(np.max(hi - lo))
@@ -128,12 +130,13 @@ def plot_plan(plan, ax=None, *, ellipses=True, observations=True):
     limits = g.get("centre_limits")
     if limits:
         # with [motion] radius: where the robots' centres may go, dashed over the walls as written
-        label = f"robot centres' limit (radius {limits['radius']:g} m)"
+        label = f"centres' limit (r = {limits['radius']:g} m)"
         for k, z in enumerate([limits["boundary"]] + [o["zone"] for o in limits["obstacles"]]):
             _draw_zone(ax, z, lo, hi, "none", 1.0, label if k == 0 else None, edge="#555")
             if ax.patches:
                 ax.patches[-1].set_linestyle("--")
                 ax.patches[-1].set_linewidth(0.8)
+    _zone_names(ax, g)
     colours = [agent_colour(i) for i in range(len(plan.agents))]
     if ellipses:
         _draw_ellipses(ax, plan, colours)
@@ -157,5 +160,36 @@ def plot_plan(plan, ax=None, *, ellipses=True, observations=True):
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_title(f"{plan.scenario.name}: {plan.verdict}")
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
+    if own_figure:
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
+    else:
+        # the caller's axes (a subplot among others): the legend stays inside them
+        ax.legend(loc="best", fontsize=7, framealpha=0.8)
     return ax
+
+
+def _zone_names(ax, g, most=40):
+    """Each obstacle's and forbidden zone's name at its centre (the first ``most``; one name per
+    outline, not per convex part)."""
+    seen = set()
+    for kind, colour in (("obstacles", "#333"), ("forbidden", "#a63603")):
+        for z in g[kind]:
+            name = z["name"].split("#")[0]
+            if name in seen or len(seen) >= most:
+                continue
+            centre = _zone_centre(z["zone"])
+            if centre is None:
+                continue
+            seen.add(name)
+            ax.annotate(name, centre, ha="center", va="center", fontsize=7, color=colour)
+
+
+def _zone_centre(zone):
+    if zone["kind"] == "point":
+        return tuple(zone["point"][:2])
+    if zone["kind"] == "polygon":
+        v = np.asarray(zone["vertices"], dtype=float)[:, :2]
+        return tuple(v.mean(axis=0))
+    if zone["kind"] == "box":
+        return tuple((np.asarray(zone["min"][:2]) + np.asarray(zone["max"][:2])) / 2)
+    return None

@@ -342,3 +342,20 @@ def test_an_unpickled_plan_equals_the_original_and_stays_read_only(paper):
     with pytest.raises(ValueError):
         back.trajectories[0, 0, 0] = 1.0
     assert all(isinstance(c["margin"], float) for c in p.report.checks)
+
+
+def test_plot_into_a_subplot_keeps_its_legend_inside_and_names_the_zones(paper_plan):
+    matplotlib = pytest.importorskip("matplotlib")
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 5))
+    ax = paper_plan.plot(ax=left)
+    assert ax is left
+    fig.canvas.draw()
+    legend = left.get_legend().get_window_extent()
+    box = left.get_window_extent()
+    assert box.x0 - 1 <= legend.x0 and legend.x1 <= box.x1 + 1, "the legend stays in its axes"
+    texts = {t.get_text() for t in left.texts}
+    assert {"zone1", "zone2", "zone3"} <= texts, texts
+    plt.close(fig)
