@@ -600,6 +600,7 @@ fn refine_solution(
     let refine_settings = crate::solve::refine::RefineSettings {
         reachability: settings.admm.reachability,
         moving_agents: moving,
+        stop: settings.admm.stop.clone(),
         ..crate::solve::refine::RefineSettings::for_objective(objective)
     };
     let mut refined = crate::solve::refine::refine(
@@ -830,7 +831,9 @@ pub fn plan(
     // one constraint against another; the hospital floor's three robots ended violated): the
     // refinement from the grid plan itself, whose every segment already meets the schedule,
     // then keeps it met while it shortens the paths
-    let done = |p: &Planned| p.solution.status == PlanStatus::Converged && p.secure();
+    let done = |p: &Planned| {
+        settings.admm.stopped() || (p.solution.status == PlanStatus::Converged && p.secure())
+    };
     if let (Some(grid), false) = (&grid, done(&planned)) {
         let margin = s.security.margin;
         if let Some(better) = replan_from(s, settings, tol, &planned, margin, grid, &mut on)? {
@@ -843,7 +846,8 @@ pub fn plan(
     for margin in smaller_margins(s.security.margin) {
         let converged = planned.solution.status == PlanStatus::Converged;
         let hopeless = matches!(planned.schedule, ScheduleStep::Infeasible(_));
-        if hopeless || (converged && (planned.secure() || !settings.admm.reachability)) {
+        let stopped = settings.admm.stopped();
+        if stopped || hopeless || (converged && (planned.secure() || !settings.admm.reachability)) {
             break;
         }
         let init = planned.solution.positions.clone();

@@ -135,3 +135,48 @@ fn stalled_on_constraints_that_cannot_all_hold() {
     // the speed limit and the waypoint share the gap: 5.66 m to cover, 1 m allowed
     assert!(sol.max_violation > 1.0, "{}", sol.max_violation);
 }
+
+/// `Settings::stop` (what Ctrl-C in Python sets): ADMM stops at once, as at its time limit,
+/// and a flag set from the progress callback stops the run there; a run without the flag
+/// converges.
+#[test]
+fn a_stop_flag_ends_the_run_early() {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::Arc;
+    let set = Arc::new(AtomicBool::new(true));
+    let sol = run(VIA, |st| st.stop = Some(set.clone()));
+    assert_eq!(sol.status, SolverStatus::TimeLimit);
+    assert_eq!(sol.iterations, 0);
+
+    let s = Scenario::from_str(VIA, "case.toml", false).unwrap();
+    let flag = Arc::new(AtomicBool::new(false));
+    let mut settings = Settings::for_scenario(&s);
+    settings.stop = Some(flag.clone());
+    let objective = coplan::objective::for_scenario(&s);
+    let initial = vec![Vec3::new(1.0, -1.0, 0.0); s.steps + 1];
+    let mut seen = 0;
+    let sol = solve(
+        &coplan::solve::Problem::new(&s),
+        &settings,
+        objective.as_ref(),
+        &initial,
+        None,
+        |p| {
+            seen = p.iteration;
+            if p.iteration == 3 {
+                flag.store(true, Ordering::Relaxed);
+            }
+        },
+    )
+    .unwrap();
+    assert_eq!(sol.status, SolverStatus::TimeLimit);
+    assert_eq!((sol.iterations, seen), (3, 3));
+    assert_eq!(run(VIA, |_| {}).status, SolverStatus::Converged);
+
+    // the whole optimizer (ADMM, the refinement, the margin retries) stops too
+    let mut all = coplan::solve::Settings::for_scenario(&s);
+    all.admm.stop = Some(set);
+    let mut s2 = s.clone();
+    let planned = coplan::pipeline::plan(&mut s2, &all, None, 1e-4, |_| {}).unwrap();
+    assert_eq!(planned.solution.admm.map(|a| a.iterations), Some(0));
+}

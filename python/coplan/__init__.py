@@ -125,6 +125,37 @@ def _scenario_from_source(text: str, file: str, is_json: bool) -> Scenario:
     return Scenario(_coplan.load_scenario(text, file, is_json))
 
 
+def _interruptible(solve: Callable[[Any], Any]) -> Any:
+    """``solve(stop)`` in a worker thread while this thread waits, so that Ctrl-C (delivered to
+    the main thread) sets ``stop`` and the solve ends early; then ``KeyboardInterrupt`` is
+    raised. Called from another thread, it runs ``solve`` right there."""
+    import threading
+
+    stop = _coplan.StopFlag()
+    if threading.current_thread() is not threading.main_thread():
+        return solve(stop)
+    out: dict = {}
+
+    def work():
+        try:
+            out["value"] = solve(stop)
+        except BaseException as e:  # handed to the caller below
+            out["error"] = e
+
+    worker = threading.Thread(target=work, name="coplan-plan", daemon=True)
+    worker.start()
+    try:
+        while worker.is_alive():
+            worker.join(0.05)
+    except KeyboardInterrupt:
+        stop.set()
+        worker.join()
+        raise
+    if "error" in out:
+        raise out["error"]
+    return out["value"]
+
+
 def _plain(value: Any) -> Any:
     """numpy numbers and arrays (anything with ``tolist``) as plain Python values, for JSON."""
     if hasattr(value, "tolist"):
@@ -415,16 +446,19 @@ def plan(
     if isinstance(init, Plan):
         init = init.trajectories
     init_lists = None if init is None else _trajectory_lists(s, init)
-    plan_text, report_text, schedule_text, step = _coplan.plan(
-        s._native,
-        reachability=reachability,
-        formulation=formulation,
-        time_limit=time_limit,
-        max_iterations=max_iterations,
-        screening=screening,
-        tol=tol,
-        init=init_lists,
-        progress=progress,
+    plan_text, report_text, schedule_text, step = _interruptible(
+        lambda stop: _coplan.plan(
+            s._native,
+            reachability=reachability,
+            formulation=formulation,
+            time_limit=time_limit,
+            max_iterations=max_iterations,
+            screening=screening,
+            tol=tol,
+            init=init_lists,
+            progress=progress,
+            stop=stop,
+        )
     )
     return Plan(
         scenario=s,

@@ -167,31 +167,64 @@ fn loaded_from_arrays(
 
 /// Calls the Python progress callback with one iteration's numbers; its first exception is
 /// kept and raised after the solve (the solve itself cannot be interrupted from here).
+/// A flag Python sets to stop a running `plan` (the package sets it on Ctrl-C: the solve runs
+/// in a worker thread while the main thread waits, so that `KeyboardInterrupt` reaches it).
+#[pyclass(module = "coplan._coplan", name = "StopFlag", frozen)]
+#[derive(Default)]
+struct StopFlag(std::sync::Arc<std::sync::atomic::AtomicBool>);
+
+#[pymethods]
+impl StopFlag {
+    #[new]
+    fn new() -> Self {
+        Self::default()
+    }
+
+    /// Asks the solve to stop (ADMM at once, the refinement after its round, no retry).
+    fn set(&self) {
+        self.0.store(true, std::sync::atomic::Ordering::Relaxed);
+    }
+
+    /// Whether it was set.
+    fn is_set(&self) -> bool {
+        self.0.load(std::sync::atomic::Ordering::Relaxed)
+    }
+}
+
 struct ProgressForwarder {
     callback: Option<Py<PyAny>>,
     error: Option<PyErr>,
+    /// Set when Ctrl-C (a pending signal) or the callback raised: the solve stops early and
+    /// `plan` raises that exception ([`coplan::solve::admm::Settings::stop`]).
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
 }
 
 impl ProgressForwarder {
+    /// Every 10 iterations: the pending signals (Ctrl-C raises `KeyboardInterrupt` there), then
+    /// the callback; an exception from either stops the solve.
     fn forward(&mut self, p: &coplan::solve::admm::Progress) {
-        let Some(cb) = &self.callback else { return };
         if self.error.is_some() || p.iteration % 10 != 0 {
             return;
         }
         Python::attach(|py| {
-            let d = PyDict::new(py);
-            let set = || -> PyResult<()> {
+            let call = || -> PyResult<()> {
+                py.check_signals()?;
+                let Some(cb) = &self.callback else {
+                    return Ok(());
+                };
+                let d = PyDict::new(py);
                 d.set_item("phase", p.phase)?;
                 d.set_item("iteration", p.iteration)?;
                 d.set_item("primal", p.primal)?;
                 d.set_item("dual", p.dual)?;
                 d.set_item("violation", p.violation)?;
                 d.set_item("objective", p.objective)?;
-                cb.call1(py, (d.clone(),))?;
+                cb.call1(py, (d,))?;
                 Ok(())
             };
-            if let Err(e) = set() {
+            if let Err(e) = call() {
                 self.error = Some(e);
+                self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
             }
         });
     }
@@ -202,7 +235,7 @@ impl ProgressForwarder {
 /// file when it made one (else `None`), and what the schedule step did.
 #[pyfunction]
 #[pyo3(signature = (scenario, *, reachability=None, formulation=None, time_limit=None,
-    max_iterations=None, screening=None, tol=None, init=None, progress=None))]
+    max_iterations=None, screening=None, tol=None, init=None, progress=None, stop=None))]
 #[allow(clippy::too_many_arguments)]
 fn plan(
     py: Python<'_>,
@@ -215,6 +248,7 @@ fn plan(
     tol: Option<f64>,
     init: Option<Vec<Vec<Vec<f64>>>>,
     progress: Option<Py<PyAny>>,
+    stop: Option<PyRef<'_, StopFlag>>,
 ) -> PyResult<(String, String, Option<String>, String)> {
     let options = PlanOptions {
         reachability,
@@ -235,7 +269,10 @@ fn plan(
     let mut forwarder = ProgressForwarder {
         callback: progress,
         error: None,
+        stop: stop.map(|f| f.0.clone()).unwrap_or_default(),
     };
+    let mut settings = settings;
+    settings.admm.stop = Some(forwarder.stop.clone());
     let tol = checked_tolerance(&s, options.audit_tolerance())?;
     let planned = py.detach(|| {
         pipeline::plan(&mut s, &settings, init.as_deref(), tol, |event| {
@@ -452,6 +489,7 @@ fn geometry_json(s: &Scenario) -> serde_json::Value {
 #[pymodule]
 fn _coplan(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<NativeScenario>()?;
+    m.add_class::<StopFlag>()?;
     m.add_function(wrap_pyfunction!(load_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(load_scenario_file, m)?)?;
     m.add_function(wrap_pyfunction!(plan, m)?)?;

@@ -359,3 +359,22 @@ def test_plot_into_a_subplot_keeps_its_legend_inside_and_names_the_zones(paper_p
     texts = {t.get_text() for t in left.texts}
     assert {"zone1", "zone2", "zone3"} <= texts, texts
     plt.close(fig)
+
+
+def test_ctrl_c_during_a_solve_stops_it_with_keyboard_interrupt(paper):
+    import signal
+
+    calls = []
+
+    def progress(p):
+        calls.append(p["iteration"])
+        if len(calls) == 1:
+            os.kill(os.getpid(), signal.SIGINT)  # as Ctrl-C would
+
+    # the solve runs in a worker thread; the main thread gets the interrupt, sets the stop
+    # flag and raises once the solve has ended (that the flag stops ADMM, the refinement and
+    # the retries is tests/solver_status.rs: a_stop_flag_ends_the_run_early)
+    with pytest.raises(KeyboardInterrupt):
+        coplan.plan(paper, progress=progress)
+    assert calls
+    assert coplan.plan(paper).secure, "the next plan runs as usual"

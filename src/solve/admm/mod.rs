@@ -63,6 +63,9 @@ pub struct Settings {
     pub max_polish_iterations: usize,
     /// Wall-clock limit, seconds. Default: none.
     pub time_limit: Option<f64>,
+    /// A flag another thread (or a progress callback) sets to stop the run early: ADMM ends as
+    /// at its time limit, the refinement after its round, and no retry starts. Default: none.
+    pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
     /// Lock the windowed choices after this many iterations. Default 50.
     pub lock_after: usize,
     /// Enforce the reachability constraints. Default: the scenario's `[security] reachability`.
@@ -109,6 +112,7 @@ impl Settings {
             max_iterations: 2000,
             max_polish_iterations: 300,
             time_limit: None,
+            stop: None,
             lock_after: 50,
             reachability: s.security.reachability,
             formulation: s.security.formulation,
@@ -121,6 +125,13 @@ impl Settings {
             screening: screening::default_distance(s),
             relaxation: 1.0,
         }
+    }
+
+    /// Whether [`Settings::stop`] is set.
+    pub fn stopped(&self) -> bool {
+        self.stop
+            .as_ref()
+            .is_some_and(|f| f.load(std::sync::atomic::Ordering::Relaxed))
     }
 
     /// Checks every field; the first invalid one is the error.
@@ -566,6 +577,7 @@ impl<'a> Run<'a> {
         if settings
             .time_limit
             .is_some_and(|l| t0.elapsed().as_secs_f64() > l)
+            || settings.stopped()
         {
             return Ok(Some(SolverStatus::TimeLimit));
         }

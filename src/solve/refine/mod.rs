@@ -88,6 +88,9 @@ pub struct RefineSettings {
     /// [`agents_to_replan`]); the others are constants of every SOCP. `None` (the default):
     /// every agent.
     pub moving_agents: Option<Vec<bool>>,
+    /// A flag that stops the rounds after the current one (`admm::Settings::stop`). Default:
+    /// none.
+    pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 impl Default for RefineSettings {
@@ -99,6 +102,7 @@ impl Default for RefineSettings {
             trust_fraction: 0.1,
             reachability: true,
             moving_agents: None,
+            stop: None,
         }
     }
 }
@@ -384,7 +388,11 @@ impl Refinement<'_> {
             stationary,
             certified,
         };
-        while rounds < settings.max_rounds && failures < 3 {
+        let stopped = || {
+            let flag = settings.stop.as_ref();
+            flag.is_some_and(|f| f.load(std::sync::atomic::Ordering::Relaxed))
+        };
+        while rounds < settings.max_rounds && failures < 3 && !stopped() {
             rounds += 1;
             let t_round = std::time::Instant::now();
             let solved = self.round(&at.x, &at.grad, delta)?;
