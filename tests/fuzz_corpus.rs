@@ -15,6 +15,8 @@ mod grid_planner;
 mod plan_verify;
 #[path = "../fuzz/fuzz_targets/reachability_maps.rs"]
 mod reachability_maps;
+#[path = "../fuzz/fuzz_targets/render_names.rs"]
+mod render_names;
 #[path = "../fuzz/fuzz_targets/ros_map.rs"]
 mod ros_map;
 #[path = "../fuzz/fuzz_targets/scenario_load.rs"]
@@ -72,4 +74,14 @@ fn the_ros_map_corpus_replays() {
 #[test]
 fn the_convex_parts_corpus_replays() {
     replay("convex_parts", convex_parts::check);
+}
+
+#[test]
+fn the_render_names_corpus_replays() {
+    let n = replay("render_names", render_names::check);
+    let rendered = render_names::RENDERED.load(std::sync::atomic::Ordering::Relaxed);
+    assert!(
+        rendered >= n / 2,
+        "{rendered} of {n} inputs reached the figures"
+    );
 }
