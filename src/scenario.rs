@@ -216,6 +216,8 @@ struct RawObjective {
     cutoff: Option<f64>,
     #[serde(default)]
     length_weight: Option<f64>,
+    #[serde(default)]
+    altitude: Option<f64>,
 }
 
 #[derive(Deserialize, Debug, Default)]
@@ -428,6 +430,9 @@ pub struct ObjectiveSettings {
     pub cutoff: f64,
     /// Weight of the smoothing `length` term added to `exploration`.
     pub length_weight: f64,
+    /// The height of the field's plane, metres (3-D): the bottom of the world by default,
+    /// where the field's pull keeps drones low; a survey altitude keeps them there.
+    pub altitude: f64,
 }
 
 /// Which reachability map the optimizer uses.
@@ -1530,6 +1535,19 @@ impl Validator<'_> {
             noise_growth: opt_pos("objective.noise_growth", ro.noise_growth, 1.0)?,
             cutoff: opt_pos("objective.cutoff", ro.cutoff, extent / 4.0)?,
             length_weight: nonneg("objective.length_weight", ro.length_weight, 0.05)?,
+            altitude: match ro.altitude {
+                None => lo.z,
+                Some(z) if z.is_finite() && (lo.z..=hi.z).contains(&z) => z,
+                Some(z) => {
+                    return Err(self.err(
+                        "objective.altitude",
+                        format!(
+                            "{z} is not within the world's heights, {} to {} m (in 2-D the field is the plane z = 0)",
+                            lo.z, hi.z
+                        ),
+                    ))
+                }
+            },
         };
         // the field's cells: a limit on their number, counted in floating point
         let field_cells =

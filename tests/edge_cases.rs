@@ -275,3 +275,28 @@ fn a_forbidden_zone_outside_the_boundary_is_warned_about() {
         assert!(s.warnings().is_empty(), "{}: {:?}", s.name, s.warnings());
     }
 }
+
+/// Issue 28, item 9: in 3-D the exploration field lies on the plane `[objective] altitude`
+/// (the world's bottom by default, which kept drones at z ≈ 0.1 m): a survey altitude lifts
+/// them; a height outside the world is refused, naming the field.
+#[test]
+fn the_exploration_field_altitude_lifts_the_drones() {
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/drones3d.toml"),
+    )
+    .unwrap();
+    let mean_z = |extra: &str| {
+        let t = text.replacen("[objective]", &format!("[objective]\n{extra}"), 1);
+        let mut s = coplan::scenario::Scenario::from_str(&t, "d.toml", false).unwrap();
+        let settings = coplan::solve::Settings::for_scenario(&s);
+        let planned = coplan::pipeline::plan(&mut s, &settings, None, 1e-4, |_| {}).unwrap();
+        assert!(planned.secure(), "{extra}");
+        let z: Vec<f64> = planned.solution.positions.iter().map(|p| p.z).collect();
+        z.iter().sum::<f64>() / z.len() as f64
+    };
+    let (low, high) = (mean_z(""), mean_z("altitude = 2.5"));
+    assert!(low < 0.5 && high > 1.5, "{low} {high}");
+    let t = text.replacen("[objective]", "[objective]\naltitude = 9.0", 1);
+    let e = coplan::scenario::Scenario::from_str(&t, "d.toml", false).unwrap_err();
+    assert_eq!(e.field, "objective.altitude", "{e}");
+}

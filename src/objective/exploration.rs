@@ -2,7 +2,8 @@
 //!
 //! The workspace's bounding box (its `x, y` extent) is cut into square cells of edge `cell`; the
 //! cells whose centre is inside the boundary and outside every obstacle carry an unknown scalar
-//! field value (for 3-D scenarios the field lies on the ground plane `z = z_min`). Each cell has
+//! field value (for 3-D scenarios the field lies on the plane `z = [objective] altitude`, the
+//! world's bottom by default). Each cell has
 //! an independent scalar Kalman filter with prior variance `P0`. At every step `j` (time `j dt`)
 //! the variance is predicted, `P⁻ = P_{j−1} + q dt` (process noise `q` per second; not before
 //! step 0), then every agent `i` measures every cell `c` within the cut-off radius `r_c` with
@@ -82,7 +83,7 @@ impl FieldUncertainty {
                 let c = Vec3::new(
                     lo.x + (ix as f64 + 0.5) * o.cell,
                     lo.y + (iy as f64 + 0.5) * o.cell,
-                    lo.z,
+                    o.altitude,
                 );
                 let inside = match &s.boundary {
                     Boundary::Polygon(p) => p.contains(&c),
