@@ -850,8 +850,8 @@ pub fn plan(
         if stopped || hopeless || (converged && (planned.secure() || !settings.admm.reachability)) {
             break;
         }
-        let init = planned.solution.positions.clone();
-        if let Some(better) = replan_from(s, settings, tol, &planned, margin, &init, &mut on)? {
+        let init = &planned.solution.positions;
+        if let Some(better) = replan_from(s, settings, tol, &planned, margin, init, &mut on)? {
             planned = better;
         }
     }

@@ -758,20 +758,25 @@ impl Validator<'_> {
     /// `[motion] radius`: the robot footprint. Robots stay points (their centres) in every
     /// constraint; the boundary shrinks and every obstacle grows by the radius instead (a
     /// polygon's edges move out, a box's faces: a superset of the obstacle's neighbourhood, so
-    /// conservative).
+    /// conservative). Also the world as written, for figures, when a radius changed it.
     fn footprint(
         &self,
         motion: &RawMotion,
         boundary: Boundary,
         obstacles: Vec<NamedZone>,
-    ) -> Result<(Boundary, Vec<NamedZone>), InputError> {
+    ) -> Result<(Boundary, Vec<NamedZone>, Option<Footprint>), InputError> {
         let r = match motion.radius {
-            None => return Ok((boundary, obstacles)),
+            None => return Ok((boundary, obstacles, None)),
             Some(r) => self.nonnegative_number("motion.radius", r)?,
         };
         if r == 0.0 {
-            return Ok((boundary, obstacles));
+            return Ok((boundary, obstacles, None));
         }
+        let written = Footprint {
+            radius: r,
+            boundary: boundary.clone(),
+            obstacles: obstacles.clone(),
+        };
         let grow = |min: &Vec3, max: &Vec3, by: f64| {
             let flat = min.z == max.z;
             let v = Vec3::new(by, by, if flat { 0.0 } else { by });
@@ -815,7 +820,7 @@ impl Validator<'_> {
                 Ok(NamedZone { zone, ..o })
             })
             .collect::<Result<Vec<_>, InputError>>()?;
-        Ok((boundary, obstacles))
+        Ok((boundary, obstacles, Some(written)))
     }
 
     fn polygon(
@@ -1241,13 +1246,7 @@ impl Validator<'_> {
             let f = format!("world.obstacles[{i}]");
             obstacles.extend(self.zone_parts(&f, i, z, dim, false)?);
         }
-        let written = (boundary.clone(), obstacles.clone());
-        let (boundary, obstacles) = self.footprint(&raw.motion, boundary, obstacles)?;
-        let footprint = (boundary != written.0 || obstacles != written.1).then(|| Footprint {
-            radius: raw.motion.radius.unwrap_or(0.0),
-            boundary: written.0,
-            obstacles: written.1,
-        });
+        let (boundary, obstacles, footprint) = self.footprint(&raw.motion, boundary, obstacles)?;
         let mut forbidden = Vec::new();
         for (i, z) in raw.world.forbidden.iter().enumerate() {
             let f = format!("world.forbidden[{i}]");

@@ -489,20 +489,23 @@ fn outputs_are_written_together_or_not_at_all() {
     assert_input_error(&o, "f.svg");
     assert!(!plan.exists(), "no plan without its figure");
 
+    // `coplan generate lanes --seed 1 -o SCENARIO --planted PLAN`
+    let generate = |scenario: &Path, plan: &Path| {
+        coplan(&[
+            "generate",
+            "lanes",
+            "--seed",
+            "1",
+            "-o",
+            scenario.to_str().unwrap(),
+            "--planted",
+            plan.to_str().unwrap(),
+        ])
+    };
     let planted = tmp("together-planted.json");
     let _ = std::fs::remove_file(&planted);
     let unwritable = tmp("no-such-folder").join("s.toml");
-    let o = coplan(&[
-        "generate",
-        "lanes",
-        "--seed",
-        "1",
-        "-o",
-        unwritable.to_str().unwrap(),
-        "--planted",
-        planted.to_str().unwrap(),
-    ]);
-    assert_input_error(&o, "s.toml");
+    assert_input_error(&generate(&unwritable, &planted), "s.toml");
     assert!(!planted.exists(), "no planted plan without its scenario");
 
     let same = tmp("together-same");
@@ -512,17 +515,7 @@ fn outputs_are_written_together_or_not_at_all() {
         .unwrap()
         .join(".")
         .join(same.file_name().unwrap());
-    let o = coplan(&[
-        "generate",
-        "lanes",
-        "--seed",
-        "1",
-        "-o",
-        same.to_str().unwrap(),
-        "--planted",
-        dotted.to_str().unwrap(),
-    ]);
-    assert_input_error(&o, "--planted");
+    assert_input_error(&generate(&same, &dotted), "--planted");
     assert!(!same.exists());
     let svg = tmp("together-same.svg");
     let o = coplan(&[
