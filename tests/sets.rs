@@ -121,6 +121,76 @@ fn inside_region_projection_is_nearest_point_of_the_polygon_or_box() {
     }
 }
 
+/// The polygon's nearest point searches only the edges `p` is beyond, and its signed distance
+/// inside is the nearest edge line's: both equal the search over every edge (and a dense
+/// sample of the boundary) on random polygons, with collinear vertices and needle-sharp
+/// corners among them, from points inside, outside and near the boundary.
+#[test]
+fn polygon_nearest_point_and_signed_distance_equal_the_search_over_every_edge() {
+    let mut r = rng();
+    let mut outside = 0;
+    for case in 0..2000 {
+        let k = r.random_range(3..9);
+        let mut ang: Vec<f64> = (0..k)
+            .map(|_| r.random_range(0.0..std::f64::consts::TAU))
+            .collect();
+        ang.sort_by(f64::total_cmp);
+        let (ax, ay) = (r.random_range(0.1..3.0), r.random_range(0.01..3.0));
+        let mut pts: Vec<[f64; 2]> = ang.iter().map(|t| [ax * t.cos(), ay * t.sin()]).collect();
+        if case % 5 == 0 {
+            // a collinear vertex in the middle of the first edge
+            let (a, b) = (pts[0], pts[1]);
+            pts.insert(1, [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])]);
+        }
+        let Ok(poly) = ConvexPolygon::new(&pts) else {
+            continue;
+        };
+        let v = if case % 3 == 0 {
+            // near a vertex or an edge, on either side
+            let w = poly.vertices()[r.random_range(0..poly.vertices().len())];
+            w + Vec3::new(
+                r.random_range(-1e-3..1e-3),
+                r.random_range(-1e-3..1e-3),
+                0.0,
+            )
+        } else {
+            Vec3::new(r.random_range(-5.0..5.0), r.random_range(-5.0..5.0), 0.0)
+        };
+        let every_edge = poly.nearest_boundary_point(&v);
+        let boundary = (every_edge - v).norm();
+        let sampled = poly
+            .edges()
+            .flat_map(|(a, b)| (0..=200).map(move |i| a + (b - a) * (i as f64 / 200.0)))
+            .map(|q| (q - v).norm())
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            boundary <= sampled + 1e-12,
+            "case {case}: {boundary} vs {sampled}"
+        );
+        let sd = poly.signed_distance(&v);
+        if poly.contains(&v) {
+            assert_eq!(poly.nearest_point(&v), v, "case {case}: inside");
+            assert!(
+                (sd + boundary).abs() <= 1e-12,
+                "case {case}: {sd} vs −{boundary}"
+            );
+        } else {
+            outside += 1;
+            let q = poly.nearest_point(&v);
+            assert!(
+                ((q - v).norm() - boundary).abs() <= 1e-12,
+                "case {case}: {} vs {boundary}",
+                (q - v).norm()
+            );
+            assert!(
+                (sd - boundary).abs() <= 1e-12,
+                "case {case}: {sd} vs {boundary}"
+            );
+        }
+    }
+    assert!(outside > 500, "only {outside} outside points");
+}
+
 #[test]
 fn the_obstacle_face_projection_leaves_the_grown_obstacle() {
     let mut r = rng();

@@ -102,6 +102,11 @@ impl BoxIndex {
         )
     }
 
+    /// Zone `i`'s bounding box (`None`: unbounded).
+    pub fn bounding_box(&self, i: usize) -> Option<&(Vec3, Vec3)> {
+        self.boxes[i].as_ref()
+    }
+
     /// The zones whose box footprint overlaps `[lo, hi]` (and every unbounded zone), sorted
     /// and without repeats, into `out` (cleared first).
     pub fn overlapping(&self, lo: &Vec3, hi: &Vec3, out: &mut Vec<usize>) {
@@ -112,16 +117,31 @@ impl BoxIndex {
             out.extend(0..self.boxes.len());
             return;
         }
+        if self.nx == 0 || lo.x > hi.x || lo.y > hi.y {
+            out.extend_from_slice(&self.unbounded);
+            return;
+        }
+        let overlaps =
+            |(a, b): &(Vec3, Vec3)| a.x <= hi.x && b.x >= lo.x && a.y <= hi.y && b.y >= lo.y;
+        let (x0, y0, x1, y1) = self.cell_range(lo, hi);
+        if (x1 - x0 + 1) * (y1 - y0 + 1) > self.boxes.len() {
+            // more cells to visit than boxes (a large query over a few small obstacles, as a
+            // trust region over a fleet's lanes): the plain scan, already in order
+            let boxes = self.boxes.iter().enumerate();
+            out.extend(
+                boxes
+                    .filter(|(_, b)| b.as_ref().is_none_or(overlaps))
+                    .map(|(i, _)| i),
+            );
+            return;
+        }
         out.extend_from_slice(&self.unbounded);
-        if self.nx > 0 && lo.x <= hi.x && lo.y <= hi.y {
-            let (x0, y0, x1, y1) = self.cell_range(lo, hi);
-            for y in y0..=y1 {
-                for x in x0..=x1 {
-                    for &i in &self.cells[y * self.nx + x] {
-                        let (a, b) = self.boxes[i].expect("bucketed boxes are bounded");
-                        if a.x <= hi.x && b.x >= lo.x && a.y <= hi.y && b.y >= lo.y {
-                            out.push(i);
-                        }
+        for y in y0..=y1 {
+            for x in x0..=x1 {
+                for &i in &self.cells[y * self.nx + x] {
+                    let bounds = self.boxes[i].as_ref().expect("bucketed boxes are bounded");
+                    if overlaps(bounds) {
+                        out.push(i);
                     }
                 }
             }
@@ -143,7 +163,8 @@ mod tests {
     use rand::{Rng, SeedableRng};
 
     /// On random boxes, points and a half-space, every query returns exactly the zones whose
-    /// footprint overlaps the query box (brute force), sorted.
+    /// footprint overlaps the query box (brute force), sorted; also on a few small boxes far
+    /// apart, where most queries cover more cells than there are boxes (the plain scan).
     #[test]
     fn queries_match_brute_force() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
@@ -156,39 +177,51 @@ mod tests {
                 max: Vec3::new(x + w, y + h, 1.0),
             });
         }
-        zones.push(Zone::Point(Vec3::new(3.0, 4.0, 0.0)));
-        zones.push(Zone::Halfspace {
-            normal: Vec3::new(0.0, 0.0, 1.0),
-            offset: 10.0,
-        });
-        let index = BoxIndex::new(&zones);
+        let unbounded = [
+            Zone::Point(Vec3::new(3.0, 4.0, 0.0)),
+            Zone::Halfspace {
+                normal: Vec3::new(0.0, 0.0, 1.0),
+                offset: 10.0,
+            },
+        ];
+        zones.extend(unbounded.iter().cloned());
+        let few: Vec<Zone> = (0..6)
+            .map(|k| Zone::Box {
+                min: Vec3::new(-60.0 + 20.0 * k as f64, 0.0, 0.0),
+                max: Vec3::new(-59.8 + 20.0 * k as f64, 0.2, 1.0),
+            })
+            .chain(unbounded.iter().cloned())
+            .collect();
         let mut out = Vec::new();
-        for _ in 0..500 {
-            let p = Vec3::new(
-                rng.random_range(-70.0..70.0),
-                rng.random_range(-30.0..30.0),
-                0.0,
-            );
-            let q = p + Vec3::new(
-                rng.random_range(-5.0..5.0),
-                rng.random_range(-5.0..5.0),
-                0.0,
-            );
-            let r = rng.random_range(0.0..8.0);
-            index.near_segment(&p, &q, r, &mut out);
-            let (lo, hi) = (p.inf(&q), p.sup(&q));
-            let expected: Vec<usize> = (0..zones.len())
-                .filter(|&i| match zone_box(&zones[i]) {
-                    None => true,
-                    Some((a, b)) => {
-                        a.x <= hi.x + r && b.x >= lo.x - r && a.y <= hi.y + r && b.y >= lo.y - r
-                    }
-                })
-                .collect();
-            assert_eq!(out, expected);
+        for (zones, radius) in [(&zones, 8.0), (&few, 20.0)] {
+            let index = BoxIndex::new(zones.iter());
+            for _ in 0..500 {
+                let p = Vec3::new(
+                    rng.random_range(-70.0..70.0),
+                    rng.random_range(-30.0..30.0),
+                    0.0,
+                );
+                let q = p + Vec3::new(
+                    rng.random_range(-5.0..5.0),
+                    rng.random_range(-5.0..5.0),
+                    0.0,
+                );
+                let r = rng.random_range(0.0..radius);
+                index.near_segment(&p, &q, r, &mut out);
+                let (lo, hi) = (p.inf(&q), p.sup(&q));
+                let expected: Vec<usize> = (0..zones.len())
+                    .filter(|&i| match zone_box(&zones[i]) {
+                        None => true,
+                        Some((a, b)) => {
+                            a.x <= hi.x + r && b.x >= lo.x - r && a.y <= hi.y + r && b.y >= lo.y - r
+                        }
+                    })
+                    .collect();
+                assert_eq!(out, expected);
+            }
+            // a query over everything (a trust region spanning the world) returns every zone
+            index.overlapping(&Vec3::repeat(-1e9), &Vec3::repeat(1e9), &mut out);
+            assert_eq!(out, (0..zones.len()).collect::<Vec<_>>());
         }
-        // a query over everything (a trust region spanning the world) returns every zone
-        index.overlapping(&Vec3::repeat(-1e9), &Vec3::repeat(1e9), &mut out);
-        assert_eq!(out, (0..zones.len()).collect::<Vec<_>>());
     }
 }

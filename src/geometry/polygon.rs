@@ -26,6 +26,9 @@ pub enum PolygonError {
 #[derive(Clone, Debug, PartialEq)]
 pub struct ConvexPolygon {
     vertices: Vec<Vec3>,
+    /// Edge `i`'s outward unit normal and offset ([`ConvexPolygon::edge_halfplane`]), computed
+    /// once: the distance and containment tests run millions of times on a large fleet.
+    halfplanes: Vec<(Vec3, f64)>,
 }
 
 fn cross2(a: &Vec3, b: &Vec3) -> f64 {
@@ -78,7 +81,13 @@ impl ConvexPolygon {
         if (turning - std::f64::consts::TAU).abs() > 1e-6 {
             return Err(PolygonError::SelfIntersecting);
         }
-        Ok(Self { vertices: v })
+        let halfplanes = (0..n)
+            .map(|i| unit_halfplane(&v[i], &v[(i + 1) % n]))
+            .collect();
+        Ok(Self {
+            vertices: v,
+            halfplanes,
+        })
     }
 
     /// The axis-aligned rectangle `[min, max]` as a polygon.
@@ -149,51 +158,81 @@ impl ConvexPolygon {
 
     /// Outward unit normal and offset of edge `i`: the polygon is `∩_i { p : n_iᵀ p ≤ d_i }`.
     pub fn edge_halfplane(&self, i: usize) -> (Vec3, f64) {
-        let n = self.vertices.len();
-        let (a, b) = (self.vertices[i], self.vertices[(i + 1) % n]);
-        let e = b - a;
-        let normal = Vec3::new(e.y, -e.x, 0.0) / e.norm();
-        (normal, normal.dot(&a))
+        self.halfplanes[i]
+    }
+
+    /// Every edge's [`ConvexPolygon::edge_halfplane`], in order.
+    pub fn halfplanes(&self) -> &[(Vec3, f64)] {
+        &self.halfplanes
     }
 
     /// Signed distance to the boundary: negative inside, positive outside (2-D, `z` ignored).
+    ///
+    /// Inside, the polygon's complement is the union of the open halfplanes `nᵢᵀx > dᵢ`, so the
+    /// distance to the boundary is `minᵢ (dᵢ − nᵢᵀp)`: the signed distance is `maxᵢ gᵢ`.
+    /// Outside it is the distance to [`ConvexPolygon::nearest_point`].
     pub fn signed_distance(&self, p: &Vec3) -> f64 {
         let p = Vec3::new(p.x, p.y, 0.0);
-        let boundary = self
-            .edges()
-            .map(|(a, b)| (closest_on_segment(&p, &a, &b) - p).norm())
-            .fold(f64::INFINITY, f64::min);
-        if self.contains(&p) {
-            -boundary
+        let g = self
+            .halfplanes
+            .iter()
+            .map(|(n, d)| n.x * p.x + n.y * p.y - d)
+            .fold(f64::NEG_INFINITY, f64::max);
+        if g <= 0.0 {
+            g
         } else {
-            boundary
+            (self.nearest_point(&p) - p).norm()
         }
     }
 
     /// Whether `p` is in the closed polygon.
     pub fn contains(&self, p: &Vec3) -> bool {
-        (0..self.vertices.len()).all(|i| {
-            let (n, d) = self.edge_halfplane(i);
-            n.x * p.x + n.y * p.y <= d
-        })
+        self.halfplanes
+            .iter()
+            .all(|(n, d)| n.x * p.x + n.y * p.y <= *d)
     }
 
     /// The nearest point of the polygon's boundary to `p`.
     pub fn nearest_boundary_point(&self, p: &Vec3) -> Vec3 {
         let p = Vec3::new(p.x, p.y, 0.0);
-        self.edges()
-            .map(|(a, b)| closest_on_segment(&p, &a, &b))
-            .min_by(|u, v| (u - p).norm().total_cmp(&(v - p).norm()))
-            .expect("a polygon has edges")
+        self.nearest_on_edges(&p, |_| true)
+    }
+
+    /// The nearest point to the plane point `p` on the edges `i` that `keep(i)` admits (at
+    /// least one).
+    fn nearest_on_edges(&self, p: &Vec3, keep: impl Fn(usize) -> bool) -> Vec3 {
+        let mut best = (f64::INFINITY, Vec3::zeros());
+        for (i, (a, b)) in self.edges().enumerate() {
+            if keep(i) {
+                let c = closest_on_segment(p, &a, &b);
+                let d2 = (c - p).norm_squared();
+                if d2 < best.0 {
+                    best = (d2, c);
+                }
+            }
+        }
+        best.1
     }
 
     /// The nearest point of the closed polygon to `p` (`p` itself when inside).
+    ///
+    /// With `gᵢ = nᵢᵀp − dᵢ` (edge `i`'s outward unit normal and offset), `p` is inside when
+    /// every `gᵢ ≤ 0`. Outside, the nearest point `q` lies on an edge with `gᵢ > 0`, so only
+    /// those are searched: either `q` is inside edge `i` and `p − q = |p − q| nᵢ` gives
+    /// `gᵢ = |p − q| > 0`, or `q` is the vertex of edges `i − 1` and `i`, `p − q = a nᵢ₋₁ + b nᵢ`
+    /// with `a, b ≥ 0` not both zero, and `gᵢ₋₁ + gᵢ = (a + b)(1 + nᵢ₋₁ᵀnᵢ) > 0` (a convex
+    /// polygon of non-zero area has no edge turning back by π), so one of the two edges that
+    /// hold `q` has `g > 0`.
     pub fn nearest_point(&self, p: &Vec3) -> Vec3 {
-        if self.contains(p) {
-            Vec3::new(p.x, p.y, 0.0)
-        } else {
-            self.nearest_boundary_point(p)
+        let p = Vec3::new(p.x, p.y, 0.0);
+        let beyond = |i: usize| {
+            let (n, d) = &self.halfplanes[i];
+            n.x * p.x + n.y * p.y > *d
+        };
+        if !(0..self.halfplanes.len()).any(beyond) {
+            return p;
         }
+        self.nearest_on_edges(&p, beyond)
     }
 
     /// Whether the segment `[p, q]` meets the closed polygon (Cyrus-Beck clipping).
@@ -216,6 +255,13 @@ impl ConvexPolygon {
         }
         (lo, hi)
     }
+}
+
+/// The outward unit normal and offset of the counter-clockwise edge `[a, b]`.
+fn unit_halfplane(a: &Vec3, b: &Vec3) -> (Vec3, f64) {
+    let e = b - a;
+    let normal = Vec3::new(e.y, -e.x, 0.0) / e.norm();
+    (normal, normal.dot(a))
 }
 
 /// The nearest point of the segment `[a, b]` to `p`.

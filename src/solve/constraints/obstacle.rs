@@ -221,17 +221,44 @@ fn most_separating_face(faces: &[(Vec3, f64)], x: &Vec3, y: &Vec3) -> Option<(Ve
 /// Whether the segment `j..j+1` of agent `a` gets a row for obstacle `o`: `Some(true)` when
 /// within [`Linearization::near`] or forced, `Some(false)` when left out though the trust
 /// region could reach it, `None` when it cannot be reached.
+///
+/// The test is on `far = min(dist(x), dist(y)) − |y − x| / 2`, a lower bound of the segment's
+/// distance to the obstacle. Most triples of a large fleet are decided without the exact
+/// distance (a polygon's edges searched): the distance to the obstacle's bounding box bounds it
+/// from below, the distance to one of its points from above, and the answer is the exact one
+/// whenever the two bounds agree on it.
 fn row(lin: &Linearization, o: usize, a: usize, j: usize) -> Option<bool> {
     let n = lin.s().steps + 1;
     let (x, y) = (lin.x0[a * n + j], lin.x0[a * n + j + 1]);
     let zone = &lin.s().obstacles[o].zone;
-    let far = zone.distance(&x).min(zone.distance(&y)) - 0.5 * (y - x).norm();
     let m = lin.s().security.margin;
-    if far > lin.reach() + m + 1e-9 {
-        None
-    } else {
-        Some(far <= lin.near + m + 1e-9 || lin.forced.obstacles.contains(&(o, a, j)))
+    let (near, reach) = (lin.near + m + 1e-9, lin.reach() + m + 1e-9);
+    let half = 0.5 * (y - x).norm();
+    let forced = || lin.forced.obstacles.contains(&(o, a, j));
+    let decided = |far: f64| {
+        if far > reach {
+            None
+        } else {
+            Some(far <= near || forced())
+        }
+    };
+    if let (Zone::Polygon(poly), Some((lo, hi))) =
+        (zone, lin.problem.obstacle_index.bounding_box(o))
+    {
+        // rounding may put the box's distance a hair above the polygon's at a shared corner
+        let tiny = 1e-12 * (1.0 + x.norm().max(y.norm()));
+        let to_box = |p: &Vec3| (p.sup(lo).inf(hi) - p).norm();
+        let lower = to_box(&x).min(to_box(&y)) - half - tiny;
+        let v = &poly.vertices()[0];
+        let upper = (x - v).norm().min((y - v).norm()) - half + tiny;
+        if lower > reach {
+            return None;
+        }
+        if lower > near && upper <= reach {
+            return Some(forced());
+        }
     }
+    decided(zone.distance(&x).min(zone.distance(&y)) - half)
 }
 
 /// Calls `f(obstacle, agent, j)`, in that order, for the segments `j..j+1` the trust region
@@ -466,6 +493,77 @@ mod tests {
             }
         }
         assert!(checked > 100, "only {checked} reachable segments");
+    }
+
+    /// `row`'s answers from the bounding box's and a vertex's distance are those of the exact
+    /// test, at trust regions and near distances from small to the whole world, with forced
+    /// triples, on generated scenarios whose obstacles are polygons and boxes.
+    #[test]
+    fn the_row_test_from_bounds_is_the_exact_one() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let (mut polygons, mut answers) = (0, [0usize; 3]);
+        for (family, seed) in (0..3).flat_map(|k| {
+            [
+                Family::Passage,
+                Family::Walls,
+                Family::Corridor,
+                Family::Floors,
+            ]
+            .map(|f| (f, k))
+        }) {
+            let g = generate(family, seed);
+            let s = Scenario::from_str(&g.toml, "generated.toml", false).unwrap();
+            let problem = Problem::new(&s);
+            let mut x = crate::solve::guess::initial_guess(&problem);
+            for p in &mut x {
+                p.x += rng.random_range(-0.3..0.3);
+                p.y += rng.random_range(-0.3..0.3);
+            }
+            let layout = FreePoints::all(&s);
+            let mut forced = Forced::default();
+            for o in 0..s.obstacles.len() {
+                forced.obstacles.insert((o, 0, s.steps / 2));
+            }
+            for (fraction, near) in [(0.005, 0.0), (0.05, 0.3), (0.3, 0.01), (1.0, 0.5)] {
+                let lin = Linearization {
+                    problem: &problem,
+                    layout: &layout,
+                    x0: &x,
+                    delta: fraction * s.world_size(),
+                    slack_weight: 1.0,
+                    near,
+                    forced: &forced,
+                };
+                let (n, m) = (s.steps + 1, s.security.margin);
+                for (o, obstacle) in s.obstacles.iter().enumerate() {
+                    polygons += usize::from(matches!(obstacle.zone, Zone::Polygon(_)));
+                    for a in 0..s.agents.len() {
+                        for j in 0..s.steps {
+                            let (p, q) = (x[a * n + j], x[a * n + j + 1]);
+                            let zone = &obstacle.zone;
+                            let far =
+                                zone.distance(&p).min(zone.distance(&q)) - 0.5 * (q - p).norm();
+                            let exact = if far > lin.reach() + m + 1e-9 {
+                                None
+                            } else {
+                                Some(
+                                    far <= near + m + 1e-9 || forced.obstacles.contains(&(o, a, j)),
+                                )
+                            };
+                            assert_eq!(
+                                row(&lin, o, a, j),
+                                exact,
+                                "{family:?} {seed} ({o}, {a}, {j})"
+                            );
+                            answers[exact.map_or(0, |b| 1 + usize::from(b))] += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert!(polygons > 20, "only {polygons} polygons");
+        assert!(answers.iter().all(|&k| k > 100), "answers {answers:?}");
     }
 
     /// Every obstacle whose exact violation of a segment is positive is a candidate, for
