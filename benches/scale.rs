@@ -10,9 +10,9 @@
 //! The families (issue 23; `benches/common/fleets.rs`): `lanes` (agents in lanes 3 m apart
 //! drive north at half their top speed; neighbours have 2 s co-observation windows, every 2 s
 //! alternately left and right; forbidden zones and obstacles between the lanes: the family of
-//! issue 13, at its sizes), `tight-lanes`, `aisles`, `crossing`, `mixed-sensors` and
-//! `towers-3d`, each at 10 × 80, 30 × 160 and 100 × 400. Each line has the CPU seconds of its
-//! process beside the wall times.
+//! issue 13, at its sizes), `tight-lanes`, `aisles`, `crossing`, `mixed-sensors`,
+//! `towers-3d` and `hall`, each at 10 × 80 (the hall at 12 × 150), 30 × 160 and 100 × 400.
+//! Each line has the CPU seconds of its process beside the wall times.
 
 #[path = "common/fleets.rs"]
 mod fleets;
@@ -33,6 +33,9 @@ const LANE_SIZES: &[(usize, usize)] = &[
 
 /// `(agents, steps)` of the other families.
 const SIZES: &[(usize, usize)] = &[(10, 80), (30, 160), (100, 400)];
+
+/// `(agents, steps)` of the hall (issue 23's 12 robots × 150 steps first).
+const HALL_SIZES: &[(usize, usize)] = &[(12, 150), (30, 160), (100, 400)];
 
 /// This process's CPU time (user + system), seconds.
 fn cpu_seconds() -> f64 {
@@ -153,10 +156,10 @@ fn main() {
     println!("family\tagents\tsteps\tvariables\twindows\titerations\tms/iter\tevaluation\tassembly\tfactorization\tsolve\tprojection\tobjective\tbookkeeping\tsetup s\tinitial guess s\trefinement s\tverify s\ttotal s\tpeak MB\tverdict\tworst margin m\twarm re-plan s\tCPU s\tSOCP rounds");
     let mut lanes = Vec::new();
     for family in families {
-        let sizes = if family == Fleet::Lanes {
-            LANE_SIZES
-        } else {
-            SIZES
+        let sizes = match family {
+            Fleet::Lanes => LANE_SIZES,
+            Fleet::Hall => HALL_SIZES,
+            _ => SIZES,
         };
         let mut points = Vec::new();
         for &(a, st) in sizes.iter().filter(|c| c.0 * c.1 <= max) {

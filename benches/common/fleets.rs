@@ -30,17 +30,23 @@ pub enum Fleet {
     /// 3-D drones on two altitude layers between towers (tall boxes), meeting their
     /// neighbours, box zones on the ground and a no-fly ceiling above the world.
     Towers,
+    /// A hall (40.5 × 44 m at 12 robots) with two sub-teams, one driving north in the west half
+    /// and one south in the east half, 2.5 m apart, each chained by its own meetings; box racks
+    /// across two lanes of every four (their robots go round the rack's ends) and one in the
+    /// band between the teams, and three box zones in that band (issue 23's 12-robot hall).
+    Hall,
 }
 
 impl Fleet {
     /// Every family, in report order.
-    pub const ALL: [Fleet; 6] = [
+    pub const ALL: [Fleet; 7] = [
         Fleet::Lanes,
         Fleet::TightLanes,
         Fleet::Aisles,
         Fleet::Crossing,
         Fleet::MixedSensors,
         Fleet::Towers,
+        Fleet::Hall,
     ];
 
     /// The family's name in the bench's table.
@@ -52,6 +58,7 @@ impl Fleet {
             Fleet::Crossing => "crossing",
             Fleet::MixedSensors => "mixed-sensors",
             Fleet::Towers => "towers-3d",
+            Fleet::Hall => "hall",
         }
     }
 
@@ -80,6 +87,7 @@ impl Fleet {
             Fleet::Crossing => crossing(agents, steps),
             Fleet::MixedSensors => mixed_sensors(agents, steps),
             Fleet::Towers => towers(agents, steps),
+            Fleet::Hall => hall(agents, steps),
         }
     }
 }
@@ -221,6 +229,87 @@ fn tight_lanes(agents: usize, steps: usize) -> String {
     }
     t += &northbound(agents, lane, 1.0, height - 1.0, |_| None);
     t += &chained("a", agents, horizon, 2.0, 2.0);
+    t + "[objective]\nkind = \"length\"\n"
+}
+
+/// `[[world.X]]` entry named `name`: the box `[x0, x1] × [y0, y1]` (a `box`, not a polygon).
+fn axis_box(kind: &str, name: &str, (x0, x1): (f64, f64), (y0, y1): (f64, f64)) -> String {
+    format!(
+        "[[world.{kind}]]\nname = \"{name}\"\nbox = {{ min = [{x0}, {y0}], max = [{x1}, {y1}] }}\n"
+    )
+}
+
+fn hall(agents: usize, steps: usize) -> String {
+    let horizon = steps as f64 * 0.5;
+    let vmax = 1.0;
+    let height = 0.5 * vmax * horizon + 6.5;
+    let (west, east) = (agents.div_ceil(2), agents / 2);
+    let spacing = 2.5;
+    let band = 6.0;
+    let west_lane = |i: usize| 2.0 + spacing * i as f64;
+    let band_x0 = west_lane(west.saturating_sub(1)) + 0.5 * band - 2.0;
+    let east_lane = |i: usize| band_x0 + band + 2.0 + spacing * (east.saturating_sub(1) - i) as f64;
+    let width = east_lane(0) + 2.0;
+    let mut t = header(
+        &format!("hall-{agents}x{steps}"),
+        steps,
+        vmax,
+        3.0,
+        width,
+        height,
+    );
+    let (y0, y1) = (3.0, height - 3.0);
+    // racks across two lanes of every four of each team, 1 m deep: those robots go round
+    // their ends
+    let teams = [
+        ("w", west, &west_lane as &dyn Fn(usize) -> f64, 0.45),
+        ("e", east, &east_lane, 0.55),
+    ];
+    for (team, count, lane, at) in teams {
+        for i in (1..count.saturating_sub(1)).step_by(4) {
+            let (xa, xb) = (lane(i).min(lane(i + 1)), lane(i).max(lane(i + 1)));
+            let y = (at * height).round();
+            t += &axis_box(
+                "obstacles",
+                &format!("rack-{team}{i}"),
+                (xa - 0.8, xb + 0.8),
+                (y, y + 1.0),
+            );
+        }
+    }
+    // the band between the teams: a rack along it and three zones
+    let mid = band_x0 + 0.5 * band;
+    t += &axis_box(
+        "obstacles",
+        "rack-band",
+        (mid - 0.5, mid + 0.5),
+        (0.25 * height, 0.45 * height),
+    );
+    for (k, yc) in [0.1, 0.6, 0.9].into_iter().enumerate() {
+        let y = yc * height;
+        t += &axis_box(
+            "forbidden",
+            &format!("zone{k}"),
+            (mid - 1.0, mid + 1.0),
+            (y - 1.0, y + 1.0),
+        );
+    }
+    for i in 0..west {
+        let x = west_lane(i);
+        let _ = write!(
+            t,
+            "[[agents]]\nname = \"w{i}\"\nstart = [{x}, {y0}]\ngoal = [{x}, {y1}]\n"
+        );
+    }
+    for i in 0..east {
+        let x = east_lane(i);
+        let _ = write!(
+            t,
+            "[[agents]]\nname = \"e{i}\"\nstart = [{x}, {y1}]\ngoal = [{x}, {y0}]\n"
+        );
+    }
+    t += &chained("w", west, horizon, 2.0, 2.0);
+    t += &chained("e", east, horizon, 2.0, 2.0);
     t + "[objective]\nkind = \"length\"\n"
 }
 

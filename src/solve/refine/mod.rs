@@ -195,6 +195,10 @@ pub struct Refined {
     pub certified: bool,
 }
 
+/// Rounds in a row at a point that breaks constraints where the model promises no decrease,
+/// after which [`Refinement::rounds`] gives up.
+const STALE_ROUNDS: usize = 5;
+
 /// How [`Refinement::rounds`] ended.
 struct Stop {
     rounds: usize,
@@ -382,7 +386,7 @@ impl Refinement<'_> {
     /// certificate, the round limit, or three solver failures in a row.
     fn rounds(&self, at: &mut Current, mut delta: f64) -> Result<Stop, RefineError> {
         let (s, settings) = (self.problem.scenario, self.settings);
-        let (mut rounds, mut failures) = (0, 0);
+        let (mut rounds, mut failures, mut stale) = (0, 0, 0);
         let stop = |rounds, stationary, certified| Stop {
             rounds,
             stationary,
@@ -412,6 +416,22 @@ impl Refinement<'_> {
                 // tolerance of this point, is)
                 let at_optimum = step.model_decrease <= 1e-8 * at.value.abs().max(1.0);
                 return Ok(stop(rounds, true, at_optimum && self.certifies(&step)));
+            }
+            // a point that breaks constraints, where the model (the best the linearization
+            // allows within the trust region) lowers the merit by nothing, round after round
+            // while the region shrinks: the structure this refinement keeps fixed (window
+            // steps, obstacle sides) cannot be met here (a 12-robot hall whose meetings make a
+            // robot round a rack's corner at top speed, closer than the margin allows, ran 30
+            // such rounds). After `STALE_ROUNDS` of them the caller tries its next start or a
+            // smaller margin (stopping at the first lost 4 of the corpus's secure plans, which
+            // later rounds from a moved point mended)
+            if !self.feasible(&at.viol) && step.model_decrease <= small {
+                stale += 1;
+                if stale >= STALE_ROUNDS {
+                    return Ok(stop(rounds, false, false));
+                }
+            } else {
+                stale = 0;
             }
             match self.try_step(at, &step, delta, small) {
                 Some(stationary) => {
