@@ -1,11 +1,14 @@
-//! ROS maps (`map_server`'s `map.yaml` + a PGM occupancy image) as a workspace boundary and convex
+//! ROS maps (`map_server`'s `map.yaml` + a PGM or PNG occupancy image) as a workspace boundary and convex
 //! obstacles: what `coplan import-map` does.
 //!
 //! - **The YAML** (`RosMapInfo`): the keys `map_server` reads, `image`, `resolution`,
 //!   `origin: [x, y, yaw]`, `negate`, `occupied_thresh`, `free_thresh` and `mode`
 //!   (`trinary` or `scale`; `raw` is refused). It is a flat list of `key: value` lines, read by
 //!   a strict parser of that subset (comments, quoted or bare scalars, `[a, b, c]` lists).
-//! - **The image** (`OccupancyGrid`): binary (`P5`, 8 or 16 bit) or ASCII (`P2`) PGM. A pixel
+//! - **The image** (`OccupancyGrid`): binary (`P5`, 8 or 16 bit) or ASCII (`P2`) PGM, or PNG
+//!   (told apart by the file's first bytes; decoded by the `png` crate, its dimensions checked
+//!   before the pixels are; grey, grey + alpha, RGB, RGBA or palette, 1-16 bit: a pixel's value
+//!   is the mean of its colour samples, the alpha ignored, as `map_server` does). A pixel
 //!   `v` of maximum `M` has occupancy `p = (M − v)/M` (`p = v/M` with `negate: 1`); it is
 //!   occupied when `p > occupied_thresh`, free when `p < free_thresh`, unknown otherwise, as
 //!   `map_server` decides. Unknown cells are obstacles unless asked otherwise (a robot should
@@ -120,7 +123,7 @@ impl RosMap {
         let bytes = read_bounded(&image_path, MAX_IMAGE_BYTES).map_err(|e| {
             InputError::new(&file, "image", format!("cannot read {image_file}: {e}"))
         })?;
-        let grid = OccupancyGrid::from_pgm(&bytes, &image_file, &info, unknown)?;
+        let grid = OccupancyGrid::from_image(&bytes, &image_file, &info, unknown)?;
         info.check_extent(&file, grid.width, grid.height)?;
         Ok(RosMap {
             info,
@@ -386,16 +389,76 @@ fn strip_comment(line: &str) -> &str {
 }
 
 /// A greyscale image.
-struct Pgm {
+struct GreyImage {
     width: usize,
     height: usize,
     max: u32,
     pixels: Vec<u32>,
 }
 
-impl Pgm {
+/// PNG's eight-byte signature.
+const PNG_SIGNATURE: &[u8] = b"\x89PNG\r\n\x1a\n";
+
+/// Whether `width × height` is an image size an import accepts.
+fn size_accepted(width: usize, height: usize) -> bool {
+    width > 0 && height > 0 && width.saturating_mul(height) <= MAX_MAP_CELLS
+}
+
+impl GreyImage {
+    /// A PNG image, as `map_server` reads one: each pixel the sum of its colour samples (a
+    /// mean once divided by `max`, the samples' maximum times their count), alpha ignored.
+    /// Palettes and bit depths under 8 are expanded by the decoder; the dimensions are checked
+    /// against [`MAX_MAP_CELLS`] from the header, before the pixels are decoded.
+    fn from_png(bytes: &[u8], file: &str) -> Result<GreyImage, InputError> {
+        let bad = |m: String| InputError::new(file, "-", m);
+        let mut decoder = png::Decoder::new(std::io::Cursor::new(bytes));
+        decoder.set_transformations(png::Transformations::EXPAND);
+        let mut reader = decoder
+            .read_info()
+            .map_err(|e| bad(format!("not a readable PNG image: {e}")))?;
+        let (width, height) = (reader.info().width as usize, reader.info().height as usize);
+        if !size_accepted(width, height) {
+            return Err(bad(format!(
+                "{width} x {height} pixels: expected 1 to {MAX_MAP_CELLS} cells"
+            )));
+        }
+        let size = reader
+            .output_buffer_size()
+            .ok_or_else(|| bad("the PNG image is too large to decode".into()))?;
+        let mut buf = vec![0; size];
+        let frame = reader
+            .next_frame(&mut buf)
+            .map_err(|e| bad(format!("not a readable PNG image: {e}")))?;
+        let colours = match frame.color_type {
+            png::ColorType::Grayscale | png::ColorType::GrayscaleAlpha => 1,
+            png::ColorType::Rgb | png::ColorType::Rgba | png::ColorType::Indexed => 3,
+        };
+        let samples = frame.color_type.samples();
+        let wide = frame.bit_depth == png::BitDepth::Sixteen;
+        let sample = |row: &[u8], k: usize| {
+            if wide {
+                u32::from(u16::from_be_bytes([row[2 * k], row[2 * k + 1]]))
+            } else {
+                u32::from(row[k])
+            }
+        };
+        let mut pixels = Vec::with_capacity(width * height);
+        for row in buf.chunks(frame.line_size).take(height) {
+            for c in 0..width {
+                pixels.push((0..colours).map(|k| sample(row, c * samples + k)).sum());
+            }
+        }
+        let max = if wide { 65535 } else { 255 } * colours as u32;
+        Ok(GreyImage {
+            width,
+            height,
+            max,
+            pixels,
+        })
+    }
+
     /// `P5` (binary) or `P2` (ASCII) PGM.
-    fn parse(bytes: &[u8], file: &str) -> Result<Pgm, InputError> {
+    fn from_pgm(bytes: &[u8], file: &str) -> Result<GreyImage, InputError> {
         let bad = |m: String| InputError::new(file, "-", m);
         let mut pos = 0;
         let magic = pgm_token(bytes, &mut pos).ok_or_else(|| bad("empty file".into()))?;
@@ -417,7 +480,7 @@ impl Pgm {
                 .map_err(|_| bad(format!("the header's {name} `{t}` is not a whole number")))?;
         }
         let [width, height, max] = header;
-        if width == 0 || height == 0 || width.saturating_mul(height) > MAX_MAP_CELLS {
+        if !size_accepted(width, height) {
             return Err(bad(format!(
                 "{width} x {height} pixels: expected 1 to {MAX_MAP_CELLS} cells"
             )));
@@ -458,7 +521,7 @@ impl Pgm {
                 "pixel {k} is {v}, above the maximum value {max}"
             )));
         }
-        Ok(Pgm {
+        Ok(GreyImage {
             width,
             height,
             max: max as u32,
@@ -522,7 +585,23 @@ impl OccupancyGrid {
         info: &RosMapInfo,
         unknown: UnknownCells,
     ) -> Result<OccupancyGrid, InputError> {
-        Ok(Pgm::parse(bytes, file)?.occupancy(info, unknown))
+        Ok(GreyImage::from_pgm(bytes, file)?.occupancy(info, unknown))
+    }
+
+    /// The cells of a PGM or PNG image (PNG when the bytes start with its signature), as
+    /// [`OccupancyGrid::from_pgm`] reads a PGM.
+    pub fn from_image(
+        bytes: &[u8],
+        file: &str,
+        info: &RosMapInfo,
+        unknown: UnknownCells,
+    ) -> Result<OccupancyGrid, InputError> {
+        let image = if bytes.starts_with(PNG_SIGNATURE) {
+            GreyImage::from_png(bytes, file)?
+        } else {
+            GreyImage::from_pgm(bytes, file)?
+        };
+        Ok(image.occupancy(info, unknown))
     }
 
     /// The grid with `k × k` blocks merged: a block is occupied when any of its cells is (the

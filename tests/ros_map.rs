@@ -1,5 +1,5 @@
 //! ROS map import against brute force: random occupancy images (binary 8- and 16-bit and ASCII
-//! PGM, random thresholds, `negate`, a rotated origin) become rectangles that cover exactly the
+//! PGM, PNG in every colour type, random thresholds, `negate`, a rotated origin) become rectangles that cover exactly the
 //! occupied cells, every cell decided as `map_server` does; bad maps are refused naming the file
 //! and the field; an imported map merged into a scenario plans secure.
 
@@ -164,6 +164,134 @@ fn random_maps_become_exact_rectangle_covers() {
             }
         }
     }
+}
+
+/// A PNG map in every colour type (grey 8 and 16 bit, grey + alpha, RGB, RGBA, a palette, and
+/// grey at 1, 2 and 4 bits) reads as `map_server` reads it: each pixel the mean of its colour
+/// samples over the samples' maximum, the alpha ignored, decided by the thresholds.
+#[test]
+fn png_maps_read_as_map_server_does() {
+    use png::{BitDepth, ColorType};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let dir = tmp("png");
+    let kinds = [
+        (ColorType::Grayscale, BitDepth::Eight),
+        (ColorType::Grayscale, BitDepth::Sixteen),
+        (ColorType::GrayscaleAlpha, BitDepth::Eight),
+        (ColorType::Rgb, BitDepth::Eight),
+        (ColorType::Rgba, BitDepth::Sixteen),
+        (ColorType::Indexed, BitDepth::Eight),
+        (ColorType::Grayscale, BitDepth::One),
+        (ColorType::Grayscale, BitDepth::Two),
+        (ColorType::Grayscale, BitDepth::Four),
+    ];
+    for case in 0..45 {
+        let (colour, depth) = kinds[case % kinds.len()];
+        let (width, height) = (rng.random_range(1..25), rng.random_range(1..25));
+        let bits = depth as u32;
+        let max = (1u32 << bits) - 1;
+        let colours = match colour {
+            ColorType::Rgb | ColorType::Rgba => 3,
+            _ => 1,
+        };
+        let palette: Vec<[u8; 3]> = (0..16)
+            .map(|_| [0, 1, 2].map(|_| rng.random_range(0..=255u8)))
+            .collect();
+        // per pixel: its samples (colour channels, then alpha) or its palette index
+        let pixels: Vec<Vec<u32>> = (0..width * height)
+            .map(|_| match colour {
+                ColorType::Indexed => vec![rng.random_range(0..16)],
+                _ => (0..colour.samples())
+                    .map(|_| rng.random_range(0..=max))
+                    .collect(),
+            })
+            .collect();
+        let mut data = Vec::new();
+        for row in pixels.chunks(width) {
+            let mut bitbuf: (u32, u32) = (0, 0);
+            let mut line = Vec::new();
+            for v in row.iter().flatten() {
+                match bits {
+                    16 => line.extend((*v as u16).to_be_bytes()),
+                    8 => line.push(*v as u8),
+                    _ => {
+                        bitbuf = ((bitbuf.0 << bits) | v, bitbuf.1 + bits);
+                        if bitbuf.1 == 8 {
+                            line.push(bitbuf.0 as u8);
+                            bitbuf = (0, 0);
+                        }
+                    }
+                }
+            }
+            if bitbuf.1 > 0 {
+                line.push((bitbuf.0 << (8 - bitbuf.1)) as u8);
+            }
+            data.extend(line);
+        }
+        let file = std::fs::File::create(dir.join("map.png")).unwrap();
+        let mut encoder =
+            png::Encoder::new(std::io::BufWriter::new(file), width as u32, height as u32);
+        encoder.set_color(colour);
+        encoder.set_depth(depth);
+        if colour == ColorType::Indexed {
+            encoder.set_palette(palette.concat());
+        }
+        encoder
+            .write_header()
+            .unwrap()
+            .write_image_data(&data)
+            .unwrap();
+        let negate = case % 4 == 3;
+        let (occ, free) = (rng.random_range(0.5..0.9), rng.random_range(0.05..0.4));
+        let yaml = format!(
+            "image: map.png\nresolution: 0.1\norigin: [0, 0, 0]\nnegate: {}\noccupied_thresh: {occ}\nfree_thresh: {free}\n",
+            u8::from(negate)
+        );
+        std::fs::write(dir.join("map.yaml"), yaml).unwrap();
+        let unknown = if case % 2 == 0 {
+            UnknownCells::Obstacle
+        } else {
+            UnknownCells::Free
+        };
+        let map = RosMap::load(&dir.join("map.yaml"), unknown).unwrap();
+        assert_eq!((map.grid.width, map.grid.height), (width, height));
+        for (i, px) in pixels.iter().enumerate() {
+            let (sum, top) = match colour {
+                ColorType::Indexed => (
+                    palette[px[0] as usize].iter().map(|&c| u32::from(c)).sum(),
+                    3 * 255,
+                ),
+                _ => (px[..colours].iter().sum(), colours as u32 * max),
+            };
+            let want = expected_obstacle(sum, top, negate, occ, free, unknown);
+            assert_eq!(
+                map.grid.occupied[i], want,
+                "case {case} ({colour:?}, {depth:?}), pixel {i}"
+            );
+        }
+    }
+    // a PNG whose header claims more cells than an import takes is refused before decoding
+    let file = std::fs::File::create(dir.join("map.png")).unwrap();
+    let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), 5000, 5000);
+    encoder.set_color(ColorType::Grayscale);
+    encoder.set_depth(BitDepth::One);
+    encoder
+        .write_header()
+        .unwrap()
+        .write_image_data(&vec![0; 625 * 5000])
+        .unwrap();
+    std::fs::write(
+        dir.join("map.yaml"),
+        "image: map.png\nresolution: 0.1\norigin: [0, 0, 0]\n",
+    )
+    .unwrap();
+    let err = RosMap::load(&dir.join("map.yaml"), UnknownCells::Obstacle)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("map.png") && err.contains("5000 x 5000 pixels"),
+        "{err}"
+    );
 }
 
 #[test]

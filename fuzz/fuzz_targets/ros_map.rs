@@ -24,7 +24,7 @@ pub fn check(data: &[u8]) {
     };
     let image = data.get(split + 1..).unwrap_or(&[]);
     for unknown in [UnknownCells::Obstacle, UnknownCells::Free] {
-        let Ok(grid) = OccupancyGrid::from_pgm(image, "fuzz.pgm", &info, unknown) else {
+        let Ok(grid) = OccupancyGrid::from_image(image, "fuzz.pgm", &info, unknown) else {
             continue;
         };
         if grid.width * grid.height > 1 << 16 {
