@@ -30,7 +30,7 @@ pub enum Fleet {
     /// 3-D drones on two altitude layers between towers (tall boxes), meeting their
     /// neighbours, box zones on the ground and a no-fly ceiling above the world.
     Towers,
-    /// A hall (40.5 × 44 m at 12 robots) with two sub-teams, one driving north in the west half
+    /// A hall (38 × 44 m at 12 robots) with two sub-teams, one driving north in the west half
     /// and one south in the east half, 2.5 m apart, each chained by its own meetings; box racks
     /// across two lanes of every four (their robots go round the rack's ends) and one in the
     /// band between the teams, and three box zones in that band (issue 23's 12-robot hall).
