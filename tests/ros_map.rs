@@ -49,6 +49,21 @@ fn write_pgm(path: &Path, im: &Image, ascii: bool) {
     std::fs::write(path, out).unwrap();
 }
 
+/// Writes `yaml` as `dir/map.yaml` and loads it, unknown cells obstacles in even cases and free
+/// in odd ones.
+fn load_case(dir: &Path, yaml: &str, case: usize) -> (RosMap, UnknownCells) {
+    std::fs::write(dir.join("map.yaml"), yaml).unwrap();
+    let unknown = if case % 2 == 0 {
+        UnknownCells::Obstacle
+    } else {
+        UnknownCells::Free
+    };
+    (
+        RosMap::load(&dir.join("map.yaml"), unknown).unwrap(),
+        unknown,
+    )
+}
+
 /// `map_server`'s decision, written out again.
 fn expected_obstacle(
     v: u32,
@@ -107,13 +122,7 @@ fn random_maps_become_exact_rectangle_covers() {
             "image: map.pgm  # the image\nresolution: {res}\norigin: [{ox}, {oy}, {yaw}]\nnegate: {}\noccupied_thresh: {occ}\nfree_thresh: {free}\nmode: trinary\n",
             u8::from(negate)
         );
-        std::fs::write(dir.join("map.yaml"), yaml).unwrap();
-        let unknown = if case % 2 == 0 {
-            UnknownCells::Obstacle
-        } else {
-            UnknownCells::Free
-        };
-        let map = RosMap::load(&dir.join("map.yaml"), unknown).unwrap();
+        let (map, unknown) = load_case(&dir, &yaml, case);
         assert_eq!((map.grid.width, map.grid.height), (width, height));
         let rects = map.obstacle_rectangles(1);
         let polys: Vec<ConvexPolygon> = rects
@@ -247,13 +256,7 @@ fn png_maps_read_as_map_server_does() {
             "image: map.png\nresolution: 0.1\norigin: [0, 0, 0]\nnegate: {}\noccupied_thresh: {occ}\nfree_thresh: {free}\n",
             u8::from(negate)
         );
-        std::fs::write(dir.join("map.yaml"), yaml).unwrap();
-        let unknown = if case % 2 == 0 {
-            UnknownCells::Obstacle
-        } else {
-            UnknownCells::Free
-        };
-        let map = RosMap::load(&dir.join("map.yaml"), unknown).unwrap();
+        let (map, unknown) = load_case(&dir, &yaml, case);
         assert_eq!((map.grid.width, map.grid.height), (width, height));
         for (i, px) in pixels.iter().enumerate() {
             let (sum, top) = match colour {

@@ -117,7 +117,7 @@ pub fn min_focal_sum(zone: &Zone, x1: &Vec3, x2: &Vec3) -> FocalSum {
             }
         }
         Zone::Polygon(poly) => {
-            let hs = (0..poly.vertices().len()).map(|i| poly.edge_halfplane(i));
+            let hs = poly.halfplanes().iter().copied();
             if let Some((t0, _)) = super::polygon::clip_segment(x1, x2, hs) {
                 return on_segment(x1, x2, x1 + t0 * (x2 - x1));
             }

@@ -237,12 +237,7 @@ impl ConvexPolygon {
 
     /// Whether the segment `[p, q]` meets the closed polygon (Cyrus-Beck clipping).
     pub fn segment_intersects(&self, p: &Vec3, q: &Vec3) -> bool {
-        clip_segment(
-            p,
-            q,
-            (0..self.vertices.len()).map(|i| self.edge_halfplane(i)),
-        )
-        .is_some()
+        clip_segment(p, q, self.halfplanes.iter().copied()).is_some()
     }
 
     /// Axis-aligned bounding box `(min, max)`.

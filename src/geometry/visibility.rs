@@ -14,10 +14,7 @@ use super::{ConvexPolygon, Vec3};
 pub fn segment_enters_interior(poly: &ConvexPolygon, p: &Vec3, q: &Vec3) -> bool {
     // clip against the polygon shrunk by a hair: what is left lies in the strict interior
     let eps = 1e-12 * (1.0 + (q - p).norm());
-    let halfplanes = (0..poly.vertices().len()).map(|i| {
-        let (n, d) = poly.edge_halfplane(i);
-        (n, d - eps)
-    });
+    let halfplanes = poly.halfplanes().iter().map(|&(n, d)| (n, d - eps));
     super::polygon::clip_segment(p, q, halfplanes).is_some_and(|(t0, t1)| t1 - t0 > 1e-12)
 }
 

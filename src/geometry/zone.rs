@@ -51,9 +51,7 @@ impl Zone {
     /// halfspaces `nᵀx > d`); none for a point or a halfspace.
     pub fn outward_faces(&self) -> Vec<(Vec3, f64)> {
         match self {
-            Zone::Polygon(p) => (0..p.vertices().len())
-                .map(|i| p.edge_halfplane(i))
-                .collect(),
+            Zone::Polygon(p) => p.halfplanes().to_vec(),
             Zone::Box { min, max } => box_halfspaces(min, max).collect(),
             _ => Vec::new(),
         }

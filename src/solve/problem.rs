@@ -265,10 +265,9 @@ fn separated(a: &Zone, b: &Zone, reach: f64) -> bool {
         return false; // boxes: their bounding boxes are exact
     };
     let gap = |p: &crate::geometry::ConvexPolygon, q: &crate::geometry::ConvexPolygon| {
-        (0..p.vertices().len()).any(|i| {
-            let (n, d) = p.edge_halfplane(i);
-            q.vertices().iter().all(|v| n.dot(v) - d > reach)
-        })
+        p.halfplanes()
+            .iter()
+            .any(|(n, d)| q.vertices().iter().all(|v| n.dot(v) - d > reach))
     };
     gap(pa, pb) || gap(pb, pa)
 }

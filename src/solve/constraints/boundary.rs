@@ -99,9 +99,7 @@ pub(crate) fn admm_constraint(
 pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp) {
     let m = lin.s().security.margin;
     let faces: Vec<(Vec3, f64)> = match &lin.s().boundary {
-        Boundary::Polygon(poly) => (0..poly.vertices().len())
-            .map(|i| poly.edge_halfplane(i))
-            .collect(),
+        Boundary::Polygon(poly) => poly.halfplanes().to_vec(),
         Boundary::Box { min, max } => box_halfspaces(min, max)
             .filter(|(n, _)| n.z == 0.0 || lin.s().dim == 3)
             .collect(),

@@ -394,11 +394,10 @@ fn best_separation(zone: &Zone, p: &Vec3, q: &Vec3) -> f64 {
     use crate::geometry::zone::box_halfspaces;
     let sep = |n: &Vec3, d: f64| (n.dot(p) - d).min(n.dot(q) - d);
     match zone {
-        Zone::Polygon(poly) => (0..poly.vertices().len())
-            .map(|i| {
-                let (n, d) = poly.edge_halfplane(i);
-                sep(&n, d)
-            })
+        Zone::Polygon(poly) => poly
+            .halfplanes()
+            .iter()
+            .map(|(n, d)| sep(n, *d))
             .fold(f64::NEG_INFINITY, f64::max),
         Zone::Box { min, max } => box_halfspaces(min, max)
             .map(|(n, d)| sep(&n, d))
