@@ -68,7 +68,14 @@ fn peak_mb() -> f64 {
 fn run_case(family: Fleet, agents: usize, steps: usize) {
     let text = family.toml(agents, steps);
     let s = coplan::scenario::Scenario::from_str(&text, "fleet.toml", false).expect("loads");
-    let settings = coplan::solve::Settings::for_scenario(&s);
+    let mut settings = coplan::solve::Settings::for_scenario(&s);
+    // `COPLAN_SCALE_DECOMPOSITION=coupled` (or `per_agent`) overrides the automatic choice
+    use coplan::solve::admm::Decomposition;
+    match std::env::var("COPLAN_SCALE_DECOMPOSITION").as_deref() {
+        Ok("coupled") => settings.admm.decomposition = Decomposition::Coupled,
+        Ok("per_agent") => settings.admm.decomposition = Decomposition::PerAgent,
+        _ => {}
+    }
     let t0 = Instant::now();
     let sol = coplan::pipeline::optimize(&s, &settings, None, |_| {}).expect("solves");
     let optimize = t0.elapsed().as_secs_f64();
@@ -95,7 +102,7 @@ fn run_case(family: Fleet, agents: usize, steps: usize) {
     let p = &sol.times;
     let iters = sol.admm_iterations().max(1) as f64;
     println!(
-        "{}\t{agents}\t{steps}\t{vars}\t{}\t{}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.2}\t{:.2}\t{:.2}\t{:.2}\t{:.2}\t{:.0}\t{}\t{:.4}\t{:.2} ({:.2}x, {}, {} it)\t{:.2}\t{}",
+        "{}\t{agents}\t{steps}\t{vars}\t{}\t{}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.2}\t{:.2}\t{:.2}\t{:.2}\t{:.2}\t{:.0}\t{}\t{:.4}\t{:.2} ({:.2}x, {}, {} it)\t{:.2}\t{}\t{}",
         family.name(),
         s.schedule.len(),
         sol.admm_iterations(),
@@ -124,7 +131,10 @@ fn run_case(family: Fleet, agents: usize, steps: usize) {
         if warm_ok { "secure" } else { "NOT SECURE" },
         warm.admm_iterations(),
         cpu,
-        sol.refine_rounds
+        sol.refine_rounds,
+        sol.admm
+            .as_ref()
+            .map_or("none", |a| a.decomposition.as_str())
     );
 }
 
@@ -153,7 +163,7 @@ fn main() {
             .collect(),
         Err(_) => Fleet::ALL.to_vec(),
     };
-    println!("family\tagents\tsteps\tvariables\twindows\titerations\tms/iter\tevaluation\tassembly\tfactorization\tsolve\tprojection\tobjective\tbookkeeping\tsetup s\tinitial guess s\trefinement s\tverify s\ttotal s\tpeak MB\tverdict\tworst margin m\twarm re-plan s\tCPU s\tSOCP rounds");
+    println!("family\tagents\tsteps\tvariables\twindows\titerations\tms/iter\tevaluation\tassembly\tfactorization\tsolve\tprojection\tobjective\tbookkeeping\tsetup s\tinitial guess s\trefinement s\tverify s\ttotal s\tpeak MB\tverdict\tworst margin m\twarm re-plan s\tCPU s\tSOCP rounds\tx-update");
     let mut lanes = Vec::new();
     for family in families {
         let sizes = match family {

@@ -5,7 +5,7 @@ use clap::{Parser, Subcommand};
 use coplan::pipeline::{PlanEvent, ScheduleResult, ScheduleStep};
 use coplan::plan::{write_atomic, write_atomic_all, PlanFile};
 use coplan::scenario::{Formulation, InputError, Scenario};
-use coplan::solve::Settings;
+use coplan::solve::{admm::Decomposition, Settings};
 use coplan::verify::attack::Witness;
 use std::fmt::Write as _;
 use std::io::IsTerminal;
@@ -140,6 +140,18 @@ enum FormulationArg {
     Focal,
 }
 
+/// `--decomposition`: how ADMM's x-update treats the agents.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum DecompositionArg {
+    /// Per agent when no separation couples the agents and there are at least 8,000 free
+    /// variables (agents × (steps − 1) × dim), else coupled.
+    Auto,
+    /// One factorization of the whole system.
+    Coupled,
+    /// One factorization per agent, the co-observations split (in parallel).
+    PerAgent,
+}
+
 /// The arguments of `coplan plan`.
 #[derive(clap::Args)]
 struct PlanArgs {
@@ -165,6 +177,10 @@ struct PlanArgs {
     /// Override `[security] formulation`.
     #[arg(long, value_enum)]
     formulation: Option<FormulationArg>,
+    /// How ADMM's x-update treats the agents: one coupled factorization, or one per agent
+    /// with the co-observations split (the plan's `solver.decomposition` says which ran).
+    #[arg(long, value_enum, default_value = "auto")]
+    decomposition: DecompositionArg,
     /// Constraint tolerance of the final audit, metres.
     #[arg(long, default_value_t = 1e-4)]
     tol: f64,
@@ -614,6 +630,11 @@ fn plan_settings(s: &Scenario, args: &PlanArgs) -> Result<Settings, ExitCode> {
         max_iterations: Some(args.max_iterations),
         screening: args.screening,
         tolerance: Some(args.tol),
+        decomposition: Some(match args.decomposition {
+            DecompositionArg::Auto => Decomposition::Auto,
+            DecompositionArg::Coupled => Decomposition::Coupled,
+            DecompositionArg::PerAgent => Decomposition::PerAgent,
+        }),
     };
     options.settings(s).map_err(|e| {
         eprintln!("error: {e}");

@@ -128,6 +128,7 @@ pub fn plan_file(s: &Scenario, sol: &Outcome, settings: &Settings, tol: f64) -> 
         refine_rounds: sol.refine_rounds,
         objective_admm: admm.map(|a| a.objective).filter(|v| v.is_finite()),
         diagnosis: diagnose(s, &report),
+        decomposition: admm.map(|a| a.decomposition.as_str().into()),
     });
     (file, report)
 }
@@ -745,6 +746,8 @@ pub struct PlanOptions {
     pub screening: Option<f64>,
     /// The constraint tolerance of ADMM and the final audit, metres (`--tol`).
     pub tolerance: Option<f64>,
+    /// How ADMM's x-update treats the agents (`--decomposition`).
+    pub decomposition: Option<admm::Decomposition>,
 }
 
 impl PlanOptions {
@@ -767,6 +770,9 @@ impl PlanOptions {
         }
         if let Some(f) = self.formulation {
             settings.admm.formulation = f;
+        }
+        if let Some(d) = self.decomposition {
+            settings.admm.decomposition = d;
         }
         settings.validate()?;
         Ok(settings)

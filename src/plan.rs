@@ -114,6 +114,10 @@ pub struct SolverBlock {
     /// When the plan falls short: what blocks it, where, and what would help (added field).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub diagnosis: Vec<String>,
+    /// How ADMM's x-update was solved: `coupled` (one factorization) or `per_agent` (one per
+    /// agent, in parallel); absent when no ADMM ran (added field).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub decomposition: Option<String>,
 }
 
 /// A plan file (docs/formats.md, `coplan-plan/1`).

@@ -282,3 +282,37 @@ fn export_writes_csv_rows_and_ros_paths_at_every_step() {
         let _ = std::fs::remove_file(p);
     }
 }
+
+/// `--decomposition` picks how ADMM's x-update runs and the plan's `solver.decomposition` says
+/// which ran: both give a secure plan of the paper scenario, and `auto` keeps it coupled (three
+/// agents, 177 variables: below the size where the split pays).
+#[test]
+fn the_decomposition_option_is_reported_in_the_solver_block() {
+    for (arg, expected) in [
+        ("coupled", "coupled"),
+        ("per-agent", "per_agent"),
+        ("auto", "coupled"),
+    ] {
+        let out = tmp(&format!("decomposition-{arg}.json"));
+        let o = coplan(&[
+            "plan",
+            &scenario("paper.toml"),
+            "-o",
+            out.to_str().unwrap(),
+            "--decomposition",
+            arg,
+        ]);
+        assert_eq!(o.status.code(), Some(0), "{arg}: {o:?}");
+        let plan: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+        assert_eq!(plan["solver"]["decomposition"], expected, "{arg}");
+        assert_eq!(plan["solver"]["verdict"], "secure", "{arg}");
+        std::fs::remove_file(&out).ok();
+    }
+    let o = coplan(&["plan", &scenario("paper.toml"), "--decomposition", "blocks"]);
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "an unknown decomposition is bad input"
+    );
+}

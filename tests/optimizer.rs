@@ -7,7 +7,7 @@ use coplan::objective::{exploration::FieldUncertainty, length::SquaredLength, Ob
 use coplan::scenario::Scenario;
 use coplan::solve::constraints::{
     boundary::Position,
-    coobservation::StackedDifferences,
+    coobservation::{StackedDifferences, StackedPoints},
     reachability::{FocalReachability, PaperReachability},
     separation::AgentDifference,
     velocity::StepDifference,
@@ -80,6 +80,11 @@ fn constraint_jacobians_match_finite_differences() {
             points: vec![p(0, 1), p(1, 1), p(0, 2), p(1, 2)],
         };
         check_map(&c, "coobservation", &[a, b, b, a], 2);
+        let split = StackedPoints {
+            points: vec![p(0, 1), p(1, 1), p(0, 2), p(1, 2)],
+        };
+        check_map(&split, "coobservation split", &[a, b, b, a], 2);
+        check_map(&split, "coobservation split 3-D", &[a3_of(a), b, a, b], 3);
         let w = StackedPositions {
             points: vec![p(0, 1), p(0, 2), p(0, 3)],
         };
@@ -139,6 +144,11 @@ fn constraint_jacobians_match_finite_differences() {
         }
     }
     assert!(nonzero.iter().all(|n| *n > 20), "{nonzero:?}");
+}
+
+/// `a` lifted off the plane (a 3-D point with a nonzero height).
+fn a3_of(a: Vec3) -> Vec3 {
+    Vec3::new(a.x, a.y, 0.5 + 0.25 * a.x.sin())
 }
 
 fn field_scenario(process_noise: f64) -> Scenario {

@@ -5,7 +5,8 @@ use coplan::geometry::{ConvexPolygon, Vec3, Zone};
 use coplan::solve::constraints::obstacle::OutsideObstacle;
 use coplan::solve::constraints::separation::{project_outside_ball, OutsideBall};
 use coplan::solve::constraints::sets::{
-    Ball, HalfLine, InsideRegion, Origin, ProjectableSet, WindowedBalls,
+    project_onto_pair_ball, Ball, HalfLine, InsideRegion, Origin, PairBall, ProjectableSet,
+    WindowedBalls, WindowedPairBalls,
 };
 use coplan::solve::constraints::{ConstraintSet, WindowChoice};
 use rand::{Rng, SeedableRng};
@@ -331,4 +332,114 @@ fn the_outside_ball_projection_is_the_nearest_point_outside() {
         project_outside_ball(&Vec3::zeros(), 2.0, &Vec3::y()),
         Vec3::new(0.0, 2.0, 0.0)
     );
+}
+
+/// A random point of the cube `[-h, h]³` (z = 0 when `planar`).
+fn random_point(r: &mut impl Rng, h: f64, planar: bool) -> Vec3 {
+    let z = if planar { 0.0 } else { r.random_range(-h..h) };
+    Vec3::new(r.random_range(-h..h), r.random_range(-h..h), z)
+}
+
+/// The pair ball `{(p, q) : |p − q| ≤ r}` (the split co-observation): the projection lands in
+/// it, keeps the midpoint, is no farther than any sampled pair of the set (pairs near the
+/// answer and pairs anywhere), and its distance is `(|p − q| − r)⁺ / √2`.
+#[test]
+fn the_pair_ball_projection_is_the_nearest_pair() {
+    let mut r = rng();
+    for trial in 0..2000 {
+        let planar = trial % 2 == 0;
+        let (p, q) = (
+            random_point(&mut r, 3.0, planar),
+            random_point(&mut r, 3.0, planar),
+        );
+        let radius = if trial % 10 == 0 {
+            0.0
+        } else {
+            r.random_range(0.0..2.5)
+        };
+        let (pp, qq) = project_onto_pair_ball(&p, &q, radius);
+        assert!((pp - qq).norm() <= radius + 1e-12, "in the set");
+        assert!(((pp + qq) - (p + q)).norm() <= 1e-12, "the midpoint stays");
+        if planar {
+            assert!(pp.z == 0.0 && qq.z == 0.0, "stays in the plane");
+        }
+        let v: Vec<f64> = p.iter().chain(q.iter()).copied().collect();
+        let moved = dist(&v, &[pp.as_slice(), qq.as_slice()].concat());
+        let expected = ((p - q).norm() - radius).max(0.0) / std::f64::consts::SQRT_2;
+        assert!(
+            (moved - expected).abs() <= 1e-12,
+            "{moved} against {expected}"
+        );
+        let set = PairBall { radius };
+        assert!((set.distance(&v) - expected).abs() <= 1e-12);
+        assert_eq!(projected(&set, &v), [pp.as_slice(), qq.as_slice()].concat());
+        // brute force: sampled pairs of the set, near the answer and anywhere
+        for k in 0..300 {
+            let scale = if k % 2 == 0 { 0.3 } else { 3.0 };
+            let a = pp + random_point(&mut r, scale, planar);
+            let mut b = a + random_point(&mut r, 1.0, planar);
+            let d = b - a;
+            if d.norm() > radius {
+                b = a + d * (radius / d.norm().max(1e-300));
+            }
+            let w = [a.as_slice(), b.as_slice()].concat();
+            assert!(dist(&v, &w) >= moved - 1e-12, "a sampled pair is nearer");
+        }
+    }
+}
+
+/// The windowed pair balls: with no hysteresis the projection is the nearest point of the
+/// union (the block nearest its pair ball moved, the others left), and the violation is the
+/// difference form's (`WindowedBalls` about the origin on `p − q`) block by block.
+#[test]
+fn the_windowed_pair_ball_projection_is_the_nearest_point_of_the_union() {
+    let mut r = rng();
+    for _ in 0..2000 {
+        let blocks = r.random_range(1..6);
+        let radius = r.random_range(0.0..1.5);
+        let mut set = WindowedPairBalls {
+            radius,
+            tightened: radius,
+            choice: WindowChoice::new(r.random_range(0..blocks), 0.0),
+        };
+        let pairs: Vec<(Vec3, Vec3)> = (0..blocks)
+            .map(|_| {
+                (
+                    random_point(&mut r, 3.0, true),
+                    random_point(&mut r, 3.0, true),
+                )
+            })
+            .collect();
+        let v: Vec<f64> = pairs
+            .iter()
+            .flat_map(|(p, q)| p.iter().chain(q.iter()).copied().collect::<Vec<_>>())
+            .collect();
+        let differences: Vec<f64> = pairs
+            .iter()
+            .flat_map(|(p, q)| (p - q).iter().copied().collect::<Vec<_>>())
+            .collect();
+        let difference_form = WindowedBalls {
+            centre: Vec3::zeros(),
+            radius,
+            tightened: radius,
+            choice: WindowChoice::new(0, 0.0),
+        };
+        assert!((set.violation(&v) - difference_form.violation(&differences)).abs() <= 1e-12);
+        let mut w = v.clone();
+        set.project(&mut w);
+        assert!(set.violation(&w) <= 1e-12, "lands in the union");
+        let best = pairs
+            .iter()
+            .map(|(p, q)| ((p - q).norm() - radius).max(0.0) / std::f64::consts::SQRT_2)
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            (dist(&v, &w) - best).abs() <= 1e-9,
+            "nearest: moved {} where {best} suffices",
+            dist(&v, &w)
+        );
+        let moved = (0..blocks)
+            .filter(|b| (0..6).any(|k| w[6 * b + k] != v[6 * b + k]))
+            .count();
+        assert!(moved <= 1, "one block moves");
+    }
 }

@@ -428,6 +428,7 @@ def plan(
     tol: Optional[float] = None,
     init: Union["Plan", np.ndarray, None] = None,
     progress: Optional[Callable[[dict], Any]] = None,
+    decomposition: Optional[str] = None,
 ) -> Plan:
     """Plans the scenario as ``coplan plan`` does: the grid schedule planner when the scenario
     has no ``[[schedule]]``, the ADMM optimizer and its refinement, then the independent verifier.
@@ -436,7 +437,8 @@ def plan(
     ``formulation`` ("focal" or "paper"), ``reachability`` (False: ``--no-reachability``),
     ``time_limit`` (seconds), ``max_iterations``, ``screening`` (metres, ``float('inf')``: all),
     ``tol`` (metres), ``init`` (a :class:`Plan` or an ``(agents, steps + 1, dim)`` array to
-    re-plan from: ``--init``). ``progress`` is called every 10 iterations with a dict
+    re-plan from: ``--init``), ``decomposition`` ("auto", "coupled" or "per_agent":
+    ``--decomposition``). ``progress`` is called every 10 iterations with a dict
     (``phase``, ``iteration``, ``primal``, ``dual``, ``violation``, ``objective``).
 
     An insecure result is returned, not raised: look at :attr:`Plan.verdict` and
@@ -458,6 +460,7 @@ def plan(
             init=init_lists,
             progress=progress,
             stop=stop,
+            decomposition=decomposition,
         )
     )
     return Plan(

@@ -9,6 +9,7 @@
 use coplan::pipeline::{self, PlanEvent, PlanOptions, ScheduleStep};
 use coplan::plan::{AgentTrajectory, LoadedPlan, PlanFile};
 use coplan::scenario::{Boundary, Formulation, InputError as CoplanInputError, Scenario};
+use coplan::solve::admm::Decomposition;
 use coplan::verify::{self, Report};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -140,6 +141,18 @@ fn parse_formulation(name: Option<&str>) -> PyResult<Option<Formulation>> {
     }
 }
 
+fn parse_decomposition(name: Option<&str>) -> PyResult<Option<Decomposition>> {
+    match name {
+        None => Ok(None),
+        Some("auto") => Ok(Some(Decomposition::Auto)),
+        Some("coupled") => Ok(Some(Decomposition::Coupled)),
+        Some("per_agent") => Ok(Some(Decomposition::PerAgent)),
+        Some(other) => Err(InputError::new_err(format!(
+            "decomposition: is `{other}`, expected `auto`, `coupled` or `per_agent`"
+        ))),
+    }
+}
+
 /// Trajectories (agents × points × dim, in scenario order) checked as a plan file's.
 fn loaded_from_arrays(
     s: &Scenario,
@@ -235,7 +248,8 @@ impl ProgressForwarder {
 /// file when it made one (else `None`), and what the schedule step did.
 #[pyfunction]
 #[pyo3(signature = (scenario, *, reachability=None, formulation=None, time_limit=None,
-    max_iterations=None, screening=None, tol=None, init=None, progress=None, stop=None))]
+    max_iterations=None, screening=None, tol=None, init=None, progress=None, stop=None,
+    decomposition=None))]
 #[allow(clippy::too_many_arguments)]
 fn plan(
     py: Python<'_>,
@@ -249,6 +263,7 @@ fn plan(
     init: Option<Vec<Vec<Vec<f64>>>>,
     progress: Option<Py<PyAny>>,
     stop: Option<PyRef<'_, StopFlag>>,
+    decomposition: Option<&str>,
 ) -> PyResult<(String, String, Option<String>, String)> {
     let options = PlanOptions {
         reachability,
@@ -257,6 +272,7 @@ fn plan(
         max_iterations,
         screening,
         tolerance: tol,
+        decomposition: parse_decomposition(decomposition)?,
     };
     let mut s = scenario.inner.clone();
     let settings = options

@@ -6,7 +6,7 @@
 //! [`PlanStatus`] says how the final plan stands against the optimizer's (tightened)
 //! constraints, measured at the final plan itself.
 
-use super::admm::{PhaseTimes, Solution, SolverStatus, WorstConstraint};
+use super::admm::{Decomposition, PhaseTimes, Solution, SolverStatus, WorstConstraint};
 use super::choices::{Choices, Observation};
 use crate::geometry::Vec3;
 
@@ -77,6 +77,10 @@ pub struct AdmmRun {
     pub max_violation: f64,
     /// ADMM's constraint with the largest violation there.
     pub worst: Option<WorstConstraint>,
+    /// How its x-update was solved (`Coupled` or `PerAgent`).
+    pub decomposition: Decomposition,
+    /// The diagonal blocks its x-update factored apart (1 when coupled).
+    pub agent_blocks: usize,
 }
 
 /// The optimizer's result.
@@ -129,6 +133,8 @@ impl Outcome {
                 objective: sol.objective,
                 max_violation: sol.max_violation,
                 worst: sol.worst,
+                decomposition: sol.decomposition,
+                agent_blocks: sol.agent_blocks,
             }),
         }
     }

@@ -19,7 +19,7 @@
 
 use crate::objective::Objective;
 use crate::scenario::Scenario;
-use crate::solve::admm::PhaseTimes;
+use crate::solve::admm::{Decomposition, PhaseTimes};
 use crate::solve::outcome::{AdmmRun, Outcome, PlanStatus};
 
 /// The scenario's independent teams (agent indices, ascending, teams ordered by their first
@@ -209,6 +209,12 @@ fn merge_admm(parts: &[Outcome]) -> Option<AdmmRun> {
         objective: runs.iter().map(|r| r.objective).sum(),
         max_violation: max(|r| r.max_violation),
         worst: worst.worst.clone(),
+        decomposition: runs
+            .iter()
+            .map(|r| r.decomposition)
+            .find(|d| *d == Decomposition::PerAgent)
+            .unwrap_or(Decomposition::Coupled),
+        agent_blocks: runs.iter().map(|r| r.agent_blocks).sum(),
     })
 }
 
@@ -230,7 +236,9 @@ mod tests {
     use super::*;
     use crate::generate::{generate, Family};
     use crate::solve::admm::state;
-    use crate::solve::constraints::{admm_base_constraints, reachability};
+    use crate::solve::constraints::{
+        admm_base_constraints, coobservation::CoObservationForm, reachability,
+    };
     use crate::solve::problem::Problem;
 
     /// The premise of the per-agent split (ARCHITECTURE.md, "Beyond one machine"): every
@@ -245,7 +253,8 @@ mod tests {
                 let s = Scenario::from_str(&g.toml, "generated.toml", false).unwrap();
                 let problem = Problem::new(&s);
                 let x = crate::solve::guess::initial_guess(&problem);
-                let mut constraints = admm_base_constraints(&problem, &x, None);
+                let form = CoObservationForm::Difference;
+                let mut constraints = admm_base_constraints(&problem, &x, None, form);
                 let keys: Vec<_> = (0..s.agents.len())
                     .flat_map(|agent| {
                         let steps = crate::solve::choices::observation_steps(

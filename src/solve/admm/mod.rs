@@ -18,7 +18,9 @@ use crate::geometry::Vec3;
 use crate::objective::Objective;
 use crate::scenario::{Formulation, Scenario};
 use crate::solve::choices::{Choices, Observation};
-use crate::solve::constraints::{admm_base_constraints, Constraint, Realized, Realizes};
+use crate::solve::constraints::{
+    admm_base_constraints, coobservation::CoObservationForm, Constraint, Realized, Realizes,
+};
 use crate::solve::problem::{with_endpoints, Problem};
 use state::{build, Carried, State};
 use std::time::Instant;
@@ -100,7 +102,69 @@ pub struct Settings {
     /// 1.6 gave more iterations on the generated corpus (median 73 against 61, every plan still
     /// secure; BENCHMARKS.md "Scale").
     pub relaxation: f64,
+    /// How the x-update's linear system is solved: coupled, per agent, or chosen from the
+    /// problem ([`Decomposition`]). Default [`Decomposition::Auto`].
+    pub decomposition: Decomposition,
 }
+
+/// How ADMM's x-update treats the agents.
+///
+/// `Coupled` writes each co-observation on the agents' difference, so the normal matrix
+/// couples the two agents and is factored whole. `PerAgent` writes it on their points
+/// ([`CoObservationForm::Split`]: the consensus split, the observation's pair the shared
+/// variable): without separation constraints no row touches two agents, and the x-update is
+/// one factorization per agent, solved in parallel. Both solve the same problem; their
+/// iterates differ. `Auto` picks `PerAgent` when no separation couples the agents and the
+/// problem has at least [`PER_AGENT_MIN_VARIABLES`] free variables, else `Coupled`.
+///
+/// Measured (BENCHMARKS.md, "Per-agent x-update"): on the generated corpus (at most a few
+/// thousand variables) per-agent took 16 % more iterations and 16 % more time than coupled and
+/// changed 238 of 746 objectives by more than 0.1 % (200 lower, 38 higher), every verdict the
+/// same; at 30 × 160 (9,540 variables) it was 8-15 % faster on lanes and crossing; at
+/// 100 × 400 it cut the factorization 5-17× (hall 36.7 → 25.9 s, lanes 14.8 → 13.4 s).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Decomposition {
+    /// Chosen from the problem (see the type's doc).
+    #[default]
+    Auto,
+    /// One factorization of the whole system.
+    Coupled,
+    /// One factorization per agent, the co-observations split.
+    PerAgent,
+}
+
+impl Decomposition {
+    /// The word the plan file's `solver.decomposition` writes (`coupled`, `per_agent`).
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Decomposition::Auto => "auto",
+            Decomposition::Coupled => "coupled",
+            Decomposition::PerAgent => "per_agent",
+        }
+    }
+
+    /// The co-observation form this decomposition runs on `s` (`Auto` resolved).
+    pub fn co_observation_form(&self, s: &Scenario) -> CoObservationForm {
+        let per_agent = match self {
+            Decomposition::Coupled => false,
+            Decomposition::PerAgent => true,
+            Decomposition::Auto => {
+                let variables = s.agents.len() * s.steps.saturating_sub(1) * s.dim;
+                s.agents.len() >= 2 && s.separation <= 0.0 && variables >= PER_AGENT_MIN_VARIABLES
+            }
+        };
+        if per_agent {
+            CoObservationForm::Split
+        } else {
+            CoObservationForm::Difference
+        }
+    }
+}
+
+/// The fewest free variables (agents × (steps − 1) × dim) for which [`Decomposition::Auto`]
+/// splits the x-update per agent: below it the coupled factorization is cheap and the split's
+/// extra iterations cost more than the blocks save (see [`Decomposition`]).
+pub const PER_AGENT_MIN_VARIABLES: usize = 8_000;
 
 impl Settings {
     /// The defaults, with the scenario's security settings.
@@ -124,6 +188,7 @@ impl Settings {
             objective_tolerance: 1e-5,
             screening: screening::default_distance(s),
             relaxation: 1.0,
+            decomposition: Decomposition::Auto,
         }
     }
 
@@ -271,6 +336,11 @@ pub struct WorstConstraint {
 pub struct Solution {
     /// Every point, agent-major, `steps + 1` per agent.
     pub positions: Vec<Vec3>,
+    /// How the last x-update was solved: `PerAgent` when it factored one block per agent
+    /// ([`Decomposition`]), else `Coupled`.
+    pub decomposition: Decomposition,
+    /// The diagonal blocks the last x-update factored apart (1 when coupled).
+    pub agent_blocks: usize,
     /// The observations the windowed constraints realized (what the plan lists).
     pub observations: Vec<Observation>,
     /// Why the solver stopped.
@@ -411,7 +481,7 @@ pub enum SolveError {
 pub fn window_steps_at(problem: &Problem, positions: &[Vec3]) -> Choices {
     state::choices(
         problem.scenario,
-        &admm_base_constraints(problem, positions, None),
+        &admm_base_constraints(problem, positions, None, CoObservationForm::Difference),
     )
 }
 
@@ -519,7 +589,8 @@ impl<'a> Run<'a> {
     ) -> Result<Self, SolveError> {
         let t = Instant::now();
         let s = problem.scenario;
-        let base = admm_base_constraints(problem, &positions, choices);
+        let form = settings.decomposition.co_observation_form(s);
+        let base = admm_base_constraints(problem, &positions, choices, form);
         let mut times = PhaseTimes::default();
         lap(&mut times.setup, t);
         let st = build(
@@ -848,7 +919,14 @@ impl<'a> Run<'a> {
         {
             status = SolverStatus::Converged;
         }
+        let agent_blocks = st.ws.blocks();
         Solution {
+            decomposition: if agent_blocks > 1 {
+                Decomposition::PerAgent
+            } else {
+                Decomposition::Coupled
+            },
+            agent_blocks,
             choices: state::choices(s, &st.constraints),
             refine_rounds: 0,
             objective_admm: objective_value,

@@ -110,7 +110,7 @@ pub struct Workspace {
     pub slots: Vec<ConstraintSlot>,
     /// Rows of the stacked `D`.
     pub total_rows: usize,
-    factor: Factorization,
+    factor: LinearSolver,
     /// Matrix values in compressed-column order.
     values: Vec<f64>,
     /// Value index of each diagonal entry.
@@ -129,6 +129,123 @@ pub struct Workspace {
 
 /// Constraints per parallel task: below it, a loop is cheaper than splitting.
 pub(crate) const PARALLEL_CHUNK: usize = 256;
+
+/// How the normal matrix is factored: whole, or one block per agent when no entry couples two
+/// agents.
+enum LinearSolver {
+    /// One Cholesky factorization of the whole matrix.
+    Whole(Box<Factorization>),
+    /// One per agent block, in column order: the block's columns (a contiguous range, its
+    /// agent's points) and their values (a contiguous range of the compressed values, since
+    /// the columns are).
+    PerAgent(Vec<AgentBlock>),
+}
+
+/// One agent's diagonal block of a block-diagonal normal matrix.
+struct AgentBlock {
+    columns: std::ops::Range<usize>,
+    values: std::ops::Range<usize>,
+    factor: Factorization,
+}
+
+/// Agent blocks per parallel task.
+const BLOCKS_PER_TASK: usize = 2;
+
+impl LinearSolver {
+    /// Per agent when `pattern` is block diagonal over the agents' column ranges `agents`
+    /// (ascending, disjoint, covering every column) and there are two blocks or more, else
+    /// whole.
+    fn new(
+        pattern: SymbolicSparseColMat<usize>,
+        agents: &[std::ops::Range<usize>],
+    ) -> Result<Self, SolveError> {
+        if agents.len() < 2 || !block_diagonal(&pattern, agents) {
+            return Factorization::new(pattern).map(|f| Self::Whole(Box::new(f)));
+        }
+        let (col_ptr, row_idx) = (pattern.col_ptr(), pattern.row_idx());
+        let blocks = agents
+            .iter()
+            .map(|cols| {
+                let values = col_ptr[cols.start]..col_ptr[cols.end];
+                let ptr = col_ptr[cols.start..=cols.end]
+                    .iter()
+                    .map(|&v| v - values.start)
+                    .collect();
+                let rows = row_idx[values.clone()]
+                    .iter()
+                    .map(|&r| r - cols.start)
+                    .collect();
+                let size = cols.len();
+                let local = SymbolicSparseColMat::new_checked(size, size, ptr, None, rows);
+                Ok(AgentBlock {
+                    columns: cols.clone(),
+                    values,
+                    factor: Factorization::new(local)?,
+                })
+            })
+            .collect::<Result<_, SolveError>>()?;
+        Ok(Self::PerAgent(blocks))
+    }
+
+    /// Factors and solves `A δ = rhs` in place: whole, or block by block in parallel (the
+    /// blocks' time is counted as factorization).
+    fn solve(
+        &mut self,
+        values: &[f64],
+        rhs: &mut [f64],
+        times: &mut PhaseTimes,
+    ) -> Result<(), SolveError> {
+        use rayon::prelude::*;
+        let blocks = match self {
+            Self::Whole(f) => return f.solve(values, rhs, times),
+            Self::PerAgent(blocks) => blocks,
+        };
+        let t = Instant::now();
+        // each block's right-hand side: consecutive pieces of `rhs`
+        let mut pieces = Vec::with_capacity(blocks.len());
+        let mut rest = rhs;
+        for b in blocks.iter() {
+            let (piece, tail) = std::mem::take(&mut rest).split_at_mut(b.columns.len());
+            pieces.push(piece);
+            rest = tail;
+        }
+        blocks
+            .par_iter_mut()
+            .zip(pieces.into_par_iter())
+            .with_min_len(BLOCKS_PER_TASK)
+            .try_for_each(|(b, piece)| {
+                let mut unused = PhaseTimes::default();
+                b.factor
+                    .solve(&values[b.values.clone()], piece, &mut unused)
+            })?;
+        lap(&mut times.factorization, t);
+        Ok(())
+    }
+
+    /// The number of blocks factored apart (1 when whole).
+    fn blocks(&self) -> usize {
+        match self {
+            Self::Whole(_) => 1,
+            Self::PerAgent(b) => b.len(),
+        }
+    }
+}
+
+/// Whether every entry of the lower-triangle `pattern` lies in one of the diagonal blocks
+/// `agents` (ascending column ranges covering every column).
+fn block_diagonal(
+    pattern: &SymbolicSparseColMat<usize>,
+    agents: &[std::ops::Range<usize>],
+) -> bool {
+    let (col_ptr, row_idx) = (pattern.col_ptr(), pattern.row_idx());
+    agents.iter().all(|cols| {
+        cols.clone().all(|c| {
+            row_idx[col_ptr[c]..col_ptr[c + 1]]
+                .iter()
+                .all(|r| cols.contains(r))
+        })
+    })
+}
 
 /// The symbolic analysis of the normal matrix's pattern, and the memory its numeric
 /// factorization and solves use.
@@ -218,7 +335,7 @@ impl Workspace {
         let (mut slots, total_rows) = constraint_slots(&layout, constraints, &mut pattern);
         let (compressed, position) = pattern.compress();
         let nnz = compressed.row_idx().len();
-        let factor = Factorization::new(compressed)?;
+        let factor = LinearSolver::new(compressed, &agent_columns(&layout))?;
         // number every value by its compressed-column position from here on
         diag.iter_mut().for_each(|i| *i = position[*i]);
         objective_entries
@@ -278,6 +395,12 @@ impl Workspace {
         }
     }
 
+    /// The number of diagonal blocks the x-update factors apart: the moving agents when no
+    /// constraint couples two of them, else 1.
+    pub fn blocks(&self) -> usize {
+        self.factor.blocks()
+    }
+
     /// `Jᵀ r` accumulated into `out` (free variables), for the stacked residual `r`.
     pub fn jacobian_transpose_times(&self, r: &[f64], out: &mut [f64]) {
         for (k, slot) in self.slots.iter().enumerate() {
@@ -334,6 +457,17 @@ impl Workspace {
             }
         }
     }
+}
+
+/// Each moving agent's column range, in column order.
+fn agent_columns(layout: &FreePoints) -> Vec<std::ops::Range<usize>> {
+    let per_agent = layout.steps().saturating_sub(1) * layout.dim();
+    let mut out: Vec<std::ops::Range<usize>> = (0..layout.n_agents())
+        .filter_map(|agent| layout.column(PointRef { agent, step: 1 }))
+        .map(|first| first..first + per_agent)
+        .collect();
+    out.sort_by_key(|r| r.start);
+    out
 }
 
 /// The objective's Hessian model entries `(pattern entry, coefficient)`.
@@ -406,4 +540,86 @@ fn constraint_slots(
         offset += rows;
     }
     (slots, offset)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::generate::{generate, Family};
+    use crate::scenario::Scenario;
+    use crate::solve::constraints::{admm_base_constraints, coobservation::CoObservationForm};
+    use crate::solve::problem::Problem;
+
+    /// The block-diagonal matrix of `blocks` as one pattern (the blocks' patterns shifted).
+    fn whole_pattern(blocks: &[AgentBlock], n: usize) -> SymbolicSparseColMat<usize> {
+        let (mut col_ptr, mut row_idx) = (vec![0], Vec::new());
+        for b in blocks {
+            let local = &b.factor.pattern;
+            for c in 0..b.columns.len() {
+                let rows = &local.row_idx()[local.col_ptr()[c]..local.col_ptr()[c + 1]];
+                row_idx.extend(rows.iter().map(|r| r + b.columns.start));
+                col_ptr.push(row_idx.len());
+            }
+        }
+        SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx)
+    }
+
+    /// With the co-observations split, the normal matrix of every generated scenario without
+    /// separations is block diagonal, one block per agent, and the per-agent solve gives the
+    /// whole factorization's step; with them in difference form, a schedule couples the
+    /// agents it links (fewer blocks).
+    #[test]
+    fn the_per_agent_solve_is_the_whole_solve() {
+        let mut compared = 0;
+        for family in Family::ALL {
+            for seed in 0..2 {
+                let g = generate(family, seed);
+                let s = Scenario::from_str(&g.toml, "generated.toml", false).unwrap();
+                if s.separation > 0.0 || s.agents.len() < 2 || s.steps < 3 {
+                    continue;
+                }
+                let problem = Problem::new(&s);
+                let x = crate::solve::guess::initial_guess(&problem);
+                let positions = crate::solve::problem::with_endpoints(&s, &x);
+                let model = [(2.0, 0), (-1.0, 1)];
+                let split =
+                    admm_base_constraints(&problem, &positions, None, CoObservationForm::Split);
+                let mut ws = Workspace::new(FreePoints::all(&s), &split, &model).unwrap();
+                assert_eq!(ws.blocks(), s.agents.len(), "{family:?} {seed}");
+                let coupled = admm_base_constraints(
+                    &problem,
+                    &positions,
+                    None,
+                    CoObservationForm::Difference,
+                );
+                let coupled_ws = Workspace::new(FreePoints::all(&s), &coupled, &model).unwrap();
+                if !s.schedule.is_empty() {
+                    assert!(coupled_ws.blocks() < s.agents.len(), "{family:?} {seed}");
+                }
+                let mut d = vec![0.0; ws.total_rows];
+                ws.evaluate(&split, &positions, &mut d);
+                let n = ws.layout.n_vars();
+                let rhs: Vec<f64> = (0..n).map(|i| ((i * 7919) % 13) as f64 - 6.0).collect();
+                let mut per_agent = rhs.clone();
+                let mut times = PhaseTimes::default();
+                ws.solve(10.0, 1e-2, &mut per_agent, &mut times).unwrap();
+                let LinearSolver::PerAgent(blocks) = &ws.factor else {
+                    panic!("per agent")
+                };
+                let pattern = whole_pattern(blocks, n);
+                ws.factor = LinearSolver::Whole(Box::new(Factorization::new(pattern).unwrap()));
+                let mut whole = rhs.clone();
+                ws.solve(10.0, 1e-2, &mut whole, &mut times).unwrap();
+                let scale = whole.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+                for (a, b) in per_agent.iter().zip(&whole) {
+                    assert!(
+                        (a - b).abs() <= 1e-9 * scale,
+                        "{family:?} {seed}: {a} against {b}"
+                    );
+                }
+                compared += 1;
+            }
+        }
+        assert!(compared >= 10, "{compared} scenarios compared");
+    }
 }

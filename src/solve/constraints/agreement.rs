@@ -111,7 +111,13 @@ fn admm_constraints(problem: &Problem, kind: Kind, x: &[Vec3], ch: &Choices) -> 
         }
         Kind::Waypoint => waypoint::admm_constraints(problem, x, Some(&ch.waypoints), &mut out),
         Kind::CoObservation => {
-            coobservation::admm_constraints(problem, x, Some(&ch.schedule), &mut out)
+            // both forms measure the same violation
+            for form in [
+                coobservation::CoObservationForm::Difference,
+                coobservation::CoObservationForm::Split,
+            ] {
+                coobservation::admm_constraints(problem, x, Some(&ch.schedule), form, &mut out)
+            }
         }
         Kind::Sensor => sensor::admm_constraints(problem, x, &mut out),
         Kind::Reachability => {

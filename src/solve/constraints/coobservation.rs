@@ -1,9 +1,14 @@
 //! C4: co-observations with time windows. ADMM: the stacked differences of the two agents'
-//! window points, some block in the observation ball (one block chosen); the refinement: the
+//! window points, some block in the observation ball (one block chosen), or in the split form
+//! the stacked points themselves, some pair within the radius ([`CoObservationForm`]); the
+//! refinement: the
 //! chosen step's difference within the tightened radius (a cone with a slack); the exact
 //! violation: its length beyond that.
 
-use super::{sets::WindowedBalls, Constraint, ConstraintMap, PointRef, Realizes, WindowChoice};
+use super::{
+    sets::{WindowedBalls, WindowedPairBalls},
+    Constraint, ConstraintMap, PointRef, Realizes, WindowChoice,
+};
 use crate::geometry::Vec3;
 use crate::scenario::Scenario;
 use crate::solve::choices::Choices;
@@ -44,6 +49,56 @@ impl ConstraintMap for StackedDifferences {
     }
 }
 
+/// How ADMM writes a co-observation: on the agents' difference, or on their points.
+///
+/// The two are the same constraint. `Difference` (`D = x_a − x_b`, ζ a ball) has Jacobian rows
+/// that touch both agents, so the x-update's normal matrix couples them. `Split`
+/// (`D = (x_a, x_b)`, ζ the pair ball of [`super::sets::project_onto_pair_ball`]) has rows of
+/// one agent each: with no separation constraint the normal matrix is block diagonal, one
+/// block per agent, and the x-update solves the blocks apart (in parallel). This is the
+/// consensus split of the per-agent decomposition: the z-update's pair is the shared window
+/// variable both agents are pulled to, and only the window points cross between blocks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum CoObservationForm {
+    /// `D = [x_aj − x_bj]`, ζ a union of balls about the origin.
+    #[default]
+    Difference,
+    /// `D = [x_aj; x_bj]`, ζ a union of pair balls.
+    Split,
+}
+
+/// Stacked `D = [x_{a,j}; x_{b,j}]_{j ∈ window}` (6 rows per step, the points themselves):
+/// row `r` is coordinate `r mod 3` of point `r / 3`, Jacobian the identity on the free
+/// coordinates. Points are ordered `a_j0, b_j0, a_j1, b_j1, …`.
+pub struct StackedPoints {
+    /// The window's point pairs, interleaved.
+    pub points: Vec<PointRef>,
+}
+
+impl ConstraintMap for StackedPoints {
+    fn points(&self) -> &[PointRef] {
+        &self.points
+    }
+    fn rows(&self) -> usize {
+        3 * self.points.len()
+    }
+    fn depends(&self, row: usize, point: usize) -> bool {
+        row / 3 == point
+    }
+    fn evaluate(&self, pts: &[Vec3], dim: usize, value: &mut [f64], jac: &mut [f64]) {
+        let cols = pts.len() * dim;
+        jac.iter_mut().for_each(|v| *v = 0.0);
+        for (i, p) in pts.iter().enumerate() {
+            for k in 0..3 {
+                value[3 * i + k] = p[k];
+                if k < dim {
+                    jac[(3 * i + k) * cols + i * dim + k] = 1.0;
+                }
+            }
+        }
+    }
+}
+
 /// Co-observation `schedule` (index in the scenario's `[[schedule]]`) over a window:
 /// `D` = [`StackedDifferences`] of `points`, ζ = [`WindowedBalls`] about the origin with the
 /// observation radius `radius` (projected with `tightened`).
@@ -61,22 +116,35 @@ pub struct CoObservation {
 }
 
 impl CoObservation {
-    /// The constraint.
-    pub fn constraint(self, label: String) -> Constraint {
+    /// The constraint, in the form `form`.
+    pub fn constraint(self, label: String, form: CoObservationForm) -> Constraint {
         let first = self.points.first().map_or(0, |p| p.step);
-        Constraint::new(
-            StackedDifferences {
-                points: self.points,
-            },
-            WindowedBalls {
-                centre: Vec3::zeros(),
-                radius: self.radius,
-                tightened: self.tightened,
-                choice: self.choice,
-            },
-            label,
-        )
-        .realizing(
+        let constraint = match form {
+            CoObservationForm::Difference => Constraint::new(
+                StackedDifferences {
+                    points: self.points,
+                },
+                WindowedBalls {
+                    centre: Vec3::zeros(),
+                    radius: self.radius,
+                    tightened: self.tightened,
+                    choice: self.choice,
+                },
+                label,
+            ),
+            CoObservationForm::Split => Constraint::new(
+                StackedPoints {
+                    points: self.points,
+                },
+                WindowedPairBalls {
+                    radius: self.radius,
+                    tightened: self.tightened,
+                    choice: self.choice,
+                },
+                label,
+            ),
+        };
+        constraint.realizing(
             Realizes::CoObservation {
                 index: self.schedule,
             },
@@ -87,11 +155,12 @@ impl CoObservation {
 
 /// ADMM's C4: each scheduled co-observation at a step of its window, the initial step
 /// `start`'s when given and in the window, else the window's step where the two agents are
-/// nearest at `positions`.
+/// nearest at `positions`; each in the form `form`.
 pub(crate) fn admm_constraints(
     problem: &Problem,
     positions: &[Vec3],
     start: Option<&[usize]>,
+    form: CoObservationForm,
     out: &mut Vec<Constraint>,
 ) {
     let s = problem.scenario;
@@ -124,10 +193,11 @@ pub(crate) fn admm_constraints(
             tightened: problem.limits.observation_radius,
             choice: WindowChoice::new(chosen, super::hysteresis(r)),
         };
-        out.push(observation.constraint(format!(
+        let label = format!(
             "schedule[{i}] {} & {}",
             s.agents[c.agents[0]].name, s.agents[c.agents[1]].name
-        )));
+        );
+        out.push(observation.constraint(label, form));
     }
 }
 

@@ -18,7 +18,7 @@
 //! | C2 boundary | [`boundary`] | `x_j` | inside the boundary | yes |
 //! | C2 obstacle | [`obstacle`] | `x_j` | outside the obstacle | no |
 //! | C3 waypoint | [`waypoint`] | `[x_j]_{j ∈ window}` | some block within the radius | no |
-//! | C4 co-observation | [`coobservation`] | `[x_aj − x_bj]_{j ∈ window}` | some block in the observation ball | no |
+//! | C4 co-observation | [`coobservation`] | `[x_aj − x_bj]_{j ∈ window}`, or split: `[x_aj; x_bj]_{j ∈ window}` | some block in the observation ball, or split: some pair within the radius | no |
 //! | sensor observation | [`sensor`] | `[x_j]_{j ∈ window}` | some block within the sensor's radius | no |
 //! | reachability | [`reachability`] | focal `φ − 2a`, or the paper's residuals (§IV) | `[margin, ∞)` or `{0}` | yes |
 //!
@@ -265,12 +265,14 @@ pub(crate) fn hysteresis(radius: f64) -> f64 {
 /// The constraints ADMM carries whole, in order: per agent C1 (speed) and the boundary, then
 /// C3 (waypoints), C4 (co-observations) and the sensor observations, the windowed ones' initial
 /// steps from `start` when given (the steps an initial guess was built for), else each window's
-/// nearest step at `positions` (agent-major points). The obstacles, separations and
-/// reachability constraints are screened (`solve::admm::screening`).
+/// nearest step at `positions` (agent-major points), the co-observations in the form `form`.
+/// The obstacles, separations and reachability constraints are screened
+/// (`solve::admm::screening`).
 pub fn admm_base_constraints(
     problem: &Problem,
     positions: &[Vec3],
     start: Option<&Choices>,
+    form: coobservation::CoObservationForm,
 ) -> Vec<Constraint> {
     let s = problem.scenario;
     let mut out = Vec::new();
@@ -288,7 +290,8 @@ pub fn admm_base_constraints(
         start.map(|c| &c.waypoints[..]),
         &mut out,
     );
-    coobservation::admm_constraints(problem, positions, start.map(|c| &c.schedule[..]), &mut out);
+    let schedule_start = start.map(|c| &c.schedule[..]);
+    coobservation::admm_constraints(problem, positions, schedule_start, form, &mut out);
     sensor::admm_constraints(problem, positions, &mut out);
     out
 }

@@ -245,3 +245,102 @@ impl ConstraintSet for WindowedBalls {
         Some(&mut self.choice)
     }
 }
+
+/// The nearest pair to `(p, q)` in the pair ball `P_r = {(p, q) ∈ R³ × R³ : |p − q| ≤ r}`:
+/// "two points within `r` of each other", the split form of a co-observation.
+///
+/// With `m = (p + q)/2` and `d = p − q`, `|p|² + |q|² = 2|m|² + |d|²/2`: the squared distance
+/// separates into a term in `m` and one in `d`, and `P_r` constrains only `d`. The nearest
+/// pair keeps the midpoint and projects the difference onto the ball of radius `r`
+/// ([`project_onto_ball`]): `d' = d r/|d|` when `|d| > r`, and `p' = m + d'/2`, `q' = m − d'/2`
+/// (each point moves `(|d| − r)/2` towards the other). The distance to `P_r` is
+/// `(|d| − r)⁺/√2`. Degenerate: `r = 0` puts both at the midpoint; `|d| ≤ r` (including
+/// `p = q`) leaves the pair.
+pub fn project_onto_pair_ball(p: &Vec3, q: &Vec3, radius: f64) -> (Vec3, Vec3) {
+    let d = p - q;
+    let n = d.norm();
+    if n <= radius {
+        return (*p, *q);
+    }
+    let m = (p + q) * 0.5;
+    let half = d * (0.5 * radius / n);
+    (m + half, m - half)
+}
+
+/// The pair ball `P_r` of [`project_onto_pair_ball`], over 6-vectors `[p; q]`.
+#[derive(Clone, Debug)]
+pub struct PairBall {
+    /// The radius `r ≥ 0`.
+    pub radius: f64,
+}
+
+impl ProjectableSet for PairBall {
+    fn project(&self, v: &mut [f64]) {
+        let (p, q) = (to_vec3(&v[..3]), to_vec3(&v[3..6]));
+        let (p, q) = project_onto_pair_ball(&p, &q, self.radius);
+        write(&mut v[..3], &p);
+        write(&mut v[3..6], &q);
+    }
+    fn distance(&self, v: &[f64]) -> f64 {
+        ((to_vec3(&v[..3]) - to_vec3(&v[3..6])).norm() - self.radius).max(0.0)
+            / std::f64::consts::SQRT_2
+    }
+}
+
+/// The union of pair balls `ζ = ∪_b {v : |p_b − q_b| ≤ r}` over the 6-row blocks
+/// `v_b = [p_b; q_b]` of `v` (one block per step of a window): "at some step of the window the
+/// two agents are within `r`", written on the two agents' points themselves rather than on
+/// their difference, so that its map touches each agent's points on rows of their own (the
+/// per-agent split of the x-update, [`super::coobservation::CoObservationForm::Split`]).
+///
+/// As [`WindowedBalls`]: nonconvex; the projection moves the *chosen* block
+/// ([`WindowChoice`]) onto its pair ball ([`project_onto_pair_ball`], radius `tightened`) and
+/// leaves the others, which is the nearest point whenever the chosen block is the nearest.
+/// The violation is in metres of separation, as the difference form measures it:
+/// `min_b (|p_b − q_b| − radius)⁺` (√2 times the Euclidean distance to the set). Degenerate:
+/// an empty `v` is left unchanged.
+#[derive(Clone, Debug)]
+pub struct WindowedPairBalls {
+    /// The radius the plan must meet.
+    pub radius: f64,
+    /// The radius projected onto.
+    pub tightened: f64,
+    /// The chosen block.
+    pub choice: WindowChoice,
+}
+
+impl WindowedPairBalls {
+    fn separation(v: &[f64], b: usize) -> f64 {
+        (to_vec3(&v[6 * b..6 * b + 3]) - to_vec3(&v[6 * b + 3..6 * b + 6])).norm()
+    }
+}
+
+impl ConstraintSet for WindowedPairBalls {
+    fn project(&mut self, v: &mut [f64]) {
+        let blocks = v.len() / 6;
+        if blocks == 0 {
+            return;
+        }
+        let r = self.tightened;
+        // blocks compared by their separation beyond the radius, as the difference form
+        // compares them (the same choices, the same hysteresis)
+        self.choice
+            .update(blocks, |b| (Self::separation(v, b) - r).max(0.0));
+        let b = self.choice.chosen();
+        PairBall { radius: r }.project(&mut v[6 * b..6 * b + 6]);
+    }
+    fn violation(&self, v: &[f64]) -> f64 {
+        (0..v.len() / 6)
+            .map(|b| (Self::separation(v, b) - self.radius).max(0.0))
+            .fold(f64::INFINITY, f64::min)
+    }
+    fn is_convex(&self) -> bool {
+        false
+    }
+    fn window(&self) -> Option<&WindowChoice> {
+        Some(&self.choice)
+    }
+    fn window_mut(&mut self) -> Option<&mut WindowChoice> {
+        Some(&mut self.choice)
+    }
+}
