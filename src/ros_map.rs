@@ -3,8 +3,10 @@
 //!
 //! - **The YAML** (`RosMapInfo`): the keys `map_server` reads, `image`, `resolution`,
 //!   `origin: [x, y, yaw]`, `negate`, `occupied_thresh`, `free_thresh` and `mode`
-//!   (`trinary` or `scale`; `raw` is refused). It is a flat list of `key: value` lines, read by
-//!   a strict parser of that subset (comments, quoted or bare scalars, `[a, b, c]` lists).
+//!   (`trinary` or `scale`; `raw` is refused). It is read by a YAML parser (`yaml-rust2`'s
+//!   event parser: comments, quotes, block or flow lists and mappings as YAML has them), and
+//!   must be a flat mapping of scalars and lists of scalars; aliases are refused, never
+//!   expanded.
 //! - **The image** (`OccupancyGrid`): binary (`P5`, 8 or 16 bit) or ASCII (`P2`) PGM, or PNG
 //!   (told apart by the file's first bytes; decoded by the `png` crate, its dimensions checked
 //!   before the pixels are; grey, grey + alpha, RGB, RGBA or palette, 1-16 bit: a pixel's value
@@ -319,73 +321,90 @@ enum YamlValue {
     List(Vec<String>),
 }
 
-/// A scalar without its quotes.
-fn unquote(s: &str) -> String {
-    let s = s.trim();
-    for q in ['"', '\''] {
-        if s.len() >= 2 && s.starts_with(q) && s.ends_with(q) {
-            return s[1..s.len() - 1].to_string();
+/// The top-level `key: value` entries of a map.yaml, read with a YAML parser (`yaml-rust2`'s
+/// event parser, linear in the text): the first document must be a mapping whose values are
+/// scalars or lists of scalars, as map_server's are. Refused, each with the key or line named:
+/// text that is not YAML, a document that is not a mapping, a nested mapping or list, an alias
+/// (never expanded: a few bytes of aliases can stand for gigabytes), a key given twice.
+fn flat_yaml(text: &str, file: &str) -> Result<Vec<(String, YamlValue)>, InputError> {
+    use yaml_rust2::parser::{Event, Parser};
+    let mut parser = Parser::new_from_str(text);
+    let mut next = || -> Result<(Event, usize), InputError> {
+        parser
+            .next_token()
+            .map(|(e, m)| (e, m.line()))
+            .map_err(|e| {
+                let at = format!("line {}", e.marker().line());
+                InputError::new(file, at, format!("not YAML: {}", e.info()))
+            })
+    };
+    let at = |line: usize| format!("line {line}");
+    // the stream's start, the first document's start and its mapping
+    loop {
+        match next()? {
+            (Event::StreamStart | Event::DocumentStart, _) => {}
+            (Event::MappingStart(..), _) => break,
+            (Event::StreamEnd, _) => return Ok(Vec::new()),
+            (_, line) => {
+                return Err(InputError::new(
+                    file,
+                    at(line),
+                    "expected `key: value` entries (map_server's map.yaml is a flat mapping)",
+                ))
+            }
         }
     }
-    s.to_string()
-}
-
-/// `key: value` lines; `#` starts a comment outside quotes; duplicate keys are errors.
-fn flat_yaml(text: &str, file: &str) -> Result<Vec<(String, YamlValue)>, InputError> {
     let mut out: Vec<(String, YamlValue)> = Vec::new();
     let mut seen = std::collections::HashSet::new();
-    for (n, raw) in text.lines().enumerate() {
-        let line = strip_comment(raw).trim_end();
-        if line.trim().is_empty() || line.trim() == "---" {
-            continue;
-        }
-        let at = format!("line {}", n + 1);
-        let Some((key, value)) = line.split_once(':') else {
-            return Err(InputError::new(file, at, "expected `key: value`"));
+    loop {
+        let key = match next()? {
+            (Event::MappingEnd, _) => return Ok(out),
+            (Event::Scalar(key, ..), _) => key,
+            (_, line) => return Err(InputError::new(file, at(line), "expected a key (a word)")),
         };
-        let key = key.trim().to_string();
-        if key.is_empty() || line.starts_with(char::is_whitespace) {
-            return Err(InputError::new(
-                file,
-                at,
-                "expected a top-level `key: value` (map_server's map.yaml is flat)",
-            ));
-        }
-        let value = value.trim();
-        let parsed = if let Some(inner) = value.strip_prefix('[') {
-            let Some(inner) = inner.strip_suffix(']') else {
-                return Err(InputError::new(file, key, "an unclosed `[` list"));
-            };
-            YamlValue::List(
-                inner
-                    .split(',')
-                    .map(unquote)
-                    .filter(|s| !s.is_empty())
-                    .collect(),
-            )
-        } else {
-            YamlValue::Scalar(unquote(value))
+        let value = match next()? {
+            (Event::Scalar(v, ..), _) => YamlValue::Scalar(v.trim().to_string()),
+            (Event::SequenceStart(..), _) => YamlValue::List(scalar_list(&mut next, file, &key)?),
+            (Event::Alias(_), _) => {
+                return Err(InputError::new(
+                    file,
+                    key,
+                    "an alias (`*name`): write the value itself",
+                ))
+            }
+            _ => {
+                let m = "a nested mapping: expected a number, a word or a list (map_server's map.yaml is flat)";
+                return Err(InputError::new(file, key, m));
+            }
         };
         if !seen.insert(key.clone()) {
             return Err(InputError::new(file, key, "appears twice"));
         }
-        out.push((key, parsed));
+        out.push((key, value));
     }
-    Ok(out)
 }
 
-/// The line up to a `#` that is not inside quotes.
-fn strip_comment(line: &str) -> &str {
-    let mut quote: Option<char> = None;
-    for (i, ch) in line.char_indices() {
-        match (quote, ch) {
-            (None, '"' | '\'') => quote = Some(ch),
-            (Some(q), c) if c == q => quote = None,
-            (None, '#') => return &line[..i],
-            _ => {}
+/// The scalars of a list up to its end (after its `SequenceStart`); `key` names it in errors.
+fn scalar_list(
+    next: &mut impl FnMut() -> Result<(yaml_rust2::parser::Event, usize), InputError>,
+    file: &str,
+    key: &str,
+) -> Result<Vec<String>, InputError> {
+    use yaml_rust2::parser::Event;
+    let mut items = Vec::new();
+    loop {
+        match next()?.0 {
+            Event::SequenceEnd => return Ok(items),
+            Event::Scalar(v, ..) => items.push(v.trim().to_string()),
+            _ => {
+                return Err(InputError::new(
+                    file,
+                    key,
+                    "expected a list of numbers or words",
+                ))
+            }
         }
     }
-    line
 }
 
 /// A greyscale image.

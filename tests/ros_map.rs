@@ -357,6 +357,43 @@ fn bad_maps_name_the_file_and_the_field() {
         "negate",
         "0 or 1",
     );
+    // YAML that is not a flat map.yaml: the key or the line is named
+    check(
+        "image: ok.pgm\nresolution: 0.1\norigin: {x: 0, y: 0}\n",
+        "origin",
+        "nested mapping",
+    );
+    check(
+        "image: ok.pgm\nresolution: &r 0.1\norigin: [0, 0, 0]\nfree_thresh: *r\n",
+        "free_thresh",
+        "alias",
+    );
+    check("image: ok.pgm\nresolution: [0.1\n", "line 3", "not YAML");
+    check("- image\n- ok.pgm\n", "line 1", "flat mapping");
+    // an alias bomb (each level ten times the last) is refused, never expanded
+    let mut bomb = String::from("a: &a [x, x, x, x, x, x, x, x, x, x]\n");
+    for level in 1..9 {
+        let prev = (b'a' + level - 1) as char;
+        let name = (b'a' + level) as char;
+        let refs = vec![format!("*{prev}"); 10].join(", ");
+        bomb.push_str(&format!("{name}: &{name} [{refs}]\n"));
+    }
+    check(
+        &format!("image: ok.pgm\n{bomb}"),
+        "b",
+        "expected a list of numbers",
+    );
+    // real YAML that the line-by-line reader refused: block lists, flow mappings, quotes
+    for yaml in [
+        "image: ok.pgm\nresolution: 0.1\norigin:\n  - 1.0\n  - 2.0\n  - 0.0\n",
+        "{image: 'ok.pgm', resolution: 0.1, origin: [1.0, 2.0, 0.0]}\n",
+        "---\nimage: \"ok.pgm\"  # the image\nresolution: 0.1\norigin: [1.0, 2.0, 0.0]\n...\n",
+    ] {
+        std::fs::write(dir.join("m.yaml"), yaml).unwrap();
+        let m = RosMap::load(&dir.join("m.yaml"), UnknownCells::Obstacle).expect(yaml);
+        assert_eq!(m.info.origin, [1.0, 2.0, 0.0], "{yaml}");
+        assert_eq!(m.info.resolution, 0.1, "{yaml}");
+    }
     // broken images: the image file is named
     std::fs::write(dir.join("short.pgm"), b"P5\n4 3\n255\n\x00\x00").unwrap();
     check(
