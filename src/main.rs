@@ -3,7 +3,7 @@
 
 use clap::{Parser, Subcommand};
 use coplan::pipeline::{PlanEvent, ScheduleResult, ScheduleStep};
-use coplan::plan::{write_atomic, write_atomic_all, PlanFile};
+use coplan::plan::{same_file, write_atomic, write_atomic_all, PlanFile};
 use coplan::scenario::{Formulation, InputError, Scenario};
 use coplan::solve::{admm::Decomposition, Settings};
 use coplan::verify::attack::Witness;
@@ -407,27 +407,6 @@ fn summarize(out: &mut String, report: &coplan::verify::Report, strict: bool) {
         report.worst_strict_margin() + 0.0,
         if strict { "" } else { ", not part of the verdict without --strict" }
     );
-}
-
-/// Whether two paths name the same file (after resolving both, when they exist).
-fn same_file(a: &Path, b: &Path) -> bool {
-    resolved(a) == resolved(b)
-}
-
-/// `p` with its links and `..` resolved, also when the file does not exist yet (its folder is
-/// resolved and its name appended).
-fn resolved(p: &Path) -> PathBuf {
-    if let Ok(c) = std::fs::canonicalize(p) {
-        return c;
-    }
-    let parent = p
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    match (std::fs::canonicalize(parent), p.file_name()) {
-        (Ok(dir), Some(name)) => dir.join(name),
-        _ => p.to_path_buf(),
-    }
 }
 
 /// Refuses two outputs of one command that are the same file (one would be lost).

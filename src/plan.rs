@@ -234,6 +234,28 @@ impl PlanFile {
     }
 }
 
+/// Whether two paths name the same file (after resolving both, when they exist): what the
+/// command line checks before it writes, so that no output replaces an input or another output.
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    resolved(a) == resolved(b)
+}
+
+/// `p` with its links and `..` resolved, also when the file does not exist yet (its folder is
+/// resolved and its name appended).
+fn resolved(p: &Path) -> std::path::PathBuf {
+    if let Ok(c) = std::fs::canonicalize(p) {
+        return c;
+    }
+    let parent = p
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    match (std::fs::canonicalize(parent), p.file_name()) {
+        (Ok(dir), Some(name)) => dir.join(name),
+        _ => p.to_path_buf(),
+    }
+}
+
 /// Writes `contents` to `path` atomically (temporary file in the same folder, then rename), so a
 /// failed run never leaves a partial file.
 pub fn write_atomic(path: &Path, contents: &[u8]) -> std::io::Result<()> {

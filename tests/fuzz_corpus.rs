@@ -21,6 +21,8 @@ mod render_names;
 mod ros_map;
 #[path = "../fuzz/fuzz_targets/scenario_load.rs"]
 mod scenario_load;
+#[path = "../fuzz/fuzz_targets/write_paths.rs"]
+mod write_paths;
 
 /// Runs `check` on every file of the target's corpus; the number of inputs.
 fn replay(target: &str, check: fn(&[u8])) -> usize {
@@ -84,4 +86,9 @@ fn the_render_names_corpus_replays() {
         rendered >= n / 2,
         "{rendered} of {n} inputs reached the figures"
     );
+}
+
+#[test]
+fn the_write_paths_corpus_replays() {
+    replay("write_paths", write_paths::check);
 }
