@@ -7,7 +7,7 @@ use coplan::objective::{exploration::FieldUncertainty, length::SquaredLength, Ob
 use coplan::scenario::Scenario;
 use coplan::solve::constraints::{
     boundary::Position,
-    coobservation::{StackedDifferences, StackedPoints},
+    coobservation::StackedDifferences,
     reachability::{FocalReachability, PaperReachability},
     separation::AgentDifference,
     velocity::StepDifference,
@@ -80,7 +80,8 @@ fn constraint_jacobians_match_finite_differences() {
             points: vec![p(0, 1), p(1, 1), p(0, 2), p(1, 2)],
         };
         check_map(&c, "coobservation", &[a, b, b, a], 2);
-        let split = StackedPoints {
+        // the split co-observation's map is the stacked points of both agents
+        let split = StackedPositions {
             points: vec![p(0, 1), p(1, 1), p(0, 2), p(1, 2)],
         };
         check_map(&split, "coobservation split", &[a, b, b, a], 2);

@@ -7,6 +7,7 @@
 
 use super::{
     sets::{WindowedBalls, WindowedPairBalls},
+    waypoint::StackedPositions,
     Constraint, ConstraintMap, PointRef, Realizes, WindowChoice,
 };
 use crate::geometry::Vec3;
@@ -53,7 +54,7 @@ impl ConstraintMap for StackedDifferences {
 ///
 /// The two are the same constraint. `Difference` (`D = x_a − x_b`, ζ a ball) has Jacobian rows
 /// that touch both agents, so the x-update's normal matrix couples them. `Split`
-/// (`D = (x_a, x_b)`, ζ the pair ball of [`super::sets::project_onto_pair_ball`]) has rows of
+/// (`D = (x_a, x_b)`, [`StackedPositions`] of the interleaved points, ζ the pair ball of [`super::sets::project_onto_pair_ball`]) has rows of
 /// one agent each: with no separation constraint the normal matrix is block diagonal, one
 /// block per agent, and the x-update solves the blocks apart (in parallel). This is the
 /// consensus split of the per-agent decomposition: the z-update's pair is the shared window
@@ -65,38 +66,6 @@ pub enum CoObservationForm {
     Difference,
     /// `D = [x_aj; x_bj]`, ζ a union of pair balls.
     Split,
-}
-
-/// Stacked `D = [x_{a,j}; x_{b,j}]_{j ∈ window}` (6 rows per step, the points themselves):
-/// row `r` is coordinate `r mod 3` of point `r / 3`, Jacobian the identity on the free
-/// coordinates. Points are ordered `a_j0, b_j0, a_j1, b_j1, …`.
-pub struct StackedPoints {
-    /// The window's point pairs, interleaved.
-    pub points: Vec<PointRef>,
-}
-
-impl ConstraintMap for StackedPoints {
-    fn points(&self) -> &[PointRef] {
-        &self.points
-    }
-    fn rows(&self) -> usize {
-        3 * self.points.len()
-    }
-    fn depends(&self, row: usize, point: usize) -> bool {
-        row / 3 == point
-    }
-    fn evaluate(&self, pts: &[Vec3], dim: usize, value: &mut [f64], jac: &mut [f64]) {
-        let cols = pts.len() * dim;
-        jac.iter_mut().for_each(|v| *v = 0.0);
-        for (i, p) in pts.iter().enumerate() {
-            for k in 0..3 {
-                value[3 * i + k] = p[k];
-                if k < dim {
-                    jac[(3 * i + k) * cols + i * dim + k] = 1.0;
-                }
-            }
-        }
-    }
 }
 
 /// Co-observation `schedule` (index in the scenario's `[[schedule]]`) over a window:
@@ -133,7 +102,8 @@ impl CoObservation {
                 label,
             ),
             CoObservationForm::Split => Constraint::new(
-                StackedPoints {
+                // the points themselves, `a_j0, b_j0, a_j1, b_j1, …` (6 rows per step)
+                StackedPositions {
                     points: self.points,
                 },
                 WindowedPairBalls {
