@@ -1266,40 +1266,29 @@ fn import_map_command(args: ImportMapArgs) -> ExitCode {
             UnknownArg::Obstacle => coplan::ros_map::UnknownCells::Obstacle,
             UnknownArg::Free => coplan::ros_map::UnknownCells::Free,
         };
-        let map = coplan::ros_map::RosMap::load(&args.map, unknown).map_err(|e| input_error(&e))?;
-        if let Some(o) = &args.output {
-            refuse_overwrite("--output", o, &[map.image_path.as_path()])?;
-        }
-        let rects = map.obstacle_rectangles(args.coarsen);
-        if rects.len() > coplan::ros_map::MAX_MAP_OBSTACLES {
-            eprintln!(
-                "error: {}: image: {} obstacle rectangles, more than the {} an import writes; --coarsen K merges K x K cells first",
-                args.map.display(),
-                rects.len(),
-                coplan::ros_map::MAX_MAP_OBSTACLES
-            );
-            return Err(Exit::BadInput.into());
-        }
-        let world = map.world_table(&rects, &args.prefix);
-        let text = match &args.into {
-            Some(base) => {
-                let file = base.display().to_string();
-                let body = std::fs::read_to_string(base).map_err(|e| {
+        let base = match &args.into {
+            Some(path) => {
+                let file = path.display().to_string();
+                let body = std::fs::read_to_string(path).map_err(|e| {
                     input_error(&coplan::scenario::InputError::new(
                         &file,
                         "-",
                         format!("cannot read the file: {e}"),
                     ))
                 })?;
-                coplan::ros_map::merge_into_scenario(&body, &file, world)
-                    .map_err(|e| input_error(&e))?
+                Some((body, file))
             }
-            None => {
-                let mut doc = toml::Table::new();
-                doc.insert("world".into(), toml::Value::Table(world));
-                toml::to_string(&doc).expect("a TOML table serializes")
-            }
+            None => None,
         };
+        let into = base.as_ref().map(|(b, f)| (b.as_str(), f.as_str()));
+        let imported =
+            coplan::ros_map::import(&args.map, unknown, args.coarsen, &args.prefix, into)
+                .map_err(|e| input_error(&e))?;
+        let map = &imported.map;
+        if let Some(o) = &args.output {
+            refuse_overwrite("--output", o, &[map.image_path.as_path()])?;
+        }
+        let text = imported.text.clone();
         let occupied = map.grid.occupied.iter().filter(|&&o| o).count();
         eprintln!(
             "{}: {} x {} cells of {} m, {occupied} of them obstacle cells: {} obstacles",
@@ -1307,7 +1296,7 @@ fn import_map_command(args: ImportMapArgs) -> ExitCode {
             map.grid.width,
             map.grid.height,
             map.info.resolution,
-            rects.len()
+            imported.obstacles
         );
         match &args.output {
             Some(p) => write_output(p, text.as_bytes()),

@@ -777,3 +777,57 @@ pub fn merge_into_scenario(
     crate::scenario::Scenario::from_str(&text, file, false)?;
     Ok(text)
 }
+
+/// What [`import`] makes of a map.
+pub struct Imported {
+    /// The scenario text (TOML): the map's `[world]` alone, or merged into the given scenario.
+    pub text: String,
+    /// The map read.
+    pub map: RosMap,
+    /// The obstacle rectangles written.
+    pub obstacles: usize,
+}
+
+/// `coplan import-map` as a library call: the map at `yaml` (unknown cells as `unknown`,
+/// `coarsen × coarsen` cells merged first, obstacles named `prefix` and a number) as a
+/// `[world]` table, merged into `into` (a scenario's text and its file name) when given.
+/// Refused: `coarsen` 0, more than [`MAX_MAP_OBSTACLES`] rectangles, and everything
+/// [`RosMap::load`] and [`merge_into_scenario`] refuse.
+pub fn import(
+    yaml: &Path,
+    unknown: UnknownCells,
+    coarsen: usize,
+    prefix: &str,
+    into: Option<(&str, &str)>,
+) -> Result<Imported, InputError> {
+    let file = yaml.display().to_string();
+    if coarsen == 0 {
+        return Err(InputError::new(&file, "coarsen", "must be at least 1"));
+    }
+    let map = RosMap::load(yaml, unknown)?;
+    let rects = map.obstacle_rectangles(coarsen);
+    if rects.len() > MAX_MAP_OBSTACLES {
+        return Err(InputError::new(
+            &file,
+            "image",
+            format!(
+                "{} obstacle rectangles, more than the {MAX_MAP_OBSTACLES} an import writes; --coarsen K merges K x K cells first",
+                rects.len()
+            ),
+        ));
+    }
+    let world = map.world_table(&rects, prefix);
+    let text = match into {
+        Some((base, base_file)) => merge_into_scenario(base, base_file, world)?,
+        None => {
+            let mut doc = toml::Table::new();
+            doc.insert("world".into(), toml::Value::Table(world));
+            toml::to_string(&doc).expect("a TOML table serializes")
+        }
+    };
+    Ok(Imported {
+        text,
+        map,
+        obstacles: rects.len(),
+    })
+}

@@ -20,7 +20,7 @@ import json
 import math
 import os
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterable, Mapping, Optional, Sequence, Union
+from typing import Any, Callable, Iterable, Literal, Mapping, Optional, Sequence, Union
 
 import numpy as np
 
@@ -30,12 +30,15 @@ from ._coplan import InputError, SolveError
 __version__ = _coplan.__version__
 
 __all__ = [
+    "Generated",
     "InputError",
     "Plan",
     "Report",
     "Scenario",
     "Schedule",
     "SolveError",
+    "generate",
+    "import_map",
     "load",
     "loads",
     "plan",
@@ -380,6 +383,38 @@ class Plan:
             f.write(self.to_json())
         os.replace(tmp, path)
 
+    def export_csv(self, path: Optional[PathLike] = None) -> str:
+        """The plan as CSV rows (``coplan export --csv``: agent, step, time, coordinates);
+        written to ``path`` too when given. Returns the text."""
+        text = _coplan.export_plan(self.scenario._native, self.to_json(), "csv", "")
+        if path is not None:
+            _write_text(path, text)
+        return text
+
+    def to_ros_path(self, frame: str = "map") -> dict:
+        """One ROS 2 ``nav_msgs/Path`` per agent in frame ``frame``, as ``coplan export
+        --ros-path`` writes them (a dict of message dicts, ready for ``json.dump`` or a
+        message converter)."""
+        return json.loads(_coplan.export_plan(self.scenario._native, self.to_json(), "ros_path", frame))
+
+    def to_dataframe(self):
+        """The trajectories as a pandas DataFrame, one row per agent and step: ``agent``,
+        ``step``, ``t`` (seconds), ``x``, ``y`` (and ``z`` in 3-D). Needs pandas (not a
+        dependency of coplan: ``pip install pandas``)."""
+        try:
+            import pandas as pd
+        except ImportError as e:  # pragma: no cover - depends on the environment
+            raise ImportError("Plan.to_dataframe needs pandas: pip install pandas") from e
+        n_agents, n_points, dim = self.trajectories.shape
+        columns = {
+            "agent": np.repeat(np.array(self.agents, dtype=object), n_points),
+            "step": np.tile(np.arange(n_points), n_agents),
+            "t": np.tile(self.times, n_agents),
+        }
+        for k, axis in enumerate("xyz"[:dim]):
+            columns[axis] = self.trajectories[:, :, k].reshape(-1)
+        return pd.DataFrame(columns)
+
     def verify(self, *, tol: float = 1e-4, strict: bool = False) -> Report:
         """Audits these trajectories again from the scenario alone."""
         return verify(self.scenario, self.trajectories, tol=tol, strict=strict)
@@ -405,6 +440,62 @@ class Plan:
             f"objective {s.get('objective', float('nan')):.6g}, "
             f"{s.get('iterations', 0)} iterations, {s.get('seconds', 0.0):.2f} s>"
         )
+
+
+def _write_text(path: PathLike, text: str) -> None:
+    """Writes ``text`` to ``path`` atomically (a temporary file, then a rename)."""
+    path = os.fspath(path)
+    tmp = f"{path}.tmp-{os.getpid()}"
+    with open(tmp, "w", encoding="utf-8") as f:
+        f.write(text)
+    os.replace(tmp, path)
+
+
+@dataclass(frozen=True)
+class Generated:
+    """A generated scenario and the plan planted in it (``coplan generate``): ``scenario``,
+    ``planted`` (``(agents, steps + 1, dim)`` trajectories that are secure by construction),
+    ``toml`` (the scenario file's text) and ``planted_plan`` (the planted plan file, a dict)."""
+
+    scenario: Scenario
+    planted: np.ndarray
+    toml: str
+    planted_plan: dict
+
+
+def generate(family: str, seed: int = 0) -> Generated:
+    """A scenario of a generated ``family`` (``corridor``, ``lanes``, ``patrol``, ``sensors``,
+    ``passage``, ``drones3d``, ``exploration``, ``fixed-windows``, ``wide-windows``, ``walls``,
+    ``floors``) built around a planted secure plan, as ``coplan generate FAMILY --seed N``."""
+    toml_text, plan_text = _coplan.generate_scenario(family, int(seed))
+    s = loads(toml_text, file=f"{family}-{seed}.toml")
+    planted_plan = json.loads(plan_text)
+    planted = np.array([a["trajectory"] for a in planted_plan["agents"]], dtype=float)
+    planted.setflags(write=False)
+    return Generated(scenario=s, planted=planted, toml=toml_text, planted_plan=planted_plan)
+
+
+def import_map(
+    map: PathLike,
+    *,
+    into: Optional[PathLike] = None,
+    unknown: Literal["obstacle", "free"] = "obstacle",
+    coarsen: int = 1,
+    prefix: str = "map",
+) -> str:
+    """A ROS ``map_server`` map (``map.yaml`` with its PGM or PNG image) as scenario TOML, as
+    ``coplan import-map``: the boundary and one box obstacle per rectangle of occupied cells,
+    merged into the scenario file ``into`` when given. ``unknown`` says how unknown cells
+    count, ``coarsen`` merges K x K cells first, ``prefix`` names the obstacles. Returns the
+    TOML text (``coplan.loads`` reads it)."""
+    base = None
+    if into is not None:
+        into = os.fspath(into)
+        with open(into, encoding="utf-8") as f:
+            base = (f.read(), into)
+    return _coplan.import_map(
+        os.fspath(map), into=base, unknown=unknown, coarsen=int(coarsen), prefix=prefix
+    )
 
 
 def _trajectory_lists(s: Scenario, trajectories) -> list:

@@ -429,6 +429,75 @@ fn render(scenario: &NativeScenario, plan_text: &str, extension: &str) -> PyResu
         .map_err(|e| InputError::new_err(e.to_string()))
 }
 
+/// A plan exported for other tools (as `coplan export`): `csv` gives the CSV rows, `ros_path`
+/// the JSON of one `nav_msgs/Path` per agent in frame `frame`.
+#[pyfunction]
+fn export_plan(
+    scenario: &NativeScenario,
+    plan_text: &str,
+    kind: &str,
+    frame: &str,
+) -> PyResult<String> {
+    let s = with_schedule(&scenario.inner);
+    let plan = PlanFile::parse(plan_text, "<plan>", &s).map_err(input_error)?;
+    match kind {
+        "csv" => Ok(coplan::export::csv(&s, &plan)),
+        "ros_path" => {
+            let paths = coplan::export::ros_paths(&s, &plan, frame);
+            Ok(serde_json::to_string(&paths).expect("serializes"))
+        }
+        other => Err(InputError::new_err(format!(
+            "export: kind: is `{other}`, expected `csv` or `ros_path`"
+        ))),
+    }
+}
+
+/// A generated scenario (as `coplan generate`): `(scenario TOML, planted plan JSON)`.
+#[pyfunction]
+fn generate_scenario(family: &str, seed: u64) -> PyResult<(String, String)> {
+    let Some(f) = coplan::generate::Family::from_name(family) else {
+        let names: Vec<&str> = coplan::generate::Family::ALL
+            .iter()
+            .map(|f| f.name())
+            .collect();
+        return Err(InputError::new_err(format!(
+            "generate: family: is `{family}`, expected one of {}",
+            names.join(", ")
+        )));
+    };
+    let g = coplan::generate::generate(f, seed);
+    let s = Scenario::from_str(&g.toml, "generated.toml", false).map_err(input_error)?;
+    Ok((g.toml.clone(), g.planted_plan_json(s.dt)))
+}
+
+/// A ROS map as scenario TOML (as `coplan import-map`), merged into `into` (the scenario's
+/// text and its file name) when given.
+#[pyfunction]
+#[pyo3(signature = (map, *, into=None, unknown="obstacle", coarsen=1, prefix="map"))]
+fn import_map(
+    py: Python<'_>,
+    map: std::path::PathBuf,
+    into: Option<(String, String)>,
+    unknown: &str,
+    coarsen: usize,
+    prefix: &str,
+) -> PyResult<String> {
+    use coplan::ros_map::UnknownCells;
+    let unknown = match unknown {
+        "obstacle" => UnknownCells::Obstacle,
+        "free" => UnknownCells::Free,
+        other => {
+            return Err(InputError::new_err(format!(
+                "import_map: unknown: is `{other}`, expected `obstacle` or `free`"
+            )))
+        }
+    };
+    let base = into.as_ref().map(|(b, f)| (b.as_str(), f.as_str()));
+    py.detach(|| coplan::ros_map::import(&map, unknown, coarsen, prefix, base))
+        .map(|imported| imported.text)
+        .map_err(input_error)
+}
+
 /// A point's first `dim` coordinates.
 fn point(p: &coplan::geometry::Vec3, dim: usize) -> serde_json::Value {
     serde_json::json!(coplan::plan::point_to_vec(p, dim))
@@ -513,6 +582,9 @@ fn _coplan(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(verify_plan_text, m)?)?;
     m.add_function(wrap_pyfunction!(schedule, m)?)?;
     m.add_function(wrap_pyfunction!(render, m)?)?;
+    m.add_function(wrap_pyfunction!(export_plan, m)?)?;
+    m.add_function(wrap_pyfunction!(generate_scenario, m)?)?;
+    m.add_function(wrap_pyfunction!(import_map, m)?)?;
     m.add("InputError", m.py().get_type::<InputError>())?;
     m.add("SolveError", m.py().get_type::<SolveError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

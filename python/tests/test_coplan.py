@@ -378,3 +378,93 @@ def test_ctrl_c_during_a_solve_stops_it_with_keyboard_interrupt(paper):
         coplan.plan(paper, progress=progress)
     assert calls
     assert coplan.plan(paper).secure, "the next plan runs as usual"
+
+
+# --- the command line's tools from Python -----------------------------------------------------
+
+
+def _write(path, text):
+    path.write_text(text)
+    return path
+
+
+def _cli_exe():
+    exe = os.environ.get("COPLAN_CLI") or shutil.which("coplan") or ROOT / "target/release/coplan"
+    if not pathlib.Path(exe).exists():
+        pytest.skip("no coplan binary (cargo build --release, or set COPLAN_CLI)")
+    return exe
+
+
+def cli(*args):
+    return subprocess.run(
+        [_cli_exe(), *map(str, args)], capture_output=True, text=True, check=True
+    ).stdout
+
+
+def test_export_csv_and_ros_path_equal_the_command_line(paper, paper_plan, tmp_path):
+    plan_file = tmp_path / "plan.json"
+    paper_plan.save(plan_file)
+    out = tmp_path / "plan.csv"
+    text = paper_plan.export_csv(out)
+    assert out.read_text() == text
+    rows = text.strip().splitlines()
+    assert len(rows) == 1 + len(paper.agents) * (paper.steps + 1)
+    assert text == cli("export", PAPER, plan_file, "--csv")
+    paths = paper_plan.to_ros_path(frame="floor")
+    assert paths == json.loads(cli("export", PAPER, plan_file, "--ros-path", "--frame", "floor"))
+    first = next(iter(paths.values())) if isinstance(paths, dict) else paths[0]
+    assert "floor" in json.dumps(first)
+
+
+def test_to_dataframe_has_a_row_per_agent_and_step(paper_plan):
+    pd = pytest.importorskip("pandas")
+    df = paper_plan.to_dataframe()
+    assert isinstance(df, pd.DataFrame)
+    n_agents, n_points, dim = paper_plan.trajectories.shape
+    assert len(df) == n_agents * n_points
+    assert list(df.columns) == ["agent", "step", "t", "x", "y"][: 3 + dim]
+    row = df[(df.agent == paper_plan.agents[1]) & (df.step == 7)].iloc[0]
+    assert row.x == paper_plan.trajectories[1, 7, 0] and row.t == paper_plan.times[7]
+
+
+def test_generate_plants_a_secure_plan_and_equals_the_command_line(tmp_path):
+    g = coplan.generate("lanes", seed=3)
+    assert g.planted.shape == (len(g.scenario.agents), g.scenario.steps + 1, g.scenario.dim)
+    # the planted plan file (its observation steps are claims the verifier checks) is secure
+    planted = tmp_path / "planted.json"
+    planted.write_text(json.dumps(g.planted_plan))
+    assert coplan.verify(g.scenario, planted).secure
+    out = subprocess.run(
+        [_cli_exe(), "verify", _write(tmp_path / "g.toml", g.toml), planted],
+        capture_output=True,
+    )
+    assert out.returncode == 0, out.stderr
+    assert g.toml == cli("generate", "lanes", "--seed", 3)
+    with pytest.raises(coplan.InputError, match="family"):
+        coplan.generate("no-such-family")
+
+
+def test_import_map_equals_the_command_line_and_merges(tmp_path):
+    # a 6 x 4 map at 0.5 m with one occupied 2 x 2 block
+    pixels = bytearray([254] * 24)
+    for r, c in [(1, 2), (1, 3), (2, 2), (2, 3)]:
+        pixels[r * 6 + c] = 0
+    (tmp_path / "m.pgm").write_bytes(b"P5\n6 4\n255\n" + bytes(pixels))
+    (tmp_path / "m.yaml").write_text(
+        "image: m.pgm\nresolution: 0.5\norigin: [0.0, 0.0, 0.0]\nnegate: 0\n"
+        "occupied_thresh: 0.65\nfree_thresh: 0.196\n"
+    )
+    text = coplan.import_map(tmp_path / "m.yaml", prefix="rack")
+    assert text == cli("import-map", tmp_path / "m.yaml", "--prefix", "rack")
+    assert text.count("rack") == 1 and "boundary" in text
+    base = tmp_path / "robots.toml"
+    base.write_text(
+        'name = "floor"\n[time]\nhorizon = 4.0\nsteps = 8\n[motion]\nvmax = 1.0\n'
+        '[[agents]]\nname = "r1"\nstart = [0.25, 0.25]\ngoal = [2.75, 0.25]\n'
+    )
+    merged = coplan.loads(coplan.import_map(tmp_path / "m.yaml", into=base))
+    assert merged.agents == ["r1"] and len(merged.geometry["obstacles"]) == 1
+    with pytest.raises(coplan.InputError, match="unknown"):
+        coplan.import_map(tmp_path / "m.yaml", unknown="maybe")
+    with pytest.raises(coplan.InputError, match="coarsen"):
+        coplan.import_map(tmp_path / "m.yaml", coarsen=0)
