@@ -125,6 +125,22 @@ pub struct Workspace {
     local_points: Vec<Vec<Vec3>>,
     /// Scratch: each constraint's `D + u`, projected.
     pub(crate) local_z: Vec<Vec<f64>>,
+    /// With per-agent blocks: each block's constraints, diagonal entries and objective
+    /// entries (value indices local to the block), for the assembly and `Jᵀ r` by block in
+    /// parallel. Empty when the matrix is factored whole.
+    groups: Vec<BlockGroup>,
+}
+
+/// What one agent block's assembly and `Jᵀ r` touch: its constraint rows (every column of a
+/// row lies in one block; a split co-observation's rows lie in two), as `(constraint, row,
+/// the row's first product target)`, its diagonal entries and objective entries as value
+/// indices local to the block, its value range and its column range.
+struct BlockGroup {
+    rows: Vec<(usize, usize, usize)>,
+    diag: Vec<usize>,
+    objective: Vec<(usize, f64)>,
+    values: std::ops::Range<usize>,
+    columns: std::ops::Range<usize>,
 }
 
 /// Constraints per parallel task: below it, a loop is cheaper than splitting.
@@ -202,13 +218,7 @@ impl LinearSolver {
         };
         let t = Instant::now();
         // each block's right-hand side: consecutive pieces of `rhs`
-        let mut pieces = Vec::with_capacity(blocks.len());
-        let mut rest = rhs;
-        for b in blocks.iter() {
-            let (piece, tail) = std::mem::take(&mut rest).split_at_mut(b.columns.len());
-            pieces.push(piece);
-            rest = tail;
-        }
+        let pieces = split_by(rhs, blocks.iter().map(|b| b.columns.len()));
         blocks
             .par_iter_mut()
             .zip(pieces.into_par_iter())
@@ -345,7 +355,9 @@ impl Workspace {
             slot.targets.iter_mut().for_each(|i| *i = position[*i]);
         }
         let dim = layout.dim();
+        let groups = block_groups(&factor, &slots, &diag, &objective_entries);
         Ok(Self {
+            groups,
             layout,
             slots,
             total_rows,
@@ -401,20 +413,46 @@ impl Workspace {
         self.factor.blocks()
     }
 
-    /// `Jᵀ r` accumulated into `out` (free variables), for the stacked residual `r`.
+    /// `Jᵀ r` accumulated into `out` (free variables), for the stacked residual `r`; block by
+    /// block in parallel when the matrix is factored per agent.
     pub fn jacobian_transpose_times(&self, r: &[f64], out: &mut [f64]) {
-        for (k, slot) in self.slots.iter().enumerate() {
-            let width = slot.columns.len();
-            let jac = &self.local_jac[k];
-            for (row, entries) in slot.row_entries.iter().enumerate() {
-                let rv = r[slot.offset + row];
-                if rv == 0.0 {
-                    continue;
-                }
-                for &l in entries {
-                    out[slot.columns[l]] += jac[row * width + l] * rv;
-                }
+        use rayon::prelude::*;
+        if self.groups.is_empty() {
+            for k in 0..self.slots.len() {
+                self.add_jacobian_transpose(k, r, out, 0);
             }
+            return;
+        }
+        let pieces = split_by(out, self.groups.iter().map(|g| g.columns.len()));
+        self.groups
+            .par_iter()
+            .zip(pieces.into_par_iter())
+            .with_min_len(BLOCKS_PER_TASK)
+            .for_each(|(g, piece)| {
+                for &(k, row, _) in &g.rows {
+                    self.add_row_transpose(k, row, r, piece, g.columns.start);
+                }
+            });
+    }
+
+    /// Constraint `k`'s `Jᵀ r` added into `out`, which starts at global column `first`.
+    fn add_jacobian_transpose(&self, k: usize, r: &[f64], out: &mut [f64], first: usize) {
+        for row in 0..self.slots[k].rows {
+            self.add_row_transpose(k, row, r, out, first);
+        }
+    }
+
+    /// Row `row` of constraint `k`: its `Jᵀ r` term added into `out` (from column `first`).
+    fn add_row_transpose(&self, k: usize, row: usize, r: &[f64], out: &mut [f64], first: usize) {
+        let slot = &self.slots[k];
+        let rv = r[slot.offset + row];
+        if rv == 0.0 {
+            return;
+        }
+        let width = slot.columns.len();
+        let jac = &self.local_jac[k][row * width..(row + 1) * width];
+        for &l in &slot.row_entries[row] {
+            out[slot.columns[l] - first] += jac[l] * rv;
         }
     }
 
@@ -433,30 +471,136 @@ impl Workspace {
         self.factor.solve(&self.values, rhs, times)
     }
 
-    /// The normal matrix's values: `λ` on the diagonal, the objective's model, `ρ JᵀJ`.
+    /// The normal matrix's values: `λ` on the diagonal, the objective's model, `ρ JᵀJ`; block
+    /// by block in parallel when the matrix is factored per agent.
     fn assemble(&mut self, rho: f64, lambda: f64) {
-        self.values.iter_mut().for_each(|v| *v = 0.0);
-        for &i in &self.diag {
-            self.values[i] += lambda;
-        }
-        for &(i, c) in &self.objective_entries {
-            self.values[i] += c;
-        }
-        for (k, slot) in self.slots.iter().enumerate() {
-            let width = slot.columns.len();
-            let jac = &self.local_jac[k];
-            let mut t = 0;
-            for (row, entries) in slot.row_entries.iter().enumerate() {
-                let jr = &jac[row * width..(row + 1) * width];
-                for (ia, &la) in entries.iter().enumerate() {
-                    for &lb in &entries[..=ia] {
-                        self.values[slot.targets[t]] += rho * jr[la] * jr[lb];
-                        t += 1;
-                    }
-                }
+        use rayon::prelude::*;
+        if self.groups.is_empty() {
+            let values = &mut self.values;
+            values.iter_mut().for_each(|v| *v = 0.0);
+            for &i in &self.diag {
+                values[i] += lambda;
             }
+            for &(i, c) in &self.objective_entries {
+                values[i] += c;
+            }
+            for k in 0..self.slots.len() {
+                add_products(&self.slots[k], &self.local_jac[k], rho, values, 0);
+            }
+            return;
+        }
+        let pieces = split_by(&mut self.values, self.groups.iter().map(|g| g.values.len()));
+        let (slots, jacs) = (&self.slots, &self.local_jac);
+        self.groups
+            .par_iter()
+            .zip(pieces.into_par_iter())
+            .with_min_len(BLOCKS_PER_TASK)
+            .for_each(|(g, values)| {
+                values.iter_mut().for_each(|v| *v = 0.0);
+                for &i in &g.diag {
+                    values[i] += lambda;
+                }
+                for &(i, c) in &g.objective {
+                    values[i] += c;
+                }
+                for &(k, row, t) in &g.rows {
+                    add_row_products(&slots[k], &jacs[k], row, t, rho, values, g.values.start);
+                }
+            });
+    }
+}
+
+/// `ρ JᵀJ` of one constraint added into `values`, which start at global value index `first`.
+fn add_products(slot: &ConstraintSlot, jac: &[f64], rho: f64, values: &mut [f64], first: usize) {
+    let mut t = 0;
+    for (row, entries) in slot.row_entries.iter().enumerate() {
+        add_row_products(slot, jac, row, t, rho, values, first);
+        t += entries.len() * (entries.len() + 1) / 2;
+    }
+}
+
+/// `ρ jᵀj` of row `row` (its products' targets from `slot.targets[t]`) added into `values`,
+/// which start at global value index `first`.
+fn add_row_products(
+    slot: &ConstraintSlot,
+    jac: &[f64],
+    row: usize,
+    mut t: usize,
+    rho: f64,
+    values: &mut [f64],
+    first: usize,
+) {
+    let width = slot.columns.len();
+    let jr = &jac[row * width..(row + 1) * width];
+    let entries = &slot.row_entries[row];
+    for (ia, &la) in entries.iter().enumerate() {
+        for &lb in &entries[..=ia] {
+            values[slot.targets[t] - first] += rho * jr[la] * jr[lb];
+            t += 1;
         }
     }
+}
+
+/// `data` cut into consecutive pieces of the given lengths.
+fn split_by(data: &mut [f64], lengths: impl Iterator<Item = usize>) -> Vec<&mut [f64]> {
+    let mut pieces = Vec::new();
+    let mut rest = data;
+    for len in lengths {
+        let (piece, tail) = std::mem::take(&mut rest).split_at_mut(len);
+        pieces.push(piece);
+        rest = tail;
+    }
+    pieces
+}
+
+/// The per-block groups of a per-agent factorization (none when it is whole): each
+/// constraint goes to the block of its free columns (a constraint with none, no block).
+fn block_groups(
+    factor: &LinearSolver,
+    slots: &[ConstraintSlot],
+    diag: &[usize],
+    objective: &[(usize, f64)],
+) -> Vec<BlockGroup> {
+    let LinearSolver::PerAgent(blocks) = factor else {
+        return Vec::new();
+    };
+    let mut groups: Vec<BlockGroup> = blocks
+        .iter()
+        .map(|b| BlockGroup {
+            rows: Vec::new(),
+            diag: Vec::new(),
+            objective: Vec::new(),
+            values: b.values.clone(),
+            columns: b.columns.clone(),
+        })
+        .collect();
+    let block_of_column = |c: usize| groups.partition_point(|g| g.columns.end <= c);
+    let block_of_value = |v: usize| groups.partition_point(|g| g.values.end <= v);
+    // each row to the block of its columns (they lie in one: the matrix is block diagonal)
+    let mut owned = Vec::new();
+    for (k, slot) in slots.iter().enumerate() {
+        let mut t = 0;
+        for (row, entries) in slot.row_entries.iter().enumerate() {
+            if let Some(&l) = entries.first() {
+                owned.push((block_of_column(slot.columns[l]), (k, row, t)));
+            }
+            t += entries.len() * (entries.len() + 1) / 2;
+        }
+    }
+    let diag_owners: Vec<usize> = diag.iter().map(|&v| block_of_value(v)).collect();
+    let objective_owners: Vec<usize> = objective.iter().map(|&(v, _)| block_of_value(v)).collect();
+    for (b, row) in owned {
+        groups[b].rows.push(row);
+    }
+    for (&v, b) in diag.iter().zip(diag_owners) {
+        let start = groups[b].values.start;
+        groups[b].diag.push(v - start);
+    }
+    for (&(v, c), b) in objective.iter().zip(objective_owners) {
+        let start = groups[b].values.start;
+        groups[b].objective.push((v - start, c));
+    }
+    groups
 }
 
 /// Each moving agent's column range, in column order.
@@ -599,6 +743,18 @@ mod tests {
                 let mut d = vec![0.0; ws.total_rows];
                 ws.evaluate(&split, &positions, &mut d);
                 let n = ws.layout.n_vars();
+                // the assembly and Jᵀ r by block equal the serial ones
+                let r: Vec<f64> = (0..ws.total_rows).map(|i| (i % 7) as f64 - 3.0).collect();
+                let (mut by_block, mut serial) = (vec![0.0; n], vec![0.0; n]);
+                ws.jacobian_transpose_times(&r, &mut by_block);
+                ws.assemble(10.0, 1e-2);
+                let values_by_block = ws.values.clone();
+                let groups = std::mem::take(&mut ws.groups);
+                ws.jacobian_transpose_times(&r, &mut serial);
+                ws.assemble(10.0, 1e-2);
+                assert_eq!(by_block, serial, "{family:?} {seed}: Jᵀ r");
+                assert_eq!(values_by_block, ws.values, "{family:?} {seed}: assembly");
+                ws.groups = groups;
                 let rhs: Vec<f64> = (0..n).map(|i| ((i * 7919) % 13) as f64 - 6.0).collect();
                 let mut per_agent = rhs.clone();
                 let mut times = PhaseTimes::default();
