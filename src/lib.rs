@@ -24,6 +24,7 @@
 pub mod export;
 pub mod generate;
 pub mod geometry;
+pub mod monitor;
 pub mod objective;
 pub mod pipeline;
 pub mod plan;

@@ -97,6 +97,26 @@ enum Command {
         after_help = "Examples:\n  coplan import-map map.yaml -o world.toml\n  coplan import-map map.yaml --into robots.toml -o scenario.toml\n  coplan import-map map.yaml --coarsen 4 --unknown free --into robots.toml -o scenario.toml\n\nOccupied cells become disjoint rectangles (their union is exactly the occupied cells;\n--coarsen K merges K x K blocks first, covering every occupied cell with fewer obstacles).\nUnknown cells are obstacles unless --unknown free. With --into, the map's obstacles are\nappended to the scenario's, its outline becomes the boundary unless the scenario has one,\nand the result is checked by loading it. Exit status: 0 written, 2 bad input."
     )]
     ImportMap(ImportMapArgs),
+    /// Watch a running fleet: read sighting reports and raise an alarm as soon as a scheduled
+    /// observation is missed or a forbidden zone was within an agent's reach unnoticed.
+    #[command(
+        after_help = "Reports: CSV with the header `t,observer,agent,x,y` (`,z` in 3-D), one row per sighting\n(observer: an agent, sensor:K, a sensor's name, or base), in time order; `-` reads standard\ninput line by line as it arrives. Alarms go to standard output as they become known, one\nline each starting with ALARM; a summary line ends the run (docs/monitor.md).\n\nExamples:\n  coplan export scenarios/paper.toml plan.json --reports -o reports.csv\n  coplan monitor scenarios/paper.toml plan.json reports.csv\n  fleet-manager | coplan monitor scenarios/paper.toml plan.json - --deviation 0.5\n\nExit status: 0 no alarm, 3 an alarm was raised, 2 bad input (the line and field named)."
+    )]
+    Monitor(MonitorArgs),
+}
+
+/// The arguments of `coplan monitor`.
+#[derive(clap::Args)]
+struct MonitorArgs {
+    /// The scenario file (TOML, or JSON by its `.json` extension).
+    scenario: PathBuf,
+    /// The plan file (JSON) the fleet follows.
+    plan: PathBuf,
+    /// The sighting reports (CSV), or `-` for standard input.
+    reports: String,
+    /// Also raise an alarm for a sighting farther than this from the plan, metres.
+    #[arg(long, value_name = "M")]
+    deviation: Option<f64>,
 }
 
 /// The arguments of `coplan import-map`.
@@ -275,13 +295,17 @@ struct ExportArgs {
     /// CSV: `agent,t,x,y[,z]`, one row per agent and step.
     #[arg(
         long,
-        conflicts_with = "ros_path",
-        required_unless_present = "ros_path"
+        conflicts_with_all = ["ros_path", "reports"],
+        required_unless_present_any = ["ros_path", "reports"]
     )]
     csv: bool,
     /// One nav_msgs/Path per agent (JSON object keyed by agent name), stamped at every step.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "reports")]
     ros_path: bool,
+    /// The honest sighting reports of the plan (CSV for `coplan monitor`): every observation
+    /// the verifier counts, at the planned position, in time order.
+    #[arg(long)]
+    reports: bool,
     /// The frame_id of the ROS messages.
     #[arg(long, default_value = "map")]
     frame: String,
@@ -509,6 +533,7 @@ fn main() -> ExitCode {
         Command::Export(args) => export_command(args),
         Command::Render(args) => render_command(args),
         Command::ImportMap(args) => import_map_command(args),
+        Command::Monitor(args) => monitor_command(args),
     };
     // a verdict or an error the user could not read is not a success
     if STDERR_FAILED.load(Ordering::Relaxed) {
@@ -1233,6 +1258,8 @@ fn export_command(args: ExportArgs) -> ExitCode {
         let plan = PlanFile::load(&args.plan, &s).map_err(|e| input_error(&e))?;
         let text = if args.csv {
             coplan::export::csv(&s, &plan)
+        } else if args.reports {
+            coplan::monitor::honest_reports(&s, &plan)
         } else {
             let paths = coplan::export::ros_paths(&s, &plan, &args.frame);
             serde_json::to_string_pretty(&paths).expect("serializes") + "\n"
@@ -1246,6 +1273,77 @@ fn export_command(args: ExportArgs) -> ExitCode {
         Ok(()) => Exit::Success.into(),
         Err(code) => code,
     }
+}
+
+/// `coplan monitor`.
+fn monitor_command(args: MonitorArgs) -> ExitCode {
+    match run_monitor(args) {
+        Ok(code) | Err(code) => code,
+    }
+}
+
+fn run_monitor(args: MonitorArgs) -> Result<ExitCode, ExitCode> {
+    use std::io::BufRead;
+    if let Some(d) = args.deviation {
+        if !(d.is_finite() && d >= 0.0) {
+            eprintln!("error: --deviation: {d} is not a finite distance ≥ 0");
+            return Err(Exit::BadInput.into());
+        }
+    }
+    let mut s = load(&args.scenario)?;
+    coplan::pipeline::schedule_if_needed(&mut s);
+    let plan = PlanFile::load(&args.plan, &s).map_err(|e| input_error(&e))?;
+    let (name, reader): (String, Box<dyn BufRead>) = if args.reports == "-" {
+        ("standard input".into(), Box::new(std::io::stdin().lock()))
+    } else {
+        let f = std::fs::File::open(&args.reports).map_err(|e| {
+            eprintln!("error: {}: -: cannot read the file: {e}", args.reports);
+            ExitCode::from(Exit::BadInput)
+        })?;
+        (args.reports.clone(), Box::new(std::io::BufReader::new(f)))
+    };
+    let mut monitor = coplan::monitor::Monitor::new(&s, Some(&plan.trajectories), args.deviation);
+    let bad = |e: &dyn std::fmt::Display| {
+        eprintln!("error: {name}: {e}");
+        ExitCode::from(Exit::BadInput)
+    };
+    let mut last_t = 0.0f64;
+    for (i, line) in reader.lines().enumerate() {
+        let line = line.map_err(|e| bad(&format!("line {}: cannot read: {e}", i + 1)))?;
+        if i == 0 {
+            coplan::monitor::check_header(&line, &s).map_err(|e| bad(&e))?;
+            continue;
+        }
+        if line.trim().is_empty() {
+            continue;
+        }
+        let sighting = coplan::monitor::parse_sighting(&line, i + 1, &s).map_err(|e| bad(&e))?;
+        let alarms = monitor
+            .report(&sighting)
+            .map_err(|e| bad(&format!("line {}: {e}", i + 1)))?;
+        last_t = sighting.t;
+        print_alarms(&s, &alarms)?;
+    }
+    let horizon = s.steps as f64 * s.dt;
+    print_alarms(&s, &monitor.finish(last_t.min(horizon)))?;
+    let (confirmed, scheduled, alarms) = monitor.summary();
+    emit(&format!(
+        "monitor: {confirmed} of {scheduled} scheduled observations confirmed by t = {last_t}, {alarms} alarm(s)\n"
+    ))?;
+    Ok(if alarms == 0 {
+        Exit::Success.into()
+    } else {
+        Exit::NotSecure.into()
+    })
+}
+
+/// Each alarm as one `ALARM` line on standard output, flushed at once (a live stream's
+/// operator reads it as it happens).
+fn print_alarms(s: &Scenario, alarms: &[coplan::monitor::Alarm]) -> Result<(), ExitCode> {
+    for a in alarms {
+        emit(&(coplan::monitor::alarm_line(s, a) + "\n"))?;
+    }
+    Ok(())
 }
 
 /// `coplan import-map`.

@@ -32,6 +32,7 @@ __version__ = _coplan.__version__
 __all__ = [
     "Generated",
     "InputError",
+    "Monitor",
     "Plan",
     "Report",
     "Scenario",
@@ -496,6 +497,39 @@ def import_map(
     return _coplan.import_map(
         os.fspath(map), into=base, unknown=unknown, coarsen=int(coarsen), prefix=prefix
     )
+
+
+class Monitor:
+    """The runtime monitor (``coplan monitor``, docs/monitor.md): feed it sightings in time
+    order, get alarms as soon as they are known.
+
+    ``Monitor(scenario, plan=None, deviation=None)``: ``plan`` (a :class:`Plan`) is needed for
+    the deviation alarm (``deviation`` metres). ``report(t, observer, agent, position)`` takes
+    one sighting (``observer`` an agent's name, ``"sensor:K"``, a sensor's name or ``"base"``)
+    and returns the alarms it makes known, each a dict (``t``, ``agent``, ``kind``:
+    ``missed`` / ``reachable`` / ``deviation`` with its fields, ``last_confirmed``,
+    ``earliest_reach`` per zone, and ``line``, what the command line prints). ``finish(t)``
+    ends the stream; ``summary`` is ``(confirmed, scheduled, alarms)``."""
+
+    def __init__(self, scenario, plan: Optional["Plan"] = None, deviation: Optional[float] = None):
+        self.scenario = load(scenario)
+        plan_text = None if plan is None else plan.to_json()
+        self._native = _coplan.NativeMonitor(self.scenario._native, plan_text, deviation)
+
+    def report(self, t: float, observer: str, agent: str, position) -> list[dict]:
+        """One sighting: at ``t`` seconds ``observer`` saw ``agent`` at ``position``."""
+        return json.loads(
+            self._native.report(float(t), observer, agent, [float(v) for v in position])
+        )
+
+    def finish(self, t: float) -> list[dict]:
+        """The end of the sightings at ``t``: windows that ended unconfirmed."""
+        return json.loads(self._native.finish(float(t)))
+
+    @property
+    def summary(self) -> tuple[int, int, int]:
+        """``(confirmed, scheduled, alarms)`` so far."""
+        return tuple(self._native.summary())
 
 
 def _trajectory_lists(s: Scenario, trajectories) -> list:

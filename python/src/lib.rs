@@ -498,6 +498,127 @@ fn import_map(
         .map_err(input_error)
 }
 
+/// The runtime monitor (`coplan monitor`): sightings in, alarms out.
+#[pyclass(module = "coplan._coplan", name = "NativeMonitor")]
+struct NativeMonitor {
+    inner: coplan::monitor::Monitor,
+}
+
+/// An alarm as a dict: `t`, `agent`, `kind`, the kind's fields, `last_confirmed`,
+/// `earliest_reach` and `line` (what `coplan monitor` prints).
+fn alarm_json(s: &Scenario, a: &coplan::monitor::Alarm) -> serde_json::Value {
+    use coplan::monitor::AlarmKind;
+    let mut v = match &a.kind {
+        AlarmKind::Missed {
+            entry,
+            observer,
+            window_end,
+        } => {
+            serde_json::json!({"kind": "missed", "entry": entry, "observer": observer, "window_end": window_end})
+        }
+        AlarmKind::Reachable {
+            zone,
+            from,
+            to,
+            depth,
+        } => {
+            serde_json::json!({"kind": "reachable", "zone": zone, "from": from, "to": to, "depth": depth})
+        }
+        AlarmKind::Deviation { distance, allowed } => {
+            serde_json::json!({"kind": "deviation", "distance": distance, "allowed": allowed})
+        }
+    };
+    v["t"] = a.t.into();
+    v["agent"] = s.agents[a.agent].name.clone().into();
+    v["last_confirmed"] =
+        serde_json::json!({"t": a.last_confirmed.0, "position": point(&a.last_confirmed.1, s.dim)});
+    v["earliest_reach"] = a
+        .earliest_reach
+        .iter()
+        .map(|(z, t)| (z.clone(), serde_json::Value::from(*t)))
+        .collect::<serde_json::Map<_, _>>()
+        .into();
+    v["line"] = coplan::monitor::alarm_line(s, a).into();
+    v
+}
+
+#[pymethods]
+impl NativeMonitor {
+    #[new]
+    #[pyo3(signature = (scenario, plan_text=None, deviation=None))]
+    fn new(
+        scenario: &NativeScenario,
+        plan_text: Option<&str>,
+        deviation: Option<f64>,
+    ) -> PyResult<Self> {
+        if let Some(d) = deviation {
+            if !(d.is_finite() && d >= 0.0) {
+                return Err(InputError::new_err(format!(
+                    "monitor: deviation: {d} is not a finite distance >= 0"
+                )));
+            }
+        }
+        let s = with_schedule(&scenario.inner);
+        let plan = match plan_text {
+            Some(text) => Some(
+                PlanFile::parse(text, "<plan>", &s)
+                    .map_err(input_error)?
+                    .trajectories,
+            ),
+            None => None,
+        };
+        if deviation.is_some() && plan.is_none() {
+            return Err(InputError::new_err("monitor: deviation: needs the plan"));
+        }
+        Ok(Self {
+            inner: coplan::monitor::Monitor::new(&s, plan.as_deref(), deviation),
+        })
+    }
+
+    /// One sighting; the alarms it makes known, as JSON.
+    fn report(
+        &mut self,
+        t: f64,
+        observer: &str,
+        agent: &str,
+        position: Vec<f64>,
+    ) -> PyResult<String> {
+        let s = self.inner.scenario();
+        let row = format!(
+            "{t},{observer},{agent},{}",
+            position
+                .iter()
+                .map(|v| v.to_string())
+                .collect::<Vec<_>>()
+                .join(",")
+        );
+        let sighting = coplan::monitor::parse_sighting(&row, 0, s)
+            .map_err(|e| InputError::new_err(format!("monitor: {e}")))?;
+        let alarms = self
+            .inner
+            .report(&sighting)
+            .map_err(|e| InputError::new_err(format!("monitor: {e}")))?;
+        let s = self.inner.scenario();
+        Ok(
+            serde_json::Value::from(alarms.iter().map(|a| alarm_json(s, a)).collect::<Vec<_>>())
+                .to_string(),
+        )
+    }
+
+    /// The end of the sightings at `t`: the windows that ended unconfirmed, as JSON.
+    fn finish(&mut self, t: f64) -> String {
+        let alarms = self.inner.finish(t);
+        let s = self.inner.scenario();
+        serde_json::Value::from(alarms.iter().map(|a| alarm_json(s, a)).collect::<Vec<_>>())
+            .to_string()
+    }
+
+    /// `(confirmed, scheduled, alarms)`.
+    fn summary(&self) -> (usize, usize, usize) {
+        self.inner.summary()
+    }
+}
+
 /// A point's first `dim` coordinates.
 fn point(p: &coplan::geometry::Vec3, dim: usize) -> serde_json::Value {
     serde_json::json!(coplan::plan::point_to_vec(p, dim))
@@ -575,6 +696,7 @@ fn geometry_json(s: &Scenario) -> serde_json::Value {
 fn _coplan(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<NativeScenario>()?;
     m.add_class::<StopFlag>()?;
+    m.add_class::<NativeMonitor>()?;
     m.add_function(wrap_pyfunction!(load_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(load_scenario_file, m)?)?;
     m.add_function(wrap_pyfunction!(plan, m)?)?;

@@ -468,3 +468,40 @@ def test_import_map_equals_the_command_line_and_merges(tmp_path):
         coplan.import_map(tmp_path / "m.yaml", unknown="maybe")
     with pytest.raises(coplan.InputError, match="coarsen"):
         coplan.import_map(tmp_path / "m.yaml", coarsen=0)
+
+
+# --- the runtime monitor ----------------------------------------------------------------------
+
+
+def test_monitor_raises_the_missed_observation_and_the_reachable_zone(paper, paper_plan):
+    m = coplan.Monitor(paper, plan=paper_plan, deviation=0.5)
+    # nothing reported until t = 15: r1's meeting with r2 (window ending at 8 s) was missed
+    alarms = m.report(15.0, "sensor:0", "r3", [5.7, 0.9])
+    missed = [a for a in alarms if a["kind"] == "missed" and "schedule[0]" in a["entry"]]
+    assert {a["agent"] for a in missed} == {"r1", "r2"}
+    assert all(a["line"].startswith("ALARM") for a in alarms)
+    assert set(missed[0]["earliest_reach"]) == {z["name"] for z in paper.geometry["forbidden"]}
+    # r1 seen at a zone's edge: the zone was within its reach since its start
+    edge = paper.geometry["forbidden"][0]["zone"]["vertices"][0]
+    alarms = m.report(16.0, "r2", "r1", edge)
+    kinds = {a["kind"] for a in alarms}
+    assert "reachable" in kinds and "deviation" in kinds, alarms
+    confirmed, scheduled, raised = m.summary
+    assert scheduled > confirmed and raised >= 4
+    with pytest.raises(coplan.InputError, match="time order"):
+        m.report(1.0, "r2", "r1", [0.0, 0.0])
+    with pytest.raises(coplan.InputError, match="observer"):
+        m.report(20.0, "r9", "r1", [0.0, 0.0])
+
+
+def test_the_honest_stream_of_a_plan_raises_nothing(paper, paper_plan, tmp_path):
+    plan_file = tmp_path / "plan.json"
+    paper_plan.save(plan_file)
+    stream = cli("export", PAPER, plan_file, "--reports").splitlines()
+    m = coplan.Monitor(paper, plan=paper_plan)
+    for row in stream[1:]:
+        t, observer, agent, *xy = row.split(",")
+        assert m.report(float(t), observer, agent, [float(v) for v in xy]) == []
+    assert m.finish(paper.steps * paper.dt) == []
+    confirmed, scheduled, alarms = m.summary
+    assert confirmed == scheduled and alarms == 0
