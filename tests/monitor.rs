@@ -83,6 +83,22 @@ fn honest_streams_raise_nothing_and_a_dropped_sighting_is_missed() {
             });
             assert!(named, "{family:?} {seed}: dropped {}: {alarms:?}", lines[k]);
             dropped += 1;
+            // the same sighting moved 2 m: the deviation alarm names the agent
+            let mut moved: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+            let mut g: Vec<String> = lines[k].split(',').map(str::to_string).collect();
+            g[3] = (g[3].parse::<f64>().unwrap() + 2.0).to_string();
+            moved[k] = g.join(",");
+            let mut m = Monitor::new(&s, Some(&plan.trajectories), Some(0.5));
+            let mut deviations = Vec::new();
+            for (i, line) in moved.iter().enumerate().skip(1) {
+                let sighting = parse_sighting(line, i + 1, &s).unwrap();
+                for a in m.report(&sighting).unwrap() {
+                    if matches!(a.kind, AlarmKind::Deviation { .. }) {
+                        deviations.push(s.agents[a.agent].name.clone());
+                    }
+                }
+            }
+            assert_eq!(deviations, vec![f[2].to_string()], "{family:?} {seed}");
         }
     }
     assert_eq!(replayed, 50, "50 secure planted plans replayed");
@@ -92,11 +108,21 @@ fn honest_streams_raise_nothing_and_a_dropped_sighting_is_missed() {
 /// The plans coplan makes of the bundled scenarios replay without an alarm.
 #[test]
 fn planned_bundled_scenarios_replay_without_alarm() {
-    for name in ["paper.toml", "warehouse_waypoints.toml", "drones3d.toml"] {
+    for name in [
+        "paper.toml",
+        "paper_unscheduled.toml",
+        "warehouse_waypoints.toml",
+        "drones3d.toml",
+        "ten_agents.toml",
+        "hospital_unscheduled.toml",
+    ] {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("scenarios")
             .join(name);
-        let s = Scenario::from_file(&path).unwrap();
+        let mut s = Scenario::from_file(&path).unwrap();
+        // an unscheduled scenario: the grid planner's schedule, as `coplan plan` and
+        // `coplan monitor` use it
+        coplan::pipeline::schedule_if_needed(&mut s);
         let settings = coplan::solve::Settings::for_scenario(&s);
         let sol = coplan::pipeline::optimize(&s, &settings, None, |_| {}).unwrap();
         let (file, report) = coplan::pipeline::plan_file(&s, &sol, &settings, 1e-4);
