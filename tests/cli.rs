@@ -25,7 +25,9 @@ fn tmp(name: &str) -> PathBuf {
 
 #[test]
 fn every_subcommand_has_help_with_examples() {
-    for sub in ["plan", "verify", "schedule", "render", "export", "generate", "monitor"] {
+    for sub in [
+        "plan", "verify", "schedule", "render", "export", "generate", "monitor",
+    ] {
         let o = coplan(&[sub, "--help"]);
         assert_eq!(o.status.code(), Some(0), "{sub}");
         let text = String::from_utf8_lossy(&o.stdout);

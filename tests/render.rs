@@ -242,3 +242,70 @@ fn a_robot_radius_draws_the_walls_as_written() {
     assert!(with_radius.contains("stroke-dasharray=\"3 3\""));
     assert!(with_radius.contains("radius 0.2 m"));
 }
+
+/// Issue 28, item 7: the separation marks (each close pair's closest approach) are drawn as a
+/// measurement, in a colour no agent's path uses, and a pair closer than the separation is
+/// marked as such.
+#[test]
+fn separation_marks_use_no_agent_colour() {
+    let text = r#"
+name = "pass"
+[time]
+horizon = 10
+steps = 10
+[motion]
+vmax = 2.0
+separation = 1.0
+[world]
+boundary = [[0, 0], [10, 0], [10, 10], [0, 10]]
+[[agents]]
+name = "a"
+start = [1, 5]
+goal = [9, 5]
+[[agents]]
+name = "b"
+start = [9, 5.6]
+goal = [1, 5.6]
+"#;
+    let s = Scenario::from_str(text, "pass.toml", false).unwrap();
+    // straight lines: the two pass 0.6 m apart, closer than the separation
+    let agents: Vec<coplan::plan::AgentTrajectory> = s
+        .agents
+        .iter()
+        .map(|a| coplan::plan::AgentTrajectory {
+            name: a.name.clone(),
+            trajectory: (0..=s.steps)
+                .map(|j| {
+                    let p = a.start + (a.goal - a.start) * (j as f64 / s.steps as f64);
+                    vec![p.x, p.y]
+                })
+                .collect(),
+        })
+        .collect();
+    let plan = coplan::plan::PlanFile::from_trajectories(agents, "plan.json", &s).unwrap();
+    let svg =
+        String::from_utf8(coplan::render::figure(&s, &plan.file, &[], "svg").unwrap()).unwrap();
+    let paths: std::collections::HashSet<String> = svg
+        .split("<polyline ")
+        .skip(1)
+        .filter_map(|l| Some(l.split("stroke=\"").nth(1)?.split('"').next()?.to_string()))
+        .collect();
+    let marks: Vec<&str> = svg.split("<g class=\"separation\">").skip(1).collect();
+    assert_eq!(marks.len(), 1, "one close pair");
+    let stroke = marks[0]
+        .split("stroke=\"")
+        .nth(1)
+        .unwrap()
+        .split('"')
+        .next()
+        .unwrap();
+    assert!(
+        !paths.contains(stroke),
+        "{stroke} is an agent's colour: {paths:?}"
+    );
+    assert!(
+        marks[0].contains("stroke-dasharray"),
+        "dashed: a measurement"
+    );
+    assert!(marks[0].contains("too close"), "the short pair says so");
+}

@@ -480,9 +480,13 @@ impl Canvas {
     }
 
     /// With `[motion] separation = d`: for every pair of agents that comes within `1.5 d`, a
-    /// solid line between them at their closest approach (along the straight segments between
-    /// steps, as the verifier measures it), labelled with the distance; a legend entry.
+    /// dashed grey measurement line between them at their closest approach (along the straight
+    /// segments between steps, as the verifier measures it), with end ticks and no agent's
+    /// colour (black and thicker when the pair is closer than `d`), labelled with the
+    /// distance; a legend entry.
     fn closest_approaches(&mut self, s: &Scenario, plan: &PlanFile) {
+        const SEPARATION_MARK: &str = "#555555";
+        const SEPARATION_SHORT: &str = "#000000";
         let d = s.separation;
         if d <= 0.0 {
             return;
@@ -513,13 +517,15 @@ impl Canvas {
                 }
                 drawn += 1;
                 let ((x1, y1), (x2, y2)) = (self.tx(&at.0), self.tx(&at.1));
-                let colour = if best < d - 1e-4 {
-                    "#d62728"
+                // a measurement, not a path: neutral grey, dashed, with end ticks (no agent's
+                // colour); a pair too close is black, thicker, its label saying so
+                let (colour, width, dash, note) = if best < d - 1e-4 {
+                    (SEPARATION_SHORT, 3.0, "2 2", " (too close)")
                 } else {
-                    "#7f3fbf"
+                    (SEPARATION_MARK, 1.5, "5 3", "")
                 };
                 self.line(format_args!(
-                    r##"<line x1="{x1:.1}" y1="{y1:.1}" x2="{x2:.1}" y2="{y2:.1}" stroke="{colour}" stroke-width="2"/><text x="{:.1}" y="{:.1}" font-size="10" fill="{colour}">{best:.2} m</text>"##,
+                    r##"<g class="separation"><line x1="{x1:.1}" y1="{y1:.1}" x2="{x2:.1}" y2="{y2:.1}" stroke="{colour}" stroke-width="{width}" stroke-dasharray="{dash}"/><circle cx="{x1:.1}" cy="{y1:.1}" r="2.5" fill="white" stroke="{colour}"/><circle cx="{x2:.1}" cy="{y2:.1}" r="2.5" fill="white" stroke="{colour}"/><text x="{:.1}" y="{:.1}" font-size="10" fill="{colour}">{best:.2} m{note}</text></g>"##,
                     (x1 + x2) / 2.0 + 4.0,
                     (y1 + y2) / 2.0 + 12.0
                 ));
@@ -531,7 +537,7 @@ impl Canvas {
                 self.pad + 20.0 * plan.agents.len() as f64 + 10.0 + 68.0,
             );
             self.line(format_args!(
-                r##"<line x1="{x}" y1="{y}" x2="{}" y2="{y}" stroke="#7f3fbf" stroke-width="2"/><text x="{}" y="{}">≥ {d} m apart</text>"##,
+                r##"<line x1="{x}" y1="{y}" x2="{}" y2="{y}" stroke="{SEPARATION_MARK}" stroke-width="1.5" stroke-dasharray="5 3"/><text x="{}" y="{}">closest approach (≥ {d} m)</text>"##,
                 x + 20.0,
                 x + 26.0,
                 y + 4.0
