@@ -423,7 +423,7 @@ fn admm_from(
             let ch = crate::solve::choices::balanced_choices(problem.scenario);
             let start = guess::meeting_guess(problem, &ch);
             let timed = guess::timed_initial_guess(problem, &start, &ch, objective);
-            return_freed_memory();
+            crate::solve::return_freed_memory();
             // (the certificate is about the guess's objective: the run's only when exact)
             match timed {
                 TimedGuess::Refined(r)
@@ -445,28 +445,10 @@ fn admm_from(
         choices.as_ref(),
         progress,
     )?;
-    return_freed_memory();
+    crate::solve::return_freed_memory();
     let mut sol = Outcome::from_admm(sol);
     sol.times.initial_guess = initial_guess;
     Ok(Attempt::Admm(sol))
-}
-
-/// Gives the pages the allocator holds free back to the system, between two phases that each
-/// allocate hundreds of megabytes on a large fleet (glibc on Linux; elsewhere nothing).
-///
-/// ADMM's constraints are millions of small allocations; freed, they leave glibc's heap
-/// fragmented, and the refinement's SOCP that follows is then allocated beside them instead of
-/// in their place. Measured on the crossing fleet at 100 × 400 (issue 23): peak resident memory
-/// 594 MB without this call, 389 MB with it (the larger of the two phases' own peaks), the
-/// same time. mimalloc in its place gave 456 MB there but more elsewhere (towers-3d 458 → 501
-/// MB).
-fn return_freed_memory() {
-    #[cfg(all(target_os = "linux", target_env = "gnu"))]
-    // SAFETY: `malloc_trim` only returns free memory of the allocator's arenas to the system,
-    // under the allocator's own locks; it reads or writes no memory of the program's.
-    unsafe {
-        libc::malloc_trim(0);
-    }
 }
 
 /// [`refine_solution`], its time added to the solution's.

@@ -69,3 +69,23 @@ pub enum OptimizeError {
     #[error("refinement: {0}")]
     Refine(#[from] RefineError),
 }
+
+/// Gives the pages the allocator holds free back to the system, between two phases that each
+/// allocate hundreds of megabytes on a large fleet (glibc on Linux; elsewhere nothing).
+///
+/// ADMM's constraints are millions of small allocations; freed, they leave glibc's heap
+/// fragmented, and the refinement's SOCP that follows is then allocated beside them instead of
+/// in their place. Measured on the crossing fleet at 100 × 400 (issue 23): peak resident memory
+/// 594 MB without this call, 389 MB with it (the larger of the two phases' own peaks), the
+/// same time. mimalloc in its place gave 456 MB there but more elsewhere (towers-3d 458 → 501
+/// MB). ADMM also calls it before rebuilding a large workspace
+/// (`admm::TRIM_ABOVE_ROWS`): on the hall fleet at 100 × 400 with the per-agent x-update, peak
+/// 515 → 456 MB.
+pub(crate) fn return_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: `malloc_trim` only returns free memory of the allocator's arenas to the system,
+    // under the allocator's own locks; it reads or writes no memory of the program's.
+    unsafe {
+        libc::malloc_trim(0);
+    }
+}

@@ -161,6 +161,11 @@ impl Decomposition {
     }
 }
 
+/// Constraint rows above which a rebuild first returns the allocator's free pages to the
+/// system (`solve::return_freed_memory`): a large workspace rebuilt tens of times otherwise
+/// leaves the heap fragmented and the resident memory growing.
+pub const TRIM_ABOVE_ROWS: usize = 100_000;
+
 /// The fewest free variables (agents × (steps − 1) × dim) for which [`Decomposition::Auto`]
 /// splits the x-update per agent: below it the coupled factorization is cheap and the split's
 /// extra iterations cost more than the blocks save (see [`Decomposition`]).
@@ -849,7 +854,12 @@ impl<'a> Run<'a> {
 
     /// The constraints screened again and the workspace rebuilt at the current point.
     fn rebuild(&mut self) -> Result<(), SolveError> {
+        let large = self.st.ws.total_rows > TRIM_ABOVE_ROWS;
         let carried = self.st.carry();
+        if large {
+            // the last build's freed pieces go back before the next one is allocated
+            crate::solve::return_freed_memory();
+        }
         self.st = build(
             self.problem,
             self.settings,
