@@ -309,3 +309,86 @@ goal = [1, 5.6]
     );
     assert!(marks[0].contains("too close"), "the short pair says so");
 }
+
+/// Issue 28, item 8: a 3-D ceiling (a halfspace) is drawn as a band in the side view, where it
+/// is a region, and named in a line of text in the top view, which it covers whole; a 2-D
+/// halfspace is drawn as the part of the world it covers; ellipses are clipped to the plot's
+/// frame.
+#[test]
+fn halfspaces_are_drawn_where_they_are_regions() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let s = Scenario::from_file(&root.join("scenarios/drones3d.toml")).unwrap();
+    let plan = coplan::plan::PlanFile::from_trajectories(
+        s.agents
+            .iter()
+            .map(|a| coplan::plan::AgentTrajectory {
+                name: a.name.clone(),
+                trajectory: (0..=s.steps)
+                    .map(|j| {
+                        let p = a.start + (a.goal - a.start) * (j as f64 / s.steps as f64);
+                        vec![p.x, p.y, p.z]
+                    })
+                    .collect(),
+            })
+            .collect(),
+        "plan.json",
+        &s,
+    )
+    .unwrap();
+    let svg =
+        String::from_utf8(coplan::render::figure(&s, &plan.file, &[], "svg").unwrap()).unwrap();
+    let ceiling_polygons = |part: &str| {
+        part.split("<polygon ")
+            .skip(1)
+            .filter(|p| p.contains("fdae6b"))
+            .count()
+    };
+    // the stacked figure: the top view first, then the side view translated below it
+    let side_start = svg.find("<g transform=\"translate(0 ").unwrap();
+    let (top, side) = svg.split_at(side_start);
+    assert!(top.contains("forbidden halfspace: ceiling"), "named above");
+    assert_eq!(ceiling_polygons(side), 1, "a band from the side");
+    assert_eq!(ceiling_polygons(top), 0, "no fill from above");
+    // ellipses clipped to the frame: the clip rectangle starts at the plot's corner
+    let clip = svg
+        .split("<clipPath id=\"plot-top\"><rect x=\"")
+        .nth(1)
+        .unwrap();
+    let x: f64 = clip.split('"').next().unwrap().parse().unwrap();
+    assert!(
+        (x - 50.0).abs() < 1e-6,
+        "the clip starts at the frame, x = {x}"
+    );
+    // a 2-D halfspace x >= 8 in a 10 m square: the strip x in [8, 10] is filled
+    let text = r#"
+name = "strip"
+[time]
+horizon = 4
+steps = 4
+[motion]
+vmax = 1.0
+[world]
+boundary = [[0, 0], [10, 0], [10, 10], [0, 10]]
+[[world.forbidden]]
+name = "east"
+halfspace = { normal = [1, 0], offset = 8 }
+[[agents]]
+name = "a"
+start = [1, 1]
+goal = [1, 4]
+"#;
+    let s = Scenario::from_str(text, "strip.toml", false).unwrap();
+    let plan = coplan::plan::PlanFile::from_trajectories(
+        vec![coplan::plan::AgentTrajectory {
+            name: "a".into(),
+            trajectory: (0..=4).map(|j| vec![1.0, 1.0 + j as f64 * 0.75]).collect(),
+        }],
+        "plan.json",
+        &s,
+    )
+    .unwrap();
+    let svg =
+        String::from_utf8(coplan::render::figure(&s, &plan.file, &[], "svg").unwrap()).unwrap();
+    assert_eq!(ceiling_polygons(&svg), 1, "the strip is drawn");
+    assert!(!svg.contains("forbidden halfspace"), "not as text");
+}

@@ -92,6 +92,10 @@ struct Canvas {
 
 const BOUNDARY_STYLE: &str = r##"fill="none" stroke="#222" stroke-width="2""##;
 
+/// A forbidden zone's fill and outline.
+const FORBIDDEN_STYLE: &str =
+    r##"fill="#fdae6b" fill-opacity="0.7" stroke="#e6550d" stroke-dasharray="4 2""##;
+
 /// The limits of the robots' centres with `[motion] radius` (the shrunk boundary, the grown
 /// obstacles): thin and dashed, so that the walls drawn are the scenario's own.
 const CENTRE_LIMIT_STYLE: &str =
@@ -234,8 +238,10 @@ impl Canvas {
         ));
     }
 
-    /// Obstacles (grey), forbidden zones (orange; points as dots, halfspaces as one line of
-    /// text at the bottom: separate lines at one place overlapped).
+    /// Obstacles (grey), forbidden zones (orange; points as dots; a halfspace as the part of
+    /// the view it covers, or, when it covers all of the view or none of it (a ceiling seen
+    /// from above), as one line of text at the bottom: separate lines at one place
+    /// overlapped).
     fn obstacles_and_zones(&mut self, s: &Scenario) {
         let written = s.footprint.as_ref().map_or(&s.obstacles, |f| &f.obstacles);
         for z in written {
@@ -264,23 +270,27 @@ impl Canvas {
                         xml(&z.name)
                     ));
                 }
-                Zone::Halfspace { normal, offset } => halfspaces.push(format!(
-                    "{}: n = [{}], offset {:.2}",
-                    xml(&z.name),
-                    normal
-                        .iter()
-                        .take(s.dim)
-                        .map(|c| format!("{c:.2}"))
-                        .collect::<Vec<_>>()
-                        .join(", "),
-                    offset
-                )),
+                Zone::Halfspace { normal, offset } => {
+                    if let Some(pts) = self.halfspace_region(s, normal, *offset) {
+                        self.polygon(&pts, FORBIDDEN_STYLE);
+                        self.label(&pts, &z.name);
+                        continue;
+                    }
+                    halfspaces.push(format!(
+                        "{}: n = [{}], offset {:.2}",
+                        xml(&z.name),
+                        normal
+                            .iter()
+                            .take(s.dim)
+                            .map(|c| format!("{c:.2}"))
+                            .collect::<Vec<_>>()
+                            .join(", "),
+                        offset
+                    ))
+                }
                 _ => {
                     let pts = zone_outline(&z.zone);
-                    self.polygon(
-                        &pts,
-                        r##"fill="#fdae6b" fill-opacity="0.7" stroke="#e6550d" stroke-dasharray="4 2""##,
-                    );
+                    self.polygon(&pts, FORBIDDEN_STYLE);
                     self.label(&pts, &z.name);
                 }
             }
@@ -297,6 +307,46 @@ impl Canvas {
                 halfspaces.join("; ")
             ));
         }
+    }
+
+    /// The part of the view's rectangle that the forbidden halfspace `n·x ≥ d` reaches, as
+    /// world points of the view; `None` when that is all of the rectangle or none of it.
+    ///
+    /// A point `(u, v)` of the view stands for every world point along the hidden axis (z from
+    /// above, y from the side) within the world's extent `[h₀, h₁]`; the halfspace reaches it
+    /// when `n_u u + n_v v + max(n_h h₀, n_h h₁) ≥ d`, a halfplane of the view, clipped here to
+    /// the rectangle (one Sutherland-Hodgman pass).
+    fn halfspace_region(&self, s: &Scenario, normal: &Vec3, offset: f64) -> Option<Vec<Vec3>> {
+        let (blo, bhi) = drawn_boundary(s).bounding_box();
+        let (nu, nv, nh, h) = match self.view {
+            View::Top => (normal.x, normal.y, normal.z, (blo.z, bhi.z)),
+            View::Side => (normal.x, normal.z, normal.y, (blo.y, bhi.y)),
+        };
+        let reach = (nh * h.0).max(nh * h.1);
+        let g = |q: &(f64, f64)| nu * q.0 + nv * q.1 + reach - offset;
+        let (lo, hi) = (self.lo, self.hi);
+        let corners = [(lo.x, lo.y), (hi.x, lo.y), (hi.x, hi.y), (lo.x, hi.y)];
+        let inside = corners.iter().filter(|c| g(c) >= 0.0).count();
+        if inside == 0 || inside == 4 {
+            return None;
+        }
+        let mut out = Vec::new();
+        for k in 0..4 {
+            let (a, b) = (corners[k], corners[(k + 1) % 4]);
+            let (ga, gb) = (g(&a), g(&b));
+            if ga >= 0.0 {
+                out.push(a);
+            }
+            if (ga >= 0.0) != (gb >= 0.0) {
+                let t = ga / (ga - gb);
+                out.push((a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1)));
+            }
+        }
+        let world = |(u, v): (f64, f64)| match self.view {
+            View::Top => Vec3::new(u, v, 0.0),
+            View::Side => Vec3::new(u, 0.0, v),
+        };
+        Some(out.into_iter().map(world).collect())
     }
 
     /// Each sensor's range disc, with its name; each waypoint as a diamond in its agent's
@@ -340,7 +390,8 @@ impl Canvas {
         };
         let (x0, y0) = self.tx(&Vec3::new(self.lo.x, self.hi.y, self.hi.y));
         let (x1, y1) = self.tx(&Vec3::new(self.hi.x, self.lo.y, self.lo.y));
-        let m = 0.5 * self.pad;
+        // the plot's frame exactly: an ellipse past it would run over the axes and the legend
+        let m = 0.0;
         self.line(format_args!(
             r#"<clipPath id="plot-{id}"><rect x="{:.1}" y="{:.1}" width="{:.1}" height="{:.1}"/></clipPath><g clip-path="url(#plot-{id})">"#,
             x0.min(x1) - m,
