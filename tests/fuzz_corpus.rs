@@ -11,6 +11,8 @@ mod convex_parts;
 mod ellipse_projection;
 #[path = "../fuzz/fuzz_targets/grid_planner.rs"]
 mod grid_planner;
+#[path = "../fuzz/fuzz_targets/monitor_reports.rs"]
+mod monitor_reports;
 #[path = "../fuzz/fuzz_targets/plan_verify.rs"]
 mod plan_verify;
 #[path = "../fuzz/fuzz_targets/reachability_maps.rs"]
@@ -91,4 +93,9 @@ fn the_render_names_corpus_replays() {
 #[test]
 fn the_write_paths_corpus_replays() {
     replay("write_paths", write_paths::check);
+}
+
+#[test]
+fn the_monitor_reports_corpus_replays() {
+    replay("monitor_reports", monitor_reports::check);
 }
