@@ -184,25 +184,37 @@ impl Objective for FieldUncertainty {
                 self.near(&points[a * n + j], |c, _, wv, _| w[c * n + j] += wv);
             }
         }
-        // forward recursion, then the adjoint λ_j = ∂P_T/∂W_j
-        // every λ and P entry is written before it is read
+        // forward recursion, then the adjoint λ_j = ∂P_T/∂W_j, read only where W_j > 0 (the
+        // gradient visits exactly the cells a point informs). With `pred_j = P_{j−1} + q`:
+        // λ_{j−1} = λ_j (P_{j−1}/pred_j)². Where W_j = 0, P_j = pred_j, so μ_j = λ_j / P_j²
+        // stays constant across the step; where W_j > 0, μ_{j−1} = μ_j (P_j/pred_j)². Both
+        // passes divide only at the steps with information.
         let lambda = sized(lambda, nc * n);
         let mut total = 0.0;
         let p = sized(p, n);
         for c in 0..nc {
+            let wc = &w[c * n..(c + 1) * n];
             let mut prev = self.prior;
             for j in 0..n {
                 let pred = if j == 0 { prev } else { prev + self.q_dt };
-                p[j] = 1.0 / (1.0 / pred + w[c * n + j]);
+                p[j] = if wc[j] == 0.0 {
+                    pred
+                } else {
+                    1.0 / (1.0 / pred + wc[j])
+                };
                 prev = p[j];
             }
             total += p[n - 1];
-            let mut l = -p[n - 1] * p[n - 1];
-            lambda[c * n + n - 1] = l;
-            for j in (1..n).rev() {
-                let pred = p[j - 1] + self.q_dt;
-                l *= p[j - 1] * p[j - 1] / (pred * pred);
-                lambda[c * n + j - 1] = l;
+            let mut mu = -1.0; // μ_{n−1} = λ_{n−1} / P_{n−1}² with λ_{n−1} = −P_{n−1}²
+            for j in (0..n).rev() {
+                if wc[j] == 0.0 {
+                    continue;
+                }
+                lambda[c * n + j] = mu * p[j] * p[j];
+                if j > 0 {
+                    let ratio = p[j] / (p[j - 1] + self.q_dt);
+                    mu *= ratio * ratio;
+                }
             }
         }
         for a in 0..self.n_agents {
