@@ -392,3 +392,56 @@ goal = [1, 4]
     assert_eq!(ceiling_polygons(&svg), 1, "the strip is drawn");
     assert!(!svg.contains("forbidden halfspace"), "not as text");
 }
+
+/// Issue 28, item 8: with ten robots the time labels stay readable: no two small labels (the
+/// time ticks and the observation times) overlap, and each tick is in its robot's colour.
+#[test]
+fn time_labels_of_ten_robots_do_not_overlap() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let s = Scenario::from_file(&root.join("scenarios/ten_agents.toml")).unwrap();
+    let settings = coplan::solve::Settings::for_scenario(&s);
+    let sol = coplan::pipeline::optimize(&s, &settings, None, |_| {}).unwrap();
+    let (file, _) = coplan::pipeline::plan_file(&s, &sol, &settings, 1e-4);
+    let svg = String::from_utf8(coplan::render::figure(&s, &file, &[], "svg").unwrap()).unwrap();
+    let attr = |t: &str, name: &str| -> Option<String> {
+        Some(
+            t.split(&format!("{name}=\""))
+                .nth(1)?
+                .split('"')
+                .next()?
+                .to_string(),
+        )
+    };
+    let mut labels: Vec<(f64, f64)> = Vec::new();
+    let mut ticks = 0;
+    let path_colours: std::collections::HashSet<String> = svg
+        .split("<polyline ")
+        .skip(1)
+        .filter_map(|l| attr(l, "stroke"))
+        .collect();
+    for t in svg.split("<text ").skip(1) {
+        let small = t.contains("font-size=\"9\"") || (t.starts_with("x") && t.contains(">t="));
+        if !small {
+            continue;
+        }
+        let (x, y): (f64, f64) = (
+            attr(t, "x").unwrap().parse().unwrap(),
+            attr(t, "y").unwrap().parse().unwrap(),
+        );
+        if t.contains("class=\"tick\"") {
+            ticks += 1;
+            assert!(
+                path_colours.contains(&attr(t, "fill").unwrap()),
+                "a robot's colour"
+            );
+        }
+        for &(lx, ly) in &labels {
+            assert!(
+                (lx - x).abs() > 34.0 - 1e-6 || (ly - y).abs() > 11.0 - 1e-6,
+                "labels at ({lx}, {ly}) and ({x}, {y}) overlap"
+            );
+        }
+        labels.push((x, y));
+    }
+    assert!(ticks >= 40, "{ticks} time labels drawn");
+}

@@ -88,7 +88,13 @@ struct Canvas {
     width: f64,
     height: f64,
     out: String,
+    /// The anchor points of the small labels placed so far (observation times, time ticks),
+    /// so that a later one goes where it overlaps none ([`Canvas::free_spot`]).
+    labels: Vec<(f64, f64)>,
 }
+
+/// A small label's box (pixels): wider than `t=12.5` at font size 10, taller than a line.
+const LABEL_BOX: (f64, f64) = (34.0, 11.0);
 
 const BOUNDARY_STYLE: &str = r##"fill="none" stroke="#222" stroke-width="2""##;
 
@@ -124,6 +130,7 @@ impl Canvas {
             // below the plot: tick labels, the axis name, the halfspaces line, the view's name
             height: h * px + pad + 76.0,
             out: String::new(),
+            labels: Vec::new(),
         }
     }
 
@@ -474,7 +481,6 @@ impl Canvas {
     /// (tried above, below and beside the link's middle; left out when all three overlap).
     fn observations(&mut self, s: &Scenario, plan: &PlanFile) {
         let mut drawn: Vec<(String, String, usize)> = Vec::new();
-        let mut labels: Vec<(f64, f64)> = Vec::new();
         for ob in &plan.observations {
             let Some(a) = plan.agents.iter().find(|x| x.name == ob.agent) else {
                 continue;
@@ -508,20 +514,12 @@ impl Canvas {
                 r##"<line x1="{x1:.1}" y1="{y1:.1}" x2="{x2:.1}" y2="{y2:.1}" stroke="#000" stroke-dasharray="2 2"/>"##
             ));
             let (mx, my) = ((x1 + x2) / 2.0, (y1 + y2) / 2.0);
-            let free = |(x, y): (f64, f64), labels: &[(f64, f64)]| {
-                labels
-                    .iter()
-                    .all(|(lx, ly)| (lx - x).abs() > 34.0 || (ly - y).abs() > 11.0)
-            };
-            let spot = [
+            let spot = self.free_spot(&[
                 (mx + 3.0, my - 3.0),
                 (mx + 3.0, my + 11.0),
                 (mx + 36.0, my + 4.0),
-            ]
-            .into_iter()
-            .find(|&c| free(c, &labels));
+            ]);
             if let Some((x, y)) = spot {
-                labels.push((x, y));
                 self.line(format_args!(
                     r##"<text x="{x:.1}" y="{y:.1}" font-size="10">t={:.1}</text>"##,
                     ob.step as f64 * s.dt
@@ -596,7 +594,10 @@ impl Canvas {
         }
     }
 
-    /// A dot every second along each trajectory, labelled every 5 s.
+    /// A dot every second along each trajectory, labelled every 5 s in the agent's colour,
+    /// where the label overlaps no label placed before (tried right-below, right-above,
+    /// left-below and left-above the dot; left out when all four overlap: with many robots a
+    /// crowded spot keeps its dots and the labels that fit).
     fn time_ticks(&mut self, s: &Scenario, plan: &PlanFile) {
         let every = (1.0 / s.dt).round().max(1.0) as usize;
         for (i, a) in plan.agents.iter().enumerate() {
@@ -607,15 +608,35 @@ impl Canvas {
                 self.line(format_args!(
                     r#"<circle cx="{x:.1}" cy="{y:.1}" r="1.8" fill="{c}"/>"#
                 ));
-                if j > 0 && (t / 5.0 - (t / 5.0).round()).abs() < 1e-9 {
+                if j == 0 || (t / 5.0 - (t / 5.0).round()).abs() >= 1e-9 {
+                    continue;
+                }
+                let tries = [
+                    (x + 3.0, y + 10.0),
+                    (x + 3.0, y - 4.0),
+                    (x - 24.0, y + 10.0),
+                    (x - 24.0, y - 4.0),
+                ];
+                if let Some((lx, ly)) = self.free_spot(&tries) {
                     self.line(format_args!(
-                        r##"<text x="{:.1}" y="{:.1}" font-size="9" fill="#555">{t}s</text>"##,
-                        x + 3.0,
-                        y + 10.0
+                        r##"<text x="{lx:.1}" y="{ly:.1}" font-size="9" fill="{c}" class="tick">{t}s</text>"##
                     ));
                 }
             }
         }
+    }
+
+    /// The first of `tries` (label anchor points) that overlaps no label placed so far, now
+    /// taken; `None` when every one overlaps.
+    fn free_spot(&mut self, tries: &[(f64, f64)]) -> Option<(f64, f64)> {
+        let (w, h) = LABEL_BOX;
+        let spot = tries.iter().copied().find(|&(x, y)| {
+            self.labels
+                .iter()
+                .all(|(lx, ly)| (lx - x).abs() > w || (ly - y).abs() > h)
+        })?;
+        self.labels.push(spot);
+        Some(spot)
     }
 
     /// The attack witness paths, dashed in near-black (no agent has that colour), each with its
