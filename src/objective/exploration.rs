@@ -54,6 +54,11 @@ struct Scratch {
     w: Vec<f64>,
     lambda: Vec<f64>,
     p: Vec<f64>,
+    /// The first pass's `(cell, dw/d(d) / d)` of every point near a cell, in point order, and
+    /// where each point's entries end: the second pass (the gradient) reads them back instead
+    /// of searching the cells again.
+    near: Vec<(u32, f64)>,
+    ends: Vec<usize>,
 }
 
 /// Clears `v` to `len` zeros without giving back its memory.
@@ -156,13 +161,26 @@ impl Objective for FieldUncertainty {
         let nc = self.cells.len();
         gradient.iter_mut().for_each(|g| *g = Vec3::zeros());
         let mut guard = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
-        let Scratch { w, lambda, p } = &mut *guard;
+        let Scratch {
+            w,
+            lambda,
+            p,
+            near,
+            ends,
+        } = &mut *guard;
+        let n_points = self.n_agents * n;
+        near.clear();
+        ends.clear();
         if self.q_dt == 0.0 {
             // No process noise: P_T = 1/(1/P0 + Σ_j W_j) and λ_j = −P_T² for every step, so
             // one accumulator per cell suffices.
             let w = zeroed(w, nc);
-            for p in points.iter().take(self.n_agents * n) {
-                self.near(p, |c, _, wv, _| w[c] += wv);
+            for p in points.iter().take(n_points) {
+                self.near(p, |c, _, wv, dw| {
+                    w[c] += wv;
+                    near.push((c as u32, dw));
+                });
+                ends.push(near.len());
             }
             let mut total = 0.0;
             for wc in w.iter_mut() {
@@ -170,9 +188,14 @@ impl Objective for FieldUncertainty {
                 total += p;
                 *wc = -p * p; // λ_c
             }
-            for (k, p) in points.iter().take(self.n_agents * n).enumerate() {
+            let mut start = 0;
+            for (k, p) in points.iter().take(n_points).enumerate() {
                 let mut g = Vec3::zeros();
-                self.near(p, |c, diff, _, dw| g += w[c] * dw * diff);
+                for &(c, dw) in &near[start..ends[k]] {
+                    let c = c as usize;
+                    g += w[c] * dw * (p - self.cells[c]);
+                }
+                start = ends[k];
                 gradient[k] = self.scale * g;
             }
             return self.scale * total;
@@ -181,7 +204,11 @@ impl Objective for FieldUncertainty {
         let w = zeroed(w, nc * n);
         for a in 0..self.n_agents {
             for j in 0..n {
-                self.near(&points[a * n + j], |c, _, wv, _| w[c * n + j] += wv);
+                self.near(&points[a * n + j], |c, _, wv, dw| {
+                    w[c * n + j] += wv;
+                    near.push((c as u32, dw));
+                });
+                ends.push(near.len());
             }
         }
         // forward recursion, then the adjoint λ_j = ∂P_T/∂W_j, read only where W_j > 0 (the
@@ -217,13 +244,17 @@ impl Objective for FieldUncertainty {
                 }
             }
         }
+        let mut start = 0;
         for a in 0..self.n_agents {
             for j in 0..n {
+                let k = a * n + j;
                 let mut g = Vec3::zeros();
-                self.near(&points[a * n + j], |c, diff, _, dw| {
-                    g += lambda[c * n + j] * dw * diff
-                });
-                gradient[a * n + j] = self.scale * g;
+                for &(c, dw) in &near[start..ends[k]] {
+                    let c = c as usize;
+                    g += lambda[c * n + j] * dw * (points[k] - self.cells[c]);
+                }
+                start = ends[k];
+                gradient[k] = self.scale * g;
             }
         }
         self.scale * total
