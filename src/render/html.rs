@@ -3,16 +3,23 @@
 //! interval, attack witness paths (dashed, up to the current time), axes in metres (2-D), a
 //! legend, hover details (agent, step, position, margin). 3-D plans get a rotatable view (drag).
 
-use crate::geometry::Zone;
+use crate::geometry::{Vec3, Zone};
 use crate::plan::PlanFile;
 use crate::scenario::{Boundary, Scenario};
 use crate::verify::attack::Witness;
 
-fn zone_json(z: &Zone) -> serde_json::Value {
+/// A zone as the page draws it; a halfspace as the polygon where it meets the world's box
+/// ([`halfspace_polygon`]), or as its equation when it misses the box.
+fn zone_json(z: &Zone, world: (Vec3, Vec3), dim: usize) -> serde_json::Value {
     match z {
         Zone::Point(p) => serde_json::json!({"kind": "point", "p": [p.x, p.y, p.z]}),
         Zone::Halfspace { normal, offset } => {
-            serde_json::json!({"kind": "halfspace", "n": [normal.x, normal.y, normal.z], "d": offset})
+            match halfspace_polygon(normal, *offset, world, dim) {
+                Some(v) => serde_json::json!({"kind": "polygon", "v": v}),
+                None => {
+                    serde_json::json!({"kind": "halfspace", "n": [normal.x, normal.y, normal.z], "d": offset})
+                }
+            }
         }
         Zone::Polygon(poly) => {
             serde_json::json!({"kind": "polygon", "v": poly.vertices().iter().map(|v| [v.x, v.y, 0.0]).collect::<Vec<_>>()})
@@ -21,6 +28,75 @@ fn zone_json(z: &Zone) -> serde_json::Value {
             serde_json::json!({"kind": "box", "min": [min.x, min.y, min.z], "max": [max.x, max.y, max.z]})
         }
     }
+}
+
+/// What the page draws of the halfspace `n·x ≥ d` in the world's box `[lo, hi]`: in 2-D, the
+/// part of the box's rectangle it covers (the rectangle clipped by the halfplane); in 3-D, its
+/// boundary plane's section of the box (the points where the plane crosses the box's twelve
+/// edges, in order round their centre), which is what a ceiling or a wall looks like in the
+/// rotatable view. `None` when it misses the box (or, in 2-D, covers none of it).
+fn halfspace_polygon(
+    n: &Vec3,
+    d: f64,
+    (lo, hi): (Vec3, Vec3),
+    dim: usize,
+) -> Option<Vec<[f64; 3]>> {
+    let corner = |k: usize| {
+        Vec3::new(
+            if k & 1 == 0 { lo.x } else { hi.x },
+            if k & 2 == 0 { lo.y } else { hi.y },
+            if k & 4 == 0 { lo.z } else { hi.z },
+        )
+    };
+    let g = |p: &Vec3| n.dot(p) - d;
+    let mut pts: Vec<Vec3> = Vec::new();
+    if dim == 2 {
+        // the rectangle's corners in order, clipped by g ≥ 0
+        let ring = [corner(0), corner(1), corner(3), corner(2)];
+        for k in 0..4 {
+            let (a, b) = (ring[k], ring[(k + 1) % 4]);
+            let (ga, gb) = (g(&a), g(&b));
+            if ga >= 0.0 {
+                pts.push(a);
+            }
+            if (ga >= 0.0) != (gb >= 0.0) {
+                pts.push(a + (b - a) * (ga / (ga - gb)));
+            }
+        }
+        return (pts.len() >= 3).then(|| pts.iter().map(|p| [p.x, p.y, 0.0]).collect());
+    }
+    // the twelve edges: corner pairs differing in one bit
+    for a in 0..8 {
+        for bit in [1, 2, 4] {
+            let b = a | bit;
+            if b == a {
+                continue;
+            }
+            let (pa, pb) = (corner(a), corner(b));
+            let (ga, gb) = (g(&pa), g(&pb));
+            if ga == 0.0 {
+                pts.push(pa);
+            } else if (ga > 0.0) != (gb > 0.0) && gb != 0.0 {
+                pts.push(pa + (pb - pa) * (ga / (ga - gb)));
+            }
+        }
+    }
+    if pts.len() < 3 {
+        return None;
+    }
+    // in order round the centre, in the plane's own axes
+    let c = pts.iter().fold(Vec3::zeros(), |s, p| s + p) / pts.len() as f64;
+    let u = (pts[0] - c).normalize();
+    let v = n.normalize().cross(&u);
+    pts.sort_by(|p, q| {
+        let (a, b) = (
+            (p - c).dot(&v).atan2((p - c).dot(&u)),
+            (q - c).dot(&v).atan2((q - c).dot(&u)),
+        );
+        a.total_cmp(&b)
+    });
+    pts.dedup_by(|p, q| (*p - *q).norm() < 1e-12);
+    Some(pts.iter().map(|p| [p.x, p.y, p.z]).collect())
 }
 
 /// The HTML page for a plan and the attack witness paths `attacks` (timed points, as the
@@ -42,8 +118,8 @@ pub fn render(s: &Scenario, plan: &PlanFile, attacks: &[Witness]) -> String {
         "name": s.name, "dim": s.dim, "dt": s.dt, "steps": s.steps,
         "bbox": [[lo.x, lo.y, lo.z], [hi.x, hi.y, hi.z]], "boundary": boundary,
         // the obstacles as written (with `[motion] radius`, not the grown limits of the centres)
-        "obstacles": s.footprint.as_ref().map_or(&s.obstacles, |f| &f.obstacles).iter().map(|o| serde_json::json!({"name": o.name, "zone": zone_json(&o.zone)})).collect::<Vec<_>>(),
-        "forbidden": s.forbidden.iter().map(|o| serde_json::json!({"name": o.name, "zone": zone_json(&o.zone)})).collect::<Vec<_>>(),
+        "obstacles": s.footprint.as_ref().map_or(&s.obstacles, |f| &f.obstacles).iter().map(|o| serde_json::json!({"name": o.name, "zone": zone_json(&o.zone, (lo, hi), s.dim)})).collect::<Vec<_>>(),
+        "forbidden": s.forbidden.iter().map(|o| serde_json::json!({"name": o.name, "zone": zone_json(&o.zone, (lo, hi), s.dim)})).collect::<Vec<_>>(),
         "sensors": s.sensors.iter().map(|x| serde_json::json!({"name": x.name, "p": [x.position.x, x.position.y, x.position.z], "r": x.radius})).collect::<Vec<_>>(),
         "waypoints": s.waypoints.iter().map(|w| serde_json::json!({"agent": w.agent, "p": [w.position.x, w.position.y, w.position.z], "r": w.radius, "window": w.window})).collect::<Vec<_>>(),
         "plan": plan,
@@ -208,3 +284,64 @@ document.body.dataset.agents = String(P.agents.length);
 document.body.dataset.attacks = String((D.attacks || []).length);
 </script></body></html>
 "##;
+
+#[cfg(test)]
+mod halfspace_tests {
+    use super::*;
+
+    /// The polygon's signed area times two in the plane with normal `n` (positive for one
+    /// turning direction throughout when the points are in order round a convex polygon).
+    fn turns(pts: &[[f64; 3]], n: &Vec3) -> Vec<f64> {
+        let p: Vec<Vec3> = pts.iter().map(|a| Vec3::new(a[0], a[1], a[2])).collect();
+        (0..p.len())
+            .map(|k| {
+                let (a, b, c) = (p[k], p[(k + 1) % p.len()], p[(k + 2) % p.len()]);
+                (b - a).cross(&(c - b)).dot(n)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_halfspace_is_its_part_of_the_world_box() {
+        let (lo, hi) = (Vec3::zeros(), Vec3::new(10.0, 10.0, 4.0));
+        // 2-D: the strip x ≥ 8 of the square
+        let strip = halfspace_polygon(
+            &Vec3::new(1.0, 0.0, 0.0),
+            8.0,
+            (lo, Vec3::new(10.0, 10.0, 0.0)),
+            2,
+        )
+        .expect("drawn");
+        assert_eq!(strip.len(), 4);
+        assert!(strip.iter().all(|p| p[0] >= 8.0 - 1e-12 && p[2] == 0.0));
+        // 3-D: a ceiling at 3.5 m is the square at that height
+        let ceiling =
+            halfspace_polygon(&Vec3::new(0.0, 0.0, 1.0), 3.5, (lo, hi), 3).expect("drawn");
+        assert_eq!(ceiling.len(), 4);
+        assert!(ceiling.iter().all(|p| (p[2] - 3.5).abs() < 1e-12));
+        let t = turns(&ceiling, &Vec3::new(0.0, 0.0, 1.0));
+        assert!(
+            t.iter().all(|v| *v > 0.0) || t.iter().all(|v| *v < 0.0),
+            "in order: {t:?}"
+        );
+        // an oblique plane through the unit cube: a hexagon, in order, on the plane
+        let n = Vec3::new(1.0, 1.0, 1.0);
+        let hex = halfspace_polygon(&n, 1.5, (lo, Vec3::new(1.0, 1.0, 1.0)), 3).expect("drawn");
+        assert_eq!(hex.len(), 6);
+        assert!(hex.iter().all(|p| (p[0] + p[1] + p[2] - 1.5).abs() < 1e-12));
+        let t = turns(&hex, &n);
+        assert!(
+            t.iter().all(|v| *v > 0.0) || t.iter().all(|v| *v < 0.0),
+            "in order: {t:?}"
+        );
+        // a plane beyond the box is not drawn
+        assert!(halfspace_polygon(&Vec3::new(0.0, 0.0, 1.0), 9.0, (lo, hi), 3).is_none());
+        assert!(halfspace_polygon(
+            &Vec3::new(1.0, 0.0, 0.0),
+            11.0,
+            (lo, Vec3::new(10.0, 10.0, 0.0)),
+            2
+        )
+        .is_none());
+    }
+}
