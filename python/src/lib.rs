@@ -584,16 +584,15 @@ impl NativeMonitor {
         position: Vec<f64>,
     ) -> PyResult<String> {
         let s = self.inner.scenario();
-        let row = format!(
-            "{t},{observer},{agent},{}",
-            position
-                .iter()
-                .map(|v| v.to_string())
-                .collect::<Vec<_>>()
-                .join(",")
+        // the fields as given (a name may hold a comma), checked as a report row's
+        let (t, coordinates) = (
+            t.to_string(),
+            position.iter().map(|v| v.to_string()).collect::<Vec<_>>(),
         );
-        let sighting = coplan::monitor::parse_sighting(&row, 0, s)
-            .map_err(|e| InputError::new_err(format!("monitor: {e}")))?;
+        let coordinates: Vec<&str> = coordinates.iter().map(String::as_str).collect();
+        let sighting =
+            coplan::monitor::sighting_from_fields(&t, observer, agent, &coordinates, 0, s)
+                .map_err(|e| InputError::new_err(format!("monitor: {e}")))?;
         let alarms = self
             .inner
             .report(&sighting)

@@ -505,3 +505,19 @@ def test_the_honest_stream_of_a_plan_raises_nothing(paper, paper_plan, tmp_path)
     assert m.finish(paper.steps * paper.dt) == []
     confirmed, scheduled, alarms = m.summary
     assert confirmed == scheduled and alarms == 0
+
+
+def test_monitor_takes_names_with_commas():
+    s = coplan.loads(
+        'name = "commas"\n[time]\nhorizon = 4.0\nsteps = 4\n[motion]\nvmax = 1.0\n'
+        '[world]\nboundary = [[0, 0], [4, 0], [4, 4], [0, 4]]\n'
+        '[[agents]]\nname = "r,1"\nstart = [0.5, 0.5]\ngoal = [3.5, 0.5]\n'
+        '[[agents]]\nname = "r2"\nstart = [0.5, 1.0]\ngoal = [3.5, 1.0]\n'
+        '[[schedule]]\nagents = ["r,1", "r2"]\nwindow = [1.0, 3.0]\n'
+    )
+    m = coplan.Monitor(s)
+    assert m.report(2.0, "r2", "r,1", [2.0, 0.5]) == []
+    assert m.report(2.0, "r,1", "r2", [2.0, 1.0]) == []
+    assert m.finish(4.0) == [] and m.summary == (2, 2, 0)
+    with pytest.raises(coplan.InputError, match="coordinates"):
+        m.report(4.0, "r2", "r,1", [1.0])

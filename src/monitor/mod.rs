@@ -26,7 +26,9 @@
 
 mod reports;
 
-pub use reports::{check_header, observer_named, parse_sighting, ReportError, REPORT_HEADER};
+pub use reports::{
+    check_header, observer_named, parse_sighting, sighting_from_fields, ReportError, REPORT_HEADER,
+};
 
 use crate::geometry::{focal::min_focal_sum, Vec3};
 use crate::scenario::Scenario;

@@ -56,27 +56,48 @@ pub fn check_header(line: &str, s: &Scenario) -> Result<(), ReportError> {
 
 /// One row (`line` its number), as a sighting.
 pub fn parse_sighting(text: &str, line: usize, s: &Scenario) -> Result<Sighting, ReportError> {
+    let fields: Vec<&str> = text.trim().split(',').map(str::trim).collect();
+    let want = 3 + s.dim;
+    if fields.len() != want {
+        return Err(ReportError::Row {
+            line,
+            field: "-".into(),
+            message: format!(
+                "has {} fields, expected {want} (t,observer,agent and {} coordinates)",
+                fields.len(),
+                s.dim
+            ),
+        });
+    }
+    sighting_from_fields(fields[0], fields[1], fields[2], &fields[3..], line, s)
+}
+
+/// A sighting from its fields as text (a CSV row's, or a program's: names may then hold
+/// commas), each checked as [`parse_sighting`] checks a row's; `line` names it in errors.
+pub fn sighting_from_fields(
+    t: &str,
+    observer: &str,
+    agent: &str,
+    coordinates: &[&str],
+    line: usize,
+    s: &Scenario,
+) -> Result<Sighting, ReportError> {
     let err = |field: &str, message: String| ReportError::Row {
         line,
         field: field.into(),
         message,
     };
-    let fields: Vec<&str> = text.trim().split(',').map(str::trim).collect();
-    let want = 3 + s.dim;
-    if fields.len() != want {
+    if coordinates.len() != s.dim {
         return Err(err(
             "-",
-            format!(
-                "has {} fields, expected {want} (t,observer,agent and {} coordinates)",
-                fields.len(),
-                s.dim
-            ),
+            format!("{} coordinates, expected {}", coordinates.len(), s.dim),
         ));
     }
-    let number = |k: usize, name: &str, limit: f64| -> Result<f64, ReportError> {
-        let v: f64 = fields[k]
+    let number = |text: &str, name: &str, limit: f64| -> Result<f64, ReportError> {
+        let v: f64 = text
+            .trim()
             .parse()
-            .map_err(|_| err(name, format!("`{}` is not a number", fields[k])))?;
+            .map_err(|_| err(name, format!("`{text}` is not a number")))?;
         if !v.is_finite() || v.abs() > limit {
             return Err(err(
                 name,
@@ -85,32 +106,24 @@ pub fn parse_sighting(text: &str, line: usize, s: &Scenario) -> Result<Sighting,
         }
         Ok(v)
     };
-    let t = number(0, "t", 1e12)?;
+    let t = number(t, "t", 1e12)?;
     if t < 0.0 {
         return Err(err("t", format!("{t} is negative")));
     }
-    let observer = observer_named(fields[1], s).ok_or_else(|| {
+    let observer = observer_named(observer, s).ok_or_else(|| {
         err(
             "observer",
-            format!(
-                "`{}` is no agent, sensor or `base` of the scenario",
-                fields[1]
-            ),
+            format!("`{observer}` is no agent, sensor or `base` of the scenario"),
         )
     })?;
     let agent = s
         .agents
         .iter()
-        .position(|a| a.name == fields[2])
-        .ok_or_else(|| {
-            err(
-                "agent",
-                format!("`{}` is no agent of the scenario", fields[2]),
-            )
-        })?;
+        .position(|a| a.name == agent)
+        .ok_or_else(|| err("agent", format!("`{agent}` is no agent of the scenario")))?;
     let mut position = Vec3::zeros();
     for (k, name) in ["x", "y", "z"].iter().enumerate().take(s.dim) {
-        position[k] = number(3 + k, name, MAX_COORDINATE)?;
+        position[k] = number(coordinates[k], name, MAX_COORDINATE)?;
     }
     Ok(Sighting {
         t,
