@@ -1,5 +1,6 @@
 //! Plan the paper scenario and draw it: SVG, PNG (embedded font) and the animated HTML page,
-//! written next to each other in the system's temporary directory.
+//! written next to each other in `coplan-example` in the system's temporary directory (each run
+//! replaces the last one's).
 //! `cargo run --release --example render_figure`
 
 use coplan::scenario::Scenario;
@@ -12,7 +13,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let settings = Settings::for_scenario(&scenario);
     let solution = coplan::pipeline::optimize(&scenario, &settings, None, |_| {})?;
     let (plan, _) = coplan::pipeline::plan_file(&scenario, &solution, &settings, 1e-4);
-    let dir = std::env::temp_dir().join(format!("coplan-example-{}", std::process::id()));
+    let dir = std::env::temp_dir().join("coplan-example");
     std::fs::create_dir_all(&dir)?;
     for ext in ["svg", "png", "html"] {
         let bytes = coplan::render::figure(&scenario, &plan, &[], ext)?;

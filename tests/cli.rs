@@ -19,8 +19,10 @@ fn scenario(name: &str) -> String {
         .to_string()
 }
 
+mod common;
+
 fn tmp(name: &str) -> PathBuf {
-    std::env::temp_dir().join(format!("coplan-cli-{}-{name}", std::process::id()))
+    common::scratch_path("cli", name)
 }
 
 #[test]

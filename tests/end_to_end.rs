@@ -16,12 +16,7 @@ fn scenario(name: &str) -> PathBuf {
 }
 
 fn run_plan(name: &str, extra: &[&str]) -> (Option<i32>, PathBuf, String) {
-    let out = std::env::temp_dir().join(format!(
-        "coplan-e2e-{}-{}-{}.json",
-        std::process::id(),
-        name,
-        extra.join("")
-    ));
+    let out = common::scratch_path("e2e", &format!("{name}-{}.json", extra.join("")));
     let o = Command::new(env!("CARGO_BIN_EXE_coplan"))
         .args([
             "plan",
@@ -217,10 +212,7 @@ fn plans_do_not_depend_on_the_thread_count() {
     // the parallel loops over the constraints write per-constraint buffers only
     for name in ["ten_agents.toml", "drones3d.toml"] {
         let plan = |threads: &str| {
-            let out = std::env::temp_dir().join(format!(
-                "coplan-threads-{}-{name}-{threads}.json",
-                std::process::id()
-            ));
+            let out = common::scratch_path("threads", &format!("{name}-{threads}.json"));
             common::plan_with_threads(&scenario(name), &out, threads)
         };
         assert_eq!(plan("1"), plan("2"), "{name}: 1 and 2 threads");

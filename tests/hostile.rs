@@ -12,8 +12,10 @@ fn coplan(args: &[&str]) -> Output {
         .unwrap()
 }
 
+mod common;
+
 fn tmp(name: &str) -> PathBuf {
-    std::env::temp_dir().join(format!("coplan-hostile-{}-{name}", std::process::id()))
+    common::scratch_path("hostile", name)
 }
 
 fn paper() -> String {

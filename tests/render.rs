@@ -6,6 +6,8 @@
 use coplan::scenario::Scenario;
 use std::path::Path;
 
+mod common;
+
 fn plans() -> Vec<(String, Scenario, coplan::plan::PlanFile)> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
     let mut names: Vec<_> = std::fs::read_dir(&dir)
@@ -98,7 +100,7 @@ fn html_runs_in_headless_chromium_and_draws_the_agents() {
         eprintln!("skipped: headless Chromium not found (apt-get install chromium runs this test)");
         return;
     };
-    let dir = std::env::temp_dir().join(format!("coplan-html-{}", std::process::id()));
+    let dir = common::scratch_path("html", "page");
     std::fs::create_dir_all(&dir).unwrap();
     for (name, s, plan) in plans().into_iter().take(2) {
         let page = dir.join(format!("{name}.html"));

@@ -8,8 +8,10 @@ use coplan::ros_map::{RosMap, UnknownCells};
 use rand::{Rng, SeedableRng};
 use std::path::{Path, PathBuf};
 
+mod common;
+
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("coplan-ros-map-{}-{name}", std::process::id()));
+    let d = common::scratch_path("ros-map", name);
     std::fs::create_dir_all(&d).unwrap();
     d
 }

@@ -6,6 +6,8 @@ use coplan::scenario::Scenario;
 use std::path::Path;
 use std::process::Command;
 
+mod common;
+
 /// (file, expected field, a word of the message)
 const CASES: &[(&str, &str, &str)] = &[
     ("syntax_error.toml", "-", "syntax"),
@@ -110,7 +112,7 @@ fn every_malformed_file_names_its_field() {
 
 #[test]
 fn cli_exits_2_with_one_line_and_writes_nothing() {
-    let out_dir = std::env::temp_dir().join(format!("coplan-malformed-{}", std::process::id()));
+    let out_dir = common::scratch_path("malformed", "outputs");
     std::fs::create_dir_all(&out_dir).unwrap();
     for (file, field, _) in CASES {
         let plan = out_dir.join("plan.json");

@@ -6,6 +6,8 @@ use coplan::scenario::Scenario;
 use coplan::schedule::{check, grid::Grid, plan_schedule, PlannerOptions, ScheduleOutcome};
 use rand::{Rng, SeedableRng};
 
+mod common;
+
 fn scenario(text: &str) -> Scenario {
     Scenario::from_str(text, "case.toml", false).unwrap()
 }
@@ -429,7 +431,7 @@ fn the_exact_test_matches_a_brute_force_minimum_over_the_zone() {
 fn the_paper_scenario_without_schedule_plans_end_to_end_and_verifies() {
     let path =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper_unscheduled.toml");
-    let out = std::env::temp_dir().join(format!("coplan-unscheduled-{}.json", std::process::id()));
+    let out = common::scratch_path("unscheduled", "plan.json");
     let o = std::process::Command::new(env!("CARGO_BIN_EXE_coplan"))
         .args([
             "plan",

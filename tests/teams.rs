@@ -142,7 +142,7 @@ fn merged_teams_are_each_team_planned_alone() {
 #[test]
 fn a_split_plan_does_not_depend_on_the_thread_count() {
     let g = generate(Family::WideWindows, 5);
-    let dir = std::env::temp_dir().join(format!("coplan-teams-{}", std::process::id()));
+    let dir = common::scratch_path("teams", "plans");
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("wide.toml");
     std::fs::write(&path, &g.toml).unwrap();

@@ -33,3 +33,32 @@ pub fn plan_with_threads(scenario: &Path, out: &Path, threads: &str) -> String {
         .collect::<Vec<_>>()
         .join("\n")
 }
+
+/// A scratch path for this test process: `<temp>/coplan-tests/<pid>/<prefix>-<name>` (its
+/// folder created). On the first call the folders of test processes that have ended are
+/// removed (on Linux, where `/proc/<pid>` tells), so that test runs do not pile files up in the
+/// temporary folder.
+pub fn scratch_path(prefix: &str, name: &str) -> std::path::PathBuf {
+    static CLEANED: std::sync::Once = std::sync::Once::new();
+    let root = std::env::temp_dir().join("coplan-tests");
+    CLEANED.call_once(|| remove_ended(&root));
+    let dir = root.join(std::process::id().to_string());
+    std::fs::create_dir_all(&dir).expect("a scratch folder");
+    dir.join(format!("{prefix}-{name}"))
+}
+
+/// Removes the scratch folders of ended processes under `root`.
+fn remove_ended(root: &Path) {
+    if !cfg!(target_os = "linux") {
+        return;
+    }
+    for entry in std::fs::read_dir(root).into_iter().flatten().flatten() {
+        let name = entry.file_name().to_string_lossy().to_string();
+        let ended = name
+            .parse::<u32>()
+            .is_ok_and(|pid| pid != std::process::id() && !Path::new("/proc").join(&name).exists());
+        if ended {
+            let _ = std::fs::remove_dir_all(entry.path());
+        }
+    }
+}
