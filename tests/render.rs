@@ -245,6 +245,24 @@ fn a_robot_radius_draws_the_walls_as_written() {
     assert!(with_radius.contains("radius 0.2 m"));
 }
 
+/// Every agent on the straight line from its start to its goal, as a plan.
+fn straight_plan(s: &Scenario) -> coplan::plan::LoadedPlan {
+    let agents = s
+        .agents
+        .iter()
+        .map(|a| coplan::plan::AgentTrajectory {
+            name: a.name.clone(),
+            trajectory: (0..=s.steps)
+                .map(|j| {
+                    let p = a.start + (a.goal - a.start) * (j as f64 / s.steps as f64);
+                    coplan::plan::point_to_vec(&p, s.dim)
+                })
+                .collect(),
+        })
+        .collect();
+    coplan::plan::PlanFile::from_trajectories(agents, "plan.json", s).unwrap()
+}
+
 /// Issue 28, item 7: the separation marks (each close pair's closest approach) are drawn as a
 /// measurement, in a colour no agent's path uses, and a pair closer than the separation is
 /// marked as such.
@@ -271,20 +289,7 @@ goal = [1, 5.6]
 "#;
     let s = Scenario::from_str(text, "pass.toml", false).unwrap();
     // straight lines: the two pass 0.6 m apart, closer than the separation
-    let agents: Vec<coplan::plan::AgentTrajectory> = s
-        .agents
-        .iter()
-        .map(|a| coplan::plan::AgentTrajectory {
-            name: a.name.clone(),
-            trajectory: (0..=s.steps)
-                .map(|j| {
-                    let p = a.start + (a.goal - a.start) * (j as f64 / s.steps as f64);
-                    vec![p.x, p.y]
-                })
-                .collect(),
-        })
-        .collect();
-    let plan = coplan::plan::PlanFile::from_trajectories(agents, "plan.json", &s).unwrap();
+    let plan = straight_plan(&s);
     let svg =
         String::from_utf8(coplan::render::figure(&s, &plan.file, &[], "svg").unwrap()).unwrap();
     let paths: std::collections::HashSet<String> = svg
@@ -320,23 +325,7 @@ goal = [1, 5.6]
 fn halfspaces_are_drawn_where_they_are_regions() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let s = Scenario::from_file(&root.join("scenarios/drones3d.toml")).unwrap();
-    let plan = coplan::plan::PlanFile::from_trajectories(
-        s.agents
-            .iter()
-            .map(|a| coplan::plan::AgentTrajectory {
-                name: a.name.clone(),
-                trajectory: (0..=s.steps)
-                    .map(|j| {
-                        let p = a.start + (a.goal - a.start) * (j as f64 / s.steps as f64);
-                        vec![p.x, p.y, p.z]
-                    })
-                    .collect(),
-            })
-            .collect(),
-        "plan.json",
-        &s,
-    )
-    .unwrap();
+    let plan = straight_plan(&s);
     let svg =
         String::from_utf8(coplan::render::figure(&s, &plan.file, &[], "svg").unwrap()).unwrap();
     let ceiling_polygons = |part: &str| {

@@ -379,12 +379,13 @@ fn expected_observations(s: &Scenario) -> Vec<Expected> {
 /// What a fleet that follows the plan reports.
 pub fn honest_reports(s: &Scenario, plan: &crate::plan::LoadedPlan) -> String {
     let trajectories = &plan.trajectories;
-    let report = crate::verify::audit(s, plan, 1e-4);
+    // the verifier's counted observations alone (not the whole audit and its attack search)
+    let counted = crate::verify::observations::derive(s, plan, 1e-4, &mut Vec::new());
     // (step, observer, agent): every observation the verifier counts (one per agent and step),
     // and every claim of the plan that holds in the trajectories (two entries met at one step,
     // a meeting and a camera, are both reported)
     let mut rows: Vec<(usize, String, usize)> = Vec::new();
-    for per_agent in &report.observations {
+    for per_agent in &counted {
         for o in per_agent {
             if !(o.by == "base" && o.step == 0) {
                 rows.push((o.step, o.by.clone(), o.agent));
