@@ -377,6 +377,7 @@ fn grid_planner() {
                 coplan::schedule::ScheduleOutcome::Infeasible(i) => {
                     format!("infeasible at every arrival tick {:?}", i.infeasible)
                 }
+                coplan::schedule::ScheduleOutcome::Stopped(_) => "stopped".into(),
             };
         }
         println!("{label}: {:8.3} s ({what})", median(times));

@@ -14,8 +14,11 @@
 //! `towers-3d` and `hall`, each at 10 × 80 (the hall at 12 × 150), 30 × 160 and 100 × 400.
 //! Each line has the CPU seconds of its process beside the wall times.
 
+#[path = "common/cpu.rs"]
+mod cpu;
 #[path = "common/fleets.rs"]
 mod fleets;
+use cpu::cpu_seconds;
 
 use fleets::Fleet;
 use std::time::Instant;
@@ -36,20 +39,6 @@ const SIZES: &[(usize, usize)] = &[(10, 80), (30, 160), (100, 400)];
 
 /// `(agents, steps)` of the hall (issue 23's 12 robots × 150 steps first).
 const HALL_SIZES: &[(usize, usize)] = &[(12, 150), (30, 160), (100, 400)];
-
-/// This process's CPU time (user + system), seconds.
-fn cpu_seconds() -> f64 {
-    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
-    // the fields after the command's closing parenthesis: utime and stime are the 12th and 13th
-    let after = stat.rsplit(')').next().unwrap_or("");
-    let f: Vec<f64> = after
-        .split_whitespace()
-        .map(|v| v.parse().unwrap_or(0.0))
-        .collect();
-    f.get(11)
-        .zip(f.get(12))
-        .map_or(f64::NAN, |(u, s)| (u + s) / 100.0)
-}
 
 /// The peak resident memory of this process, MB (`VmHWM`).
 fn peak_mb() -> f64 {

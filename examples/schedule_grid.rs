@@ -15,6 +15,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 "secure schedule on the {} x {} grid: all at their goals by tick {} of {} (ticks {:?} proven infeasible) in {:.3} s",
                 plan.grid.nx, plan.grid.ny, plan.arrival, plan.grid.ticks, plan.infeasible, plan.seconds
             );
+            let st = plan.statistics;
+            println!(
+                "  {} SAT calls ({} counterexample rounds), {} variables, {} clauses, {} cut clauses",
+                st.sat_calls, st.cut_rounds, st.variables, st.clauses, st.cut_clauses
+            );
             for o in &plan.co_observations {
                 let [a, b] = o.agents;
                 println!(
@@ -31,6 +36,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             why.infeasible
         )
         .into()),
+        // only with `PlannerOptions::time_limit`
+        ScheduleOutcome::Stopped(stop) => {
+            Err(format!("stopped after {:.3} s without an answer", stop.seconds).into())
+        }
     }
 }
 

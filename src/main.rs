@@ -267,6 +267,9 @@ struct ScheduleArgs {
     /// When no secure schedule exists, search for the fewest extra sensor observations.
     #[arg(long)]
     suggest_sensors: bool,
+    /// Stop the search after this many seconds (exit 3, no schedule and no proof).
+    #[arg(long)]
+    time_limit: Option<f64>,
 }
 
 /// The arguments of `coplan generate`.
@@ -662,6 +665,9 @@ fn tick_list(ticks: &[usize]) -> String {
         });
         i = j + 1;
     }
+    if parts.is_empty() {
+        return "none".into();
+    }
     parts.join(", ")
 }
 
@@ -687,6 +693,11 @@ fn report_schedule_step(step: &ScheduleStep, s: &Scenario, args: &PlanArgs) {
         ScheduleStep::Unavailable(e) => {
             if !quiet {
                 eprintln!("note: no [[schedule]] and no grid plan ({}: {e}); the agents are observed only at start and goal", e.field());
+            }
+        }
+        ScheduleStep::Stopped(stop) => {
+            if !quiet {
+                eprintln!("note: no [[schedule]], and the grid planner stopped at its time limit after {:.3} s without a schedule; the agents are observed only at start and goal", stop.seconds);
             }
         }
         ScheduleStep::Given => {}
@@ -1037,7 +1048,12 @@ fn schedule_command(args: ScheduleArgs) -> ExitCode {
         scenario,
         output,
         suggest_sensors,
+        time_limit,
     } = args;
+    if let Some(t) = time_limit.filter(|t| !(t.is_finite() && *t > 0.0)) {
+        eprintln!("error: --time-limit: {t} is not a positive number of seconds");
+        return Exit::BadInput.into();
+    }
     if let Some(o) = &output {
         if let Err(c) = refuse_overwrite("--output", o, &[scenario.as_path()]) {
             return c;
@@ -1056,9 +1072,14 @@ fn schedule_command(args: ScheduleArgs) -> ExitCode {
     }
     let options = coplan::schedule::PlannerOptions {
         suggest_sensors,
+        time_limit,
         ..Default::default()
     };
     match coplan::schedule::plan_schedule(&s, &options) {
+        Ok(coplan::schedule::ScheduleOutcome::Stopped(stop)) => {
+            eprintln!("no schedule found: the search stopped at the time limit after {:.3} s ({} SAT calls; arrival ticks {} proven infeasible); this is not a proof that none exists", stop.seconds, stop.statistics.sat_calls, tick_list(&stop.infeasible));
+            Exit::NotSecure.into()
+        }
         Err(e) => {
             // `FIELD: what`, as every input error
             eprintln!("error: {}: {}: {e}", scenario.display(), e.field());

@@ -672,6 +672,9 @@ pub enum ScheduleStep {
     /// The grid planner could not run (e.g. a 3-D scenario); the agents are observed at start
     /// and goal only.
     Unavailable(crate::schedule::ScheduleError),
+    /// The grid planner stopped at its time limit without an answer; the agents are observed
+    /// at start and goal only.
+    Stopped(crate::schedule::Stopped),
 }
 
 /// The schedule step's outcome and the initial trajectories it proposes.
@@ -703,6 +706,10 @@ pub fn schedule_if_needed(s: &mut Scenario) -> ScheduleResult {
         }
         Ok(crate::schedule::ScheduleOutcome::Infeasible(inf)) => ScheduleResult {
             step: ScheduleStep::Infeasible(inf),
+            trajectories: None,
+        },
+        Ok(crate::schedule::ScheduleOutcome::Stopped(stop)) => ScheduleResult {
+            step: ScheduleStep::Stopped(stop),
             trajectories: None,
         },
         Err(e) => ScheduleResult {

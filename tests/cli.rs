@@ -140,6 +140,30 @@ fn exit_statuses() {
     let o = coplan(&["schedule", lone.to_str().unwrap(), "--suggest-sensors"]);
     assert_eq!(o.status.code(), Some(3));
     assert!(String::from_utf8_lossy(&o.stderr).contains("1 extra sensor observation"));
+    // a time limit that stops the search is no proof (exit 3, said so, nothing written);
+    // a limit that is no positive number is bad input
+    let stopped = tmp("stopped.json");
+    let paper = scenario("paper_unscheduled.toml");
+    let o = coplan(&[
+        "schedule",
+        &paper,
+        "--time-limit",
+        "1e-9",
+        "-o",
+        stopped.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(3));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("stopped at the time limit") && err.contains("not a proof"),
+        "{err}"
+    );
+    assert!(!stopped.exists());
+    for bad in ["0", "-1", "nan", "inf"] {
+        let o = coplan(&["schedule", &paper, &format!("--time-limit={bad}")]);
+        assert_eq!(o.status.code(), Some(2), "--time-limit {bad}");
+        assert!(String::from_utf8_lossy(&o.stderr).contains("--time-limit"));
+    }
     assert_eq!(
         coplan(&[
             "plan",

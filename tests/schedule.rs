@@ -29,6 +29,7 @@ fn found(s: &Scenario, options: &PlannerOptions) -> coplan::schedule::GridPlan {
     match plan_schedule(s, options).unwrap() {
         ScheduleOutcome::Found(p) => p,
         ScheduleOutcome::Infeasible(i) => panic!("infeasible: {:?}", i.culprits),
+        ScheduleOutcome::Stopped(_) => panic!("stopped without a time limit"),
     }
 }
 
@@ -60,6 +61,7 @@ fn a_lone_agent_cannot_be_secured_at_any_horizon_and_is_named() {
     let s = scenario(LONE);
     match plan_schedule(&s, &PlannerOptions::default()).unwrap() {
         ScheduleOutcome::Found(_) => panic!("nobody observes the agent between start and goal"),
+        ScheduleOutcome::Stopped(_) => panic!("stopped without a time limit"),
         ScheduleOutcome::Infeasible(i) => {
             assert_eq!(i.culprits.len(), 1);
             assert_eq!(i.culprits[0].agent, 0);
@@ -85,6 +87,7 @@ fn one_extra_sensor_makes_the_lone_agent_secure_and_the_suggestion_finds_it() {
         &PlannerOptions {
             suggest_sensors: true,
             max_extra_sensors: 3,
+            ..Default::default()
         },
     );
     assert_eq!(p.extra_sensors.len(), 1, "{:?}", p.extra_sensors);
@@ -326,6 +329,7 @@ fn the_planner_agrees_with_exhaustive_search_on_120_random_tiny_grids() {
                 );
                 none += 1;
             }
+            Ok(ScheduleOutcome::Stopped(_)) => panic!("case {case}: stopped without a time limit"),
             // an agent that cannot reach its goal in the horizon: no schedule either way
             Err(_) => assert_eq!(expected, None, "case {case}"),
         }
@@ -500,4 +504,64 @@ fn every_schedule_the_grid_finds_ends_in_a_secure_plan() {
         failures.join("\n")
     );
     eprintln!("{planned} schedules planned, {reduced} with a reduced security margin");
+}
+
+#[test]
+fn a_search_past_its_time_limit_stops_without_an_answer_and_says_what_it_did() {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper_unscheduled.toml");
+    let s = Scenario::from_file(&path).unwrap();
+    // a deadline already passed: the solver stops at its first decision
+    let options = PlannerOptions {
+        time_limit: Some(1e-9),
+        ..Default::default()
+    };
+    match plan_schedule(&s, &options).unwrap() {
+        ScheduleOutcome::Stopped(st) => {
+            assert!(st.infeasible.is_empty(), "nothing is proven by a stop");
+            assert_eq!(st.statistics.sat_calls, 1);
+            assert!(st.statistics.variables > 0 && st.statistics.clauses > 0);
+        }
+        ScheduleOutcome::Found(_) => panic!("found within a nanosecond"),
+        ScheduleOutcome::Infeasible(_) => panic!("a stop is not a proof"),
+    }
+    // with time enough the same search finds the schedule, and its statistics add up
+    let options = PlannerOptions {
+        time_limit: Some(600.0),
+        ..Default::default()
+    };
+    let p = found(&s, &options);
+    let st = p.statistics;
+    assert_eq!(st.sat_calls, st.cut_rounds + p.infeasible.len() + 1);
+    assert_eq!(st.cut_clauses, p.security_cuts);
+    assert!(st.hardest_call <= st.sat_seconds && st.sat_seconds <= p.seconds);
+}
+
+#[test]
+fn an_agent_whose_detour_outlasts_the_horizon_is_named_not_planned() {
+    // r0 must go around the obstacle: 5 moves, but the horizon has 3 ticks. The search starts
+    // at the longest shortest path (5); an instance built for an arrival past the horizon
+    // would let r0 never reach its goal.
+    let s = scenario("name = \"detour\"\n[time]\nhorizon = 6\nsteps = 12\n[motion]\nvmax = 0.5\n[sensing]\nobservation_radius = 1.5\n[world]\nboundary = [[0,0],[4,0],[4,4],[0,4]]\n[[world.obstacles]]\nname = \"o0\"\nbox = { min = [3, 0], max = [4, 1] }\n[[world.obstacles]]\nname = \"o1\"\nbox = { min = [1, 1], max = [2, 2] }\n[[world.forbidden]]\nname = \"z0\"\npoint = [0.4, 0.43]\n[[agents]]\nname = \"r0\"\nstart = [3.5, 1.5]\ngoal = [0.5, 1.5]\n[[agents]]\nname = \"r1\"\nstart = [2.5, 2.5]\ngoal = [3.5, 3.5]\n[grid]\ncell = 1.0\n");
+    match plan_schedule(&s, &PlannerOptions::default()) {
+        Err(coplan::schedule::ScheduleError::GoalUnreachable { name, .. }) => {
+            assert_eq!(name, "r0")
+        }
+        Err(e) => panic!("another error: {e}"),
+        Ok(ScheduleOutcome::Found(p)) => panic!("found, arrival {} of {}", p.arrival, p.grid.ticks),
+        Ok(_) => panic!("no answer"),
+    }
+}
+
+#[test]
+fn a_waypoint_off_every_shortest_path_delays_the_arrival_instead_of_failing() {
+    // no zone: every interval is secure, and the arrival is the waypoint's: tick 4 at (0, 1),
+    // then six moves to (5, 0). The shortest arrival's instance (tick 5) cannot hold the
+    // waypoint at all; that refutes tick 5 rather than ending the search with an error.
+    let s = scenario("name = \"detour\"\n[time]\nhorizon = 24\nsteps = 48\n[motion]\nvmax = 0.5\n[world]\nboundary = [[0,0],[6,0],[6,2],[0,2]]\n[[agents]]\nname = \"r0\"\nstart = [0.5, 0.5]\ngoal = [5.5, 0.5]\n[[waypoints]]\nagent = \"r0\"\nposition = [0.5, 1.5]\nwindow = [8.0, 8.0]\n[grid]\ncell = 1.0\n");
+    let p = found(&s, &PlannerOptions::default());
+    assert_eq!(p.arrival, 10);
+    assert_eq!(p.infeasible, (5..10).collect::<Vec<_>>());
+    assert_eq!(p.paths[0][4], p.grid.cell_of(&s.waypoints[0].position));
+    assert_valid(&s, &p);
 }

@@ -662,13 +662,24 @@ class Schedule:
 
 
 def schedule(
-    scenario: Union[Scenario, PathLike, Mapping[str, Any]], *, suggest_sensors: bool = False
+    scenario: Union[Scenario, PathLike, Mapping[str, Any]],
+    *,
+    suggest_sensors: bool = False,
+    time_limit: Optional[float] = None,
 ) -> Schedule:
     """Runs the grid co-observation schedule planner on the scenario (its own
-    ``[[schedule]]``, if any, is not used, as with ``coplan schedule``)."""
+    ``[[schedule]]``, if any, is not used, as with ``coplan schedule``).
+
+    ``time_limit`` (seconds) stops the search without an answer: then ``found`` is False and
+    ``data["stopped"]`` is True (no proof that none exists)."""
     s = load(scenario)
-    kind, body = _coplan.schedule(s._native, suggest_sensors=suggest_sensors)
-    return Schedule(scenario=s, found=kind == "found", data=json.loads(body))
+    kind, body = _coplan.schedule(
+        s._native, suggest_sensors=suggest_sensors, time_limit=time_limit
+    )
+    data = json.loads(body)
+    if kind == "stopped":
+        data["stopped"] = True
+    return Schedule(scenario=s, found=kind == "found", data=data)
 
 
 def _plan_one(scenario: Scenario, settings: dict) -> Plan:

@@ -319,6 +319,7 @@ fn describe_schedule_step(s: &Scenario, step: &ScheduleStep) -> (Option<String>,
         ),
         ScheduleStep::Infeasible(_) => (None, "infeasible".into()),
         ScheduleStep::Unavailable(e) => (None, format!("unavailable: {e}")),
+        ScheduleStep::Stopped(_) => (None, "stopped at the time limit".into()),
     }
 }
 
@@ -377,15 +378,23 @@ fn verify_plan_text(
 /// The grid co-observation planner (`coplan schedule`). Returns `("found", schedule_json)` or
 /// `("infeasible", details_json)`.
 #[pyfunction]
-#[pyo3(signature = (scenario, *, suggest_sensors=false))]
+#[pyo3(signature = (scenario, *, suggest_sensors=false, time_limit=None))]
 fn schedule(
     py: Python<'_>,
     scenario: &NativeScenario,
     suggest_sensors: bool,
+    time_limit: Option<f64>,
 ) -> PyResult<(String, String)> {
     let s = &scenario.inner;
+    if time_limit.is_some_and(|t| t.is_nan() || t <= 0.0) {
+        return Err(InputError::new_err(format!(
+            "time_limit: {} is not a positive number of seconds",
+            time_limit.unwrap_or_default()
+        )));
+    }
     let options = coplan::schedule::PlannerOptions {
         suggest_sensors,
+        time_limit,
         ..Default::default()
     };
     let outcome = py.detach(|| coplan::schedule::plan_schedule(s, &options));
@@ -416,6 +425,15 @@ fn schedule(
                 "culprits": culprits,
             });
             Ok(("infeasible".into(), body.to_string()))
+        }
+        Ok(coplan::schedule::ScheduleOutcome::Stopped(stop)) => {
+            let body = serde_json::json!({
+                "infeasible_arrival_ticks": stop.infeasible,
+                "tick": stop.grid.tick,
+                "cell": stop.grid.cell,
+                "seconds": stop.seconds,
+            });
+            Ok(("stopped".into(), body.to_string()))
         }
     }
 }

@@ -246,6 +246,11 @@ def test_schedule_on_the_grid():
     assert p.verdict == "secure"
     # the verifier rebuilds the same schedule from the scenario alone
     assert coplan.verify(s, p.trajectories).verdict == "secure"
+    # a time limit that stops the search is no answer and no proof
+    stopped = coplan.schedule(s, time_limit=1e-9)
+    assert not stopped.found and stopped.data["stopped"]
+    with pytest.raises(coplan.InputError, match="time_limit"):
+        coplan.schedule(s, time_limit=0)
 
 
 def test_pickles(paper, paper_plan):

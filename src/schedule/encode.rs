@@ -4,13 +4,13 @@
 use super::security::FocalTest;
 use super::{
     check, grid::Grid, Culprit, ExtraSensor, GridCoObservation, GridPlan, GridSensorObservation,
-    Infeasible, PlannerOptions, ScheduleError, ScheduleOutcome,
+    Infeasible, PlannerOptions, ScheduleError, ScheduleOutcome, SearchStatistics, Stopped,
 };
 use crate::scenario::Scenario;
 use rustsat::solvers::{Solve, SolveIncremental, SolverResult};
 use rustsat::types::{Clause, Lit, TernaryVal};
 use rustsat_batsat::BasicSolver;
-use std::collections::{HashMap, HashSet};
+use std::collections::HashSet;
 
 const NONE: u32 = u32::MAX;
 
@@ -20,6 +20,22 @@ const NEGATIVE_FORM_COST: usize = 1;
 struct Encoder {
     solver: BasicSolver,
     next: u32,
+    /// What the calls did so far.
+    stats: SearchStatistics,
+}
+
+/// Why a search ended without an answer.
+pub(crate) enum Halt {
+    /// [`PlannerOptions::time_limit`] came first.
+    TimeLimit,
+    /// The encoding or the solver failed.
+    Failed(ScheduleError),
+}
+
+impl From<ScheduleError> for Halt {
+    fn from(e: ScheduleError) -> Self {
+        Self::Failed(e)
+    }
 }
 
 impl Encoder {
@@ -92,15 +108,34 @@ impl Encoder {
         }
         Ok(prev)
     }
-    fn solve(&mut self, assumptions: &[Lit]) -> Result<bool, ScheduleError> {
-        match self
+    /// Stops every later call at `deadline` (batsat asks its callback between conflicts).
+    fn stop_at(&mut self, deadline: std::time::Instant) {
+        self.solver
+            .batsat_mut()
+            .cb_mut()
+            .set_stop(move || std::time::Instant::now() >= deadline);
+    }
+    /// One SAT call under `assumptions`: satisfiable or not, or [`Halt::TimeLimit`].
+    fn solve(&mut self, assumptions: &[Lit]) -> Result<bool, Halt> {
+        use batsat::SolverInterface;
+        let t = std::time::Instant::now();
+        let result = self
             .solver
             .solve_assumps(assumptions)
-            .map_err(|e| ScheduleError::Solver(e.to_string()))?
-        {
+            .map_err(|e| ScheduleError::Solver(e.to_string()))?;
+        let seconds = t.elapsed().as_secs_f64();
+        let st = &mut self.stats;
+        st.sat_calls += 1;
+        st.sat_seconds += seconds;
+        st.hardest_call = st.hardest_call.max(seconds);
+        let b = self.solver.batsat_ref();
+        st.conflicts = b.num_conflicts();
+        st.clauses = b.num_clauses() as usize;
+        st.variables = b.num_vars() as usize;
+        match result {
             SolverResult::Sat => Ok(true),
             SolverResult::Unsat => Ok(false),
-            SolverResult::Interrupted => Err(ScheduleError::Solver("interrupted".into())),
+            SolverResult::Interrupted => Err(Halt::TimeLimit),
         }
     }
 }
@@ -123,8 +158,6 @@ struct Instance {
     security: Vec<Lit>,
     start_cells: Vec<usize>,
     goal_cells: Vec<usize>,
-    /// `gap[(a, k1, k2)]` ⇐ observed at `k1` and `k2` and not in between.
-    gaps: HashMap<(usize, usize, usize), Lit>,
     /// The cut families already added.
     cuts: HashSet<CutKey>,
     /// Cut clauses added so far (for the statistics).
@@ -156,6 +189,15 @@ impl Instance {
             .collect()
     }
 
+    /// What the search did so far.
+    fn statistics(&self) -> SearchStatistics {
+        SearchStatistics {
+            cut_families: self.cuts.len(),
+            cut_clauses: self.cut_clauses,
+            ..self.enc.stats
+        }
+    }
+
     /// The ticks at which agent `a` is observed in the current model.
     fn observation_ticks(&self, a: usize) -> Vec<usize> {
         (0..=self.ticks)
@@ -164,15 +206,17 @@ impl Instance {
     }
 }
 
-/// The grid model without security: positions, moves, collisions, observations, waypoints.
+/// The grid model without security: positions, moves, collisions, observations, waypoints,
+/// with every agent at its goal from tick `arrival` on.
 fn build(
     s: &Scenario,
     g: &Grid,
-    with_virtual: bool,
-    max_virtual: usize,
+    options: &PlannerOptions,
+    arrival: usize,
 ) -> Result<Instance, ScheduleError> {
+    let (with_virtual, max_virtual) = (options.suggest_sensors, options.max_extra_sensors);
     let n = s.agents.len();
-    let mut inst = positions(s, g)?;
+    let mut inst = positions(s, g, arrival)?;
     moves(&mut inst, g)?;
     if s.grid.collisions {
         collisions(&mut inst)?;
@@ -209,13 +253,17 @@ fn build(
     Ok(inst)
 }
 
-/// One-hot cell literals for the cells each agent can be in at each tick (reachable from its
-/// start by then, and able to reach its goal by the end).
-fn positions(s: &Scenario, g: &Grid) -> Result<Instance, ScheduleError> {
+/// One-hot cell literals for the cells each agent can be in at each tick: reachable from its
+/// start by then, and able to reach its goal by `arrival` (only the goal from then on). The
+/// arrival is built into the domains rather than assumed: an instance per arrival tick is
+/// smaller than one for the whole horizon (about 1.7 times less CPU on the crossings of
+/// `benches/schedule.rs` at 20 x 20, BENCHMARKS.md), and the cuts carry over.
+fn positions(s: &Scenario, g: &Grid, arrival: usize) -> Result<Instance, ScheduleError> {
     let (n, ticks, cells) = (s.agents.len(), g.ticks, g.len());
     let mut enc = Encoder {
         solver: BasicSolver::default(),
         next: 0,
+        stats: SearchStatistics::default(),
     };
     let starts: Vec<usize> = s.agents.iter().map(|a| g.cell_of(&a.start)).collect();
     let goals: Vec<usize> = s.agents.iter().map(|a| g.cell_of(&a.goal)).collect();
@@ -241,7 +289,8 @@ fn positions(s: &Scenario, g: &Grid) -> Result<Instance, ScheduleError> {
         for k in 0..=ticks {
             let mut lits = Vec::new();
             for c in 0..cells {
-                if g.free[c] && from_start[a][c] <= k && to_goal[a][c] <= ticks - k {
+                let left = arrival.min(ticks).saturating_sub(k);
+                if g.free[c] && from_start[a][c] <= k && to_goal[a][c] <= left {
                     let l = enc.var();
                     x[(a * (ticks + 1) + k) * cells + c] = l.vidx32();
                     lits.push(l);
@@ -271,7 +320,6 @@ fn positions(s: &Scenario, g: &Grid) -> Result<Instance, ScheduleError> {
         security: Vec::new(),
         start_cells: starts,
         goal_cells: goals,
-        gaps: HashMap::new(),
         cuts: HashSet::new(),
         cut_clauses: 0,
     })
@@ -481,19 +529,6 @@ enum CutKey {
     ToGoal { agent: usize, k1: usize },
 }
 
-/// `gap(a, k1, k2)`: created on first use with `o(k1) ∧ o(k2) ∧ ¬o(k1+1..k2) ⇒ gap`.
-fn gap(inst: &mut Instance, a: usize, k1: usize, k2: usize) -> Result<Lit, ScheduleError> {
-    if let Some(&l) = inst.gaps.get(&(a, k1, k2)) {
-        return Ok(l);
-    }
-    let l = inst.enc.var();
-    let mut cl = vec![!inst.observed[a][k1], !inst.observed[a][k2], l];
-    cl.extend((k1 + 1..k2).map(|k| inst.observed[a][k]));
-    inst.enc.clause(&cl)?;
-    inst.gaps.insert((a, k1, k2), l);
-    Ok(l)
-}
-
 /// The cut families that forbid the insecure interval `(k1, c1) → (k2, c2)` of agent `a`.
 fn cut_keys(
     s: &Scenario,
@@ -534,10 +569,15 @@ fn cut_keys(
 }
 
 /// Adds the clauses of one cut family. Each clause reads "if agent `b` is at the fixed end of
-/// the interval and the two ticks are consecutive observations, its other end is a cell the
-/// exact test calls secure" — implied by the test, so no secure schedule is cut off. The
-/// interior families hold for every agent of the speed and every shift in time: the test there
-/// depends only on the two cells, the speed and `Δ`.
+/// a window of `Δ` ticks and unobserved strictly inside it, the other end is a cell the exact
+/// test calls secure", whether or not the window's ends are observations: the window lies in
+/// an interval between two observations, and the window's ellipse lies inside that interval's
+/// (the splitting argument of [`super::security`]: one grid move is at most `vmax τ`), so an
+/// insecure window makes every interval around it insecure. Each clause is thus implied by the
+/// exact test and no secure schedule is cut off. (Until issue 25 the clause also asked for
+/// both ends to be observations, through an auxiliary `gap` literal: weaker, and no faster.)
+/// The interior families hold for every agent of the speed and every shift in time: the test
+/// there depends only on the two cells, the speed and `Δ`.
 fn add_cuts(
     inst: &mut Instance,
     test: &FocalTest,
@@ -623,7 +663,9 @@ fn add_cut_clause(inst: &mut Instance, test: &FocalTest, end: CutEnd) -> Result<
         None if fixed == 0 => inst.start_cells[b],
         None => inst.goal_cells[b],
     };
-    let mut cl = vec![!inst.security[b], gap(inst, b, k1, k2).map(|l| !l)?];
+    // a window: unobserved strictly inside, whatever happens at its ends (see `add_cuts`)
+    let mut cl = vec![!inst.security[b]];
+    cl.extend((k1 + 1..k2).map(|k| inst.observed[b][k]));
     if let Some(c) = cell {
         cl.push(!inst.x(b, fixed, c).expect("checked above"));
     }
@@ -678,19 +720,24 @@ fn solve_secure(
     s: &Scenario,
     assumptions: &[Lit],
     enforced: &[bool],
-) -> Result<bool, ScheduleError> {
+) -> Result<bool, Halt> {
     let trace = std::env::var_os("COPLAN_TRACE_SCHEDULE").is_some();
     loop {
         let t = std::time::Instant::now();
         let sat = inst.enc.solve(assumptions)?;
         if trace {
+            use batsat::SolverInterface;
+            let b = inst.enc.solver.batsat_ref();
             eprintln!(
-                "schedule: SAT call {} in {:.3} s, {} cut families, {} cut clauses, {} gaps",
+                "schedule: SAT call {} in {:.3} s, {} cut families, {} cut clauses; solver so far: {} clauses, {} conflicts, {} decisions, {} propagations",
                 if sat { "sat" } else { "unsat" },
                 t.elapsed().as_secs_f64(),
                 inst.cuts.len(),
                 inst.cut_clauses,
-                inst.gaps.len()
+                b.num_clauses(),
+                b.num_conflicts(),
+                b.num_decisions(),
+                b.num_propagations()
             );
         }
         if !sat {
@@ -710,14 +757,22 @@ fn solve_secure(
                 }
             }
         }
+        if trace {
+            eprintln!(
+                "schedule:   {violations} insecure intervals, {} new cut families",
+                new_keys.len()
+            );
+        }
         if violations == 0 {
             return Ok(true);
         }
+        inst.enc.stats.cut_rounds += 1;
         if new_keys.is_empty() {
             // every cut family of these intervals is in: the model cannot have violated them
             return Err(ScheduleError::Solver(
                 "a model violates a security cut already added (an encoder bug)".into(),
-            ));
+            )
+            .into());
         }
         for key in new_keys {
             add_cuts(inst, test, s, key)?;
@@ -745,59 +800,197 @@ pub(crate) fn solve(
     options: &PlannerOptions,
     t0: std::time::Instant,
 ) -> Result<ScheduleOutcome, ScheduleError> {
-    let mut inst = build(s, &g, options.suggest_sensors, options.max_extra_sensors)?;
-    if std::env::var_os("COPLAN_TRACE_SCHEDULE").is_some() {
-        eprintln!(
-            "schedule: built {} variables in {:.3} s",
-            inst.enc.next,
-            t0.elapsed().as_secs_f64()
-        );
-    }
     let test = FocalTest::new(s, &g);
-    let everyone = vec![true; inst.n_agents];
-    let lower = s
-        .agents
-        .iter()
-        .map(|ag| g.distances(g.cell_of(&ag.start))[g.cell_of(&ag.goal)])
-        .max()
-        .unwrap_or(0);
-    let mut base: Vec<Lit> = inst.security.clone();
-    if let Some(&c0) = inst.virtual_count.first() {
-        base.push(!c0);
+    let deadline = options
+        .time_limit
+        .filter(|l| l.is_finite())
+        .map(|l| t0 + std::time::Duration::try_from_secs_f64(l.max(0.0)).unwrap_or_default());
+    let mut search = Search {
+        s,
+        options,
+        test: &test,
+        deadline,
+        t0,
+        infeasible: Vec::new(),
+        done: SearchStatistics::default(),
+        cuts: HashSet::new(),
+        last: None,
+    };
+    match search.run() {
+        Ok(outcome) => Ok(outcome),
+        Err(Halt::Failed(e)) => Err(e),
+        Err(Halt::TimeLimit) => Ok(ScheduleOutcome::Stopped(Stopped {
+            grid: g.clone(),
+            statistics: search.statistics(),
+            infeasible: search.infeasible,
+            seconds: t0.elapsed().as_secs_f64(),
+        })),
     }
-    if std::env::var_os("COPLAN_EAGER_CUTS").is_some() {
-        add_every_cut_family(&mut inst, &test, s, &g, t0)?;
-    }
-    let mut infeasible = Vec::new();
-    let mut extra_allowed = 0;
-    loop {
-        for arrival in lower..=g.ticks {
-            let mut assumptions = base.clone();
-            assumptions.extend(arrival_assumptions(&inst, arrival));
-            if solve_secure(&mut inst, &test, s, &assumptions, &everyone)? {
-                let plan = extract(s, &inst, &test, arrival, infeasible, t0);
-                return Ok(ScheduleOutcome::Found(plan));
-            }
-            if extra_allowed == 0 {
-                infeasible.push(arrival);
-            }
+}
+
+/// The state of one horizon search: the refuted arrivals, the cut families found so far (they
+/// hold on every instance) and what the finished instances' calls did.
+struct Search<'a> {
+    s: &'a Scenario,
+    options: &'a PlannerOptions,
+    test: &'a FocalTest<'a>,
+    deadline: Option<std::time::Instant>,
+    t0: std::time::Instant,
+    infeasible: Vec<usize>,
+    /// The statistics of the instances already dropped.
+    done: SearchStatistics,
+    cuts: HashSet<CutKey>,
+    /// The statistics of the instance in use.
+    last: Option<SearchStatistics>,
+}
+
+impl Search<'_> {
+    /// An instance with every agent at its goal from `arrival` on, and every cut found so far.
+    fn instance(&mut self, arrival: usize) -> Result<Instance, Halt> {
+        let (s, g) = (self.s, self.test.grid());
+        let mut inst = build(s, g, self.options, arrival)?;
+        if let Some(d) = self.deadline {
+            inst.enc.stop_at(d);
         }
-        // no secure schedule: try extra sensors, one more each round
-        if extra_allowed < options.max_extra_sensors && !inst.virtual_count.is_empty() {
-            extra_allowed += 1;
-            base = inst.security.clone();
-            base.push(!inst.virtual_count[extra_allowed]);
-            continue;
+        for &key in &self.cuts {
+            inst.cuts.insert(key);
+            add_cuts(&mut inst, self.test, s, key)?;
         }
-        break;
+        if std::env::var_os("COPLAN_EAGER_CUTS").is_some() {
+            add_every_cut_family(&mut inst, self.test, s, g, self.t0)?;
+        }
+        if std::env::var_os("COPLAN_TRACE_SCHEDULE").is_some() {
+            eprintln!(
+                "schedule: built {} variables for arrival {arrival} at {:.3} s",
+                inst.enc.next,
+                self.t0.elapsed().as_secs_f64()
+            );
+        }
+        Ok(inst)
     }
-    let culprits = culprits(&mut inst, &test, s)?;
-    Ok(ScheduleOutcome::Infeasible(Infeasible {
-        grid: g,
-        culprits,
-        infeasible,
-        seconds: t0.elapsed().as_secs_f64(),
-    }))
+
+    /// Keeps what an instance learnt (its cuts) and did (its statistics) before it is dropped.
+    fn retire(&mut self, inst: &Instance) {
+        let st = inst.statistics();
+        let d = &mut self.done;
+        d.sat_calls += st.sat_calls;
+        d.cut_rounds += st.cut_rounds;
+        d.conflicts += st.conflicts;
+        d.sat_seconds += st.sat_seconds;
+        d.hardest_call = d.hardest_call.max(st.hardest_call);
+        self.cuts.extend(inst.cuts.iter().copied());
+        self.last = None;
+    }
+
+    /// Every instance's statistics summed; the size is the instance in use (or the last).
+    fn statistics(&self) -> SearchStatistics {
+        let mut st = self.done;
+        if let Some(l) = self.last {
+            st.sat_calls += l.sat_calls;
+            st.cut_rounds += l.cut_rounds;
+            st.conflicts += l.conflicts;
+            st.sat_seconds += l.sat_seconds;
+            st.hardest_call = st.hardest_call.max(l.hardest_call);
+            st.variables = l.variables;
+            st.clauses = l.clauses;
+            st.cut_clauses = l.cut_clauses;
+            st.cut_families = l.cut_families;
+        }
+        st
+    }
+
+    /// Solves `inst` under `assumptions` with the security loop, keeping its statistics current.
+    fn secure(&mut self, inst: &mut Instance, assumptions: &[Lit]) -> Result<bool, Halt> {
+        let everyone = vec![true; inst.n_agents];
+        let out = solve_secure(inst, self.test, self.s, assumptions, &everyone);
+        self.last = Some(inst.statistics());
+        out
+    }
+
+    /// The lower bound on the arrival first, on its own instance (smaller: every agent is on a
+    /// path that arrives in time), then every later arrival in order on the whole horizon's
+    /// instance, incrementally; then extra sensors when suggesting; then the culprits.
+    fn run(&mut self) -> Result<ScheduleOutcome, Halt> {
+        let (s, g) = (self.s, self.test.grid());
+        let lower = s
+            .agents
+            .iter()
+            .map(|ag| g.distances(g.cell_of(&ag.start))[g.cell_of(&ag.goal)])
+            .max()
+            .unwrap_or(0)
+            // an arrival past the horizon is impossible: that build fails naming the agent
+            .min(g.ticks);
+        let base = |inst: &Instance, extra: usize| {
+            let mut b = inst.security.clone();
+            if let Some(&c) = inst.virtual_count.get(extra) {
+                b.push(!c);
+            }
+            b
+        };
+        let mut inst = if lower < g.ticks {
+            match self.instance(lower) {
+                Ok(mut tight) => {
+                    let assumptions = base(&tight, 0);
+                    if self.secure(&mut tight, &assumptions)? {
+                        return Ok(self.found(&tight, lower));
+                    }
+                    self.retire(&tight);
+                }
+                // a waypoint or a scheduled sensor out of every path that arrives by `lower`:
+                // that arrival is refuted as surely as by an unsatisfiable call
+                Err(Halt::Failed(
+                    ScheduleError::WaypointOutOfReach { .. }
+                    | ScheduleError::SensorOutOfReach { .. },
+                )) => {}
+                Err(e) => return Err(e),
+            }
+            self.infeasible.push(lower);
+            self.instance(g.ticks)?
+        } else {
+            self.instance(g.ticks)?
+        };
+        let mut extra_allowed = 0;
+        loop {
+            let first = if extra_allowed == 0 && lower < g.ticks {
+                lower + 1
+            } else {
+                lower
+            };
+            for arrival in first..=g.ticks {
+                let mut assumptions = base(&inst, extra_allowed);
+                assumptions.extend(arrival_assumptions(&inst, arrival));
+                if self.secure(&mut inst, &assumptions)? {
+                    return Ok(self.found(&inst, arrival));
+                }
+                if extra_allowed == 0 {
+                    self.infeasible.push(arrival);
+                }
+            }
+            // no secure schedule: try extra sensors, one more each round
+            if extra_allowed < self.options.max_extra_sensors && !inst.virtual_count.is_empty() {
+                extra_allowed += 1;
+                continue;
+            }
+            break;
+        }
+        let culprits = culprits(&mut inst, self.test, s)?;
+        self.last = Some(inst.statistics());
+        Ok(ScheduleOutcome::Infeasible(Infeasible {
+            grid: g.clone(),
+            culprits,
+            infeasible: std::mem::take(&mut self.infeasible),
+            statistics: self.statistics(),
+            seconds: self.t0.elapsed().as_secs_f64(),
+        }))
+    }
+
+    fn found(&mut self, inst: &Instance, arrival: usize) -> ScheduleOutcome {
+        self.last = Some(inst.statistics());
+        let infeasible = std::mem::take(&mut self.infeasible);
+        let mut plan = extract(self.s, inst, self.test, arrival, infeasible, self.t0);
+        plan.statistics = self.statistics();
+        ScheduleOutcome::Found(plan)
+    }
 }
 
 /// The measured alternative to the lazy loop (`COPLAN_EAGER_CUTS=1`, BENCHMARKS.md): every
@@ -842,11 +1035,7 @@ fn add_every_cut_family(
 
 /// Which agents make the problem infeasible: drop one agent's security at a time; when the rest
 /// is then feasible, that agent is a culprit, with an interval it cannot secure in that model.
-fn culprits(
-    inst: &mut Instance,
-    test: &FocalTest,
-    s: &Scenario,
-) -> Result<Vec<Culprit>, ScheduleError> {
+fn culprits(inst: &mut Instance, test: &FocalTest, s: &Scenario) -> Result<Vec<Culprit>, Halt> {
     let mut out = Vec::new();
     for a in 0..inst.n_agents {
         let mut assumptions: Vec<Lit> = inst
@@ -950,6 +1139,7 @@ fn extract(
         sensor_observations: sen,
         extra_sensors,
         security_cuts: inst.cut_clauses,
+        statistics: inst.statistics(),
         seconds: t0.elapsed().as_secs_f64(),
     }
 }

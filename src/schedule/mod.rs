@@ -14,10 +14,14 @@
 //! waypoints, and the arrival at the goal by tick `K` as assumptions, so that one incremental
 //! solver refutes every `K` from the shortest-path lower bound until the first feasible one.
 //! Security is added lazily (counterexample-guided): each model is checked with the exact test,
-//! and every insecure interval adds the cut "observed in `c1` at `k1` and next at `k1 + Δ` ⇒ in a
-//! cell secure from `c1`" for every `k1` and every agent of the same speed (and its mirror image
-//! from `c2`). Every cut is implied by the exact test, so "unsatisfiable" proves that no secure
-//! schedule exists on the grid; the cuts stay for the next horizon. With `--suggest-sensors`,
+//! and every insecure interval adds the cut "in `c1` at `k1` and unobserved until `k1 + Δ` ⇒ in
+//! a cell secure from `c1`" for every `k1` and every agent of the same speed (and its mirror
+//! image from `c2`). Every cut is implied by the exact test, so "unsatisfiable" proves that no
+//! secure schedule exists on the grid. The shortest arrival (the agents' longest shortest path)
+//! is tried first on an instance built for it (every agent on a path that arrives in time);
+//! later arrivals on the whole horizon's instance, incrementally; the cut families carry over.
+//! [`PlannerOptions::time_limit`] stops the search without an answer
+//! ([`ScheduleOutcome::Stopped`]); [`SearchStatistics`] says what the search did. With `--suggest-sensors`,
 //! virtual sensors `v(c, k)` (one observation of any agent in cell `c` at tick `k`) are added
 //! under a cardinality bound raised from 1 until feasible. [`check`] re-verifies every returned
 //! plan by brute force, independently of the encoding.
@@ -44,6 +48,8 @@ pub struct PlannerOptions {
     pub suggest_sensors: bool,
     /// The most extra sensor observations to try. Default 3.
     pub max_extra_sensors: usize,
+    /// Stop after this many seconds of search ([`ScheduleOutcome::Stopped`]); none by default.
+    pub time_limit: Option<f64>,
 }
 
 impl Default for PlannerOptions {
@@ -51,8 +57,32 @@ impl Default for PlannerOptions {
         Self {
             suggest_sensors: false,
             max_extra_sensors: 3,
+            time_limit: None,
         }
     }
+}
+
+/// What the search did: SAT calls, the counterexample rounds and the instance's size.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SearchStatistics {
+    /// SAT calls made (every arrival tick tried, every counterexample round).
+    pub sat_calls: usize,
+    /// Calls whose model was insecure and added cuts.
+    pub cut_rounds: usize,
+    /// Variables of the final instance.
+    pub variables: usize,
+    /// Clauses of the final instance (the model's and the cuts, learnt ones not counted).
+    pub clauses: usize,
+    /// Security cut families added.
+    pub cut_families: usize,
+    /// Security cut clauses added.
+    pub cut_clauses: usize,
+    /// Conflicts the solver went through, over every call.
+    pub conflicts: u64,
+    /// Seconds spent in SAT calls.
+    pub sat_seconds: f64,
+    /// Seconds of the longest single call.
+    pub hardest_call: f64,
 }
 
 /// Agents `agents[0]` and `agents[1]` observe each other at `tick`.
@@ -114,6 +144,8 @@ pub struct GridPlan {
     pub extra_sensors: Vec<ExtraSensor>,
     /// Security cut clauses the lazy encoding added before the model was secure.
     pub security_cuts: usize,
+    /// What the search did.
+    pub statistics: SearchStatistics,
     /// Wall-clock time, seconds.
     pub seconds: f64,
 }
@@ -127,6 +159,21 @@ pub struct Infeasible {
     pub culprits: Vec<Culprit>,
     /// Arrival ticks proven infeasible.
     pub infeasible: Vec<usize>,
+    /// What the search did.
+    pub statistics: SearchStatistics,
+    /// Wall-clock time, seconds.
+    pub seconds: f64,
+}
+
+/// A search stopped at [`PlannerOptions::time_limit`]: no schedule found yet and no proof.
+#[derive(Clone, Debug)]
+pub struct Stopped {
+    /// The grid searched.
+    pub grid: Grid,
+    /// Arrival ticks proven infeasible before the stop.
+    pub infeasible: Vec<usize>,
+    /// What the search did.
+    pub statistics: SearchStatistics,
     /// Wall-clock time, seconds.
     pub seconds: f64,
 }
@@ -137,6 +184,8 @@ pub enum ScheduleOutcome {
     Found(GridPlan),
     /// A proof that none exists on the grid.
     Infeasible(Infeasible),
+    /// The time limit came first: neither a schedule nor a proof.
+    Stopped(Stopped),
 }
 
 /// Why the planner could not run on a scenario (as opposed to [`ScheduleOutcome::Infeasible`],
@@ -228,6 +277,8 @@ impl ScheduleError {
 /// match plan_schedule(&s, &Default::default()).unwrap() {
 ///     ScheduleOutcome::Found(plan) => assert!(!plan.co_observations.is_empty()),
 ///     ScheduleOutcome::Infeasible(why) => panic!("refuted arrivals {:?}", why.infeasible),
+///     // only with `PlannerOptions::time_limit`
+///     ScheduleOutcome::Stopped(stop) => panic!("stopped after {} s", stop.seconds),
 /// }
 /// ```
 pub fn plan_schedule(
