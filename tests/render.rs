@@ -436,3 +436,92 @@ fn time_labels_of_ten_robots_do_not_overlap() {
     }
     assert!(ticks >= 40, "{ticks} time labels drawn");
 }
+
+/// Whether the segment `a`-`b` meets the axis-aligned box `[x0, x1] × [y0, y1]` (Liang-Barsky).
+fn segment_meets_box(a: (f64, f64), b: (f64, f64), (x0, y0, x1, y1): (f64, f64, f64, f64)) -> bool {
+    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for (p, q) in [
+        (-dx, a.0 - x0),
+        (dx, x1 - a.0),
+        (-dy, a.1 - y0),
+        (dy, y1 - a.1),
+    ] {
+        if p == 0.0 {
+            if q < 0.0 {
+                return false;
+            }
+        } else {
+            let r = q / p;
+            if p < 0.0 {
+                t0 = t0.max(r);
+            } else {
+                t1 = t1.min(r);
+            }
+        }
+    }
+    t0 <= t1
+}
+
+#[test]
+fn time_labels_of_ten_robots_cross_no_other_robots_path() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let s = Scenario::from_file(&root.join("scenarios/ten_agents.toml")).unwrap();
+    let settings = coplan::solve::Settings::for_scenario(&s);
+    let sol = coplan::pipeline::optimize(&s, &settings, None, |_| {}).unwrap();
+    let (file, _) = coplan::pipeline::plan_file(&s, &sol, &settings, 1e-4);
+    let svg = String::from_utf8(coplan::render::figure(&s, &file, &[], "svg").unwrap()).unwrap();
+    let attr = |t: &str, name: &str| -> Option<String> {
+        Some(
+            t.split(&format!(" {name}=\""))
+                .nth(1)?
+                .split('"')
+                .next()?
+                .to_string(),
+        )
+    };
+    // every robot's path, by its colour
+    let mut paths: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+    for l in svg.split("<polyline").skip(1) {
+        let (Some(c), Some(pts)) = (attr(l, "stroke"), attr(l, "points")) else {
+            continue;
+        };
+        let pts = pts
+            .split_whitespace()
+            .filter_map(|p| {
+                let (x, y) = p.split_once(',')?;
+                Some((x.parse().ok()?, y.parse().ok()?))
+            })
+            .collect();
+        paths.push((c, pts));
+    }
+    let (mut labels, mut crossing) = (0, Vec::new());
+    for t in svg.split("<text").skip(1) {
+        if !t.contains("class=\"tick\"") {
+            continue;
+        }
+        labels += 1;
+        let (x, y): (f64, f64) = (
+            attr(t, "x").unwrap().parse().unwrap(),
+            attr(t, "y").unwrap().parse().unwrap(),
+        );
+        let text = t.split('>').nth(1).unwrap().split('<').next().unwrap();
+        let colour = attr(t, "fill").unwrap();
+        // the glyphs' box at font size 9: about 5 px a character, 7 px above the baseline
+        let bx = (x, y - 7.0, x + 5.0 * text.len() as f64, y);
+        for (c, pts) in paths.iter().filter(|(c, _)| *c != colour) {
+            if pts.windows(2).any(|w| segment_meets_box(w[0], w[1], bx)) {
+                crossing.push(format!(
+                    "{text} in {colour} at ({x}, {y}) over the {c} path"
+                ));
+                break;
+            }
+        }
+    }
+    assert!(labels >= 30, "{labels} time labels drawn");
+    assert!(
+        crossing.is_empty(),
+        "{} of {labels}: {crossing:?}",
+        crossing.len()
+    );
+}
