@@ -384,25 +384,35 @@ goal = [1, 4]
     assert!(!svg.contains("forbidden halfspace"), "not as text");
 }
 
-/// Issue 28, item 8: with ten robots the time labels stay readable: no two small labels (the
-/// time ticks and the observation times) overlap, and each tick is in its robot's colour.
-#[test]
-fn time_labels_of_ten_robots_do_not_overlap() {
+/// The SVG figure of `scenarios/ten_agents.toml`'s plan.
+fn ten_agents_svg() -> String {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let s = Scenario::from_file(&root.join("scenarios/ten_agents.toml")).unwrap();
     let settings = coplan::solve::Settings::for_scenario(&s);
     let sol = coplan::pipeline::optimize(&s, &settings, None, |_| {}).unwrap();
     let (file, _) = coplan::pipeline::plan_file(&s, &sol, &settings, 1e-4);
-    let svg = String::from_utf8(coplan::render::figure(&s, &file, &[], "svg").unwrap()).unwrap();
-    let attr = |t: &str, name: &str| -> Option<String> {
-        Some(
-            t.split(&format!("{name}=\""))
-                .nth(1)?
-                .split('"')
-                .next()?
-                .to_string(),
-        )
-    };
+    String::from_utf8(coplan::render::figure(&s, &file, &[], "svg").unwrap()).unwrap()
+}
+
+/// The value of attribute `name` in the SVG element text `t` (from its name to the next quote;
+/// `t` may start with the attribute).
+fn svg_attribute(t: &str, name: &str) -> Option<String> {
+    Some(
+        format!(" {t}")
+            .split(&format!(" {name}=\""))
+            .nth(1)?
+            .split('"')
+            .next()?
+            .to_string(),
+    )
+}
+
+/// Issue 28, item 8: with ten robots the time labels stay readable: no two small labels (the
+/// time ticks and the observation times) overlap, and each tick is in its robot's colour.
+#[test]
+fn time_labels_of_ten_robots_do_not_overlap() {
+    let svg = ten_agents_svg();
+    let attr = svg_attribute;
     let mut labels: Vec<(f64, f64)> = Vec::new();
     let mut ticks = 0;
     let path_colours: std::collections::HashSet<String> = svg
@@ -465,21 +475,8 @@ fn segment_meets_box(a: (f64, f64), b: (f64, f64), (x0, y0, x1, y1): (f64, f64, 
 
 #[test]
 fn time_labels_of_ten_robots_cross_no_other_robots_path() {
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    let s = Scenario::from_file(&root.join("scenarios/ten_agents.toml")).unwrap();
-    let settings = coplan::solve::Settings::for_scenario(&s);
-    let sol = coplan::pipeline::optimize(&s, &settings, None, |_| {}).unwrap();
-    let (file, _) = coplan::pipeline::plan_file(&s, &sol, &settings, 1e-4);
-    let svg = String::from_utf8(coplan::render::figure(&s, &file, &[], "svg").unwrap()).unwrap();
-    let attr = |t: &str, name: &str| -> Option<String> {
-        Some(
-            t.split(&format!(" {name}=\""))
-                .nth(1)?
-                .split('"')
-                .next()?
-                .to_string(),
-        )
-    };
+    let svg = ten_agents_svg();
+    let attr = svg_attribute;
     // every robot's path, by its colour
     let mut paths: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
     for l in svg.split("<polyline").skip(1) {
