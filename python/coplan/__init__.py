@@ -30,6 +30,8 @@ from ._coplan import InputError, SolveError
 __version__ = _coplan.__version__
 
 __all__ = [
+    "Decomposition",
+    "Formulation",
     "Generated",
     "InputError",
     "Monitor",
@@ -49,6 +51,10 @@ __all__ = [
 ]
 
 PathLike = Union[str, "os.PathLike[str]"]
+#: The reachability map of :func:`plan` (``coplan plan --formulation``).
+Formulation = Literal["paper", "focal"]
+#: How ADMM's x-update treats the agents (``coplan plan --decomposition``).
+Decomposition = Literal["auto", "coupled", "per_agent"]
 
 
 class Scenario:
@@ -427,6 +433,18 @@ class Plan:
         data = _coplan.render(self.scenario._native, self.to_json(), format)
         return bytes(data).decode("utf-8")
 
+    def _repr_html_(self) -> str:
+        """Jupyter shows a plan as coplan's HTML figure (animated, with the 3-D view for 3-D
+        scenarios), inside an iframe so that its page and script stay its own."""
+        import html as html_module
+
+        page = self.figure("html")
+        return (
+            '<iframe style="width: 100%; height: 640px; border: none" '
+            f'title="coplan plan: {html_module.escape(self.scenario.name)}" '
+            f'srcdoc="{html_module.escape(page, quote=True)}"></iframe>'
+        )
+
     def plot(self, ax=None, *, ellipses: bool = True, observations: bool = True):
         """Draws the plan on a matplotlib axes (a new figure when ``ax`` is None) and returns
         the axes. 3-D scenarios are drawn from above (x, y)."""
@@ -545,7 +563,7 @@ def _trajectory_lists(s: Scenario, trajectories) -> list:
 def plan(
     scenario: Union[Scenario, PathLike, Mapping[str, Any]],
     *,
-    formulation: Optional[str] = None,
+    formulation: Optional[Formulation] = None,
     reachability: Optional[bool] = None,
     time_limit: Optional[float] = None,
     max_iterations: Optional[int] = None,
@@ -553,7 +571,7 @@ def plan(
     tol: Optional[float] = None,
     init: Union["Plan", np.ndarray, None] = None,
     progress: Optional[Callable[[dict], Any]] = None,
-    decomposition: Optional[str] = None,
+    decomposition: Optional[Decomposition] = None,
 ) -> Plan:
     """Plans the scenario as ``coplan plan`` does: the grid schedule planner when the scenario
     has no ``[[schedule]]``, the ADMM optimizer and its refinement, then the independent verifier.

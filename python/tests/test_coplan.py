@@ -526,3 +526,28 @@ def test_monitor_takes_names_with_commas():
     assert m.finish(4.0) == [] and m.summary == (2, 2, 0)
     with pytest.raises(coplan.InputError, match="coordinates"):
         m.report(4.0, "r2", "r,1", [1.0])
+
+
+def test_a_plan_shows_itself_in_jupyter_as_the_html_figure(paper_plan):
+    import html
+
+    shown = paper_plan._repr_html_()
+    assert shown.startswith("<iframe") and shown.endswith("</iframe>")
+    page = html.unescape(shown.split('srcdoc="', 1)[1].rsplit('"', 1)[0])
+    # the page inside is coplan's own HTML figure, whole
+    assert page == paper_plan.figure("html")
+
+
+def test_the_choices_of_plan_are_literal_types():
+    import typing
+
+    hints = typing.get_type_hints(coplan.plan)
+    assert set(typing.get_args(typing.get_args(hints["formulation"])[0])) == {"paper", "focal"}
+    assert set(typing.get_args(typing.get_args(hints["decomposition"])[0])) == {
+        "auto",
+        "coupled",
+        "per_agent",
+    }
+    # every value the type names is one the planner takes
+    for d in typing.get_args(coplan.Decomposition):
+        coplan.plan(coplan.load(PAPER), decomposition=d, max_iterations=5)
