@@ -113,33 +113,24 @@ impl Layout {
         );
     }
 
-    /// A horizontal wall along row `y` with `doors` one-cell gaps.
-    fn wall_row(&mut self, name: &str, y: usize, x_range: (usize, usize), doors: usize) {
-        let (a, b) = x_range;
+    /// A wall with `doors` one-cell gaps along row `at` (`across`: from x = `span.0` to
+    /// `span.1`) or along column `at` (from y = `span.0` to `span.1`).
+    fn wall(&mut self, name: &str, across: bool, at: usize, span: (usize, usize), doors: usize) {
+        let (a, b) = span;
         let mut gaps: Vec<usize> = (0..doors).map(|_| self.rng.random_range(a..b)).collect();
         gaps.sort_unstable();
         gaps.dedup();
-        let mut x = a;
-        for (i, &gx) in gaps.iter().chain(std::iter::once(&b)).enumerate() {
-            if gx > x {
-                self.obstacle_box(&format!("{name}{i}"), (x, y), (gx, y + 1));
+        let mut from = a;
+        for (i, &gap) in gaps.iter().chain(std::iter::once(&b)).enumerate() {
+            if gap > from {
+                let (lo, hi) = if across {
+                    ((from, at), (gap, at + 1))
+                } else {
+                    ((at, from), (at + 1, gap))
+                };
+                self.obstacle_box(&format!("{name}{i}"), lo, hi);
             }
-            x = gx + 1;
-        }
-    }
-
-    /// A vertical wall along column `x` with `doors` one-cell gaps.
-    fn wall_column(&mut self, name: &str, x: usize, y_range: (usize, usize), doors: usize) {
-        let (a, b) = y_range;
-        let mut gaps: Vec<usize> = (0..doors).map(|_| self.rng.random_range(a..b)).collect();
-        gaps.sort_unstable();
-        gaps.dedup();
-        let mut y = a;
-        for (i, &gy) in gaps.iter().chain(std::iter::once(&b)).enumerate() {
-            if gy > y {
-                self.obstacle_box(&format!("{name}{i}"), (x, y), (x + 1, gy));
-            }
-            y = gy + 1;
+            from = gap + 1;
         }
     }
 }
@@ -161,8 +152,8 @@ fn layout_toml(layout: &str, n: usize, robots: usize, seed: u64) -> String {
         }
         "corridors" => {
             let (w1, w2) = (n / 3, (2 * n) / 3);
-            l.wall_row("wa", w1, (0, n), 3);
-            l.wall_row("wb", w2, (0, n), 3);
+            l.wall("wa", true, w1, (0, n), 3);
+            l.wall("wb", true, w2, (0, n), 3);
             for z in 0..n / 6 {
                 // beside a wall, where the corridors are
                 let y = if z % 2 == 0 { w1 + 1 } else { w2 - 1 };
@@ -174,12 +165,12 @@ fn layout_toml(layout: &str, n: usize, robots: usize, seed: u64) -> String {
             let (a, b) = (n / 3, (2 * n) / 3);
             for (i, y) in [a, b].into_iter().enumerate() {
                 for (j, span) in [(0, a), (a + 1, b), (b + 1, n)].into_iter().enumerate() {
-                    l.wall_row(&format!("h{i}{j}-"), y, span, 1);
+                    l.wall(&format!("h{i}{j}-"), true, y, span, 1);
                 }
             }
             for (i, x) in [a, b].into_iter().enumerate() {
                 for (j, span) in [(1, a), (a + 1, b), (b + 1, n - 1)].into_iter().enumerate() {
-                    l.wall_column(&format!("v{i}{j}-"), x, span, 1);
+                    l.wall(&format!("v{i}{j}-"), false, x, span, 1);
                 }
             }
             // a zone at the centre of each room of the middle row

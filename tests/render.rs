@@ -3,6 +3,7 @@
 //! the agents. `.ci/run` installs Debian's `chromium` and sets `COPLAN_REQUIRE_BROWSER=1`, so CI
 //! always runs the browser test; on a machine without Chromium it is skipped with a note.
 
+use coplan::geometry::{Vec3, Zone};
 use coplan::scenario::Scenario;
 use std::path::Path;
 
@@ -447,32 +448,6 @@ fn time_labels_of_ten_robots_do_not_overlap() {
     assert!(ticks >= 40, "{ticks} time labels drawn");
 }
 
-/// Whether the segment `a`-`b` meets the axis-aligned box `[x0, x1] × [y0, y1]` (Liang-Barsky).
-fn segment_meets_box(a: (f64, f64), b: (f64, f64), (x0, y0, x1, y1): (f64, f64, f64, f64)) -> bool {
-    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
-    let (mut t0, mut t1) = (0.0f64, 1.0f64);
-    for (p, q) in [
-        (-dx, a.0 - x0),
-        (dx, x1 - a.0),
-        (-dy, a.1 - y0),
-        (dy, y1 - a.1),
-    ] {
-        if p == 0.0 {
-            if q < 0.0 {
-                return false;
-            }
-        } else {
-            let r = q / p;
-            if p < 0.0 {
-                t0 = t0.max(r);
-            } else {
-                t1 = t1.min(r);
-            }
-        }
-    }
-    t0 <= t1
-}
-
 #[test]
 fn time_labels_of_ten_robots_cross_no_other_robots_path() {
     let svg = ten_agents_svg();
@@ -492,6 +467,7 @@ fn time_labels_of_ten_robots_cross_no_other_robots_path() {
             .collect();
         paths.push((c, pts));
     }
+    let at = |(x, y): (f64, f64)| Vec3::new(x, y, 0.0);
     let (mut labels, mut crossing) = (0, Vec::new());
     for t in svg.split("<text").skip(1) {
         if !t.contains("class=\"tick\"") {
@@ -505,9 +481,15 @@ fn time_labels_of_ten_robots_cross_no_other_robots_path() {
         let text = t.split('>').nth(1).unwrap().split('<').next().unwrap();
         let colour = attr(t, "fill").unwrap();
         // the glyphs' box at font size 9: about 5 px a character, 7 px above the baseline
-        let bx = (x, y - 7.0, x + 5.0 * text.len() as f64, y);
+        let label = Zone::Box {
+            min: Vec3::new(x, y - 7.0, 0.0),
+            max: Vec3::new(x + 5.0 * text.len() as f64, y, 0.0),
+        };
         for (c, pts) in paths.iter().filter(|(c, _)| *c != colour) {
-            if pts.windows(2).any(|w| segment_meets_box(w[0], w[1], bx)) {
+            if pts
+                .windows(2)
+                .any(|w| label.segment_intersects(&at(w[0]), &at(w[1])))
+            {
                 crossing.push(format!(
                     "{text} in {colour} at ({x}, {y}) over the {c} path"
                 ));

@@ -531,6 +531,12 @@ fn a_search_past_its_time_limit_stops_without_an_answer_and_says_what_it_did() {
         ..Default::default()
     };
     let p = found(&s, &options);
+    // a limit past what the clock can hold is no limit (not a stop at once)
+    let far = PlannerOptions {
+        time_limit: Some(1e300),
+        ..Default::default()
+    };
+    assert_eq!(found(&s, &far).arrival, p.arrival);
     let st = p.statistics;
     assert_eq!(st.sat_calls, st.cut_rounds + p.infeasible.len() + 1);
     assert_eq!(st.cut_clauses, p.security_cuts);

@@ -1,6 +1,7 @@
 //! A self-contained SVG of a plan: boundary, obstacles, forbidden zones, sensors, trajectories,
 //! observation links and reachability ellipses coloured by margin (top view for 3-D).
 
+use crate::geometry::box_index::BoxIndex;
 use crate::geometry::{ReachabilityEllipse, Vec3, Zone};
 use crate::plan::PlanFile;
 use crate::scenario::{Boundary, Scenario};
@@ -600,12 +601,12 @@ impl Canvas {
     /// four is clear: with many robots a crowded spot keeps its dots and the labels that fit).
     fn time_ticks(&mut self, s: &Scenario, plan: &PlanFile) {
         let every = (1.0 / s.dt).round().max(1.0) as usize;
-        let paths = PathIndex::new(
-            plan.agents
-                .iter()
-                .map(|a| a.trajectory.iter().map(|p| self.tx(&vec_of(p))).collect())
-                .collect(),
-        );
+        let drawn: Vec<Vec<(f64, f64)>> = plan
+            .agents
+            .iter()
+            .map(|a| a.trajectory.iter().map(|p| self.tx(&vec_of(p))).collect())
+            .collect();
+        let paths = PathIndex::new(&drawn);
         for (i, a) in plan.agents.iter().enumerate() {
             let c = super::agent_colour(i);
             for (j, p) in a.trajectory.iter().enumerate().step_by(every) {
@@ -747,75 +748,44 @@ fn xml(s: &str) -> String {
         .replace('"', "&quot;")
 }
 
-/// The robots' paths on the canvas, bucketed by 40-pixel squares, to ask which of them cross
-/// a label's box without testing every segment.
+/// The robots' path segments on the canvas, in a [`BoxIndex`] of their bounding boxes, to ask
+/// which of them cross a label's box without testing every segment.
 struct PathIndex {
-    paths: Vec<Vec<(f64, f64)>>,
-    buckets: std::collections::HashMap<(i64, i64), Vec<(usize, usize)>>,
+    /// Every segment: its agent and its two ends (canvas pixels, `z = 0`).
+    segments: Vec<(usize, Vec3, Vec3)>,
+    index: BoxIndex,
 }
 
 impl PathIndex {
-    const BUCKET: f64 = 40.0;
-
-    fn new(paths: Vec<Vec<(f64, f64)>>) -> Self {
-        let mut buckets: std::collections::HashMap<(i64, i64), Vec<(usize, usize)>> =
-            std::collections::HashMap::new();
-        for (a, path) in paths.iter().enumerate() {
-            for (k, w) in path.windows(2).enumerate() {
-                let (x0, x1) = (w[0].0.min(w[1].0), w[0].0.max(w[1].0));
-                let (y0, y1) = (w[0].1.min(w[1].1), w[0].1.max(w[1].1));
-                for key in Self::keys((x0, y0, x1, y1)) {
-                    buckets.entry(key).or_default().push((a, k));
-                }
-            }
-        }
-        Self { paths, buckets }
-    }
-
-    /// The buckets a box `(x0, y0, x1, y1)` touches (none for a box that is not finite).
-    fn keys((x0, y0, x1, y1): (f64, f64, f64, f64)) -> impl Iterator<Item = (i64, i64)> {
-        let finite = [x0, y0, x1, y1].iter().all(|v| v.is_finite());
-        let cell = |v: f64| (v / Self::BUCKET).floor() as i64;
-        let (i0, i1, j0, j1) = if finite {
-            (cell(x0), cell(x1), cell(y0), cell(y1))
-        } else {
-            (0, -1, 0, -1)
-        };
-        (i0..=i1).flat_map(move |i| (j0..=j1).map(move |j| (i, j)))
-    }
-
-    /// Whether a path other than agent `own`'s meets the box `(x0, y0, x1, y1)`.
-    fn crosses_other(&self, own: usize, bx: (f64, f64, f64, f64)) -> bool {
-        Self::keys(bx).any(|key| {
-            self.buckets.get(&key).is_some_and(|segs| {
-                segs.iter().any(|&(a, k)| {
-                    a != own && segment_meets_box(self.paths[a][k], self.paths[a][k + 1], bx)
-                })
+    fn new(paths: &[Vec<(f64, f64)>]) -> Self {
+        let at = |(x, y): (f64, f64)| Vec3::new(x, y, 0.0);
+        let segments: Vec<(usize, Vec3, Vec3)> = paths
+            .iter()
+            .enumerate()
+            .flat_map(|(a, path)| path.windows(2).map(move |w| (a, at(w[0]), at(w[1]))))
+            .collect();
+        let boxes: Vec<Zone> = segments
+            .iter()
+            .map(|(_, p, q)| Zone::Box {
+                min: p.inf(q),
+                max: p.sup(q),
             })
+            .collect();
+        Self {
+            index: BoxIndex::new(&boxes),
+            segments,
+        }
+    }
+
+    /// Whether a path other than agent `own`'s meets the box `[x0, x1] × [y0, y1]`.
+    fn crosses_other(&self, own: usize, (x0, y0, x1, y1): (f64, f64, f64, f64)) -> bool {
+        let (min, max) = (Vec3::new(x0, y0, 0.0), Vec3::new(x1, y1, 0.0));
+        let mut near = Vec::new();
+        self.index.overlapping(&min, &max, &mut near);
+        let label = Zone::Box { min, max };
+        near.iter().any(|&i| {
+            let (a, p, q) = &self.segments[i];
+            *a != own && label.segment_intersects(p, q)
         })
     }
-}
-
-/// Whether the segment `a`-`b` meets the box `[x0, x1] × [y0, y1]` (Liang-Barsky clipping: the
-/// segment's parameter interval inside each of the four slabs, intersected).
-fn segment_meets_box(a: (f64, f64), b: (f64, f64), (x0, y0, x1, y1): (f64, f64, f64, f64)) -> bool {
-    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
-    let (mut t0, mut t1) = (0.0f64, 1.0f64);
-    for (p, q) in [
-        (-dx, a.0 - x0),
-        (dx, x1 - a.0),
-        (-dy, a.1 - y0),
-        (dy, y1 - a.1),
-    ] {
-        if p == 0.0 {
-            if q < 0.0 {
-                return false;
-            }
-        } else if p < 0.0 {
-            t0 = t0.max(q / p);
-        } else {
-            t1 = t1.min(q / p);
-        }
-    }
-    t0 <= t1
 }

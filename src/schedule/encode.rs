@@ -288,8 +288,8 @@ fn positions(s: &Scenario, g: &Grid, arrival: usize) -> Result<Instance, Schedul
     for a in 0..n {
         for k in 0..=ticks {
             let mut lits = Vec::new();
+            let left = arrival.min(ticks).saturating_sub(k);
             for c in 0..cells {
-                let left = arrival.min(ticks).saturating_sub(k);
                 if g.free[c] && from_start[a][c] <= k && to_goal[a][c] <= left {
                     let l = enc.var();
                     x[(a * (ticks + 1) + k) * cells + c] = l.vidx32();
@@ -801,10 +801,11 @@ pub(crate) fn solve(
     t0: std::time::Instant,
 ) -> Result<ScheduleOutcome, ScheduleError> {
     let test = FocalTest::new(s, &g);
+    // a limit past what an Instant holds (or infinite) is no limit
     let deadline = options
         .time_limit
-        .filter(|l| l.is_finite())
-        .map(|l| t0 + std::time::Duration::try_from_secs_f64(l.max(0.0)).unwrap_or_default());
+        .and_then(|l| std::time::Duration::try_from_secs_f64(l.max(0.0)).ok())
+        .and_then(|d| t0.checked_add(d));
     let mut search = Search {
         s,
         options,
@@ -871,32 +872,15 @@ impl Search<'_> {
 
     /// Keeps what an instance learnt (its cuts) and did (its statistics) before it is dropped.
     fn retire(&mut self, inst: &Instance) {
-        let st = inst.statistics();
-        let d = &mut self.done;
-        d.sat_calls += st.sat_calls;
-        d.cut_rounds += st.cut_rounds;
-        d.conflicts += st.conflicts;
-        d.sat_seconds += st.sat_seconds;
-        d.hardest_call = d.hardest_call.max(st.hardest_call);
+        self.done = self.done.followed_by(&inst.statistics());
         self.cuts.extend(inst.cuts.iter().copied());
         self.last = None;
     }
 
     /// Every instance's statistics summed; the size is the instance in use (or the last).
     fn statistics(&self) -> SearchStatistics {
-        let mut st = self.done;
-        if let Some(l) = self.last {
-            st.sat_calls += l.sat_calls;
-            st.cut_rounds += l.cut_rounds;
-            st.conflicts += l.conflicts;
-            st.sat_seconds += l.sat_seconds;
-            st.hardest_call = st.hardest_call.max(l.hardest_call);
-            st.variables = l.variables;
-            st.clauses = l.clauses;
-            st.cut_clauses = l.cut_clauses;
-            st.cut_families = l.cut_families;
-        }
-        st
+        self.last
+            .map_or(self.done, |last| self.done.followed_by(&last))
     }
 
     /// Solves `inst` under `assumptions` with the security loop, keeping its statistics current.

@@ -85,6 +85,21 @@ pub struct SearchStatistics {
     pub hardest_call: f64,
 }
 
+impl SearchStatistics {
+    /// The calls of `self` and then of `later` (another instance's): counts and times summed,
+    /// the size `later`'s.
+    pub fn followed_by(&self, later: &SearchStatistics) -> SearchStatistics {
+        SearchStatistics {
+            sat_calls: self.sat_calls + later.sat_calls,
+            cut_rounds: self.cut_rounds + later.cut_rounds,
+            conflicts: self.conflicts + later.conflicts,
+            sat_seconds: self.sat_seconds + later.sat_seconds,
+            hardest_call: self.hardest_call.max(later.hardest_call),
+            ..*later
+        }
+    }
+}
+
 /// Agents `agents[0]` and `agents[1]` observe each other at `tick`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub struct GridCoObservation {
