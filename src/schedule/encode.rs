@@ -255,9 +255,9 @@ fn build(
 
 /// One-hot cell literals for the cells each agent can be in at each tick: reachable from its
 /// start by then, and able to reach its goal by `arrival` (only the goal from then on). The
-/// arrival is built into the domains rather than assumed: an instance per arrival tick is
-/// smaller than one for the whole horizon (about 1.7 times less CPU on the crossings of
-/// `benches/schedule.rs` at 20 x 20, BENCHMARKS.md), and the cuts carry over.
+/// arrival is built into the domains rather than assumed: an instance for the shortest
+/// arrival is smaller than the whole horizon's (the outer robots' domains about a third), and
+/// the cuts carry over (BENCHMARKS.md, "Grid schedule planner over five layouts").
 fn positions(s: &Scenario, g: &Grid, arrival: usize) -> Result<Instance, ScheduleError> {
     let (n, ticks, cells) = (s.agents.len(), g.ticks, g.len());
     let mut enc = Encoder {
