@@ -7,11 +7,13 @@
 //!   event parser: comments, quotes, block or flow lists and mappings as YAML has them), and
 //!   must be a flat mapping of scalars and lists of scalars; aliases are refused, never
 //!   expanded.
-//! - **The image** (`OccupancyGrid`): binary (`P5`, 8 or 16 bit) or ASCII (`P2`) PGM, or PNG
-//!   (told apart by the file's first bytes; decoded by the `png` crate, its dimensions checked
-//!   before the pixels are; grey, grey + alpha, RGB, RGBA or palette, 1-16 bit: a pixel's value
-//!   is the mean of its colour samples, the alpha ignored, as `map_server` does). A pixel
-//!   `v` of maximum `M` has occupancy `p = (M − v)/M` (`p = v/M` with `negate: 1`); it is
+//! - **The image** (`OccupancyGrid`): PGM (`P5` binary 8 or 16 bit, `P2` ASCII) or the other
+//!   Netpbm formats `map_server` reads (bitmaps `P1`/`P4`, colour `P3`/`P6`, `P7`), or PNG
+//!   (told apart by the file's first bytes), decoded by the `image` crate, the dimensions
+//!   checked from the header before the pixels are decoded. Grey, grey + alpha, RGB, RGBA or
+//!   palette, 1-16 bit: a pixel's value is the mean of its colour samples, the alpha ignored,
+//!   as `map_server` does. A pixel `v` of the file's maximum `M` (its own sample, not the
+//!   decoder's rescaled one: `GreyImage::from_decoder`) has occupancy `p = (M − v)/M` (`p = v/M` with `negate: 1`); it is
 //!   occupied when `p > occupied_thresh`, free when `p < free_thresh`, unknown otherwise, as
 //!   `map_server` decides. Unknown cells are obstacles unless asked otherwise (a robot should
 //!   not plan through space nobody has seen). In `scale` mode the cells between the thresholds
@@ -407,7 +409,7 @@ fn scalar_list(
     }
 }
 
-/// A greyscale image.
+/// A greyscale image: each pixel the sum of its colour samples, `max` the largest such sum.
 struct GreyImage {
     width: usize,
     height: usize,
@@ -424,126 +426,93 @@ fn size_accepted(width: usize, height: usize) -> bool {
 }
 
 impl GreyImage {
-    /// A PNG image, as `map_server` reads one: each pixel the sum of its colour samples (a
-    /// mean once divided by `max`, the samples' maximum times their count), alpha ignored.
-    /// Palettes and bit depths under 8 are expanded by the decoder; the dimensions are checked
-    /// against [`MAX_MAP_CELLS`] from the header, before the pixels are decoded.
-    fn from_png(bytes: &[u8], file: &str) -> Result<GreyImage, InputError> {
+    /// A PNG image (the bytes start with its signature) or a Netpbm one (PGM, and PBM, PPM or
+    /// PAM, which `map_server` reads too), decoded by the `image` crate.
+    fn decode(bytes: &[u8], file: &str) -> Result<GreyImage, InputError> {
         let bad = |m: String| InputError::new(file, "-", m);
-        let mut decoder = png::Decoder::new(std::io::Cursor::new(bytes));
-        decoder.set_transformations(png::Transformations::EXPAND);
-        let mut reader = decoder
-            .read_info()
-            .map_err(|e| bad(format!("not a readable PNG image: {e}")))?;
-        let (width, height) = (reader.info().width as usize, reader.info().height as usize);
-        if !size_accepted(width, height) {
-            return Err(bad(format!(
-                "{width} x {height} pixels: expected 1 to {MAX_MAP_CELLS} cells"
-            )));
-        }
-        let size = reader
-            .output_buffer_size()
-            .ok_or_else(|| bad("the PNG image is too large to decode".into()))?;
-        let mut buf = vec![0; size];
-        let frame = reader
-            .next_frame(&mut buf)
-            .map_err(|e| bad(format!("not a readable PNG image: {e}")))?;
-        let colours = match frame.color_type {
-            png::ColorType::Grayscale | png::ColorType::GrayscaleAlpha => 1,
-            png::ColorType::Rgb | png::ColorType::Rgba | png::ColorType::Indexed => 3,
-        };
-        let samples = frame.color_type.samples();
-        let wide = frame.bit_depth == png::BitDepth::Sixteen;
-        let sample = |row: &[u8], k: usize| {
-            if wide {
-                u32::from(u16::from_be_bytes([row[2 * k], row[2 * k + 1]]))
-            } else {
-                u32::from(row[k])
-            }
-        };
-        let mut pixels = Vec::with_capacity(width * height);
-        for row in buf.chunks(frame.line_size).take(height) {
-            for c in 0..width {
-                pixels.push((0..colours).map(|k| sample(row, c * samples + k)).sum());
-            }
-        }
-        let max = if wide { 65535 } else { 255 } * colours as u32;
-        Ok(GreyImage {
-            width,
-            height,
-            max,
-            pixels,
-        })
-    }
-
-    /// `P5` (binary) or `P2` (ASCII) PGM.
-    fn from_pgm(bytes: &[u8], file: &str) -> Result<GreyImage, InputError> {
-        let bad = |m: String| InputError::new(file, "-", m);
-        let mut pos = 0;
-        let magic = pgm_token(bytes, &mut pos).ok_or_else(|| bad("empty file".into()))?;
-        let binary = match magic.as_str() {
-            "P5" => true,
-            "P2" => false,
-            other => {
-                return Err(bad(format!(
-                    "`{other}` is not a PGM image (expected P5 or P2)"
-                )))
-            }
-        };
-        let mut header = [0usize; 3];
-        for (k, name) in ["width", "height", "maximum value"].iter().enumerate() {
-            let t = pgm_token(bytes, &mut pos)
-                .ok_or_else(|| bad(format!("the header ends before its {name}")))?;
-            header[k] = t
-                .parse()
-                .map_err(|_| bad(format!("the header's {name} `{t}` is not a whole number")))?;
-        }
-        let [width, height, max] = header;
-        if !size_accepted(width, height) {
-            return Err(bad(format!(
-                "{width} x {height} pixels: expected 1 to {MAX_MAP_CELLS} cells"
-            )));
-        }
-        if max == 0 || max > 65535 {
-            return Err(bad(format!("maximum value {max}: expected 1 to 65535")));
-        }
-        let n = width * height;
-        let pixels = if binary {
-            pos += 1; // the single whitespace after the header
-            let size = if max < 256 { 1 } else { 2 };
-            let data = bytes.get(pos..pos + n * size).ok_or_else(|| {
+        if bytes.starts_with(PNG_SIGNATURE) {
+            let decoder = image::codecs::png::PngDecoder::new(std::io::Cursor::new(bytes))
+                .map_err(|e| bad(format!("not a readable PNG image: {e}")))?;
+            GreyImage::from_decoder(decoder, None, file)
+        } else {
+            let decoder = image::codecs::pnm::PnmDecoder::new(bytes).map_err(|e| {
                 bad(format!(
-                    "the pixel data is shorter than {width} x {height} x {size} bytes"
+                    "not a PGM (or other Netpbm) or PNG image: {}",
+                    first_line(&e)
                 ))
             })?;
-            if size == 1 {
-                data.iter().map(|&b| b as u32).collect()
-            } else {
-                data.chunks_exact(2)
-                    .map(|c| u32::from(c[0]) << 8 | u32::from(c[1]))
-                    .collect()
-            }
-        } else {
-            let mut px = Vec::with_capacity(n);
-            for k in 0..n {
-                let t = pgm_token(bytes, &mut pos)
-                    .ok_or_else(|| bad(format!("the image ends after {k} of {n} pixels")))?;
-                px.push(
-                    t.parse()
-                        .map_err(|_| bad(format!("pixel {k} `{t}` is not a whole number")))?,
-                );
-            }
-            px
-        };
-        if let Some((k, v)) = pixels.iter().enumerate().find(|(_, &v)| v > max as u32) {
+            let file_max = decoder.header().maximal_sample();
+            GreyImage::from_decoder(decoder, Some(file_max), file)
+        }
+    }
+
+    /// The pixels of a decoder, as `map_server` reads an image: each pixel the sum of its
+    /// colour samples (a mean once divided by `max`, the samples' maximum times their count),
+    /// alpha ignored. The dimensions are checked against [`MAX_MAP_CELLS`] from the header,
+    /// before the pixels are decoded.
+    ///
+    /// **Samples as the file wrote them.** The decoder rescales a Netpbm file's samples of
+    /// maximum `M` (`file_max`) to the full range `T` = 255 or 65535: `v' = round(v·T/M)` in
+    /// single precision. Since `T/M ≥ 1` the map is one-to-one and `v = round(v'·M/T)` recovers
+    /// the file's sample whenever `|v' − v·T/M|·M/T < 1/2`: always for 8-bit samples (the
+    /// single-precision error is below 2e-5 there), and for 16-bit ones when `M ≤ 64528`
+    /// (the error is below 0.008 of a level); above that the value is within one level in
+    /// 65535 of the file's. So a pixel's occupancy is the exact `(M − v)/M` of the file, not the
+    /// rescaled one, whatever `M`. A sample above `M` (which the format forbids) is clamped to
+    /// `M` by the decoder.
+    fn from_decoder(
+        decoder: impl image::ImageDecoder,
+        file_max: Option<u32>,
+        file: &str,
+    ) -> Result<GreyImage, InputError> {
+        use image::ColorType;
+        let bad = |m: String| InputError::new(file, "-", m);
+        let (w, h) = decoder.dimensions();
+        let (width, height) = (w as usize, h as usize);
+        if !size_accepted(width, height) {
             return Err(bad(format!(
-                "pixel {k} is {v}, above the maximum value {max}"
+                "{width} x {height} pixels: expected 1 to {MAX_MAP_CELLS} cells"
             )));
         }
+        let colour = decoder.color_type();
+        let colours = match colour {
+            ColorType::L8 | ColorType::La8 | ColorType::L16 | ColorType::La16 => 1,
+            ColorType::Rgb8 | ColorType::Rgba8 | ColorType::Rgb16 | ColorType::Rgba16 => 3,
+            other => return Err(bad(format!("pixels of type {other:?} are not supported"))),
+        };
+        let wide = colour.bytes_per_pixel() / colour.channel_count() == 2;
+        let pixel_bytes = usize::from(colour.bytes_per_pixel());
+        let mut buf = vec![0u8; width * height * pixel_bytes];
+        decoder.read_image(&mut buf).map_err(|e| match e {
+            image::ImageError::IoError(e) if e.kind() == std::io::ErrorKind::UnexpectedEof => bad(
+                format!("the image ends before its {width} x {height} pixels"),
+            ),
+            e => bad(format!("cannot decode the image: {}", first_line(&e))),
+        })?;
+        let decoded_max: u32 = if wide { 65535 } else { 255 };
+        let file_max = file_max.unwrap_or(decoded_max);
+        let as_written = |v: u32| -> u32 {
+            if file_max == decoded_max {
+                v
+            } else {
+                (f64::from(v) * f64::from(file_max) / f64::from(decoded_max)).round() as u32
+            }
+        };
+        let sample = |px: &[u8], k: usize| -> u32 {
+            if wide {
+                u32::from(u16::from_ne_bytes([px[2 * k], px[2 * k + 1]]))
+            } else {
+                u32::from(px[k])
+            }
+        };
+        let pixels = buf
+            .chunks_exact(pixel_bytes)
+            .map(|px| (0..colours).map(|k| as_written(sample(px, k))).sum())
+            .collect();
         Ok(GreyImage {
             width,
             height,
-            max: max as u32,
+            max: file_max * colours as u32,
             pixels,
         })
     }
@@ -574,53 +543,21 @@ impl GreyImage {
     }
 }
 
-/// The next whitespace-separated header or ASCII token (`#` comments skipped).
-fn pgm_token(bytes: &[u8], pos: &mut usize) -> Option<String> {
-    loop {
-        while *pos < bytes.len() && bytes[*pos].is_ascii_whitespace() {
-            *pos += 1;
-        }
-        if *pos < bytes.len() && bytes[*pos] == b'#' {
-            while *pos < bytes.len() && bytes[*pos] != b'\n' {
-                *pos += 1;
-            }
-            continue;
-        }
-        break;
-    }
-    let start = *pos;
-    while *pos < bytes.len() && !bytes[*pos].is_ascii_whitespace() {
-        *pos += 1;
-    }
-    (*pos > start).then(|| String::from_utf8_lossy(&bytes[start..*pos]).into_owned())
+/// A decoder's message on one line (errors are printed one to a line).
+fn first_line(e: &image::ImageError) -> String {
+    e.to_string().lines().next().unwrap_or_default().to_string()
 }
 
 impl OccupancyGrid {
-    /// The cells of a PGM image (`file` names it in errors) as `map_server` reads them with
-    /// `info`'s thresholds.
-    pub fn from_pgm(
-        bytes: &[u8],
-        file: &str,
-        info: &RosMapInfo,
-        unknown: UnknownCells,
-    ) -> Result<OccupancyGrid, InputError> {
-        Ok(GreyImage::from_pgm(bytes, file)?.occupancy(info, unknown))
-    }
-
-    /// The cells of a PGM or PNG image (PNG when the bytes start with its signature), as
-    /// [`OccupancyGrid::from_pgm`] reads a PGM.
+    /// The cells of a PNG or Netpbm image (PNG when the bytes start with its signature; `file`
+    /// names it in errors) as `map_server` reads them with `info`'s thresholds.
     pub fn from_image(
         bytes: &[u8],
         file: &str,
         info: &RosMapInfo,
         unknown: UnknownCells,
     ) -> Result<OccupancyGrid, InputError> {
-        let image = if bytes.starts_with(PNG_SIGNATURE) {
-            GreyImage::from_png(bytes, file)?
-        } else {
-            GreyImage::from_pgm(bytes, file)?
-        };
-        Ok(image.occupancy(info, unknown))
+        Ok(GreyImage::decode(bytes, file)?.occupancy(info, unknown))
     }
 
     /// The grid with `k × k` blocks merged: a block is occupied when any of its cells is (the
@@ -830,4 +767,41 @@ pub fn import(
         map,
         obstacles: rects.len(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::GreyImage;
+
+    /// A binary PGM of maximum `max` whose pixels are `0, 1, …, max`.
+    fn every_level(max: u32) -> Vec<u8> {
+        let mut pgm = format!("P5\n{} 1\n{max}\n", max + 1).into_bytes();
+        for v in 0..=max {
+            if max < 256 {
+                pgm.push(v as u8);
+            } else {
+                pgm.extend((v as u16).to_be_bytes());
+            }
+        }
+        pgm
+    }
+
+    /// The decoder rescales samples to the full range; every sample of the file is recovered
+    /// exactly for every 8-bit maximum and for 16-bit maxima up to 64528, and to within one
+    /// level above (what `GreyImage::from_decoder`'s comment claims).
+    #[test]
+    fn every_sample_of_the_file_is_recovered_from_the_decoders_rescaled_one() {
+        let mut maxima: Vec<u32> = (1..=255).collect();
+        maxima.extend((256..=64528).step_by(997));
+        maxima.extend([257, 4095, 32767, 64527, 64528, 64529, 65000, 65534, 65535]);
+        for max in maxima {
+            let image = GreyImage::decode(&every_level(max), "t.pgm").unwrap();
+            assert_eq!(image.max, max);
+            for (v, &got) in image.pixels.iter().enumerate() {
+                let off = (i64::from(got) - v as i64).abs();
+                let bound = if max <= 64528 { 0 } else { 1 };
+                assert!(off <= bound, "maximum {max}: sample {v} read as {got}");
+            }
+        }
+    }
 }

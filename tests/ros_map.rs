@@ -95,12 +95,20 @@ fn random_maps_become_exact_rectangle_covers() {
     let dir = tmp("random");
     for case in 0..60 {
         let (width, height) = (rng.random_range(1..30), rng.random_range(1..30));
-        let max = if case % 3 == 2 { 65535 } else { 255 };
-        // blobs of dark pixels on light ones, with grey (unknown) noise
+        // map_saver's 255, 16 bits, and maxima the decoder rescales (1 is a bitmap in grey)
+        let max = match case % 5 {
+            0 => 255,
+            1 => rng.random_range(2..255),
+            2 => 65535,
+            3 => rng.random_range(256..=64528),
+            _ => 1,
+        };
+        // blobs of dark pixels on light ones, with grey (unknown) noise and any level
         let pixels: Vec<u32> = (0..width * height)
             .map(|_| match rng.random_range(0..10) {
                 0..=2 => 0,
                 3 => max / 2,
+                4 => rng.random_range(0..=max),
                 _ => max,
             })
             .collect();
@@ -112,8 +120,17 @@ fn random_maps_become_exact_rectangle_covers() {
         };
         let ascii = case % 4 == 1;
         write_pgm(&dir.join("map.pgm"), &im, ascii);
-        let negate = case % 5 == 4;
-        let (occ, free) = (rng.random_range(0.5..0.9), rng.random_range(0.05..0.4));
+        let negate = case % 7 == 3;
+        let (mut occ, free) = (rng.random_range(0.5..0.9), rng.random_range(0.05..0.4));
+        if case % 3 == 0 {
+            // a threshold exactly at a level of the file: decided on the file's sample, not
+            // on a rescaled one
+            let v = im.pixels[rng.random_range(0..width * height)];
+            let level = f64::from(max - v) / f64::from(max);
+            if level >= free {
+                occ = level;
+            }
+        }
         let (ox, oy, yaw): (f64, f64, f64) = (
             rng.random_range(-5.0..5.0),
             rng.random_range(-5.0..5.0),
@@ -401,7 +418,7 @@ fn bad_maps_name_the_file_and_the_field() {
     check(
         "image: short.pgm\nresolution: 0.1\norigin: [0, 0, 0]\n",
         "-",
-        "shorter",
+        "ends before its 4 x 3 pixels",
     );
     std::fs::write(dir.join("png.pgm"), b"\x89PNG....").unwrap();
     check(
@@ -409,12 +426,65 @@ fn bad_maps_name_the_file_and_the_field() {
         "-",
         "not a PGM",
     );
-    std::fs::write(dir.join("big.pgm"), b"P2\n2 1\n10\n3 11\n").unwrap();
+    std::fs::write(dir.join("bad.pgm"), b"P2\n2 1\n255\n3 x\n").unwrap();
     check(
-        "image: big.pgm\nresolution: 0.1\norigin: [0, 0, 0]\n",
+        "image: bad.pgm\nresolution: 0.1\norigin: [0, 0, 0]\n",
         "-",
-        "above the maximum",
+        "cannot decode",
     );
+}
+
+/// The other Netpbm images map_server reads: a bitmap (`P1`, `P4`: 1 is black) and colour
+/// (`P3`, `P6`: the mean of the three samples), and a sample above the header's maximum,
+/// which the decoder clamps to it.
+#[test]
+fn bitmaps_and_colour_netpbm_maps_read_as_map_server_does() {
+    let dir = tmp("netpbm");
+    let cases: [(&str, &[u8], &[bool]); 5] = [
+        ("p1", b"P1\n3 1\n1 0 1\n", &[true, false, true]),
+        ("p4", b"P4\n3 1\n\xa0", &[true, false, true]),
+        // means 0, 170, 85 of 255: occupancy 1, 1/3, 2/3
+        (
+            "p3",
+            b"P3\n3 1\n255\n0 0 0 255 255 0 0 255 0\n",
+            &[true, true, true],
+        ),
+        (
+            "p6",
+            b"P6\n2 1\n255\n\x00\x00\x00\xff\xff\xff",
+            &[true, false],
+        ),
+        ("over", b"P2\n2 1\n10\n3 11\n", &[true, false]),
+    ];
+    for (name, image, want) in cases {
+        std::fs::write(dir.join(format!("{name}.pnm")), image).unwrap();
+        // thresholds that make the grey of P3 (1/3 and 2/3) unknown, read as obstacles
+        std::fs::write(
+            dir.join("m.yaml"),
+            format!("image: {name}.pnm\nresolution: 0.1\norigin: [0, 0, 0]\n"),
+        )
+        .unwrap();
+        let map = RosMap::load(&dir.join("m.yaml"), UnknownCells::Obstacle)
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(map.grid.occupied, want, "{name}");
+    }
+}
+
+/// A threshold exactly at a level of a file whose maximum is not 255 is decided on the file's
+/// sample (the decoder's rescaled `round(35 · 255/100) = 89` would read as occupancy
+/// 0.651 > 0.65).
+#[test]
+fn a_threshold_at_a_level_is_decided_on_the_files_sample() {
+    let dir = tmp("level");
+    std::fs::write(dir.join("m.pgm"), b"P5\n2 1\n100\n\x23\x22").unwrap();
+    std::fs::write(
+        dir.join("m.yaml"),
+        "image: m.pgm\nresolution: 0.1\norigin: [0, 0, 0]\noccupied_thresh: 0.65\n",
+    )
+    .unwrap();
+    // 35 of 100 is occupancy 0.65 exactly: not above 0.65, so unknown (free here); 34 is 0.66
+    let map = RosMap::load(&dir.join("m.yaml"), UnknownCells::Free).unwrap();
+    assert_eq!(map.grid.occupied, [false, true]);
 }
 
 /// A warehouse map (a 10 m square at 0.25 m, two racks and a wall stub) imported into a
