@@ -13,11 +13,12 @@
 //!   checked from the header before the pixels are decoded. Grey, grey + alpha, RGB, RGBA or
 //!   palette, 1-16 bit: a pixel's value is the mean of its colour samples, the alpha ignored,
 //!   as `map_server` does. A pixel `v` of the file's maximum `M` (its own sample, not the
-//!   decoder's rescaled one: `GreyImage::from_decoder`) has occupancy `p = (M − v)/M` (`p = v/M` with `negate: 1`); it is
-//!   occupied when `p > occupied_thresh`, free when `p < free_thresh`, unknown otherwise, as
-//!   `map_server` decides. Unknown cells are obstacles unless asked otherwise (a robot should
-//!   not plan through space nobody has seen). In `scale` mode the cells between the thresholds
-//!   are partly occupied rather than unknown; coplan treats them as unknown all the same.
+//!   decoder's rescaled one: `GreyImage::from_decoder`) has occupancy `p = (M − v)/M`
+//!   (`p = v/M` with `negate: 1`); it is occupied when `p > occupied_thresh`, free when
+//!   `p < free_thresh`, unknown otherwise, as `map_server` decides. Unknown cells are
+//!   obstacles unless asked otherwise (a robot should not plan through space nobody has
+//!   seen). In `scale` mode the cells between the thresholds are partly occupied rather than
+//!   unknown; coplan treats them as unknown all the same.
 //! - **The obstacles** (`occupied_rectangles`): occupied cells merged into disjoint rectangles:
 //!   runs of occupied cells along each image row, then runs with the same columns on
 //!   consecutive rows. Their union is exactly the occupied cells. `coarsen = k` first merges
