@@ -129,6 +129,7 @@ pub fn plan_file(s: &Scenario, sol: &Outcome, settings: &Settings, tol: f64) -> 
         objective_admm: admm.map(|a| a.objective).filter(|v| v.is_finite()),
         diagnosis: diagnose(s, &report),
         decomposition: admm.map(|a| a.decomposition.as_str().into()),
+        start: None,
     });
     (file, report)
 }
@@ -794,7 +795,56 @@ pub struct Planned {
     pub report: Report,
 }
 
+/// Where the chain that gave a plan started (the solver block's `start`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ChainStart {
+    /// The optimizer's own starts (timed routes at balanced window steps, then plain routes).
+    Optimizer,
+    /// The caller's initial plan (`--init`).
+    Init,
+    /// The grid planner's plan of an unscheduled scenario.
+    GridPlan,
+    /// Grid paths that realize the scenario's own schedule
+    /// ([`crate::schedule::realize_schedule`]).
+    GridSchedule,
+}
+
+impl ChainStart {
+    /// The plan file's word for it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ChainStart::Optimizer => "optimizer",
+            ChainStart::Init => "init",
+            ChainStart::GridPlan => "grid_plan",
+            ChainStart::GridSchedule => "grid_schedule",
+        }
+    }
+
+    fn from_str(word: Option<&str>) -> ChainStart {
+        match word {
+            Some("init") => ChainStart::Init,
+            Some("grid_plan") => ChainStart::GridPlan,
+            Some("grid_schedule") => ChainStart::GridSchedule,
+            _ => ChainStart::Optimizer,
+        }
+    }
+}
+
 impl Planned {
+    /// Where the chain that gave this plan started.
+    pub fn start(&self) -> ChainStart {
+        let word = self.file.solver.as_ref().and_then(|b| b.start.as_deref());
+        ChainStart::from_str(word)
+    }
+
+    /// `self` with its solver block's `start` set.
+    fn started_at(mut self, start: ChainStart) -> Self {
+        if let Some(block) = self.file.solver.as_mut() {
+            block.start = Some(start.as_str().into());
+        }
+        self
+    }
+
     /// Every constraint met and secure: the independent verifier's verdict on the plan. (The
     /// grid planner's proof that no schedule exists is about its grid, cell centres and whole
     /// ticks: a plan observed at start and goal only can still be secure, and then it is.)
@@ -827,6 +877,7 @@ pub fn plan(
 ) -> Result<Planned, OptimizeError> {
     let scheduled = schedule_if_needed(s);
     on(PlanEvent::Scheduled(&scheduled.step, s));
+    let t_optimizer = std::time::Instant::now();
     // the grid plan's trajectories are a coarse start for ADMM, not a plan to re-plan from
     let warm = Settings {
         warm_refine: settings.warm_refine && init.is_some(),
@@ -836,12 +887,18 @@ pub fn plan(
     let init = init.map(<[Vec3]>::to_vec).or_else(|| grid.clone());
     let solution = optimize(s, &warm, init.as_deref(), |p| on(PlanEvent::Iteration(p)))?;
     let (file, report) = plan_file(s, &solution, settings, tol);
+    let first = match (&grid, &init) {
+        (Some(_), _) => ChainStart::GridPlan,
+        (None, Some(_)) => ChainStart::Init,
+        (None, None) => ChainStart::Optimizer,
+    };
     let mut planned = Planned {
         schedule: scheduled.step,
         solution,
         file,
         report,
-    };
+    }
+    .started_at(first);
     // ADMM from the grid plan may lose a meeting the grid plan keeps (ADMM's penalty trades
     // one constraint against another; the hospital floor's three robots ended violated): the
     // refinement from the grid plan itself, whose every segment already meets the schedule,
@@ -852,7 +909,20 @@ pub fn plan(
     if let (Some(grid), false) = (&grid, done(&planned)) {
         let margin = s.security.margin;
         if let Some(better) = replan_from(s, settings, tol, &planned, margin, grid, &mut on)? {
-            planned = better;
+            planned = better.started_at(ChainStart::GridPlan);
+        }
+    }
+    // the scenario's own schedule, and the start at its windows' balanced steps fell short: a
+    // start from grid paths that realize that schedule (a search over which side of each wall
+    // and which tick of each window, which the local optimizer cannot make)
+    let cold_given = init.is_none() && matches!(planned.schedule, ScheduleStep::Given);
+    if cold_given && !done(&planned) {
+        if let Some(start) = realized_schedule_start(s, settings.admm.time_limit) {
+            let margin = s.security.margin;
+            if let Some(better) = replan_from(s, settings, tol, &planned, margin, &start, &mut on)?
+            {
+                planned = better.started_at(ChainStart::GridSchedule);
+            }
         }
     }
     // a plan short of the optimizer's tightened constraints (or insecure because of them) is
@@ -866,11 +936,86 @@ pub fn plan(
             break;
         }
         let init = &planned.solution.positions;
+        let start = planned.start();
         if let Some(better) = replan_from(s, settings, tol, &planned, margin, init, &mut on)? {
-            planned = better;
+            planned = better.started_at(start);
         }
     }
+    // the plan's time is the whole chain's, every attempt included (each attempt's own is
+    // its `Outcome::seconds`)
+    if let Some(block) = planned.file.solver.as_mut() {
+        block.seconds = t_optimizer.elapsed().as_secs_f64();
+    }
     Ok(planned)
+}
+
+/// The SAT decisions [`plan`] gives the grid search of [`realized_schedule_start`], over every
+/// cell it tries: a budget in work rather than seconds, so that whether the fallback runs to
+/// an answer, and so the verdict, is the same on every machine. About 20 s on the machine of
+/// BENCHMARKS.md ("A grid start for a given schedule"); the hospital floor needs 17,000.
+const GRID_START_DECISIONS: u64 = 4_000_000;
+
+/// The most cell literals (agents × ticks × free cells) of a grid start's instance: past it
+/// the SAT instance outgrows what a fallback should cost (about 40 bytes of clauses per
+/// literal).
+const GRID_START_MAX_LITERALS: f64 = 2e6;
+
+/// Grid paths that realize `s`'s own schedule ([`crate::schedule::realize_schedule`]) at the
+/// scenario's trajectories' resolution, or `None` (3-D, too large, or nothing found within
+/// [`GRID_START_DECISIONS`], or within `time_limit` seconds when given). Cells tried: the
+/// scenario's `[grid] cell`, or the planner's default cell and then halves of it down to one
+/// step of the slowest agent (a default cell wider than a door closes it); first with the
+/// security test, then without it on the same cells.
+fn realized_schedule_start(s: &Scenario, time_limit: Option<f64>) -> Option<Vec<Vec3>> {
+    use crate::schedule::{grid::Grid, realize_schedule, PlannerOptions, ScheduleOutcome};
+    if s.dim != 2 || s.schedule.is_empty() {
+        return None;
+    }
+    let t0 = std::time::Instant::now();
+    let default = Grid::new(s).ok()?;
+    let step_len = s
+        .agents
+        .iter()
+        .map(|a| a.vmax)
+        .fold(f64::INFINITY, f64::min)
+        * s.dt;
+    let mut cells = vec![default.cell];
+    if s.grid.cell.is_none() {
+        let mut c = default.cell;
+        while c * 0.5 >= step_len * (1.0 - 1e-9) && cells.len() < 4 {
+            c *= 0.5;
+            cells.push(c);
+        }
+    }
+    let mut decisions_left = GRID_START_DECISIONS;
+    for secure in [true, false] {
+        for &cell in &cells {
+            let seconds_left = time_limit.map(|t| t - t0.elapsed().as_secs_f64());
+            if decisions_left == 0 || seconds_left.is_some_and(|t| t <= 0.0) {
+                return None;
+            }
+            let mut at_cell = s.clone();
+            at_cell.grid.cell = Some(cell);
+            let g = Grid::new(&at_cell).ok()?;
+            let free = g.free.iter().filter(|&&f| f).count() as f64;
+            if s.agents.len() as f64 * (g.ticks + 1) as f64 * free > GRID_START_MAX_LITERALS {
+                continue;
+            }
+            let options = PlannerOptions {
+                time_limit: seconds_left,
+                decision_limit: Some(decisions_left),
+                ..Default::default()
+            };
+            let used = match realize_schedule(&at_cell, &options, secure) {
+                Ok(ScheduleOutcome::Found(gp)) => return Some(gp.trajectories(&at_cell)),
+                Ok(ScheduleOutcome::Stopped(_)) => return None,
+                Ok(ScheduleOutcome::Infeasible(why)) => why.statistics.decisions,
+                Err(_) => 0,
+            };
+            decisions_left = decisions_left.saturating_sub(used);
+        }
+    }
+    None
 }
 
 /// The margins [`plan`] retries with when the scenario's leaves no plan that meets the

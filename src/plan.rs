@@ -58,7 +58,8 @@ pub struct SolverBlock {
     pub converged: bool,
     /// ADMM's iterations, polishing included (0 when no ADMM ran).
     pub iterations: usize,
-    /// Wall-clock seconds.
+    /// Wall-clock seconds of the optimizer: from `coplan plan` (`pipeline::plan`), every
+    /// attempt of its chain (a grid start, margin retries) included, the schedule step not.
     pub seconds: f64,
     /// The objective's value at the final plan.
     pub objective: f64,
@@ -118,6 +119,14 @@ pub struct SolverBlock {
     /// agent, in parallel); absent when no ADMM ran (added field).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub decomposition: Option<String>,
+    /// Where the chain that gave the final plan started (added field): `optimizer` (the
+    /// optimizer's own starts: the routes timed at balanced window steps, then the plain
+    /// routes), `init` (`--init`), `grid_plan` (the grid planner's plan of an unscheduled
+    /// scenario) or `grid_schedule` (grid paths that realize the scenario's own schedule,
+    /// tried when the optimizer's own starts fall short). A margin retry keeps the start of
+    /// the plan it re-plans.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start: Option<String>,
 }
 
 /// A plan file (docs/formats.md, `coplan-plan/1`).

@@ -264,10 +264,9 @@ fn a_forbidden_zone_outside_the_boundary_is_warned_about() {
         w[0].starts_with("world.forbidden[2] (far): lies 22.000 m outside"),
         "{w:?}"
     );
-    // every bundled scenario (scenarios/hard/ holds the known-hard ones, checked below)
+    // every bundled scenario
     let files = std::fs::read_dir(&dir)
         .unwrap()
-        .chain(std::fs::read_dir(dir.join("hard")).unwrap())
         .map(|f| f.unwrap().path())
         .filter(|p| p.extension().is_some_and(|e| e == "toml"));
     for f in files {

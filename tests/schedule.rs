@@ -132,6 +132,21 @@ fn secure_by_definition(
 /// an interval insecure), and every interval is tested by [`secure_by_definition`]. Returns the
 /// smallest arrival tick (all at their goals from then on), or None.
 fn exhaustive(s: &Scenario, g: &Grid) -> Option<usize> {
+    exhaustive_under(s, g, None, true)
+}
+
+/// A `[[schedule]]` entry in ticks: the two agents and the window's first and last tick.
+type Entry = (usize, usize, usize, usize);
+
+/// [`exhaustive`] under either observation rule: with `entries`, only an entry's two agents
+/// in range at a tick of its window observe each other, and every entry must be met by the
+/// end (what `realize_schedule` plans); `secure` false drops the security test.
+fn exhaustive_under(
+    s: &Scenario,
+    g: &Grid,
+    entries: Option<&[Entry]>,
+    secure: bool,
+) -> Option<usize> {
     let n = s.agents.len();
     let starts: Vec<usize> = s.agents.iter().map(|a| g.cell_of(&a.start)).collect();
     let goals: Vec<usize> = s.agents.iter().map(|a| g.cell_of(&a.goal)).collect();
@@ -140,10 +155,12 @@ fn exhaustive(s: &Scenario, g: &Grid) -> Option<usize> {
     if lower == usize::MAX {
         return None;
     }
-    type State = (usize, Vec<usize>, Vec<(usize, usize)>);
+    type State = (usize, Vec<usize>, Vec<(usize, usize)>, u64);
     struct Search<'a> {
         s: &'a Scenario,
         g: &'a Grid,
+        entries: Option<&'a [Entry]>,
+        secure: bool,
         arrival: usize,
         goals: Vec<usize>,
         to_goal: Vec<Vec<usize>>,
@@ -151,12 +168,45 @@ fn exhaustive(s: &Scenario, g: &Grid) -> Option<usize> {
         failed: std::collections::HashSet<State>,
     }
     impl Search<'_> {
-        fn feasible(&mut self, k: usize, cells: Vec<usize>, last: Vec<(usize, usize)>) -> bool {
+        /// Entry `e` is met at tick `k` with the agents in `cells`.
+        fn meets(&self, e: &Entry, k: usize, cells: &[usize]) -> bool {
+            let (a, b, k0, k1) = *e;
+            k0 <= k
+                && k <= k1
+                && (self.g.centre(cells[a]) - self.g.centre(cells[b])).norm()
+                    <= self.s.observation_radius + 1e-9
+        }
+        /// Whether agent `a` is observed by `b` at tick `k`, under the search's rule.
+        fn observes(&self, a: usize, b: usize, k: usize, cells: &[usize]) -> bool {
+            match self.entries {
+                None => {
+                    (self.g.centre(cells[a]) - self.g.centre(cells[b])).norm()
+                        <= self.s.observation_radius + 1e-9
+                }
+                Some(entries) => entries.iter().any(|e| {
+                    ((e.0, e.1) == (a, b) || (e.0, e.1) == (b, a)) && self.meets(e, k, cells)
+                }),
+            }
+        }
+        fn met_now(&self, k: usize, cells: &[usize]) -> u64 {
+            let entries = self.entries.unwrap_or(&[]);
+            (0..entries.len())
+                .filter(|&i| self.meets(&entries[i], k, cells))
+                .fold(0, |m, i| m | 1 << i)
+        }
+        fn feasible(
+            &mut self,
+            k: usize,
+            cells: Vec<usize>,
+            last: Vec<(usize, usize)>,
+            met: u64,
+        ) -> bool {
             let (g, s, n) = (self.g, self.s, cells.len());
             if k == g.ticks {
-                return true;
+                let all = (1u64 << self.entries.map_or(0, <[Entry]>::len)) - 1;
+                return met == all;
             }
-            let key = (k, cells.clone(), last.clone());
+            let key = (k, cells.clone(), last.clone(), met);
             if self.failed.contains(&key) {
                 return false;
             }
@@ -182,21 +232,20 @@ fn exhaustive(s: &Scenario, g: &Grid) -> Option<usize> {
                         let observed: Vec<bool> = (0..n)
                             .map(|a| {
                                 k2 == g.ticks
-                                    || (0..n).any(|b| {
-                                        b != a
-                                            && (g.centre(next[a]) - g.centre(next[b])).norm()
-                                                <= s.observation_radius + 1e-9
-                                    })
+                                    || (0..n).any(|b| b != a && self.observes(a, b, k2, &next))
                             })
                             .collect();
                         let ok = (0..n).all(|a| {
-                            !observed[a] || secure_by_definition(s, g, a, last[a], (k2, next[a]))
+                            !self.secure
+                                || !observed[a]
+                                || secure_by_definition(s, g, a, last[a], (k2, next[a]))
                         });
                         if ok {
                             let new_last: Vec<(usize, usize)> = (0..n)
                                 .map(|a| if observed[a] { (k2, next[a]) } else { last[a] })
                                 .collect();
-                            if self.feasible(k2, next, new_last) {
+                            let met = met | self.met_now(k2, &next);
+                            if self.feasible(k2, next, new_last, met) {
                                 return true;
                             }
                         }
@@ -219,12 +268,20 @@ fn exhaustive(s: &Scenario, g: &Grid) -> Option<usize> {
         let mut search = Search {
             s,
             g,
+            entries,
+            secure,
             arrival,
             goals: goals.clone(),
             to_goal: to_goal.clone(),
             failed: Default::default(),
         };
-        search.feasible(0, starts.clone(), starts.iter().map(|&c| (0, c)).collect())
+        let met = search.met_now(0, &starts);
+        search.feasible(
+            0,
+            starts.clone(),
+            starts.iter().map(|&c| (0, c)).collect(),
+            met,
+        )
     })
 }
 
@@ -233,6 +290,12 @@ fn exhaustive(s: &Scenario, g: &Grid) -> Option<usize> {
 /// diagonals), a horizon a few ticks above the shortest path. None when the draw does not load
 /// (a zone over a start, say).
 fn tiny_case(rng: &mut rand_chacha::ChaCha8Rng, case: usize) -> Option<Scenario> {
+    let text = tiny_text(rng, case)?;
+    Scenario::from_str(&text, "tiny.toml", false).ok()
+}
+
+/// The scenario text of [`tiny_case`] (its ticks are 2 s: cell 1 m, vmax 0.5 m/s).
+fn tiny_text(rng: &mut rand_chacha::ChaCha8Rng, case: usize) -> Option<String> {
     let (w, h) = (rng.random_range(4..=6usize), rng.random_range(4..=6usize));
     let robots = rng.random_range(2..=3usize);
     let cell = |rng: &mut rand_chacha::ChaCha8Rng| (rng.random_range(0..w), rng.random_range(0..h));
@@ -284,7 +347,7 @@ fn tiny_case(rng: &mut rand_chacha::ChaCha8Rng, case: usize) -> Option<Scenario>
         2.0 * ticks as f64,
         4 * ticks
     );
-    Scenario::from_str(&text, "tiny.toml", false).ok()
+    Some(text)
 }
 
 /// The grid plan's trajectories, with its schedule put into the scenario, through the continuous
@@ -570,4 +633,92 @@ fn a_waypoint_off_every_shortest_path_delays_the_arrival_instead_of_failing() {
     assert_eq!(p.infeasible, (5..10).collect::<Vec<_>>());
     assert_eq!(p.paths[0][4], p.grid.cell_of(&s.waypoints[0].position));
     assert_valid(&s, &p);
+}
+
+/// `realize_schedule` (paths for a given `[[schedule]]`) against [`exhaustive_under`] on random
+/// tiny grids with 1-3 random entries: the same shortest arrival, or "none" on both sides; every
+/// found plan meets each entry in its window and, when secure, passes the security predicate
+/// over the schedule's observations, both recomputed here from the paths.
+#[test]
+fn realize_schedule_agrees_with_exhaustive_search_on_random_tiny_grids() {
+    use coplan::schedule::realize_schedule;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2027);
+    let (mut found, mut none, mut case) = (0, 0, 0);
+    while found + none < 150 {
+        case += 1;
+        let Some(mut text) = tiny_text(&mut rng, case) else {
+            continue;
+        };
+        let Ok(base) = Scenario::from_str(&text, "tiny.toml", false) else {
+            continue;
+        };
+        let (n, ticks) = (base.agents.len(), base.steps / 4);
+        if ticks < 2 {
+            continue;
+        }
+        let mut entries: Vec<Entry> = Vec::new();
+        for _ in 0..rng.random_range(1..=3) {
+            let a = rng.random_range(0..n);
+            let b = (a + rng.random_range(1..n)) % n;
+            let k0 = rng.random_range(1..ticks);
+            let k1 = (k0 + rng.random_range(0..=2)).min(ticks - 1);
+            text += &format!(
+                "[[schedule]]\nagents = [\"r{a}\", \"r{b}\"]\nwindow = [{}, {}]\n",
+                2 * k0,
+                2 * k1
+            );
+            entries.push((a, b, k0, k1));
+        }
+        let secure = rng.random_bool(0.5);
+        let s = Scenario::from_str(&text, "tiny.toml", false).unwrap();
+        let Ok(g) = Grid::new(&s) else { continue };
+        let expected = exhaustive_under(&s, &g, Some(&entries), secure);
+        match realize_schedule(&s, &PlannerOptions::default(), secure) {
+            Ok(ScheduleOutcome::Found(p)) => {
+                assert_eq!(Some(p.arrival), expected, "case {case}: the arrival");
+                let near = |k: usize, a: usize, b: usize| {
+                    (g.centre(p.paths[a][k]) - g.centre(p.paths[b][k])).norm()
+                        <= s.observation_radius + 1e-9
+                };
+                for (i, &(a, b, k0, k1)) in entries.iter().enumerate() {
+                    assert!(
+                        (k0..=k1).any(|k| near(k, a, b)),
+                        "case {case}: entry {i} unmet"
+                    );
+                }
+                if secure {
+                    for a in 0..n {
+                        let observed: Vec<usize> = (0..=g.ticks)
+                            .filter(|&k| {
+                                k == 0
+                                    || k == g.ticks
+                                    || entries.iter().any(|&(x, y, k0, k1)| {
+                                        (x == a || y == a) && k0 <= k && k <= k1 && near(k, x, y)
+                                    })
+                            })
+                            .collect();
+                        for w in observed.windows(2) {
+                            let (k1, k2) = (w[0], w[1]);
+                            let ends = ((k1, p.paths[a][k1]), (k2, p.paths[a][k2]));
+                            assert!(
+                                secure_by_definition(&s, &g, a, ends.0, ends.1),
+                                "case {case}: agent {a} insecure over ticks {k1}-{k2}"
+                            );
+                        }
+                    }
+                }
+                found += 1;
+            }
+            Ok(ScheduleOutcome::Infeasible(_)) | Err(_) => {
+                assert_eq!(expected, None, "case {case}: a false \"none\"");
+                none += 1;
+            }
+            Ok(ScheduleOutcome::Stopped(_)) => panic!("case {case}: stopped without a time limit"),
+        }
+    }
+    println!("{found} found, {none} none, out of {case} draws");
+    assert!(
+        found >= 30 && none >= 10,
+        "both answers occur: {found} found, {none} none"
+    );
 }

@@ -24,9 +24,25 @@ struct Encoder {
     stats: SearchStatistics,
 }
 
+/// What the search looks for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Mode {
+    /// A schedule: any two agents in range observe each other, the planner picks which
+    /// meetings the security needs.
+    Plan,
+    /// Paths that realize the scenario's own `[[schedule]]`: every entry's two agents in range
+    /// at a tick of its window, and only those meetings (and the sensors) count as
+    /// observations. With `secure`, the security cuts hold over those observations; without,
+    /// none is added (paths that only keep the schedule, the waypoints and the sensors).
+    Realize {
+        /// Add the security cuts.
+        secure: bool,
+    },
+}
+
 /// Why a search ended without an answer.
 pub(crate) enum Halt {
-    /// [`PlannerOptions::time_limit`] came first.
+    /// [`PlannerOptions::time_limit`] or [`PlannerOptions::decision_limit`] came first.
     TimeLimit,
     /// The encoding or the solver failed.
     Failed(ScheduleError),
@@ -108,12 +124,21 @@ impl Encoder {
         }
         Ok(prev)
     }
-    /// Stops every later call at `deadline` (batsat asks its callback between conflicts).
-    fn stop_at(&mut self, deadline: std::time::Instant) {
-        self.solver
-            .batsat_mut()
-            .cb_mut()
-            .set_stop(move || std::time::Instant::now() >= deadline);
+    /// Stops every later call at `deadline`, or once `decisions` (shared by every instance of
+    /// a search) passes its limit: batsat asks its callback before each decision, so the
+    /// count is the same on every machine.
+    fn stop_at(
+        &mut self,
+        deadline: Option<std::time::Instant>,
+        decisions: Option<(std::sync::Arc<std::sync::atomic::AtomicU64>, u64)>,
+    ) {
+        use std::sync::atomic::Ordering;
+        self.solver.batsat_mut().cb_mut().set_stop(move || {
+            let over_work = decisions
+                .as_ref()
+                .is_some_and(|(n, limit)| n.fetch_add(1, Ordering::Relaxed) >= *limit);
+            over_work || deadline.is_some_and(|d| std::time::Instant::now() >= d)
+        });
     }
     /// One SAT call under `assumptions`: satisfiable or not, or [`Halt::TimeLimit`].
     fn solve(&mut self, assumptions: &[Lit]) -> Result<bool, Halt> {
@@ -130,6 +155,7 @@ impl Encoder {
         st.hardest_call = st.hardest_call.max(seconds);
         let b = self.solver.batsat_ref();
         st.conflicts = b.num_conflicts();
+        st.decisions = b.num_decisions();
         st.clauses = b.num_clauses() as usize;
         st.variables = b.num_vars() as usize;
         match result {
@@ -212,6 +238,7 @@ fn build(
     s: &Scenario,
     g: &Grid,
     options: &PlannerOptions,
+    mode: Mode,
     arrival: usize,
 ) -> Result<Instance, ScheduleError> {
     let (with_virtual, max_virtual) = (options.suggest_sensors, options.max_extra_sensors);
@@ -222,7 +249,10 @@ fn build(
         collisions(&mut inst)?;
     }
     let mut justifications: Vec<Vec<Vec<Lit>>> = vec![vec![Vec::new(); g.ticks + 1]; n];
-    co_observations(&mut inst, s, g, &mut justifications)?;
+    match mode {
+        Mode::Plan => co_observations(&mut inst, s, g, &mut justifications)?,
+        Mode::Realize { .. } => scheduled_meetings(&mut inst, s, g, &mut justifications)?,
+    }
     sensor_observations(&mut inst, s, g, &mut justifications)?;
     if with_virtual {
         virtual_sensors(&mut inst, g, max_virtual, &mut justifications)?;
@@ -366,7 +396,112 @@ fn co_observations(
     g: &Grid,
     justifications: &mut [Vec<Vec<Lit>>],
 ) -> Result<(), ScheduleError> {
-    let near: Vec<Vec<usize>> = (0..g.len())
+    let near = near_cells(s, g);
+    let n = inst.n_agents;
+    for k in 1..inst.ticks {
+        for a in 0..n {
+            for b in a + 1..n {
+                if let Some(m) = meet_literal(inst, &near, a, b, k)? {
+                    justifications[a][k].push(m);
+                    justifications[b][k].push(m);
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// A literal `meet(a, b, k)` ⇒ "the two agents' cells at tick `k` are within the observation
+/// radius" (`near`: each cell's neighbours in range), recorded in `inst.meet`; `None` (and the
+/// literal forced false) when no two cells of their domains are in range.
+fn meet_literal(
+    inst: &mut Instance,
+    near: &[Vec<usize>],
+    a: usize,
+    b: usize,
+    k: usize,
+) -> Result<Option<Lit>, ScheduleError> {
+    let m = inst.enc.var_preferring(Some(true));
+    let mut any = false;
+    for c in 0..inst.cells {
+        let Some(xa) = inst.x(a, k, c) else { continue };
+        let mut cl = vec![!m, !xa];
+        for &d in &near[c] {
+            if let Some(xb) = inst.x(b, k, d) {
+                cl.push(xb);
+                any = true;
+            }
+        }
+        inst.enc.clause(&cl)?;
+    }
+    if !any {
+        inst.enc.clause(&[!m])?;
+        return Ok(None);
+    }
+    inst.meet.push((a, b, k, m));
+    Ok(Some(m))
+}
+
+/// [`Mode::Realize`]: `meet(a, b, k)` for the two agents of every `[[schedule]]` entry at each
+/// tick of its window (the nearest tick when the window holds none), each entry met at one of
+/// them at least; no other meeting is an observation.
+fn scheduled_meetings(
+    inst: &mut Instance,
+    s: &Scenario,
+    g: &Grid,
+    justifications: &mut [Vec<Vec<Lit>>],
+) -> Result<(), ScheduleError> {
+    let near = near_cells(s, g);
+    let mut meet: std::collections::HashMap<(usize, usize, usize), Lit> = Default::default();
+    for (i, entry) in s.schedule.iter().enumerate() {
+        let [a, b] = entry.agents;
+        let (a, b) = (a.min(b), a.max(b));
+        let mut options = Vec::new();
+        for k in ticks_in_window(entry.window, g, inst.ticks) {
+            if let Some(&m) = meet.get(&(a, b, k)) {
+                options.push(m);
+                continue;
+            }
+            let Some(m) = meet_literal(inst, &near, a, b, k)? else {
+                continue;
+            };
+            meet.insert((a, b, k), m);
+            if 0 < k && k < inst.ticks {
+                justifications[a][k].push(m);
+                justifications[b][k].push(m);
+            }
+            options.push(m);
+        }
+        if options.is_empty() {
+            return Err(ScheduleError::MeetingOutOfReach {
+                entry: i,
+                names: [s.agents[a].name.clone(), s.agents[b].name.clone()],
+            });
+        }
+        inst.enc.clause(&options)?;
+    }
+    Ok(())
+}
+
+/// The ticks of a window `[t0, t1]` seconds (the nearest tick when it holds none).
+fn ticks_in_window(window: [f64; 2], g: &Grid, ticks: usize) -> Vec<usize> {
+    let inside: Vec<usize> = (0..=ticks)
+        .filter(|&k| {
+            let t = k as f64 * g.tick;
+            t >= window[0] - 1e-9 && t <= window[1] + 1e-9
+        })
+        .collect();
+    if inside.is_empty() {
+        let mid = 0.5 * (window[0] + window[1]);
+        vec![((mid / g.tick).round() as usize).min(ticks)]
+    } else {
+        inside
+    }
+}
+
+/// For every cell, the free cells whose centres are within the observation radius of its own.
+fn near_cells(s: &Scenario, g: &Grid) -> Vec<Vec<usize>> {
+    (0..g.len())
         .map(|c| {
             (0..g.len())
                 .filter(|&d| {
@@ -374,35 +509,7 @@ fn co_observations(
                 })
                 .collect()
         })
-        .collect();
-    let n = inst.n_agents;
-    for k in 1..inst.ticks {
-        for a in 0..n {
-            for b in a + 1..n {
-                let m = inst.enc.var_preferring(Some(true));
-                let mut any = false;
-                for c in 0..inst.cells {
-                    let Some(xa) = inst.x(a, k, c) else { continue };
-                    let mut cl = vec![!m, !xa];
-                    for &d in &near[c] {
-                        if let Some(xb) = inst.x(b, k, d) {
-                            cl.push(xb);
-                            any = true;
-                        }
-                    }
-                    inst.enc.clause(&cl)?;
-                }
-                if any {
-                    justifications[a][k].push(m);
-                    justifications[b][k].push(m);
-                    inst.meet.push((a, b, k, m));
-                } else {
-                    inst.enc.clause(&[!m])?;
-                }
-            }
-        }
-    }
-    Ok(())
+        .collect()
 }
 
 /// Sensor observations: an agent in a sensor's range during its window; a sensor with an
@@ -491,16 +598,7 @@ fn virtual_sensors(
 fn waypoints(inst: &mut Instance, s: &Scenario, g: &Grid) -> Result<(), ScheduleError> {
     for (i, w) in s.waypoints.iter().enumerate() {
         let c = g.cell_of(&w.position);
-        let mut ticks_in: Vec<usize> = (0..=inst.ticks)
-            .filter(|&k| {
-                let t = k as f64 * g.tick;
-                t >= w.window[0] - 1e-9 && t <= w.window[1] + 1e-9
-            })
-            .collect();
-        if ticks_in.is_empty() {
-            let mid = 0.5 * (w.window[0] + w.window[1]);
-            ticks_in.push(((mid / g.tick).round() as usize).min(inst.ticks));
-        }
+        let ticks_in = ticks_in_window(w.window, g, inst.ticks);
         let lits: Vec<Lit> = ticks_in
             .iter()
             .filter_map(|&k| inst.x(w.agent, k, c))
@@ -798,6 +896,7 @@ pub(crate) fn solve(
     s: &Scenario,
     g: Grid,
     options: &PlannerOptions,
+    mode: Mode,
     t0: std::time::Instant,
 ) -> Result<ScheduleOutcome, ScheduleError> {
     let test = FocalTest::new(s, &g);
@@ -809,8 +908,10 @@ pub(crate) fn solve(
     let mut search = Search {
         s,
         options,
+        mode,
         test: &test,
         deadline,
+        decisions: Default::default(),
         t0,
         infeasible: Vec::new(),
         done: SearchStatistics::default(),
@@ -834,8 +935,11 @@ pub(crate) fn solve(
 struct Search<'a> {
     s: &'a Scenario,
     options: &'a PlannerOptions,
+    mode: Mode,
     test: &'a FocalTest<'a>,
     deadline: Option<std::time::Instant>,
+    /// Decisions so far over every instance (counted only under a decision limit).
+    decisions: std::sync::Arc<std::sync::atomic::AtomicU64>,
     t0: std::time::Instant,
     infeasible: Vec<usize>,
     /// The statistics of the instances already dropped.
@@ -849,9 +953,13 @@ impl Search<'_> {
     /// An instance with every agent at its goal from `arrival` on, and every cut found so far.
     fn instance(&mut self, arrival: usize) -> Result<Instance, Halt> {
         let (s, g) = (self.s, self.test.grid());
-        let mut inst = build(s, g, self.options, arrival)?;
-        if let Some(d) = self.deadline {
-            inst.enc.stop_at(d);
+        let mut inst = build(s, g, self.options, self.mode, arrival)?;
+        if self.deadline.is_some() || self.options.decision_limit.is_some() {
+            let decisions = self
+                .options
+                .decision_limit
+                .map(|limit| (self.decisions.clone(), limit));
+            inst.enc.stop_at(self.deadline, decisions);
         }
         for &key in &self.cuts {
             inst.cuts.insert(key);
@@ -885,7 +993,8 @@ impl Search<'_> {
 
     /// Solves `inst` under `assumptions` with the security loop, keeping its statistics current.
     fn secure(&mut self, inst: &mut Instance, assumptions: &[Lit]) -> Result<bool, Halt> {
-        let everyone = vec![true; inst.n_agents];
+        let secure = !matches!(self.mode, Mode::Realize { secure: false });
+        let everyone = vec![secure; inst.n_agents];
         let out = solve_secure(inst, self.test, self.s, assumptions, &everyone);
         self.last = Some(inst.statistics());
         out
@@ -924,7 +1033,8 @@ impl Search<'_> {
                 // that arrival is refuted as surely as by an unsatisfiable call
                 Err(Halt::Failed(
                     ScheduleError::WaypointOutOfReach { .. }
-                    | ScheduleError::SensorOutOfReach { .. },
+                    | ScheduleError::SensorOutOfReach { .. }
+                    | ScheduleError::MeetingOutOfReach { .. },
                 )) => {}
                 Err(e) => return Err(e),
             }
@@ -957,7 +1067,11 @@ impl Search<'_> {
             }
             break;
         }
-        let culprits = culprits(&mut inst, self.test, s)?;
+        // which agents' security is to blame is a question about a schedule to plan
+        let culprits = match self.mode {
+            Mode::Plan => culprits(&mut inst, self.test, s)?,
+            Mode::Realize { .. } => Vec::new(),
+        };
         self.last = Some(inst.statistics());
         Ok(ScheduleOutcome::Infeasible(Infeasible {
             grid: g.clone(),
@@ -971,7 +1085,8 @@ impl Search<'_> {
     fn found(&mut self, inst: &Instance, arrival: usize) -> ScheduleOutcome {
         self.last = Some(inst.statistics());
         let infeasible = std::mem::take(&mut self.infeasible);
-        let mut plan = extract(self.s, inst, self.test, arrival, infeasible, self.t0);
+        let prune = self.mode == Mode::Plan;
+        let mut plan = extract(self.s, inst, self.test, arrival, infeasible, prune, self.t0);
         plan.statistics = self.statistics();
         ScheduleOutcome::Found(plan)
     }
@@ -1045,14 +1160,15 @@ fn culprits(inst: &mut Instance, test: &FocalTest, s: &Scenario) -> Result<Vec<C
     Ok(out)
 }
 
-/// Reads the plan out of the solver's model and keeps only the observations the security needs
-/// (scheduled sensors stay), each removal re-checked by the independent checker.
+/// Reads the plan out of the solver's model and, with `prune`, keeps only the observations the
+/// security needs (scheduled sensors stay), each removal re-checked by the independent checker.
 fn extract(
     s: &Scenario,
     inst: &Instance,
     test: &FocalTest,
     arrival: usize,
     infeasible: Vec<usize>,
+    prune: bool,
     t0: std::time::Instant,
 ) -> GridPlan {
     let paths = inst.paths();
@@ -1088,7 +1204,7 @@ fn extract(
         check::check_with(test, s, &paths, co, sen, &extra_sensors).is_empty()
     };
     let mut i = 0;
-    while i < co.len() {
+    while prune && i < co.len() {
         let removed = co.remove(i);
         if valid(&co, &sen) {
             continue;
@@ -1097,7 +1213,7 @@ fn extract(
         i += 1;
     }
     let mut i = 0;
-    while i < sen.len() {
+    while prune && i < sen.len() {
         let (a, si) = (sen[i].agent, sen[i].sensor);
         let required = !s.sensors[si].agents.is_empty()
             && sen

@@ -20,7 +20,7 @@
 //! secure schedule exists on the grid. The shortest arrival (the agents' longest shortest path)
 //! is tried first on an instance built for it (every agent on a path that arrives in time);
 //! later arrivals on the whole horizon's instance, incrementally; the cut families carry over.
-//! [`PlannerOptions::time_limit`] stops the search without an answer
+//! [`PlannerOptions::time_limit`] (or `decision_limit`) stops the search without an answer
 //! ([`ScheduleOutcome::Stopped`]); [`SearchStatistics`] says what the search did. With `--suggest-sensors`,
 //! virtual sensors `v(c, k)` (one observation of any agent in cell `c` at tick `k`) are added
 //! under a cardinality bound raised from 1 until feasible. [`check`] re-verifies every returned
@@ -50,6 +50,10 @@ pub struct PlannerOptions {
     pub max_extra_sensors: usize,
     /// Stop after this many seconds of search ([`ScheduleOutcome::Stopped`]); none by default.
     pub time_limit: Option<f64>,
+    /// Stop after this many SAT decisions over the whole search ([`ScheduleOutcome::Stopped`]):
+    /// a budget that, unlike `time_limit`, stops at the same point on every machine. None by
+    /// default.
+    pub decision_limit: Option<u64>,
 }
 
 impl Default for PlannerOptions {
@@ -58,6 +62,7 @@ impl Default for PlannerOptions {
             suggest_sensors: false,
             max_extra_sensors: 3,
             time_limit: None,
+            decision_limit: None,
         }
     }
 }
@@ -79,6 +84,9 @@ pub struct SearchStatistics {
     pub cut_clauses: usize,
     /// Conflicts the solver went through, over every call.
     pub conflicts: u64,
+    /// Decisions the solver made, over every call (what [`PlannerOptions::decision_limit`]
+    /// bounds).
+    pub decisions: u64,
     /// Seconds spent in SAT calls.
     pub sat_seconds: f64,
     /// Seconds of the longest single call.
@@ -93,6 +101,7 @@ impl SearchStatistics {
             sat_calls: self.sat_calls + later.sat_calls,
             cut_rounds: self.cut_rounds + later.cut_rounds,
             conflicts: self.conflicts + later.conflicts,
+            decisions: self.decisions + later.decisions,
             sat_seconds: self.sat_seconds + later.sat_seconds,
             hardest_call: self.hardest_call.max(later.hardest_call),
             ..*later
@@ -180,7 +189,8 @@ pub struct Infeasible {
     pub seconds: f64,
 }
 
-/// A search stopped at [`PlannerOptions::time_limit`]: no schedule found yet and no proof.
+/// A search stopped at [`PlannerOptions::time_limit`] or [`PlannerOptions::decision_limit`]:
+/// no schedule found yet and no proof.
 #[derive(Clone, Debug)]
 pub struct Stopped {
     /// The grid searched.
@@ -262,6 +272,15 @@ pub enum ScheduleError {
         /// The agent's name.
         name: String,
     },
+    /// A `[[schedule]]` entry's two agents cannot be in range at any tick of its window on
+    /// the grid ([`realize_schedule`]).
+    #[error("schedule[{entry}]: {} and {} cannot be in range at any tick of its window on the grid", names[0], names[1])]
+    MeetingOutOfReach {
+        /// The entry's index.
+        entry: usize,
+        /// The two agents' names.
+        names: [String; 2],
+    },
     /// The SAT solver failed.
     #[error("SAT solver: {0}")]
     Solver(String),
@@ -277,6 +296,7 @@ impl ScheduleError {
             Self::GoalUnreachable { agent, .. } => format!("agents[{agent}].goal"),
             Self::SensorOutOfReach { sensor, .. } => format!("sensors[{sensor}]"),
             Self::WaypointOutOfReach { waypoint, .. } => format!("waypoints[{waypoint}]"),
+            Self::MeetingOutOfReach { entry, .. } => format!("schedule[{entry}]"),
             Self::Solver(_) => "-".into(),
         }
     }
@@ -302,7 +322,27 @@ pub fn plan_schedule(
 ) -> Result<ScheduleOutcome, ScheduleError> {
     let t0 = std::time::Instant::now();
     let grid = Grid::new(s)?;
-    encode::solve(s, grid, options, t0)
+    encode::solve(s, grid, options, encode::Mode::Plan, t0)
+}
+
+/// Grid paths that realize `s`'s own `[[schedule]]` rather than a schedule of the planner's
+/// choosing: each entry's two agents in range (cell centres within the observation radius) at
+/// a tick of its window, every waypoint and listed sensor met, and, with `secure`, the
+/// security test of the module docs over the observations the schedule and the sensors give
+/// (no other meeting counts). The optimizer starts from these paths when its own start fails
+/// (`pipeline::plan`): they already go round every wall on the side where the meetings can
+/// happen in time, which a local search from routes timed at the windows' middles may not
+/// find. The found plan's `co_observations` are every meeting of the model (not pruned).
+/// "Infeasible" is about this grid (and, with `secure`, about its test), as for
+/// [`plan_schedule`].
+pub fn realize_schedule(
+    s: &Scenario,
+    options: &PlannerOptions,
+    secure: bool,
+) -> Result<ScheduleOutcome, ScheduleError> {
+    let t0 = std::time::Instant::now();
+    let grid = Grid::new(s)?;
+    encode::solve(s, grid, options, encode::Mode::Realize { secure }, t0)
 }
 
 impl GridPlan {
