@@ -77,20 +77,20 @@ pub fn run_case_screened(
     result.size = s.agents.len() * s.steps;
     let mut settings = Settings::for_scenario(&s);
     settings.admm.formulation = formulation;
-    // as `coplan plan`: the grid plan's trajectories start ADMM, no warm refinement
-    settings.warm_refine = false;
     if let Some(r) = screening {
         settings.admm.screening = r;
     }
-    let init = pipeline::schedule_if_needed(&mut s);
-    let sol = match pipeline::optimize(&s, &settings, init.trajectories.as_deref(), |_| {}) {
-        Ok(sol) => sol,
+    // the whole `coplan plan` chain: the grid planner when there is no schedule, the
+    // optimizer, and its fallbacks (the grid plan's own refinement, a grid start for a given
+    // schedule, smaller margins)
+    let planned = match pipeline::plan(&mut s, &settings, None, AUDIT_TOLERANCE, |_| {}) {
+        Ok(planned) => planned,
         Err(e) => {
             result.failure = format!("optimizer error: {e}");
             return result;
         }
     };
-    let (plan, report) = pipeline::plan_file(&s, &sol, &settings, AUDIT_TOLERANCE);
+    let (sol, plan, report) = (&planned.solution, &planned.file, &planned.report);
     result.seconds = t0.elapsed().as_secs_f64();
     result.iterations = sol.admm_iterations();
     let planted = planted_objective(&s, &g.planted);
