@@ -951,9 +951,10 @@ pub fn plan(
 
 /// The SAT decisions [`plan`] gives the grid search of [`realized_schedule_start`], over every
 /// cell it tries: a budget in work rather than seconds, so that whether the fallback runs to
-/// an answer, and so the verdict, is the same on every machine. About 20 s on the machine of
-/// BENCHMARKS.md ("A grid start for a given schedule"); the hospital floor needs 17,000.
-const GRID_START_DECISIONS: u64 = 4_000_000;
+/// an answer, and so the verdict, is the same on every machine. 5-20 s on the machine of
+/// BENCHMARKS.md ("A grid start for a given schedule", 4.5-9 µs per decision); the hospital
+/// floor needs 17,000, floors-8 1.2 million.
+const GRID_START_DECISIONS: u64 = 2_000_000;
 
 /// The most cell literals (agents × ticks × free cells) of a grid start's instance: past it
 /// the SAT instance outgrows what a fallback should cost (about 40 bytes of clauses per
@@ -963,9 +964,9 @@ const GRID_START_MAX_LITERALS: f64 = 2e6;
 /// Grid paths that realize `s`'s own schedule ([`crate::schedule::realize_schedule`]) at the
 /// scenario's trajectories' resolution, or `None` (3-D, too large, or nothing found within
 /// [`GRID_START_DECISIONS`], or within `time_limit` seconds when given). Cells tried: the
-/// scenario's `[grid] cell`, or the planner's default cell and then halves of it down to one
-/// step of the slowest agent (a default cell wider than a door closes it); first with the
-/// security test, then without it on the same cells.
+/// scenario's `[grid] cell`, or the planner's default cell, two halvings of it not below one
+/// step of the slowest agent (a default cell wider than a door closes it), and that step (a
+/// tick of one step); first with the security test, then without it on the same cells.
 fn realized_schedule_start(s: &Scenario, time_limit: Option<f64>) -> Option<Vec<Vec3>> {
     use crate::schedule::{grid::Grid, realize_schedule, PlannerOptions, ScheduleOutcome};
     if s.dim != 2 || s.schedule.is_empty() {
@@ -982,9 +983,14 @@ fn realized_schedule_start(s: &Scenario, time_limit: Option<f64>) -> Option<Vec<
     let mut cells = vec![default.cell];
     if s.grid.cell.is_none() {
         let mut c = default.cell;
-        while c * 0.5 >= step_len * (1.0 - 1e-9) && cells.len() < 4 {
+        while c * 0.5 >= step_len * (1.0 - 1e-9) && cells.len() < 3 {
             c *= 0.5;
             cells.push(c);
+        }
+        // last, one step per tick: the grid's time is the trajectories' own (a tick of several
+        // steps rounds a window's steps and the horizon)
+        if c > step_len * (1.0 + 1e-9) {
+            cells.push(step_len);
         }
     }
     let mut decisions_left = GRID_START_DECISIONS;
