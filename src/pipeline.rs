@@ -915,8 +915,13 @@ pub fn plan(
     // the scenario's own schedule, and the start at its windows' balanced steps fell short: a
     // start from grid paths that realize that schedule (a search over which side of each wall
     // and which tick of each window, which the local optimizer cannot make)
+    // (not when the reachability constraints are off and the plan met the rest: insecure is
+    // then the answer). Like each margin retry, the grid search and the re-plan from it get
+    // `--time-limit` each.
     let cold_given = init.is_none() && matches!(planned.schedule, ScheduleStep::Given);
-    if cold_given && !done(&planned) {
+    let attackable_is_the_answer =
+        planned.solution.status == PlanStatus::Converged && !settings.admm.reachability;
+    if cold_given && !done(&planned) && !attackable_is_the_answer {
         if let Some(start) = realized_schedule_start(s, settings.admm.time_limit) {
             let margin = s.security.margin;
             if let Some(better) = replan_from(s, settings, tol, &planned, margin, &start, &mut on)?

@@ -158,6 +158,10 @@ fn paper_scenario_is_secure_with_reachability_and_attackable_without() {
     let (ok, worst) = independent_audit(&s, &path);
     assert!(ok);
     assert!(worst < 0.0, "some ellipse overlaps a forbidden zone");
+    // the solver block names the chain the plan came from: the optimizer's own start
+    let plan = PlanFile::load(&path, &s).unwrap();
+    let block = plan.file.solver.as_ref().unwrap();
+    assert_eq!(block.start.as_deref(), Some("optimizer"), "{block:?}");
     let plan = PlanFile::load(&path, &s).unwrap();
     assert!(plan.file.reachability.iter().any(|r| r.min_clearance < 0.0));
 }
