@@ -1007,7 +1007,9 @@ fn realized_schedule_start(s: &Scenario, time_limit: Option<f64>) -> Option<Vec<
             }
             let mut at_cell = s.clone();
             at_cell.grid.cell = Some(cell);
-            let g = Grid::new(&at_cell).ok()?;
+            let Ok(g) = Grid::new(&at_cell) else {
+                continue;
+            };
             let free = g.free.iter().filter(|&&f| f).count() as f64;
             if s.agents.len() as f64 * (g.ticks + 1) as f64 * free > GRID_START_MAX_LITERALS {
                 continue;
