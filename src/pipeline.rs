@@ -793,6 +793,8 @@ pub struct Planned {
     pub file: PlanFile,
     /// The independent verifier's report on the plan.
     pub report: Report,
+    /// Where the chain that gave the plan started (also the plan file's `solver.start`).
+    pub start: ChainStart,
 }
 
 /// Where the chain that gave a plan started (the solver block's `start`).
@@ -819,26 +821,12 @@ impl ChainStart {
             ChainStart::GridSchedule => "grid_schedule",
         }
     }
-
-    fn from_str(word: Option<&str>) -> ChainStart {
-        match word {
-            Some("init") => ChainStart::Init,
-            Some("grid_plan") => ChainStart::GridPlan,
-            Some("grid_schedule") => ChainStart::GridSchedule,
-            _ => ChainStart::Optimizer,
-        }
-    }
 }
 
 impl Planned {
-    /// Where the chain that gave this plan started.
-    pub fn start(&self) -> ChainStart {
-        let word = self.file.solver.as_ref().and_then(|b| b.start.as_deref());
-        ChainStart::from_str(word)
-    }
-
-    /// `self` with its solver block's `start` set.
+    /// `self` started at `start` (its field and its solver block's `start`).
     fn started_at(mut self, start: ChainStart) -> Self {
+        self.start = start;
         if let Some(block) = self.file.solver.as_mut() {
             block.start = Some(start.as_str().into());
         }
@@ -897,6 +885,7 @@ pub fn plan(
         solution,
         file,
         report,
+        start: first,
     }
     .started_at(first);
     // ADMM from the grid plan may lose a meeting the grid plan keeps (ADMM's penalty trades
@@ -941,9 +930,8 @@ pub fn plan(
             break;
         }
         let init = &planned.solution.positions;
-        let start = planned.start();
         if let Some(better) = replan_from(s, settings, tol, &planned, margin, init, &mut on)? {
-            planned = better.started_at(start);
+            planned = better;
         }
     }
     // the plan's time is the whole chain's, every attempt included (each attempt's own is
@@ -962,8 +950,8 @@ pub fn plan(
 const GRID_START_DECISIONS: u64 = 2_000_000;
 
 /// The most cell literals (agents × ticks × free cells) of a grid start's instance: past it
-/// the SAT instance outgrows what a fallback should cost (about 40 bytes of clauses per
-/// literal).
+/// the SAT instance outgrows what a fallback should cost (floors-8's 0.23 M literals ran in a
+/// 106 MiB process, BENCHMARKS.md).
 const GRID_START_MAX_LITERALS: f64 = 2e6;
 
 /// Grid paths that realize `s`'s own schedule ([`crate::schedule::realize_schedule`]) at the
@@ -1070,7 +1058,10 @@ fn replan_from(
         solution,
         file,
         report,
-    };
+        start: planned.start,
+    }
+    // a margin retry keeps the start of the plan it re-plans; the grid starts say their own
+    .started_at(planned.start);
     let rank = |p: &Planned| (p.secure(), p.solution.status == PlanStatus::Converged);
     Ok((rank(&candidate) > rank(planned)).then_some(candidate))
 }
