@@ -6,9 +6,11 @@
 //! 32 x 32 / 10 robots, three seeds each, 120 s per case. Environment:
 //! - `COPLAN_SCHEDULE_LAYOUTS=crossing,rooms` picks layouts;
 //! - `COPLAN_SCHEDULE_SIZES=20x8,24x8` picks sizes (side x robots);
-//! - `COPLAN_SCHEDULE_SEEDS=5` seeds per case (0..5);
+//! - `COPLAN_SCHEDULE_SEEDS=5` seeds per case (0..5), `COPLAN_SCHEDULE_FIRST_SEED=3` from 3 on
+//!   (held-out seeds);
 //! - `COPLAN_SCHEDULE_LIMIT=60` seconds per case (the planner's `time_limit`);
-//! - `COPLAN_SCHEDULE_TOML=layout,side,robots,seed` prints that scenario and exits.
+//! - `COPLAN_SCHEDULE_TOML=layout,side,robots,seed` prints that scenario and exits;
+//! - `COPLAN_SCHEDULE_NO_REPAIR=1` turns the local repair off (`PlannerOptions::local_repair`).
 //!
 //! Every found schedule is re-checked by the continuous verifier (its trajectories and
 //! schedule), so a "found" here is a secure plan, not only a SAT model.
@@ -226,6 +228,7 @@ fn run_case(layout: &str, n: usize, robots: usize, seed: u64, limit: f64) -> Row
         .unwrap_or_else(|e| panic!("{layout} {n}x{robots} seed {seed}: {e}"));
     let options = PlannerOptions {
         time_limit: Some(limit),
+        local_repair: std::env::var_os("COPLAN_SCHEDULE_NO_REPAIR").is_none(),
         ..Default::default()
     };
     let (t, c) = (Instant::now(), cpu_seconds());
@@ -293,23 +296,29 @@ fn main() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(3);
+    let first: u64 = std::env::var("COPLAN_SCHEDULE_FIRST_SEED")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0);
     let limit: f64 = std::env::var("COPLAN_SCHEDULE_LIMIT")
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(120.0);
-    println!("layout      size   seed  verdict                 wall s   cpu s  calls rounds  conflicts  hardest s  clauses  cut clauses");
+    println!("layout      size   seed  verdict                 wall s   cpu s  calls rounds repairs (unsat)  conflicts  hardest s  clauses  cut clauses");
     for &(n, robots) in &sizes {
         for layout in &layouts {
             let mut cpu = Vec::new();
-            for seed in 0..seeds {
+            for seed in first..first + seeds {
                 let r = run_case(layout, n, robots, seed, limit);
                 println!(
-                    "{layout:<11} {n}x{robots:<3} {seed:>4}  {:<22} {:>7.2} {:>7.2} {:>6} {:>6} {:>10} {:>10.2} {:>8} {:>12}",
+                    "{layout:<11} {n}x{robots:<3} {seed:>4}  {:<22} {:>7.2} {:>7.2} {:>6} {:>6} {:>7} {:>7} {:>10} {:>10.2} {:>8} {:>12}",
                     r.verdict,
                     r.wall,
                     r.cpu,
                     r.stats.sat_calls,
                     r.stats.cut_rounds,
+                    r.stats.repair_calls,
+                    format!("({})", r.stats.repair_failures),
                     r.stats.conflicts,
                     r.stats.hardest_call,
                     r.stats.clauses,

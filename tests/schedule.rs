@@ -364,6 +364,7 @@ fn continuous_verdict_is_secure(s: &Scenario, p: &coplan::schedule::GridPlan) ->
 fn the_planner_agrees_with_exhaustive_search_on_120_random_tiny_grids() {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2026);
     let (mut found, mut none, mut case) = (0, 0, 0);
+    let (mut repairs, mut failed_repairs) = (0, 0);
     while found + none < 120 {
         case += 1;
         let Some(s) = tiny_case(&mut rng, case) else {
@@ -371,7 +372,16 @@ fn the_planner_agrees_with_exhaustive_search_on_120_random_tiny_grids() {
         };
         let Ok(g) = Grid::new(&s) else { continue };
         let expected = exhaustive(&s, &g);
-        match plan_schedule(&s, &PlannerOptions::default()) {
+        let outcome = plan_schedule(&s, &PlannerOptions::default());
+        if let Ok(ScheduleOutcome::Found(p)) = &outcome {
+            repairs += p.statistics.repair_calls;
+            failed_repairs += p.statistics.repair_failures;
+        }
+        if let Ok(ScheduleOutcome::Infeasible(i)) = &outcome {
+            repairs += i.statistics.repair_calls;
+            failed_repairs += i.statistics.repair_failures;
+        }
+        match outcome {
             Ok(ScheduleOutcome::Found(p)) => {
                 assert_eq!(
                     Some(p.arrival),
@@ -397,10 +407,18 @@ fn the_planner_agrees_with_exhaustive_search_on_120_random_tiny_grids() {
             Err(_) => assert_eq!(expected, None, "case {case}"),
         }
     }
-    println!("{found} found, {none} proven none, out of {case} draws");
+    println!(
+        "{found} found, {none} proven none, out of {case} draws; {repairs} local repairs, {failed_repairs} unsatisfiable"
+    );
     assert!(
         found >= 20 && none >= 10,
         "both answers occur: {found} found, {none} none"
+    );
+    // the local repair's fallback (an unsatisfiable repair, repeated without its assumptions)
+    // is on the path of these answers, not only its successes
+    assert!(
+        failed_repairs > 0 && repairs > failed_repairs,
+        "{repairs} repairs, {failed_repairs} failed"
     );
 }
 
@@ -601,7 +619,15 @@ fn a_search_past_its_time_limit_stops_without_an_answer_and_says_what_it_did() {
     };
     assert_eq!(found(&s, &far).arrival, p.arrival);
     let st = p.statistics;
-    assert_eq!(st.sat_calls, st.cut_rounds + p.infeasible.len() + 1);
+    // a call per arrival tried and per cut round, and one more per local repair that failed
+    // (repeated without its assumptions)
+    assert_eq!(
+        st.sat_calls,
+        st.cut_rounds + st.repair_failures + p.infeasible.len() + 1
+    );
+    // every repair that found a model found a cut round's model or the answer
+    assert!(st.repair_failures <= st.repair_calls);
+    assert!(st.repair_calls - st.repair_failures <= st.cut_rounds + 1);
     assert_eq!(st.cut_clauses, p.security_cuts);
     assert!(st.hardest_call <= st.sat_seconds && st.sat_seconds <= p.seconds);
 }

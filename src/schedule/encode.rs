@@ -812,42 +812,49 @@ fn add_cut_clause(inst: &mut Instance, test: &FocalTest, end: CutEnd) -> Result<
 /// Solves under `assumptions`, adding security cuts until the model is secure by the exact test
 /// for every agent with `enforced[a]`, or the instance (with every cut so far) is unsatisfiable.
 /// Returns whether a secure model was found; it stays in the solver for reading.
+///
+/// With `repair`, each call after a round of cuts is first a **local repair** of the last
+/// model ([`repair_neighbourhoods`]): the same instance under more assumptions, so a model it
+/// finds is a model of the instance, checked like any other; when it is unsatisfiable, which
+/// proves nothing, the next wider neighbourhood is tried, and last the call under
+/// `assumptions` alone. "Unsatisfiable" is only ever answered by that last call, so the
+/// answers stay exact.
 fn solve_secure(
     inst: &mut Instance,
     test: &FocalTest,
     s: &Scenario,
     assumptions: &[Lit],
     enforced: &[bool],
+    repair: bool,
 ) -> Result<bool, Halt> {
-    let trace = std::env::var_os("COPLAN_TRACE_SCHEDULE").is_some();
+    // the neighbourhoods still to try on the last model, the narrowest last
+    let mut pending: Vec<Vec<Lit>> = Vec::new();
     loop {
         let t = std::time::Instant::now();
-        let sat = inst.enc.solve(assumptions)?;
-        if trace {
-            use batsat::SolverInterface;
-            let b = inst.enc.solver.batsat_ref();
-            eprintln!(
-                "schedule: SAT call {} in {:.3} s, {} cut families, {} cut clauses; solver so far: {} clauses, {} conflicts, {} decisions, {} propagations",
-                if sat { "sat" } else { "unsat" },
-                t.elapsed().as_secs_f64(),
-                inst.cuts.len(),
-                inst.cut_clauses,
-                b.num_clauses(),
-                b.num_conflicts(),
-                b.num_decisions(),
-                b.num_propagations()
-            );
+        let keep = pending.pop();
+        let sat = match &keep {
+            Some(keep) => {
+                inst.enc.stats.repair_calls += 1;
+                let all: Vec<Lit> = assumptions.iter().chain(keep).copied().collect();
+                inst.enc.solve(&all)?
+            }
+            None => inst.enc.solve(assumptions)?,
+        };
+        trace_call(inst, sat, keep.is_some(), t);
+        if !sat && keep.is_some() {
+            inst.enc.stats.repair_failures += 1;
+            continue;
         }
         if !sat {
             return Ok(false);
         }
         let paths = inst.paths();
         let mut new_keys = Vec::new();
-        let mut violations = 0;
+        let mut insecure = Vec::new();
         for a in (0..inst.n_agents).filter(|&a| enforced[a]) {
             let obs = inst.observation_ticks(a);
             for (k1, k2) in test.insecure_intervals(a, &paths[a], &obs) {
-                violations += 1;
+                insecure.push((a, k1, k2));
                 for key in cut_keys(s, inst.ticks, a, (k1, paths[a][k1]), (k2, paths[a][k2])) {
                     if inst.cuts.insert(key) {
                         new_keys.push(key);
@@ -855,13 +862,14 @@ fn solve_secure(
                 }
             }
         }
-        if trace {
+        if trace_on() {
             eprintln!(
-                "schedule:   {violations} insecure intervals, {} new cut families",
+                "schedule:   {} insecure intervals, {} new cut families",
+                insecure.len(),
                 new_keys.len()
             );
         }
-        if violations == 0 {
+        if insecure.is_empty() {
             return Ok(true);
         }
         inst.enc.stats.cut_rounds += 1;
@@ -875,7 +883,85 @@ fn solve_secure(
         for key in new_keys {
             add_cuts(inst, test, s, key)?;
         }
+        if repair {
+            pending = repair_neighbourhoods(inst, &paths, &insecure);
+            pending.reverse();
+        }
     }
+}
+
+/// How far, in ticks, around each insecure interval its agent may move in the first two local
+/// repairs (BENCHMARKS.md, "Local repair": 1, 2, 3, 4, 5, (3, 9) and (2, 6) measured).
+const REPAIR_WINDOWS: [usize; 2] = [2, 6];
+
+/// The neighbourhoods of a local repair of the model `paths` with its `insecure` intervals
+/// `(agent, k1, k2)`, narrowest first, each as the cell literals it keeps: every agent stays on
+/// its path except within [`REPAIR_WINDOWS`] ticks of one of its own insecure intervals; then
+/// the agents with an insecure interval move freely and the others stay. A neighbourhood that
+/// keeps nothing, or the same as the one before, is left out (the plain call follows anyway).
+///
+/// Why it pays: after a round of cuts the plain call searches every agent's path again, and
+/// on crossings of 8-10 robots those calls grow to seconds each; most of the last model is
+/// secure and stays a good start. On the layouts bench the repair cut the summed CPU time of
+/// 20 × 20 / 8 from 78 s to 3 s.
+fn repair_neighbourhoods(
+    inst: &Instance,
+    paths: &[Vec<usize>],
+    insecure: &[(usize, usize, usize)],
+) -> Vec<Vec<Lit>> {
+    let (n, ticks) = (inst.n_agents, inst.ticks);
+    let keep_outside = |free: &[Vec<bool>]| -> Vec<Lit> {
+        let mut keep = Vec::new();
+        for b in 0..n {
+            for (k, &c) in paths[b].iter().enumerate() {
+                if !free[b][k] {
+                    keep.push(inst.x(b, k, c).expect("a model's cell is in its domain"));
+                }
+            }
+        }
+        keep
+    };
+    let mut out: Vec<Vec<Lit>> = Vec::new();
+    for w in REPAIR_WINDOWS {
+        let mut free = vec![vec![false; ticks + 1]; n];
+        for &(a, k1, k2) in insecure {
+            free[a][k1.saturating_sub(w)..=(k2 + w).min(ticks)].fill(true);
+        }
+        out.push(keep_outside(&free));
+    }
+    let mut free = vec![vec![false; ticks + 1]; n];
+    for &(a, _, _) in insecure {
+        free[a].fill(true);
+    }
+    out.push(keep_outside(&free));
+    out.dedup();
+    out.retain(|keep| !keep.is_empty());
+    out
+}
+
+fn trace_on() -> bool {
+    std::env::var_os("COPLAN_TRACE_SCHEDULE").is_some()
+}
+
+/// `COPLAN_TRACE_SCHEDULE`: one line per SAT call.
+fn trace_call(inst: &Instance, sat: bool, local: bool, t: std::time::Instant) {
+    if !trace_on() {
+        return;
+    }
+    use batsat::SolverInterface;
+    let b = inst.enc.solver.batsat_ref();
+    eprintln!(
+        "schedule: SAT call{} {} in {:.3} s, {} cut families, {} cut clauses; solver so far: {} clauses, {} conflicts, {} decisions, {} propagations",
+        if local { " (local repair)" } else { "" },
+        if sat { "sat" } else { "unsat" },
+        t.elapsed().as_secs_f64(),
+        inst.cuts.len(),
+        inst.cut_clauses,
+        b.num_clauses(),
+        b.num_conflicts(),
+        b.num_decisions(),
+        b.num_propagations()
+    );
 }
 
 fn arrival_assumptions(inst: &Instance, arrival: usize) -> Vec<Lit> {
@@ -995,7 +1081,8 @@ impl Search<'_> {
     fn secure(&mut self, inst: &mut Instance, assumptions: &[Lit]) -> Result<bool, Halt> {
         let secure = !matches!(self.mode, Mode::Realize { secure: false });
         let everyone = vec![secure; inst.n_agents];
-        let out = solve_secure(inst, self.test, self.s, assumptions, &everyone);
+        let repair = self.options.local_repair;
+        let out = solve_secure(inst, self.test, self.s, assumptions, &everyone, repair);
         self.last = Some(inst.statistics());
         out
     }
@@ -1069,7 +1156,7 @@ impl Search<'_> {
         }
         // which agents' security is to blame is a question about a schedule to plan
         let culprits = match self.mode {
-            Mode::Plan => culprits(&mut inst, self.test, s)?,
+            Mode::Plan => culprits(&mut inst, self.test, s, self.options.local_repair)?,
             Mode::Realize { .. } => Vec::new(),
         };
         self.last = Some(inst.statistics());
@@ -1134,7 +1221,12 @@ fn add_every_cut_family(
 
 /// Which agents make the problem infeasible: drop one agent's security at a time; when the rest
 /// is then feasible, that agent is a culprit, with an interval it cannot secure in that model.
-fn culprits(inst: &mut Instance, test: &FocalTest, s: &Scenario) -> Result<Vec<Culprit>, Halt> {
+fn culprits(
+    inst: &mut Instance,
+    test: &FocalTest,
+    s: &Scenario,
+    repair: bool,
+) -> Result<Vec<Culprit>, Halt> {
     let mut out = Vec::new();
     for a in 0..inst.n_agents {
         let mut assumptions: Vec<Lit> = inst
@@ -1147,7 +1239,7 @@ fn culprits(inst: &mut Instance, test: &FocalTest, s: &Scenario) -> Result<Vec<C
             assumptions.push(!c0);
         }
         let enforced: Vec<bool> = (0..inst.n_agents).map(|b| b != a).collect();
-        if solve_secure(inst, test, s, &assumptions, &enforced)? {
+        if solve_secure(inst, test, s, &assumptions, &enforced, repair)? {
             let paths = inst.paths();
             let obs = inst.observation_ticks(a);
             let interval = test

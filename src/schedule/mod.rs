@@ -20,6 +20,10 @@
 //! secure schedule exists on the grid. The shortest arrival (the agents' longest shortest path)
 //! is tried first on an instance built for it (every agent on a path that arrives in time);
 //! later arrivals on the whole horizon's instance, incrementally; the cut families carry over.
+//! After each round of cuts the next call is first a local repair of the last model (every
+//! agent kept on its path except near its own insecure intervals, then the insecure agents
+//! free, then the plain call; [`PlannerOptions::local_repair`]): a satisfiable repair is a
+//! model like any other, an unsatisfiable one proves nothing and only widens the next call.
 //! [`PlannerOptions::time_limit`] (or `decision_limit`) stops the search without an answer
 //! ([`ScheduleOutcome::Stopped`]); [`SearchStatistics`] says what the search did. With `--suggest-sensors`,
 //! virtual sensors `v(c, k)` (one observation of any agent in cell `c` at tick `k`) are added
@@ -54,6 +58,9 @@ pub struct PlannerOptions {
     /// a budget that, unlike `time_limit`, stops at the same point on every machine. None by
     /// default.
     pub decision_limit: Option<u64>,
+    /// Try a local repair of the last model after each round of security cuts before searching
+    /// every path again (exact either way; off only to measure it). Default on.
+    pub local_repair: bool,
 }
 
 impl Default for PlannerOptions {
@@ -63,6 +70,7 @@ impl Default for PlannerOptions {
             max_extra_sensors: 3,
             time_limit: None,
             decision_limit: None,
+            local_repair: true,
         }
     }
 }
@@ -74,6 +82,12 @@ pub struct SearchStatistics {
     pub sat_calls: usize,
     /// Calls whose model was insecure and added cuts.
     pub cut_rounds: usize,
+    /// Calls of the local repair ([`PlannerOptions::local_repair`]): most of the last model
+    /// kept, only the agents of its insecure intervals moving near them.
+    pub repair_calls: usize,
+    /// Local-repair calls that were unsatisfiable (each followed by a wider one or the plain
+    /// call, so one more SAT call).
+    pub repair_failures: usize,
     /// Variables of the final instance.
     pub variables: usize,
     /// Clauses of the final instance (the model's and the cuts, learnt ones not counted).
@@ -100,6 +114,8 @@ impl SearchStatistics {
         SearchStatistics {
             sat_calls: self.sat_calls + later.sat_calls,
             cut_rounds: self.cut_rounds + later.cut_rounds,
+            repair_calls: self.repair_calls + later.repair_calls,
+            repair_failures: self.repair_failures + later.repair_failures,
             conflicts: self.conflicts + later.conflicts,
             decisions: self.decisions + later.decisions,
             sat_seconds: self.sat_seconds + later.sat_seconds,
