@@ -890,13 +890,16 @@ fn solve_secure(
     }
 }
 
-/// How far, in ticks, around each insecure interval its agent may move in the first two local
-/// repairs (BENCHMARKS.md, "Local repair": 1, 2, 3, 4, 5, (3, 9) and (2, 6) measured).
-const REPAIR_WINDOWS: [usize; 2] = [2, 6];
+/// How far, in ticks, around each insecure interval its agent may move in the first local
+/// repairs, narrowest first (BENCHMARKS.md, "Local repair": single windows of 1-5 ticks,
+/// (3, 9), (2, 6), (2, 6, 12, 24) measured; the third level lets 32 × 32 / 10 skip a plain-size
+/// call of over 100 s).
+const REPAIR_WINDOWS: [usize; 3] = [2, 6, 18];
 
 /// The neighbourhoods of a local repair of the model `paths` with its `insecure` intervals
 /// `(agent, k1, k2)`, narrowest first, each as the cell literals it keeps: every agent stays on
-/// its path except within [`REPAIR_WINDOWS`] ticks of one of its own insecure intervals; then
+/// its path except within [`REPAIR_WINDOWS`] ticks of one of its own insecure intervals (each
+/// width in turn); then
 /// the agents with an insecure interval move freely and the others stay. A neighbourhood that
 /// keeps nothing, or the same as the one before, is left out (the plain call follows anyway).
 ///
