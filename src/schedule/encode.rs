@@ -896,12 +896,19 @@ fn solve_secure(
 /// call of over 100 s).
 const REPAIR_WINDOWS: [usize; 3] = [2, 6, 18];
 
+/// The last repair before the plain call: besides the insecure agents, every agent may move
+/// within this many ticks of an insecure interval (its partners may have to come and meet it).
+/// Measured against none and against 6 (BENCHMARKS.md, "Local repair"): on held-out
+/// 32 × 32 / 10 cases it turned a 60 s stop into 29,000 conflicts.
+const REPAIR_EVERYONE_WINDOW: usize = 18;
+
 /// The neighbourhoods of a local repair of the model `paths` with its `insecure` intervals
 /// `(agent, k1, k2)`, narrowest first, each as the cell literals it keeps: every agent stays on
 /// its path except within [`REPAIR_WINDOWS`] ticks of one of its own insecure intervals (each
-/// width in turn); then
-/// the agents with an insecure interval move freely and the others stay. A neighbourhood that
-/// keeps nothing, or the same as the one before, is left out (the plain call follows anyway).
+/// width in turn); then the agents with an insecure interval move freely and the others stay;
+/// then, besides them, every agent within [`REPAIR_EVERYONE_WINDOW`] ticks of an insecure
+/// interval. A neighbourhood that keeps nothing, or the same as the one before, is left out
+/// (the plain call follows anyway).
 ///
 /// Why it pays: after a round of cuts the plain call searches every agent's path again, and
 /// on crossings of 8-10 robots those calls grow to seconds each; most of the last model is
@@ -935,6 +942,14 @@ fn repair_neighbourhoods(
     let mut free = vec![vec![false; ticks + 1]; n];
     for &(a, _, _) in insecure {
         free[a].fill(true);
+    }
+    out.push(keep_outside(&free));
+    // and every agent free near the intervals, for partners that must come to meet
+    for &(_, k1, k2) in insecure {
+        let w = REPAIR_EVERYONE_WINDOW;
+        for f in free.iter_mut() {
+            f[k1.saturating_sub(w)..=(k2 + w).min(ticks)].fill(true);
+        }
     }
     out.push(keep_outside(&free));
     out.dedup();
