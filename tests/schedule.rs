@@ -373,13 +373,13 @@ fn the_planner_agrees_with_exhaustive_search_on_120_random_tiny_grids() {
         let Ok(g) = Grid::new(&s) else { continue };
         let expected = exhaustive(&s, &g);
         let outcome = plan_schedule(&s, &PlannerOptions::default());
-        if let Ok(ScheduleOutcome::Found(p)) = &outcome {
-            repairs += p.statistics.repair_calls;
-            failed_repairs += p.statistics.repair_failures;
-        }
-        if let Ok(ScheduleOutcome::Infeasible(i)) = &outcome {
-            repairs += i.statistics.repair_calls;
-            failed_repairs += i.statistics.repair_failures;
+        if let Ok(ScheduleOutcome::Found(coplan::schedule::GridPlan { statistics, .. }))
+        | Ok(ScheduleOutcome::Infeasible(coplan::schedule::Infeasible {
+            statistics, ..
+        })) = &outcome
+        {
+            repairs += statistics.repair_calls;
+            failed_repairs += statistics.repair_failures;
         }
         match outcome {
             Ok(ScheduleOutcome::Found(p)) => {

@@ -931,11 +931,15 @@ fn repair_neighbourhoods(
         }
         keep
     };
+    // frees the ticks within `w` of the interval `(k1, k2)` in one agent's row
+    let widen = |row: &mut [bool], k1: usize, k2: usize, w: usize| {
+        row[k1.saturating_sub(w)..=(k2 + w).min(ticks)].fill(true);
+    };
     let mut out: Vec<Vec<Lit>> = Vec::new();
     for w in REPAIR_WINDOWS {
         let mut free = vec![vec![false; ticks + 1]; n];
         for &(a, k1, k2) in insecure {
-            free[a][k1.saturating_sub(w)..=(k2 + w).min(ticks)].fill(true);
+            widen(&mut free[a], k1, k2, w);
         }
         out.push(keep_outside(&free));
     }
@@ -946,9 +950,8 @@ fn repair_neighbourhoods(
     out.push(keep_outside(&free));
     // and every agent free near the intervals, for partners that must come to meet
     for &(_, k1, k2) in insecure {
-        let w = REPAIR_EVERYONE_WINDOW;
-        for f in free.iter_mut() {
-            f[k1.saturating_sub(w)..=(k2 + w).min(ticks)].fill(true);
+        for row in free.iter_mut() {
+            widen(row, k1, k2, REPAIR_EVERYONE_WINDOW);
         }
     }
     out.push(keep_outside(&free));

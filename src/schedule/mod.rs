@@ -22,8 +22,9 @@
 //! later arrivals on the whole horizon's instance, incrementally; the cut families carry over.
 //! After each round of cuts the next call is first a local repair of the last model (every
 //! agent kept on its path except near its own insecure intervals, then the insecure agents
-//! free, then the plain call; [`PlannerOptions::local_repair`]): a satisfiable repair is a
-//! model like any other, an unsatisfiable one proves nothing and only widens the next call.
+//! free, then every agent near the intervals too, then the plain call;
+//! [`PlannerOptions::local_repair`]): a satisfiable repair is a model like any other, an
+//! unsatisfiable one proves nothing and only widens the next call.
 //! [`PlannerOptions::time_limit`] (or `decision_limit`) stops the search without an answer
 //! ([`ScheduleOutcome::Stopped`]); [`SearchStatistics`] says what the search did. With `--suggest-sensors`,
 //! virtual sensors `v(c, k)` (one observation of any agent in cell `c` at tick `k`) are added
@@ -83,7 +84,7 @@ pub struct SearchStatistics {
     /// Calls whose model was insecure and added cuts.
     pub cut_rounds: usize,
     /// Calls of the local repair ([`PlannerOptions::local_repair`]): most of the last model
-    /// kept, only the agents of its insecure intervals moving near them.
+    /// kept, the agents moving only near its insecure intervals.
     pub repair_calls: usize,
     /// Local-repair calls that were unsatisfiable (each followed by a wider one or the plain
     /// call, so one more SAT call).
