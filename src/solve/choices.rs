@@ -16,7 +16,9 @@ pub struct Choices {
     pub sensors: Vec<crate::scenario::SensorObservationAt>,
 }
 
-/// An agent's observation steps under the choices (start and goal included), sorted.
+/// An agent's observation steps under the choices (start and goal included), sorted. Loops
+/// over the fleet use [`observation_steps_of_all`] or an [`ObservationIndex`]: this one reads
+/// the whole schedule.
 pub fn observation_steps(s: &Scenario, ch: &Choices, a: usize) -> Vec<usize> {
     let mut steps = vec![0, s.steps];
     steps.extend(
@@ -30,6 +32,51 @@ pub fn observation_steps(s: &Scenario, ch: &Choices, a: usize) -> Vec<usize> {
     steps.sort_unstable();
     steps.dedup();
     steps
+}
+
+/// [`observation_steps`] of every agent, in one pass over the schedule and the sensor
+/// observations.
+pub fn observation_steps_of_all(s: &Scenario, ch: &Choices) -> Vec<Vec<usize>> {
+    let index = ObservationIndex::new(s, ch);
+    (0..s.agents.len()).map(|a| index.steps(s, ch, a)).collect()
+}
+
+/// Which schedule entries and which sensor observations of a [`Choices`] involve each agent,
+/// built in one pass: an agent's observation steps then cost its own observations, not a scan
+/// of the whole schedule. Per agent, that scan made every loop over the fleet quadratic (a
+/// fleet of 1000 drones has 50,000 meetings; BENCHMARKS.md, "1000 × 400").
+pub struct ObservationIndex {
+    schedule: Vec<Vec<usize>>,
+    sensors: Vec<Vec<usize>>,
+}
+
+impl ObservationIndex {
+    /// The index of `ch`'s entries (valid for any choices with the same sensor observations'
+    /// agents: only their steps may change).
+    pub fn new(s: &Scenario, ch: &Choices) -> Self {
+        let mut schedule = vec![Vec::new(); s.agents.len()];
+        for (i, c) in s.schedule.iter().enumerate() {
+            schedule[c.agents[0]].push(i);
+            if c.agents[1] != c.agents[0] {
+                schedule[c.agents[1]].push(i);
+            }
+        }
+        let mut sensors = vec![Vec::new(); s.agents.len()];
+        for (i, o) in ch.sensors.iter().enumerate() {
+            sensors[o.agent].push(i);
+        }
+        Self { schedule, sensors }
+    }
+
+    /// [`observation_steps`] of agent `a` under `ch`.
+    pub fn steps(&self, s: &Scenario, ch: &Choices, a: usize) -> Vec<usize> {
+        let mut steps = vec![0, s.steps];
+        steps.extend(self.schedule[a].iter().map(|&i| ch.schedule[i]));
+        steps.extend(self.sensors[a].iter().map(|&i| ch.sensors[i].step));
+        steps.sort_unstable();
+        steps.dedup();
+        steps
+    }
 }
 
 /// Window steps that balance each agent's observation gaps: every `[[schedule]]` entry and
@@ -56,8 +103,10 @@ pub fn balanced_choices(s: &Scenario) -> Choices {
     let n_scheduled = ch.sensors.len();
     ch.sensors
         .extend(s.planned_sensor_observations.iter().copied());
+    let index = ObservationIndex::new(s, &ch);
     let longest_gap = |ch: &Choices, a: usize| {
-        observation_steps(s, ch, a)
+        index
+            .steps(s, ch, a)
             .windows(2)
             .map(|w| w[1] - w[0])
             .max()
@@ -134,4 +183,48 @@ pub fn observations_of(s: &Scenario, ch: &Choices) -> Vec<Observation> {
         });
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::generate::{generate, Family};
+    use rand::{Rng, SeedableRng};
+
+    /// The index gives every agent the observation steps of the scan over the whole schedule,
+    /// for random window steps and sensor steps, on every generated family (sensors, waypoints
+    /// and planned sensor observations included).
+    #[test]
+    fn the_observation_index_gives_the_steps_of_the_schedule_scan() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut agents_checked = 0;
+        for family in Family::ALL {
+            for seed in 0..3 {
+                let g = generate(family, seed);
+                let s = Scenario::from_str(&g.toml, "generated.toml", false).unwrap();
+                let mut ch = balanced_choices(&s);
+                let index = ObservationIndex::new(&s, &ch);
+                for _ in 0..3 {
+                    for (i, c) in s.schedule.iter().enumerate() {
+                        ch.schedule[i] = rng.random_range(c.steps.0..=c.steps.1);
+                    }
+                    for o in ch.sensors.iter_mut() {
+                        o.step = rng.random_range(0..=s.steps);
+                    }
+                    let all = observation_steps_of_all(&s, &ch);
+                    for (a, steps) in all.iter().enumerate() {
+                        assert_eq!(
+                            *steps,
+                            observation_steps(&s, &ch, a),
+                            "{} agent {a}",
+                            s.name
+                        );
+                        assert_eq!(index.steps(&s, &ch, a), *steps);
+                        agents_checked += 1;
+                    }
+                }
+            }
+        }
+        assert!(agents_checked > 400, "only {agents_checked}");
+    }
 }

@@ -30,7 +30,7 @@
 
 use crate::geometry::{focal::min_focal_sum, Vec3};
 use crate::scenario::Scenario;
-use crate::solve::choices::{observation_steps, Choices};
+use crate::solve::choices::{observation_steps_of_all, Choices};
 use crate::solve::constraints::{
     obstacle::ObstacleKey, reachability::ReachabilityKey, separation::SeparationKey,
 };
@@ -126,8 +126,8 @@ pub(crate) struct Interval {
 pub(crate) fn intervals(problem: &Problem, ch: &Choices) -> Vec<Interval> {
     let (s, layout) = (problem.scenario, &problem.points);
     let mut out = Vec::new();
-    for agent in 0..s.agents.len() {
-        for w in observation_steps(s, ch, agent).windows(2) {
+    for (agent, steps) in observation_steps_of_all(s, ch).iter().enumerate() {
+        for w in steps.windows(2) {
             let free = |step| {
                 layout
                     .column(crate::solve::constraints::PointRef { agent, step })

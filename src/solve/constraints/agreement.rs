@@ -16,7 +16,7 @@
 use super::*;
 use crate::generate::{generate, Family};
 use crate::scenario::Scenario;
-use crate::solve::choices::{balanced_choices, observation_steps};
+use crate::solve::choices::{balanced_choices, observation_steps_of_all};
 use crate::solve::guess::initial_guess;
 use crate::solve::problem::with_endpoints;
 use rand::{Rng, SeedableRng};
@@ -122,8 +122,8 @@ fn admm_constraints(problem: &Problem, kind: Kind, x: &[Vec3], ch: &Choices) -> 
         Kind::Sensor => sensor::admm_constraints(problem, x, &mut out),
         Kind::Reachability => {
             let mut keys = Vec::new();
-            for agent in 0..agents {
-                for w in observation_steps(s, ch, agent).windows(2) {
+            for (agent, steps) in observation_steps_of_all(s, ch).iter().enumerate() {
+                for w in steps.windows(2) {
                     for zone in 0..s.forbidden.len() {
                         keys.push(reachability::ReachabilityKey {
                             agent,

@@ -266,35 +266,62 @@ fn row(lin: &Linearization, o: usize, a: usize, j: usize) -> Option<bool> {
 /// of the segment's box ([`Problem::obstacle_index`](crate::solve::problem::Problem)). Every
 /// other triple is one [`row`] answers `None` for (its obstacle is farther than that from both
 /// endpoints), so the rows are those of a scan over every obstacle, in the same order; a
-/// warehouse of 800 racks visits a few dozen per segment instead of all. A trust region that
-/// spans the world reaches every pair: then the plain scan, without lists.
-fn for_each_reachable_segment(lin: &Linearization, mut f: impl FnMut(usize, usize, usize)) {
-    let (s, n, m) = (lin.s(), lin.s().steps + 1, lin.s().security.margin);
-    if lin.reach() >= s.world_size() {
-        for o in 0..s.obstacles.len() {
-            for a in 0..s.agents.len() {
-                for j in 0..s.steps {
-                    f(o, a, j);
-                }
-            }
-        }
-        return;
-    }
+/// warehouse of 800 racks visits a few dozen per segment instead of all.
+#[cfg(test)]
+fn for_each_reachable_segment(lin: &Linearization, f: impl FnMut(usize, usize, usize)) {
+    let m = lin.s().security.margin;
+    let reach = lin.reach();
+    for_each_segment_near(
+        lin,
+        |_, x, y| reach + m + 0.5 * (y - x).norm() + 1e-9,
+        &[],
+        f,
+    );
+}
+
+/// Calls `f(obstacle, agent, j)` in order for a superset of the rows [`row`] writes
+/// (`Some(true)`): an obstacle within `near` of an endpoint (by the index), or a forced row.
+fn for_each_row_to_write(lin: &Linearization, f: impl FnMut(usize, usize, usize)) {
+    let m = lin.s().security.margin;
+    let forced: Vec<_> = lin.forced.obstacles.iter().copied().collect();
+    let near = lin.near.min(lin.reach()) + m;
+    let radius = |_, x: &Vec3, y: &Vec3| near + 0.5 * (y - x).norm() + 1e-9;
+    for_each_segment_near(lin, radius, &forced, f);
+}
+
+/// Calls `f(obstacle, agent, j)`, in `(obstacle, agent, j)` order and once each, for every
+/// obstacle the index finds within `radius(agent, j, x⁰_j, x⁰_{j+1})` of the segment's box and
+/// for the `extra` triples.
+fn for_each_segment_near(
+    lin: &Linearization,
+    radius: impl Fn(usize, &Vec3, &Vec3) -> f64,
+    extra: &[(usize, usize, usize)],
+    mut f: impl FnMut(usize, usize, usize),
+) {
+    let (s, n) = (lin.s(), lin.s().steps + 1);
     // per obstacle, its segments in (agent, j) order: the triples come out in order without a
-    // sort
+    // sort of the whole list
     let mut per_obstacle: Vec<Vec<(u32, u32)>> = vec![Vec::new(); s.obstacles.len()];
     let mut near = Vec::new();
     for a in 0..s.agents.len() {
         for j in 0..s.steps {
             let (x, y) = (&lin.x0[a * n + j], &lin.x0[a * n + j + 1]);
-            let r = lin.reach() + m + 0.5 * (y - x).norm() + 1e-9;
+            let r = radius(a * n + j, x, y);
             lin.problem.obstacle_index.near_segment(x, y, r, &mut near);
             for &o in &near {
                 per_obstacle[o].push((a as u32, j as u32));
             }
         }
     }
-    for (o, segments) in per_obstacle.into_iter().enumerate() {
+    for &(o, a, j) in extra {
+        per_obstacle[o].push((a as u32, j as u32));
+    }
+    let sorted = !extra.is_empty();
+    for (o, mut segments) in per_obstacle.into_iter().enumerate() {
+        if sorted {
+            segments.sort_unstable();
+            segments.dedup();
+        }
         for (a, j) in segments {
             f(o, a as usize, j as usize);
         }
@@ -326,7 +353,7 @@ pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp) {
     // [0, 1e-12] is degenerate for an interior-point method)
     let tiny = 1e-7 * lin.s().world_size();
     let faces = all_faces(lin);
-    for_each_reachable_segment(lin, |oi, a, j| {
+    for_each_row_to_write(lin, |oi, a, j| {
         let pts = [
             PointRef { agent: a, step: j },
             PointRef {
@@ -368,24 +395,64 @@ pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp) {
 
 /// The left-out rows that `trial` breaks, each checked as the row it would have been (the face
 /// chosen at `x⁰`), on the free points.
+///
+/// Only obstacles near a segment that moved are tried. For a box, with `δ` the segment's
+/// largest endpoint move, `L` its length at `x⁰` and `D` the distance of its endpoint `p` from
+/// the box, the row's face separates `x⁰`'s endpoints by `s⁰ ≥ D/√dim − L` (the face of `p`'s
+/// largest coordinate offset, less the segment's length for the other endpoint); the row moves
+/// by at most `δ`, so it is broken only when `s⁰ − δ < m`, that is `D < √dim (m + δ + L)`.
+/// The index's footprint distance is at most `D`, so querying it with that radius misses no
+/// broken row. A polygon's separation has no such bound (near an acute vertex it is far below
+/// the distance): every polygon is tried at every segment the trust region may bring to it.
+/// A trust region that spans the world reaches every triple, and the plain scan over all of
+/// them was quadratic in the fleet (a million rack-segment pairs per thousand robots).
 pub(crate) fn broken_rows(lin: &Linearization, trial: &[Vec3], out: &mut Forced) {
-    let (n, m) = (lin.s().steps + 1, lin.s().security.margin);
+    let (s, m) = (lin.s(), lin.s().security.margin);
     let faces = all_faces(lin);
-    for_each_reachable_segment(lin, |o, a, j| {
-        if row(lin, o, a, j) != Some(false) {
-            return;
+    let moved = |i: usize| {
+        [i, i + 1]
+            .iter()
+            .map(|&k| (trial[k] - lin.x0[k]).norm())
+            .fold(0.0, f64::max)
+    };
+    let root_dim = (s.dim as f64).sqrt();
+    let reach = lin.reach();
+    let polygons = !lin.problem.polygon_obstacles.is_empty();
+    let radius = |i: usize, x: &Vec3, y: &Vec3| {
+        let half = 0.5 * (y - x).norm();
+        let boxes = root_dim * (m + moved(i) + 2.0 * half) + 1e-9;
+        if polygons {
+            boxes.max(reach + m + half + 1e-9)
+        } else {
+            boxes.min(reach + m + half + 1e-9)
         }
-        let (x, y) = (&lin.x0[a * n + j], &lin.x0[a * n + j + 1]);
-        let Some((nrm, d)) = most_separating_face(&faces[o], x, y) else {
-            return;
-        };
-        let broken = [j, j + 1].iter().any(|&step| {
-            lin.free(PointRef { agent: a, step }) && nrm.dot(&trial[a * n + step]) - d < m - 1e-9
-        });
-        if broken {
+    };
+    for_each_segment_near(lin, radius, &[], |o, a, j| {
+        if left_out_row_broken(lin, &faces, trial, (o, a, j)) {
             out.obstacles.insert((o, a, j));
         }
     });
+}
+
+/// Whether the row of `(obstacle, agent, j)` is one the SOCP left out ([`row`] `Some(false)`)
+/// and `trial` breaks it (a free endpoint short of the face chosen at `x⁰` by the margin).
+fn left_out_row_broken(
+    lin: &Linearization,
+    faces: &[Vec<(Vec3, f64)>],
+    trial: &[Vec3],
+    (o, a, j): (usize, usize, usize),
+) -> bool {
+    let (n, m) = (lin.s().steps + 1, lin.s().security.margin);
+    if row(lin, o, a, j) != Some(false) {
+        return false;
+    }
+    let (x, y) = (&lin.x0[a * n + j], &lin.x0[a * n + j + 1]);
+    let Some((nrm, d)) = most_separating_face(&faces[o], x, y) else {
+        return false;
+    };
+    [j, j + 1].iter().any(|&step| {
+        lin.free(PointRef { agent: a, step }) && nrm.dot(&trial[a * n + step]) - d < m - 1e-9
+    })
 }
 
 /// The largest separation `min(nᵀp − d, nᵀq − d)` of the segment `[p, q]` over the obstacle's
@@ -437,6 +504,119 @@ mod tests {
     /// The index visits every `(obstacle, agent, j)` a scan over every obstacle would give a
     /// row (`row` not `None`), at trust regions from small to the whole world, on generated
     /// scenarios with obstacles (2-D and 3-D) and on the bench's warehouse of racks.
+    /// The rows the SOCP writes and the left-out rows a trial breaks, found through the
+    /// obstacle index, are those of a scan over every (obstacle, agent, step) triple: on
+    /// generated scenarios with boxes and polygons (2-D and 3-D; floors and drones have boxes
+    /// alone, where the search is by the move's radius), at trust regions up to the world, with and without a `near` band and forced
+    /// rows, for trials that move the points by a centimetre to several metres (a few far).
+    /// The index search is what keeps the timed guess (its trust region spans the world) from
+    /// visiting every pair, quadratic in the fleet.
+    #[test]
+    fn rows_found_through_the_index_are_those_of_the_full_scan() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let (mut broken_total, mut written_total, mut boxes_only) = (0, 0, 0);
+        let scenarios = (0..3)
+            .flat_map(|k| {
+                [
+                    Family::Passage,
+                    Family::Walls,
+                    Family::Drones3d,
+                    Family::Floors,
+                ]
+                .map(|f| (f, k))
+            })
+            .map(|(f, k)| generate(f, k).toml);
+        for toml in scenarios {
+            let s = Scenario::from_str(&toml, "generated.toml", false).unwrap();
+            if s.obstacles.is_empty() {
+                continue;
+            }
+            let problem = Problem::new(&s);
+            boxes_only += problem.polygon_obstacles.is_empty() as usize;
+            let x = crate::solve::guess::initial_guess(&problem);
+            let layout = FreePoints::all(&s);
+            let faces = all_faces_of(&s);
+            let (n_obstacles, n_agents, steps) = (s.obstacles.len(), s.agents.len(), s.steps);
+            let triples = move || {
+                (0..n_obstacles).flat_map(move |o| {
+                    (0..n_agents).flat_map(move |a| (0..steps).map(move |j| (o, a, j)))
+                })
+            };
+            for (fraction, near) in [(0.05, 0.0), (0.05, 0.5), (1.0, 0.0), (1.0, 2.0)] {
+                let mut forced = Forced::default();
+                for t in triples() {
+                    if rng.random_bool(0.002) {
+                        forced.obstacles.insert(t);
+                    }
+                }
+                let lin = linearization(&problem, &layout, &x, fraction, near, &forced);
+                // written: a superset of the scan's rows, in order, no repeats
+                let mut visited = Vec::new();
+                for_each_row_to_write(&lin, |o, a, j| visited.push((o, a, j)));
+                assert!(
+                    visited.windows(2).all(|w| w[0] < w[1]),
+                    "sorted, no repeats"
+                );
+                for t in triples().filter(|&(o, a, j)| row(&lin, o, a, j) == Some(true)) {
+                    assert!(visited.binary_search(&t).is_ok(), "row {t:?} not written");
+                    written_total += 1;
+                }
+                // broken: exactly the scan's
+                let scale: f64 = [0.01, 0.3, 3.0][rng.random_range(0..3)];
+                let trial: Vec<Vec3> = x
+                    .iter()
+                    .map(|p| {
+                        let far = if rng.random_bool(0.01) { 10.0 } else { 1.0 };
+                        let mut q = *p;
+                        for k in 0..s.dim {
+                            q[k] += far * scale * rng.random_range(-1.0..1.0);
+                        }
+                        q
+                    })
+                    .collect();
+                let mut found = Forced::default();
+                broken_rows(&lin, &trial, &mut found);
+                let scanned: std::collections::HashSet<_> = triples()
+                    .filter(|&t| left_out_row_broken(&lin, &faces, &trial, t))
+                    .collect();
+                assert_eq!(found.obstacles, scanned, "{} at trust {fraction}", s.name);
+                broken_total += scanned.len();
+            }
+        }
+        assert!(written_total > 100, "only {written_total} rows written");
+        assert!(broken_total > 100, "only {broken_total} broken rows");
+        assert!(
+            boxes_only >= 3,
+            "only {boxes_only} scenarios with boxes alone"
+        );
+    }
+
+    /// The linearization at `x` with a trust region of `fraction` of the world.
+    fn linearization<'a>(
+        problem: &'a Problem<'a>,
+        layout: &'a FreePoints,
+        x: &'a [Vec3],
+        fraction: f64,
+        near: f64,
+        forced: &'a Forced,
+    ) -> Linearization<'a> {
+        Linearization {
+            problem,
+            layout,
+            x0: x,
+            delta: fraction * problem.scenario.world_size(),
+            slack_weight: 1.0,
+            near,
+            forced,
+        }
+    }
+
+    /// Every obstacle's outward faces.
+    fn all_faces_of(s: &Scenario) -> Vec<Vec<(Vec3, f64)>> {
+        s.obstacles.iter().map(|o| o.zone.outward_faces()).collect()
+    }
+
     #[test]
     fn the_obstacle_index_misses_no_reachable_segment() {
         let mut checked = 0;
@@ -525,15 +705,7 @@ mod tests {
                 forced.obstacles.insert((o, 0, s.steps / 2));
             }
             for (fraction, near) in [(0.005, 0.0), (0.05, 0.3), (0.3, 0.01), (1.0, 0.5)] {
-                let lin = Linearization {
-                    problem: &problem,
-                    layout: &layout,
-                    x0: &x,
-                    delta: fraction * s.world_size(),
-                    slack_weight: 1.0,
-                    near,
-                    forced: &forced,
-                };
+                let lin = linearization(&problem, &layout, &x, fraction, near, &forced);
                 let (n, m) = (s.steps + 1, s.security.margin);
                 for (o, obstacle) in s.obstacles.iter().enumerate() {
                     polygons += usize::from(matches!(obstacle.zone, Zone::Polygon(_)));

@@ -10,7 +10,7 @@ use super::{
 use crate::geometry::{focal::min_focal_sum, ReachabilityEllipse, Vec3, Zone};
 use crate::reachability::{plane::plane_residual, point::point_residual};
 use crate::scenario::Formulation;
-use crate::solve::choices::{observation_steps, Choices};
+use crate::solve::choices::{observation_steps_of_all, Choices};
 use crate::solve::problem::Problem;
 use crate::solve::socp::{
     linearization::{Forced, Linearization},
@@ -296,8 +296,7 @@ fn out_of_reach(lin: &Linearization, zone: &Zone, x1: &Vec3, x2: &Vec3, need: f6
 /// The refinement's rows: `φ(x⁰) + ∇φᵀd ≥ 2a + 2m − σ` per interval with a free end and zone.
 pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp, ch: &Choices) {
     let s = lin.s();
-    for a in 0..s.agents.len() {
-        let steps = observation_steps(s, ch, a);
+    for (a, steps) in observation_steps_of_all(s, ch).iter().enumerate() {
         for w in steps.windows(2) {
             let (p, q) = (
                 PointRef {
@@ -344,8 +343,8 @@ pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp, ch: &Choices) {
 /// focal sum linearized at `x⁰`), on the free points.
 pub(crate) fn broken_rows(lin: &Linearization, trial: &[Vec3], ch: &Choices, out: &mut Forced) {
     let (s, n) = (lin.s(), lin.s().steps + 1);
-    for a in 0..s.agents.len() {
-        for w in observation_steps(s, ch, a).windows(2) {
+    for (a, steps) in observation_steps_of_all(s, ch).iter().enumerate() {
+        for w in steps.windows(2) {
             let need = lin.problem.need(a, w[0], w[1]);
             for (zi, z) in s.forbidden.iter().enumerate() {
                 let (p, q) = (&lin.x0[a * n + w[0]], &lin.x0[a * n + w[1]]);
@@ -407,8 +406,8 @@ pub(crate) fn violations(
     f: &mut impl FnMut(&[usize], f64),
 ) {
     let s = problem.scenario;
-    for a in 0..s.agents.len() {
-        for w in observation_steps(s, ch, a).windows(2) {
+    for (a, steps) in observation_steps_of_all(s, ch).iter().enumerate() {
+        for w in steps.windows(2) {
             for z in &s.forbidden {
                 f(&[a], focal_shortfall(problem, x, a, (w[0], w[1]), &z.zone));
             }

@@ -5,7 +5,7 @@ use super::{refine, RefineError, RefineSettings, Refined};
 use crate::geometry::focal::min_focal_sum;
 use crate::geometry::Vec3;
 use crate::objective::Objective;
-use crate::solve::choices::{observation_steps, Choices};
+use crate::solve::choices::{observation_steps, observation_steps_of_all, Choices};
 use crate::solve::problem::Problem;
 
 /// The reachability intervals `(agent, from_step, to_step)` that `x` does not clear under `ch`.
@@ -13,8 +13,8 @@ fn blocking_intervals(problem: &Problem, x: &[Vec3], ch: &Choices) -> Vec<(usize
     let s = problem.scenario;
     let n = s.steps + 1;
     let mut out = Vec::new();
-    for a in 0..s.agents.len() {
-        for w in observation_steps(s, ch, a).windows(2) {
+    for (a, steps) in observation_steps_of_all(s, ch).iter().enumerate() {
+        for w in steps.windows(2) {
             let need = problem.need(a, w[0], w[1]);
             let short = s.forbidden.iter().any(|z| {
                 min_focal_sum(&z.zone, &x[a * n + w[0]], &x[a * n + w[1]]).phi < need - 1e-7

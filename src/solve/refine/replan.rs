@@ -2,8 +2,7 @@
 //! to move, and what the agents that stay put break (which no round can mend).
 
 use crate::geometry::Vec3;
-use crate::solve::choices::observation_steps;
-use crate::solve::choices::Choices;
+use crate::solve::choices::{Choices, ObservationIndex};
 use crate::solve::constraints::{for_each_violation, reachability::focal_shortfall};
 use crate::solve::problem::Problem;
 
@@ -59,7 +58,12 @@ pub fn agents_to_replan(
 /// clear).
 #[cfg(test)]
 pub(crate) fn reachability_shortfall(problem: &Problem, x: &[Vec3], ch: &Choices, a: usize) -> f64 {
-    IntervalShortfalls::default().of_agent(problem, x, ch, a)
+    IntervalShortfalls::default().of_agent(
+        problem,
+        x,
+        &crate::solve::choices::observation_steps(problem.scenario, ch, a),
+        a,
+    )
 }
 
 /// The shortfall of each interval `(agent, from, to)` at one point, computed once: a warm start
@@ -73,10 +77,10 @@ struct IntervalShortfalls {
 }
 
 impl IntervalShortfalls {
-    /// [`reachability_shortfall`] of agent `a` under `ch`.
-    fn of_agent(&mut self, problem: &Problem, x: &[Vec3], ch: &Choices, a: usize) -> f64 {
+    /// [`reachability_shortfall`] of agent `a` with the observation steps `steps`.
+    fn of_agent(&mut self, problem: &Problem, x: &[Vec3], steps: &[usize], a: usize) -> f64 {
         let s = problem.scenario;
-        observation_steps(s, ch, a)
+        steps
             .windows(2)
             .map(|w| {
                 *self.known.entry((a, w[0], w[1])).or_insert_with(|| {
@@ -101,8 +105,9 @@ pub fn warm_choices(problem: &Problem, x: &[Vec3], mut ch: Choices, tol: f64) ->
     let n = s.steps + 1;
     let limit = problem.limits.observation_radius + tol;
     let mut known = IntervalShortfalls::default();
+    let index = ObservationIndex::new(s, &ch);
     let mut shortfall: Vec<f64> = (0..s.agents.len())
-        .map(|a| known.of_agent(problem, x, &ch, a))
+        .map(|a| known.of_agent(problem, x, &index.steps(s, &ch, a), a))
         .collect();
     for _pass in 0..2 {
         for (i, c) in s.schedule.iter().enumerate() {
@@ -118,8 +123,8 @@ pub fn warm_choices(problem: &Problem, x: &[Vec3], mut ch: Choices, tol: f64) ->
                 }
                 let old = std::mem::replace(&mut ch.schedule[i], step);
                 let pair = (
-                    known.of_agent(problem, x, &ch, a),
-                    known.of_agent(problem, x, &ch, b),
+                    known.of_agent(problem, x, &index.steps(s, &ch, a), a),
+                    known.of_agent(problem, x, &index.steps(s, &ch, b), b),
                 );
                 ch.schedule[i] = old;
                 if pair.0 + pair.1 < best {
