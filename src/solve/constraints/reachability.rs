@@ -293,6 +293,24 @@ fn out_of_reach(lin: &Linearization, zone: &Zone, x1: &Vec3, x2: &Vec3, need: f6
     bound - need > 2.0 * lin.reach() + 1e-9 + 1e-9 * (1.0 + bound)
 }
 
+/// Whether the cheap bound `φ ≥ dist(x1, Z) + dist(x2, Z)` already keeps the row beyond the
+/// near band, so that [`row`] cannot write it unless forced (the exact focal sum, an Eberly root
+/// per pair, is then skipped; the same rounding allowance as [`out_of_reach`]). With a world-wide
+/// trust region (the timed guess) every pair is in reach, and the pairs grow with intervals ×
+/// zones, quadratic in a fleet whose zones grow with it.
+fn beyond_near(lin: &Linearization, zone: &Zone, x1: &Vec3, x2: &Vec3, need: f64) -> bool {
+    let bound = zone.distance(x1) + zone.distance(x2);
+    bound - need > 2.0 * lin.near + 1e-9 + 1e-9 * (1.0 + bound)
+}
+
+/// Whether a left-out row cannot be broken by a trial that moves the interval's ends by `moved`
+/// (the sum of the two moves): the focal sum's gradient has a unit vector per focus, so the
+/// linearized row drops by at most `moved` from `φ(x⁰) ≥ dist(x1, Z) + dist(x2, Z)`.
+fn unbreakable(zone: &Zone, x1: &Vec3, x2: &Vec3, need: f64, moved: f64) -> bool {
+    let bound = zone.distance(x1) + zone.distance(x2);
+    bound - moved >= need + 1e-9 * (1.0 + bound)
+}
+
 /// The refinement's rows: `φ(x⁰) + ∇φᵀd ≥ 2a + 2m − σ` per interval with a free end and zone.
 pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp, ch: &Choices) {
     let s = lin.s();
@@ -313,10 +331,14 @@ pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp, ch: &Choices) {
             }
             let need = lin.problem.need(a, w[0], w[1]);
             for (zi, z) in s.forbidden.iter().enumerate() {
-                if out_of_reach(lin, &z.zone, &lin.point(p), &lin.point(q), need) {
+                let (x1, x2) = (lin.point(p), lin.point(q));
+                if out_of_reach(lin, &z.zone, &x1, &x2, need)
+                    || (beyond_near(lin, &z.zone, &x1, &x2, need)
+                        && !lin.forced.reachability.contains(&(a, w[0], zi)))
+                {
                     continue;
                 }
-                let f = min_focal_sum(&z.zone, &lin.point(p), &lin.point(q));
+                let f = min_focal_sum(&z.zone, &x1, &x2);
                 if row(lin, (a, w[0], zi), f.phi, need) != Some(true) {
                     continue;
                 }
@@ -346,9 +368,15 @@ pub(crate) fn broken_rows(lin: &Linearization, trial: &[Vec3], ch: &Choices, out
     for (a, steps) in observation_steps_of_all(s, ch).iter().enumerate() {
         for w in steps.windows(2) {
             let need = lin.problem.need(a, w[0], w[1]);
+            let moved: f64 = [w[0], w[1]]
+                .iter()
+                .filter(|&&step| lin.free(PointRef { agent: a, step }))
+                .map(|&step| (trial[a * n + step] - lin.x0[a * n + step]).norm())
+                .sum();
             for (zi, z) in s.forbidden.iter().enumerate() {
                 let (p, q) = (&lin.x0[a * n + w[0]], &lin.x0[a * n + w[1]]);
-                if out_of_reach(lin, &z.zone, p, q, need) {
+                if out_of_reach(lin, &z.zone, p, q, need) || unbreakable(&z.zone, p, q, need, moved)
+                {
                     continue;
                 }
                 let f = min_focal_sum(&z.zone, p, q);
@@ -412,5 +440,90 @@ pub(crate) fn violations(
                 f(&[a], focal_shortfall(problem, x, a, (w[0], w[1]), &z.zone));
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::generate::{generate, Family};
+    use crate::scenario::Scenario;
+    use crate::solve::problem::{FreePoints, Problem};
+    use crate::solve::socp::linearization::Forced;
+    use rand::{Rng, SeedableRng};
+
+    /// The two bounds that skip the exact focal sum never skip a row the exact test keeps: a
+    /// pair `beyond_near` is not written by [`row`] unforced, and an `unbreakable` one is not
+    /// broken by its linearization, at random points and moves (centimetres to metres) on
+    /// generated scenarios with zones (2-D and 3-D), at trust regions up to the world. Also
+    /// checks what `unbreakable` rests on: a unit vector (at most) per focus in the gradient.
+    #[test]
+    fn the_distance_bounds_skip_only_rows_the_exact_focal_sum_skips() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(17);
+        let (mut skipped_write, mut skipped_broken) = (0, 0);
+        for family in [
+            Family::Lanes,
+            Family::Patrol,
+            Family::Drones3d,
+            Family::Passage,
+        ] {
+            for seed in 0..3 {
+                let g = generate(family, seed);
+                let s = Scenario::from_str(&g.toml, "generated.toml", false).unwrap();
+                let problem = Problem::new(&s);
+                let x = crate::solve::guess::initial_guess(&problem);
+                let layout = FreePoints::all(&s);
+                let forced = Forced::default();
+                let n = s.steps + 1;
+                for (fraction, near) in [(0.05, 0.0), (0.3, 0.5), (1.0, 2.0)] {
+                    let lin = Linearization {
+                        problem: &problem,
+                        layout: &layout,
+                        x0: &x,
+                        delta: fraction * s.world_size(),
+                        slack_weight: 1.0,
+                        near,
+                        forced: &forced,
+                    };
+                    for _ in 0..200 {
+                        let a = rng.random_range(0..s.agents.len());
+                        let j1 = rng.random_range(0..s.steps);
+                        let j2 = rng.random_range(j1 + 1..=s.steps);
+                        let need = problem.need(a, j1, j2);
+                        let (x1, x2) = (x[a * n + j1], x[a * n + j2]);
+                        let moved = [0.01, 0.3, 3.0][rng.random_range(0..3)];
+                        for (zi, z) in s.forbidden.iter().enumerate() {
+                            let f = min_focal_sum(&z.zone, &x1, &x2);
+                            let steepest = (0..2)
+                                .map(|i| {
+                                    let g = Vec3::new(
+                                        f.gradient[3 * i],
+                                        f.gradient[3 * i + 1],
+                                        f.gradient[3 * i + 2],
+                                    );
+                                    assert!(g.norm() <= 1.0 + 1e-9, "gradient {g:?}");
+                                    g.norm()
+                                })
+                                .fold(0.0, f64::max);
+                            if beyond_near(&lin, &z.zone, &x1, &x2, need) {
+                                skipped_write += 1;
+                                assert_ne!(row(&lin, (a, j1, zi), f.phi, need), Some(true));
+                            }
+                            if unbreakable(&z.zone, &x1, &x2, need, moved) {
+                                skipped_broken += 1;
+                                // the worst moves of total length `moved`: all of it
+                                // against the steeper focus's gradient
+                                let worst = f.phi - moved * steepest;
+                                assert!(worst >= need - 1e-9, "{} {worst} {need}", s.name);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        assert!(
+            skipped_write > 100 && skipped_broken > 100,
+            "{skipped_write} {skipped_broken}"
+        );
     }
 }
