@@ -550,7 +550,7 @@ mod tests {
                         forced.obstacles.insert(t);
                     }
                 }
-                let lin = linearization(&problem, &layout, &x, fraction, near, &forced);
+                let lin = Linearization::for_tests(&problem, &layout, &x, fraction, near, &forced);
                 // written: a superset of the scan's rows, in order, no repeats
                 let mut visited = Vec::new();
                 for_each_row_to_write(&lin, |o, a, j| visited.push((o, a, j)));
@@ -590,26 +590,6 @@ mod tests {
             boxes_only >= 3,
             "only {boxes_only} scenarios with boxes alone"
         );
-    }
-
-    /// The linearization at `x` with a trust region of `fraction` of the world.
-    fn linearization<'a>(
-        problem: &'a Problem<'a>,
-        layout: &'a FreePoints,
-        x: &'a [Vec3],
-        fraction: f64,
-        near: f64,
-        forced: &'a Forced,
-    ) -> Linearization<'a> {
-        Linearization {
-            problem,
-            layout,
-            x0: x,
-            delta: fraction * problem.scenario.world_size(),
-            slack_weight: 1.0,
-            near,
-            forced,
-        }
     }
 
     /// Every obstacle's outward faces.
@@ -705,7 +685,7 @@ mod tests {
                 forced.obstacles.insert((o, 0, s.steps / 2));
             }
             for (fraction, near) in [(0.005, 0.0), (0.05, 0.3), (0.3, 0.01), (1.0, 0.5)] {
-                let lin = linearization(&problem, &layout, &x, fraction, near, &forced);
+                let lin = Linearization::for_tests(&problem, &layout, &x, fraction, near, &forced);
                 let (n, m) = (s.steps + 1, s.security.margin);
                 for (o, obstacle) in s.obstacles.iter().enumerate() {
                     polygons += usize::from(matches!(obstacle.zone, Zone::Polygon(_)));

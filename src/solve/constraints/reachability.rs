@@ -476,15 +476,8 @@ mod tests {
                 let forced = Forced::default();
                 let n = s.steps + 1;
                 for (fraction, near) in [(0.05, 0.0), (0.3, 0.5), (1.0, 2.0)] {
-                    let lin = Linearization {
-                        problem: &problem,
-                        layout: &layout,
-                        x0: &x,
-                        delta: fraction * s.world_size(),
-                        slack_weight: 1.0,
-                        near,
-                        forced: &forced,
-                    };
+                    let lin =
+                        Linearization::for_tests(&problem, &layout, &x, fraction, near, &forced);
                     for _ in 0..200 {
                         let a = rng.random_range(0..s.agents.len());
                         let j1 = rng.random_range(0..s.steps);

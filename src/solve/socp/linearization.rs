@@ -86,6 +86,28 @@ impl Forced {
 }
 
 impl<'a> Linearization<'a> {
+    /// The linearization at `x` with a trust region of `fraction` of the world and a slack
+    /// weight of 1 (tests of the rows' selection).
+    #[cfg(test)]
+    pub(crate) fn for_tests(
+        problem: &'a Problem<'a>,
+        layout: &'a FreePoints,
+        x: &'a [Vec3],
+        fraction: f64,
+        near: f64,
+        forced: &'a Forced,
+    ) -> Self {
+        Self {
+            problem,
+            layout,
+            x0: x,
+            delta: fraction * problem.scenario.world_size(),
+            slack_weight: 1.0,
+            near,
+            forced,
+        }
+    }
+
     /// The scenario (the problem's).
     pub fn s(&self) -> &'a Scenario {
         self.problem.scenario
