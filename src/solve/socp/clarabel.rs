@@ -9,6 +9,8 @@ use clarabel::solver::{
 
 /// Clarabel's interior-point method (pure Rust, its own sparse LDL), silent, at most 100
 /// iterations, iterative refinement only when a run without it stops short.
+/// `COPLAN_TRACE_SOCP=1` prints each solve's size, status, iterations and time (standard
+/// error).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct ClarabelSolver;
 
@@ -78,10 +80,25 @@ impl ConicSolver for ClarabelSolver {
                 z: std::mem::take(&mut solver.solution.z),
             })
         };
+        let t = std::time::Instant::now();
         let fast = run(false)?;
-        if fast.status == ConicStatus::Stopped {
-            return run(true);
+        let out = if fast.status == ConicStatus::Stopped {
+            run(true)?
+        } else {
+            fast
+        };
+        if std::env::var_os("COPLAN_TRACE_SOCP").is_some() {
+            eprintln!(
+                "socp: {} variables, {} rows, {} nonzeros in A, {} in P: {} after {} iterations, {:.3} s",
+                pm.n,
+                a.m,
+                a.nzval.len(),
+                pm.nzval.len(),
+                out.detail,
+                out.iterations,
+                t.elapsed().as_secs_f64()
+            );
         }
-        Ok(fast)
+        Ok(out)
     }
 }
