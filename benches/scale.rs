@@ -91,7 +91,7 @@ fn run_case(family: Fleet, agents: usize, steps: usize) {
     let p = &sol.times;
     let iters = sol.admm_iterations().max(1) as f64;
     println!(
-        "{}\t{agents}\t{steps}\t{vars}\t{}\t{}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.2}\t{:.2}\t{:.2}\t{:.2}\t{:.2}\t{:.0}\t{}\t{:.4}\t{:.2} ({:.2}x, {}, {} it)\t{:.2}\t{}\t{}",
+        "{}\t{agents}\t{steps}\t{vars}\t{}\t{}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.2}\t{:.2}\t{:.2}\t{:.2}\t{:.2}\t{:.0}\t{}\t{:.4}\t{:.2} ({:.2}x, {}, {} it)\t{:.2}\t{}\t{}\t{:.2}",
         family.name(),
         s.schedule.len(),
         sol.admm_iterations(),
@@ -123,7 +123,8 @@ fn run_case(family: Fleet, agents: usize, steps: usize) {
         sol.refine_rounds,
         sol.admm
             .as_ref()
-            .map_or("none", |a| a.decomposition.as_str())
+            .map_or("none", |a| a.decomposition.as_str()),
+        p.other_starts
     );
 }
 
@@ -152,7 +153,7 @@ fn main() {
             .collect(),
         Err(_) => Fleet::ALL.to_vec(),
     };
-    println!("family\tagents\tsteps\tvariables\twindows\titerations\tms/iter\tevaluation\tassembly\tfactorization\tsolve\tprojection\tobjective\tbookkeeping\tsetup s\tinitial guess s\trefinement s\tverify s\ttotal s\tpeak MB\tverdict\tworst margin m\twarm re-plan s\tCPU s\tSOCP rounds\tx-update");
+    println!("family\tagents\tsteps\tvariables\twindows\titerations\tms/iter\tevaluation\tassembly\tfactorization\tsolve\tprojection\tobjective\tbookkeeping\tsetup s\tinitial guess s\trefinement s\tverify s\ttotal s\tpeak MB\tverdict\tworst margin m\twarm re-plan s\tCPU s\tSOCP rounds\tx-update\tother starts s");
     let mut lanes = Vec::new();
     for family in families {
         let sizes = match family {

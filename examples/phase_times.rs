@@ -35,6 +35,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ("ADMM objective", p.objective),
         ("ADMM bookkeeping", p.bookkeeping()),
         ("refinement", p.refinement),
+        ("other starts", p.other_starts),
     ] {
         println!("  {phase:<20} {:>9.2} ms", s * 1e3);
     }

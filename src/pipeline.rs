@@ -364,6 +364,8 @@ fn optimize_together(
     }
     let mut sol = best.expect("at least one start");
     sol.seconds = t0.elapsed().as_secs_f64();
+    let kept = sol.times.initial_guess + sol.times.admm + sol.times.refinement;
+    sol.times.other_starts = (sol.seconds - kept).max(0.0);
     Ok(sol)
 }
 

@@ -180,3 +180,28 @@ fn a_stop_flag_ends_the_run_early() {
     let planned = coplan::pipeline::plan(&mut s2, &all, None, 1e-4, |_| {}).unwrap();
     assert_eq!(planned.solution.admm.map(|a| a.iterations), Some(0));
 }
+
+/// The optimizer's time is accounted for: the kept start's initial guess, ADMM and refinement
+/// plus `other_starts` (the dropped starts and the setup) make its wall clock, on scenarios
+/// planned in one piece, with one start and with two (a length objective tries the timed guess
+/// first, then the routes).
+#[test]
+fn the_phase_times_and_the_other_starts_add_up_to_the_optimizer_time() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut checked = 0;
+    for file in ["scenarios/paper.toml", "scenarios/hospital.toml"] {
+        let s = coplan::scenario::Scenario::from_file(&root.join(file)).unwrap();
+        let settings = coplan::solve::Settings::for_scenario(&s);
+        let sol = coplan::pipeline::optimize(&s, &settings, None, |_| {}).unwrap();
+        let t = &sol.times;
+        assert!(t.other_starts >= 0.0, "{file}");
+        let sum = t.initial_guess + t.admm + t.refinement + t.other_starts;
+        assert!(
+            (sum - sol.seconds).abs() <= 1e-9 * sol.seconds.max(1.0),
+            "{file}: {sum} against {}",
+            sol.seconds
+        );
+        checked += 1;
+    }
+    assert_eq!(checked, 2);
+}

@@ -229,6 +229,7 @@ fn add_times(total: &mut PhaseTimes, t: &PhaseTimes) {
     total.refinement += t.refinement;
     total.initial_guess += t.initial_guess;
     total.admm += t.admm;
+    total.other_starts += t.other_starts;
 }
 
 #[cfg(test)]

@@ -305,6 +305,11 @@ pub struct PhaseTimes {
     /// The whole ADMM solve, wall clock (setup and iterations; not the initial guess or the
     /// refinement).
     pub admm: f64,
+    /// The optimizer's wall clock outside the kept start's initial guess, ADMM and refinement:
+    /// the starts it tried and dropped (a timed guess whose ADMM and refinement fell short
+    /// before the plain routes' start converged) and the problem's setup. The other fields are
+    /// the kept start's only (set by [`crate::pipeline::optimize`]).
+    pub other_starts: f64,
 }
 
 impl PhaseTimes {
