@@ -403,7 +403,8 @@ pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp) {
 /// by at most `δ`, so it is broken only when `s⁰ − δ < m`, that is `D < √dim (m + δ + L)`.
 /// The index's footprint distance is at most `D`, so querying it with that radius misses no
 /// broken row. A polygon's separation has no such bound (near an acute vertex it is far below
-/// the distance): every polygon is tried at every segment the trust region may bring to it.
+/// the distance): in a scenario with polygons every obstacle is tried at every segment the
+/// trust region may bring to it, as before (the fleets of many obstacles are boxes).
 /// A trust region that spans the world reaches every triple, and the plain scan over all of
 /// them was quadratic in the fleet (a million rack-segment pairs per thousand robots).
 pub(crate) fn broken_rows(lin: &Linearization, trial: &[Vec3], out: &mut Forced) {
