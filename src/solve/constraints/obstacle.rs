@@ -403,8 +403,7 @@ pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp) {
 /// by at most `δ`, so it is broken only when `s⁰ − δ < m`, that is `D < √dim (m + δ + L)`.
 /// The index's footprint distance is at most `D`, so querying it with that radius misses no
 /// broken row. A polygon's separation has no such bound (near an acute vertex it is far below
-/// the distance): in a scenario with polygons every obstacle is tried at every segment the
-/// trust region may bring to it, as before (the fleets of many obstacles are boxes).
+/// the distance): every polygon is tried at every segment the trust region may bring to it.
 /// A trust region that spans the world reaches every triple, and the plain scan over all of
 /// them was quadratic in the fleet (a million rack-segment pairs per thousand robots).
 pub(crate) fn broken_rows(lin: &Linearization, trial: &[Vec3], out: &mut Forced) {
@@ -418,18 +417,26 @@ pub(crate) fn broken_rows(lin: &Linearization, trial: &[Vec3], out: &mut Forced)
     };
     let root_dim = (s.dim as f64).sqrt();
     let reach = lin.reach();
-    let polygons = !lin.problem.polygon_obstacles.is_empty();
     let radius = |i: usize, x: &Vec3, y: &Vec3| {
         let half = 0.5 * (y - x).norm();
-        let boxes = root_dim * (m + moved(i) + 2.0 * half) + 1e-9;
-        if polygons {
-            boxes.max(reach + m + half + 1e-9)
-        } else {
-            boxes.min(reach + m + half + 1e-9)
-        }
+        (root_dim * (m + moved(i) + 2.0 * half)).min(reach + m + half) + 1e-9
     };
+    let mut polygon = vec![false; s.obstacles.len()];
+    for &o in &lin.problem.polygon_obstacles {
+        polygon[o] = true;
+    }
     for_each_segment_near(lin, radius, &[], |o, a, j| {
-        if left_out_row_broken(lin, &faces, trial, (o, a, j)) {
+        if !polygon[o] && left_out_row_broken(lin, &faces, trial, (o, a, j)) {
+            out.obstacles.insert((o, a, j));
+        }
+    });
+    if lin.problem.polygon_obstacles.is_empty() {
+        return;
+    }
+    // the polygons at every segment the trust region may bring to them
+    let reachable = |_, x: &Vec3, y: &Vec3| reach + m + 0.5 * (y - x).norm() + 1e-9;
+    for_each_segment_near(lin, reachable, &[], |o, a, j| {
+        if polygon[o] && left_out_row_broken(lin, &faces, trial, (o, a, j)) {
             out.obstacles.insert((o, a, j));
         }
     });
