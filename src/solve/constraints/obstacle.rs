@@ -290,8 +290,8 @@ fn for_each_row_to_write(lin: &Linearization, f: impl FnMut(usize, usize, usize)
 }
 
 /// Calls `f(obstacle, agent, j)`, in `(obstacle, agent, j)` order and once each, for every
-/// obstacle the index finds within `radius(agent, j, x⁰_j, x⁰_{j+1})` of the segment's box and
-/// for the `extra` triples.
+/// obstacle the index finds within `radius(i, x⁰_i, x⁰_{i+1})` of the segment's box (`i` the
+/// index of the segment's first point in `x⁰`) and for the `extra` triples.
 fn for_each_segment_near(
     lin: &Linearization,
     radius: impl Fn(usize, &Vec3, &Vec3) -> f64,
@@ -509,14 +509,12 @@ mod tests {
     use crate::scenario::Scenario;
     use crate::solve::problem::{FreePoints, Problem};
 
-    /// The index visits every `(obstacle, agent, j)` a scan over every obstacle would give a
-    /// row (`row` not `None`), at trust regions from small to the whole world, on generated
-    /// scenarios with obstacles (2-D and 3-D) and on the bench's warehouse of racks.
     /// The rows the SOCP writes and the left-out rows a trial breaks, found through the
     /// obstacle index, are those of a scan over every (obstacle, agent, step) triple: on
     /// generated scenarios with boxes and polygons (2-D and 3-D; floors and drones have boxes
-    /// alone, where the search is by the move's radius), at trust regions up to the world, with and without a `near` band and forced
-    /// rows, for trials that move the points by a centimetre to several metres (a few far).
+    /// alone, where the search is by the move's radius), at trust regions up to the world, with
+    /// and without a `near` band and forced rows, for trials that move the points by a
+    /// centimetre to several metres (a few far).
     /// The index search is what keeps the timed guess (its trust region spans the world) from
     /// visiting every pair, quadratic in the fleet.
     #[test]
@@ -605,6 +603,9 @@ mod tests {
         s.obstacles.iter().map(|o| o.zone.outward_faces()).collect()
     }
 
+    /// The index visits every `(obstacle, agent, j)` a scan over every obstacle would give a
+    /// row (`row` not `None`), at trust regions from small to the whole world, on generated
+    /// scenarios with obstacles (2-D and 3-D) and on the bench's warehouse of racks.
     #[test]
     fn the_obstacle_index_misses_no_reachable_segment() {
         let mut checked = 0;

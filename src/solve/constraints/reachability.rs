@@ -284,30 +284,33 @@ fn row(lin: &Linearization, key: (usize, usize, usize), phi: f64, need: f64) -> 
     lin.row_status(phi - need, 2.0, lin.forced.reachability.contains(&key))
 }
 
-/// Whether the zone is out of the trust region's reach for the interval with foci `x1`, `x2`
-/// by the cheap bound `φ ≥ dist(x1, Z) + dist(x2, Z)`: its row would be `None` in [`row`]
-/// (with a rounding allowance, so that the bound never decides a row the exact focal sum would
-/// write). With a thousand zones (a crossing's cells) the bound decides nearly every pair.
-fn out_of_reach(lin: &Linearization, zone: &Zone, x1: &Vec3, x2: &Vec3, need: f64) -> bool {
-    let bound = zone.distance(x1) + zone.distance(x2);
+/// The cheap lower bound `dist(x1, Z) + dist(x2, Z) ≤ φ` of the focal minimum (the focal point
+/// is in `Z`), which decides most pairs without the exact minimization.
+fn distance_bound(zone: &Zone, x1: &Vec3, x2: &Vec3) -> f64 {
+    zone.distance(x1) + zone.distance(x2)
+}
+
+/// Whether the zone is out of the trust region's reach for an interval whose [`distance_bound`]
+/// is `bound`: its row would be `None` in [`row`] (with a rounding allowance, so that the bound
+/// never decides a row the exact focal sum would write). With a thousand zones (a crossing's
+/// cells) the bound decides nearly every pair.
+fn out_of_reach(lin: &Linearization, bound: f64, need: f64) -> bool {
     bound - need > 2.0 * lin.reach() + 1e-9 + 1e-9 * (1.0 + bound)
 }
 
-/// Whether the cheap bound `φ ≥ dist(x1, Z) + dist(x2, Z)` already keeps the row beyond the
-/// near band, so that [`row`] cannot write it unless forced (the exact focal sum, an Eberly root
-/// per pair, is then skipped; the same rounding allowance as [`out_of_reach`]). With a world-wide
-/// trust region (the timed guess) every pair is in reach, and the pairs grow with intervals ×
-/// zones, quadratic in a fleet whose zones grow with it.
-fn beyond_near(lin: &Linearization, zone: &Zone, x1: &Vec3, x2: &Vec3, need: f64) -> bool {
-    let bound = zone.distance(x1) + zone.distance(x2);
+/// Whether the [`distance_bound`] already keeps the row beyond the near band, so that [`row`]
+/// cannot write it unless forced (the exact focal sum, an Eberly root per pair, is then
+/// skipped; the same rounding allowance as [`out_of_reach`]). With a world-wide trust region
+/// (the timed guess) every pair is in reach, and the pairs grow with intervals × zones,
+/// quadratic in a fleet whose zones grow with it.
+fn beyond_near(lin: &Linearization, bound: f64, need: f64) -> bool {
     bound - need > 2.0 * lin.near + 1e-9 + 1e-9 * (1.0 + bound)
 }
 
 /// Whether a left-out row cannot be broken by a trial that moves the interval's ends by `moved`
 /// (the sum of the two moves): the focal sum's gradient has a unit vector per focus, so the
-/// linearized row drops by at most `moved` from `φ(x⁰) ≥ dist(x1, Z) + dist(x2, Z)`.
-fn unbreakable(zone: &Zone, x1: &Vec3, x2: &Vec3, need: f64, moved: f64) -> bool {
-    let bound = zone.distance(x1) + zone.distance(x2);
+/// linearized row drops by at most `moved` from `φ(x⁰) ≥ bound` (the [`distance_bound`]).
+fn unbreakable(bound: f64, need: f64, moved: f64) -> bool {
     bound - moved >= need + 1e-9 * (1.0 + bound)
 }
 
@@ -332,8 +335,9 @@ pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp, ch: &Choices) {
             let need = lin.problem.need(a, w[0], w[1]);
             for (zi, z) in s.forbidden.iter().enumerate() {
                 let (x1, x2) = (lin.point(p), lin.point(q));
-                if out_of_reach(lin, &z.zone, &x1, &x2, need)
-                    || (beyond_near(lin, &z.zone, &x1, &x2, need)
+                let bound = distance_bound(&z.zone, &x1, &x2);
+                if out_of_reach(lin, bound, need)
+                    || (beyond_near(lin, bound, need)
                         && !lin.forced.reachability.contains(&(a, w[0], zi)))
                 {
                     continue;
@@ -375,8 +379,8 @@ pub(crate) fn broken_rows(lin: &Linearization, trial: &[Vec3], ch: &Choices, out
                 .sum();
             for (zi, z) in s.forbidden.iter().enumerate() {
                 let (p, q) = (&lin.x0[a * n + w[0]], &lin.x0[a * n + w[1]]);
-                if out_of_reach(lin, &z.zone, p, q, need) || unbreakable(&z.zone, p, q, need, moved)
-                {
+                let bound = distance_bound(&z.zone, p, q);
+                if out_of_reach(lin, bound, need) || unbreakable(bound, need, moved) {
                     continue;
                 }
                 let f = min_focal_sum(&z.zone, p, q);
@@ -419,7 +423,7 @@ pub(crate) fn focal_shortfall(
     let n = problem.scenario.steps + 1;
     let (x1, x2) = (&x[a * n + from], &x[a * n + to]);
     let need = problem.need(a, from, to);
-    let bound = zone.distance(x1) + zone.distance(x2);
+    let bound = distance_bound(zone, x1, x2);
     if bound >= need {
         return need - bound;
     }
@@ -498,11 +502,12 @@ mod tests {
                                     g.norm()
                                 })
                                 .fold(0.0, f64::max);
-                            if beyond_near(&lin, &z.zone, &x1, &x2, need) {
+                            let bound = distance_bound(&z.zone, &x1, &x2);
+                            if beyond_near(&lin, bound, need) {
                                 skipped_write += 1;
                                 assert_ne!(row(&lin, (a, j1, zi), f.phi, need), Some(true));
                             }
-                            if unbreakable(&z.zone, &x1, &x2, need, moved) {
+                            if unbreakable(bound, need, moved) {
                                 skipped_broken += 1;
                                 // the worst moves of total length `moved`: all of it
                                 // against the steeper focus's gradient
