@@ -13,6 +13,7 @@ pub mod attack;
 pub mod clearance;
 pub mod json;
 pub mod observations;
+mod runs;
 
 use crate::geometry::{ReachabilityEllipse, Vec3};
 use crate::plan::LoadedPlan;
@@ -312,18 +313,17 @@ fn agent_checks(s: &Scenario, tr: &[Vec<Vec3>], tol: f64, checks: &mut Vec<Check
             ),
             worst_b.0,
         );
+        // every obstacle's worst step, through the trajectory's runs (the full scan's answer)
+        let runs = runs::TrajectoryRuns::new(t);
         for z in &s.obstacles {
-            let mut worst = (f64::INFINITY, 0);
-            for (j, p) in t.iter().enumerate() {
-                let m = z.zone.signed_distance(p).min(if z.zone.contains(p) {
+            let worst = runs.worst(&runs::BoundedZone::new(&z.zone), |j| {
+                let p = &t[j];
+                z.zone.signed_distance(p).min(if z.zone.contains(p) {
                     0.0
                 } else {
                     f64::INFINITY
-                });
-                if m < worst.0 {
-                    worst = (m, j);
-                }
-            }
+                })
+            });
             push(
                 "obstacle",
                 format!(
@@ -539,30 +539,43 @@ fn segment_checks(
     checks: &mut Vec<Check>,
 ) -> Vec<SegmentCrossing> {
     let mut segment_crossings = Vec::new();
+    let zones: Vec<runs::BoundedZone> = s
+        .obstacles
+        .iter()
+        .map(|o| runs::BoundedZone::new(&o.zone))
+        .collect();
     for (a, t) in tr.iter().enumerate() {
-        for j in 0..s.steps {
-            for (k, o) in s.obstacles.iter().enumerate() {
-                if segment_cuts(&o.zone, &t[j], &t[j + 1]) {
-                    segment_crossings.push(SegmentCrossing {
-                        agent: a,
-                        step: j,
-                        obstacle: k,
-                    });
-                    // continuous safety is a constraint: the depth the segment reaches
-                    let depth = segment_depth(&o.zone, &t[j], &t[j + 1]);
-                    checks.push(Check {
-                        kind: "segment",
-                        label: format!(
-                            "{} segment {}-{} outside obstacle {}",
-                            s.agents[a].name,
-                            j,
-                            j + 1,
-                            o.name
-                        ),
-                        margin: -depth,
-                        ok: depth <= tol,
-                    });
-                }
+        // the segments that may cut each obstacle (those of the runs whose box meets it), in
+        // the full scan's order: by step, then obstacle
+        let runs = runs::TrajectoryRuns::new(t);
+        let mut candidates: Vec<(usize, usize)> = zones
+            .iter()
+            .enumerate()
+            .flat_map(|(k, z)| runs.segments_near(z).map(move |j| (j, k)))
+            .collect();
+        candidates.sort_unstable();
+        for (j, k) in candidates {
+            let o = &s.obstacles[k];
+            if segment_cuts(&o.zone, &t[j], &t[j + 1]) {
+                segment_crossings.push(SegmentCrossing {
+                    agent: a,
+                    step: j,
+                    obstacle: k,
+                });
+                // continuous safety is a constraint: the depth the segment reaches
+                let depth = segment_depth(&o.zone, &t[j], &t[j + 1]);
+                checks.push(Check {
+                    kind: "segment",
+                    label: format!(
+                        "{} segment {}-{} outside obstacle {}",
+                        s.agents[a].name,
+                        j,
+                        j + 1,
+                        o.name
+                    ),
+                    margin: -depth,
+                    ok: depth <= tol,
+                });
             }
         }
     }
