@@ -5,9 +5,27 @@
 //! whose nodes are the two endpoints and every obstacle vertex, with an edge wherever the segment
 //! between two nodes does not enter an obstacle's interior. Used for the obstacle-aware initial
 //! guess and by the verifier's obstacle-aware model.
+//!
+//! # Many obstacles
+//! The whole graph has an edge test per pair of nodes: a warehouse of 7,920 racks has about
+//! 32,000 corners and 5 · 10⁸ pairs, and the graph did not fit in 19 GB (session 18). Every
+//! visibility test goes through a [`BoxIndex`] of the obstacles (only those whose box meets the
+//! segment's are clipped), and past [`WHOLE_GRAPH_MAX_NODES`] nodes no edge is computed ahead:
+//! a shortest path is searched on the graph of the obstacles near its two ends
+//! ([`VisibilityGraph::shortest_path`], exact by the ellipse argument there), and the whole
+//! graph is built only when a caller asks for distances to every node
+//! ([`VisibilityGraph::tree_from`], the verifier's obstacle-aware model of an interval that
+//! free space does not already prove secure).
 
+use super::box_index::BoxIndex;
 use super::polygon::closest_on_segment;
-use super::{ConvexPolygon, Vec3};
+use super::{ConvexPolygon, Vec3, Zone};
+use std::sync::OnceLock;
+
+/// The most nodes whose edges [`VisibilityGraph::new`] computes ahead; above it the searches are
+/// local. 2,000 nodes are 2 · 10⁶ pairs (about a second through the index); every scenario of
+/// the generated corpus and the bench's fleets to 30 × 160 stays below it.
+pub const WHOLE_GRAPH_MAX_NODES: usize = 2_000;
 
 /// Whether the open segment `(p, q)` enters the interior of `poly` (touching its boundary or
 /// running along an edge does not count).
@@ -24,6 +42,7 @@ pub fn segment_enters_interior(poly: &ConvexPolygon, p: &Vec3, q: &Vec3) -> bool
 fn is_convex_corner(
     obstacles: &[ConvexPolygon],
     boxes: &[(Vec3, Vec3)],
+    index: &BoxIndex,
     o: usize,
     i: usize,
 ) -> bool {
@@ -31,7 +50,11 @@ fn is_convex_corner(
     let v = obstacles[o].vertices()[i];
     let tol = 1e-9 * (1.0 + v.norm());
     let mut wedges: Vec<(f64, f64)> = Vec::new();
-    for (q, (lo, hi)) in boxes.iter().enumerate() {
+    let mut near = Vec::new();
+    let margin = Vec3::new(tol, tol, 0.0);
+    index.overlapping(&(v - margin), &(v + margin), &mut near);
+    for q in near {
+        let (lo, hi) = &boxes[q];
         if v.x < lo.x - tol || v.y < lo.y - tol || v.x > hi.x + tol || v.y > hi.y + tol {
             continue;
         }
@@ -111,11 +134,20 @@ pub struct VisibilityGraph {
     obstacles: Vec<ConvexPolygon>,
     /// Each obstacle's bounding box, for a constant-time rejection before the clip.
     boxes: Vec<(Vec3, Vec3)>,
+    /// The boxes bucketed, for the obstacles near a segment.
+    index: BoxIndex,
     nodes: Vec<Vec3>,
     /// The obstacle each node belongs to.
     owner: Vec<usize>,
-    /// Adjacency among obstacle vertices: (neighbour, length).
-    adjacency: Vec<Vec<(usize, f64)>>,
+    /// Per node, its place among its obstacle's kept corners and how many are kept.
+    place: Vec<(usize, usize)>,
+    /// Per obstacle, its nodes.
+    nodes_of: Vec<Vec<usize>>,
+    /// How far the nodes were pushed out of their corners.
+    inflate: f64,
+    /// Adjacency among obstacle vertices: (neighbour, length); computed ahead up to
+    /// [`WHOLE_GRAPH_MAX_NODES`] nodes, else on the first [`VisibilityGraph::tree_from`].
+    adjacency: OnceLock<Vec<Vec<(usize, f64)>>>,
 }
 
 impl VisibilityGraph {
@@ -129,127 +161,222 @@ impl VisibilityGraph {
     /// of the obstacles' union) and is left out. A star outline of 1000 vertices keeps its 500
     /// tips instead of its parts' 2000 vertices.
     pub fn new(obstacles: &[ConvexPolygon], inflate: f64) -> Self {
+        Self::with_whole_graph_up_to(obstacles, inflate, WHOLE_GRAPH_MAX_NODES)
+    }
+
+    /// [`VisibilityGraph::new`] with the edges computed ahead up to `max_nodes` nodes.
+    fn with_whole_graph_up_to(obstacles: &[ConvexPolygon], inflate: f64, max_nodes: usize) -> Self {
         let boxes: Vec<(Vec3, Vec3)> = obstacles.iter().map(|p| p.bounding_box()).collect();
+        let zones: Vec<Zone> = obstacles.iter().cloned().map(Zone::Polygon).collect();
+        let index = BoxIndex::new(&zones);
         let mut nodes = Vec::new();
         let mut owner = Vec::new();
-        // per node, its place among its obstacle's kept vertices and how many are kept
         let mut place: Vec<(usize, usize)> = Vec::new();
+        let mut nodes_of = vec![Vec::new(); obstacles.len()];
         for (o, poly) in obstacles.iter().enumerate() {
             let v = poly.vertices();
             let k = v.len();
             let c = v.iter().fold(Vec3::zeros(), |a, b| a + b) / k as f64;
             let kept: Vec<usize> = (0..k)
-                .filter(|&i| is_convex_corner(obstacles, &boxes, o, i))
+                .filter(|&i| is_convex_corner(obstacles, &boxes, &index, o, i))
                 .collect();
             for (rank, &i) in kept.iter().enumerate() {
                 let out = (v[i] - c).normalize();
+                nodes_of[o].push(nodes.len());
                 nodes.push(v[i] + inflate * out);
                 owner.push(o);
                 place.push((rank, kept.len()));
             }
         }
-        let mut g = Self {
+        let g = Self {
             obstacles: obstacles.to_vec(),
             boxes,
+            index,
             nodes,
             owner,
-            adjacency: Vec::new(),
+            place,
+            nodes_of,
+            inflate,
+            adjacency: OnceLock::new(),
         };
-        let n = g.nodes.len();
-        g.adjacency = vec![Vec::new(); n];
-        for i in 0..n {
-            // the obstacle that blocked the last pair from `i` is tried first: most pairs of a
-            // many-sided outline's corners are blocked by the same few parts
-            let mut blocker = 0;
-            for j in i + 1..n {
-                // two corners of one convex obstacle see each other only along its boundary
-                // (a chord crosses the interior): neighbours among its kept corners, O(n)
-                // pairs instead of O(n²) for a many-sided obstacle
-                if g.owner[i] == g.owner[j] {
-                    let ((a, k), (b, _)) = (place[i], place[j]);
-                    if b != a + 1 && !(a == 0 && b + 1 == k) {
-                        continue;
-                    }
-                }
-                if g.visible_trying_first(&g.nodes[i], &g.nodes[j], &mut blocker) {
-                    let d = (g.nodes[i] - g.nodes[j]).norm();
-                    g.adjacency[i].push((j, d));
-                    g.adjacency[j].push((i, d));
-                }
-            }
+        if g.nodes.len() <= max_nodes {
+            g.whole_graph();
         }
         g
     }
 
-    /// Whether the segment `p–q` avoids the interior of every obstacle.
-    pub fn visible(&self, p: &Vec3, q: &Vec3) -> bool {
-        self.visible_trying_first(p, q, &mut 0)
+    /// The edges among every pair of nodes (computed on the first call).
+    fn whole_graph(&self) -> &[Vec<(usize, f64)>] {
+        self.adjacency.get_or_init(|| {
+            let all: Vec<usize> = (0..self.nodes.len()).collect();
+            self.edges_among(&all)
+        })
     }
 
-    /// [`VisibilityGraph::visible`], trying obstacle `*blocker` first; a blocking obstacle
-    /// found is left in `*blocker` for the next call.
-    fn visible_trying_first(&self, p: &Vec3, q: &Vec3, blocker: &mut usize) -> bool {
+    /// The edges among the nodes `among` (indices into `nodes`), as adjacency lists over
+    /// positions in `among`.
+    fn edges_among(&self, among: &[usize]) -> Vec<Vec<(usize, f64)>> {
+        let n = among.len();
+        let mut adjacency = vec![Vec::new(); n];
+        let mut near = Vec::new();
+        for i in 0..n {
+            let ni = among[i];
+            for j in i + 1..n {
+                let nj = among[j];
+                // two corners of one convex obstacle see each other only along its boundary
+                // (a chord crosses the interior): neighbours among its kept corners, O(n)
+                // pairs instead of O(n²) for a many-sided obstacle
+                if self.owner[ni] == self.owner[nj] {
+                    let ((a, k), (b, _)) = (self.place[ni], self.place[nj]);
+                    let (a, b) = (a.min(b), a.max(b));
+                    if b != a + 1 && !(a == 0 && b + 1 == k) {
+                        continue;
+                    }
+                }
+                if self.visible_with(&self.nodes[ni], &self.nodes[nj], &mut near) {
+                    let d = (self.nodes[ni] - self.nodes[nj]).norm();
+                    adjacency[i].push((j, d));
+                    adjacency[j].push((i, d));
+                }
+            }
+        }
+        adjacency
+    }
+
+    /// Whether the segment `p–q` avoids the interior of every obstacle.
+    pub fn visible(&self, p: &Vec3, q: &Vec3) -> bool {
+        self.visible_with(p, q, &mut Vec::new())
+    }
+
+    /// [`VisibilityGraph::visible`], with a buffer for the obstacles near the segment.
+    fn visible_with(&self, p: &Vec3, q: &Vec3, near: &mut Vec<usize>) -> bool {
         let (lo, hi) = (p.inf(q), p.sup(q));
-        let blocks = |k: usize| {
+        self.index.overlapping(&lo, &hi, near);
+        !near.iter().any(|&k| {
             let (blo, bhi) = &self.boxes[k];
             let apart = hi.x < blo.x || hi.y < blo.y || lo.x > bhi.x || lo.y > bhi.y;
             !apart && segment_enters_interior(&self.obstacles[k], p, q)
-        };
-        if *blocker < self.obstacles.len() && blocks(*blocker) {
-            return false;
-        }
-        match (0..self.obstacles.len()).find(|&k| blocks(k)) {
-            Some(k) => {
-                *blocker = k;
-                false
-            }
-            None => true,
-        }
+        })
     }
 
     /// The shortest path from `a` to `b` (both included) and its length; `None` if `b` cannot
     /// be reached.
+    ///
+    /// With the whole graph built: Dijkstra over it. Otherwise over the nodes of the obstacles
+    /// whose boxes meet a box `R` round `a` and `b`, growing `R` until the path found, of
+    /// length `L`, fits: every path from `a` to `b` of length at most `L` lies in the ellipse
+    /// with foci `a`, `b` and major axis `L` (the triangle inequality), and bends only round
+    /// corners of obstacles that meet it; so when `R` holds that ellipse's bounding box (grown
+    /// by `inflate`), the shortest path is among `R`'s nodes and the local answer is the global
+    /// one. Visibility is always tested against every obstacle (through the index). When no
+    /// path is found, `R` doubles until it holds every obstacle.
     pub fn shortest_path(&self, a: &Vec3, b: &Vec3) -> Option<(Vec<Vec3>, f64)> {
         if self.visible(a, b) {
             return Some((vec![*a, *b], (a - b).norm()));
         }
-        let n = self.nodes.len();
-        // node n = a, n + 1 = b
+        if let Some(adjacency) = self.adjacency.get() {
+            let all: Vec<usize> = (0..self.nodes.len()).collect();
+            return self.dijkstra(a, b, &all, adjacency);
+        }
+        let (everything_lo, everything_hi) = self.index_extent();
+        let d = (b - a).norm();
+        let grow = Vec3::new(0.5 * d, 0.5 * d, 0.0);
+        let (mut lo, mut hi) = (a.inf(b) - grow, a.sup(b) + grow);
+        loop {
+            let among = self.nodes_in(&lo, &hi);
+            let adjacency = self.edges_among(&among);
+            let covers_all = lo.x <= everything_lo.x
+                && lo.y <= everything_lo.y
+                && hi.x >= everything_hi.x
+                && hi.y >= everything_hi.y;
+            match self.dijkstra(a, b, &among, &adjacency) {
+                Some((path, len)) => {
+                    let (need_lo, need_hi) = ellipse_box(a, b, len, self.inflate);
+                    if covers_all
+                        || (lo.x <= need_lo.x
+                            && lo.y <= need_lo.y
+                            && hi.x >= need_hi.x
+                            && hi.y >= need_hi.y)
+                    {
+                        return Some((path, len));
+                    }
+                    (lo, hi) = (lo.inf(&need_lo), hi.sup(&need_hi));
+                }
+                None if covers_all => return None,
+                None => {
+                    let half = 0.5 * (hi - lo);
+                    (lo, hi) = (lo - half, hi + half);
+                }
+            }
+        }
+    }
+
+    /// The box round every obstacle.
+    fn index_extent(&self) -> (Vec3, Vec3) {
+        let inf = Vec3::repeat(f64::INFINITY);
+        self.boxes
+            .iter()
+            .fold((inf, -inf), |(l, h), (a, b)| (l.inf(a), h.sup(b)))
+    }
+
+    /// The nodes of the obstacles whose boxes meet `[lo, hi]`, in increasing order.
+    fn nodes_in(&self, lo: &Vec3, hi: &Vec3) -> Vec<usize> {
+        let mut near = Vec::new();
+        self.index.overlapping(lo, hi, &mut near);
+        let mut among: Vec<usize> = near
+            .iter()
+            .flat_map(|&o| self.nodes_of[o].iter().copied())
+            .collect();
+        among.sort_unstable();
+        among
+    }
+
+    /// Dijkstra from `a` to `b` over the nodes `among` with their `adjacency` (over positions
+    /// in `among`).
+    fn dijkstra(
+        &self,
+        a: &Vec3,
+        b: &Vec3,
+        among: &[usize],
+        adjacency: &[Vec<(usize, f64)>],
+    ) -> Option<(Vec<Vec3>, f64)> {
+        let n = among.len();
+        let mut near = Vec::new();
+        // position n = a, n + 1 = b
         let from_a: Vec<(usize, f64)> = (0..n)
-            .filter(|&i| self.visible(a, &self.nodes[i]))
-            .map(|i| (i, (a - self.nodes[i]).norm()))
+            .filter(|&i| self.visible_with(a, &self.nodes[among[i]], &mut near))
+            .map(|i| (i, (a - self.nodes[among[i]]).norm()))
             .collect();
         let to_b: Vec<Option<f64>> = (0..n)
             .map(|i| {
-                self.visible(&self.nodes[i], b)
-                    .then(|| (b - self.nodes[i]).norm())
+                let node = &self.nodes[among[i]];
+                self.visible_with(node, b, &mut near)
+                    .then(|| (b - node).norm())
             })
             .collect();
         let mut dist = vec![f64::INFINITY; n + 2];
         let mut prev = vec![usize::MAX; n + 2];
-        let mut done = vec![false; n + 2];
+        let mut heap = std::collections::BinaryHeap::new();
         dist[n] = 0.0;
-        while let Some(u) = (0..n + 2)
-            .filter(|&i| !done[i] && dist[i].is_finite())
-            .min_by(|&i, &j| dist[i].total_cmp(&dist[j]))
-        {
-            done[u] = true;
+        heap.push(Reverse(n, 0.0));
+        while let Some(Reverse(u, du)) = heap.pop() {
+            if du > dist[u] {
+                continue;
+            }
             if u == n + 1 {
                 break;
             }
-            let edges: Vec<(usize, f64)> = if u == n {
-                from_a.clone()
+            let edges = if u == n {
+                &from_a[..]
             } else {
-                let mut e = self.adjacency[u].clone();
-                if let Some(d) = to_b[u] {
-                    e.push((n + 1, d));
-                }
-                e
+                &adjacency[u][..]
             };
-            for (v, w) in edges {
-                if dist[u] + w < dist[v] {
-                    dist[v] = dist[u] + w;
+            let to_goal = (u < n).then(|| to_b[u]).flatten().map(|d| (n + 1, d));
+            for &(v, w) in edges.iter().chain(to_goal.iter()) {
+                if du + w < dist[v] {
+                    dist[v] = du + w;
                     prev[v] = u;
+                    heap.push(Reverse(v, dist[v]));
                 }
             }
         }
@@ -259,13 +386,52 @@ impl VisibilityGraph {
         let mut path = vec![*b];
         let mut u = prev[n + 1];
         while u != n {
-            path.push(self.nodes[u]);
+            path.push(self.nodes[among[u]]);
             u = prev[u];
         }
         path.push(*a);
         path.reverse();
         Some((path, dist[n + 1]))
     }
+}
+
+/// A heap entry of [`VisibilityGraph::dijkstra`]: the least distance first, ties by position.
+struct Reverse(usize, f64);
+
+impl PartialEq for Reverse {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other) == std::cmp::Ordering::Equal
+    }
+}
+impl Eq for Reverse {}
+impl PartialOrd for Reverse {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for Reverse {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        other.1.total_cmp(&self.1).then(other.0.cmp(&self.0))
+    }
+}
+
+/// The bounding box of the ellipse with foci `a`, `b` and major axis `len` (2-D), grown by
+/// `grow` (the nodes' offset from their corners) and a hair.
+fn ellipse_box(a: &Vec3, b: &Vec3, len: f64, grow: f64) -> (Vec3, Vec3) {
+    let c = 0.5 * (a + b);
+    let d = b - a;
+    let focal = d.norm();
+    let (semi_major, semi_minor) = (0.5 * len, 0.5 * (len * len - focal * focal).max(0.0).sqrt());
+    let (cos, sin) = if focal > 0.0 {
+        (d.x / focal, d.y / focal)
+    } else {
+        (1.0, 0.0)
+    };
+    let hx = (semi_major * semi_major * cos * cos + semi_minor * semi_minor * sin * sin).sqrt();
+    let hy = (semi_major * semi_major * sin * sin + semi_minor * semi_minor * cos * cos).sqrt();
+    let slack = grow + 1e-9 * (1.0 + len);
+    let h = Vec3::new(hx + slack, hy + slack, 0.0);
+    (c - h, c + h)
 }
 
 /// Shortest distances from one source point to every node of a [`VisibilityGraph`].
@@ -283,7 +449,8 @@ impl VisibilityGraph {
         &self.nodes
     }
 
-    /// Dijkstra from `a` to every node.
+    /// Dijkstra from `a` to every node (building the whole graph first when
+    /// [`VisibilityGraph::new`] did not).
     pub fn tree_from(&self, a: &Vec3) -> GeodesicTree {
         let n = self.nodes.len();
         let mut dist = vec![f64::INFINITY; n];
@@ -294,12 +461,13 @@ impl VisibilityGraph {
                 dist[i] = (a - self.nodes[i]).norm();
             }
         }
+        let adjacency = self.whole_graph();
         while let Some(u) = (0..n)
             .filter(|&i| !done[i] && dist[i].is_finite())
             .min_by(|&i, &j| dist[i].total_cmp(&dist[j]))
         {
             done[u] = true;
-            for &(v, w) in &self.adjacency[u] {
+            for &(v, w) in &adjacency[u] {
                 if dist[u] + w < dist[v] {
                     dist[v] = dist[u] + w;
                     prev[v] = u;
@@ -357,5 +525,72 @@ mod tests {
         assert_eq!(path.len(), 4);
         let expected = 2.0 * 2f64.sqrt() + 1.0;
         assert!((len - expected).abs() < 1e-12, "{len}");
+    }
+
+    /// The local search (the graph of the obstacles near the two ends, grown until the ellipse
+    /// of the path found fits) gives the whole graph's shortest lengths, on random fields of
+    /// squares and triangles (touching and overlapping ones among them) with long walls, from
+    /// free points to free points, with and without inflation; every path it returns is
+    /// visible leg by leg. (Accepting the first local path, without the ellipse test, fails.)
+    #[test]
+    fn local_search_gives_the_whole_graphs_shortest_paths() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(23);
+        let mut detours = 0;
+        for field in 0..30 {
+            let mut obstacles = Vec::new();
+            for _ in 0..rng.random_range(5..60) {
+                let (x, y) = (rng.random_range(0.0..30.0), rng.random_range(0.0..30.0));
+                let w = rng.random_range(0.3..4.0);
+                let poly = if rng.random_bool(0.7) {
+                    ConvexPolygon::rectangle([x, y], [x + w, y + rng.random_range(0.3..4.0)])
+                } else {
+                    ConvexPolygon::new(&[[x, y], [x + w, y], [x + 0.5 * w, y + w]])
+                };
+                obstacles.push(poly.unwrap());
+            }
+            // long walls, whose detours leave the first search box
+            for _ in 0..rng.random_range(1..4) {
+                let (x, y) = (rng.random_range(0.0..30.0), rng.random_range(0.0..30.0));
+                let wall = if rng.random_bool(0.5) {
+                    ConvexPolygon::rectangle([x - 12.0, y], [x + 12.0, y + 0.3])
+                } else {
+                    ConvexPolygon::rectangle([x, y - 12.0], [x + 0.3, y + 12.0])
+                };
+                obstacles.push(wall.unwrap());
+            }
+            let inflate = if field % 2 == 0 { 0.0 } else { 1e-3 };
+            let whole = VisibilityGraph::with_whole_graph_up_to(&obstacles, inflate, usize::MAX);
+            let local = VisibilityGraph::with_whole_graph_up_to(&obstacles, inflate, 0);
+            let free = |p: &Vec3| obstacles.iter().all(|o| !o.contains(p));
+            for _ in 0..20 {
+                let point = |rng: &mut rand::rngs::StdRng| {
+                    Vec3::new(
+                        rng.random_range(-2.0..32.0),
+                        rng.random_range(-2.0..32.0),
+                        0.0,
+                    )
+                };
+                let (a, b) = (point(&mut rng), point(&mut rng));
+                if !free(&a) || !free(&b) {
+                    continue;
+                }
+                let expected = whole.shortest_path(&a, &b);
+                let found = local.shortest_path(&a, &b);
+                match (&expected, &found) {
+                    (Some((_, l1)), Some((path, l2))) => {
+                        assert!(
+                            (l1 - l2).abs() <= 1e-9 * (1.0 + l1),
+                            "field {field}: {l1} against {l2}"
+                        );
+                        assert!(path.windows(2).all(|w| whole.visible(&w[0], &w[1])));
+                        detours += usize::from(path.len() > 2);
+                    }
+                    (None, None) => {}
+                    _ => panic!("field {field}: {expected:?} against {found:?}"),
+                }
+            }
+        }
+        assert!(detours > 100, "only {detours} paths went round an obstacle");
     }
 }

@@ -166,6 +166,10 @@ pub struct Problem<'a> {
     /// The obstacles that are not axis-aligned boxes (polygons), in order: the exact violation
     /// visits them all.
     pub polygon_obstacles: Vec<usize>,
+    /// The largest `1/sin(θ/2)` over the polygon obstacles' interior angles `θ`
+    /// ([`crate::solve::constraints::obstacle::separation_factor`]; 1 without polygons): how
+    /// much farther than its box a polygon can hold a segment within the margin.
+    pub polygon_separation_factor: f64,
     /// Per agent, [`Problem::step_limit`].
     step_limits: Vec<f64>,
     route_graph: OnceLock<Option<VisibilityGraph>>,
@@ -185,6 +189,16 @@ impl<'a> Problem<'a> {
             polygon_obstacles: (0..s.obstacles.len())
                 .filter(|&o| !matches!(s.obstacles[o].zone, Zone::Box { .. }))
                 .collect(),
+            polygon_separation_factor: s
+                .obstacles
+                .iter()
+                .filter_map(|o| match &o.zone {
+                    Zone::Polygon(poly) => {
+                        Some(crate::solve::constraints::obstacle::separation_factor(poly))
+                    }
+                    _ => None,
+                })
+                .fold(1.0, f64::max),
             step_limits: s
                 .agents
                 .iter()

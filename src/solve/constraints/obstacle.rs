@@ -481,18 +481,60 @@ fn best_separation(zone: &Zone, p: &Vec3, q: &Vec3) -> f64 {
     }
 }
 
+/// How much farther than its box a polygon may hold a segment within the margin: `1/sin(θ/2)`
+/// for `θ` its smallest interior angle (1 for a degenerate polygon).
+///
+/// The bound: let `p` be at distance `D` from the convex polygon, `v` its nearest point. On an
+/// edge's interior, that edge's face separates `p` by `D`. At a vertex of interior angle `θ`,
+/// `p − v` lies in the normal cone spanned by the two adjacent faces' normals `n1`, `n2`,
+/// which are `π − θ` apart, so one of them is within `(π − θ)/2` of it:
+/// `max(n1ᵀ(p − v), n2ᵀ(p − v)) ≥ D cos((π − θ)/2) = D sin(θ/2)`, and that face's offset
+/// passes through `v`. The other end `q` of a segment of length `L` is within `L` of `p`, so
+/// the segment's best face separation is at least `D sin(θ_min/2) − L`, and the violation
+/// `m − separation` is positive only within `D ≤ (m + L) / sin(θ_min/2)`. A sliver's factor is
+/// large and its query covers every obstacle, the plain scan.
+pub(crate) fn separation_factor(poly: &crate::geometry::ConvexPolygon) -> f64 {
+    let v = poly.vertices();
+    let k = v.len();
+    let smallest = (0..k)
+        .map(|i| {
+            let (a, b) = (v[(i + k - 1) % k] - v[i], v[(i + 1) % k] - v[i]);
+            let (la, lb) = (a.norm(), b.norm());
+            if la > 0.0 && lb > 0.0 {
+                (a.dot(&b) / (la * lb)).clamp(-1.0, 1.0).acos()
+            } else {
+                std::f64::consts::PI
+            }
+        })
+        .fold(std::f64::consts::PI, f64::min);
+    let factor = 1.0 / (0.5 * smallest).sin();
+    if factor.is_finite() {
+        factor
+    } else {
+        f64::INFINITY
+    }
+}
+
 /// The obstacles whose exact [`violation`] of the segment `[p, q]` may be positive, in order,
-/// into `out`: every polygon (its best face separation is not bounded by its box), and the
-/// boxes whose footprint comes within the margin of the segment's box (a box farther than
-/// that along `x` or `y` is separated by its face on that side by more than the margin).
+/// into `out` (a superset; the others' violations are not positive): the boxes whose
+/// footprint comes within the margin `m` of the segment's box (a box farther than that along
+/// `x` or `y` is separated by its face on that side by more than the margin), and the polygons
+/// within `(m + L) · f` of it, `L` the segment's length and `f` the largest
+/// [`separation_factor`] (`Problem::polygon_separation_factor`). Before session 19 every
+/// polygon was a candidate of every segment: 3 · 10⁹ pairs per pass over a warehouse of 1000
+/// robots × 400 steps among 7,920 racks.
 pub(crate) fn candidates(problem: &Problem, p: &Vec3, q: &Vec3, out: &mut Vec<usize>) {
     let m = problem.limits.margin;
-    problem.obstacle_index.near_segment(p, q, m + 1e-9, out);
-    let boxes_only = out.len();
-    out.extend(problem.polygon_obstacles.iter().copied());
-    if out.len() > boxes_only {
-        out.sort_unstable();
-        out.dedup();
+    let reach = if problem.polygon_obstacles.is_empty() {
+        m
+    } else {
+        (m + (q - p).norm()) * problem.polygon_separation_factor
+    };
+    if reach.is_finite() {
+        problem.obstacle_index.near_segment(p, q, reach + 1e-9, out);
+    } else {
+        out.clear();
+        out.extend(0..problem.scenario.obstacles.len());
     }
 }
 
@@ -772,6 +814,100 @@ mod tests {
         assert!(
             violated > 50 && skipped > 1000,
             "{violated} violated, {skipped} skipped"
+        );
+    }
+
+    /// [`separation_factor`]'s bound: a segment of length `L` at distance `D > 0` from a
+    /// convex polygon is separated by its best face by at least `D / factor − L`, on random
+    /// triangles with angles down to a few degrees and random convex polygons, for segments
+    /// around them; the bound is nearly attained by some (so a weaker factor fails).
+    #[test]
+    fn separation_factor_bounds_the_best_face_separation() {
+        use crate::geometry::ConvexPolygon;
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(31);
+        let (mut checked, mut tight) = (0, 0);
+        for case in 0..400 {
+            let vertices: Vec<[f64; 2]> = if case % 2 == 0 {
+                // a sliver: apex angle from ~3 to ~60 degrees
+                let half = rng.random_range(0.025..0.5_f64);
+                let len = rng.random_range(0.5..5.0);
+                let turn = rng.random_range(0.0..std::f64::consts::TAU);
+                [
+                    (0.0_f64, 0.0_f64),
+                    (len, -len * half.tan()),
+                    (len, len * half.tan()),
+                ]
+                .map(|(x, y)| {
+                    [
+                        x * turn.cos() - y * turn.sin(),
+                        x * turn.sin() + y * turn.cos(),
+                    ]
+                })
+                .to_vec()
+            } else {
+                let k = rng.random_range(3..9);
+                let mut angles: Vec<f64> = (0..k)
+                    .map(|_| rng.random_range(0.0..std::f64::consts::TAU))
+                    .collect();
+                angles.sort_by(f64::total_cmp);
+                angles
+                    .iter()
+                    .map(|t| [2.0 * t.cos(), 2.0 * t.sin()])
+                    .collect()
+            };
+            let Ok(poly) = ConvexPolygon::new(&vertices) else {
+                continue;
+            };
+            let factor = separation_factor(&poly);
+            let zone = Zone::Polygon(poly.clone());
+            for sample in 0..50 {
+                let p = if case % 2 == 0 && sample % 2 == 0 {
+                    // beyond the sliver's apex, near its axis: where the bound is attained
+                    let axis = Vec3::new(
+                        vertices[1][0] + vertices[2][0],
+                        vertices[1][1] + vertices[2][1],
+                        0.0,
+                    )
+                    .normalize();
+                    let side = Vec3::new(-axis.y, axis.x, 0.0);
+                    -axis * rng.random_range(0.1..3.0) + side * rng.random_range(-0.01..0.01)
+                } else {
+                    Vec3::new(
+                        rng.random_range(-6.0..6.0),
+                        rng.random_range(-6.0..6.0),
+                        0.0,
+                    )
+                };
+                let l = if sample % 4 == 0 {
+                    0.0
+                } else {
+                    rng.random_range(0.0..0.5)
+                };
+                let turn = rng.random_range(0.0..std::f64::consts::TAU);
+                let q = p + Vec3::new(l * turn.cos(), l * turn.sin(), 0.0);
+                if zone.segment_intersects(&p, &q) {
+                    continue;
+                }
+                let to_segment = poly
+                    .vertices()
+                    .iter()
+                    .map(|v| (crate::geometry::polygon::closest_on_segment(v, &p, &q) - v).norm())
+                    .fold(f64::INFINITY, f64::min);
+                let d = zone.distance(&p).min(zone.distance(&q)).min(to_segment);
+                let bound = d / factor - (q - p).norm();
+                let separation = best_separation(&zone, &p, &q);
+                assert!(
+                    separation >= bound - 1e-9,
+                    "case {case}: separation {separation} below the bound {bound}"
+                );
+                checked += 1;
+                tight += usize::from(l == 0.0 && separation < 1.1 * bound);
+            }
+        }
+        assert!(
+            checked > 5000 && tight > 200,
+            "{checked} checked, {tight} nearly tight"
         );
     }
 }
