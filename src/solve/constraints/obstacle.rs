@@ -402,9 +402,11 @@ pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp) {
 /// largest coordinate offset, less the segment's length for the other endpoint); the row moves
 /// by at most `δ`, so it is broken only when `s⁰ − δ < m`, that is `D < √dim (m + δ + L)`.
 /// The index's footprint distance is at most `D`, so querying it with that radius misses no
-/// broken row. A polygon's separation has no such bound (near an acute vertex it is far below
-/// the distance): every polygon is tried at every segment the trust region may bring to it.
-/// A trust region that spans the world reaches every triple, and the plain scan over all of
+/// broken row. A polygon's most separating face separates by `s⁰ ≥ D sin(θ_min/2) − L`
+/// ([`separation_factor`]; near an acute vertex far below the distance), so its radius is
+/// `(m + δ + L) / sin(θ_min/2)` (before session 19 every polygon was tried at every segment
+/// the trust region could bring to it: a quarter of a 300-robot warehouse's plan). A trust
+/// region that spans the world reaches every triple, and the plain scan over all of
 /// them was quadratic in the fleet (a million rack-segment pairs per thousand robots).
 pub(crate) fn broken_rows(lin: &Linearization, trial: &[Vec3], out: &mut Forced) {
     let (s, m) = (lin.s(), lin.s().security.margin);
@@ -433,9 +435,13 @@ pub(crate) fn broken_rows(lin: &Linearization, trial: &[Vec3], out: &mut Forced)
     if lin.problem.polygon_obstacles.is_empty() {
         return;
     }
-    // the polygons at every segment the trust region may bring to them
-    let reachable = |_, x: &Vec3, y: &Vec3| reach + m + 0.5 * (y - x).norm() + 1e-9;
-    for_each_segment_near(lin, reachable, &[], |o, a, j| {
+    // the polygons by the same argument with their angle's factor for √dim
+    let factor = lin.problem.polygon_separation_factor;
+    let polygon_radius = |i: usize, x: &Vec3, y: &Vec3| {
+        let half = 0.5 * (y - x).norm();
+        (factor * (m + moved(i) + 2.0 * half)).min(reach + m + half) + 1e-9
+    };
+    for_each_segment_near(lin, polygon_radius, &[], |o, a, j| {
         if polygon[o] && left_out_row_broken(lin, &faces, trial, (o, a, j)) {
             out.obstacles.insert((o, a, j));
         }
