@@ -243,7 +243,7 @@ pub fn audit(s: &Scenario, plan: &LoadedPlan, tol: f64) -> Report {
     // the observations counted: derived from the scenario and the trajectories, never taken
     // from the plan's claims (see `observations`)
     let observed = observations::derive(s, plan, tol, &mut checks);
-    let (intervals, attacks) = reachability(s, tr, &observed);
+    let (intervals, attacks) = reachability(s, tr, &observed, true);
     let segment_crossings = segment_checks(s, tr, tol, &mut checks);
     Report {
         checks,
@@ -393,10 +393,12 @@ fn waypoint_checks(s: &Scenario, tr: &[Vec<Vec3>], tol: f64, checks: &mut Vec<Ch
 
 /// Every interval between consecutive counted observations, in the three attacker models, with
 /// the witnesses of the attacks found.
+/// With `prune` false (tests only) every (interval, zone) pair is solved.
 fn reachability(
     s: &Scenario,
     tr: &[Vec<Vec3>],
     observed: &[Vec<observations::CountedObservation>],
+    prune: bool,
 ) -> (Vec<Interval>, Vec<Attack>) {
     let polys: Vec<crate::geometry::ConvexPolygon> = s
         .obstacles
@@ -419,6 +421,7 @@ fn reachability(
                 (&w[0], &w[1]),
                 graph.as_ref(),
                 &mut attacks,
+                prune,
             ));
         }
     }
@@ -437,6 +440,7 @@ fn assess_interval(
     ),
     graph: Option<&crate::geometry::visibility::VisibilityGraph>,
     attacks: &mut Vec<Attack>,
+    prune: bool,
 ) -> Interval {
     let agent = &s.agents[a];
     let w = [w.0, w.1];
@@ -458,10 +462,28 @@ fn assess_interval(
         min_clearance: f64::INFINITY,
         nearest_zone: None,
     };
-    let mut margins = Vec::with_capacity(s.forbidden.len());
-    for (zi, z) in s.forbidden.iter().enumerate() {
+    // the zones by increasing lower bound of the foci's focal sum; a zone whose bounds put
+    // every model's margin above the reach and above the least margins found so far has no
+    // attack and lowers no margin, and is left out (`ZoneBounds`)
+    let bounds = ZoneBounds::new(s, (&x1, &x2), (&o1, &o2));
+    let mut margins = vec![0.0; s.forbidden.len()];
+    let mut exact = vec![false; s.forbidden.len()];
+    let mut found: Vec<(usize, [attack::Outcome; 3])> = Vec::new();
+    for (free_sum, strict_sum, zi) in bounds.order {
+        let z = &s.forbidden[zi];
+        let lower_free = 0.5 * (free_sum - 2.0 * semi);
+        let lower_strict = 0.5 * (strict_sum - r1 - r2 - 2.0 * semi);
+        if prune
+            && lower_free > 0.0
+            && lower_strict > 0.0
+            && lower_free > iv.focal_margin.max(iv.obstacle_margin)
+            && lower_strict > iv.strict_margin
+        {
+            margins[zi] = lower_free;
+            continue;
+        }
         let free = attack::free_space(&x1, &x2, 2.0 * semi, t, agent.vmax, &z.zone);
-        margins.push(free.margin);
+        (margins[zi], exact[zi]) = (free.margin, true);
         let around = match graph {
             Some(g) => {
                 attack::around_obstacles(g, &x1, &x2, 2.0 * semi, t, agent.vmax, &z.zone, &free)
@@ -481,11 +503,17 @@ fn assess_interval(
         iv.obstacle_margin = iv.obstacle_margin.min(around.margin);
         iv.obstacle_proven &= around.proven;
         iv.strict_margin = iv.strict_margin.min(strict.margin);
-        for (model, out) in [
-            (attack::Model::Free, free),
-            (attack::Model::Obstacles, around),
-            (attack::Model::Strict, strict),
-        ] {
+        found.push((zi, [free, around, strict]));
+    }
+    // the attacks in zone order, as a scan of every zone lists them
+    found.sort_by_key(|f| f.0);
+    for (zi, outcomes) in found {
+        let models = [
+            attack::Model::Free,
+            attack::Model::Obstacles,
+            attack::Model::Strict,
+        ];
+        for (model, out) in models.into_iter().zip(outcomes) {
             if let Some(witness) = out.witness {
                 attacks.push(Attack {
                     agent: a,
@@ -499,8 +527,63 @@ fn assess_interval(
         }
     }
     let e = ReachabilityEllipse::new(x1, x2, semi);
-    (iv.min_clearance, iv.nearest_zone) = nearest_clearance(s, &e, &margins);
+    (iv.min_clearance, iv.nearest_zone) = nearest_clearance(s, &e, (&x1, &x2), &margins, &exact);
     iv
+}
+
+/// Lower bounds of an interval's focal sums over each forbidden zone: for the foci `x1, x2`,
+/// `φ(x1, x2; Z) ≥ dist(x1, B) + dist(x2, B)` with `B ⊇ Z` the zone's bounding box (each term
+/// of `|p − x1| + |p − x2|` is at least its point's distance to `B` for `p ∈ Z`), and the same
+/// for the observers `o1, o2` of the strict model; `−∞` for a half-space. A zone whose bounds
+/// give a free-space margin `(φ − 2a)/2 > 0` has no free-space attack and, its geodesics being
+/// no shorter, none around obstacles (that model's margin is then the free one); a strict bound
+/// `φ(o1, o2) − r1 − r2 > 2a` leaves no strict attack, with margin `(φ(o1, o2) − r1 − r2 − 2a)/2`.
+/// So a zone whose bounds exceed the least margins found so far changes no margin, no verdict
+/// and no attack list: the interval's answers are a scan's over every zone. Before session 19
+/// every (interval, zone) pair was solved: 2 · 10⁸ exact focal sums for a warehouse of 1000
+/// robots and 3,988 cages.
+struct ZoneBounds {
+    /// `(foci's bound, observers' bound, zone)`, by increasing foci's bound, then zone.
+    order: Vec<(f64, f64, usize)>,
+}
+
+impl ZoneBounds {
+    fn new(s: &Scenario, (x1, x2): (&Vec3, &Vec3), (o1, o2): (&Vec3, &Vec3)) -> Self {
+        let to_box = |p: &Vec3, (lo, hi): &(Vec3, Vec3)| {
+            (0..3)
+                .map(|k| (lo[k] - p[k]).max(p[k] - hi[k]).max(0.0).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        };
+        let mut order: Vec<(f64, f64, usize)> = s
+            .forbidden
+            .iter()
+            .enumerate()
+            .map(
+                |(zi, z)| match crate::geometry::box_index::zone_box(&z.zone) {
+                    Some(b) => {
+                        let prism = matches!(z.zone, crate::geometry::Zone::Polygon(_));
+                        let b = if prism {
+                            // a polygon is a vertical prism: no bound in z
+                            let (mut lo, mut hi) = b;
+                            (lo.z, hi.z) = (f64::NEG_INFINITY, f64::INFINITY);
+                            (lo, hi)
+                        } else {
+                            b
+                        };
+                        (
+                            to_box(x1, &b) + to_box(x2, &b),
+                            to_box(o1, &b) + to_box(o2, &b),
+                            zi,
+                        )
+                    }
+                    None => (f64::NEG_INFINITY, f64::NEG_INFINITY, zi),
+                },
+            )
+            .collect();
+        order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.2.cmp(&b.2)));
+        Self { order }
+    }
 }
 
 /// The least clearance of the ellipse `e` over the forbidden zones, and the first zone that
@@ -508,10 +591,16 @@ fn assess_interval(
 /// `p` in the zone and `q` in the ellipse, `φ ≤ |p − x1| + |p − x2| ≤ 2|p − q| + 2a`), and equals
 /// it when they overlap; so the zones are visited by increasing margin and the exact search
 /// ([`clearance::min_clearance`]) stops once a margin exceeds the best clearance found.
+///
+/// `margins` holds each zone's margin where `exact`, else a lower bound of it ([`ZoneBounds`]),
+/// which orders and stops the search as well; the focal minimum of such a zone is computed
+/// when the search reaches it.
 fn nearest_clearance(
     s: &Scenario,
     e: &ReachabilityEllipse,
+    (x1, x2): (&Vec3, &Vec3),
     margins: &[f64],
+    exact: &[bool],
 ) -> (f64, Option<usize>) {
     let mut order: Vec<usize> = (0..margins.len()).collect();
     order.sort_by(|&i, &j| margins[i].total_cmp(&margins[j]).then(i.cmp(&j)));
@@ -521,8 +610,13 @@ fn nearest_clearance(
             break;
         }
         // φ = 2 margin + 2a: the focal minimum the free-space model computed
-        let phi = 2.0 * margins[zi] + 2.0 * e.a;
-        let c = clearance::min_clearance(e, &s.forbidden[zi].zone, phi);
+        let zone = &s.forbidden[zi].zone;
+        let phi = if exact[zi] {
+            2.0 * margins[zi] + 2.0 * e.a
+        } else {
+            crate::geometry::focal::min_focal_sum(zone, x1, x2).phi
+        };
+        let c = clearance::min_clearance(e, zone, phi);
         if c < best.0 || (c == best.0 && best.1.is_some_and(|b| zi < b)) {
             best = (c, Some(zi));
         }
@@ -604,5 +698,58 @@ fn segment_cuts(zone: &crate::geometry::Zone, p: &Vec3, q: &Vec3) -> bool {
                 .is_some_and(|(t0, t1)| t1 - t0 > 1e-12)
         }
         _ => false,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::generate::{generate, Family};
+
+    /// The zones left out by their bounds ([`ZoneBounds`]) change no interval (margins, proof,
+    /// clearance, nearest zone) and no attack: on generated scenarios' straight-route plans
+    /// (insecure, many attacks) and their planted plans, against every (interval, zone) pair
+    /// solved.
+    #[test]
+    fn zones_left_out_by_their_bounds_change_no_answer() {
+        let (mut intervals, mut attacks, mut left_out) = (0, 0, 0);
+        for family in [
+            Family::Patrol,
+            Family::Passage,
+            Family::Drones3d,
+            Family::Lanes,
+        ] {
+            for seed in 0..3 {
+                let g = generate(family, seed);
+                let s = Scenario::from_str(&g.toml, "generated.toml", false).unwrap();
+                let n = s.steps + 1;
+                let problem = crate::solve::problem::Problem::new(&s);
+                let x = crate::solve::guess::initial_guess(&problem);
+                let tr: Vec<Vec<Vec3>> = (0..s.agents.len())
+                    .map(|a| x[a * n..(a + 1) * n].to_vec())
+                    .collect();
+                let plan = LoadedPlan {
+                    file: crate::plan::PlanFile {
+                        format: crate::plan::PLAN_FORMAT.into(),
+                        scenario: s.name.clone(),
+                        dt: s.dt,
+                        agents: Vec::new(),
+                        observations: Vec::new(),
+                        reachability: Vec::new(),
+                        solver: None,
+                    },
+                    trajectories: tr.clone(),
+                };
+                let observed = observations::derive(&s, &plan, 1e-6, &mut Vec::new());
+                let pruned = reachability(&s, &tr, &observed, true);
+                let full = reachability(&s, &tr, &observed, false);
+                assert_eq!(format!("{:?}", pruned.0), format!("{:?}", full.0));
+                assert_eq!(format!("{:?}", pruned.1), format!("{:?}", full.1));
+                intervals += full.0.len();
+                attacks += full.1.len();
+                left_out += usize::from(s.forbidden.len() > 1);
+            }
+        }
+        assert!(intervals > 100 && attacks > 20 && left_out > 4, "{intervals} intervals, {attacks} attacks, {left_out} scenarios with zones to leave out");
     }
 }
