@@ -161,6 +161,26 @@ pub struct LoadedPlan {
     pub trajectories: Vec<Vec<Vec3>>,
 }
 
+impl LoadedPlan {
+    /// A plan of `s` with these trajectories (every agent's `steps + 1` points, in scenario
+    /// order) and no claims (no observations, reachability or solver block): what the
+    /// verifier audits when only the motion is known.
+    pub fn of_trajectories(s: &Scenario, trajectories: Vec<Vec<Vec3>>) -> Self {
+        Self {
+            file: PlanFile {
+                format: PLAN_FORMAT.into(),
+                scenario: s.name.clone(),
+                dt: s.dt,
+                agents: Vec::new(),
+                observations: Vec::new(),
+                reachability: Vec::new(),
+                solver: None,
+            },
+            trajectories,
+        }
+    }
+}
+
 /// The first `dim` coordinates of `p`.
 pub fn point_to_vec(p: &Vec3, dim: usize) -> Vec<f64> {
     p.iter().take(dim).copied().collect()

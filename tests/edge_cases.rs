@@ -4,7 +4,7 @@
 //! is refused with a clear error; nothing panics or returns NaN.
 
 use coplan::geometry::{focal::min_focal_sum, ConvexPolygon, ReachabilityEllipse, Vec3, Zone};
-use coplan::plan::{LoadedPlan, PlanFile};
+use coplan::plan::LoadedPlan;
 use coplan::scenario::Scenario;
 use coplan::verify::audit;
 
@@ -80,18 +80,7 @@ fn scenario(text: &str) -> Scenario {
 }
 
 fn plan_of(s: &Scenario, trajectories: Vec<Vec<Vec3>>) -> LoadedPlan {
-    LoadedPlan {
-        file: PlanFile {
-            format: coplan::plan::PLAN_FORMAT.into(),
-            scenario: s.name.clone(),
-            dt: s.dt,
-            agents: Vec::new(),
-            observations: Vec::new(),
-            reachability: Vec::new(),
-            solver: None,
-        },
-        trajectories,
-    }
+    LoadedPlan::of_trajectories(s, trajectories)
 }
 
 #[test]

@@ -728,18 +728,7 @@ mod tests {
                 let tr: Vec<Vec<Vec3>> = (0..s.agents.len())
                     .map(|a| x[a * n..(a + 1) * n].to_vec())
                     .collect();
-                let plan = LoadedPlan {
-                    file: crate::plan::PlanFile {
-                        format: crate::plan::PLAN_FORMAT.into(),
-                        scenario: s.name.clone(),
-                        dt: s.dt,
-                        agents: Vec::new(),
-                        observations: Vec::new(),
-                        reachability: Vec::new(),
-                        solver: None,
-                    },
-                    trajectories: tr.clone(),
-                };
+                let plan = LoadedPlan::of_trajectories(&s, tr.clone());
                 let observed = observations::derive(&s, &plan, 1e-6, &mut Vec::new());
                 let pruned = reachability(&s, &tr, &observed, true);
                 let full = reachability(&s, &tr, &observed, false);
