@@ -102,6 +102,11 @@ impl BoxIndex {
         )
     }
 
+    /// The footprint of every bounded zone's box together (zero without one).
+    pub fn extent(&self) -> (Vec3, Vec3) {
+        self.extent
+    }
+
     /// Zone `i`'s bounding box (`None`: unbounded).
     pub fn bounding_box(&self, i: usize) -> Option<&(Vec3, Vec3)> {
         self.boxes[i].as_ref()

@@ -278,7 +278,7 @@ impl VisibilityGraph {
             let all: Vec<usize> = (0..self.nodes.len()).collect();
             return self.dijkstra(a, b, &all, adjacency);
         }
-        let (everything_lo, everything_hi) = self.index_extent();
+        let (everything_lo, everything_hi) = self.index.extent();
         let d = (b - a).norm();
         let grow = Vec3::new(0.5 * d, 0.5 * d, 0.0);
         let (mut lo, mut hi) = (a.inf(b) - grow, a.sup(b) + grow);
@@ -309,14 +309,6 @@ impl VisibilityGraph {
                 }
             }
         }
-    }
-
-    /// The box round every obstacle.
-    fn index_extent(&self) -> (Vec3, Vec3) {
-        let inf = Vec3::repeat(f64::INFINITY);
-        self.boxes
-            .iter()
-            .fold((inf, -inf), |(l, h), (a, b)| (l.inf(a), h.sup(b)))
     }
 
     /// The nodes of the obstacles whose boxes meet `[lo, hi]`, in increasing order.
@@ -358,8 +350,8 @@ impl VisibilityGraph {
         let mut prev = vec![usize::MAX; n + 2];
         let mut heap = std::collections::BinaryHeap::new();
         dist[n] = 0.0;
-        heap.push(Reverse(n, 0.0));
-        while let Some(Reverse(u, du)) = heap.pop() {
+        heap.push(HeapEntry(n, 0.0));
+        while let Some(HeapEntry(u, du)) = heap.pop() {
             if du > dist[u] {
                 continue;
             }
@@ -376,7 +368,7 @@ impl VisibilityGraph {
                 if du + w < dist[v] {
                     dist[v] = du + w;
                     prev[v] = u;
-                    heap.push(Reverse(v, dist[v]));
+                    heap.push(HeapEntry(v, dist[v]));
                 }
             }
         }
@@ -396,20 +388,20 @@ impl VisibilityGraph {
 }
 
 /// A heap entry of [`VisibilityGraph::dijkstra`]: the least distance first, ties by position.
-struct Reverse(usize, f64);
+struct HeapEntry(usize, f64);
 
-impl PartialEq for Reverse {
+impl PartialEq for HeapEntry {
     fn eq(&self, other: &Self) -> bool {
         self.cmp(other) == std::cmp::Ordering::Equal
     }
 }
-impl Eq for Reverse {}
-impl PartialOrd for Reverse {
+impl Eq for HeapEntry {}
+impl PartialOrd for HeapEntry {
     fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
         Some(self.cmp(other))
     }
 }
-impl Ord for Reverse {
+impl Ord for HeapEntry {
     fn cmp(&self, other: &Self) -> std::cmp::Ordering {
         other.1.total_cmp(&self.1).then(other.0.cmp(&self.0))
     }

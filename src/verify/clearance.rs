@@ -108,12 +108,17 @@ fn minimize_convex_on_unit_interval(f: &dyn Fn(f64) -> (f64, f64)) -> (f64, f64)
 /// The distance from the ellipse `e` to `p` outside it, and its gradient in `p` (the unit
 /// vector from the nearest point of `e`; zero inside).
 fn distance_and_gradient(e: &ReachabilityEllipse, p: &Vec3) -> (f64, Vec3) {
-    let d = e.distance_to(p);
-    if d <= 0.0 {
+    // as `distance_to`, with its one projection's point kept for the gradient
+    if e.canonical_level(&e.to_canonical(p)) <= 0.0 {
         return (0.0, Vec3::zeros());
     }
-    let nearest = e.project(p).point;
-    (d, (p - nearest) / d)
+    let offset = p - e.project(p).point;
+    let d = offset.norm();
+    if d > 0.0 {
+        (d, offset / d)
+    } else {
+        (0.0, Vec3::zeros())
+    }
 }
 
 /// Distance from the closed ellipse `e` to the zone when they are disjoint; when they overlap,

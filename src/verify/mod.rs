@@ -237,14 +237,20 @@ pub fn checked_tolerance(s: &Scenario, tol: f64) -> Result<f64, ToleranceError> 
 pub fn audit(s: &Scenario, plan: &LoadedPlan, tol: f64) -> Report {
     let tr = &plan.trajectories;
     let mut checks = Vec::new();
-    agent_checks(s, tr, tol, &mut checks);
+    // the obstacles with their boxes, for the checks that go through the trajectories' runs
+    let obstacles: Vec<runs::BoundedZone> = s
+        .obstacles
+        .iter()
+        .map(|o| runs::BoundedZone::new(&o.zone))
+        .collect();
+    agent_checks(s, tr, &obstacles, tol, &mut checks);
     separation_checks(s, tr, tol, &mut checks);
     waypoint_checks(s, tr, tol, &mut checks);
     // the observations counted: derived from the scenario and the trajectories, never taken
     // from the plan's claims (see `observations`)
     let observed = observations::derive(s, plan, tol, &mut checks);
     let (intervals, attacks) = reachability(s, tr, &observed, true);
-    let segment_crossings = segment_checks(s, tr, tol, &mut checks);
+    let segment_crossings = segment_checks(s, tr, &obstacles, tol, &mut checks);
     Report {
         checks,
         intervals,
@@ -265,7 +271,13 @@ fn check(kind: &'static str, label: String, margin: f64, tol: f64) -> Check {
 }
 
 /// Per agent: start, goal, speed, boundary and every obstacle, each at its worst step.
-fn agent_checks(s: &Scenario, tr: &[Vec<Vec3>], tol: f64, checks: &mut Vec<Check>) {
+fn agent_checks(
+    s: &Scenario,
+    tr: &[Vec<Vec3>],
+    obstacles: &[runs::BoundedZone],
+    tol: f64,
+    checks: &mut Vec<Check>,
+) {
     let mut push = |kind: &'static str, label: String, margin: f64| {
         checks.push(check(kind, label, margin, tol));
     };
@@ -315,8 +327,9 @@ fn agent_checks(s: &Scenario, tr: &[Vec<Vec3>], tol: f64, checks: &mut Vec<Check
         );
         // every obstacle's worst step, through the trajectory's runs (the full scan's answer)
         let runs = runs::TrajectoryRuns::new(t);
-        for z in &s.obstacles {
-            let worst = runs.worst(&runs::BoundedZone::new(&z.zone), |j| {
+        let mut scratch = Vec::new();
+        for (z, bounded) in s.obstacles.iter().zip(obstacles) {
+            let worst = runs.worst(bounded, &mut scratch, |j| {
                 let p = &t[j];
                 z.zone.signed_distance(p).min(if z.zone.contains(p) {
                     0.0
@@ -393,6 +406,7 @@ fn waypoint_checks(s: &Scenario, tr: &[Vec<Vec3>], tol: f64, checks: &mut Vec<Ch
 
 /// Every interval between consecutive counted observations, in the three attacker models, with
 /// the witnesses of the attacks found.
+///
 /// With `prune` false (tests only) every (interval, zone) pair is solved.
 fn reachability(
     s: &Scenario,
@@ -410,6 +424,11 @@ fn reachability(
         .collect();
     let graph =
         (s.dim == 2).then(|| crate::geometry::visibility::VisibilityGraph::new(&polys, 0.0));
+    let zones: Vec<runs::BoundedZone> = s
+        .forbidden
+        .iter()
+        .map(|z| runs::BoundedZone::new(&z.zone))
+        .collect();
     let mut intervals = Vec::new();
     let mut attacks = Vec::new();
     for a in 0..s.agents.len() {
@@ -420,8 +439,8 @@ fn reachability(
                 a,
                 (&w[0], &w[1]),
                 graph.as_ref(),
+                (&zones, prune),
                 &mut attacks,
-                prune,
             ));
         }
     }
@@ -439,8 +458,8 @@ fn assess_interval(
         &observations::CountedObservation,
     ),
     graph: Option<&crate::geometry::visibility::VisibilityGraph>,
+    (zones, prune): (&[runs::BoundedZone], bool),
     attacks: &mut Vec<Attack>,
-    prune: bool,
 ) -> Interval {
     let agent = &s.agents[a];
     let w = [w.0, w.1];
@@ -465,7 +484,7 @@ fn assess_interval(
     // the zones by increasing lower bound of the foci's focal sum; a zone whose bounds put
     // every model's margin above the reach and above the least margins found so far has no
     // attack and lowers no margin, and is left out (`ZoneBounds`)
-    let bounds = ZoneBounds::new(s, (&x1, &x2), (&o1, &o2));
+    let bounds = ZoneBounds::new(zones, (&x1, &x2), (&o1, &o2));
     let mut margins = vec![0.0; s.forbidden.len()];
     let mut exact = vec![false; s.forbidden.len()];
     let mut found: Vec<(usize, [attack::Outcome; 3])> = Vec::new();
@@ -548,38 +567,18 @@ struct ZoneBounds {
 }
 
 impl ZoneBounds {
-    fn new(s: &Scenario, (x1, x2): (&Vec3, &Vec3), (o1, o2): (&Vec3, &Vec3)) -> Self {
-        let to_box = |p: &Vec3, (lo, hi): &(Vec3, Vec3)| {
-            (0..3)
-                .map(|k| (lo[k] - p[k]).max(p[k] - hi[k]).max(0.0).powi(2))
-                .sum::<f64>()
-                .sqrt()
-        };
-        let mut order: Vec<(f64, f64, usize)> = s
-            .forbidden
+    fn new(
+        zones: &[runs::BoundedZone],
+        (x1, x2): (&Vec3, &Vec3),
+        (o1, o2): (&Vec3, &Vec3),
+    ) -> Self {
+        let mut order: Vec<(f64, f64, usize)> = zones
             .iter()
             .enumerate()
-            .map(
-                |(zi, z)| match crate::geometry::box_index::zone_box(&z.zone) {
-                    Some(b) => {
-                        let prism = matches!(z.zone, crate::geometry::Zone::Polygon(_));
-                        let b = if prism {
-                            // a polygon is a vertical prism: no bound in z
-                            let (mut lo, mut hi) = b;
-                            (lo.z, hi.z) = (f64::NEG_INFINITY, f64::INFINITY);
-                            (lo, hi)
-                        } else {
-                            b
-                        };
-                        (
-                            to_box(x1, &b) + to_box(x2, &b),
-                            to_box(o1, &b) + to_box(o2, &b),
-                            zi,
-                        )
-                    }
-                    None => (f64::NEG_INFINITY, f64::NEG_INFINITY, zi),
-                },
-            )
+            .map(|(zi, z)| {
+                let foci = z.distance_bound(x1) + z.distance_bound(x2);
+                (foci, z.distance_bound(o1) + z.distance_bound(o2), zi)
+            })
             .collect();
         order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.2.cmp(&b.2)));
         Self { order }
@@ -629,15 +628,11 @@ fn nearest_clearance(
 fn segment_checks(
     s: &Scenario,
     tr: &[Vec<Vec3>],
+    zones: &[runs::BoundedZone],
     tol: f64,
     checks: &mut Vec<Check>,
 ) -> Vec<SegmentCrossing> {
     let mut segment_crossings = Vec::new();
-    let zones: Vec<runs::BoundedZone> = s
-        .obstacles
-        .iter()
-        .map(|o| runs::BoundedZone::new(&o.zone))
-        .collect();
     for (a, t) in tr.iter().enumerate() {
         // the segments that may cut each obstacle (those of the runs whose box meets it), in
         // the full scan's order: by step, then obstacle
@@ -708,11 +703,10 @@ mod tests {
 
     /// The zones left out by their bounds ([`ZoneBounds`]) change no interval (margins, proof,
     /// clearance, nearest zone) and no attack: on generated scenarios' straight-route plans
-    /// (insecure, many attacks) and their planted plans, against every (interval, zone) pair
-    /// solved.
+    /// (insecure, many attacks), against every (interval, zone) pair solved.
     #[test]
     fn zones_left_out_by_their_bounds_change_no_answer() {
-        let (mut intervals, mut attacks, mut left_out) = (0, 0, 0);
+        let (mut intervals, mut attacks, mut many_zones) = (0, 0, 0);
         for family in [
             Family::Patrol,
             Family::Passage,
@@ -736,9 +730,12 @@ mod tests {
                 assert_eq!(format!("{:?}", pruned.1), format!("{:?}", full.1));
                 intervals += full.0.len();
                 attacks += full.1.len();
-                left_out += usize::from(s.forbidden.len() > 1);
+                many_zones += usize::from(s.forbidden.len() > 1);
             }
         }
-        assert!(intervals > 100 && attacks > 20 && left_out > 4, "{intervals} intervals, {attacks} attacks, {left_out} scenarios with zones to leave out");
+        assert!(
+            intervals > 100 && attacks > 20 && many_zones > 4,
+            "{intervals} intervals, {attacks} attacks, {many_zones} scenarios with several zones"
+        );
     }
 }

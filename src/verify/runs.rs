@@ -54,6 +54,12 @@ impl<'a> BoundedZone<'a> {
         }
     }
 
+    /// A lower bound of the zone's distance from `p` (its signed distance, or the distance
+    /// from any of its points): [`BoundedZone::gap`] of the point.
+    pub(crate) fn distance_bound(&self, p: &Vec3) -> f64 {
+        self.gap(p, p)
+    }
+
     /// A lower bound of the zone's signed distance over the box `[lo, hi]`: the distance
     /// between that box and the zone's (`x, y` only for a polygon); `−∞` for a half-space.
     fn gap(&self, lo: &Vec3, hi: &Vec3) -> f64 {
@@ -97,17 +103,23 @@ impl TrajectoryRuns {
     /// The least of `value(j)` over the points of `t` and its first step, where `value` is at
     /// least the zone's signed distance bound of [`BoundedZone::gap`] (the audit's margin: the
     /// signed distance, or less inside): `(min_j value(j), first j attaining it)`, exactly the
-    /// full scan's answer.
-    pub(crate) fn worst(&self, zone: &BoundedZone, value: impl Fn(usize) -> f64) -> (f64, usize) {
-        let mut order: Vec<(f64, usize)> = self
-            .runs
-            .iter()
-            .enumerate()
-            .map(|(r, run)| (zone.gap(&run.lo, &run.hi), r))
-            .collect();
+    /// full scan's answer. `order` is a buffer (its contents are replaced).
+    pub(crate) fn worst(
+        &self,
+        zone: &BoundedZone,
+        order: &mut Vec<(f64, usize)>,
+        value: impl Fn(usize) -> f64,
+    ) -> (f64, usize) {
+        order.clear();
+        order.extend(
+            self.runs
+                .iter()
+                .enumerate()
+                .map(|(r, run)| (zone.gap(&run.lo, &run.hi), r)),
+        );
         order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         let mut best = (f64::INFINITY, 0);
-        for (gap, r) in order {
+        for &(gap, r) in order.iter() {
             // a run whose every point is farther than the best value: so are all later ones
             // (equal values may still come from an earlier step)
             if gap > best.0 {
@@ -228,7 +240,7 @@ mod tests {
                 }
             }
             let evaluated = std::cell::Cell::new(0);
-            let found = runs.worst(&bounded, |j| {
+            let found = runs.worst(&bounded, &mut Vec::new(), |j| {
                 evaluated.set(evaluated.get() + 1);
                 value(j)
             });

@@ -404,7 +404,7 @@ pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp) {
 /// The index's footprint distance is at most `D`, so querying it with that radius misses no
 /// broken row. A polygon's most separating face separates by `s⁰ ≥ D sin(θ_min/2) − L`
 /// ([`separation_factor`]; near an acute vertex far below the distance), so its radius is
-/// `(m + δ + L) / sin(θ_min/2)` (before session 19 every polygon was tried at every segment
+/// `(m + δ + L) / sin(θ_min/2)`; one query takes the larger of the two factors (before session 19 every polygon was tried at every segment
 /// the trust region could bring to it: a quarter of a 300-robot warehouse's plan). A trust
 /// region that spans the world reaches every triple, and the plain scan over all of
 /// them was quadratic in the fleet (a million rack-segment pairs per thousand robots).
@@ -417,32 +417,18 @@ pub(crate) fn broken_rows(lin: &Linearization, trial: &[Vec3], out: &mut Forced)
             .map(|&k| (trial[k] - lin.x0[k]).norm())
             .fold(0.0, f64::max)
     };
-    let root_dim = (s.dim as f64).sqrt();
+    // √dim for a box, 1/sin(θ_min/2) for a polygon (1 without polygons): one radius for
+    // both, the larger (a wider query only tries more rows, each exactly)
+    let factor = (s.dim as f64)
+        .sqrt()
+        .max(lin.problem.polygon_separation_factor);
     let reach = lin.reach();
     let radius = |i: usize, x: &Vec3, y: &Vec3| {
         let half = 0.5 * (y - x).norm();
-        (root_dim * (m + moved(i) + 2.0 * half)).min(reach + m + half) + 1e-9
-    };
-    let mut polygon = vec![false; s.obstacles.len()];
-    for &o in &lin.problem.polygon_obstacles {
-        polygon[o] = true;
-    }
-    for_each_segment_near(lin, radius, &[], |o, a, j| {
-        if !polygon[o] && left_out_row_broken(lin, &faces, trial, (o, a, j)) {
-            out.obstacles.insert((o, a, j));
-        }
-    });
-    if lin.problem.polygon_obstacles.is_empty() {
-        return;
-    }
-    // the polygons by the same argument with their angle's factor for √dim
-    let factor = lin.problem.polygon_separation_factor;
-    let polygon_radius = |i: usize, x: &Vec3, y: &Vec3| {
-        let half = 0.5 * (y - x).norm();
         (factor * (m + moved(i) + 2.0 * half)).min(reach + m + half) + 1e-9
     };
-    for_each_segment_near(lin, polygon_radius, &[], |o, a, j| {
-        if polygon[o] && left_out_row_broken(lin, &faces, trial, (o, a, j)) {
+    for_each_segment_near(lin, radius, &[], |o, a, j| {
+        if left_out_row_broken(lin, &faces, trial, (o, a, j)) {
             out.obstacles.insert((o, a, j));
         }
     });
@@ -513,12 +499,8 @@ pub(crate) fn separation_factor(poly: &crate::geometry::ConvexPolygon) -> f64 {
             }
         })
         .fold(std::f64::consts::PI, f64::min);
-    let factor = 1.0 / (0.5 * smallest).sin();
-    if factor.is_finite() {
-        factor
-    } else {
-        f64::INFINITY
-    }
+    // a zero angle gives +∞ (every obstacle a candidate)
+    1.0 / (0.5 * smallest).sin()
 }
 
 /// The obstacles whose exact [`violation`] of the segment `[p, q]` may be positive, in order,
