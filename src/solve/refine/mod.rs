@@ -427,7 +427,7 @@ impl Refinement<'_> {
             // later rounds from a moved point mended)
             if !self.feasible(&at.viol) && step.model_decrease <= small {
                 stale += 1;
-                if stale >= STALE_ROUNDS {
+                if stale >= STALE_ROUNDS || self.at_fixed_point(at, &step) {
                     return Ok(stop(rounds, false, false));
                 }
             } else {
@@ -437,14 +437,16 @@ impl Refinement<'_> {
                 Some(stationary) => {
                     if self.trace {
                         eprintln!(
-                            "refine round {rounds}: SOCP {:.1} ms, objective {:.6}, model slack {:.1e} (cost {:.1e}), local multipliers {:.1e}, violation {:.1e}, trust {:.3}",
+                            "refine round {rounds}: SOCP {:.1} ms, objective {:.6}, model slack {:.1e} (cost {:.1e}), local multipliers {:.1e}, violation {:.1e}, trust {:.3}, step {:.1e}, model decrease {:.1e}",
                             t_round.elapsed().as_secs_f64() * 1e3,
                             at.value,
                             step.max_slack,
                             step.slack_cost,
                             step.local_dual,
                             at.viol.max,
-                            delta
+                            delta,
+                            step.d.iter().fold(0.0, |m: f64, v| m.max(v.abs())),
+                            step.model_decrease
                         );
                     }
                     let certified = self.feasible(&at.viol) && self.certifies(&step);
@@ -462,6 +464,22 @@ impl Refinement<'_> {
             }
         }
         Ok(stop(rounds, false, false))
+    }
+
+    /// Whether `step`, from a point that breaks constraints, is the round map's fixed point:
+    /// the SOCP's optimum is the point itself to the interior-point tolerance (the model
+    /// promises no decrease of the objective, `|Δ| ≤ 1e-8` of it, nor of the largest
+    /// shortfall, and the step moves no coordinate by more than `1e-6` of the world's size).
+    /// The next round then solves the same SOCP from the same point and ends the same way, as
+    /// would every round up to [`STALE_ROUNDS`]: stopping now gives the stale stop without
+    /// the repeats (a 30-robot hall's failed first start ran three such repeats per team,
+    /// 100-170 ms each).
+    fn at_fixed_point(&self, at: &Current, step: &RoundStep) -> bool {
+        let s = self.problem.scenario;
+        let largest_move = step.d.iter().fold(0.0, |m: f64, v| m.max(v.abs()));
+        step.model_decrease.abs() <= 1e-8 * at.value.abs().max(1.0)
+            && step.max_slack >= at.viol.max - 1e-9
+            && largest_move <= 1e-6 * s.world_size()
     }
 
     /// Whether `step` (taken, at a point that meets every constraint) certifies its point
