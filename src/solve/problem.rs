@@ -163,6 +163,9 @@ pub struct Problem<'a> {
     pub neighbours: Vec<Arc<[Zone]>>,
     /// The obstacles' boxes in a grid, to visit only the obstacles near a segment.
     pub obstacle_index: crate::geometry::box_index::BoxIndex,
+    /// The forbidden zones' boxes in a grid, to visit only the zones an interval's ellipse can
+    /// come near ([`crate::solve::constraints::reachability`]).
+    pub forbidden_index: crate::geometry::box_index::BoxIndex,
     /// The obstacles that are not axis-aligned boxes (polygons), in order: the exact violation
     /// visits them all.
     pub polygon_obstacles: Vec<usize>,
@@ -185,6 +188,9 @@ impl<'a> Problem<'a> {
             neighbours: touching_obstacles(s),
             obstacle_index: crate::geometry::box_index::BoxIndex::new(
                 s.obstacles.iter().map(|o| &o.zone),
+            ),
+            forbidden_index: crate::geometry::box_index::BoxIndex::new(
+                s.forbidden.iter().map(|z| &z.zone),
             ),
             polygon_obstacles: (0..s.obstacles.len())
                 .filter(|&o| !matches!(s.obstacles[o].zone, Zone::Box { .. }))

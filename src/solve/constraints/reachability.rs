@@ -16,6 +16,7 @@ use crate::solve::socp::{
     linearization::{Forced, Linearization},
     Affine, Socp,
 };
+use std::collections::HashMap;
 
 /// Focal formulation: `D = φ(x_{t1}, x_{t2}) − 2a` (one row), with
 /// `φ = min_{p ∈ Z} |p − x1| + |p − x2|` and its envelope gradient
@@ -314,9 +315,42 @@ fn unbreakable(bound: f64, need: f64, moved: f64) -> bool {
     bound - moved >= need + 1e-9 * (1.0 + bound)
 }
 
+/// The forbidden zones (indices ascending, into `out`) that can have a [`distance_bound`] of
+/// at most `t` for the interval with foci `x1`, `x2`: every other zone's bound exceeds `t`.
+///
+/// The distance to a convex zone is a convex function, so `dist(m, Z) ≤ (dist(x1, Z) +
+/// dist(x2, Z)) / 2` at the midpoint `m`: a zone whose bound is at most `t` comes within `t/2`
+/// of `m`, and so does its bounding box (a polygon's in `x, y`, the distance it measures). The
+/// query is the box of half-width `t/2` (widened by a relative `1e-6` against rounding) around
+/// `m` in the zones' box index; half-planes have no box and are always listed. With a thousand
+/// zones (a warehouse's cages, a crossing's cells) and the timed guess's world-wide trust
+/// region, the loops below otherwise computed two polygon distances per interval and zone in
+/// every pass (a fifth of an aisles plan at 300 × 400).
+fn zones_within(problem: &Problem, x1: &Vec3, x2: &Vec3, t: f64, out: &mut Vec<usize>) {
+    let half = 0.5 * t * (1.0 + 1e-6) + 1e-6;
+    let pad = Vec3::new(half, half, 0.0);
+    let mid = 0.5 * (x1 + x2);
+    problem
+        .forbidden_index
+        .overlapping(&(mid - pad), &(mid + pad), out);
+}
+
+/// The forced reachability rows grouped by interval: `(agent, from step)` to its zones.
+fn forced_by_interval(forced: &Forced) -> HashMap<(usize, usize), Vec<usize>> {
+    let mut by_interval: HashMap<(usize, usize), Vec<usize>> = HashMap::new();
+    for &(a, from, zi) in &forced.reachability {
+        by_interval.entry((a, from)).or_default().push(zi);
+    }
+    by_interval
+}
+
 /// The refinement's rows: `φ(x⁰) + ∇φᵀd ≥ 2a + 2m − σ` per interval with a free end and zone.
+/// Only the zones [`zones_within`] the near band (and the forced ones) are visited: every
+/// other zone's bound puts it [`beyond_near`], and it is not forced.
 pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp, ch: &Choices) {
     let s = lin.s();
+    let forced = forced_by_interval(lin.forced);
+    let mut zones = Vec::new();
     for (a, steps) in observation_steps_of_all(s, ch).iter().enumerate() {
         for w in steps.windows(2) {
             let (p, q) = (
@@ -333,8 +367,15 @@ pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp, ch: &Choices) {
                 continue;
             }
             let need = lin.problem.need(a, w[0], w[1]);
-            for (zi, z) in s.forbidden.iter().enumerate() {
-                let (x1, x2) = (lin.point(p), lin.point(q));
+            let (x1, x2) = (lin.point(p), lin.point(q));
+            zones_within(lin.problem, &x1, &x2, need + 2.0 * lin.near, &mut zones);
+            if let Some(extra) = forced.get(&(a, w[0])) {
+                zones.extend_from_slice(extra);
+                zones.sort_unstable();
+                zones.dedup();
+            }
+            for &zi in &zones {
+                let z = &s.forbidden[zi];
                 let bound = distance_bound(&z.zone, &x1, &x2);
                 if out_of_reach(lin, bound, need)
                     || (beyond_near(lin, bound, need)
@@ -367,8 +408,11 @@ pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp, ch: &Choices) {
 
 /// The left-out rows that `trial` breaks, each checked as the row it would have been (the
 /// focal sum linearized at `x⁰`), on the free points.
+/// Only the zones [`zones_within`] `need + moved` are visited: every other zone's bound makes
+/// its row [`unbreakable`].
 pub(crate) fn broken_rows(lin: &Linearization, trial: &[Vec3], ch: &Choices, out: &mut Forced) {
     let (s, n) = (lin.s(), lin.s().steps + 1);
+    let mut zones = Vec::new();
     for (a, steps) in observation_steps_of_all(s, ch).iter().enumerate() {
         for w in steps.windows(2) {
             let need = lin.problem.need(a, w[0], w[1]);
@@ -377,8 +421,10 @@ pub(crate) fn broken_rows(lin: &Linearization, trial: &[Vec3], ch: &Choices, out
                 .filter(|&&step| lin.free(PointRef { agent: a, step }))
                 .map(|&step| (trial[a * n + step] - lin.x0[a * n + step]).norm())
                 .sum();
-            for (zi, z) in s.forbidden.iter().enumerate() {
-                let (p, q) = (&lin.x0[a * n + w[0]], &lin.x0[a * n + w[1]]);
+            let (p, q) = (&lin.x0[a * n + w[0]], &lin.x0[a * n + w[1]]);
+            zones_within(lin.problem, p, q, need + moved, &mut zones);
+            for &zi in &zones {
+                let z = &s.forbidden[zi];
                 let bound = distance_bound(&z.zone, p, q);
                 if out_of_reach(lin, bound, need) || unbreakable(bound, need, moved) {
                     continue;
@@ -430,18 +476,30 @@ pub(crate) fn focal_shortfall(
     need - min_focal_sum(zone, x1, x2).phi
 }
 
-/// The exact violations of every interval under `ch` and zone at `x`: `f(agent, shortfall)`.
+/// The exact violations of every interval under `ch` and zone at `x`: `f(agent, shortfall)`,
+/// for the zones [`zones_within`] the interval's `need` (every other zone's shortfall is
+/// negative: no violation).
 pub(crate) fn violations(
     problem: &Problem,
     x: &[Vec3],
     ch: &Choices,
     f: &mut impl FnMut(&[usize], f64),
 ) {
-    let s = problem.scenario;
+    let (s, n) = (problem.scenario, problem.scenario.steps + 1);
+    let mut zones = Vec::new();
     for (a, steps) in observation_steps_of_all(s, ch).iter().enumerate() {
         for w in steps.windows(2) {
-            for z in &s.forbidden {
-                f(&[a], focal_shortfall(problem, x, a, (w[0], w[1]), &z.zone));
+            let need = problem.need(a, w[0], w[1]);
+            zones_within(
+                problem,
+                &x[a * n + w[0]],
+                &x[a * n + w[1]],
+                need,
+                &mut zones,
+            );
+            for &zi in &zones {
+                let zone = &s.forbidden[zi].zone;
+                f(&[a], focal_shortfall(problem, x, a, (w[0], w[1]), zone));
             }
         }
     }
@@ -455,6 +513,100 @@ mod tests {
     use crate::solve::problem::{FreePoints, Problem};
     use crate::solve::socp::linearization::Forced;
     use rand::{Rng, SeedableRng};
+
+    /// `zones_within` lists every zone whose distance bound is at most `t`, in ascending
+    /// order without repeats, on random fields of a few hundred zones (triangles and boxes,
+    /// small and large, points, a half-plane) at random foci (2-D and 3-D heights) and
+    /// thresholds from centimetres to the world; and it leaves most zones out of short
+    /// queries (else the index would prove nothing).
+    #[test]
+    fn zones_within_lists_every_zone_the_bound_keeps() {
+        use crate::geometry::polygon::ConvexPolygon;
+        use crate::scenario::NamedZone;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(29);
+        let g = generate(Family::Lanes, 0);
+        let mut s = Scenario::from_str(&g.toml, "generated.toml", false).unwrap();
+        let (mut listed, mut kept, mut visited) = (0usize, 0usize, 0usize);
+        for field in 0..6 {
+            let mut zones = Vec::new();
+            for _ in 0..300 {
+                let c = Vec3::new(
+                    rng.random_range(-50.0..50.0),
+                    rng.random_range(-50.0..50.0),
+                    0.0,
+                );
+                let size = [0.1, 1.0, 10.0][rng.random_range(0..3)];
+                let zone = match rng.random_range(0..3) {
+                    0 => Zone::Point(Vec3::new(c.x, c.y, rng.random_range(-2.0..2.0))),
+                    1 => Zone::Box {
+                        min: c - Vec3::new(size, 0.5 * size, 1.0),
+                        max: c + Vec3::new(size, 0.5 * size, 1.0),
+                    },
+                    _ => Zone::Polygon(
+                        ConvexPolygon::new(&[
+                            [c.x, c.y],
+                            [c.x + size, c.y + 0.2 * size],
+                            [c.x + 0.3 * size, c.y + size],
+                        ])
+                        .unwrap(),
+                    ),
+                };
+                zones.push(zone);
+            }
+            if field % 2 == 1 {
+                zones.push(Zone::Halfspace {
+                    normal: Vec3::new(0.6, 0.8, 0.0),
+                    offset: 70.0,
+                });
+            }
+            s.forbidden = zones
+                .into_iter()
+                .enumerate()
+                .map(|(i, zone)| NamedZone {
+                    name: format!("z{i}"),
+                    zone,
+                    source: i,
+                })
+                .collect();
+            let problem = Problem::new(&s);
+            let mut out = Vec::new();
+            for _ in 0..300 {
+                let mut point = || {
+                    Vec3::new(
+                        rng.random_range(-60.0..60.0),
+                        rng.random_range(-60.0..60.0),
+                        rng.random_range(-3.0..3.0),
+                    )
+                };
+                let x1 = point();
+                let x2 = x1 + (point() - x1) * [0.01, 0.1, 1.0][rng.random_range(0..3)];
+                let t = [0.05, 1.0, 10.0, 300.0][rng.random_range(0..4)] + (x1 - x2).norm();
+                zones_within(&problem, &x1, &x2, t, &mut out);
+                assert!(out.windows(2).all(|w| w[0] < w[1]), "not ascending");
+                if t < 5.0 {
+                    listed += out.len();
+                    visited += s.forbidden.len();
+                }
+                for (zi, z) in s.forbidden.iter().enumerate() {
+                    if distance_bound(&z.zone, &x1, &x2) <= t {
+                        kept += 1;
+                        assert!(
+                            out.binary_search(&zi).is_ok(),
+                            "zone {zi} ({:?}) has bound {} <= {t} but is not listed",
+                            z.zone,
+                            distance_bound(&z.zone, &x1, &x2)
+                        );
+                    }
+                }
+            }
+        }
+        eprintln!("{kept} zones within the bound; short queries: {listed} listed of {visited}");
+        assert!(kept > 1000, "too few zones within the bound: {kept}");
+        assert!(
+            listed * 10 < visited,
+            "short queries list {listed} of {visited}"
+        );
+    }
 
     /// The two bounds that skip the exact focal sum never skip a row the exact test keeps: a
     /// pair `beyond_near` is not written by [`row`] unforced, and an `unbreakable` one is not
