@@ -32,7 +32,9 @@ use crate::geometry::{focal::min_focal_sum, Vec3};
 use crate::scenario::Scenario;
 use crate::solve::choices::{observation_steps_of_all, Choices};
 use crate::solve::constraints::{
-    obstacle::ObstacleKey, reachability::ReachabilityKey, separation::SeparationKey,
+    obstacle::ObstacleKey,
+    reachability::{self, ReachabilityKey},
+    separation::SeparationKey,
 };
 use crate::solve::problem::Problem;
 
@@ -92,15 +94,24 @@ pub(crate) fn near_pairs(s: &Scenario, positions: &[Vec3], r: f64) -> Vec<Separa
 }
 
 /// The obstacle constraints of the free points within `r` of their obstacle (grown by the
-/// margin) at `positions`, in order.
-pub(crate) fn near_obstacles(s: &Scenario, positions: &[Vec3], r: f64) -> Vec<ObstacleKey> {
+/// margin) at `positions`, in order. Only the obstacles whose boxes come within `r + m` of a
+/// point (the obstacle index; a box is never farther than its obstacle) are measured: with
+/// thousands of racks every point used to measure its distance to every one.
+pub(crate) fn near_obstacles(problem: &Problem, positions: &[Vec3], r: f64) -> Vec<ObstacleKey> {
+    let s = problem.scenario;
     let (n, m) = (s.steps + 1, s.security.margin);
+    let reach = (r + m) * (1.0 + 1e-9) + 1e-9;
+    let pad = Vec3::new(reach, reach, 0.0);
     let mut out = Vec::new();
+    let mut candidates = Vec::new();
     for agent in 0..s.agents.len() {
         for step in 1..s.steps {
             let p = &positions[agent * n + step];
-            for (obstacle, o) in s.obstacles.iter().enumerate() {
-                if o.zone.distance(p) <= r + m {
+            problem
+                .obstacle_index
+                .overlapping(&(p - pad), &(p + pad), &mut candidates);
+            for &obstacle in &candidates {
+                if s.obstacles[obstacle].zone.distance(p) <= r + m {
                     out.push(ObstacleKey {
                         agent,
                         step,
@@ -166,10 +177,14 @@ pub(crate) fn near_zones(
     let s = problem.scenario;
     let n = s.steps + 1;
     let mut out = Vec::new();
+    let mut zones = Vec::new();
     for &Interval { agent, from, to } in intervals {
         let need = problem.need(agent, from, to);
         let (x1, x2) = (&positions[agent * n + from], &positions[agent * n + to]);
-        for zone in 0..s.forbidden.len() {
+        // the zones whose distance bound can be within `2r` of `need` (every other one fails
+        // `focal_within` at its first test)
+        reachability::zones_within(problem, x1, x2, need + 2.0 * r, &mut zones);
+        for &zone in &zones {
             if r.is_infinite() || focal_within(s, zone, x1, x2, need, 2.0 * r) {
                 out.push(ReachabilityKey {
                     agent,
@@ -239,6 +254,92 @@ goal = [29, 1]
         x
     }
 
+    /// The screening through the obstacle and zone indices keeps exactly the constraints of
+    /// the plain scan (every point against every obstacle, every interval against every zone),
+    /// in the same order, on generated scenarios with many obstacles and zones (warehouse
+    /// walls, a hospital's rooms, 3-D towers) at their straight routes moved at random, for
+    /// screening distances from a step's motion to the world.
+    #[test]
+    fn indexed_screening_keeps_what_the_plain_scan_keeps() {
+        use crate::generate::{generate, Family};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let (mut obstacles_kept, mut zones_kept, mut scanned) = (0, 0, 0);
+        for (family, seed) in (0..3).flat_map(|k| {
+            [
+                (Family::Walls, k),
+                (Family::Floors, k),
+                (Family::Drones3d, k),
+                (Family::Passage, k),
+            ]
+        }) {
+            let g = generate(family, seed);
+            let s = Scenario::from_str(&g.toml, "generated.toml", false).unwrap();
+            let problem = Problem::new(&s);
+            let (n, m) = (s.steps + 1, s.security.margin);
+            let x: Vec<Vec3> = crate::solve::guess::initial_guess(&problem)
+                .iter()
+                .map(|p| {
+                    p + Vec3::new(
+                        rng.random_range(-1.0..1.0),
+                        rng.random_range(-1.0..1.0),
+                        0.0,
+                    )
+                })
+                .collect();
+            let intervals = intervals(&problem, &crate::solve::choices::balanced_choices(&s));
+            for r in [0.1, 1.0, 5.0, s.world_size()] {
+                let mut plain_obstacles = Vec::new();
+                for agent in 0..s.agents.len() {
+                    for step in 1..s.steps {
+                        for (obstacle, o) in s.obstacles.iter().enumerate() {
+                            if o.zone.distance(&x[agent * n + step]) <= r + m {
+                                plain_obstacles.push(ObstacleKey {
+                                    agent,
+                                    step,
+                                    obstacle,
+                                });
+                            }
+                        }
+                    }
+                }
+                let mut plain_zones = Vec::new();
+                for &Interval { agent, from, to } in &intervals {
+                    let need = problem.need(agent, from, to);
+                    let (x1, x2) = (&x[agent * n + from], &x[agent * n + to]);
+                    for zone in 0..s.forbidden.len() {
+                        if focal_within(&s, zone, x1, x2, need, 2.0 * r) {
+                            plain_zones.push(ReachabilityKey {
+                                agent,
+                                from,
+                                to,
+                                zone,
+                            });
+                        }
+                    }
+                }
+                assert_eq!(
+                    near_obstacles(&problem, &x, r),
+                    plain_obstacles,
+                    "{}",
+                    s.name
+                );
+                assert_eq!(
+                    near_zones(&problem, &intervals, &x, r),
+                    plain_zones,
+                    "{}",
+                    s.name
+                );
+                obstacles_kept += plain_obstacles.len();
+                zones_kept += plain_zones.len();
+                scanned += (s.agents.len() * s.steps) * s.obstacles.len()
+                    + intervals.len() * s.forbidden.len();
+            }
+        }
+        eprintln!("{obstacles_kept} obstacle and {zones_kept} zone constraints of {scanned} pairs");
+        assert!(obstacles_kept > 100 && zones_kept > 100);
+        assert!(obstacles_kept + zones_kept < scanned);
+    }
+
     /// Every obstacle constraint the screening leaves out is inactive where it was left out:
     /// its set contains `D(x)` (so its projection is the identity) and its violation is zero.
     #[test]
@@ -246,12 +347,12 @@ goal = [29, 1]
         let s = scenario();
         let x = straight(&s);
         for r in [0.5, 2.0, 5.0] {
-            let kept = near_obstacles(&s, &x, r);
+            let kept = near_obstacles(&Problem::new(&s), &x, r);
             assert!(
                 !kept.is_empty() && kept.len() < (s.steps - 1) * 2,
                 "r = {r}"
             );
-            let all = near_obstacles(&s, &x, f64::INFINITY);
+            let all = near_obstacles(&Problem::new(&s), &x, f64::INFINITY);
             let problem = Problem::new(&s);
             for key in all.iter().filter(|k| kept.binary_search(k).is_err()) {
                 let c = crate::solve::constraints::obstacle::admm_constraint(&problem, *key, &x);
@@ -338,7 +439,7 @@ goal = [29, 1]
         for _ in 0..200 {
             let r = rng.random_range(0.2..4.0);
             let (obstacles, zones) = (
-                near_obstacles(&s, &x, r),
+                near_obstacles(&Problem::new(&s), &x, r),
                 near_zones(&problem, &intervals, &x, r),
             );
             let moved: Vec<Vec3> = x
@@ -353,7 +454,7 @@ goal = [29, 1]
                 })
                 .collect();
             assert!(!moved_far(&x, &moved, r));
-            for k in near_obstacles(&s, &moved, f64::INFINITY) {
+            for k in near_obstacles(&problem, &moved, f64::INFINITY) {
                 if obstacles.binary_search(&k).is_err() {
                     let p = moved[k.agent * n + k.step];
                     assert!(s.obstacles[k.obstacle].zone.distance(&p) > 0.5 * r + m);

@@ -172,7 +172,7 @@ pub(super) fn build(
     let r = settings.screening;
     let n_base = carried.base.len();
     let mut constraints = carried.base;
-    let obstacles = screening::near_obstacles(s, positions, r);
+    let obstacles = screening::near_obstacles(problem, positions, r);
     let (obstacle_constraints, kept_obstacles) = screen(&obstacles, carried.obstacles, |k| {
         obstacle::admm_constraint(problem, k, positions)
     });

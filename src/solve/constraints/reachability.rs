@@ -326,7 +326,7 @@ fn unbreakable(bound: f64, need: f64, moved: f64) -> bool {
 /// zones (a warehouse's cages, a crossing's cells) and the timed guess's world-wide trust
 /// region, the loops below otherwise computed two polygon distances per interval and zone in
 /// every pass (a fifth of an aisles plan at 300 × 400).
-fn zones_within(problem: &Problem, x1: &Vec3, x2: &Vec3, t: f64, out: &mut Vec<usize>) {
+pub(crate) fn zones_within(problem: &Problem, x1: &Vec3, x2: &Vec3, t: f64, out: &mut Vec<usize>) {
     let half = 0.5 * t * (1.0 + 1e-6) + 1e-6;
     let pad = Vec3::new(half, half, 0.0);
     let mid = 0.5 * (x1 + x2);
