@@ -409,13 +409,14 @@ impl Refinement<'_> {
             };
             failures = 0;
             let small = settings.rel_tol * at.value.abs().max(1e-12);
-            if self.feasible(&at.viol) && step.model_decrease <= small {
+            if self.settled(&at.viol) && step.model_decrease <= small {
                 // a feasible point where the model itself promises less than the stopping
                 // test's decrease: stationary (more rounds would be rejected at rounding level)
                 // (certified when the SOCP's own optimum, within the interior-point
-                // tolerance of this point, is)
+                // tolerance of this point, is, and the point meets the certificate's test)
                 let at_optimum = step.model_decrease <= 1e-8 * at.value.abs().max(1.0);
-                return Ok(stop(rounds, true, at_optimum && self.certifies(&step)));
+                let certified = at_optimum && self.feasible(&at.viol) && self.certifies(&step);
+                return Ok(stop(rounds, true, certified));
             }
             // a point that breaks constraints, where the model (the best the linearization
             // allows within the trust region) lowers the merit by nothing, round after round
@@ -425,7 +426,7 @@ impl Refinement<'_> {
             // such rounds). After `STALE_ROUNDS` of them the caller tries its next start or a
             // smaller margin (stopping at the first lost 4 of the corpus's secure plans, which
             // later rounds from a moved point mended)
-            if !self.feasible(&at.viol) && step.model_decrease <= small {
+            if !self.settled(&at.viol) && step.model_decrease <= small {
                 stale += 1;
                 if stale >= STALE_ROUNDS || self.at_fixed_point(at, &step) {
                     return Ok(stop(rounds, false, false));
@@ -536,9 +537,24 @@ impl Refinement<'_> {
         unreachable!("the third attempt writes every row")
     }
 
-    /// Whether `viol` meets every constraint (but what the agents that do not move break).
+    /// Whether `viol` meets every constraint (but what the agents that do not move break), to
+    /// 1e-7 m: the test of the certificate.
     fn feasible(&self, viol: &Violations) -> bool {
         viol.max <= self.fixed_violation.max(1e-7)
+    }
+
+    /// Whether `viol` meets every constraint to the interior-point solver's precision, `1e-7`
+    /// of the world's size (at least 1e-7 m): the stopping tests' feasibility.
+    ///
+    /// A row the start misses by `e` gets a slack of at most `e`, so a violation left at the
+    /// solver's precision by one round is never mended by the next. On the largest problems
+    /// Clarabel ends `AlmostSolved` and leaves 1-2e-7 m (a hall of 50 robots × 400 steps in a
+    /// 280 m world): with the absolute 1e-7 m every later round there counted as a broken
+    /// point's, and the run went on to the stale limit, three to four SOCPs of 1.5-4.6 s each
+    /// past its stopping test, per sub-team.
+    fn settled(&self, viol: &Violations) -> bool {
+        let precision = 1e-7 * self.problem.scenario.world_size().max(1.0);
+        viol.max <= self.fixed_violation.max(precision)
     }
 
     /// Takes `step` from `at` when the exact-penalty merit on the true constraints (not the
@@ -564,7 +580,7 @@ impl Refinement<'_> {
         std::mem::swap(&mut at.grad, &mut at.grad_trial);
         at.value = new_value;
         at.viol = new_viol;
-        Some(self.feasible(&at.viol) && (decrease.abs() <= small || objective_settled))
+        Some(self.settled(&at.viol) && (decrease.abs() <= small || objective_settled))
     }
 }
 
