@@ -49,7 +49,9 @@ fn cone(c: &Cone) -> SupportedConeT<f64> {
 impl ConicSolver for ClarabelSolver {
     /// Solves without Clarabel's iterative refinement of each KKT solve first, and again with
     /// it when that run stops short of its tolerances (numerical trouble, slow progress, the
-    /// iteration limit).
+    /// iteration limit). The second run re-solves the same solver (Clarabel starts every
+    /// `solve` from its default point), so the program's matrices are dropped as soon as
+    /// Clarabel holds its own copies: at 1000 drones × 400 steps they are 0.2 GB of the peak.
     ///
     /// Measured (issue 23, session 11): refinement off makes the two large SOCPs of a plan
     /// (the timed guess and the refinement's round) 25-35 % faster and a whole 30 × 160 plan
@@ -57,43 +59,44 @@ impl ConicSolver for ClarabelSolver {
     /// ADMM iterations; over the 748 corpus runs (both formulations) every verdict is the same
     /// and every objective within 5e-6 (exploration, whose model is inexact; the others equal).
     fn solve(&self, p: Quadratic, socp: Socp) -> Result<ConicSolution, ConicError> {
-        let pm = CscMatrix::new_from_triplets(p.n, p.n, p.i, p.j, p.v);
-        let a = CscMatrix::new_from_triplets(socp.rows, socp.n, socp.ai, socp.aj, socp.av);
-        let cones: Vec<SupportedConeT<f64>> = socp.cones.iter().map(cone).collect();
-        let run = |refine: bool| -> Result<ConicSolution, ConicError> {
+        let t = std::time::Instant::now();
+        let (n, rows) = (p.n, socp.rows);
+        let mut solver = {
+            let pm = CscMatrix::new_from_triplets(p.n, p.n, p.i, p.j, p.v);
+            let a = CscMatrix::new_from_triplets(socp.rows, socp.n, socp.ai, socp.aj, socp.av);
+            let cones: Vec<SupportedConeT<f64>> = socp.cones.iter().map(cone).collect();
             let settings = DefaultSettingsBuilder::default()
                 .verbose(false)
                 .max_iter(100)
-                .iterative_refinement_enable(refine)
+                .iterative_refinement_enable(false)
                 .build()
                 .map_err(|e| ConicError(e.to_string()))?;
-            let mut solver = DefaultSolver::new(&pm, &socp.q, &a, &socp.b, &cones, settings)
+            DefaultSolver::new(&pm, &socp.q, &a, &socp.b, &cones, settings)
+                .map_err(|e| ConicError(e.to_string()))?
+        };
+        solver.solve();
+        if status(solver.solution.status) == ConicStatus::Stopped {
+            let mut refined = solver.settings().clone();
+            refined.iterative_refinement_enable = true;
+            solver
+                .update_settings(refined)
                 .map_err(|e| ConicError(e.to_string()))?;
             solver.solve();
-            Ok(ConicSolution {
-                status: status(solver.solution.status),
-                detail: name(solver.solution.status),
-                objective: solver.solution.obj_val,
-                primal_residual: solver.info.res_primal,
-                iterations: solver.info.iterations,
-                x: std::mem::take(&mut solver.solution.x),
-                z: std::mem::take(&mut solver.solution.z),
-            })
-        };
-        let t = std::time::Instant::now();
-        let fast = run(false)?;
-        let out = if fast.status == ConicStatus::Stopped {
-            run(true)?
-        } else {
-            fast
+        }
+        let out = ConicSolution {
+            status: status(solver.solution.status),
+            detail: name(solver.solution.status),
+            objective: solver.solution.obj_val,
+            primal_residual: solver.info.res_primal,
+            iterations: solver.info.iterations,
+            x: std::mem::take(&mut solver.solution.x),
+            z: std::mem::take(&mut solver.solution.z),
         };
         if std::env::var_os("COPLAN_TRACE_SOCP").is_some() {
             eprintln!(
-                "socp: {} variables, {} rows, {} nonzeros in A, {} in P: {} after {} iterations, {:.3} s",
-                pm.n,
-                a.m,
-                a.nzval.len(),
-                pm.nzval.len(),
+                "socp: {n} variables, {rows} rows, {} nonzeros in A, {} in P: {} after {} iterations, {:.3} s",
+                solver.data.A.nzval.len(),
+                solver.data.P.nzval.len(),
                 out.detail,
                 out.iterations,
                 t.elapsed().as_secs_f64()
