@@ -428,7 +428,7 @@ impl Refinement<'_> {
             // later rounds from a moved point mended)
             if !self.settled(&at.viol) && step.model_decrease <= small {
                 stale += 1;
-                if stale >= STALE_ROUNDS || self.at_fixed_point(at, &step) {
+                if stale >= STALE_ROUNDS || self.at_fixed_point(at, &step, delta) {
                     return Ok(stop(rounds, false, false));
                 }
             } else {
@@ -470,17 +470,17 @@ impl Refinement<'_> {
     /// Whether `step`, from a point that breaks constraints, is the round map's fixed point:
     /// the SOCP's optimum is the point itself to the interior-point tolerance (the model
     /// promises no decrease of the objective, `|Δ| ≤ 1e-8` of it, nor of the largest
-    /// shortfall, and the step moves no coordinate by more than `1e-6` of the world's size).
-    /// The next round then solves the same SOCP from the same point and ends the same way, as
-    /// would every round up to [`STALE_ROUNDS`]: stopping now gives the stale stop without
-    /// the repeats (a 30-robot hall's failed first start ran three such repeats per team,
-    /// 100-170 ms each).
-    fn at_fixed_point(&self, at: &Current, step: &RoundStep) -> bool {
-        let s = self.problem.scenario;
+    /// shortfall, and the step moves no coordinate by more than `1e-4` of the trust region
+    /// `delta`). The next round then solves the same SOCP from the same point and ends the
+    /// same way, as would every round up to [`STALE_ROUNDS`]: stopping now gives the stale
+    /// stop without the repeats (a 30-robot hall's failed first start ran three such repeats
+    /// per team, 100-170 ms each; at 1000 × 400, where each is a 50 s SOCP, a 3 mm step in
+    /// its 2.5 km world, just over the 1e-6 of the world first asked, kept them going).
+    fn at_fixed_point(&self, at: &Current, step: &RoundStep, delta: f64) -> bool {
         let largest_move = step.d.iter().fold(0.0, |m: f64, v| m.max(v.abs()));
         step.model_decrease.abs() <= 1e-8 * at.value.abs().max(1.0)
             && step.max_slack >= at.viol.max - 1e-9
-            && largest_move <= 1e-6 * s.world_size()
+            && largest_move <= 1e-4 * delta
     }
 
     /// Whether `step` (taken, at a point that meets every constraint) certifies its point
