@@ -103,12 +103,7 @@ pub(crate) fn admm_constraint(
 /// 100 × 400 had 519,036 rows, 423,432 without the faces no drone can reach.
 pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp) {
     let (s, m) = (lin.s(), lin.s().security.margin);
-    let faces: Vec<(Vec3, f64)> = match &s.boundary {
-        Boundary::Polygon(poly) => poly.halfplanes().to_vec(),
-        Boundary::Box { min, max } => box_halfspaces(min, max)
-            .filter(|(n, _)| n.z == 0.0 || s.dim == 3)
-            .collect(),
-    };
+    let faces = faces(s);
     for a in 0..s.agents.len() {
         let (from_start, from_goal) = speed_reach(lin, a);
         let start = lin.point(PointRef { agent: a, step: 0 });
@@ -139,6 +134,17 @@ pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp) {
                 socp.nonpositive(&e);
             }
         }
+    }
+}
+
+/// The boundary's faces `(n, d)`, inside `nᵀx ≤ d`: the outline's half-planes, or the box's
+/// sides (its floor and ceiling only in 3-D).
+fn faces(s: &Scenario) -> Vec<(Vec3, f64)> {
+    match &s.boundary {
+        Boundary::Polygon(poly) => poly.halfplanes().to_vec(),
+        Boundary::Box { min, max } => box_halfspaces(min, max)
+            .filter(|(n, _)| n.z == 0.0 || s.dim == 3)
+            .collect(),
     }
 }
 
@@ -183,12 +189,7 @@ mod tests {
     /// before it left out the faces beyond the speed rows' reach.
     fn every_face_row(lin: &Linearization, socp: &mut Socp) {
         let (s, m) = (lin.s(), lin.s().security.margin);
-        let faces: Vec<(Vec3, f64)> = match &s.boundary {
-            Boundary::Polygon(poly) => poly.halfplanes().to_vec(),
-            Boundary::Box { min, max } => box_halfspaces(min, max)
-                .filter(|(n, _)| n.z == 0.0 || s.dim == 3)
-                .collect(),
-        };
+        let faces = faces(s);
         for a in 0..s.agents.len() {
             for step in 1..s.steps {
                 let p = PointRef { agent: a, step };
