@@ -861,6 +861,8 @@ impl<'a> Run<'a> {
     fn rebuild(&mut self) -> Result<(), SolveError> {
         let large = self.st.ws.total_rows > TRIM_ABOVE_ROWS;
         let carried = self.st.carry();
+        self.st.release();
+        (self.r, self.z_old) = (Vec::new(), Vec::new());
         if large {
             // the last build's freed pieces go back before the next one is allocated
             crate::solve::return_freed_memory();

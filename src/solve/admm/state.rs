@@ -113,6 +113,20 @@ impl State {
     }
 }
 
+impl State {
+    /// Drops what [`State::carry`] leaves behind, the workspace and the iterates: a rebuild
+    /// then builds the next workspace in their place instead of beside them (two workspaces
+    /// at once were the peak of large fleets: the hall at 1000 × 400 reached 4.5 GB).
+    pub fn release(&mut self) {
+        self.ws.release();
+        self.d = Vec::new();
+        self.z = Vec::new();
+        self.u = Vec::new();
+        self.screened_at = Vec::new();
+        self.constraints = Vec::new();
+    }
+}
+
 /// For each of `keys` (sorted), the carried entry with the same key if there is one (`carried`
 /// sorted too): a merge join.
 fn match_carried<K: Ord, T>(keys: &[K], carried: Vec<(K, T)>) -> Vec<Option<T>> {

@@ -55,8 +55,9 @@ impl Pattern {
     }
 
     /// The compressed-column pattern (rows sorted in each column, duplicates merged) and the
-    /// compressed position of every entry met.
-    fn compress(&self) -> (SymbolicSparseColMat<usize>, Vec<usize>) {
+    /// compressed position of every entry met (consuming the entries: their memory is free
+    /// before the factorization's analysis allocates its own).
+    fn compress(self) -> (SymbolicSparseColMat<usize>, Vec<usize>) {
         let (n, m) = (self.n, self.rows.len());
         // the entries of each column, by a counting sort
         let mut start = vec![0usize; n + 1];
@@ -97,6 +98,9 @@ impl Pattern {
             }
             col_ptr[c + 1] = row_idx.len();
         }
+        drop(self);
+        drop(by_col);
+        row_idx.shrink_to_fit();
         let pattern = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
         (pattern, position)
     }
@@ -330,6 +334,22 @@ impl Factorization {
 }
 
 impl Workspace {
+    /// Drops every buffer (the factorization, the values, the per-constraint scratch): the
+    /// workspace is then empty, to be replaced by the next build ([`super::state::State::release`]).
+    pub(super) fn release(&mut self) {
+        self.slots = Vec::new();
+        self.total_rows = 0;
+        self.factor = LinearSolver::PerAgent(Vec::new());
+        self.values = Vec::new();
+        self.diag = Vec::new();
+        self.objective_entries = Vec::new();
+        self.local_value = Vec::new();
+        self.local_jac = Vec::new();
+        self.local_points = Vec::new();
+        self.local_z = Vec::new();
+        self.groups = Vec::new();
+    }
+
     /// The pattern, its analysis and the scratch for `constraints` and the objective's Hessian
     /// model (`(coefficient, lag)`: `coefficient` on the entries between the steps `j` and
     /// `j + lag` of every agent).
@@ -344,8 +364,6 @@ impl Workspace {
         let mut objective_entries = objective_entries(&layout, hessian_model, &mut pattern);
         let (mut slots, total_rows) = constraint_slots(&layout, constraints, &mut pattern);
         let (compressed, position) = pattern.compress();
-        let nnz = compressed.row_idx().len();
-        let factor = LinearSolver::new(compressed, &agent_columns(&layout))?;
         // number every value by its compressed-column position from here on
         diag.iter_mut().for_each(|i| *i = position[*i]);
         objective_entries
@@ -354,6 +372,9 @@ impl Workspace {
         for slot in &mut slots {
             slot.targets.iter_mut().for_each(|i| *i = position[*i]);
         }
+        drop(position);
+        let nnz = compressed.row_idx().len();
+        let factor = LinearSolver::new(compressed, &agent_columns(&layout))?;
         let dim = layout.dim();
         let groups = block_groups(&factor, &slots, &diag, &objective_entries);
         Ok(Self {
