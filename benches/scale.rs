@@ -12,7 +12,8 @@
 //! alternately left and right; forbidden zones and obstacles between the lanes: the family of
 //! issue 13, at its sizes), `tight-lanes`, `aisles`, `crossing`, `mixed-sensors`,
 //! `towers-3d` and `hall`, each at 10 × 80 (the hall at 12 × 150), 30 × 160 and 100 × 400.
-//! Each line has the CPU seconds of its process beside the wall times.
+//! Each line has the CPU seconds of its process beside the wall times, and ADMM's constraint
+//! rows at its end (the second fitted exponent is against them).
 
 #[path = "common/cpu.rs"]
 mod cpu;
@@ -91,7 +92,7 @@ fn run_case(family: Fleet, agents: usize, steps: usize) {
     let p = &sol.times;
     let iters = sol.admm_iterations().max(1) as f64;
     println!(
-        "{}\t{agents}\t{steps}\t{vars}\t{}\t{}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.2}\t{:.2}\t{:.2}\t{:.2}\t{:.2}\t{:.0}\t{}\t{:.4}\t{:.2} ({:.2}x, {}, {} it)\t{:.2}\t{}\t{}\t{:.2}",
+        "{}\t{agents}\t{steps}\t{vars}\t{}\t{}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.3}\t{:.2}\t{:.2}\t{:.2}\t{:.2}\t{:.2}\t{:.0}\t{}\t{:.4}\t{:.2} ({:.2}x, {}, {} it)\t{:.2}\t{}\t{}\t{:.2}\t{}",
         family.name(),
         s.schedule.len(),
         sol.admm_iterations(),
@@ -124,7 +125,8 @@ fn run_case(family: Fleet, agents: usize, steps: usize) {
         sol.admm
             .as_ref()
             .map_or("none", |a| a.decomposition.as_str()),
-        p.other_starts
+        p.other_starts,
+        sol.admm.as_ref().map_or(0, |a| a.constraint_rows)
     );
 }
 
@@ -153,7 +155,7 @@ fn main() {
             .collect(),
         Err(_) => Fleet::ALL.to_vec(),
     };
-    println!("family\tagents\tsteps\tvariables\twindows\titerations\tms/iter\tevaluation\tassembly\tfactorization\tsolve\tprojection\tobjective\tbookkeeping\tsetup s\tinitial guess s\trefinement s\tverify s\ttotal s\tpeak MB\tverdict\tworst margin m\twarm re-plan s\tCPU s\tSOCP rounds\tx-update\tother starts s");
+    println!("family\tagents\tsteps\tvariables\twindows\titerations\tms/iter\tevaluation\tassembly\tfactorization\tsolve\tprojection\tobjective\tbookkeeping\tsetup s\tinitial guess s\trefinement s\tverify s\ttotal s\tpeak MB\tverdict\tworst margin m\twarm re-plan s\tCPU s\tSOCP rounds\tx-update\tother starts s\tconstraint rows");
     let mut lanes = Vec::new();
     for family in families {
         let sizes = match family {
@@ -161,16 +163,26 @@ fn main() {
             Fleet::Hall => HALL_SIZES,
             _ => SIZES,
         };
-        let mut points = Vec::new();
+        let (mut points, mut by_rows) = (Vec::new(), Vec::new());
         for &(a, st) in sizes.iter().filter(|c| c.0 * c.1 <= max) {
-            if let Some(p) = run_in_child(family, a, st) {
-                points.push(p);
+            if let Some((size, ms, rows)) = run_in_child(family, a, st) {
+                points.push((size, ms));
+                by_rows.push((rows, ms));
             }
         }
         // (none when no ADMM ran: a certified timed guess is the plan)
         if let Some(slope) = exponent(&points).filter(|v| v.is_finite()) {
             println!(
                 "{}: fitted exponent of ms/iteration (ADMM iterations, setup excluded) vs agents x steps: {slope:.3}",
+                family.name()
+            );
+        }
+        // the same against the rows an iteration visits: where the family's constraints grow
+        // faster than its agents × steps (longer intervals meeting more zones), the first
+        // exponent includes that growth
+        if let Some(slope) = exponent(&by_rows).filter(|v| v.is_finite()) {
+            println!(
+                "{}: fitted exponent of ms/iteration vs ADMM's constraint rows: {slope:.3}",
                 family.name()
             );
         }
@@ -197,8 +209,8 @@ fn parse_case(case: &str) -> (Fleet, usize, usize) {
 }
 
 /// One case in its own process (so that its peak memory is its own): prints its line and
-/// returns `(agents × steps, ms per iteration)`.
-fn run_in_child(family: Fleet, a: usize, st: usize) -> Option<(f64, f64)> {
+/// returns `(agents × steps, ms per iteration, ADMM's constraint rows)`.
+fn run_in_child(family: Fleet, a: usize, st: usize) -> Option<(f64, f64, f64)> {
     let out = std::process::Command::new(std::env::current_exe().expect("this binary"))
         .env("COPLAN_SCALE_CASE", format!("{},{a},{st}", family.name()))
         .output()
@@ -214,7 +226,8 @@ fn run_in_child(family: Fleet, a: usize, st: usize) -> Option<(f64, f64)> {
     }
     println!("{line}");
     let ms: f64 = line.split('\t').nth(6).and_then(|v| v.parse().ok())?;
-    Some(((a * st) as f64, ms))
+    let rows: f64 = line.split('\t').next_back().and_then(|v| v.parse().ok())?;
+    Some(((a * st) as f64, ms, rows))
 }
 
 /// The least-squares slope of log(ms/iteration) against log(agents × steps).

@@ -81,6 +81,8 @@ pub struct AdmmRun {
     pub decomposition: Decomposition,
     /// The diagonal blocks its x-update factored apart (1 when coupled).
     pub agent_blocks: usize,
+    /// Rows of its constraint map where it stopped (summed over independent teams).
+    pub constraint_rows: usize,
 }
 
 /// The optimizer's result.
@@ -135,6 +137,7 @@ impl Outcome {
                 worst: sol.worst,
                 decomposition: sol.decomposition,
                 agent_blocks: sol.agent_blocks,
+                constraint_rows: sol.constraint_rows,
             }),
         }
     }

@@ -215,6 +215,7 @@ fn merge_admm(parts: &[Outcome]) -> Option<AdmmRun> {
             .find(|d| *d == Decomposition::PerAgent)
             .unwrap_or(Decomposition::Coupled),
         agent_blocks: runs.iter().map(|r| r.agent_blocks).sum(),
+        constraint_rows: runs.iter().map(|r| r.constraint_rows).sum(),
     })
 }
 

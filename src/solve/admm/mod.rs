@@ -351,6 +351,9 @@ pub struct Solution {
     pub decomposition: Decomposition,
     /// The diagonal blocks the last x-update factored apart (1 when coupled).
     pub agent_blocks: usize,
+    /// Rows of the stacked constraint map `D` where it stopped (the screened constraints':
+    /// what an iteration's evaluation, assembly and projection visit).
+    pub constraint_rows: usize,
     /// The observations the windowed constraints realized (what the plan lists).
     pub observations: Vec<Observation>,
     /// Why the solver stopped.
@@ -944,6 +947,7 @@ impl<'a> Run<'a> {
                 Decomposition::Coupled
             },
             agent_blocks,
+            constraint_rows: st.ws.total_rows,
             choices: state::choices(s, &st.constraints),
             refine_rounds: 0,
             objective_admm: objective_value,
