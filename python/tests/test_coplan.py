@@ -378,9 +378,16 @@ def test_ctrl_c_during_a_solve_stops_it_with_keyboard_interrupt(paper):
 
     # the solve runs in a worker thread; the main thread gets the interrupt, sets the stop
     # flag and raises once the solve has ended (that the flag stops ADMM, the refinement and
-    # the retries is tests/solver_status.rs: a_stop_flag_ends_the_run_early)
-    with pytest.raises(KeyboardInterrupt):
-        coplan.plan(paper, progress=progress)
+    # the retries is tests/solver_status.rs: a_stop_flag_ends_the_run_early). Python's own
+    # Ctrl-C handler is installed for the test: a process started in the background by a
+    # shell without job control (`.ci/run &`) inherits SIGINT ignored, and Python then keeps
+    # it ignored, so the signal would never become a KeyboardInterrupt
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            coplan.plan(paper, progress=progress)
+    finally:
+        signal.signal(signal.SIGINT, previous)
     assert calls
     assert coplan.plan(paper).secure, "the next plan runs as usual"
 
