@@ -130,6 +130,12 @@ pub fn plan_file(s: &Scenario, sol: &Outcome, settings: &Settings, tol: f64) -> 
         diagnosis: diagnose(s, &report),
         decomposition: admm.map(|a| a.decomposition.as_str().into()),
         start: None,
+        phase_seconds: Some(crate::plan::PhaseSeconds {
+            initial_guess: sol.times.initial_guess,
+            admm: sol.times.admm,
+            refinement: sol.times.refinement,
+            other_starts: sol.times.other_starts,
+        }),
     });
     (file, report)
 }

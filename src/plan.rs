@@ -127,6 +127,27 @@ pub struct SolverBlock {
     /// the plan it re-plans.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub start: Option<String>,
+    /// Where the optimizer's `seconds` went (added field): see [`PhaseSeconds`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub phase_seconds: Option<PhaseSeconds>,
+}
+
+/// The optimizer's wall clock by phase, seconds (the solver block's `phase_seconds`): the
+/// kept start's initial guess, ADMM run and refinement, and `other_starts`, the time outside
+/// them (starts tried and dropped, such as a timed guess whose refinement fell short before
+/// the plain routes converged, and the problem's setup). Independent sub-teams solved
+/// concurrently add their phases, so the four can sum to more than `seconds`; a grid start or a
+/// margin retry of `coplan plan` is in `seconds` and not here.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Default)]
+pub struct PhaseSeconds {
+    /// The kept start's initial guess (the timed guess solves an SOCP).
+    pub initial_guess: f64,
+    /// Its ADMM run (setup and iterations).
+    pub admm: f64,
+    /// Its refinement (the SOCP rounds, a window repair).
+    pub refinement: f64,
+    /// The rest of the optimizer's wall clock: dropped starts and the problem's setup.
+    pub other_starts: f64,
 }
 
 /// A plan file (docs/formats.md, `coplan-plan/1`).

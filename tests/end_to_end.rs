@@ -166,6 +166,34 @@ fn paper_scenario_is_secure_with_reachability_and_attackable_without() {
     assert!(plan.file.reachability.iter().any(|r| r.min_clearance < 0.0));
 }
 
+/// The solver block's `phase_seconds` account for the optimizer's `seconds` (no speed is
+/// asserted: the phases of the one team's kept start and the rest are parts of one wall clock).
+#[test]
+fn the_solver_block_says_where_the_time_went() {
+    let s = Scenario::from_file(&scenario("paper.toml")).unwrap();
+    let (code, path, err) = run_plan("paper.toml", &["--tol", "1e-4"]);
+    assert_eq!(code, Some(0), "{err}");
+    let plan = PlanFile::load(&path, &s).unwrap();
+    let block = plan.file.solver.as_ref().unwrap();
+    let p = block
+        .phase_seconds
+        .as_ref()
+        .expect("phase_seconds is written");
+    let parts = [p.initial_guess, p.admm, p.refinement, p.other_starts];
+    assert!(parts.iter().all(|v| v.is_finite() && *v >= 0.0), "{p:?}");
+    assert!(block.iterations > 0 && p.admm > 0.0, "ADMM ran: {p:?}");
+    assert!(
+        block.refine_rounds > 0 && p.refinement > 0.0,
+        "the refinement ran: {p:?}"
+    );
+    let sum: f64 = parts.iter().sum();
+    assert!(
+        sum <= block.seconds + 1e-6,
+        "{sum} s of phases in {} s: {p:?}",
+        block.seconds
+    );
+}
+
 #[test]
 fn paper_formulation_also_secures_the_paper_scenario() {
     let (code, _, err) = run_plan("paper.toml", &["--formulation", "paper"]);
@@ -178,13 +206,10 @@ fn planning_is_deterministic() {
     let first = std::fs::read_to_string(&a).unwrap();
     let (_, b, _) = run_plan("paper.toml", &[]);
     let second = std::fs::read_to_string(&b).unwrap();
-    let strip = |s: &str| {
-        s.lines()
-            .filter(|l| !l.contains("\"seconds\""))
-            .collect::<Vec<_>>()
-            .join("\n")
-    };
-    assert_eq!(strip(&first), strip(&second));
+    assert_eq!(
+        common::without_timings(&first),
+        common::without_timings(&second)
+    );
 }
 
 #[test]

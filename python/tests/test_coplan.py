@@ -34,6 +34,7 @@ def paper_plan(paper):
 def without_seconds(plan_json: dict) -> dict:
     d = json.loads(json.dumps(plan_json))
     d.get("solver", {}).pop("seconds", None)
+    d.get("solver", {}).pop("phase_seconds", None)
     return d
 
 

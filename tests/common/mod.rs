@@ -26,12 +26,18 @@ pub fn plan_with_threads(scenario: &Path, out: &Path, threads: &str) -> String {
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(0), "{scenario:?}, {threads} threads");
-    std::fs::read_to_string(out)
-        .unwrap()
-        .lines()
-        .filter(|l| !l.contains("\"seconds\""))
-        .collect::<Vec<_>>()
-        .join("\n")
+    without_timings(&std::fs::read_to_string(out).unwrap())
+}
+
+/// A plan file's text without its timings (`solver.seconds` and `solver.phase_seconds`), to
+/// compare two runs.
+pub fn without_timings(text: &str) -> String {
+    let mut plan: serde_json::Value = serde_json::from_str(text).expect("a plan file");
+    if let Some(solver) = plan.get_mut("solver").and_then(|s| s.as_object_mut()) {
+        solver.remove("seconds");
+        solver.remove("phase_seconds");
+    }
+    serde_json::to_string_pretty(&plan).expect("serializes")
 }
 
 /// A scratch path for this test process: `<temp>/coplan-tests/<pid>/<prefix>-<name>` (its
