@@ -218,7 +218,8 @@ struct PlanArgs {
     /// Print nothing but the summary.
     #[arg(short, long)]
     quiet: bool,
-    /// Print the residuals of every iteration (to standard error).
+    /// Print the residuals of every iteration, and at the end where the optimizer's time went
+    /// (to standard error).
     #[arg(short, long)]
     verbose: bool,
 }
@@ -590,6 +591,13 @@ fn run_plan(args: &PlanArgs) -> Result<ExitCode, ExitCode> {
     }
     let block = file.solver.as_ref().expect("written above");
     eprintln!("{}", plan_summary(&s, block, &planned.report, args));
+    if let (true, Some(t)) = (args.verbose, &block.phase_seconds) {
+        // where the optimizer's time went (the plan's `solver.phase_seconds`)
+        eprintln!(
+            "  time: initial guess {:.3} s, ADMM {:.3} s, refinement {:.3} s, dropped starts and setup {:.3} s",
+            t.initial_guess, t.admm, t.refinement, t.other_starts
+        );
+    }
     if !planned.secure() {
         // `--quiet` is the summary line alone (the reasons are in the plan's solver block)
         if !args.quiet {

@@ -214,10 +214,12 @@ fn quiet_prints_only_the_summary_and_the_plan_on_stdout_stays_json() {
     let v: serde_json::Value =
         serde_json::from_slice(&o.stdout).expect("stdout is exactly the plan");
     assert_eq!(v["format"], "coplan-plan/1");
-    assert!(
-        String::from_utf8_lossy(&o.stderr).contains("primal"),
-        "progress went to stderr"
-    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("primal"), "progress went to stderr");
+    // the last line says where the time went, as the plan's solver.phase_seconds
+    let time = err.lines().last().unwrap_or_default();
+    assert!(time.starts_with("  time: initial guess "), "{err}");
+    assert!(time.contains("dropped starts and setup"), "{time}");
 }
 
 #[test]
