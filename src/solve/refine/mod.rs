@@ -399,7 +399,7 @@ impl Refinement<'_> {
         while rounds < settings.max_rounds && failures < 3 && !stopped() {
             rounds += 1;
             let t_round = std::time::Instant::now();
-            let solved = self.round(&at.x, &at.grad, delta)?;
+            let solved = self.round(&at.x, &at.grad, delta, at.viol.max)?;
             let Some(step) = solved else {
                 // the interior-point solver gave up (e.g. a start that breaks a constraint
                 // without slack by more than the trust region can repair): a smaller step
@@ -493,17 +493,23 @@ impl Refinement<'_> {
     }
 
     /// Solves one SOCP round from `x0`; returns the step, or `None` when the solver did not
-    /// solve it. Rows farther than a few steps of motion from the current point are left out
-    /// until a step breaks them ([`Forced`]); after two such repairs every row the trust region
-    /// can reach is written.
+    /// solve it. Rows farther than a few steps of motion (or twice `shortfall`, the largest
+    /// violation at `x0`) from the current point are left out until a step breaks them
+    /// ([`Forced`]); after two such repairs every row the trust region can reach is written.
     fn round(
         &self,
         x0: &[Vec3],
         grad: &[Vec3],
         delta: f64,
+        shortfall: f64,
     ) -> Result<Option<RoundStep>, RefineError> {
         let (s, ch, settings) = (self.problem.scenario, self.ch, self.settings);
         let motion = s.agents.iter().map(|a| a.vmax).fold(0.0, f64::max) * s.dt;
+        // a round that mends a shortfall `e` moves points by about `e`, so the rows within
+        // twice that are written from the first attempt too: the timed guess breaks speed and
+        // obstacles by metres, and its round needed a second solve for the rows its first step
+        // broke (the hall at 30 × 160: two SOCPs of 62 ms a sub-team, now one of 66 ms)
+        let near = (4.0 * motion).max(2.0 * shortfall);
         let mut forced = Forced::default();
         let mut trial = x0.to_vec();
         let reach = delta * (s.dim as f64).sqrt();
@@ -514,11 +520,7 @@ impl Refinement<'_> {
                 x0,
                 delta,
                 slack_weight: settings.slack_weight,
-                near: if attempt < 2 {
-                    (4.0 * motion).min(reach)
-                } else {
-                    reach
-                },
+                near: if attempt < 2 { near.min(reach) } else { reach },
                 forced: &forced,
             };
             let Some(step) = solve_round(&model, grad, self.objective, ch, settings)? else {
@@ -675,7 +677,6 @@ mod tests {
                 fixed_violation: 0.0,
                 trace: false,
             };
-            let lazy = run.round(&x, &grad, delta).unwrap();
             let forced = Forced::default();
             let mut full = Linearization {
                 problem: &problem,
@@ -687,33 +688,40 @@ mod tests {
                 forced: &forced,
             };
             full.near = full.reach();
-            let full = solve_round(&full, &grad, &objective, &ch, &settings).unwrap();
-            let (Some(lazy), Some(full)) = (lazy, full) else {
+            let Some(full) = solve_round(&full, &grad, &objective, &ch, &settings).unwrap() else {
                 continue;
             };
-            let (d_lazy, d_full) = (&lazy.d, &full.d);
-            // the length objective is quadratic: its value at the step is the model's
-            let value = |d: &[f64]| {
-                let mut trial = x.clone();
-                step_to(&FreePoints::all(&s), &x, d, &mut trial);
-                objective.value_gradient(&trial, &mut grad.clone())
-            };
-            let (v_lazy, v_full) = (value(d_lazy), value(d_full));
-            // the SOCPs minimize the model plus the slacks' cost, so where slack remains (the
-            // routes miss windows here) the objective is determined to the solver's precision
-            // of the whole, not of its own value
-            let slack_cost = lazy.slack_cost.max(full.slack_cost);
-            assert!(
-                (v_lazy - v_full).abs() <= 1e-5 * v_full.abs() + 1e-7 * slack_cost,
-                "{family:?} {seed}: objective {v_lazy} with lazy rows, {v_full} with all (slack cost {slack_cost:.3e})"
-            );
-            let gap = d_lazy
-                .iter()
-                .zip(d_full)
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0, f64::max);
-            assert!(gap < 1e-2, "{family:?} {seed}: steps differ by {gap:.2e} m");
-            compared += 1;
+            // the first attempt's rows as far as a few steps of motion, then as far as twice
+            // the start's largest violation
+            let shortfall = violations(&problem, &x, &ch, true).max;
+            for shortfall in [0.0, shortfall] {
+                let Some(lazy) = run.round(&x, &grad, delta, shortfall).unwrap() else {
+                    continue;
+                };
+                let (d_lazy, d_full) = (&lazy.d, &full.d);
+                // the length objective is quadratic: its value at the step is the model's
+                let value = |d: &[f64]| {
+                    let mut trial = x.clone();
+                    step_to(&FreePoints::all(&s), &x, d, &mut trial);
+                    objective.value_gradient(&trial, &mut grad.clone())
+                };
+                let (v_lazy, v_full) = (value(d_lazy), value(d_full));
+                // the SOCPs minimize the model plus the slacks' cost, so where slack remains
+                // (the routes miss windows here) the objective is determined to the solver's
+                // precision of the whole, not of its own value
+                let slack_cost = lazy.slack_cost.max(full.slack_cost);
+                assert!(
+                    (v_lazy - v_full).abs() <= 1e-5 * v_full.abs() + 1e-7 * slack_cost,
+                    "{family:?} {seed} (shortfall {shortfall:.2e}): objective {v_lazy} with lazy rows, {v_full} with all (slack cost {slack_cost:.3e})"
+                );
+                let gap = d_lazy
+                    .iter()
+                    .zip(d_full)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
+                assert!(gap < 1e-2, "{family:?} {seed}: steps differ by {gap:.2e} m");
+                compared += 1;
+            }
         }
         assert!(compared >= 6, "only {compared} rounds solved");
     }
