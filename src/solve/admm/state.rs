@@ -111,9 +111,7 @@ impl State {
             zones,
         }
     }
-}
 
-impl State {
     /// Drops what [`State::carry`] leaves behind, the workspace and the iterates: a rebuild
     /// then builds the next workspace in their place instead of beside them (two workspaces
     /// at once were the peak of large fleets: the hall at 1000 × 400 reached 4.5 GB).
