@@ -4,10 +4,11 @@
 //! reports the peak stays well under twice what was live at the first of them.
 //!
 //! Measured on the two scenarios below, whose first iterations rebuild every other one: the
-//! largest rise of the peak over the live bytes is 0.10 and 0.49 of them with the old
-//! workspace freed first, 0.73 and 1.16 when it was still alive during the build (before
-//! session 21; on the hall fleet at 1000 × 400 that was the whole run's peak, 4.5 GB against
-//! 2.8 GB).
+//! largest rise of the peak over the live bytes is 0.13 and 0.42 of them with the old
+//! workspace freed first and the rows in flat arrays of exact length (session 22; 0.10 and
+//! 0.49 with the rows in small vectors), 0.73 and 1.16 when the old workspace was still
+//! alive during the build (before session 21; on the hall fleet at 1000 × 400 that was the
+//! whole run's peak, 4.5 GB against 2.8 GB).
 
 use coplan::scenario::Scenario;
 use coplan::solve::Settings;

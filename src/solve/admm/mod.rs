@@ -384,23 +384,10 @@ pub struct Solution {
     pub times: PhaseTimes,
 }
 
-/// The z-update's projections of `z` (holding `D + u`), in parallel over the constraints: each
-/// projects a copy of its rows, copied back in order.
+/// The z-update's projections of `z` (holding `D + u`), in place, in parallel over the
+/// constraints.
 fn project_all(st: &mut State) {
-    use rayon::prelude::*;
-    let (z, slots) = (&st.z, &st.ws.slots);
-    st.constraints
-        .par_iter_mut()
-        .zip(st.ws.local_z.par_iter_mut())
-        .zip(slots.par_iter())
-        .with_min_len(workspace::PARALLEL_CHUNK)
-        .for_each(|((c, local), slot)| {
-            local.copy_from_slice(&z[slot.offset..slot.offset + slot.rows]);
-            c.set.project(local);
-        });
-    for (slot, local) in st.ws.slots.iter().zip(&st.ws.local_z) {
-        st.z[slot.offset..slot.offset + slot.rows].copy_from_slice(local);
-    }
+    st.ws.project(&mut st.constraints, &mut st.z);
 }
 
 /// The largest violation and its constraint (the first one on a tie, whatever the threads).
@@ -408,10 +395,10 @@ fn max_violation(st: &State) -> (f64, usize) {
     use rayon::prelude::*;
     st.constraints
         .par_iter()
-        .zip(st.ws.local_value.par_iter())
+        .zip(st.ws.slots.par_iter())
         .enumerate()
         .with_min_len(workspace::PARALLEL_CHUNK)
-        .map(|(k, (c, d))| (c.set.violation(d), k))
+        .map(|(k, (c, slot))| (c.set.violation(&st.d[slot.offset..][..slot.rows]), k))
         .reduce(
             || (0.0, 0),
             |a, b| {

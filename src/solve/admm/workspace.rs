@@ -1,7 +1,16 @@
 //! The x-update's linear algebra, allocated once: the sparsity pattern of
 //! `B + ρ JᵀJ + λ I` (lower triangle, values kept in the factorization's compressed-column
 //! order), its symbolic Cholesky analysis, the numeric factor's storage, the scratch memory of
-//! the factorization and the solve, and per-constraint scratch. An iteration allocates nothing.
+//! the factorization and the solve, and the constraints' rows. An iteration allocates nothing.
+//!
+//! The rows live in flat arrays ([`FlatRows`]: columns, entries and product targets as `u32`
+//! and `u16` indices, Jacobians, points), constraint after constraint and row after row, and
+//! every pass over them (evaluation, projection, `Jᵀ r`, assembly) reads them in that order.
+//! At 100 robots × 400 steps they are far larger than the cache, so an iteration's cost is
+//! the memory it streams: with one small vector per constraint and row (as before session
+//! 22) the x-update read 2.5 M cache lines from memory per iteration on the lanes fleet, and
+//! the flat arrays cut an iteration by a quarter (BENCHMARKS.md, "The x-update's rows in
+//! flat arrays").
 
 use super::{lap, PhaseTimes, SolveError};
 use crate::geometry::Vec3;
@@ -13,18 +22,84 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Par, Side};
 use std::time::Instant;
 
-/// Per-constraint bookkeeping.
+/// Per-constraint bookkeeping: its rows in the stacked `D`, and where its columns and
+/// Jacobian start in the workspace's flat arrays.
 pub struct ConstraintSlot {
     /// First row of this constraint in the stacked `D`.
     pub offset: usize,
     /// Rows of this constraint.
     pub rows: usize,
-    /// Global column of each local Jacobian column (`usize::MAX` for fixed points).
-    pub columns: Vec<usize>,
-    /// For each row, the local columns it may depend on (free only).
-    pub row_entries: Vec<Vec<usize>>,
-    /// Value index of every `(a, b)` product, in the order the assembly visits them.
-    pub targets: Vec<usize>,
+    /// Local Jacobian columns: the constraint's points × `dim`.
+    width: usize,
+    /// Its first global column in [`Workspace`]'s `columns`.
+    columns: usize,
+    /// Its first Jacobian value in [`Workspace`]'s `jacobians` (`rows × width`, row-major).
+    jacobian: usize,
+}
+
+/// One stacked row's place in the flat arrays: its constraint, its first local column in
+/// `entries` (the row's entries end where the next row's begin) and its first product target
+/// in `targets` (`e (e + 1) / 2` of them for `e` entries). `u32` keeps the row index small: a
+/// fleet's rows are streamed every iteration, and at 100 robots × 400 steps they no longer fit
+/// in the cache (BENCHMARKS.md, "The x-update's rows in flat arrays").
+#[derive(Clone, Copy)]
+struct RowLayout {
+    slot: u32,
+    first_entry: u32,
+    first_target: u32,
+}
+
+/// A run of consecutive constraints evaluated and projected as one parallel task: its
+/// constraints, and its pieces of the stacked rows, of the Jacobians and of the points.
+struct Chunk {
+    constraints: std::ops::Range<usize>,
+    rows: std::ops::Range<usize>,
+    jacobian: std::ops::Range<usize>,
+    points: std::ops::Range<usize>,
+}
+
+/// The pieces of some flat arrays that a run of [`Chunk`]s owns, cut where a chunk begins.
+trait ChunkPieces: Send + Sized {
+    /// `self` (the pieces from chunk `first` on) cut at chunk `at`.
+    fn cut(self, first: &Chunk, at: &Chunk) -> (Self, Self);
+}
+
+/// The evaluation's pieces: stacked rows, Jacobians, points.
+impl ChunkPieces for (&mut [f64], &mut [f64], &mut [Vec3]) {
+    fn cut(self, first: &Chunk, at: &Chunk) -> (Self, Self) {
+        let (d, jacobian, points) = self;
+        let (d0, d1) = d.split_at_mut(at.rows.start - first.rows.start);
+        let (j0, j1) = jacobian.split_at_mut(at.jacobian.start - first.jacobian.start);
+        let (p0, p1) = points.split_at_mut(at.points.start - first.points.start);
+        ((d0, j0, p0), (d1, j1, p1))
+    }
+}
+
+/// The projection's pieces: stacked rows, constraints.
+impl ChunkPieces for (&mut [f64], &mut [Constraint]) {
+    fn cut(self, first: &Chunk, at: &Chunk) -> (Self, Self) {
+        let (z, constraints) = self;
+        let (z0, z1) = z.split_at_mut(at.rows.start - first.rows.start);
+        let (c0, c1) = constraints.split_at_mut(at.constraints.start - first.constraints.start);
+        ((z0, c0), (z1, c1))
+    }
+}
+
+/// `task` on every chunk with its pieces, in parallel (halves by `rayon::join`, so that
+/// nothing is allocated).
+fn for_each_chunk<P: ChunkPieces>(chunks: &[Chunk], pieces: P, task: &(impl Fn(&Chunk, P) + Sync)) {
+    match chunks {
+        [] => {}
+        [only] => task(only, pieces),
+        _ => {
+            let (left, right) = chunks.split_at(chunks.len() / 2);
+            let (a, b) = pieces.cut(&left[0], &right[0]);
+            rayon::join(
+                || for_each_chunk(left, a, task),
+                || for_each_chunk(right, b, task),
+            );
+        }
+    }
 }
 
 /// The lower-triangle entries of the `n × n` normal matrix, one per product the assembly
@@ -121,26 +196,24 @@ pub struct Workspace {
     diag: Vec<usize>,
     /// Objective Hessian model entries: (value index, coefficient).
     objective_entries: Vec<(usize, f64)>,
-    /// Scratch: local D values and Jacobians.
-    pub local_value: Vec<Vec<f64>>,
-    /// Scratch: local Jacobians, dense row-major per constraint.
-    pub local_jac: Vec<Vec<f64>>,
-    /// Scratch: each constraint's points.
-    local_points: Vec<Vec<Vec3>>,
-    /// Scratch: each constraint's `D + u`, projected.
-    pub(crate) local_z: Vec<Vec<f64>>,
-    /// With per-agent blocks: each block's constraints, diagonal entries and objective
-    /// entries (value indices local to the block), for the assembly and `Jᵀ r` by block in
-    /// parallel. Empty when the matrix is factored whole.
+    /// The rows' columns, entries, product targets and Jacobians.
+    flat: FlatRows,
+    /// Every constraint's points at the last evaluation, constraint after constraint.
+    points: Vec<Vec3>,
+    /// The parallel tasks of [`Workspace::evaluate`] and the z-update's projections.
+    chunks: Vec<Chunk>,
+    /// With per-agent blocks: each block's rows, diagonal entries and objective entries (value
+    /// indices local to the block), for the assembly and `Jᵀ r` by block in parallel. Empty
+    /// when the matrix is factored whole.
     groups: Vec<BlockGroup>,
 }
 
-/// What one agent block's assembly and `Jᵀ r` touch: its constraint rows (every column of a
-/// row lies in one block; a split co-observation's rows lie in two), as `(constraint, row,
-/// the row's first product target)`, its diagonal entries and objective entries as value
-/// indices local to the block, its value range and its column range.
+/// What one agent block's assembly and `Jᵀ r` touch: its stacked rows (every column of a row
+/// lies in one block; a split co-observation's rows lie in two), its diagonal entries and
+/// objective entries as value indices local to the block, its value range and its column
+/// range.
 struct BlockGroup {
-    rows: Vec<(usize, usize, usize)>,
+    rows: Vec<u32>,
     diag: Vec<usize>,
     objective: Vec<(usize, f64)>,
     values: std::ops::Range<usize>,
@@ -343,10 +416,9 @@ impl Workspace {
         self.values = Vec::new();
         self.diag = Vec::new();
         self.objective_entries = Vec::new();
-        self.local_value = Vec::new();
-        self.local_jac = Vec::new();
-        self.local_points = Vec::new();
-        self.local_z = Vec::new();
+        self.flat = FlatRows::empty();
+        self.points = Vec::new();
+        self.chunks = Vec::new();
         self.groups = Vec::new();
     }
 
@@ -362,70 +434,92 @@ impl Workspace {
         let mut pattern = Pattern::new(n);
         let mut diag: Vec<usize> = (0..n).map(|i| pattern.entry(i, i)).collect();
         let mut objective_entries = objective_entries(&layout, hessian_model, &mut pattern);
-        let (mut slots, total_rows) = constraint_slots(&layout, constraints, &mut pattern);
+        let mut rows = constraint_rows(&layout, constraints, &mut pattern)?;
+        if pattern.rows.len() > u32::MAX as usize {
+            return Err(too_large("the normal matrix's products"));
+        }
         let (compressed, position) = pattern.compress();
         // number every value by its compressed-column position from here on
         diag.iter_mut().for_each(|i| *i = position[*i]);
         objective_entries
             .iter_mut()
             .for_each(|(i, _)| *i = position[*i]);
-        for slot in &mut slots {
-            slot.targets.iter_mut().for_each(|i| *i = position[*i]);
-        }
+        rows.flat
+            .targets
+            .iter_mut()
+            .for_each(|i| *i = position[*i as usize] as u32);
         drop(position);
         let nnz = compressed.row_idx().len();
         let factor = LinearSolver::new(compressed, &agent_columns(&layout))?;
-        let dim = layout.dim();
-        let groups = block_groups(&factor, &slots, &diag, &objective_entries);
-        Ok(Self {
-            groups,
+        let (chunks, n_points) = chunks(&rows.slots, constraints);
+        let mut ws = Self {
+            groups: Vec::new(),
             layout,
-            slots,
-            total_rows,
+            chunks,
+            points: vec![Vec3::zeros(); n_points],
+            slots: rows.slots,
+            flat: rows.flat,
+            total_rows: rows.total_rows,
             factor,
             values: vec![0.0; nnz],
             diag,
             objective_entries,
-            local_value: constraints
-                .iter()
-                .map(|c| vec![0.0; c.map.rows()])
-                .collect(),
-            local_jac: constraints
-                .iter()
-                .map(|c| vec![0.0; c.map.rows() * c.map.points().len() * dim])
-                .collect(),
-            local_points: constraints
-                .iter()
-                .map(|c| vec![Vec3::zeros(); c.map.points().len()])
-                .collect(),
-            local_z: constraints
-                .iter()
-                .map(|c| vec![0.0; c.map.rows()])
-                .collect(),
-        })
+        };
+        ws.groups = block_groups(&ws);
+        Ok(ws)
     }
 
-    /// Evaluates every constraint at `positions` into the scratch buffers and the stacked `d`
-    /// (in parallel over the constraints; each writes only its own buffers).
+    /// The flat row arrays, borrowed together.
+    fn view(&self) -> RowsView<'_> {
+        RowsView {
+            slots: &self.slots,
+            flat: &self.flat,
+        }
+    }
+
+    /// Evaluates every constraint at `positions` into the stacked `d` and the Jacobians (in
+    /// parallel over [`Chunk`]s of constraints; each writes only its own pieces).
     pub fn evaluate(&mut self, constraints: &[Constraint], positions: &[Vec3], d: &mut [f64]) {
-        use rayon::prelude::*;
         let dim = self.layout.dim();
         let n = self.layout.steps() + 1;
-        constraints
-            .par_iter()
-            .zip(self.local_points.par_iter_mut())
-            .zip(self.local_value.par_iter_mut())
-            .zip(self.local_jac.par_iter_mut())
-            .with_min_len(PARALLEL_CHUNK)
-            .for_each(|(((c, pts), value), jac)| {
-                for (q, p) in pts.iter_mut().zip(c.map.points()) {
+        let slots = &self.slots;
+        let pieces = (
+            &mut d[..self.total_rows],
+            &mut self.flat.jacobians[..],
+            &mut self.points[..],
+        );
+        for_each_chunk(&self.chunks, pieces, &|chunk, (d, jacobian, points)| {
+            let (mut row, mut at, mut point) = (0, 0, 0);
+            for k in chunk.constraints.clone() {
+                let (c, slot) = (&constraints[k], &slots[k]);
+                let refs = c.map.points();
+                let pts = &mut points[point..point + refs.len()];
+                for (q, p) in pts.iter_mut().zip(refs) {
                     *q = positions[p.agent * n + p.step];
                 }
+                let size = slot.rows * slot.width;
+                let (value, jac) = (&mut d[row..row + slot.rows], &mut jacobian[at..at + size]);
                 c.map.evaluate(pts, dim, value, jac);
-            });
-        for (slot, value) in self.slots.iter().zip(&self.local_value) {
-            d[slot.offset..slot.offset + slot.rows].copy_from_slice(value);
-        }
+                (row, at, point) = (row + slot.rows, at + size, point + refs.len());
+            }
+        });
+    }
+
+    /// Projects every constraint's rows of `z` onto its set, in place (in parallel over
+    /// [`Chunk`]s of constraints).
+    pub fn project(&self, constraints: &mut [Constraint], z: &mut [f64]) {
+        let slots = &self.slots;
+        let pieces = (&mut z[..self.total_rows], constraints);
+        for_each_chunk(&self.chunks, pieces, &|chunk, (z, constraints)| {
+            let mut row = 0;
+            for (c, slot) in constraints
+                .iter_mut()
+                .zip(&slots[chunk.constraints.clone()])
+            {
+                c.set.project(&mut z[row..row + slot.rows]);
+                row += slot.rows;
+            }
+        });
     }
 
     /// The number of diagonal blocks the x-update factors apart: the moving agents when no
@@ -438,9 +532,10 @@ impl Workspace {
     /// block in parallel when the matrix is factored per agent.
     pub fn jacobian_transpose_times(&self, r: &[f64], out: &mut [f64]) {
         use rayon::prelude::*;
+        let view = self.view();
         if self.groups.is_empty() {
-            for k in 0..self.slots.len() {
-                self.add_jacobian_transpose(k, r, out, 0);
+            for row in 0..self.total_rows {
+                view.add_row_transpose(row, r, out, 0);
             }
             return;
         }
@@ -450,31 +545,10 @@ impl Workspace {
             .zip(pieces.into_par_iter())
             .with_min_len(BLOCKS_PER_TASK)
             .for_each(|(g, piece)| {
-                for &(k, row, _) in &g.rows {
-                    self.add_row_transpose(k, row, r, piece, g.columns.start);
+                for &row in &g.rows {
+                    view.add_row_transpose(row as usize, r, piece, g.columns.start);
                 }
             });
-    }
-
-    /// Constraint `k`'s `Jᵀ r` added into `out`, which starts at global column `first`.
-    fn add_jacobian_transpose(&self, k: usize, r: &[f64], out: &mut [f64], first: usize) {
-        for row in 0..self.slots[k].rows {
-            self.add_row_transpose(k, row, r, out, first);
-        }
-    }
-
-    /// Row `row` of constraint `k`: its `Jᵀ r` term added into `out` (from column `first`).
-    fn add_row_transpose(&self, k: usize, row: usize, r: &[f64], out: &mut [f64], first: usize) {
-        let slot = &self.slots[k];
-        let rv = r[slot.offset + row];
-        if rv == 0.0 {
-            return;
-        }
-        let width = slot.columns.len();
-        let jac = &self.local_jac[k][row * width..(row + 1) * width];
-        for &l in &slot.row_entries[row] {
-            out[slot.columns[l] - first] += jac[l] * rv;
-        }
     }
 
     /// Assembles `B + ρ JᵀJ + λ I` (with the current Jacobians), factors it and solves `A δ = rhs`
@@ -496,6 +570,10 @@ impl Workspace {
     /// by block in parallel when the matrix is factored per agent.
     fn assemble(&mut self, rho: f64, lambda: f64) {
         use rayon::prelude::*;
+        let view = RowsView {
+            slots: &self.slots,
+            flat: &self.flat,
+        };
         if self.groups.is_empty() {
             let values = &mut self.values;
             values.iter_mut().for_each(|v| *v = 0.0);
@@ -505,13 +583,12 @@ impl Workspace {
             for &(i, c) in &self.objective_entries {
                 values[i] += c;
             }
-            for k in 0..self.slots.len() {
-                add_products(&self.slots[k], &self.local_jac[k], rho, values, 0);
+            for row in 0..self.total_rows {
+                view.add_row_products(row, rho, values, 0);
             }
             return;
         }
         let pieces = split_by(&mut self.values, self.groups.iter().map(|g| g.values.len()));
-        let (slots, jacs) = (&self.slots, &self.local_jac);
         self.groups
             .par_iter()
             .zip(pieces.into_par_iter())
@@ -524,46 +601,79 @@ impl Workspace {
                 for &(i, c) in &g.objective {
                     values[i] += c;
                 }
-                for &(k, row, t) in &g.rows {
-                    add_row_products(&slots[k], &jacs[k], row, t, rho, values, g.values.start);
+                for &row in &g.rows {
+                    view.add_row_products(row as usize, rho, values, g.values.start);
                 }
             });
     }
 }
 
-/// `ρ JᵀJ` of one constraint added into `values`, which start at global value index `first`.
-fn add_products(slot: &ConstraintSlot, jac: &[f64], rho: f64, values: &mut [f64], first: usize) {
-    let mut t = 0;
-    for (row, entries) in slot.row_entries.iter().enumerate() {
-        add_row_products(slot, jac, row, t, rho, values, first);
-        t += entries.len() * (entries.len() + 1) / 2;
-    }
+/// The stacked rows in flat arrays, constraint after constraint and row after row.
+struct FlatRows {
+    /// Every constraint's global Jacobian columns (`u32::MAX` for a fixed point's).
+    columns: Vec<u32>,
+    /// Every row's local columns that may be nonzero (free ones only).
+    entries: Vec<u16>,
+    /// Every stacked row's [`RowLayout`], and one past the last (where the entries and
+    /// targets end).
+    layout: Vec<RowLayout>,
+    /// Value index of every `(a, b)` product of a row's entries, in the order the assembly
+    /// visits them (pattern entry numbers until the pattern is compressed).
+    targets: Vec<u32>,
+    /// Every constraint's Jacobian at the last evaluation, dense row-major.
+    jacobians: Vec<f64>,
 }
 
-/// `ρ jᵀj` of row `row` (its products' targets from `slot.targets[t]`) added into `values`,
-/// which start at global value index `first`.
-fn add_row_products(
-    slot: &ConstraintSlot,
-    jac: &[f64],
-    row: usize,
-    mut t: usize,
-    rho: f64,
-    values: &mut [f64],
-    first: usize,
-) {
-    let width = slot.columns.len();
-    let jr = &jac[row * width..(row + 1) * width];
-    let entries = &slot.row_entries[row];
-    for (ia, &la) in entries.iter().enumerate() {
-        for &lb in &entries[..=ia] {
-            values[slot.targets[t] - first] += rho * jr[la] * jr[lb];
-            t += 1;
+/// The rows and their constraints' slots, borrowed together (beside the values the assembly
+/// writes).
+#[derive(Clone, Copy)]
+struct RowsView<'a> {
+    slots: &'a [ConstraintSlot],
+    flat: &'a FlatRows,
+}
+
+impl RowsView<'_> {
+    /// Stacked row `row`'s constraint, its Jacobian row, its global columns and its entries.
+    fn row(&self, row: usize) -> (&[f64], &[u32], &[u16], usize) {
+        let flat = self.flat;
+        let (at, next) = (flat.layout[row], flat.layout[row + 1]);
+        let slot = &self.slots[at.slot as usize];
+        let local = row - slot.offset;
+        let jacobian = &flat.jacobians[slot.jacobian + local * slot.width..][..slot.width];
+        let columns = &flat.columns[slot.columns..][..slot.width];
+        let entries = &flat.entries[at.first_entry as usize..next.first_entry as usize];
+        (jacobian, columns, entries, at.first_target as usize)
+    }
+
+    /// Stacked row `row`'s `Jᵀ r` term added into `out` (from global column `first`).
+    fn add_row_transpose(&self, row: usize, r: &[f64], out: &mut [f64], first: usize) {
+        let rv = r[row];
+        if rv == 0.0 {
+            return;
+        }
+        let (jacobian, columns, entries, _) = self.row(row);
+        for &l in entries {
+            let l = l as usize;
+            out[columns[l] as usize - first] += jacobian[l] * rv;
+        }
+    }
+
+    /// `ρ jᵀj` of stacked row `row` added into `values`, which start at global value index
+    /// `first`.
+    fn add_row_products(&self, row: usize, rho: f64, values: &mut [f64], first: usize) {
+        let (jacobian, _, entries, mut t) = self.row(row);
+        for (ia, &la) in entries.iter().enumerate() {
+            for &lb in &entries[..=ia] {
+                values[self.flat.targets[t] as usize - first] +=
+                    rho * jacobian[la as usize] * jacobian[lb as usize];
+                t += 1;
+            }
         }
     }
 }
 
 /// `data` cut into consecutive pieces of the given lengths.
-fn split_by(data: &mut [f64], lengths: impl Iterator<Item = usize>) -> Vec<&mut [f64]> {
+fn split_by<T>(data: &mut [T], lengths: impl Iterator<Item = usize>) -> Vec<&mut [T]> {
     let mut pieces = Vec::new();
     let mut rest = data;
     for len in lengths {
@@ -574,15 +684,33 @@ fn split_by(data: &mut [f64], lengths: impl Iterator<Item = usize>) -> Vec<&mut 
     pieces
 }
 
-/// The per-block groups of a per-agent factorization (none when it is whole): each
-/// constraint goes to the block of its free columns (a constraint with none, no block).
-fn block_groups(
-    factor: &LinearSolver,
-    slots: &[ConstraintSlot],
-    diag: &[usize],
-    objective: &[(usize, f64)],
-) -> Vec<BlockGroup> {
-    let LinearSolver::PerAgent(blocks) = factor else {
+/// The constraints cut into runs of [`PARALLEL_CHUNK`], with their pieces, and the points
+/// arena's length (each constraint's points, constraint after constraint).
+fn chunks(slots: &[ConstraintSlot], constraints: &[Constraint]) -> (Vec<Chunk>, usize) {
+    let mut out = Vec::with_capacity(slots.len().div_ceil(PARALLEL_CHUNK));
+    let (mut row, mut jacobian, mut point) = (0, 0, 0);
+    for first in (0..slots.len()).step_by(PARALLEL_CHUNK) {
+        let run = first..(first + PARALLEL_CHUNK).min(slots.len());
+        let start = (row, jacobian, point);
+        for (slot, c) in slots[run.clone()].iter().zip(&constraints[run.clone()]) {
+            row += slot.rows;
+            jacobian += slot.rows * slot.width;
+            point += c.map.points().len();
+        }
+        out.push(Chunk {
+            constraints: run,
+            rows: start.0..row,
+            jacobian: start.1..jacobian,
+            points: start.2..point,
+        });
+    }
+    (out, point)
+}
+
+/// The per-block groups of `ws`'s per-agent factorization (none when it is whole): each row
+/// goes to the block of its free columns (a row with none, no block).
+fn block_groups(ws: &Workspace) -> Vec<BlockGroup> {
+    let LinearSolver::PerAgent(blocks) = &ws.factor else {
         return Vec::new();
     };
     let mut groups: Vec<BlockGroup> = blocks
@@ -598,26 +726,31 @@ fn block_groups(
     let block_of_column = |c: usize| groups.partition_point(|g| g.columns.end <= c);
     let block_of_value = |v: usize| groups.partition_point(|g| g.values.end <= v);
     // each row to the block of its columns (they lie in one: the matrix is block diagonal)
-    let mut owned = Vec::new();
-    for (k, slot) in slots.iter().enumerate() {
-        let mut t = 0;
-        for (row, entries) in slot.row_entries.iter().enumerate() {
-            if let Some(&l) = entries.first() {
-                owned.push((block_of_column(slot.columns[l]), (k, row, t)));
-            }
-            t += entries.len() * (entries.len() + 1) / 2;
+    let view = ws.view();
+    let owners: Vec<Option<usize>> = (0..ws.total_rows)
+        .map(|row| {
+            let (_, columns, entries, _) = view.row(row);
+            entries
+                .first()
+                .map(|&l| block_of_column(columns[l as usize] as usize))
+        })
+        .collect();
+    let diag_owners: Vec<usize> = ws.diag.iter().map(|&v| block_of_value(v)).collect();
+    let objective_owners: Vec<usize> = ws
+        .objective_entries
+        .iter()
+        .map(|&(v, _)| block_of_value(v))
+        .collect();
+    for (row, owner) in owners.into_iter().enumerate() {
+        if let Some(b) = owner {
+            groups[b].rows.push(row as u32);
         }
     }
-    let diag_owners: Vec<usize> = diag.iter().map(|&v| block_of_value(v)).collect();
-    let objective_owners: Vec<usize> = objective.iter().map(|&(v, _)| block_of_value(v)).collect();
-    for (b, row) in owned {
-        groups[b].rows.push(row);
-    }
-    for (&v, b) in diag.iter().zip(diag_owners) {
+    for (&v, b) in ws.diag.iter().zip(diag_owners) {
         let start = groups[b].values.start;
         groups[b].diag.push(v - start);
     }
-    for (&(v, c), b) in objective.iter().zip(objective_owners) {
+    for (&(v, c), b) in ws.objective_entries.iter().zip(objective_owners) {
         let start = groups[b].values.start;
         groups[b].objective.push((v - start, c));
     }
@@ -661,50 +794,130 @@ fn objective_entries(
     out
 }
 
-/// Each constraint's slot (rows, columns, the pattern entries of its `JᵀJ` products), and the
-/// total number of rows.
-fn constraint_slots(
+/// The constraints' slots and rows, as [`constraint_rows`] lays them out.
+struct ConstraintRows {
+    slots: Vec<ConstraintSlot>,
+    flat: FlatRows,
+    total_rows: usize,
+}
+
+impl FlatRows {
+    fn empty() -> Self {
+        Self {
+            columns: Vec::new(),
+            entries: Vec::new(),
+            layout: Vec::new(),
+            targets: Vec::new(),
+            jacobians: Vec::new(),
+        }
+    }
+}
+
+/// The error of an index past 32 bits: `what` has more than 2³² entries.
+fn too_large(what: &'static str) -> SolveError {
+    SolveError::LinearSystem {
+        stage: "pattern",
+        detail: format!("{what} exceed 2^32 entries"),
+    }
+}
+
+/// Each constraint's slot and columns, each row's entries (the local columns it may depend
+/// on) and the pattern entries of its `JᵀJ` products, constraint after constraint.
+fn constraint_rows(
     layout: &FreePoints,
     constraints: &[Constraint],
     pattern: &mut Pattern,
-) -> (Vec<ConstraintSlot>, usize) {
+) -> Result<ConstraintRows, SolveError> {
     let dim = layout.dim();
-    let mut slots = Vec::with_capacity(constraints.len());
-    let mut offset = 0;
+    if layout.n_vars() >= u32::MAX as usize || constraints.len() > u32::MAX as usize {
+        return Err(too_large("the variables or constraints"));
+    }
+    // the arrays' exact lengths first: grown by doubling, they would briefly hold up to
+    // three times their size, and a rebuild's peak is what `tests/rebuild_memory.rs` bounds
+    let (mut n_rows, mut n_columns, mut n_entries, mut n_targets) = (0, 0, 0, 0);
     for c in constraints {
-        let columns: Vec<usize> = c
-            .map
-            .points()
-            .iter()
-            .flat_map(|p| {
-                let base = layout.column(*p);
-                (0..dim).map(move |k| base.map_or(usize::MAX, |b| b + k))
-            })
-            .collect();
+        let points = c.map.points();
+        let free: Vec<bool> = points.iter().map(|p| layout.column(*p).is_some()).collect();
+        for r in 0..c.map.rows() {
+            let e = (0..points.len())
+                .filter(|&i| free[i] && c.map.depends(r, i))
+                .count()
+                * dim;
+            n_entries += e;
+            n_targets += e * (e + 1) / 2;
+        }
+        n_rows += c.map.rows();
+        n_columns += points.len() * dim;
+    }
+    pattern.rows.reserve_exact(n_targets);
+    pattern.cols.reserve_exact(n_targets);
+    let mut slots = Vec::with_capacity(constraints.len());
+    let mut columns = Vec::with_capacity(n_columns);
+    let mut entries = Vec::with_capacity(n_entries);
+    let mut row_layout = Vec::with_capacity(n_rows + 1);
+    let mut targets = Vec::with_capacity(n_targets);
+    let (mut offset, mut jacobian) = (0, 0);
+    for (k, c) in constraints.iter().enumerate() {
+        let first_column = columns.len();
+        for p in c.map.points() {
+            let base = layout.column(*p);
+            columns.extend((0..dim).map(|i| base.map_or(u32::MAX, |b| (b + i) as u32)));
+        }
+        let own = &columns[first_column..];
+        let width = own.len();
+        if width > u16::MAX as usize {
+            return Err(too_large("a constraint's columns"));
+        }
         let rows = c.map.rows();
-        let mut row_entries = Vec::with_capacity(rows);
-        let mut targets = Vec::new();
         for r in 0..rows {
-            let entries: Vec<usize> = (0..columns.len())
-                .filter(|&l| columns[l] != usize::MAX && c.map.depends(r, l / dim))
-                .collect();
-            for (ia, &la) in entries.iter().enumerate() {
-                for &lb in &entries[..=ia] {
-                    targets.push(pattern.entry(columns[la], columns[lb]));
+            row_layout.push(RowLayout {
+                slot: k as u32,
+                first_entry: entries.len() as u32,
+                first_target: targets.len() as u32,
+            });
+            let first = entries.len();
+            entries.extend(
+                (0..width)
+                    .filter(|&l| own[l] != u32::MAX && c.map.depends(r, l / dim))
+                    .map(|l| l as u16),
+            );
+            let row_entries = &entries[first..];
+            for (ia, &la) in row_entries.iter().enumerate() {
+                for &lb in &row_entries[..=ia] {
+                    let (a, b) = (own[la as usize] as usize, own[lb as usize] as usize);
+                    targets.push(pattern.entry(a, b) as u32);
                 }
             }
-            row_entries.push(entries);
         }
         slots.push(ConstraintSlot {
             offset,
             rows,
-            columns,
-            row_entries,
-            targets,
+            width,
+            columns: first_column,
+            jacobian,
         });
         offset += rows;
+        jacobian += rows * width;
     }
-    (slots, offset)
+    if entries.len() > u32::MAX as usize || targets.len() > u32::MAX as usize {
+        return Err(too_large("the rows' entries"));
+    }
+    row_layout.push(RowLayout {
+        slot: constraints.len() as u32,
+        first_entry: entries.len() as u32,
+        first_target: targets.len() as u32,
+    });
+    Ok(ConstraintRows {
+        slots,
+        flat: FlatRows {
+            columns,
+            entries,
+            layout: row_layout,
+            targets,
+            jacobians: vec![0.0; jacobian],
+        },
+        total_rows: offset,
+    })
 }
 
 #[cfg(test)]
