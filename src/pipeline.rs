@@ -493,7 +493,7 @@ fn keep_better(best: &mut Option<Outcome>, sol: Outcome) -> bool {
 /// A warm start from a plan close to the answer (a re-plan after a small change): the
 /// refinement straight from `init`, with each window's step the one nearest its set at
 /// `init` (what ADMM's first iteration would choose) or, where that leaves an interval
-/// uncleared, the one [`crate::solve::choices::warm_choices`] restores. First only the agents the change
+/// uncleared, the one [`crate::solve::refine::warm_choices`] restores. First only the agents the change
 /// touches move ([`agents_to_replan`]: those whose start or goal moved or whose constraints
 /// `init` breaks, and their schedule partners), the others stay as they were; when that does
 /// not reach the tolerance, every agent moves. When no agent is touched, `init` is the plan.
@@ -561,7 +561,7 @@ pub fn agents_to_replan(s: &Scenario, settings: &Settings, init: &[Vec3]) -> Vec
 }
 
 /// A warm start's point (`init` with the scenario's start and goal), its window steps
-/// (each window's nearest step, then [`crate::solve::choices::warm_choices`]) and the agents it moves
+/// (each window's nearest step, then [`crate::solve::refine::warm_choices`]) and the agents it moves
 /// ([`crate::solve::refine::agents_to_replan`]).
 fn warm_point(
     problem: &Problem,

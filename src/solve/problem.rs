@@ -170,7 +170,7 @@ pub struct Problem<'a> {
     /// visits them all.
     pub polygon_obstacles: Vec<usize>,
     /// The largest `1/sin(θ/2)` over the polygon obstacles' interior angles `θ`
-    /// ([`crate::solve::constraints::obstacle::separation_factor`]; 1 without polygons): how
+    /// (`obstacle::separation_factor`; 1 without polygons): how
     /// much farther than its box a polygon can hold a segment within the margin.
     pub polygon_separation_factor: f64,
     /// Per agent, [`Problem::step_limit`].

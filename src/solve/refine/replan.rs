@@ -77,7 +77,8 @@ struct IntervalShortfalls {
 }
 
 impl IntervalShortfalls {
-    /// [`reachability_shortfall`] of agent `a` with the observation steps `steps`.
+    /// The reachability shortfall of agent `a` (the sum over its intervals and the zones of
+    /// [`focal_shortfall`] where positive) with the observation steps `steps`.
     fn of_agent(&mut self, problem: &Problem, x: &[Vec3], steps: &[usize], a: usize) -> f64 {
         let s = problem.scenario;
         steps
