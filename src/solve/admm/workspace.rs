@@ -942,6 +942,142 @@ mod tests {
         SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx)
     }
 
+    /// Every constraint ADMM carries (the full state, nothing screened out) evaluated on its
+    /// own into a dense Jacobian: the workspace's stacked `D`, `Jᵀ r` and normal matrix
+    /// `B + ρ JᵀJ + λ I` equal the dense ones, coupled and per agent. An independent check of
+    /// the flat rows' indexing (columns, entries, targets, Jacobian offsets), and of every
+    /// map's `depends` (a Jacobian entry the workspace leaves out must be zero).
+    #[test]
+    fn the_flat_rows_give_the_dense_normal_matrix() {
+        use crate::solve::admm::{state, Decomposition, Settings};
+        let mut checked = 0;
+        for family in Family::ALL {
+            let g = generate(family, 1);
+            let s = Scenario::from_str(&g.toml, "generated.toml", false).unwrap();
+            let problem = Problem::new(&s);
+            let x = crate::solve::guess::initial_guess(&problem);
+            let positions = crate::solve::problem::with_endpoints(&s, &x);
+            let objective = crate::objective::for_scenario(&s);
+            for decomposition in [Decomposition::Coupled, Decomposition::PerAgent] {
+                let mut settings = Settings::for_scenario(&s);
+                settings.screening = f64::INFINITY;
+                let form = decomposition.co_observation_form(&s);
+                let base = admm_base_constraints(&problem, &positions, None, form);
+                let carried = state::Carried::base(base);
+                let mut times = PhaseTimes::default();
+                let st = state::build(
+                    &problem,
+                    &settings,
+                    carried,
+                    objective.as_ref(),
+                    &positions,
+                    &mut times,
+                )
+                .unwrap();
+                let (mut ws, constraints) = (st.ws, st.constraints);
+                let (n, rows, dim) = (ws.layout.n_vars(), ws.total_rows, s.dim);
+                let mut d = vec![0.0; rows];
+                ws.evaluate(&constraints, &positions, &mut d);
+                // the dense reference, constraint by constraint
+                let (mut jac, mut value) = (vec![vec![0.0; n]; rows], vec![0.0; rows]);
+                let mut row = 0;
+                for c in &constraints {
+                    let refs = c.map.points();
+                    let pts: Vec<Vec3> = refs
+                        .iter()
+                        .map(|p| positions[p.agent * (s.steps + 1) + p.step])
+                        .collect();
+                    let (m, w) = (c.map.rows(), refs.len() * dim);
+                    let (mut v, mut j) = (vec![0.0; m], vec![0.0; m * w]);
+                    c.map.evaluate(&pts, dim, &mut v, &mut j);
+                    for r in 0..m {
+                        value[row + r] = v[r];
+                        for (i, p) in refs.iter().enumerate() {
+                            let Some(col) = ws.layout.column(*p) else {
+                                continue;
+                            };
+                            for k in 0..dim {
+                                jac[row + r][col + k] += j[r * w + i * dim + k];
+                            }
+                        }
+                    }
+                    row += m;
+                }
+                assert_eq!(row, rows, "{family:?}");
+                assert_eq!(d, value, "{family:?} {decomposition:?}: D");
+                let tol = |a: f64, b: f64| (a - b).abs() <= 1e-9 * (1.0 + a.abs().max(b.abs()));
+                // Jᵀ r
+                let r: Vec<f64> = (0..rows).map(|i| ((i * 31) % 11) as f64 - 5.0).collect();
+                let mut jt_r = vec![0.0; n];
+                ws.jacobian_transpose_times(&r, &mut jt_r);
+                for c in 0..n {
+                    let dense: f64 = (0..rows).map(|i| jac[i][c] * r[i]).sum();
+                    assert!(
+                        tol(jt_r[c], dense),
+                        "{family:?}: Jᵀr[{c}] {} against {dense}",
+                        jt_r[c]
+                    );
+                }
+                // B + ρ JᵀJ + λ I, entry by entry (lower triangle)
+                let (rho, lambda) = (7.0, 0.25);
+                ws.assemble(rho, lambda);
+                let mut dense = vec![vec![0.0; n]; n];
+                for (i, row) in dense.iter_mut().enumerate() {
+                    row[i] += lambda;
+                }
+                for &(coef, lag) in &objective.hessian_model() {
+                    for (p, c) in ws.layout.columns() {
+                        let q = PointRef {
+                            agent: p.agent,
+                            step: p.step + lag,
+                        };
+                        if let Some(c2) = ws.layout.column(q) {
+                            for k in 0..dim {
+                                dense[c2 + k][c + k] += coef;
+                            }
+                        }
+                    }
+                }
+                for jr in &jac {
+                    let nz: Vec<usize> = (0..n).filter(|&c| jr[c] != 0.0).collect();
+                    for &a in &nz {
+                        for &b in nz.iter().filter(|&&b| b <= a) {
+                            dense[a][b] += rho * jr[a] * jr[b];
+                        }
+                    }
+                }
+                let pattern = match &ws.factor {
+                    LinearSolver::Whole(f) => f.pattern.clone(),
+                    LinearSolver::PerAgent(blocks) => whole_pattern(blocks, n),
+                };
+                let (col_ptr, row_idx) = (pattern.col_ptr(), pattern.row_idx());
+                let mut seen = vec![vec![false; n]; n];
+                for c in 0..n {
+                    for (k, &r) in row_idx[col_ptr[c]..col_ptr[c + 1]].iter().enumerate() {
+                        let got = ws.values[col_ptr[c] + k];
+                        assert!(
+                            tol(got, dense[r][c]),
+                            "{family:?}: A[{r},{c}] {got} against {}",
+                            dense[r][c]
+                        );
+                        seen[r][c] = true;
+                    }
+                }
+                // no entry of the dense matrix lies outside the pattern
+                for a in 0..n {
+                    for b in 0..=a {
+                        assert!(
+                            seen[a][b] || dense[a][b] == 0.0,
+                            "{family:?}: A[{a},{b}] outside the pattern"
+                        );
+                    }
+                }
+                checked += 1;
+            }
+        }
+        assert!(checked >= 20, "{checked} cases checked");
+    }
+
     /// With the co-observations split, the normal matrix of every generated scenario without
     /// separations is block diagonal, one block per agent, and the per-agent solve gives the
     /// whole factorization's step; with them in difference form, a schedule couples the
