@@ -4,7 +4,7 @@
 //! constraints, which allocates by design).
 
 use coplan::scenario::{Formulation, Scenario};
-use coplan::solve::Settings;
+use coplan::solve::{admm::Decomposition, Settings};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -33,12 +33,14 @@ static GLOBAL: Counting = Counting;
 fn allocations_per_iteration(
     file: &str,
     formulation: Formulation,
+    decomposition: Decomposition,
     iterations: usize,
 ) -> Vec<usize> {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(file);
     let s = Scenario::from_file(&path).unwrap();
     let mut settings = Settings::for_scenario(&s);
     settings.admm.formulation = formulation;
+    settings.admm.decomposition = decomposition;
     settings.refine = false;
     settings.timed_initial_guess = false;
     // never converged, never stalled: every iteration runs
@@ -63,19 +65,31 @@ fn allocations_per_iteration(
 
 #[test]
 fn an_admm_iteration_allocates_nothing() {
-    for (file, formulation) in [
-        ("scenarios/paper.toml", Formulation::Focal),
-        ("scenarios/paper.toml", Formulation::Paper),
-        ("scenarios/drones3d.toml", Formulation::Focal),
-        ("scenarios/drones3d.toml", Formulation::Paper),
-        ("scenarios/warehouse_waypoints.toml", Formulation::Focal),
+    use Decomposition::{Coupled, PerAgent};
+    for (file, formulation, decomposition) in [
+        ("scenarios/paper.toml", Formulation::Focal, Coupled),
+        ("scenarios/paper.toml", Formulation::Paper, Coupled),
+        ("scenarios/drones3d.toml", Formulation::Focal, Coupled),
+        ("scenarios/drones3d.toml", Formulation::Paper, Coupled),
+        (
+            "scenarios/warehouse_waypoints.toml",
+            Formulation::Focal,
+            Coupled,
+        ),
+        // one factorization per agent, the blocks in parallel
+        ("scenarios/drones3d.toml", Formulation::Focal, PerAgent),
+        (
+            "scenarios/warehouse_waypoints.toml",
+            Formulation::Focal,
+            PerAgent,
+        ),
     ] {
-        let per = allocations_per_iteration(file, formulation, 120);
+        let per = allocations_per_iteration(file, formulation, decomposition, 120);
         assert!(per.len() >= 50, "{file}: {} iterations checked", per.len());
         let total: usize = per.iter().sum();
         assert!(
             total == 0,
-            "{file} ({formulation:?}): {total} allocations in {} iterations: {per:?}",
+            "{file} ({formulation:?}, {decomposition:?}): {total} allocations in {} iterations: {per:?}",
             per.len()
         );
     }

@@ -238,7 +238,9 @@ enum LinearSolver {
 struct AgentBlock {
     columns: std::ops::Range<usize>,
     values: std::ops::Range<usize>,
-    factor: Factorization,
+    /// Locked by the one task that solves the block (never contended: a lock lets the blocks
+    /// be visited by index from a shared task).
+    factor: std::sync::Mutex<Factorization>,
 }
 
 /// Agent blocks per parallel task.
@@ -273,7 +275,7 @@ impl LinearSolver {
                 Ok(AgentBlock {
                     columns: cols.clone(),
                     values,
-                    factor: Factorization::new(local)?,
+                    factor: std::sync::Mutex::new(Factorization::new(local)?),
                 })
             })
             .collect::<Result<_, SolveError>>()?;
@@ -288,23 +290,21 @@ impl LinearSolver {
         rhs: &mut [f64],
         times: &mut PhaseTimes,
     ) -> Result<(), SolveError> {
-        use rayon::prelude::*;
         let blocks = match self {
             Self::Whole(f) => return f.solve(values, rhs, times),
             Self::PerAgent(blocks) => blocks,
         };
         let t = Instant::now();
         // each block's right-hand side: consecutive pieces of `rhs`
-        let pieces = split_by(rhs, blocks.iter().map(|b| b.columns.len()));
-        blocks
-            .par_iter_mut()
-            .zip(pieces.into_par_iter())
-            .with_min_len(BLOCKS_PER_TASK)
-            .try_for_each(|(b, piece)| {
-                let mut unused = PhaseTimes::default();
-                b.factor
-                    .solve(&values[b.values.clone()], piece, &mut unused)
-            })?;
+        let end = blocks.last().map_or(0, |b| b.columns.end);
+        let start = |i: usize| blocks.get(i).map_or(end, |b| b.columns.start);
+        let rhs = &mut rhs[start(0)..end];
+        for_each_piece((0, blocks.len()), &start, rhs, &|i, piece| {
+            let b = &blocks[i];
+            let mut unused = PhaseTimes::default();
+            let mut factor = b.factor.lock().unwrap_or_else(|e| e.into_inner());
+            factor.solve(&values[b.values.clone()], piece, &mut unused)
+        })?;
         lap(&mut times.factorization, t);
         Ok(())
     }
@@ -531,7 +531,6 @@ impl Workspace {
     /// `Jᵀ r` accumulated into `out` (free variables), for the stacked residual `r`; block by
     /// block in parallel when the matrix is factored per agent.
     pub fn jacobian_transpose_times(&self, r: &[f64], out: &mut [f64]) {
-        use rayon::prelude::*;
         let view = self.view();
         if self.groups.is_empty() {
             for row in 0..self.total_rows {
@@ -539,16 +538,18 @@ impl Workspace {
             }
             return;
         }
-        let pieces = split_by(out, self.groups.iter().map(|g| g.columns.len()));
-        self.groups
-            .par_iter()
-            .zip(pieces.into_par_iter())
-            .with_min_len(BLOCKS_PER_TASK)
-            .for_each(|(g, piece)| {
-                for &row in &g.rows {
-                    view.add_row_transpose(row as usize, r, piece, g.columns.start);
-                }
-            });
+        let groups = &self.groups;
+        let end = groups.last().map_or(0, |g| g.columns.end);
+        let start = |i: usize| groups.get(i).map_or(end, |g| g.columns.start);
+        let out = &mut out[start(0)..end];
+        let done = for_each_piece((0, groups.len()), &start, out, &|i, piece| {
+            let g = &groups[i];
+            for &row in &g.rows {
+                view.add_row_transpose(row as usize, r, piece, g.columns.start);
+            }
+            Ok::<(), std::convert::Infallible>(())
+        });
+        done.unwrap_or_else(|never| match never {});
     }
 
     /// Assembles `B + ρ JᵀJ + λ I` (with the current Jacobians), factors it and solves `A δ = rhs`
@@ -569,7 +570,6 @@ impl Workspace {
     /// The normal matrix's values: `λ` on the diagonal, the objective's model, `ρ JᵀJ`; block
     /// by block in parallel when the matrix is factored per agent.
     fn assemble(&mut self, rho: f64, lambda: f64) {
-        use rayon::prelude::*;
         let view = RowsView {
             slots: &self.slots,
             flat: &self.flat,
@@ -588,23 +588,25 @@ impl Workspace {
             }
             return;
         }
-        let pieces = split_by(&mut self.values, self.groups.iter().map(|g| g.values.len()));
-        self.groups
-            .par_iter()
-            .zip(pieces.into_par_iter())
-            .with_min_len(BLOCKS_PER_TASK)
-            .for_each(|(g, values)| {
-                values.iter_mut().for_each(|v| *v = 0.0);
-                for &i in &g.diag {
-                    values[i] += lambda;
-                }
-                for &(i, c) in &g.objective {
-                    values[i] += c;
-                }
-                for &row in &g.rows {
-                    view.add_row_products(row as usize, rho, values, g.values.start);
-                }
-            });
+        let groups = &self.groups;
+        let end = groups.last().map_or(0, |g| g.values.end);
+        let start = |i: usize| groups.get(i).map_or(end, |g| g.values.start);
+        let values = &mut self.values[start(0)..end];
+        let done = for_each_piece((0, groups.len()), &start, values, &|i, values| {
+            let g = &groups[i];
+            values.iter_mut().for_each(|v| *v = 0.0);
+            for &i in &g.diag {
+                values[i] += lambda;
+            }
+            for &(i, c) in &g.objective {
+                values[i] += c;
+            }
+            for &row in &g.rows {
+                view.add_row_products(row as usize, rho, values, g.values.start);
+            }
+            Ok::<(), std::convert::Infallible>(())
+        });
+        done.unwrap_or_else(|never| match never {});
     }
 }
 
@@ -672,16 +674,30 @@ impl RowsView<'_> {
     }
 }
 
-/// `data` cut into consecutive pieces of the given lengths.
-fn split_by<T>(data: &mut [T], lengths: impl Iterator<Item = usize>) -> Vec<&mut [T]> {
-    let mut pieces = Vec::new();
-    let mut rest = data;
-    for len in lengths {
-        let (piece, tail) = std::mem::take(&mut rest).split_at_mut(len);
-        pieces.push(piece);
-        rest = tail;
+/// `task(i, piece)` for the items `lo..hi`, item `i`'s piece of `data` being
+/// `start(i)..start(i + 1)` (`data` begins at `start(lo)`), in parallel by halves through
+/// `rayon::join`, at least [`BLOCKS_PER_TASK`] items a task, allocating nothing; the first
+/// error is returned.
+fn for_each_piece<T: Send, E: Send>(
+    (lo, hi): (usize, usize),
+    start: &(impl Fn(usize) -> usize + Sync),
+    data: &mut [T],
+    task: &(impl Fn(usize, &mut [T]) -> Result<(), E> + Sync),
+) -> Result<(), E> {
+    if hi - lo <= BLOCKS_PER_TASK {
+        let base = start(lo);
+        for i in lo..hi {
+            task(i, &mut data[start(i) - base..start(i + 1) - base])?;
+        }
+        return Ok(());
     }
-    pieces
+    let mid = lo + (hi - lo) / 2;
+    let (left, right) = data.split_at_mut(start(mid) - start(lo));
+    let (a, b) = rayon::join(
+        || for_each_piece((lo, mid), start, left, task),
+        || for_each_piece((mid, hi), start, right, task),
+    );
+    a.and(b)
 }
 
 /// The constraints cut into runs of [`PARALLEL_CHUNK`], with their pieces, and the points
@@ -932,7 +948,8 @@ mod tests {
     fn whole_pattern(blocks: &[AgentBlock], n: usize) -> SymbolicSparseColMat<usize> {
         let (mut col_ptr, mut row_idx) = (vec![0], Vec::new());
         for b in blocks {
-            let local = &b.factor.pattern;
+            let factor = b.factor.lock().unwrap();
+            let local = &factor.pattern;
             for c in 0..b.columns.len() {
                 let rows = &local.row_idx()[local.col_ptr()[c]..local.col_ptr()[c + 1]];
                 row_idx.extend(rows.iter().map(|r| r + b.columns.start));
