@@ -837,6 +837,27 @@ fn too_large(what: &'static str) -> SolveError {
     }
 }
 
+/// The lengths [`constraint_rows`] fills: stacked rows, columns, entries and products.
+fn row_counts(layout: &FreePoints, constraints: &[Constraint]) -> (usize, usize, usize, usize) {
+    let dim = layout.dim();
+    let (mut rows, mut columns, mut entries, mut targets) = (0, 0, 0, 0);
+    for c in constraints {
+        let points = c.map.points();
+        let free: Vec<bool> = points.iter().map(|p| layout.column(*p).is_some()).collect();
+        for r in 0..c.map.rows() {
+            let e = (0..points.len())
+                .filter(|&i| free[i] && c.map.depends(r, i))
+                .count()
+                * dim;
+            entries += e;
+            targets += e * (e + 1) / 2;
+        }
+        rows += c.map.rows();
+        columns += points.len() * dim;
+    }
+    (rows, columns, entries, targets)
+}
+
 /// Each constraint's slot and columns, each row's entries (the local columns it may depend
 /// on) and the pattern entries of its `JᵀJ` products, constraint after constraint.
 fn constraint_rows(
@@ -850,21 +871,7 @@ fn constraint_rows(
     }
     // the arrays' exact lengths first: grown by doubling, they would briefly hold up to
     // three times their size, and a rebuild's peak is what `tests/rebuild_memory.rs` bounds
-    let (mut n_rows, mut n_columns, mut n_entries, mut n_targets) = (0, 0, 0, 0);
-    for c in constraints {
-        let points = c.map.points();
-        let free: Vec<bool> = points.iter().map(|p| layout.column(*p).is_some()).collect();
-        for r in 0..c.map.rows() {
-            let e = (0..points.len())
-                .filter(|&i| free[i] && c.map.depends(r, i))
-                .count()
-                * dim;
-            n_entries += e;
-            n_targets += e * (e + 1) / 2;
-        }
-        n_rows += c.map.rows();
-        n_columns += points.len() * dim;
-    }
+    let (n_rows, n_columns, n_entries, n_targets) = row_counts(layout, constraints);
     pattern.rows.reserve_exact(n_targets);
     pattern.cols.reserve_exact(n_targets);
     let mut slots = Vec::with_capacity(constraints.len());
@@ -959,6 +966,78 @@ mod tests {
         SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx)
     }
 
+    /// The dense Jacobian and value of `constraints` at `positions`, each constraint evaluated
+    /// on its own (the reference of [`the_flat_rows_give_the_dense_normal_matrix`]).
+    fn dense_jacobian(
+        s: &Scenario,
+        layout: &FreePoints,
+        constraints: &[Constraint],
+        positions: &[Vec3],
+    ) -> (Vec<Vec<f64>>, Vec<f64>) {
+        let (n, dim) = (layout.n_vars(), s.dim);
+        let (mut jac, mut value) = (Vec::new(), Vec::new());
+        for c in constraints {
+            let refs = c.map.points();
+            let pts: Vec<Vec3> = refs
+                .iter()
+                .map(|p| positions[p.agent * (s.steps + 1) + p.step])
+                .collect();
+            let (m, w) = (c.map.rows(), refs.len() * dim);
+            let (mut v, mut j) = (vec![0.0; m], vec![0.0; m * w]);
+            c.map.evaluate(&pts, dim, &mut v, &mut j);
+            for r in 0..m {
+                let mut row = vec![0.0; n];
+                for (i, p) in refs.iter().enumerate() {
+                    if let Some(col) = layout.column(*p) {
+                        for k in 0..dim {
+                            row[col + k] += j[r * w + i * dim + k];
+                        }
+                    }
+                }
+                jac.push(row);
+                value.push(v[r]);
+            }
+        }
+        (jac, value)
+    }
+
+    /// The dense lower triangle of `B + ρ JᵀJ + λ I` (`B` the objective's Hessian model).
+    fn dense_normal_matrix(
+        layout: &FreePoints,
+        jac: &[Vec<f64>],
+        model: &[(f64, usize)],
+        rho: f64,
+        lambda: f64,
+    ) -> Vec<Vec<f64>> {
+        let (n, dim) = (layout.n_vars(), layout.dim());
+        let mut dense = vec![vec![0.0; n]; n];
+        for (i, row) in dense.iter_mut().enumerate() {
+            row[i] += lambda;
+        }
+        for &(coef, lag) in model {
+            for (p, c) in layout.columns() {
+                let q = PointRef {
+                    agent: p.agent,
+                    step: p.step + lag,
+                };
+                if let Some(c2) = layout.column(q) {
+                    for k in 0..dim {
+                        dense[c2 + k][c + k] += coef;
+                    }
+                }
+            }
+        }
+        for jr in jac {
+            let nz: Vec<usize> = (0..n).filter(|&c| jr[c] != 0.0).collect();
+            for &a in &nz {
+                for &b in nz.iter().filter(|&&b| b <= a) {
+                    dense[a][b] += rho * jr[a] * jr[b];
+                }
+            }
+        }
+        dense
+    }
+
     /// Every constraint ADMM carries (the full state, nothing screened out) evaluated on its
     /// own into a dense Jacobian: the workspace's stacked `D`, `Jᵀ r` and normal matrix
     /// `B + ρ JᵀJ + λ I` equal the dense ones, coupled and per agent. An independent check of
@@ -967,6 +1046,7 @@ mod tests {
     #[test]
     fn the_flat_rows_give_the_dense_normal_matrix() {
         use crate::solve::admm::{state, Decomposition, Settings};
+        let tol = |a: f64, b: f64| (a - b).abs() <= 1e-9 * (1.0 + a.abs().max(b.abs()));
         let mut checked = 0;
         for family in Family::ALL {
             let g = generate(family, 1);
@@ -980,49 +1060,22 @@ mod tests {
                 settings.screening = f64::INFINITY;
                 let form = decomposition.co_observation_form(&s);
                 let base = admm_base_constraints(&problem, &positions, None, form);
-                let carried = state::Carried::base(base);
                 let mut times = PhaseTimes::default();
                 let st = state::build(
                     &problem,
                     &settings,
-                    carried,
+                    state::Carried::base(base),
                     objective.as_ref(),
                     &positions,
                     &mut times,
                 )
                 .unwrap();
                 let (mut ws, constraints) = (st.ws, st.constraints);
-                let (n, rows, dim) = (ws.layout.n_vars(), ws.total_rows, s.dim);
+                let (n, rows) = (ws.layout.n_vars(), ws.total_rows);
                 let mut d = vec![0.0; rows];
                 ws.evaluate(&constraints, &positions, &mut d);
-                // the dense reference, constraint by constraint
-                let (mut jac, mut value) = (vec![vec![0.0; n]; rows], vec![0.0; rows]);
-                let mut row = 0;
-                for c in &constraints {
-                    let refs = c.map.points();
-                    let pts: Vec<Vec3> = refs
-                        .iter()
-                        .map(|p| positions[p.agent * (s.steps + 1) + p.step])
-                        .collect();
-                    let (m, w) = (c.map.rows(), refs.len() * dim);
-                    let (mut v, mut j) = (vec![0.0; m], vec![0.0; m * w]);
-                    c.map.evaluate(&pts, dim, &mut v, &mut j);
-                    for r in 0..m {
-                        value[row + r] = v[r];
-                        for (i, p) in refs.iter().enumerate() {
-                            let Some(col) = ws.layout.column(*p) else {
-                                continue;
-                            };
-                            for k in 0..dim {
-                                jac[row + r][col + k] += j[r * w + i * dim + k];
-                            }
-                        }
-                    }
-                    row += m;
-                }
-                assert_eq!(row, rows, "{family:?}");
+                let (jac, value) = dense_jacobian(&s, &ws.layout, &constraints, &positions);
                 assert_eq!(d, value, "{family:?} {decomposition:?}: D");
-                let tol = |a: f64, b: f64| (a - b).abs() <= 1e-9 * (1.0 + a.abs().max(b.abs()));
                 // Jᵀ r
                 let r: Vec<f64> = (0..rows).map(|i| ((i * 31) % 11) as f64 - 5.0).collect();
                 let mut jt_r = vec![0.0; n];
@@ -1035,34 +1088,11 @@ mod tests {
                         jt_r[c]
                     );
                 }
-                // B + ρ JᵀJ + λ I, entry by entry (lower triangle)
+                // B + ρ JᵀJ + λ I, entry by entry over the pattern, and nothing outside it
                 let (rho, lambda) = (7.0, 0.25);
                 ws.assemble(rho, lambda);
-                let mut dense = vec![vec![0.0; n]; n];
-                for (i, row) in dense.iter_mut().enumerate() {
-                    row[i] += lambda;
-                }
-                for &(coef, lag) in &objective.hessian_model() {
-                    for (p, c) in ws.layout.columns() {
-                        let q = PointRef {
-                            agent: p.agent,
-                            step: p.step + lag,
-                        };
-                        if let Some(c2) = ws.layout.column(q) {
-                            for k in 0..dim {
-                                dense[c2 + k][c + k] += coef;
-                            }
-                        }
-                    }
-                }
-                for jr in &jac {
-                    let nz: Vec<usize> = (0..n).filter(|&c| jr[c] != 0.0).collect();
-                    for &a in &nz {
-                        for &b in nz.iter().filter(|&&b| b <= a) {
-                            dense[a][b] += rho * jr[a] * jr[b];
-                        }
-                    }
-                }
+                let dense =
+                    dense_normal_matrix(&ws.layout, &jac, &objective.hessian_model(), rho, lambda);
                 let pattern = match &ws.factor {
                     LinearSolver::Whole(f) => f.pattern.clone(),
                     LinearSolver::PerAgent(blocks) => whole_pattern(blocks, n),
@@ -1080,7 +1110,6 @@ mod tests {
                         seen[r][c] = true;
                     }
                 }
-                // no entry of the dense matrix lies outside the pattern
                 for a in 0..n {
                     for b in 0..=a {
                         assert!(
