@@ -58,47 +58,34 @@ struct Chunk {
     points: std::ops::Range<usize>,
 }
 
-/// The pieces of some flat arrays that a run of [`Chunk`]s owns, cut where a chunk begins.
-trait ChunkPieces: Send + Sized {
-    /// `self` (the pieces from chunk `first` on) cut at chunk `at`.
-    fn cut(self, first: &Chunk, at: &Chunk) -> (Self, Self);
-}
+/// The evaluation's pieces of a run of chunks: stacked rows, Jacobians, points.
+type Evaluated<'a> = (&'a mut [f64], &'a mut [f64], &'a mut [Vec3]);
 
-/// The evaluation's pieces: stacked rows, Jacobians, points.
-impl ChunkPieces for (&mut [f64], &mut [f64], &mut [Vec3]) {
-    fn cut(self, first: &Chunk, at: &Chunk) -> (Self, Self) {
-        let (d, jacobian, points) = self;
+/// The projection's pieces of a run of chunks: stacked rows, constraints.
+type Projected<'a> = (&'a mut [f64], &'a mut [Constraint]);
+
+/// The cut of the evaluation's pieces where chunk `at` begins (for [`try_for_each_part`]).
+fn cut_evaluated<'a>(
+    chunks: &[Chunk],
+) -> impl Fn(Evaluated<'a>, usize, usize) -> (Evaluated<'a>, Evaluated<'a>) + Sync + '_ {
+    move |(d, j, p), lo, at| {
+        let (first, at) = (&chunks[lo], &chunks[at]);
         let (d0, d1) = d.split_at_mut(at.rows.start - first.rows.start);
-        let (j0, j1) = jacobian.split_at_mut(at.jacobian.start - first.jacobian.start);
-        let (p0, p1) = points.split_at_mut(at.points.start - first.points.start);
+        let (j0, j1) = j.split_at_mut(at.jacobian.start - first.jacobian.start);
+        let (p0, p1) = p.split_at_mut(at.points.start - first.points.start);
         ((d0, j0, p0), (d1, j1, p1))
     }
 }
 
-/// The projection's pieces: stacked rows, constraints.
-impl ChunkPieces for (&mut [f64], &mut [Constraint]) {
-    fn cut(self, first: &Chunk, at: &Chunk) -> (Self, Self) {
-        let (z, constraints) = self;
+/// The cut of the projection's pieces where chunk `at` begins (for [`try_for_each_part`]).
+fn cut_projected<'a>(
+    chunks: &[Chunk],
+) -> impl Fn(Projected<'a>, usize, usize) -> (Projected<'a>, Projected<'a>) + Sync + '_ {
+    move |(z, c), lo, at| {
+        let (first, at) = (&chunks[lo], &chunks[at]);
         let (z0, z1) = z.split_at_mut(at.rows.start - first.rows.start);
-        let (c0, c1) = constraints.split_at_mut(at.constraints.start - first.constraints.start);
+        let (c0, c1) = c.split_at_mut(at.constraints.start - first.constraints.start);
         ((z0, c0), (z1, c1))
-    }
-}
-
-/// `task` on every chunk with its pieces, in parallel (halves by `rayon::join`, so that
-/// nothing is allocated).
-fn for_each_chunk<P: ChunkPieces>(chunks: &[Chunk], pieces: P, task: &(impl Fn(&Chunk, P) + Sync)) {
-    match chunks {
-        [] => {}
-        [only] => task(only, pieces),
-        _ => {
-            let (left, right) = chunks.split_at(chunks.len() / 2);
-            let (a, b) = pieces.cut(&left[0], &right[0]);
-            rayon::join(
-                || for_each_chunk(left, a, task),
-                || for_each_chunk(right, b, task),
-            );
-        }
     }
 }
 
@@ -299,7 +286,8 @@ impl LinearSolver {
         let end = blocks.last().map_or(0, |b| b.columns.end);
         let start = |i: usize| blocks.get(i).map_or(end, |b| b.columns.start);
         let rhs = &mut rhs[start(0)..end];
-        for_each_piece((0, blocks.len()), &start, rhs, &|i, piece| {
+        let range = (0, blocks.len());
+        try_for_each_part(range, rhs, &cut_at(&start), BLOCKS_PER_TASK, &|i, piece| {
             let b = &blocks[i];
             let mut unused = PhaseTimes::default();
             let mut factor = b.factor.lock().unwrap_or_else(|e| e.into_inner());
@@ -488,7 +476,15 @@ impl Workspace {
             &mut self.flat.jacobians[..],
             &mut self.points[..],
         );
-        for_each_chunk(&self.chunks, pieces, &|chunk, (d, jacobian, points)| {
+        let chunks = &self.chunks;
+        let cut = cut_evaluated(chunks);
+        for_each_part((0, chunks.len()), pieces, &cut, 1, &|i,
+                                                            (
+            d,
+            jacobian,
+            points,
+        )| {
+            let chunk = &chunks[i];
             let (mut row, mut at, mut point) = (0, 0, 0);
             for k in chunk.constraints.clone() {
                 let (c, slot) = (&constraints[k], &slots[k]);
@@ -510,16 +506,25 @@ impl Workspace {
     pub fn project(&self, constraints: &mut [Constraint], z: &mut [f64]) {
         let slots = &self.slots;
         let pieces = (&mut z[..self.total_rows], constraints);
-        for_each_chunk(&self.chunks, pieces, &|chunk, (z, constraints)| {
-            let mut row = 0;
-            for (c, slot) in constraints
-                .iter_mut()
-                .zip(&slots[chunk.constraints.clone()])
-            {
-                c.set.project(&mut z[row..row + slot.rows]);
-                row += slot.rows;
-            }
-        });
+        let chunks = &self.chunks;
+        let cut = cut_projected(chunks);
+        for_each_part(
+            (0, chunks.len()),
+            pieces,
+            &cut,
+            1,
+            &|i, (z, constraints)| {
+                let chunk = &chunks[i];
+                let mut row = 0;
+                for (c, slot) in constraints
+                    .iter_mut()
+                    .zip(&slots[chunk.constraints.clone()])
+                {
+                    c.set.project(&mut z[row..row + slot.rows]);
+                    row += slot.rows;
+                }
+            },
+        );
     }
 
     /// The number of diagonal blocks the x-update factors apart: the moving agents when no
@@ -542,14 +547,13 @@ impl Workspace {
         let end = groups.last().map_or(0, |g| g.columns.end);
         let start = |i: usize| groups.get(i).map_or(end, |g| g.columns.start);
         let out = &mut out[start(0)..end];
-        let done = for_each_piece((0, groups.len()), &start, out, &|i, piece| {
+        let range = (0, groups.len());
+        for_each_part(range, out, &cut_at(&start), BLOCKS_PER_TASK, &|i, piece| {
             let g = &groups[i];
             for &row in &g.rows {
                 view.add_row_transpose(row as usize, r, piece, g.columns.start);
             }
-            Ok::<(), std::convert::Infallible>(())
         });
-        done.unwrap_or_else(|never| match never {});
     }
 
     /// Assembles `B + ρ JᵀJ + λ I` (with the current Jacobians), factors it and solves `A δ = rhs`
@@ -592,21 +596,26 @@ impl Workspace {
         let end = groups.last().map_or(0, |g| g.values.end);
         let start = |i: usize| groups.get(i).map_or(end, |g| g.values.start);
         let values = &mut self.values[start(0)..end];
-        let done = for_each_piece((0, groups.len()), &start, values, &|i, values| {
-            let g = &groups[i];
-            values.iter_mut().for_each(|v| *v = 0.0);
-            for &i in &g.diag {
-                values[i] += lambda;
-            }
-            for &(i, c) in &g.objective {
-                values[i] += c;
-            }
-            for &row in &g.rows {
-                view.add_row_products(row as usize, rho, values, g.values.start);
-            }
-            Ok::<(), std::convert::Infallible>(())
-        });
-        done.unwrap_or_else(|never| match never {});
+        let range = (0, groups.len());
+        for_each_part(
+            range,
+            values,
+            &cut_at(&start),
+            BLOCKS_PER_TASK,
+            &|i, values| {
+                let g = &groups[i];
+                values.iter_mut().for_each(|v| *v = 0.0);
+                for &i in &g.diag {
+                    values[i] += lambda;
+                }
+                for &(i, c) in &g.objective {
+                    values[i] += c;
+                }
+                for &row in &g.rows {
+                    view.add_row_products(row as usize, rho, values, g.values.start);
+                }
+            },
+        );
     }
 }
 
@@ -674,30 +683,56 @@ impl RowsView<'_> {
     }
 }
 
-/// `task(i, piece)` for the items `lo..hi`, item `i`'s piece of `data` being
-/// `start(i)..start(i + 1)` (`data` begins at `start(lo)`), in parallel by halves through
-/// `rayon::join`, at least [`BLOCKS_PER_TASK`] items a task, allocating nothing; the first
-/// error is returned.
-fn for_each_piece<T: Send, E: Send>(
+/// `task(i, part)` for the items `lo..hi` (constraint chunks, agent blocks), each with its
+/// part of `parts` (its pieces of some flat arrays): `cut(parts, lo, at)` cuts the parts of
+/// the items from `lo` on where item `at`'s begin. In parallel by halves through
+/// `rayon::join`, runs of at most `serial` items in order on one thread, allocating nothing;
+/// the first error is returned.
+fn try_for_each_part<P: Send, E: Send>(
     (lo, hi): (usize, usize),
-    start: &(impl Fn(usize) -> usize + Sync),
-    data: &mut [T],
-    task: &(impl Fn(usize, &mut [T]) -> Result<(), E> + Sync),
+    parts: P,
+    cut: &(impl Fn(P, usize, usize) -> (P, P) + Sync),
+    serial: usize,
+    task: &(impl Fn(usize, P) -> Result<(), E> + Sync),
 ) -> Result<(), E> {
-    if hi - lo <= BLOCKS_PER_TASK {
-        let base = start(lo);
-        for i in lo..hi {
-            task(i, &mut data[start(i) - base..start(i + 1) - base])?;
+    match hi - lo {
+        0 => Ok(()),
+        1 => task(lo, parts),
+        len => {
+            let mid = lo + len / 2;
+            let (a, b) = cut(parts, lo, mid);
+            let left = move || try_for_each_part((lo, mid), a, cut, serial, task);
+            let right = move || try_for_each_part((mid, hi), b, cut, serial, task);
+            if len <= serial {
+                left().and_then(|()| right())
+            } else {
+                let (a, b) = rayon::join(left, right);
+                a.and(b)
+            }
         }
-        return Ok(());
     }
-    let mid = lo + (hi - lo) / 2;
-    let (left, right) = data.split_at_mut(start(mid) - start(lo));
-    let (a, b) = rayon::join(
-        || for_each_piece((lo, mid), start, left, task),
-        || for_each_piece((mid, hi), start, right, task),
-    );
-    a.and(b)
+}
+
+/// [`try_for_each_part`] with a task that cannot fail.
+fn for_each_part<P: Send>(
+    range: (usize, usize),
+    parts: P,
+    cut: &(impl Fn(P, usize, usize) -> (P, P) + Sync),
+    serial: usize,
+    task: &(impl Fn(usize, P) + Sync),
+) {
+    let done = try_for_each_part(range, parts, cut, serial, &|i, part| {
+        task(i, part);
+        Ok::<(), std::convert::Infallible>(())
+    });
+    done.unwrap_or_else(|never| match never {});
+}
+
+/// The cut of one array whose item `i` begins at `start(i)` (for [`try_for_each_part`]).
+fn cut_at<'a, T>(
+    start: &(impl Fn(usize) -> usize + Sync),
+) -> impl Fn(&'a mut [T], usize, usize) -> (&'a mut [T], &'a mut [T]) + Sync + '_ {
+    move |data: &'a mut [T], lo, at| data.split_at_mut(start(at) - start(lo))
 }
 
 /// The constraints cut into runs of [`PARALLEL_CHUNK`], with their pieces, and the points
@@ -843,10 +878,9 @@ fn row_counts(layout: &FreePoints, constraints: &[Constraint]) -> (usize, usize,
     let (mut rows, mut columns, mut entries, mut targets) = (0, 0, 0, 0);
     for c in constraints {
         let points = c.map.points();
-        let free: Vec<bool> = points.iter().map(|p| layout.column(*p).is_some()).collect();
         for r in 0..c.map.rows() {
             let e = (0..points.len())
-                .filter(|&i| free[i] && c.map.depends(r, i))
+                .filter(|&i| layout.column(points[i]).is_some() && c.map.depends(r, i))
                 .count()
                 * dim;
             entries += e;
