@@ -163,8 +163,8 @@ enum FormulationArg {
 /// `--decomposition`: how ADMM's x-update treats the agents.
 #[derive(Clone, Copy, clap::ValueEnum)]
 enum DecompositionArg {
-    /// Per agent when no separation couples the agents and there are at least 8,000 free
-    /// variables (agents × (steps − 1) × dim), else coupled.
+    /// Per agent when there are at least 8,000 free variables (agents × (steps − 1) × dim)
+    /// and, for ADMM, no separation couples the agents; else coupled.
     Auto,
     /// One factorization of the whole system.
     Coupled,
@@ -197,8 +197,9 @@ struct PlanArgs {
     /// Override `[security] formulation`.
     #[arg(long, value_enum)]
     formulation: Option<FormulationArg>,
-    /// How ADMM's x-update treats the agents: one coupled factorization, or one per agent
-    /// with the co-observations split (the plan's `solver.decomposition` says which ran).
+    /// How ADMM's x-update and the refinement's SOCPs treat the agents: solved whole, or one
+    /// block per agent with the co-observations split, in parallel (the plan's
+    /// `solver.decomposition` and `solver.refinement_decomposition` say which ran).
     #[arg(long, value_enum, default_value = "auto")]
     decomposition: DecompositionArg,
     /// Constraint tolerance of the final audit, metres.

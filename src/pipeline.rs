@@ -129,6 +129,7 @@ pub fn plan_file(s: &Scenario, sol: &Outcome, settings: &Settings, tol: f64) -> 
         objective_admm: admm.map(|a| a.objective).filter(|v| v.is_finite()),
         diagnosis: diagnose(s, &report),
         decomposition: admm.map(|a| a.decomposition.as_str().into()),
+        refinement_decomposition: sol.refine_decomposition.map(Into::into),
         start: None,
         phase_seconds: Some(crate::plan::PhaseSeconds {
             initial_guess: sol.times.initial_guess,
@@ -399,6 +400,7 @@ fn certified_outcome(
         ..Default::default()
     };
     Outcome {
+        refine_decomposition: refined.decomposition(),
         observations: crate::solve::choices::observations_of(problem.scenario, &ch),
         positions: refined.positions,
         choices: ch,
@@ -518,6 +520,7 @@ fn warm_start(
         objective: value,
         max_violation: f64::INFINITY,
         refine_rounds: 0,
+        refine_decomposition: None,
         seconds: 0.0,
         times: Default::default(),
         admm: None,
@@ -613,6 +616,7 @@ fn refine_solution(
         reachability: settings.admm.reachability,
         moving_agents: moving,
         stop: settings.admm.stop.clone(),
+        decomposition: settings.admm.decomposition,
         ..crate::solve::refine::RefineSettings::for_objective(objective)
     };
     let mut refined = crate::solve::refine::refine(
@@ -636,6 +640,7 @@ fn refine_solution(
         sol.choices = ch;
     }
     if refined.max_slack.is_finite() {
+        sol.refine_decomposition = refined.decomposition();
         sol.positions = refined.positions;
         sol.objective = refined.objective;
         sol.refine_rounds = refined.rounds;

@@ -119,6 +119,11 @@ pub struct SolverBlock {
     /// agent, in parallel); absent when no ADMM ran (added field).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub decomposition: Option<String>,
+    /// How the refinement's SOCPs were solved (added field): `coupled` (whole), `per_agent`
+    /// (split per agent and solved in parallel), or `mixed` (split, with some rounds solved
+    /// whole); absent when no SOCP was solved.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub refinement_decomposition: Option<String>,
     /// Where the chain that gave the final plan started (added field): `optimizer` (the
     /// optimizer's own starts: the routes timed at balanced window steps, then the plain
     /// routes), `init` (`--init`), `grid_plan` (the grid planner's plan of an unscheduled

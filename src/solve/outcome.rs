@@ -103,6 +103,9 @@ pub struct Outcome {
     pub max_violation: f64,
     /// SOCP rounds of the refinement (0 when it did not run).
     pub refine_rounds: usize,
+    /// How the refinement's SOCPs were solved ([`crate::solve::refine::Refined::decomposition`]):
+    /// `coupled`, `per_agent` or `mixed`; `None` when it solved none.
+    pub refine_decomposition: Option<&'static str>,
     /// Wall-clock time of the whole optimization, seconds.
     pub seconds: f64,
     /// Where the time went.
@@ -124,6 +127,7 @@ impl Outcome {
             objective: sol.objective,
             max_violation: sol.max_violation,
             refine_rounds: 0,
+            refine_decomposition: None,
             seconds: sol.seconds,
             times: sol.times,
             admm: Some(AdmmRun {

@@ -182,6 +182,7 @@ pub fn merge(
         objective: value,
         max_violation: max(|p| p.max_violation),
         refine_rounds: parts.iter().map(|p| p.refine_rounds).max().unwrap_or(0),
+        refine_decomposition: merge_refine_decompositions(&parts),
         seconds: max(|p| p.seconds),
         times,
         admm: merge_admm(&parts),
@@ -231,6 +232,17 @@ fn add_times(total: &mut PhaseTimes, t: &PhaseTimes) {
     total.initial_guess += t.initial_guess;
     total.admm += t.admm;
     total.other_starts += t.other_starts;
+}
+
+/// The teams' refinement decompositions as one: the common one, or `mixed`.
+fn merge_refine_decompositions(parts: &[Outcome]) -> Option<&'static str> {
+    let mut seen = parts.iter().filter_map(|p| p.refine_decomposition);
+    let first = seen.next()?;
+    Some(if seen.all(|d| d == first) {
+        first
+    } else {
+        "mixed"
+    })
 }
 
 #[cfg(test)]

@@ -62,10 +62,12 @@ pub use replan::{agents_to_replan, warm_choices};
 use crate::geometry::Vec3;
 use crate::objective::Objective;
 use crate::scenario::Scenario;
+use crate::solve::admm::{Decomposition, PER_AGENT_MIN_VARIABLES};
 use crate::solve::choices::Choices;
 use crate::solve::constraints;
 use crate::solve::problem::{FreePoints, Problem};
 use crate::solve::socp::linearization::{quadratic_model, Forced, Linearization};
+use crate::solve::socp::split::{solve_split, split_program, NO_BLOCK};
 use crate::solve::socp::{Affine, ClarabelSolver, ConicError, ConicSolver, ConicStatus, Socp};
 
 /// Settings of the refinement, with validated defaults.
@@ -91,6 +93,13 @@ pub struct RefineSettings {
     /// A flag that stops the rounds after the current one (`admm::Settings::stop`). Default:
     /// none.
     pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+    /// Whether each round's SOCP is solved whole or split per agent ([`split`](crate::solve::socp::split):
+    /// one program per agent, the rows that couple agents shared out, solved in parallel).
+    /// `Auto` splits from [`PER_AGENT_MIN_VARIABLES`] free variables and two moving agents.
+    /// A split round whose coupling rows carry multipliers is only a feasible step, not the
+    /// whole SOCP's: where it would end the rounds (stationary, stale, or the last round) the
+    /// round is solved whole instead. Default `Auto`.
+    pub decomposition: Decomposition,
 }
 
 impl Default for RefineSettings {
@@ -103,6 +112,7 @@ impl Default for RefineSettings {
             reachability: true,
             moving_agents: None,
             stop: None,
+            decomposition: Decomposition::Auto,
         }
     }
 }
@@ -193,6 +203,23 @@ pub struct Refined {
     /// Then the result is the global minimum of the objective (over the agents the refinement
     /// moves, whatever the window steps), and no further round, nor ADMM, can improve on it.
     pub certified: bool,
+    /// SOCPs solved split per agent ([`RefineSettings::decomposition`]).
+    pub per_agent_solves: usize,
+    /// SOCPs solved whole.
+    pub whole_solves: usize,
+}
+
+impl Refined {
+    /// How its SOCPs were solved: `coupled` (whole), `per_agent` (every one split), `mixed`,
+    /// or `None` when it solved none.
+    pub fn decomposition(&self) -> Option<&'static str> {
+        match (self.per_agent_solves, self.whole_solves) {
+            (0, 0) => None,
+            (0, _) => Some("coupled"),
+            (_, 0) => Some("per_agent"),
+            _ => Some("mixed"),
+        }
+    }
 }
 
 /// Rounds in a row at a point that breaks constraints where the model promises no decrease,
@@ -225,8 +252,13 @@ struct RoundStep {
     /// The slacks' share of the SOCP's objective (`Σ weight · σ`).
     slack_cost: f64,
     /// The local rows' share of the optimality conditions at the step
-    /// ([`Socp::local_dual_bound`]), relative to the objective's gradient scale.
+    /// ([`Socp::local_dual_bound`], with a split SOCP's split rows), relative to the
+    /// objective's gradient scale.
     local_dual: f64,
+    /// Whether the step is the whole SOCP's optimum: solved whole, or split with no
+    /// multiplier on the rows the split shared out (`split_dual`, relative, at most
+    /// [`CERTIFIED_LOCAL_DUAL`]).
+    whole: bool,
 }
 
 /// One SOCP of [`Refinement::round`] under the rows `lin` writes.
@@ -236,6 +268,7 @@ fn solve_round(
     objective: &dyn Objective,
     ch: &Choices,
     settings: &RefineSettings,
+    blocks: Option<&[u32]>,
 ) -> Result<Option<RoundStep>, RefineError> {
     let (s, layout, delta) = (lin.s(), lin.layout, lin.delta);
     let nv = layout.n_vars();
@@ -267,7 +300,14 @@ fn solve_round(
     let (n, rows) = (socp.n, socp.rows);
     let slack_q = socp.q[nv..].to_vec();
     let local = socp.local_rows_with_norms();
-    let sol = ClarabelSolver.solve(p, socp)?;
+    let sol = match blocks.map(|b| split_program(&p, &socp, b)) {
+        Some(Ok(parts)) => {
+            drop((p, socp));
+            solve_split(&ClarabelSolver, n, rows, parts)?
+        }
+        // not separable (a custom objective's curvature across agents): whole
+        _ => ClarabelSolver.solve(p, socp)?,
+    };
     let usable = match sol.status {
         ConicStatus::Solved => true,
         // stopped short of the duality-gap tolerance at a primal-feasible point (on the
@@ -287,7 +327,11 @@ fn solve_round(
     }
     let v = &sol.x;
     let max_slack = v[nv..].iter().copied().fold(0.0, f64::max);
-    let local_dual = Socp::local_dual_bound(&local, &sol.z) / gradient_scale(grad).max(1.0);
+    let scale = gradient_scale(grad).max(1.0);
+    if blocks.is_some() && std::env::var_os("COPLAN_TRACE_REFINE").is_some() {
+        eprintln!("refine: split SOCP, split rows' multipliers {:.1e} (relative), objective {:.6e}, {} iterations at most", sol.split_dual / scale, sol.objective, sol.iterations);
+    }
+    let local_dual = (Socp::local_dual_bound(&local, &sol.z) + sol.split_dual) / scale;
     // the model's objective change: the SOCP's objective less the slacks' cost
     let slack_cost: f64 = (nv..n).map(|c| slack_q[c - nv] * v[c]).sum();
     Ok(Some(RoundStep {
@@ -296,7 +340,29 @@ fn solve_round(
         model_decrease: slack_cost - sol.objective,
         slack_cost,
         local_dual,
+        whole: sol.split_dual / scale <= CERTIFIED_LOCAL_DUAL,
     }))
+}
+
+/// The block of each free column under `decomposition`: its agent's index among the moving
+/// agents, or `None` to solve every SOCP whole (`Auto`: fewer than
+/// [`PER_AGENT_MIN_VARIABLES`] free variables or fewer than two moving agents).
+fn agent_blocks(free: &FreePoints, decomposition: Decomposition) -> Option<Vec<u32>> {
+    let mut blocks = vec![NO_BLOCK; free.n_vars()];
+    let mut moving = 0u32;
+    let mut last_agent = usize::MAX;
+    for (p, c) in free.columns() {
+        if p.agent != last_agent {
+            (last_agent, moving) = (p.agent, moving + 1);
+        }
+        blocks[c..c + free.dim()].fill(moving - 1);
+    }
+    let split = match decomposition {
+        Decomposition::Coupled => false,
+        Decomposition::PerAgent => moving >= 2,
+        Decomposition::Auto => moving >= 2 && free.n_vars() >= PER_AGENT_MIN_VARIABLES,
+    };
+    split.then_some(blocks)
 }
 
 /// Refines `positions` (agent-major, start and goal included) under the choices `ch`.
@@ -323,6 +389,8 @@ pub fn refine(
         violation_sum: viol.sum,
         stationary: false,
         certified: false,
+        per_agent_solves: 0,
+        whole_solves: 0,
     };
     if s.steps < 2 {
         out.stationary = true;
@@ -339,7 +407,13 @@ pub fn refine(
         fixed_violation: settings.moving_agents.as_deref().map_or(0.0, |moving| {
             replan::fixed_violation(problem, &x, ch, settings.reachability, moving)
         }),
+        blocks: None,
+        solves: Default::default(),
         trace: std::env::var_os("COPLAN_TRACE_REFINE").is_some(),
+    };
+    let run = Refinement {
+        blocks: agent_blocks(&run.free, settings.decomposition),
+        ..run
     };
     let mut at = Current {
         trial: x.clone(),
@@ -356,6 +430,7 @@ pub fn refine(
     out.objective = at.value;
     out.max_slack = at.viol.max;
     out.violation_sum = at.viol.sum;
+    (out.per_agent_solves, out.whole_solves) = run.solves.get();
     Ok(out)
 }
 
@@ -368,6 +443,10 @@ struct Refinement<'a> {
     free: FreePoints,
     /// The largest violation of a constraint of agents that do not move.
     fixed_violation: f64,
+    /// The block (moving agent) of each free column when the SOCPs are split per agent.
+    blocks: Option<Vec<u32>>,
+    /// SOCPs solved so far: split per agent, whole.
+    solves: std::cell::Cell<(usize, usize)>,
     trace: bool,
 }
 
@@ -396,10 +475,23 @@ impl Refinement<'_> {
             let flag = settings.stop.as_ref();
             flag.is_some_and(|f| f.load(std::sync::atomic::Ordering::Relaxed))
         };
+        // after a split step that met the stopping test without being the whole SOCP's
+        // optimum, the next round is solved whole (it confirms the stop or moves on)
+        let mut whole_next = false;
         while rounds < settings.max_rounds && failures < 3 && !stopped() {
             rounds += 1;
             let t_round = std::time::Instant::now();
-            let solved = self.round(&at.x, &at.grad, delta, at.viol.max)?;
+            let split = self.blocks.is_some() && !std::mem::take(&mut whole_next);
+            let small = settings.rel_tol * at.value.abs().max(1e-12);
+            let mut solved = self.round(&at.x, &at.grad, delta, at.viol.max, split)?;
+            if solved
+                .as_ref()
+                .is_some_and(|step| !step.whole && step.model_decrease <= small)
+            {
+                // the split promises (almost) nothing, but the whole SOCP may: the split
+                // would stop here (stationary or stale), so the round is solved whole
+                solved = self.round(&at.x, &at.grad, delta, at.viol.max, false)?;
+            }
             let Some(step) = solved else {
                 // the interior-point solver gave up (e.g. a start that breaks a constraint
                 // without slack by more than the trust region can repair): a smaller step
@@ -408,7 +500,6 @@ impl Refinement<'_> {
                 continue;
             };
             failures = 0;
-            let small = settings.rel_tol * at.value.abs().max(1e-12);
             if self.settled(&at.viol) && step.model_decrease <= small {
                 // a feasible point where the model itself promises less than the stopping
                 // test's decrease: stationary (more rounds would be rejected at rounding level)
@@ -451,9 +542,10 @@ impl Refinement<'_> {
                         );
                     }
                     let certified = self.feasible(&at.viol) && self.certifies(&step);
-                    if stationary || certified {
+                    if certified || (stationary && step.whole) {
                         return Ok(stop(rounds, true, certified));
                     }
+                    whole_next = stationary;
                 }
                 None => {
                     // the model overestimated the decrease (a nonquadratic objective): shrink
@@ -502,6 +594,7 @@ impl Refinement<'_> {
         grad: &[Vec3],
         delta: f64,
         shortfall: f64,
+        split: bool,
     ) -> Result<Option<RoundStep>, RefineError> {
         let (s, ch, settings) = (self.problem.scenario, self.ch, self.settings);
         let motion = s.agents.iter().map(|a| a.vmax).fold(0.0, f64::max) * s.dt;
@@ -523,7 +616,15 @@ impl Refinement<'_> {
                 near: if attempt < 2 { near.min(reach) } else { reach },
                 forced: &forced,
             };
-            let Some(step) = solve_round(&model, grad, self.objective, ch, settings)? else {
+            let blocks = self.blocks.as_deref().filter(|_| split);
+            let (per_agent, whole) = self.solves.get();
+            self.solves.set(if blocks.is_some() {
+                (per_agent + 1, whole)
+            } else {
+                (per_agent, whole + 1)
+            });
+            let Some(step) = solve_round(&model, grad, self.objective, ch, settings, blocks)?
+            else {
                 return Ok(None);
             };
             if model.near >= model.reach() {
@@ -675,6 +776,8 @@ mod tests {
                 settings: &settings,
                 free: FreePoints::all(&s),
                 fixed_violation: 0.0,
+                blocks: None,
+                solves: Default::default(),
                 trace: false,
             };
             let forced = Forced::default();
@@ -688,14 +791,15 @@ mod tests {
                 forced: &forced,
             };
             full.near = full.reach();
-            let Some(full) = solve_round(&full, &grad, &objective, &ch, &settings).unwrap() else {
+            let Some(full) = solve_round(&full, &grad, &objective, &ch, &settings, None).unwrap()
+            else {
                 continue;
             };
             // the first attempt's rows as far as a few steps of motion, then as far as twice
             // the start's largest violation
             let shortfall = violations(&problem, &x, &ch, true).max;
             for shortfall in [0.0, shortfall] {
-                let Some(lazy) = run.round(&x, &grad, delta, shortfall).unwrap() else {
+                let Some(lazy) = run.round(&x, &grad, delta, shortfall, false).unwrap() else {
                     continue;
                 };
                 let (d_lazy, d_full) = (&lazy.d, &full.d);
@@ -724,5 +828,83 @@ mod tests {
             }
         }
         assert!(compared >= 6, "only {compared} rounds solved");
+    }
+
+    /// On the refinement's own rounds (the balanced straight-route start of generated
+    /// scenarios of every family with at least two agents), the step of the SOCP split per
+    /// agent is no better than the whole SOCP's (an inner approximation: the split meets the
+    /// whole program's rows), and where the split rows carry no multiplier (`whole`) it is the
+    /// whole SOCP's step.
+    #[test]
+    fn the_per_agent_round_is_an_inner_step_and_the_whole_step_when_its_split_rows_are_free() {
+        let (mut whole_steps, mut inner_steps) = (0, 0);
+        for (family, seed) in Family::ALL
+            .iter()
+            .flat_map(|&f| (0..4).map(move |k| (f, k)))
+        {
+            let g = generate(family, seed);
+            let s = Scenario::from_str(&g.toml, "generated.toml", false).unwrap();
+            if s.agents.len() < 2 || s.steps < 2 {
+                continue;
+            }
+            let problem = Problem::new(&s);
+            let routes = crate::solve::guess::initial_guess(&problem);
+            let planted: Vec<Vec3> = g.planted.concat();
+            for x in [routes, planted] {
+                let ch = crate::solve::choices::balanced_choices(&s);
+                let objective = crate::objective::length::SquaredLength {
+                    weight: 1.0,
+                    n_agents: s.agents.len(),
+                    steps: s.steps,
+                };
+                let mut grad = vec![Vec3::zeros(); x.len()];
+                objective.value_gradient(&x, &mut grad);
+                let settings = penalty_scaled(&s, &RefineSettings::default(), &grad, 0.0);
+                let free = FreePoints::all(&s);
+                let blocks = agent_blocks(&free, Decomposition::PerAgent).unwrap();
+                let forced = Forced::default();
+                let mut model = Linearization {
+                    problem: &problem,
+                    layout: &free,
+                    x0: &x,
+                    delta: settings.trust_fraction * s.world_size(),
+                    slack_weight: settings.slack_weight,
+                    near: 0.0,
+                    forced: &forced,
+                };
+                model.near = model.reach();
+                let solve = |blocks| {
+                    solve_round(&model, &grad, &objective, &ch, &settings, blocks).unwrap()
+                };
+                let (Some(whole), Some(split)) = (solve(None), solve(Some(&blocks))) else {
+                    continue;
+                };
+                // the SOCP's objective: the model's change plus the slacks' cost
+                let cost = |st: &RoundStep| st.slack_cost - st.model_decrease;
+                let tol = 1e-6 * (1.0 + cost(&whole).abs() + whole.model_decrease.abs());
+                assert!(
+                    cost(&split) >= cost(&whole) - tol,
+                    "{family:?} {seed}: the split's SOCP objective {} is below the whole's {}",
+                    cost(&split),
+                    cost(&whole)
+                );
+                assert!(whole.whole);
+                if split.whole {
+                    assert!(
+                        (cost(&split) - cost(&whole)).abs() <= tol,
+                        "{family:?} {seed}: free split rows, but objective {} against {}",
+                        cost(&split),
+                        cost(&whole)
+                    );
+                    whole_steps += 1;
+                } else {
+                    inner_steps += 1;
+                }
+            }
+        }
+        assert!(
+            whole_steps >= 2 && inner_steps >= 20,
+            "{whole_steps} whole steps, {inner_steps} inner"
+        );
     }
 }

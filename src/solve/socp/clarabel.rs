@@ -91,6 +91,7 @@ impl ConicSolver for ClarabelSolver {
             iterations: solver.info.iterations,
             x: std::mem::take(&mut solver.solution.x),
             z: std::mem::take(&mut solver.solution.z),
+            split_dual: 0.0,
         };
         if std::env::var_os("COPLAN_TRACE_SOCP").is_some() {
             eprintln!(

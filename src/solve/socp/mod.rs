@@ -8,6 +8,7 @@
 
 pub mod clarabel;
 pub mod linearization;
+pub mod split;
 
 pub use self::clarabel::ClarabelSolver;
 
@@ -226,6 +227,9 @@ pub struct ConicSolution {
     pub primal_residual: f64,
     /// Interior-point iterations.
     pub iterations: u32,
+    /// `Σ |z_i| |a_i|` over the rows of a per-block split's split units ([`split`]): zero
+    /// when the program was solved whole, and when the split lost nothing.
+    pub split_dual: f64,
 }
 
 /// Why a conic solve could not be set up.
