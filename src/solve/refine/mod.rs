@@ -96,9 +96,10 @@ pub struct RefineSettings {
     /// Whether each round's SOCP is solved whole or split per agent ([`split`](crate::solve::socp::split):
     /// one program per agent, the rows that couple agents shared out, solved in parallel).
     /// `Auto` splits from [`PER_AGENT_MIN_VARIABLES`] free variables and two moving agents.
-    /// A split round whose coupling rows carry multipliers is only a feasible step, not the
-    /// whole SOCP's: where it would end the rounds (stationary, stale, or the last round) the
-    /// round is solved whole instead. Default `Auto`.
+    /// Rounds split only at points that meet every constraint (at a broken point, solved
+    /// whole). A split round whose coupling rows carry multipliers is only a feasible step, not
+    /// the whole SOCP's: where it would end the rounds (stationary) the round is solved whole
+    /// instead. Default `Auto`.
     pub decomposition: Decomposition,
 }
 
@@ -481,7 +482,12 @@ impl Refinement<'_> {
         while rounds < settings.max_rounds && failures < 3 && !stopped() {
             rounds += 1;
             let t_round = std::time::Instant::now();
-            let split = self.blocks.is_some() && !std::mem::take(&mut whole_next);
+            // split only at a point that meets every constraint: at a broken one the inner
+            // steps trade objective for slack round after round and never meet the stale test
+            // (tried: the hall's failed first start at 100 × 400 ran 13 rounds instead of 5,
+            // 22 s against 5.2 s)
+            let split =
+                self.blocks.is_some() && !std::mem::take(&mut whole_next) && self.settled(&at.viol);
             let small = settings.rel_tol * at.value.abs().max(1e-12);
             let mut solved = self.round(&at.x, &at.grad, delta, at.viol.max, split)?;
             if solved
@@ -489,7 +495,7 @@ impl Refinement<'_> {
                 .is_some_and(|step| !step.whole && step.model_decrease <= small)
             {
                 // the split promises (almost) nothing, but the whole SOCP may: the split
-                // would stop here (stationary or stale), so the round is solved whole
+                // would stop here (stationary), so the round is solved whole
                 solved = self.round(&at.x, &at.grad, delta, at.viol.max, false)?;
             }
             let Some(step) = solved else {
