@@ -96,10 +96,10 @@ pub struct RefineSettings {
     /// Whether each round's SOCP is solved whole or split per agent ([`split`](crate::solve::socp::split):
     /// one program per agent, the rows that couple agents shared out, solved in parallel).
     /// `Auto` splits from [`PER_AGENT_MIN_VARIABLES`] free variables and two moving agents.
-    /// Rounds split only at points that meet every constraint (at a broken point, solved
-    /// whole). A split round whose coupling rows carry multipliers is only a feasible step, not
-    /// the whole SOCP's: where it would end the rounds (stationary) the round is solved whole
-    /// instead. Default `Auto`.
+    /// A split round whose coupling rows carry multipliers is only a feasible step, not the
+    /// whole SOCP's: where it would end the rounds (stationary), and at a broken point where it
+    /// leaves a shortfall, the round is solved whole instead (and, in the second case, every
+    /// round until the point meets every constraint). Default `Auto`.
     pub decomposition: Decomposition,
 }
 
@@ -301,10 +301,21 @@ fn solve_round(
     let (n, rows) = (socp.n, socp.rows);
     let slack_q = socp.q[nv..].to_vec();
     let local = socp.local_rows_with_norms();
+    let t_split = std::time::Instant::now();
     let sol = match blocks.map(|b| split_program(&p, &socp, b)) {
         Some(Ok(parts)) => {
+            let t_split = t_split.elapsed().as_secs_f64();
             drop((p, socp));
-            solve_split(&ClarabelSolver, n, rows, parts)?
+            let t_solve = std::time::Instant::now();
+            let sol = solve_split(&ClarabelSolver, n, rows, parts)?;
+            if std::env::var_os("COPLAN_TRACE_REFINE").is_some() {
+                eprintln!(
+                    "refine: split {:.3} s, parts solved {:.3} s",
+                    t_split,
+                    t_solve.elapsed().as_secs_f64()
+                );
+            }
+            sol
         }
         // not separable (a custom objective's curvature across agents): whole
         _ => ClarabelSolver.solve(p, socp)?,
@@ -479,23 +490,26 @@ impl Refinement<'_> {
         // after a split step that met the stopping test without being the whole SOCP's
         // optimum, the next round is solved whole (it confirms the stop or moves on)
         let mut whole_next = false;
+        // set when a split round had to be solved whole: the later rounds are solved whole (a
+        // point where the split falls short once, at a broken point or where the slacks of
+        // coupled rows dominate its program, is one where it falls short again; the hall at
+        // 100 × 400 paid a split solve a round for nothing)
+        let mut whole_from_now = false;
         while rounds < settings.max_rounds && failures < 3 && !stopped() {
             rounds += 1;
             let t_round = std::time::Instant::now();
-            // split only at a point that meets every constraint: at a broken one the inner
-            // steps trade objective for slack round after round and never meet the stale test
-            // (tried: the hall's failed first start at 100 × 400 ran 13 rounds instead of 5,
-            // 22 s against 5.2 s)
+            let settled = self.settled(&at.viol);
             let split =
-                self.blocks.is_some() && !std::mem::take(&mut whole_next) && self.settled(&at.viol);
+                self.blocks.is_some() && !std::mem::take(&mut whole_next) && !whole_from_now;
             let small = settings.rel_tol * at.value.abs().max(1e-12);
             let mut solved = self.round(&at.x, &at.grad, delta, at.viol.max, split)?;
-            if solved
-                .as_ref()
-                .is_some_and(|step| !step.whole && step.model_decrease <= small)
-            {
-                // the split promises (almost) nothing, but the whole SOCP may: the split
-                // would stop here (stationary), so the round is solved whole
+            if solved.as_ref().is_some_and(|step| {
+                !step.whole
+                    && (step.model_decrease <= small || self.leaves_shortfall(settled, step))
+            }) {
+                // the split promises (almost) nothing, or leaves a broken point broken, where
+                // the whole SOCP may do better: the round is solved whole
+                whole_from_now = true;
                 solved = self.round(&at.x, &at.grad, delta, at.viol.max, false)?;
             }
             let Some(step) = solved else {
@@ -563,6 +577,19 @@ impl Refinement<'_> {
             }
         }
         Ok(stop(rounds, false, false))
+    }
+
+    /// Whether a split `step` from a broken point (`settled` false) leaves any shortfall (a
+    /// slack above the stopping tests' precision). A broken point is where the split falls
+    /// short of the whole SOCP: the whole one may mend a shortfall by moving the partners of an
+    /// agent, which the split holds to their halves. Measured (BENCHMARKS.md, session 23):
+    /// splitting every round made the hall's failed first start at 100 × 400 run 13 rounds a
+    /// team instead of 5 (22.2 s against 5.2 s; its split steps traded objective for slack and
+    /// never met the stale test), and a split step that only lowered the shortfall, accepted,
+    /// gave a worse timed guess (19.2 s).
+    fn leaves_shortfall(&self, settled: bool, step: &RoundStep) -> bool {
+        let precision = 1e-7 * self.problem.scenario.world_size().max(1.0);
+        !settled && step.max_slack > precision
     }
 
     /// Whether `step`, from a point that breaks constraints, is the round map's fixed point:
