@@ -124,9 +124,12 @@ impl FieldUncertainty {
         self.cells.len()
     }
 
-    /// The cells within the cut-off of `p`, with `(index, d, w, w')`.
+    /// The cells within the cut-off of `p`, with `(index, d, w, w')`. One division per cell
+    /// (`1/den`; `1/r_c²` once per call): the four divisions it took were most of the
+    /// objective's cost in the paper scenario's ADMM.
     fn near(&self, p: &Vec3, mut f: impl FnMut(usize, Vec3, f64, f64)) {
         let r = self.cutoff;
+        let inv_r2 = 1.0 / (r * r);
         let ix0 = (((p.x - r - self.origin.x) / self.cell).floor().max(0.0)) as usize;
         let iy0 = (((p.y - r - self.origin.y) / self.cell).floor().max(0.0)) as usize;
         let ix1 = ((((p.x + r - self.origin.x) / self.cell).ceil()).max(0.0) as usize).min(self.nx);
@@ -142,13 +145,13 @@ impl FieldUncertainty {
                 if d2 >= r * r {
                     continue;
                 }
-                let t = 1.0 - d2 / (r * r);
+                let t = 1.0 - d2 * inv_r2;
                 let tau = t * t;
-                let den = self.noise_floor + self.noise_growth * d2;
-                let w = tau / den;
+                let inv_den = 1.0 / (self.noise_floor + self.noise_growth * d2);
+                let w = tau * inv_den;
                 // dw/d(d) / d, so that ∇_p w = (dw/dd / d) (p − c)
-                let dtau_over_d = -4.0 * t / (r * r);
-                let dw_over_d = dtau_over_d / den - 2.0 * self.noise_growth * tau / (den * den);
+                let dtau_over_d = -4.0 * t * inv_r2;
+                let dw_over_d = (dtau_over_d - 2.0 * self.noise_growth * w) * inv_den;
                 f(c, diff, w, dw_over_d);
             }
         }
