@@ -313,15 +313,16 @@ fn export_writes_csv_rows_and_ros_paths_at_every_step() {
     }
 }
 
-/// `--decomposition` picks how ADMM's x-update runs and the plan's `solver.decomposition` says
-/// which ran: both give a secure plan of the paper scenario, and `auto` keeps it coupled (three
-/// agents, 177 variables: below the size where the split pays).
+/// `--decomposition` picks how ADMM's x-update and the refinement's SOCPs run, and the plan's
+/// `solver.decomposition` and `solver.refinement_decomposition` say which ran: every choice
+/// gives a secure plan of the paper scenario, and `auto` keeps it coupled (three agents, 177
+/// variables: below the size where the split pays).
 #[test]
 fn the_decomposition_option_is_reported_in_the_solver_block() {
-    for (arg, expected) in [
-        ("coupled", "coupled"),
-        ("per-agent", "per_agent"),
-        ("auto", "coupled"),
+    for (arg, expected, refinement) in [
+        ("coupled", "coupled", "coupled"),
+        ("per-agent", "per_agent", "per_agent"),
+        ("auto", "coupled", "coupled"),
     ] {
         let out = tmp(&format!("decomposition-{arg}.json"));
         let o = coplan(&[
@@ -336,6 +337,10 @@ fn the_decomposition_option_is_reported_in_the_solver_block() {
         let plan: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
         assert_eq!(plan["solver"]["decomposition"], expected, "{arg}");
+        assert_eq!(
+            plan["solver"]["refinement_decomposition"], refinement,
+            "{arg}"
+        );
         assert_eq!(plan["solver"]["verdict"], "secure", "{arg}");
         std::fs::remove_file(&out).ok();
     }

@@ -53,7 +53,8 @@ __all__ = [
 PathLike = Union[str, "os.PathLike[str]"]
 #: The reachability map of :func:`plan` (``coplan plan --formulation``).
 Formulation = Literal["paper", "focal"]
-#: How ADMM's x-update treats the agents (``coplan plan --decomposition``).
+#: How ADMM's x-update and the refinement's SOCPs treat the agents (``coplan plan
+#: --decomposition``).
 Decomposition = Literal["auto", "coupled", "per_agent"]
 
 
