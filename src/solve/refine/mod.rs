@@ -227,6 +227,18 @@ impl Refined {
 /// after which [`Refinement::rounds`] gives up.
 const STALE_ROUNDS: usize = 5;
 
+/// Which rounds [`Refinement::round_split_first`] tries split per agent.
+struct SplitState {
+    /// After a split step that met the stopping test without being the whole SOCP's optimum,
+    /// the next round is solved whole (it confirms the stop or moves on).
+    whole_next: bool,
+    /// Set when a split round had to be solved whole (and when the SOCPs are never split):
+    /// the later rounds are solved whole. A point where the split falls short once, at a
+    /// broken point or where the coupled rows bind, is one where it falls short again (the
+    /// hall at 100 × 400 paid a split solve a round for nothing).
+    whole_from_now: bool,
+}
+
 /// How [`Refinement::rounds`] ended.
 struct Stop {
     rounds: usize,
@@ -487,32 +499,15 @@ impl Refinement<'_> {
             let flag = settings.stop.as_ref();
             flag.is_some_and(|f| f.load(std::sync::atomic::Ordering::Relaxed))
         };
-        // after a split step that met the stopping test without being the whole SOCP's
-        // optimum, the next round is solved whole (it confirms the stop or moves on)
-        let mut whole_next = false;
-        // set when a split round had to be solved whole: the later rounds are solved whole (a
-        // point where the split falls short once, at a broken point or where the slacks of
-        // coupled rows dominate its program, is one where it falls short again; the hall at
-        // 100 × 400 paid a split solve a round for nothing)
-        let mut whole_from_now = false;
+        let mut split = SplitState {
+            whole_next: false,
+            whole_from_now: self.blocks.is_none(),
+        };
         while rounds < settings.max_rounds && failures < 3 && !stopped() {
             rounds += 1;
             let t_round = std::time::Instant::now();
-            let settled = self.settled(&at.viol);
-            let split =
-                self.blocks.is_some() && !std::mem::take(&mut whole_next) && !whole_from_now;
             let small = settings.rel_tol * at.value.abs().max(1e-12);
-            let mut solved = self.round(&at.x, &at.grad, delta, at.viol.max, split)?;
-            if solved.as_ref().is_some_and(|step| {
-                !step.whole
-                    && (step.model_decrease <= small || self.leaves_shortfall(settled, step))
-            }) {
-                // the split promises (almost) nothing, or leaves a broken point broken, where
-                // the whole SOCP may do better: the round is solved whole
-                whole_from_now = true;
-                solved = self.round(&at.x, &at.grad, delta, at.viol.max, false)?;
-            }
-            let Some(step) = solved else {
+            let Some(step) = self.round_split_first(at, delta, small, &mut split)? else {
                 // the interior-point solver gave up (e.g. a start that breaks a constraint
                 // without slack by more than the trust region can repair): a smaller step
                 failures += 1;
@@ -565,7 +560,7 @@ impl Refinement<'_> {
                     if certified || (stationary && step.whole) {
                         return Ok(stop(rounds, true, certified));
                     }
-                    whole_next = stationary;
+                    split.whole_next = stationary;
                 }
                 None => {
                     // the model overestimated the decrease (a nonquadratic objective): shrink
@@ -577,6 +572,32 @@ impl Refinement<'_> {
             }
         }
         Ok(stop(rounds, false, false))
+    }
+
+    /// One round's step, split per agent when `split` allows it ([`SplitState`]), else
+    /// whole. A split step that promises less than `small` (the stopping test's decrease), or
+    /// that leaves a broken point with a shortfall ([`Refinement::leaves_shortfall`]), is
+    /// solved again whole, and the later rounds are solved whole.
+    fn round_split_first(
+        &self,
+        at: &Current,
+        delta: f64,
+        small: f64,
+        split: &mut SplitState,
+    ) -> Result<Option<RoundStep>, RefineError> {
+        let settled = self.settled(&at.viol);
+        let try_split = !std::mem::take(&mut split.whole_next) && !split.whole_from_now;
+        let solved = self.round(&at.x, &at.grad, delta, at.viol.max, try_split)?;
+        let falls_short = |step: &RoundStep| {
+            !step.whole && (step.model_decrease <= small || self.leaves_shortfall(settled, step))
+        };
+        if !solved.as_ref().is_some_and(falls_short) {
+            return Ok(solved);
+        }
+        // the split promises (almost) nothing, or leaves a broken point broken, where the
+        // whole SOCP may do better
+        split.whole_from_now = true;
+        self.round(&at.x, &at.grad, delta, at.viol.max, false)
     }
 
     /// Whether a split `step` from a broken point (`settled` false) leaves any shortfall (a

@@ -453,6 +453,7 @@ pub fn solve_split<S: ConicSolver>(
 mod tests {
     use super::*;
     use crate::solve::socp::{Affine, ClarabelSolver};
+    use rand::rngs::StdRng;
     use rand::{Rng, SeedableRng};
 
     /// A random program over `blocks` blocks of `per_block` columns: a strictly convex
@@ -460,7 +461,7 @@ mod tests {
     /// over one to three blocks (about a third coupled), and slacks like the refinement's
     /// (cost, `σ ≥ 0`, some bounded), with constants that `v = 0` meets, some of them tightly.
     fn random_program(
-        rng: &mut rand::rngs::StdRng,
+        rng: &mut StdRng,
         blocks: usize,
         per_block: usize,
     ) -> (Quadratic, Socp, Vec<u32>) {
@@ -478,8 +479,6 @@ mod tests {
             p.i.push(c);
             p.j.push(c);
             p.v.push(rng.random_range(0.1..2.0));
-        }
-        for c in 0..nv {
             for sign in [1.0, -1.0] {
                 socp.nonpositive(&Affine {
                     terms: vec![(c, sign)],
@@ -487,76 +486,88 @@ mod tests {
                 });
             }
         }
-        let columns_of = |rng: &mut rand::rngs::StdRng| {
-            let k = if blocks >= 2 && rng.random_bool(0.35) {
-                rng.random_range(2..=blocks.min(3))
-            } else {
-                1
-            };
-            let first = rng.random_range(0..blocks);
-            let mut terms = Vec::new();
-            for b in 0..k {
-                let block = (first + b) % blocks;
-                for _ in 0..rng.random_range(1..=3) {
-                    let c = block * per_block + rng.random_range(0..per_block);
-                    terms.push((c, rng.random_range(-1.0..1.0)));
-                }
-            }
-            terms
-        };
+        let shape = (blocks, per_block);
         for _ in 0..3 * blocks {
-            let terms = columns_of(rng);
-            // tight (0) or loose
-            let constant = if rng.random_bool(0.3) {
-                0.0
-            } else {
-                -rng.random_range(0.0..0.5)
-            };
-            if rng.random_bool(0.3) {
-                let sigma = socp.slack(rng.random_range(5.0..20.0));
-                let mut terms = terms;
-                terms.push((sigma, -1.0));
-                socp.nonpositive(&Affine {
-                    terms,
-                    constant: constant + 0.2,
-                });
-                socp.nonpositive_local(&Affine {
-                    terms: vec![(sigma, 1.0)],
-                    constant: -0.2,
-                });
-                socp.nonpositive(&Affine {
-                    terms: vec![(sigma, -1.0)],
-                    constant: 0.0,
-                });
-            } else {
-                socp.nonpositive(&Affine { terms, constant });
-            }
+            random_orthant_row(rng, shape, &mut socp);
         }
         for _ in 0..2 * blocks {
-            let es: Vec<Affine> = (0..rng.random_range(1..=3))
-                .map(|_| Affine {
-                    terms: columns_of(rng),
-                    constant: rng.random_range(-0.3..0.3),
-                })
-                .collect();
-            let norm = es
-                .iter()
-                .map(|e| e.constant * e.constant)
-                .sum::<f64>()
-                .sqrt();
-            let t = Affine {
-                terms: Vec::new(),
-                constant: norm
-                    + if rng.random_bool(0.3) {
-                        0.0
-                    } else {
-                        rng.random_range(0.0..0.5)
-                    },
-            };
-            socp.cone(&t, &es);
+            random_cone(rng, shape, &mut socp);
         }
         p.n = socp.n;
         (p, socp, block_of)
+    }
+
+    /// Random terms over one block, or (a third of the time) over two or three.
+    fn random_terms(rng: &mut StdRng, (blocks, per_block): (usize, usize)) -> Vec<(usize, f64)> {
+        let k = if blocks >= 2 && rng.random_bool(0.35) {
+            rng.random_range(2..=blocks.min(3))
+        } else {
+            1
+        };
+        let first = rng.random_range(0..blocks);
+        let mut terms = Vec::new();
+        for b in 0..k {
+            let block = (first + b) % blocks;
+            for _ in 0..rng.random_range(1..=3) {
+                let c = block * per_block + rng.random_range(0..per_block);
+                terms.push((c, rng.random_range(-1.0..1.0)));
+            }
+        }
+        terms
+    }
+
+    /// An orthant row that `v = 0` meets, tightly or not, some with a bounded slack (its row
+    /// `σ ≤ 0.2`, local, and `σ ≥ 0`) like the refinement's.
+    fn random_orthant_row(rng: &mut StdRng, shape: (usize, usize), socp: &mut Socp) {
+        let mut terms = random_terms(rng, shape);
+        let constant = if rng.random_bool(0.3) {
+            0.0
+        } else {
+            -rng.random_range(0.0..0.5)
+        };
+        if !rng.random_bool(0.3) {
+            socp.nonpositive(&Affine { terms, constant });
+            return;
+        }
+        let sigma = socp.slack(rng.random_range(5.0..20.0));
+        terms.push((sigma, -1.0));
+        socp.nonpositive(&Affine {
+            terms,
+            constant: constant + 0.2,
+        });
+        socp.nonpositive_local(&Affine {
+            terms: vec![(sigma, 1.0)],
+            constant: -0.2,
+        });
+        socp.nonpositive(&Affine {
+            terms: vec![(sigma, -1.0)],
+            constant: 0.0,
+        });
+    }
+
+    /// A cone `|e| ≤ t` that `v = 0` meets, tightly or not.
+    fn random_cone(rng: &mut StdRng, shape: (usize, usize), socp: &mut Socp) {
+        let es: Vec<Affine> = (0..rng.random_range(1..=3))
+            .map(|_| Affine {
+                terms: random_terms(rng, shape),
+                constant: rng.random_range(-0.3..0.3),
+            })
+            .collect();
+        let norm = es
+            .iter()
+            .map(|e| e.constant * e.constant)
+            .sum::<f64>()
+            .sqrt();
+        let room = if rng.random_bool(0.3) {
+            0.0
+        } else {
+            rng.random_range(0.0..0.5)
+        };
+        let t = Affine {
+            terms: Vec::new(),
+            constant: norm + room,
+        };
+        socp.cone(&t, &es);
     }
 
     fn objective_at(p: &Quadratic, socp: &Socp, x: &[f64]) -> f64 {
@@ -573,7 +584,7 @@ mod tests {
     #[test]
     fn the_split_solution_meets_the_whole_program_and_is_its_optimum_when_its_split_rows_are_free()
     {
-        let mut rng = rand::rngs::StdRng::seed_from_u64(2026);
+        let mut rng = StdRng::seed_from_u64(2026);
         let (mut exact, mut inexact) = (0, 0);
         for case in 0..300 {
             let blocks = rng.random_range(1..=5);
