@@ -95,7 +95,9 @@ pub struct RefineSettings {
     pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
     /// Whether each round's SOCP is solved whole or split per agent ([`split`](crate::solve::socp::split):
     /// one program per agent, the rows that couple agents shared out, solved in parallel).
-    /// `Auto` splits from [`PER_AGENT_MIN_VARIABLES`] free variables and two moving agents.
+    /// `Auto` splits from [`PER_AGENT_MIN_VARIABLES`] free variables and two moving agents,
+    /// when the objective's quadratic model is exact (`length`; not `exploration`, whose
+    /// capped rounds the split's smaller steps would cost objective).
     /// A split round whose coupling rows carry multipliers is only a feasible step, not the
     /// whole SOCP's: where it would end the rounds (stationary), and at a broken point where it
     /// leaves a shortfall, the round is solved whole instead (and, in the second case, every
@@ -370,8 +372,19 @@ fn solve_round(
 
 /// The block of each free column under `decomposition`: its agent's index among the moving
 /// agents, or `None` to solve every SOCP whole (`Auto`: fewer than
-/// [`PER_AGENT_MIN_VARIABLES`] free variables or fewer than two moving agents).
-fn agent_blocks(free: &FreePoints, decomposition: Decomposition) -> Option<Vec<u32>> {
+/// [`PER_AGENT_MIN_VARIABLES`] free variables, fewer than two moving agents, or an objective
+/// whose quadratic model is inexact, `exact_model` false).
+///
+/// Why not the inexact objectives: their rounds are capped (exploration: 8), and the split's
+/// inner steps make less progress a round. On the 34 corpus seeds of the exploration family,
+/// the refinement split per agent (ADMM coupled) gave objectives a median 11 % higher (up to
+/// 72 %); on the 340 scenarios of the other families, 338 within 0.1 % of the whole rounds'
+/// and every plan secure (BENCHMARKS.md, session 23).
+fn agent_blocks(
+    free: &FreePoints,
+    decomposition: Decomposition,
+    exact_model: bool,
+) -> Option<Vec<u32>> {
     let mut blocks = vec![NO_BLOCK; free.n_vars()];
     let mut moving = 0u32;
     let mut last_agent = usize::MAX;
@@ -384,7 +397,9 @@ fn agent_blocks(free: &FreePoints, decomposition: Decomposition) -> Option<Vec<u
     let split = match decomposition {
         Decomposition::Coupled => false,
         Decomposition::PerAgent => moving >= 2,
-        Decomposition::Auto => moving >= 2 && free.n_vars() >= PER_AGENT_MIN_VARIABLES,
+        Decomposition::Auto => {
+            moving >= 2 && free.n_vars() >= PER_AGENT_MIN_VARIABLES && exact_model
+        }
     };
     split.then_some(blocks)
 }
@@ -436,7 +451,11 @@ pub fn refine(
         trace: std::env::var_os("COPLAN_TRACE_REFINE").is_some(),
     };
     let run = Refinement {
-        blocks: agent_blocks(&run.free, settings.decomposition),
+        blocks: agent_blocks(
+            &run.free,
+            settings.decomposition,
+            objective.exact_quadratic_model(),
+        ),
         ..run
     };
     let mut at = Current {
@@ -915,7 +934,7 @@ mod tests {
                 objective.value_gradient(&x, &mut grad);
                 let settings = penalty_scaled(&s, &RefineSettings::default(), &grad, 0.0);
                 let free = FreePoints::all(&s);
-                let blocks = agent_blocks(&free, Decomposition::PerAgent).unwrap();
+                let blocks = agent_blocks(&free, Decomposition::PerAgent, true).unwrap();
                 let forced = Forced::default();
                 let mut model = Linearization {
                     problem: &problem,
@@ -960,5 +979,29 @@ mod tests {
             whole_steps >= 2 && inner_steps >= 20,
             "{whole_steps} whole steps, {inner_steps} inner"
         );
+    }
+
+    /// `Auto` splits a large fleet's SOCPs per agent for `length` but not for an inexact
+    /// model, nor below [`PER_AGENT_MIN_VARIABLES`]; `PerAgent` splits whenever two agents
+    /// move, `Coupled` never; each block is one agent's columns.
+    #[test]
+    fn the_refinement_decomposition_is_chosen_from_size_and_objective() {
+        let g = generate(Family::Lanes, 0);
+        let s = Scenario::from_str(&g.toml, "generated.toml", false).unwrap();
+        let small = FreePoints::all(&s);
+        assert!(small.n_vars() < PER_AGENT_MIN_VARIABLES);
+        assert!(agent_blocks(&small, Decomposition::Auto, true).is_none());
+        assert!(agent_blocks(&small, Decomposition::Coupled, true).is_none());
+        let blocks = agent_blocks(&small, Decomposition::PerAgent, false).unwrap();
+        let per_agent = (s.steps - 1) * s.dim;
+        for (c, &b) in blocks.iter().enumerate() {
+            assert_eq!(b as usize, c / per_agent);
+        }
+        let mut large = s.clone();
+        large.steps = PER_AGENT_MIN_VARIABLES / (s.agents.len() * s.dim) + 2;
+        let large = FreePoints::all(&large);
+        assert!(large.n_vars() >= PER_AGENT_MIN_VARIABLES);
+        assert!(agent_blocks(&large, Decomposition::Auto, true).is_some());
+        assert!(agent_blocks(&large, Decomposition::Auto, false).is_none());
     }
 }
