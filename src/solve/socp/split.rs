@@ -32,9 +32,10 @@
 //! only a feasible point of the whole program, no worse than `v = 0`; the caller decides
 //! (the refinement re-solves whole where a split step would end its rounds).
 //!
-//! A program is not separable (the caller solves it whole) when `P` couples two blocks, or a
-//! slack appears in units over different sets of blocks. Units without any column are
-//! constants and are left out.
+//! A program is not separable (the caller solves it whole) when `P` couples two blocks, a
+//! slack appears in units over different sets of blocks or in none with step columns, or a
+//! step column is in no block. A unit without any column (a constant row) goes to the first
+//! block.
 
 use super::{Cone, ConicError, ConicSolution, ConicSolver, ConicStatus, Quadratic, Socp};
 use rayon::prelude::*;
@@ -51,9 +52,16 @@ pub enum NotSeparable {
     /// A slack column appears in units over different sets of blocks.
     #[error("a slack is shared by rows of different blocks")]
     SharedSlack,
-    /// A block has columns but no rows (its program could be unbounded).
+    /// A block has columns but no rows (its program could be unbounded), or there is no
+    /// step column at all.
     #[error("a block has no rows")]
     EmptyBlock,
+    /// A step column is in no block ([`NO_BLOCK`]).
+    #[error("a step column is in no block")]
+    UnassignedColumn,
+    /// A slack appears in no row with step columns.
+    #[error("a slack is in no row with step columns")]
+    LooseSlack,
 }
 
 /// One block's program, and how its columns and rows map back onto the whole program's.
@@ -147,6 +155,7 @@ impl Owners {
         n: usize,
     ) -> Result<Self, NotSeparable> {
         let nv = block_of.len();
+        let first_block = block_of.iter().copied().min().unwrap_or(0);
         let (start, entries) = rows;
         let unit_entries = |u: &Unit| &entries[start[u.first]..start[u.first + u.len]];
         // the blocks of each unit's step columns
@@ -200,7 +209,7 @@ impl Owners {
             for &(j, _) in unit_entries(u) {
                 let d = steps.slack_unit[j - nv];
                 if d == usize::MAX {
-                    continue; // a slack in no row with step columns: left out with its unit
+                    return Err(NotSeparable::LooseSlack);
                 }
                 match defined {
                     Some(e) if steps.blocks(e) != steps.blocks(d) => {
@@ -209,8 +218,11 @@ impl Owners {
                     _ => defined = Some(d),
                 }
             }
-            if let Some(d) = defined {
-                own.unit_blocks.extend_from_slice(steps.blocks(d));
+            match defined {
+                Some(d) => own.unit_blocks.extend_from_slice(steps.blocks(d)),
+                // a row without columns (a constant: a constraint among agents that do not
+                // move) goes to the first block, which keeps its feasibility whole
+                None => own.unit_blocks.push(first_block),
             }
         }
         own.unit_start.push(own.unit_blocks.len());
@@ -228,6 +240,12 @@ pub fn split_program(
     block_of: &[u32],
 ) -> Result<Vec<Part>, NotSeparable> {
     let nv = block_of.len();
+    if nv == 0 {
+        return Err(NotSeparable::EmptyBlock);
+    }
+    if block_of.contains(&NO_BLOCK) {
+        return Err(NotSeparable::UnassignedColumn);
+    }
     let n_blocks = block_of
         .iter()
         .filter(|&&b| b != NO_BLOCK)
@@ -670,6 +688,60 @@ mod tests {
             split_program(&diagonal, &socp, &block_of).unwrap_err(),
             NotSeparable::SharedSlack
         );
+    }
+
+    /// A slack in no row with step columns, or a step column in no block, cannot be split;
+    /// a row without columns goes to the first block present, so a constant that no point
+    /// meets makes the split as infeasible as the whole program.
+    #[test]
+    fn loose_slacks_unassigned_columns_and_constant_rows() {
+        let diagonal = Quadratic {
+            n: 5,
+            i: vec![0, 1, 2, 3],
+            j: vec![0, 1, 2, 3],
+            v: vec![1.0; 4],
+        };
+        let mut socp = Socp::new(4);
+        for c in 0..4 {
+            socp.nonpositive(&Affine {
+                terms: vec![(c, 1.0)],
+                constant: -1.0,
+            });
+        }
+        let mut loose = socp.clone();
+        let sigma = loose.slack(1.0);
+        loose.nonpositive(&Affine {
+            terms: vec![(sigma, -1.0)],
+            constant: 0.0,
+        });
+        let blocks = [1, 1, 2, 2];
+        assert_eq!(
+            split_program(&diagonal, &loose, &blocks).unwrap_err(),
+            NotSeparable::LooseSlack
+        );
+        let p4 = Quadratic {
+            n: 4,
+            ..diagonal.clone()
+        };
+        assert_eq!(
+            split_program(&p4, &socp, &[1, 1, NO_BLOCK, 2]).unwrap_err(),
+            NotSeparable::UnassignedColumn
+        );
+        // 0 ≤ −1: no point meets it
+        socp.nonpositive(&Affine {
+            terms: Vec::new(),
+            constant: 1.0,
+        });
+        let whole = ClarabelSolver.solve(p4.clone(), socp.clone()).unwrap();
+        let parts = split_program(&p4, &socp, &blocks).unwrap();
+        assert_eq!(parts.len(), 2);
+        assert_eq!(
+            parts[0].socp.rows, 3,
+            "the constant row is the first block's"
+        );
+        let split = solve_split(&ClarabelSolver, 4, socp.rows, parts).unwrap();
+        assert_eq!(whole.status, ConicStatus::Failed);
+        assert_eq!(split.status, ConicStatus::Failed);
     }
 
     /// Two agents' co-observation `|x_i − x_j| ≤ R` splits into balls of radius `R/2` about
