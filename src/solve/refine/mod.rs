@@ -270,9 +270,6 @@ struct RoundStep {
     /// ([`Socp::local_dual_bound`], with a split SOCP's split rows), relative to the
     /// objective's gradient scale.
     local_dual: f64,
-    /// The local rows' share without the split rows' (what a whole SOCP's certificate would
-    /// ask of the same step).
-    unsplit_local_dual: f64,
     /// Whether the step is the whole SOCP's optimum: solved whole, or split with no
     /// multiplier on the rows the split shared out (`split_dual`, relative, at most
     /// [`CERTIFIED_LOCAL_DUAL`]).
@@ -360,8 +357,7 @@ fn solve_round(
     if blocks.is_some() && std::env::var_os("COPLAN_TRACE_REFINE").is_some() {
         eprintln!("refine: split SOCP, split rows' multipliers {:.1e} (relative), objective {:.6e}, {} iterations at most", sol.split_dual / scale, sol.objective, sol.iterations);
     }
-    let unsplit_local_dual = Socp::local_dual_bound(&local, &sol.z) / scale;
-    let local_dual = unsplit_local_dual + sol.split_dual / scale;
+    let local_dual = (Socp::local_dual_bound(&local, &sol.z) + sol.split_dual) / scale;
     // the model's objective change: the SOCP's objective less the slacks' cost
     let slack_cost: f64 = (nv..n).map(|c| slack_q[c - nv] * v[c]).sum();
     Ok(Some(RoundStep {
@@ -370,7 +366,6 @@ fn solve_round(
         model_decrease: slack_cost - sol.objective,
         slack_cost,
         local_dual,
-        unsplit_local_dual,
         whole: sol.split_dual / scale <= CERTIFIED_LOCAL_DUAL,
     }))
 }
@@ -531,8 +526,7 @@ impl Refinement<'_> {
             rounds += 1;
             let t_round = std::time::Instant::now();
             let small = settings.rel_tol * at.value.abs().max(1e-12);
-            let last = rounds == settings.max_rounds;
-            let Some(step) = self.round_split_first(at, (delta, small, last), &mut split)? else {
+            let Some(step) = self.round_split_first(at, delta, small, &mut split)? else {
                 // the interior-point solver gave up (e.g. a start that breaks a constraint
                 // without slack by more than the trust region can repair): a smaller step
                 failures += 1;
@@ -600,30 +594,21 @@ impl Refinement<'_> {
     }
 
     /// One round's step, split per agent when `split` allows it ([`SplitState`]), else
-    /// whole. A split step that leaves a broken point with a shortfall
-    /// ([`Refinement::leaves_shortfall`]), or that promises less than `small` (the stopping
-    /// test's decrease) where the rounds would stop on it, is solved again whole, and the later
-    /// rounds are solved whole. In the `last` round a small split step is solved again whole
-    /// only where the whole step could be certified (the split step meets the certificate
-    /// but for the split rows): nothing else follows the last round (the timed guess's one
-    /// round: on lanes at 100 × 400 that whole solve took 2.0 s and changed nothing).
+    /// whole. A split step that promises less than `small` (the stopping test's decrease), or
+    /// that leaves a broken point with a shortfall ([`Refinement::leaves_shortfall`]), is
+    /// solved again whole, and the later rounds are solved whole.
     fn round_split_first(
         &self,
         at: &Current,
-        (delta, small, last): (f64, f64, bool),
+        delta: f64,
+        small: f64,
         split: &mut SplitState,
     ) -> Result<Option<RoundStep>, RefineError> {
         let settled = self.settled(&at.viol);
         let try_split = !std::mem::take(&mut split.whole_next) && !split.whole_from_now;
         let solved = self.round(&at.x, &at.grad, delta, at.viol.max, try_split)?;
-        let stops_short = |step: &RoundStep| {
-            let whole_may_certify = self.objective.exact_quadratic_model()
-                && step.max_slack <= CERTIFIED_SLACK
-                && step.unsplit_local_dual <= CERTIFIED_LOCAL_DUAL;
-            step.model_decrease <= small && (!last || whole_may_certify)
-        };
         let falls_short = |step: &RoundStep| {
-            !step.whole && (stops_short(step) || self.leaves_shortfall(settled, step))
+            !step.whole && (step.model_decrease <= small || self.leaves_shortfall(settled, step))
         };
         if !solved.as_ref().is_some_and(falls_short) {
             return Ok(solved);
