@@ -30,7 +30,10 @@
 //! objective is a sum over blocks (`P` is block-diagonal). It is then the whole program's
 //! optimum, unique where `P` is positive definite on the steps. Otherwise the merged point is
 //! only a feasible point of the whole program, no worse than `v = 0`; the caller decides
-//! (the refinement re-solves whole where a split step would end its rounds).
+//! (the refinement re-solves whole where a split step would end its rounds, or leaves a
+//! broken point broken). A unit of slacks alone (`σ ≥ 0`, `σ ≤ max`) is copied rather than
+//! split: each copy's multiplier stands for the whole row's (the merged dual is the largest),
+//! and only a local one counts in `split_dual`.
 //!
 //! A program is not separable (the caller solves it whole) when `P` couples two blocks, a
 //! slack appears in units over different sets of blocks or in none with step columns, or a
@@ -40,7 +43,7 @@
 use super::{Cone, ConicError, ConicSolution, ConicSolver, ConicStatus, Quadratic, Socp};
 use rayon::prelude::*;
 
-/// `block_of[c]` for a step column not in any block.
+/// `block_of[c]` for a step column not in any block (a program with one is not separable).
 pub const NO_BLOCK: u32 = u32::MAX;
 
 /// Why a program cannot be split by its blocks.
@@ -73,7 +76,8 @@ pub struct Part {
     pub p: Quadratic,
     /// The whole program's column of each of its columns (a slack copy: the slack's column).
     pub columns: Vec<usize>,
-    /// The whole program's row of each of its rows, `None` for the rows of a split unit.
+    /// The whole program's row of each of its rows, `None` for the rows of a split unit with
+    /// step columns (a copied unit of slacks alone keeps its row).
     pub rows: Vec<Option<usize>>,
     /// The rows of split units with their norms `|a_i|` (for `split_dual`).
     pub split_rows: Vec<(usize, f64)>,
