@@ -67,7 +67,7 @@ use crate::solve::choices::Choices;
 use crate::solve::constraints;
 use crate::solve::problem::{FreePoints, Problem};
 use crate::solve::socp::linearization::{quadratic_model, Forced, Linearization};
-use crate::solve::socp::split::{solve_split, split_program, NO_BLOCK};
+use crate::solve::socp::split::{solve_split, split_program};
 use crate::solve::socp::{Affine, ClarabelSolver, ConicError, ConicSolver, ConicStatus, Socp};
 
 /// Settings of the refinement, with validated defaults.
@@ -100,8 +100,8 @@ pub struct RefineSettings {
     /// capped rounds the split's smaller steps would cost objective).
     /// A split round whose coupling rows carry multipliers is only a feasible step, not the
     /// whole SOCP's: where it would end the rounds (stationary), and at a broken point where it
-    /// leaves a shortfall, the round is solved whole instead (and, in the second case, every
-    /// round until the point meets every constraint). Default `Auto`.
+    /// leaves a shortfall, the round is solved whole instead, and so is every later round.
+    /// Default `Auto`.
     pub decomposition: Decomposition,
 }
 
@@ -315,24 +315,15 @@ fn solve_round(
     let (n, rows) = (socp.n, socp.rows);
     let slack_q = socp.q[nv..].to_vec();
     let local = socp.local_rows_with_norms();
-    let t_split = std::time::Instant::now();
-    let sol = match blocks.map(|b| split_program(&p, &socp, b)) {
+    let trace = std::env::var_os("COPLAN_TRACE_REFINE").is_some();
+    let t_solve = std::time::Instant::now();
+    let (sol, split) = match blocks.map(|b| split_program(&p, &socp, b)) {
         Some(Ok(parts)) => {
-            let t_split = t_split.elapsed().as_secs_f64();
             drop((p, socp));
-            let t_solve = std::time::Instant::now();
-            let sol = solve_split(&ClarabelSolver, n, rows, parts)?;
-            if std::env::var_os("COPLAN_TRACE_REFINE").is_some() {
-                eprintln!(
-                    "refine: split {:.3} s, parts solved {:.3} s",
-                    t_split,
-                    t_solve.elapsed().as_secs_f64()
-                );
-            }
-            sol
+            (solve_split(&ClarabelSolver, n, rows, parts)?, true)
         }
         // not separable (a custom objective's curvature across agents): whole
-        _ => ClarabelSolver.solve(p, socp)?,
+        _ => (ClarabelSolver.solve(p, socp)?, false),
     };
     let usable = match sol.status {
         ConicStatus::Solved => true,
@@ -343,7 +334,7 @@ fn solve_round(
         ConicStatus::Failed => false,
     };
     if !usable {
-        if std::env::var_os("COPLAN_TRACE_REFINE").is_some() {
+        if trace {
             eprintln!(
                 "refine: the SOCP ({n} variables, {rows} rows) ended {} after {} iterations",
                 sol.detail, sol.iterations
@@ -354,8 +345,14 @@ fn solve_round(
     let v = &sol.x;
     let max_slack = v[nv..].iter().copied().fold(0.0, f64::max);
     let scale = gradient_scale(grad).max(1.0);
-    if blocks.is_some() && std::env::var_os("COPLAN_TRACE_REFINE").is_some() {
-        eprintln!("refine: split SOCP, split rows' multipliers {:.1e} (relative), objective {:.6e}, {} iterations at most", sol.split_dual / scale, sol.objective, sol.iterations);
+    if split && trace {
+        eprintln!(
+            "refine: split SOCP in {:.3} s, split rows' multipliers {:.1e} (relative), objective {:.6e}, {} iterations at most",
+            t_solve.elapsed().as_secs_f64(),
+            sol.split_dual / scale,
+            sol.objective,
+            sol.iterations
+        );
     }
     let local_dual = (Socp::local_dual_bound(&local, &sol.z) + sol.split_dual) / scale;
     // the model's objective change: the SOCP's objective less the slacks' cost
@@ -385,15 +382,9 @@ fn agent_blocks(
     decomposition: Decomposition,
     exact_model: bool,
 ) -> Option<Vec<u32>> {
-    let mut blocks = vec![NO_BLOCK; free.n_vars()];
-    let mut moving = 0u32;
-    let mut last_agent = usize::MAX;
-    for (p, c) in free.columns() {
-        if p.agent != last_agent {
-            (last_agent, moving) = (p.agent, moving + 1);
-        }
-        blocks[c..c + free.dim()].fill(moving - 1);
-    }
+    // the moving agents' columns are consecutive, `per_agent` each
+    let per_agent = free.steps().saturating_sub(1) * free.dim();
+    let moving = free.n_vars() / per_agent.max(1);
     let split = match decomposition {
         Decomposition::Coupled => false,
         Decomposition::PerAgent => moving >= 2,
@@ -401,7 +392,7 @@ fn agent_blocks(
             moving >= 2 && free.n_vars() >= PER_AGENT_MIN_VARIABLES && exact_model
         }
     };
-    split.then_some(blocks)
+    split.then(|| (0..free.n_vars()).map(|c| (c / per_agent) as u32).collect())
 }
 
 /// Refines `positions` (agent-major, start and goal included) under the choices `ch`.
@@ -435,28 +426,25 @@ pub fn refine(
         out.stationary = true;
         return Ok(out);
     }
+    let free = FreePoints::of_agents(s, settings.moving_agents.as_deref());
     let run = Refinement {
         problem,
         objective,
         ch,
         settings,
-        free: FreePoints::of_agents(s, settings.moving_agents.as_deref()),
         // what the agents that do not move break, no round can mend: the stopping test
         // allows it
         fixed_violation: settings.moving_agents.as_deref().map_or(0.0, |moving| {
             replan::fixed_violation(problem, &x, ch, settings.reachability, moving)
         }),
-        blocks: None,
-        solves: Default::default(),
-        trace: std::env::var_os("COPLAN_TRACE_REFINE").is_some(),
-    };
-    let run = Refinement {
         blocks: agent_blocks(
-            &run.free,
+            &free,
             settings.decomposition,
             objective.exact_quadratic_model(),
         ),
-        ..run
+        free,
+        solves: Default::default(),
+        trace: std::env::var_os("COPLAN_TRACE_REFINE").is_some(),
     };
     let mut at = Current {
         trial: x.clone(),
@@ -820,6 +808,15 @@ mod tests {
     use super::*;
     use crate::generate::{generate, Family};
 
+    /// The `length` objective of weight 1 on `s`.
+    fn length(s: &Scenario) -> crate::objective::length::SquaredLength {
+        crate::objective::length::SquaredLength {
+            weight: 1.0,
+            n_agents: s.agents.len(),
+            steps: s.steps,
+        }
+    }
+
     /// The SOCP with the far rows left out until they break gives the step of the SOCP with
     /// every row the trust region reaches, to the interior-point precision (lazy constraint
     /// generation is exact), from the
@@ -833,11 +830,7 @@ mod tests {
             let problem = Problem::new(&s);
             let x = crate::solve::guess::initial_guess(&problem);
             let ch = crate::solve::choices::balanced_choices(&s);
-            let objective = crate::objective::length::SquaredLength {
-                weight: 1.0,
-                n_agents: s.agents.len(),
-                steps: s.steps,
-            };
+            let objective = length(&s);
             let mut grad = vec![Vec3::zeros(); x.len()];
             objective.value_gradient(&x, &mut grad);
             let settings = RefineSettings::default();
@@ -923,18 +916,14 @@ mod tests {
             let problem = Problem::new(&s);
             let routes = crate::solve::guess::initial_guess(&problem);
             let planted: Vec<Vec3> = g.planted.concat();
+            let ch = crate::solve::choices::balanced_choices(&s);
+            let objective = length(&s);
+            let free = FreePoints::all(&s);
+            let blocks = agent_blocks(&free, Decomposition::PerAgent, true).unwrap();
             for x in [routes, planted] {
-                let ch = crate::solve::choices::balanced_choices(&s);
-                let objective = crate::objective::length::SquaredLength {
-                    weight: 1.0,
-                    n_agents: s.agents.len(),
-                    steps: s.steps,
-                };
                 let mut grad = vec![Vec3::zeros(); x.len()];
                 objective.value_gradient(&x, &mut grad);
                 let settings = penalty_scaled(&s, &RefineSettings::default(), &grad, 0.0);
-                let free = FreePoints::all(&s);
-                let blocks = agent_blocks(&free, Decomposition::PerAgent, true).unwrap();
                 let forced = Forced::default();
                 let mut model = Linearization {
                     problem: &problem,

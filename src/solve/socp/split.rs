@@ -62,7 +62,7 @@ pub enum NotSeparable {
     /// A step column is in no block ([`NO_BLOCK`]).
     #[error("a step column is in no block")]
     UnassignedColumn,
-    /// A slack appears in no row with step columns.
+    /// A slack appears in no row with step columns (or in no row at all).
     #[error("a slack is in no row with step columns")]
     LooseSlack,
 }
@@ -150,6 +150,11 @@ impl Owners {
         &self.unit_blocks[self.unit_start[u]..self.unit_start[u + 1]]
     }
 
+    /// Slack `s`'s blocks (those of the unit that defines it; every slack has one).
+    fn slack_blocks(&self, s: usize) -> &[u32] {
+        self.blocks(self.slack_unit[s])
+    }
+
     /// Each unit's blocks from its step columns, then each slack's from the units it is in;
     /// units of slacks alone take their slacks' blocks.
     fn new(
@@ -173,11 +178,7 @@ impl Owners {
             steps.unit_start.push(steps.unit_blocks.len());
             scratch.clear();
             let step_columns = unit_entries(u).iter().filter(|e| e.0 < nv);
-            scratch.extend(
-                step_columns
-                    .map(|e| block_of[e.0])
-                    .filter(|&b| b != NO_BLOCK),
-            );
+            scratch.extend(step_columns.map(|e| block_of[e.0]));
             scratch.sort_unstable();
             scratch.dedup();
             steps.unit_blocks.extend_from_slice(&scratch);
@@ -230,6 +231,10 @@ impl Owners {
             }
         }
         own.unit_start.push(own.unit_blocks.len());
+        // a slack in no row at all
+        if steps.slack_unit.contains(&usize::MAX) {
+            return Err(NotSeparable::LooseSlack);
+        }
         own.slack_unit = steps.slack_unit;
         Ok(own)
     }
@@ -250,50 +255,17 @@ pub fn split_program(
     if block_of.contains(&NO_BLOCK) {
         return Err(NotSeparable::UnassignedColumn);
     }
-    let n_blocks = block_of
-        .iter()
-        .filter(|&&b| b != NO_BLOCK)
-        .map(|&b| b as usize + 1)
-        .max()
-        .unwrap_or(0);
+    let n_blocks = block_of.iter().map(|&b| b as usize + 1).max().unwrap_or(0);
     // the quadratic term must be block-diagonal over the step columns
     for (&i, &j) in p.i.iter().zip(&p.j) {
-        if i >= nv || j >= nv || block_of[i] != block_of[j] || block_of[i] == NO_BLOCK {
+        if i >= nv || j >= nv || block_of[i] != block_of[j] {
             return Err(NotSeparable::CoupledObjective);
         }
     }
     let units = units(socp);
     let rows = rows_of(socp);
     let own = Owners::new(&units, &rows, block_of, socp.n)?;
-    // the columns: each block's step columns in order, then its slack copies
-    let mut local = vec![u32::MAX; nv];
-    let mut columns: Vec<Vec<usize>> = vec![Vec::new(); n_blocks];
-    for (c, &b) in block_of.iter().enumerate() {
-        if b != NO_BLOCK {
-            local[c] = columns[b as usize].len() as u32;
-            columns[b as usize].push(c);
-        }
-    }
-    // a slack's copy in block b: `copy[(slack, b)]`, found in the slack's sorted block list
-    let slack_blocks = |s: usize| {
-        let u = own.slack_unit[s];
-        if u == usize::MAX {
-            &[][..]
-        } else {
-            own.blocks(u)
-        }
-    };
-    let mut copy_first = vec![0usize; socp.n - nv + 1];
-    for s in 0..socp.n - nv {
-        copy_first[s + 1] = copy_first[s] + slack_blocks(s).len();
-    }
-    let mut copy_local = vec![0u32; copy_first[socp.n - nv]];
-    for s in 0..socp.n - nv {
-        for (k, &b) in slack_blocks(s).iter().enumerate() {
-            copy_local[copy_first[s] + k] = columns[b as usize].len() as u32;
-            columns[b as usize].push(nv + s);
-        }
-    }
+    let (map, columns) = ColumnMap::new(block_of, &own, n_blocks, socp.n);
     let mut parts: Vec<Part> = columns
         .into_iter()
         .map(|columns| {
@@ -313,21 +285,11 @@ pub fn split_program(
         .collect();
     for ((&i, &j), &v) in p.i.iter().zip(&p.j).zip(&p.v) {
         let part = &mut parts[block_of[i] as usize];
-        part.p.i.push(local[i] as usize);
-        part.p.j.push(local[j] as usize);
+        part.p.i.push(map.local[i] as usize);
+        part.p.j.push(map.local[j] as usize);
         part.p.v.push(v);
     }
-    write_units(
-        socp,
-        &units,
-        &rows,
-        &own,
-        block_of,
-        &local,
-        &copy_first,
-        &copy_local,
-        &mut parts,
-    );
+    write_units(socp, &units, &rows, &own, &map, &mut parts);
     parts.retain(|part| !part.columns.is_empty());
     if parts.iter().any(|part| part.socp.rows == 0) {
         return Err(NotSeparable::EmptyBlock);
@@ -335,20 +297,77 @@ pub fn split_program(
     Ok(parts)
 }
 
+/// Where the whole program's columns go: each block's step columns in order, then its slack
+/// copies.
+struct ColumnMap<'a> {
+    block_of: &'a [u32],
+    /// Each step column's column in its block.
+    local: Vec<u32>,
+    /// Slack `s`'s copies are `copy_local[copy_first[s]..copy_first[s + 1]]`, one per block of
+    /// [`Owners::slack_blocks`], in that (sorted) order.
+    copy_first: Vec<usize>,
+    copy_local: Vec<u32>,
+}
+
+impl<'a> ColumnMap<'a> {
+    /// The map, and each block's whole-program columns.
+    fn new(
+        block_of: &'a [u32],
+        own: &Owners,
+        n_blocks: usize,
+        n: usize,
+    ) -> (Self, Vec<Vec<usize>>) {
+        let nv = block_of.len();
+        let mut columns: Vec<Vec<usize>> = vec![Vec::new(); n_blocks];
+        let mut local = vec![0u32; nv];
+        for (c, &b) in block_of.iter().enumerate() {
+            local[c] = columns[b as usize].len() as u32;
+            columns[b as usize].push(c);
+        }
+        let mut copy_first = vec![0usize; n - nv + 1];
+        let mut copy_local = Vec::new();
+        for s in 0..n - nv {
+            for &b in own.slack_blocks(s) {
+                copy_local.push(columns[b as usize].len() as u32);
+                columns[b as usize].push(nv + s);
+            }
+            copy_first[s + 1] = copy_local.len();
+        }
+        let map = ColumnMap {
+            block_of,
+            local,
+            copy_first,
+            copy_local,
+        };
+        (map, columns)
+    }
+
+    /// Whole-program column `j`'s column in block `b`, `None` for a step column of another
+    /// block.
+    fn in_block(&self, j: usize, b: u32, own: &Owners) -> Option<u32> {
+        let nv = self.block_of.len();
+        if j < nv {
+            return (self.block_of[j] == b).then(|| self.local[j]);
+        }
+        let s = j - nv;
+        let at = own
+            .slack_blocks(s)
+            .binary_search(&b)
+            .expect("a slack's unit has this block");
+        Some(self.copy_local[self.copy_first[s] + at])
+    }
+}
+
 /// Writes every unit into its blocks' programs (split units with `1/K` of their constants).
-#[allow(clippy::too_many_arguments)]
 fn write_units(
     socp: &Socp,
     units: &[Unit],
     (start, entries): &(Vec<usize>, Vec<(usize, f64)>),
     own: &Owners,
-    block_of: &[u32],
-    local: &[u32],
-    copy_first: &[usize],
-    copy_local: &[u32],
+    map: &ColumnMap,
     parts: &mut [Part],
 ) {
-    let nv = block_of.len();
+    let nv = map.block_of.len();
     let mut is_local = vec![false; socp.rows];
     for &r in &socp.local_rows {
         is_local[r] = true;
@@ -370,18 +389,8 @@ fn write_units(
             for r in rows_of_unit.clone() {
                 let mut norm2 = 0.0;
                 for &(j, v) in &entries[start[r]..start[r + 1]] {
-                    let col = if j < nv {
-                        if block_of[j] != b {
-                            continue;
-                        }
-                        local[j]
-                    } else {
-                        let s = j - nv;
-                        let at = own
-                            .blocks(own.slack_unit[s])
-                            .binary_search(&b)
-                            .expect("a slack's unit has this block");
-                        copy_local[copy_first[s] + at]
+                    let Some(col) = map.in_block(j, b, own) else {
+                        continue;
                     };
                     part.socp.ai.push(part.socp.rows);
                     part.socp.aj.push(col as usize);
