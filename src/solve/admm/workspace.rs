@@ -10,7 +10,11 @@
 //! the memory it streams: with one small vector per constraint and row (as before session
 //! 22) the x-update read 2.5 M cache lines from memory per iteration on the lanes fleet, and
 //! the flat arrays cut an iteration by a quarter (BENCHMARKS.md, "The x-update's rows in
-//! flat arrays").
+//! flat arrays"). The Jacobians keep only each row's entries (the columns it depends on):
+//! a constraint map writes its dense `rows × width` block into a per-task scratch, and the
+//! evaluation copies the entries out. The dense blocks held 3.6 values for every entry
+//! (fixed points, the other points of a constraint), and keeping only the entries halved the
+//! assembly at 100 × 400 (BENCHMARKS.md, "Compact Jacobians").
 
 use super::{lap, PhaseTimes, SolveError};
 use crate::geometry::Vec3;
@@ -22,8 +26,8 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Par, Side};
 use std::time::Instant;
 
-/// Per-constraint bookkeeping: its rows in the stacked `D`, and where its columns and
-/// Jacobian start in the workspace's flat arrays.
+/// Per-constraint bookkeeping: its rows in the stacked `D`, the width of its dense Jacobian
+/// and where its columns start in the workspace's flat arrays.
 pub struct ConstraintSlot {
     /// First row of this constraint in the stacked `D`.
     pub offset: usize,
@@ -33,8 +37,6 @@ pub struct ConstraintSlot {
     width: usize,
     /// Its first global column in [`Workspace`]'s `columns`.
     columns: usize,
-    /// Its first Jacobian value in [`Workspace`]'s `jacobians` (`rows × width`, row-major).
-    jacobian: usize,
 }
 
 /// One stacked row's place in the flat arrays: its constraint, its first local column in
@@ -50,16 +52,20 @@ struct RowLayout {
 }
 
 /// A run of consecutive constraints evaluated and projected as one parallel task: its
-/// constraints, and its pieces of the stacked rows, of the Jacobians and of the points.
+/// constraints, and its pieces of the stacked rows, of the Jacobians' entries and of the
+/// points.
 struct Chunk {
     constraints: std::ops::Range<usize>,
     rows: std::ops::Range<usize>,
-    jacobian: std::ops::Range<usize>,
+    entries: std::ops::Range<usize>,
     points: std::ops::Range<usize>,
+    /// Room for its largest constraint's dense Jacobian, in [`Workspace`]'s `dense`.
+    dense: std::ops::Range<usize>,
 }
 
-/// The evaluation's pieces of a run of chunks: stacked rows, Jacobians, points.
-type Evaluated<'a> = (&'a mut [f64], &'a mut [f64], &'a mut [Vec3]);
+/// The evaluation's pieces of a run of chunks: stacked rows, Jacobians, points, dense
+/// Jacobian scratch.
+type Evaluated<'a> = (&'a mut [f64], &'a mut [f64], &'a mut [Vec3], &'a mut [f64]);
 
 /// The projection's pieces of a run of chunks: stacked rows, constraints.
 type Projected<'a> = (&'a mut [f64], &'a mut [Constraint]);
@@ -68,12 +74,13 @@ type Projected<'a> = (&'a mut [f64], &'a mut [Constraint]);
 fn cut_evaluated<'a>(
     chunks: &[Chunk],
 ) -> impl Fn(Evaluated<'a>, usize, usize) -> (Evaluated<'a>, Evaluated<'a>) + Sync + '_ {
-    move |(d, j, p), lo, at| {
+    move |(d, j, p, s), lo, at| {
         let (first, at) = (&chunks[lo], &chunks[at]);
         let (d0, d1) = d.split_at_mut(at.rows.start - first.rows.start);
-        let (j0, j1) = j.split_at_mut(at.jacobian.start - first.jacobian.start);
+        let (j0, j1) = j.split_at_mut(at.entries.start - first.entries.start);
         let (p0, p1) = p.split_at_mut(at.points.start - first.points.start);
-        ((d0, j0, p0), (d1, j1, p1))
+        let (s0, s1) = s.split_at_mut(at.dense.start - first.dense.start);
+        ((d0, j0, p0, s0), (d1, j1, p1, s1))
     }
 }
 
@@ -187,6 +194,9 @@ pub struct Workspace {
     flat: FlatRows,
     /// Every constraint's points at the last evaluation, constraint after constraint.
     points: Vec<Vec3>,
+    /// Each evaluation task's room for one constraint's dense Jacobian (the maps write
+    /// `rows × width`; the rows keep only their entries' values).
+    dense: Vec<f64>,
     /// The parallel tasks of [`Workspace::evaluate`] and the z-update's projections.
     chunks: Vec<Chunk>,
     /// With per-agent blocks: each block's rows, diagonal entries and objective entries (value
@@ -406,6 +416,7 @@ impl Workspace {
         self.objective_entries = Vec::new();
         self.flat = FlatRows::empty();
         self.points = Vec::new();
+        self.dense = Vec::new();
         self.chunks = Vec::new();
         self.groups = Vec::new();
     }
@@ -439,12 +450,13 @@ impl Workspace {
         drop(position);
         let nnz = compressed.row_idx().len();
         let factor = LinearSolver::new(compressed, &agent_columns(&layout))?;
-        let (chunks, n_points) = chunks(&rows.slots, constraints);
+        let (chunks, n_points, n_dense) = chunks(&rows.slots, &rows.flat.layout, constraints);
         let mut ws = Self {
             groups: Vec::new(),
             layout,
             chunks,
             points: vec![Vec3::zeros(); n_points],
+            dense: vec![0.0; n_dense],
             slots: rows.slots,
             flat: rows.flat,
             total_rows: rows.total_rows,
@@ -471,10 +483,18 @@ impl Workspace {
         let dim = self.layout.dim();
         let n = self.layout.steps() + 1;
         let slots = &self.slots;
+        let FlatRows {
+            entries,
+            layout,
+            jacobians,
+            ..
+        } = &mut self.flat;
+        let (entries, layout) = (&*entries, &*layout);
         let pieces = (
             &mut d[..self.total_rows],
-            &mut self.flat.jacobians[..],
+            &mut jacobians[..],
             &mut self.points[..],
+            &mut self.dense[..],
         );
         let chunks = &self.chunks;
         let cut = cut_evaluated(chunks);
@@ -483,9 +503,11 @@ impl Workspace {
             d,
             jacobian,
             points,
+            scratch,
         )| {
             let chunk = &chunks[i];
-            let (mut row, mut at, mut point) = (0, 0, 0);
+            // each constraint's dense Jacobian, kept at its rows' entries
+            let (mut row, mut point) = (0, 0);
             for k in chunk.constraints.clone() {
                 let (c, slot) = (&constraints[k], &slots[k]);
                 let refs = c.map.points();
@@ -493,10 +515,23 @@ impl Workspace {
                 for (q, p) in pts.iter_mut().zip(refs) {
                     *q = positions[p.agent * n + p.step];
                 }
-                let size = slot.rows * slot.width;
-                let (value, jac) = (&mut d[row..row + slot.rows], &mut jacobian[at..at + size]);
-                c.map.evaluate(pts, dim, value, jac);
-                (row, at, point) = (row + slot.rows, at + size, point + refs.len());
+                let dense = &mut scratch[..slot.rows * slot.width];
+                dense.iter_mut().for_each(|v| *v = 0.0);
+                c.map
+                    .evaluate(pts, dim, &mut d[row..row + slot.rows], dense);
+                for r in 0..slot.rows {
+                    let (at, next) = (layout[slot.offset + r], layout[slot.offset + r + 1]);
+                    let range = at.first_entry as usize..next.first_entry as usize;
+                    let dense_row = &dense[r * slot.width..(r + 1) * slot.width];
+                    let start = chunk.entries.start;
+                    for (v, &l) in jacobian[range.start - start..range.end - start]
+                        .iter_mut()
+                        .zip(&entries[range])
+                    {
+                        *v = dense_row[l as usize];
+                    }
+                }
+                (row, point) = (row + slot.rows, point + refs.len());
             }
         });
     }
@@ -631,7 +666,10 @@ struct FlatRows {
     /// Value index of every `(a, b)` product of a row's entries, in the order the assembly
     /// visits them (pattern entry numbers until the pattern is compressed).
     targets: Vec<u32>,
-    /// Every constraint's Jacobian at the last evaluation, dense row-major.
+    /// Every row's Jacobian values at its entries at the last evaluation (one per entry, in
+    /// `entries`' order): the dense rows are 3-4 times longer (every column of the
+    /// constraint's points, fixed ones and those a row does not depend on included), and
+    /// every iteration streams these from memory two or three times.
     jacobians: Vec<f64>,
 }
 
@@ -644,16 +682,20 @@ struct RowsView<'a> {
 }
 
 impl RowsView<'_> {
-    /// Stacked row `row`'s constraint, its Jacobian row, its global columns and its entries.
+    /// Stacked row `row`'s Jacobian values (one per entry), its constraint's global columns,
+    /// its entries (local columns) and its first product target.
     fn row(&self, row: usize) -> (&[f64], &[u32], &[u16], usize) {
         let flat = self.flat;
         let (at, next) = (flat.layout[row], flat.layout[row + 1]);
         let slot = &self.slots[at.slot as usize];
-        let local = row - slot.offset;
-        let jacobian = &flat.jacobians[slot.jacobian + local * slot.width..][..slot.width];
+        let range = at.first_entry as usize..next.first_entry as usize;
         let columns = &flat.columns[slot.columns..][..slot.width];
-        let entries = &flat.entries[at.first_entry as usize..next.first_entry as usize];
-        (jacobian, columns, entries, at.first_target as usize)
+        (
+            &flat.jacobians[range.clone()],
+            columns,
+            &flat.entries[range],
+            at.first_target as usize,
+        )
     }
 
     /// Stacked row `row`'s `Jᵀ r` term added into `out` (from global column `first`).
@@ -663,20 +705,18 @@ impl RowsView<'_> {
             return;
         }
         let (jacobian, columns, entries, _) = self.row(row);
-        for &l in entries {
-            let l = l as usize;
-            out[columns[l] as usize - first] += jacobian[l] * rv;
+        for (&l, &j) in entries.iter().zip(jacobian) {
+            out[columns[l as usize] as usize - first] += j * rv;
         }
     }
 
     /// `ρ jᵀj` of stacked row `row` added into `values`, which start at global value index
     /// `first`.
     fn add_row_products(&self, row: usize, rho: f64, values: &mut [f64], first: usize) {
-        let (jacobian, _, entries, mut t) = self.row(row);
-        for (ia, &la) in entries.iter().enumerate() {
-            for &lb in &entries[..=ia] {
-                values[self.flat.targets[t] as usize - first] +=
-                    rho * jacobian[la as usize] * jacobian[lb as usize];
+        let (jacobian, _, _, mut t) = self.row(row);
+        for (ia, &ja) in jacobian.iter().enumerate() {
+            for &jb in &jacobian[..=ia] {
+                values[self.flat.targets[t] as usize - first] += rho * ja * jb;
                 t += 1;
             }
         }
@@ -735,27 +775,38 @@ fn cut_at<'a, T>(
     move |data: &'a mut [T], lo, at| data.split_at_mut(start(at) - start(lo))
 }
 
-/// The constraints cut into runs of [`PARALLEL_CHUNK`], with their pieces, and the points
-/// arena's length (each constraint's points, constraint after constraint).
-fn chunks(slots: &[ConstraintSlot], constraints: &[Constraint]) -> (Vec<Chunk>, usize) {
+/// The constraints cut into runs of [`PARALLEL_CHUNK`], with their pieces, and the lengths
+/// of the points arena (each constraint's points, constraint after constraint) and of the
+/// dense Jacobian scratch (each chunk's largest constraint's).
+fn chunks(
+    slots: &[ConstraintSlot],
+    layout: &[RowLayout],
+    constraints: &[Constraint],
+) -> (Vec<Chunk>, usize, usize) {
     let mut out = Vec::with_capacity(slots.len().div_ceil(PARALLEL_CHUNK));
-    let (mut row, mut jacobian, mut point) = (0, 0, 0);
+    let (mut row, mut point, mut dense) = (0, 0, 0);
     for first in (0..slots.len()).step_by(PARALLEL_CHUNK) {
         let run = first..(first + PARALLEL_CHUNK).min(slots.len());
-        let start = (row, jacobian, point);
+        let start = (row, point, dense);
         for (slot, c) in slots[run.clone()].iter().zip(&constraints[run.clone()]) {
             row += slot.rows;
-            jacobian += slot.rows * slot.width;
             point += c.map.points().len();
         }
+        dense += slots[run.clone()]
+            .iter()
+            .map(|slot| slot.rows * slot.width)
+            .max()
+            .unwrap_or(0);
+        let entry = |row: usize| layout[row].first_entry as usize;
         out.push(Chunk {
             constraints: run,
             rows: start.0..row,
-            jacobian: start.1..jacobian,
-            points: start.2..point,
+            entries: entry(start.0)..entry(row),
+            points: start.1..point,
+            dense: start.2..dense,
         });
     }
-    (out, point)
+    (out, point, dense)
 }
 
 /// The per-block groups of `ws`'s per-agent factorization (none when it is whole): each row
@@ -913,7 +964,7 @@ fn constraint_rows(
     let mut entries = Vec::with_capacity(n_entries);
     let mut row_layout = Vec::with_capacity(n_rows + 1);
     let mut targets = Vec::with_capacity(n_targets);
-    let (mut offset, mut jacobian) = (0, 0);
+    let mut offset = 0;
     for (k, c) in constraints.iter().enumerate() {
         let first_column = columns.len();
         for p in c.map.points() {
@@ -951,10 +1002,8 @@ fn constraint_rows(
             rows,
             width,
             columns: first_column,
-            jacobian,
         });
         offset += rows;
-        jacobian += rows * width;
     }
     if entries.len() > u32::MAX as usize || targets.len() > u32::MAX as usize {
         return Err(too_large("the rows' entries"));
@@ -964,6 +1013,7 @@ fn constraint_rows(
         first_entry: entries.len() as u32,
         first_target: targets.len() as u32,
     });
+    let jacobians = vec![0.0; entries.len()];
     Ok(ConstraintRows {
         slots,
         flat: FlatRows {
@@ -971,7 +1021,7 @@ fn constraint_rows(
             entries,
             layout: row_layout,
             targets,
-            jacobians: vec![0.0; jacobian],
+            jacobians,
         },
         total_rows: offset,
     })
