@@ -59,6 +59,47 @@ pub fn verified_plan(s: &Scenario, loaded: &LoadedPlan, tol: f64) -> (PlanFile, 
     (file, report)
 }
 
+/// The plan's `solver` block: how the optimizer ended, and the audit's verdict and margins.
+fn solver_block(s: &Scenario, sol: &Outcome, settings: &Settings, report: &Report) -> SolverBlock {
+    let verdict = report.verdict();
+    let worst = report.worst_margin();
+    let admm = sol.admm.as_ref();
+    SolverBlock {
+        converged: sol.converged(),
+        iterations: sol.admm_iterations(),
+        seconds: sol.seconds,
+        objective: sol.objective,
+        max_violation: sol.max_violation,
+        status: sol.status.as_str().into(),
+        admm_status: admm.map(|a| a.status.as_str().into()),
+        primal_residual: admm.map(|a| a.primal_residual),
+        dual_residual: admm.map(|a| a.dual_residual),
+        polish_iterations: admm.map_or(0, |a| a.polish_iterations),
+        formulation: match settings.admm.formulation {
+            crate::scenario::Formulation::Paper => "paper".into(),
+            crate::scenario::Formulation::Focal => "focal".into(),
+        },
+        reachability: settings.admm.reachability,
+        verdict: verdict.into(),
+        margin_free: worst.is_finite().then_some(worst),
+        margin_obstacles: Some(report.worst_obstacle_margin()).filter(|m| m.is_finite()),
+        margin_strict: Some(report.worst_strict_margin()).filter(|m| m.is_finite()),
+        security_margin: Some(s.security.margin),
+        refine_rounds: sol.refine_rounds,
+        objective_admm: admm.map(|a| a.objective).filter(|v| v.is_finite()),
+        diagnosis: diagnose(s, report),
+        decomposition: admm.map(|a| a.decomposition.as_str().into()),
+        refinement_decomposition: sol.refine_decomposition.map(Into::into),
+        start: None,
+        phase_seconds: Some(crate::plan::PhaseSeconds {
+            initial_guess: sol.times.initial_guess,
+            admm: sol.times.admm,
+            refinement: sol.times.refinement,
+            other_starts: sol.times.other_starts,
+        }),
+    }
+}
+
 /// The plan file of a solution, with its reachability intervals and solver block (verdict from
 /// the independent audit).
 pub fn plan_file(s: &Scenario, sol: &Outcome, settings: &Settings, tol: f64) -> (PlanFile, Report) {
@@ -101,43 +142,7 @@ pub fn plan_file(s: &Scenario, sol: &Outcome, settings: &Settings, tol: f64) -> 
     let report = verify::audit(s, &loaded, tol);
     list_counted_observations(s, &report, &mut file.observations);
     file.reachability = reachability_block(s, &report);
-    let verdict = report.verdict();
-    let worst = report.worst_margin();
-    let admm = sol.admm.as_ref();
-    file.solver = Some(SolverBlock {
-        converged: sol.converged(),
-        iterations: sol.admm_iterations(),
-        seconds: sol.seconds,
-        objective: sol.objective,
-        max_violation: sol.max_violation,
-        status: sol.status.as_str().into(),
-        admm_status: admm.map(|a| a.status.as_str().into()),
-        primal_residual: admm.map(|a| a.primal_residual),
-        dual_residual: admm.map(|a| a.dual_residual),
-        polish_iterations: admm.map_or(0, |a| a.polish_iterations),
-        formulation: match settings.admm.formulation {
-            crate::scenario::Formulation::Paper => "paper".into(),
-            crate::scenario::Formulation::Focal => "focal".into(),
-        },
-        reachability: settings.admm.reachability,
-        verdict: verdict.into(),
-        margin_free: worst.is_finite().then_some(worst),
-        margin_obstacles: Some(report.worst_obstacle_margin()).filter(|m| m.is_finite()),
-        margin_strict: Some(report.worst_strict_margin()).filter(|m| m.is_finite()),
-        security_margin: Some(s.security.margin),
-        refine_rounds: sol.refine_rounds,
-        objective_admm: admm.map(|a| a.objective).filter(|v| v.is_finite()),
-        diagnosis: diagnose(s, &report),
-        decomposition: admm.map(|a| a.decomposition.as_str().into()),
-        refinement_decomposition: sol.refine_decomposition.map(Into::into),
-        start: None,
-        phase_seconds: Some(crate::plan::PhaseSeconds {
-            initial_guess: sol.times.initial_guess,
-            admm: sol.times.admm,
-            refinement: sol.times.refinement,
-            other_starts: sol.times.other_starts,
-        }),
-    });
+    file.solver = Some(solver_block(s, sol, settings, &report));
     (file, report)
 }
 
@@ -932,21 +937,7 @@ pub fn plan(
             }
         }
     }
-    // a plan short of the optimizer's tightened constraints (or insecure because of them) is
-    // re-planned with smaller margins; nothing to gain when the schedule is proven impossible
-    // or the reachability constraints are off
-    for margin in smaller_margins(s.security.margin) {
-        let converged = planned.solution.status == PlanStatus::Converged;
-        let hopeless = matches!(planned.schedule, ScheduleStep::Infeasible(_));
-        let stopped = settings.admm.stopped();
-        if stopped || hopeless || (converged && (planned.secure() || !settings.admm.reachability)) {
-            break;
-        }
-        let init = &planned.solution.positions;
-        if let Some(better) = replan_from(s, settings, tol, &planned, margin, init, &mut on)? {
-            planned = better;
-        }
-    }
+    let mut planned = with_smaller_margins(s, settings, tol, planned, &mut on)?;
     // the plan's time is the whole chain's, every attempt included (each attempt's own is
     // its `Outcome::seconds`)
     if let Some(block) = planned.file.solver.as_mut() {
@@ -1041,6 +1032,31 @@ fn smaller_margins(margin: f64) -> Vec<f64> {
     } else {
         Vec::new()
     }
+}
+
+/// `planned`, or a re-plan from it with a smaller margin when it falls short of the
+/// optimizer's tightened constraints (or is insecure because of them); nothing to gain when
+/// the schedule is proven impossible or the reachability constraints are off.
+fn with_smaller_margins(
+    s: &Scenario,
+    settings: &Settings,
+    tol: f64,
+    mut planned: Planned,
+    on: &mut (impl FnMut(PlanEvent) + Send),
+) -> Result<Planned, OptimizeError> {
+    for margin in smaller_margins(s.security.margin) {
+        let converged = planned.solution.status == PlanStatus::Converged;
+        let hopeless = matches!(planned.schedule, ScheduleStep::Infeasible(_));
+        let stopped = settings.admm.stopped();
+        if stopped || hopeless || (converged && (planned.secure() || !settings.admm.reachability)) {
+            break;
+        }
+        let init = &planned.solution.positions;
+        if let Some(better) = replan_from(s, settings, tol, &planned, margin, init, on)? {
+            planned = better;
+        }
+    }
+    Ok(planned)
 }
 
 /// A re-plan warm-started from `init` (`planned`'s trajectories, or the grid plan's) with the

@@ -158,51 +158,61 @@ impl FieldUncertainty {
     }
 }
 
-impl Objective for FieldUncertainty {
-    fn value_gradient(&self, points: &[Vec3], gradient: &mut [Vec3]) -> f64 {
+impl FieldUncertainty {
+    /// [`Objective::value_gradient`] without process noise: `P_T = 1/(1/P0 + Σ_j W_j)` and
+    /// `λ_j = −P_T²` for every step, so one accumulator per cell suffices.
+    fn without_process_noise(
+        &self,
+        points: &[Vec3],
+        gradient: &mut [Vec3],
+        scratch: &mut Scratch,
+    ) -> f64 {
+        let n_points = self.n_agents * (self.steps + 1);
+        let Scratch { w, near, ends, .. } = scratch;
+        let w = zeroed(w, self.cells.len());
+        for p in points.iter().take(n_points) {
+            self.near(p, |c, _, wv, dw| {
+                w[c] += wv;
+                near.push((c as u32, dw));
+            });
+            ends.push(near.len());
+        }
+        let mut total = 0.0;
+        for wc in w.iter_mut() {
+            let p = 1.0 / (1.0 / self.prior + *wc);
+            total += p;
+            *wc = -p * p; // λ_c
+        }
+        let mut start = 0;
+        for (k, p) in points.iter().take(n_points).enumerate() {
+            let mut g = Vec3::zeros();
+            for &(c, dw) in &near[start..ends[k]] {
+                let c = c as usize;
+                g += w[c] * dw * (p - self.cells[c]);
+            }
+            start = ends[k];
+            gradient[k] = self.scale * g;
+        }
+        self.scale * total
+    }
+
+    /// [`Objective::value_gradient`] with process noise: the information per cell and step,
+    /// the filter's forward recursion and its adjoint per cell, then the gradient per point.
+    fn with_process_noise(
+        &self,
+        points: &[Vec3],
+        gradient: &mut [Vec3],
+        scratch: &mut Scratch,
+    ) -> f64 {
         let n = self.steps + 1;
         let nc = self.cells.len();
-        gradient.iter_mut().for_each(|g| *g = Vec3::zeros());
-        let mut guard = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
         let Scratch {
             w,
             lambda,
             p,
             near,
             ends,
-        } = &mut *guard;
-        let n_points = self.n_agents * n;
-        near.clear();
-        ends.clear();
-        if self.q_dt == 0.0 {
-            // No process noise: P_T = 1/(1/P0 + Σ_j W_j) and λ_j = −P_T² for every step, so
-            // one accumulator per cell suffices.
-            let w = zeroed(w, nc);
-            for p in points.iter().take(n_points) {
-                self.near(p, |c, _, wv, dw| {
-                    w[c] += wv;
-                    near.push((c as u32, dw));
-                });
-                ends.push(near.len());
-            }
-            let mut total = 0.0;
-            for wc in w.iter_mut() {
-                let p = 1.0 / (1.0 / self.prior + *wc);
-                total += p;
-                *wc = -p * p; // λ_c
-            }
-            let mut start = 0;
-            for (k, p) in points.iter().take(n_points).enumerate() {
-                let mut g = Vec3::zeros();
-                for &(c, dw) in &near[start..ends[k]] {
-                    let c = c as usize;
-                    g += w[c] * dw * (p - self.cells[c]);
-                }
-                start = ends[k];
-                gradient[k] = self.scale * g;
-            }
-            return self.scale * total;
-        }
+        } = scratch;
         // information gathered per cell and step
         let w = zeroed(w, nc * n);
         for a in 0..self.n_agents {
@@ -214,15 +224,36 @@ impl Objective for FieldUncertainty {
                 ends.push(near.len());
             }
         }
-        // forward recursion, then the adjoint λ_j = ∂P_T/∂W_j, read only where W_j > 0 (the
-        // gradient visits exactly the cells a point informs). With `pred_j = P_{j−1} + q`:
-        // λ_{j−1} = λ_j (P_{j−1}/pred_j)². Where W_j = 0, P_j = pred_j, so μ_j = λ_j / P_j²
-        // stays constant across the step; where W_j > 0, μ_{j−1} = μ_j (P_j/pred_j)². Both
-        // passes divide only at the steps with information.
         let lambda = sized(lambda, nc * n);
+        let total = self.filter_and_adjoint(w, lambda, sized(p, n));
+        let mut start = 0;
+        for a in 0..self.n_agents {
+            for j in 0..n {
+                let k = a * n + j;
+                let mut g = Vec3::zeros();
+                for &(c, dw) in &near[start..ends[k]] {
+                    let c = c as usize;
+                    g += lambda[c * n + j] * dw * (points[k] - self.cells[c]);
+                }
+                start = ends[k];
+                gradient[k] = self.scale * g;
+            }
+        }
+        self.scale * total
+    }
+
+    /// Every cell's forward recursion from the information `w` (cell-major, a step each),
+    /// then the adjoint `λ_j = ∂P_T/∂W_j` into `lambda`, written only where `W_j > 0` (the
+    /// gradient visits exactly the cells a point informs); `p` is one cell's variances. Returns
+    /// `Σ_c P_c(T)`.
+    ///
+    /// With `pred_j = P_{j−1} + q`: `λ_{j−1} = λ_j (P_{j−1}/pred_j)²`. Where `W_j = 0`,
+    /// `P_j = pred_j`, so `μ_j = λ_j / P_j²` stays constant across the step; where `W_j > 0`,
+    /// `μ_{j−1} = μ_j (P_j/pred_j)²`. Both passes divide only at the steps with information.
+    fn filter_and_adjoint(&self, w: &[f64], lambda: &mut [f64], p: &mut [f64]) -> f64 {
+        let n = self.steps + 1;
         let mut total = 0.0;
-        let p = sized(p, n);
-        for c in 0..nc {
+        for c in 0..self.cells.len() {
             let wc = &w[c * n..(c + 1) * n];
             let mut prev = self.prior;
             for j in 0..n {
@@ -247,19 +278,21 @@ impl Objective for FieldUncertainty {
                 }
             }
         }
-        let mut start = 0;
-        for a in 0..self.n_agents {
-            for j in 0..n {
-                let k = a * n + j;
-                let mut g = Vec3::zeros();
-                for &(c, dw) in &near[start..ends[k]] {
-                    let c = c as usize;
-                    g += lambda[c * n + j] * dw * (points[k] - self.cells[c]);
-                }
-                start = ends[k];
-                gradient[k] = self.scale * g;
-            }
+        total
+    }
+}
+
+impl Objective for FieldUncertainty {
+    fn value_gradient(&self, points: &[Vec3], gradient: &mut [Vec3]) -> f64 {
+        gradient.iter_mut().for_each(|g| *g = Vec3::zeros());
+        let mut guard = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
+        let scratch = &mut *guard;
+        scratch.near.clear();
+        scratch.ends.clear();
+        if self.q_dt == 0.0 {
+            self.without_process_noise(points, gradient, scratch)
+        } else {
+            self.with_process_noise(points, gradient, scratch)
         }
-        self.scale * total
     }
 }

@@ -524,14 +524,27 @@ fn assess_interval(
         iv.strict_margin = iv.strict_margin.min(strict.margin);
         found.push((zi, [free, around, strict]));
     }
-    // the attacks in zone order, as a scan of every zone lists them
+    push_attacks((a, j1, j2), found, attacks);
+    let e = ReachabilityEllipse::new(x1, x2, semi);
+    (iv.min_clearance, iv.nearest_zone) = nearest_clearance(s, &e, (&x1, &x2), &margins, &exact);
+    iv
+}
+
+/// The attacks of agent `a`'s interval from step `j1` to `j2`: the witnesses of each zone's
+/// `[free, around obstacles, strict]` outcomes (`found`), in zone order, as a scan of every
+/// zone lists them.
+fn push_attacks(
+    (a, j1, j2): (usize, usize, usize),
+    mut found: Vec<(usize, [attack::Outcome; 3])>,
+    attacks: &mut Vec<Attack>,
+) {
     found.sort_by_key(|f| f.0);
+    let models = [
+        attack::Model::Free,
+        attack::Model::Obstacles,
+        attack::Model::Strict,
+    ];
     for (zi, outcomes) in found {
-        let models = [
-            attack::Model::Free,
-            attack::Model::Obstacles,
-            attack::Model::Strict,
-        ];
         for (model, out) in models.into_iter().zip(outcomes) {
             if let Some(witness) = out.witness {
                 attacks.push(Attack {
@@ -545,9 +558,6 @@ fn assess_interval(
             }
         }
     }
-    let e = ReachabilityEllipse::new(x1, x2, semi);
-    (iv.min_clearance, iv.nearest_zone) = nearest_clearance(s, &e, (&x1, &x2), &margins, &exact);
-    iv
 }
 
 /// Lower bounds of an interval's focal sums over each forbidden zone: for the foci `x1, x2`,

@@ -276,15 +276,37 @@ struct RoundStep {
     whole: bool,
 }
 
-/// One SOCP of [`Refinement::round`] under the rows `lin` writes.
-fn solve_round(
+/// The trace line of an accepted round (`COPLAN_TRACE_REFINE`), `at` the point it moved to.
+fn trace_round(
+    round: usize,
+    started: std::time::Instant,
+    at: &Current,
+    step: &RoundStep,
+    delta: f64,
+) {
+    eprintln!(
+        "refine round {round}: SOCP {:.1} ms, objective {:.6}, model slack {:.1e} (cost {:.1e}), local multipliers {:.1e}, violation {:.1e}, trust {:.3}, step {:.1e}, model decrease {:.1e}",
+        started.elapsed().as_secs_f64() * 1e3,
+        at.value,
+        step.max_slack,
+        step.slack_cost,
+        step.local_dual,
+        at.viol.max,
+        delta,
+        step.d.iter().fold(0.0, |m: f64, v| m.max(v.abs())),
+        step.model_decrease
+    );
+}
+
+/// The SOCP of one round: the gradient as the linear cost, the rows of every constraint
+/// (`lin` decides which), the trust region `|d_i| ≤ Δ` (no rows when Δ spans the world: the
+/// boundary rows bound every point then) and the slacks' `σ ≥ 0`.
+fn round_program(
     lin: &Linearization,
     grad: &[Vec3],
-    objective: &dyn Objective,
     ch: &Choices,
     settings: &RefineSettings,
-    blocks: Option<&[u32]>,
-) -> Result<Option<RoundStep>, RefineError> {
+) -> Socp {
     let (s, layout, delta) = (lin.s(), lin.layout, lin.delta);
     let nv = layout.n_vars();
     let mut socp = Socp::new(nv);
@@ -294,8 +316,6 @@ fn solve_round(
         }
     }
     constraints::socp_rows(lin, &mut socp, ch, settings.reachability);
-    // trust region |d_i| ≤ Δ (no rows when Δ spans the world: the boundary rows bound every
-    // point then), slacks ≥ 0
     let trust_rows = if delta < s.world_size() { 0..nv } else { 0..0 };
     for c in trust_rows {
         for sign in [1.0, -1.0] {
@@ -311,6 +331,21 @@ fn solve_round(
             constant: 0.0,
         });
     }
+    socp
+}
+
+/// One SOCP of [`Refinement::round`] under the rows `lin` writes.
+fn solve_round(
+    lin: &Linearization,
+    grad: &[Vec3],
+    objective: &dyn Objective,
+    ch: &Choices,
+    settings: &RefineSettings,
+    blocks: Option<&[u32]>,
+) -> Result<Option<RoundStep>, RefineError> {
+    let layout = lin.layout;
+    let nv = layout.n_vars();
+    let socp = round_program(lin, grad, ch, settings);
     let p = quadratic_model(layout, &objective.hessian_model(), socp.n);
     let (n, rows) = (socp.n, socp.rows);
     let slack_q = socp.q[nv..].to_vec();
@@ -550,18 +585,7 @@ impl Refinement<'_> {
             match self.try_step(at, &step, delta, small) {
                 Some(stationary) => {
                     if self.trace {
-                        eprintln!(
-                            "refine round {rounds}: SOCP {:.1} ms, objective {:.6}, model slack {:.1e} (cost {:.1e}), local multipliers {:.1e}, violation {:.1e}, trust {:.3}, step {:.1e}, model decrease {:.1e}",
-                            t_round.elapsed().as_secs_f64() * 1e3,
-                            at.value,
-                            step.max_slack,
-                            step.slack_cost,
-                            step.local_dual,
-                            at.viol.max,
-                            delta,
-                            step.d.iter().fold(0.0, |m: f64, v| m.max(v.abs())),
-                            step.model_decrease
-                        );
+                        trace_round(rounds, t_round, at, &step, delta);
                     }
                     let certified = self.feasible(&at.viol) && self.certifies(&step);
                     if certified || (stationary && step.whole) {
