@@ -605,10 +605,11 @@ impl Refinement<'_> {
         Ok(stop(rounds, false, false))
     }
 
-    /// One round's step, split per agent when `split` allows it ([`SplitState`]), else
-    /// whole. A split step that promises less than `small` (the stopping test's decrease), or
-    /// that leaves a broken point with a shortfall ([`Refinement::leaves_shortfall`]), is
-    /// solved again whole, and the later rounds are solved whole.
+    /// One round's step, split per agent when `split` allows it ([`SplitState`]) and no row
+    /// that couples agents is broken ([`Refinement::breaks_coupled_rows`]), else whole. A
+    /// split step that promises less than `small` (the stopping test's decrease), or that
+    /// leaves a broken point with a shortfall ([`Refinement::leaves_shortfall`]), is solved
+    /// again whole, and the later rounds are solved whole.
     fn round_split_first(
         &self,
         at: &Current,
@@ -617,7 +618,9 @@ impl Refinement<'_> {
         split: &mut SplitState,
     ) -> Result<Option<RoundStep>, RefineError> {
         let settled = self.settled(&at.viol);
-        let try_split = !std::mem::take(&mut split.whole_next) && !split.whole_from_now;
+        let try_split = !std::mem::take(&mut split.whole_next)
+            && !split.whole_from_now
+            && !self.breaks_coupled_rows(&at.viol);
         let solved = self.round(&at.x, &at.grad, delta, at.viol.max, try_split)?;
         let falls_short = |step: &RoundStep| {
             !step.whole && (step.model_decrease <= small || self.leaves_shortfall(settled, step))
@@ -629,6 +632,21 @@ impl Refinement<'_> {
         // whole SOCP may do better
         split.whole_from_now = true;
         self.round(&at.x, &at.grad, delta, at.viol.max, false)
+    }
+
+    /// Whether a row that couples agents (a co-observation, a separation) is broken at the
+    /// point by more than `1e-5` of the world's size. The split gives each of its agents half
+    /// of such a row's constants (a meeting: both within half the radius of the pair's
+    /// midpoint), so it mends a missed meeting only where both agents can close half the gap;
+    /// where one cannot (a rack in its way) the split step leaves a shortfall and the round is
+    /// solved again whole. Measured (BENCHMARKS.md, session 24): on the 374 corpus scenarios
+    /// planned with `--decomposition per-agent`, 58 of the 65 split attempts at points whose
+    /// coupled rows were broken by 1e-4 to 1e-2 m fell short (49 of 135 between 1e-6 and 1e-4
+    /// m), and on the scale bench's fleets the only such points were the hall's timed guesses
+    /// (broken by 2.8 m), each split attempt there falling short; at the other families' split
+    /// attempts no coupled row was broken.
+    fn breaks_coupled_rows(&self, viol: &Violations) -> bool {
+        viol.coupled > 1e-5 * self.problem.scenario.world_size().max(1.0)
     }
 
     /// Whether a split `step` from a broken point (`settled` false) leaves any shortfall (a
@@ -806,17 +824,26 @@ fn step_to(layout: &FreePoints, x: &[Vec3], d: &[f64], trial: &mut [Vec3]) {
 }
 
 /// Sum and largest of the constraints' true violations, in the refinement's units (metres; a
-/// focal shortfall `2a + 2m − φ` for reachability), with the same tightening as the SOCP.
+/// focal shortfall `2a + 2m − φ` for reachability), with the same tightening as the SOCP, and
+/// the largest of those of the rows that couple agents (co-observations, separations).
 struct Violations {
     sum: f64,
     max: f64,
+    coupled: f64,
 }
 
 fn violations(problem: &Problem, x: &[Vec3], ch: &Choices, reachability: bool) -> Violations {
-    let mut v = Violations { sum: 0.0, max: 0.0 };
-    constraints::for_each_violation(problem, x, ch, reachability, |_, e| {
+    let mut v = Violations {
+        sum: 0.0,
+        max: 0.0,
+        coupled: 0.0,
+    };
+    constraints::for_each_violation(problem, x, ch, reachability, |agents, e| {
         v.sum += e;
         v.max = v.max.max(e);
+        if agents.len() > 1 {
+            v.coupled = v.coupled.max(e);
+        }
     });
     v
 }
@@ -920,6 +947,19 @@ mod tests {
         assert!(compared >= 6, "only {compared} rounds solved");
     }
 
+    /// Seeds 0-3 of every generated family with at least two agents and two steps, as
+    /// scenarios.
+    fn multi_agent_cases() -> impl Iterator<Item = (crate::generate::Generated, Scenario)> {
+        Family::ALL
+            .iter()
+            .flat_map(|&f| (0..4).map(move |k| generate(f, k)))
+            .map(|g| {
+                let s = Scenario::from_str(&g.toml, "generated.toml", false).unwrap();
+                (g, s)
+            })
+            .filter(|(_, s)| s.agents.len() >= 2 && s.steps >= 2)
+    }
+
     /// On the refinement's own rounds (the balanced straight-route start of generated
     /// scenarios of every family with at least two agents), the step of the SOCP split per
     /// agent is no better than the whole SOCP's (an inner approximation: the split meets the
@@ -928,15 +968,8 @@ mod tests {
     #[test]
     fn the_per_agent_round_is_an_inner_step_and_the_whole_step_when_its_split_rows_are_free() {
         let (mut whole_steps, mut inner_steps) = (0, 0);
-        for (family, seed) in Family::ALL
-            .iter()
-            .flat_map(|&f| (0..4).map(move |k| (f, k)))
-        {
-            let g = generate(family, seed);
-            let s = Scenario::from_str(&g.toml, "generated.toml", false).unwrap();
-            if s.agents.len() < 2 || s.steps < 2 {
-                continue;
-            }
+        for (g, s) in multi_agent_cases() {
+            let (family, seed) = (g.family, g.seed);
             let problem = Problem::new(&s);
             let routes = crate::solve::guess::initial_guess(&problem);
             let planted: Vec<Vec3> = g.planted.concat();
@@ -992,6 +1025,43 @@ mod tests {
             whole_steps >= 2 && inner_steps >= 20,
             "{whole_steps} whole steps, {inner_steps} inner"
         );
+    }
+
+    /// A round from a point that misses a meeting is solved whole without a split attempt;
+    /// from one that meets every coupled row, per agent first.
+    #[test]
+    fn a_point_that_breaks_a_coupled_row_is_solved_whole_first() {
+        let (mut broken, mut met) = (0, 0);
+        for (g, s) in multi_agent_cases() {
+            let (family, seed) = (g.family, g.seed);
+            let problem = Problem::new(&s);
+            let ch = crate::solve::choices::balanced_choices(&s);
+            let objective = length(&s);
+            let settings = RefineSettings {
+                max_rounds: 1,
+                decomposition: Decomposition::PerAgent,
+                ..RefineSettings::default()
+            };
+            let routes = crate::solve::guess::initial_guess(&problem);
+            let planted: Vec<Vec3> = g.planted.concat();
+            for x in [routes, planted] {
+                let viol = violations(&problem, &x, &ch, settings.reachability);
+                let threshold = 1e-5 * s.world_size().max(1.0);
+                let out = refine(&problem, &objective, &x, &ch, &settings).unwrap();
+                if viol.coupled > threshold {
+                    broken += 1;
+                    assert_eq!(out.per_agent_solves, 0, "{family:?} {seed}: split tried");
+                    assert!(out.whole_solves >= 1, "{family:?} {seed}: no solve");
+                } else if viol.max == 0.0 {
+                    met += 1;
+                    assert!(
+                        out.per_agent_solves >= 1,
+                        "{family:?} {seed}: a met point's round was not split"
+                    );
+                }
+            }
+        }
+        assert!(broken >= 5 && met >= 5, "{broken} broken, {met} met starts");
     }
 
     /// `Auto` splits a large fleet's SOCPs per agent for `length` but not for an inexact
