@@ -515,8 +515,9 @@ impl Workspace {
                 for (q, p) in pts.iter_mut().zip(refs) {
                     *q = positions[p.agent * n + p.step];
                 }
+                // every map writes its whole block (`ConstraintMap::evaluate`), so the
+                // scratch's values of the previous constraint need no clearing
                 let dense = &mut scratch[..slot.rows * slot.width];
-                dense.iter_mut().for_each(|v| *v = 0.0);
                 c.map
                     .evaluate(pts, dim, &mut d[row..row + slot.rows], dense);
                 for r in 0..slot.rows {
@@ -1127,33 +1128,95 @@ mod tests {
     /// `B + ρ JᵀJ + λ I` equal the dense ones, coupled and per agent. An independent check of
     /// the flat rows' indexing (columns, entries, targets, Jacobian offsets), and of every
     /// map's `depends` (a Jacobian entry the workspace leaves out must be zero).
+    /// ADMM's state for `s` from its straight routes under `decomposition` and `formulation`,
+    /// every constraint carried (no screening), and the routes' positions.
+    fn routes_state(
+        s: &Scenario,
+        problem: &Problem,
+        decomposition: crate::solve::admm::Decomposition,
+        formulation: crate::scenario::Formulation,
+    ) -> (crate::solve::admm::state::State, Vec<Vec3>) {
+        use crate::solve::admm::{state, Settings};
+        let x = crate::solve::guess::initial_guess(problem);
+        let positions = crate::solve::problem::with_endpoints(s, &x);
+        let objective = crate::objective::for_scenario(s);
+        let mut settings = Settings::for_scenario(s);
+        settings.screening = f64::INFINITY;
+        settings.formulation = formulation;
+        let form = decomposition.co_observation_form(s);
+        let base = admm_base_constraints(problem, &positions, None, form);
+        let mut times = PhaseTimes::default();
+        let st = state::build(
+            problem,
+            &settings,
+            state::Carried::base(base),
+            objective.as_ref(),
+            &positions,
+            &mut times,
+        )
+        .unwrap();
+        (st, positions)
+    }
+
+    /// Every constraint map writes every value and every Jacobian entry of its block, zeros
+    /// included (the workspace evaluates into a scratch that holds another constraint's
+    /// values): evaluated into NaN-filled buffers, nothing is left NaN, for every family (with
+    /// and without a separation), both co-observation forms and both reachability
+    /// formulations.
+    #[test]
+    fn every_map_writes_its_whole_block() {
+        use crate::solve::admm::Decomposition;
+        let mut maps = 0;
+        // no generated family keeps its agents apart: each is also checked with a separation
+        for (family, separation) in Family::ALL.into_iter().flat_map(|f| [(f, 0.0), (f, 0.1)]) {
+            let g = generate(family, 1);
+            let mut s = Scenario::from_str(&g.toml, "generated.toml", false).unwrap();
+            s.separation = separation;
+            let problem = Problem::new(&s);
+            let formulations = [
+                crate::scenario::Formulation::Focal,
+                crate::scenario::Formulation::Paper,
+            ];
+            for (decomposition, formulation) in [Decomposition::Coupled, Decomposition::PerAgent]
+                .into_iter()
+                .flat_map(|d| formulations.map(|f| (d, f)))
+            {
+                let (st, positions) = routes_state(&s, &problem, decomposition, formulation);
+                let n = s.steps + 1;
+                for c in &st.constraints {
+                    let pts: Vec<Vec3> = c
+                        .map
+                        .points()
+                        .iter()
+                        .map(|p| positions[p.agent * n + p.step])
+                        .collect();
+                    let (rows, width) = (c.map.rows(), pts.len() * s.dim);
+                    let (mut value, mut jac) = (vec![f64::NAN; rows], vec![f64::NAN; rows * width]);
+                    c.map.evaluate(&pts, s.dim, &mut value, &mut jac);
+                    assert!(
+                        value.iter().chain(&jac).all(|v| !v.is_nan()),
+                        "{family:?} {formulation:?}: a map left values unwritten"
+                    );
+                    maps += 1;
+                }
+            }
+        }
+        assert!(maps > 1000, "{maps} maps");
+    }
+
     #[test]
     fn the_flat_rows_give_the_dense_normal_matrix() {
-        use crate::solve::admm::{state, Decomposition, Settings};
+        use crate::solve::admm::{Decomposition, Settings};
         let tol = |a: f64, b: f64| (a - b).abs() <= 1e-9 * (1.0 + a.abs().max(b.abs()));
         let mut checked = 0;
         for family in Family::ALL {
             let g = generate(family, 1);
             let s = Scenario::from_str(&g.toml, "generated.toml", false).unwrap();
             let problem = Problem::new(&s);
-            let x = crate::solve::guess::initial_guess(&problem);
-            let positions = crate::solve::problem::with_endpoints(&s, &x);
             let objective = crate::objective::for_scenario(&s);
+            let formulation = Settings::for_scenario(&s).formulation;
             for decomposition in [Decomposition::Coupled, Decomposition::PerAgent] {
-                let mut settings = Settings::for_scenario(&s);
-                settings.screening = f64::INFINITY;
-                let form = decomposition.co_observation_form(&s);
-                let base = admm_base_constraints(&problem, &positions, None, form);
-                let mut times = PhaseTimes::default();
-                let st = state::build(
-                    &problem,
-                    &settings,
-                    state::Carried::base(base),
-                    objective.as_ref(),
-                    &positions,
-                    &mut times,
-                )
-                .unwrap();
+                let (st, positions) = routes_state(&s, &problem, decomposition, formulation);
                 let (mut ws, constraints) = (st.ws, st.constraints);
                 let (n, rows) = (ws.layout.n_vars(), ws.total_rows);
                 let mut d = vec![0.0; rows];

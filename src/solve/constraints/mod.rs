@@ -57,7 +57,9 @@ pub trait ConstraintMap: Send + Sync {
         true
     }
     /// Evaluates `D` at the given point positions (in `points()` order) into `value` (`rows`),
-    /// and its Jacobian into `jacobian`, dense row-major `rows × (points · dim)`.
+    /// and its Jacobian into `jacobian`, dense row-major `rows × (points · dim)`. Every value
+    /// and every Jacobian entry is written, zeros included: the ADMM workspace evaluates into
+    /// a scratch that holds another constraint's values.
     fn evaluate(&self, pts: &[Vec3], dim: usize, value: &mut [f64], jacobian: &mut [f64]);
 }
 
