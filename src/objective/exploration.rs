@@ -134,15 +134,24 @@ impl FieldUncertainty {
         let iy0 = (((p.y - r - self.origin.y) / self.cell).floor().max(0.0)) as usize;
         let ix1 = ((((p.x + r - self.origin.x) / self.cell).ceil()).max(0.0) as usize).min(self.nx);
         let iy1 = ((((p.y + r - self.origin.y) / self.cell).ceil()).max(0.0) as usize).min(self.ny);
+        if ix0 >= ix1 {
+            return;
+        }
+        let r2 = r * r;
         for iy in iy0..iy1 {
-            for ix in ix0..ix1 {
-                let c = self.grid[iy * self.nx + ix];
+            // a row whose centres are a cut-off away in y has no cell within it (the squared
+            // distance is at least its y term; the centre's y as `new` computes it)
+            let dy = p.y - (self.origin.y + (iy as f64 + 0.5) * self.cell);
+            if dy * dy >= r2 {
+                continue;
+            }
+            for &c in &self.grid[iy * self.nx..][ix0..ix1] {
                 if c == usize::MAX {
                     continue;
                 }
                 let diff = p - self.cells[c];
                 let d2 = diff.norm_squared();
-                if d2 >= r * r {
+                if d2 >= r2 {
                     continue;
                 }
                 let t = 1.0 - d2 * inv_r2;
