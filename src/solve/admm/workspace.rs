@@ -520,17 +520,17 @@ impl Workspace {
                 let dense = &mut scratch[..slot.rows * slot.width];
                 c.map
                     .evaluate(pts, dim, &mut d[row..row + slot.rows], dense);
-                for r in 0..slot.rows {
-                    let (at, next) = (layout[slot.offset + r], layout[slot.offset + r + 1]);
-                    let range = at.first_entry as usize..next.first_entry as usize;
+                // the constraint's rows' entries are consecutive: one layout read a row
+                let rows = &layout[slot.offset + 1..=slot.offset + slot.rows];
+                let mut first = layout[slot.offset].first_entry as usize;
+                for (r, next) in rows.iter().enumerate() {
+                    let end = next.first_entry as usize;
                     let dense_row = &dense[r * slot.width..(r + 1) * slot.width];
-                    let start = chunk.entries.start;
-                    for (v, &l) in jacobian[range.start - start..range.end - start]
-                        .iter_mut()
-                        .zip(&entries[range])
-                    {
+                    let out = &mut jacobian[first - chunk.entries.start..end - chunk.entries.start];
+                    for (v, &l) in out.iter_mut().zip(&entries[first..end]) {
                         *v = dense_row[l as usize];
                     }
+                    first = end;
                 }
                 (row, point) = (row + slot.rows, point + refs.len());
             }
