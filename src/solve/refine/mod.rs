@@ -229,6 +229,18 @@ impl Refined {
 /// after which [`Refinement::rounds`] gives up.
 const STALE_ROUNDS: usize = 5;
 
+/// The stopping tests' precision on a violation or a slack in `s`, metres: `1e-7` of the
+/// world's size.
+fn stopping_precision(s: &Scenario) -> f64 {
+    1e-7 * s.world_size().max(1.0)
+}
+
+/// The violation of a row that couples agents above which a round is not split
+/// ([`Refinement::breaks_coupled_rows`]), metres: `1e-5` of the world's size.
+fn coupled_break(s: &Scenario) -> f64 {
+    1e-5 * s.world_size().max(1.0)
+}
+
 /// Which rounds [`Refinement::round_split_first`] tries split per agent.
 struct SplitState {
     /// After a split step that met the stopping test without being the whole SOCP's optimum,
@@ -646,7 +658,7 @@ impl Refinement<'_> {
     /// (broken by 2.8 m), each split attempt there falling short; at the other families' split
     /// attempts no coupled row was broken.
     fn breaks_coupled_rows(&self, viol: &Violations) -> bool {
-        viol.coupled > 1e-5 * self.problem.scenario.world_size().max(1.0)
+        viol.coupled > coupled_break(self.problem.scenario)
     }
 
     /// Whether a split `step` from a broken point (`settled` false) leaves any shortfall (a
@@ -658,8 +670,7 @@ impl Refinement<'_> {
     /// never met the stale test), and a split step that only lowered the shortfall, accepted,
     /// gave a worse timed guess (19.2 s).
     fn leaves_shortfall(&self, settled: bool, step: &RoundStep) -> bool {
-        let precision = 1e-7 * self.problem.scenario.world_size().max(1.0);
-        !settled && step.max_slack > precision
+        !settled && step.max_slack > stopping_precision(self.problem.scenario)
     }
 
     /// Whether `step`, from a point that breaks constraints, is the round map's fixed point:
@@ -759,8 +770,10 @@ impl Refinement<'_> {
     /// point's, and the run went on to the stale limit, three to four SOCPs of 1.5-4.6 s each
     /// past its stopping test, per sub-team.
     fn settled(&self, viol: &Violations) -> bool {
-        let precision = 1e-7 * self.problem.scenario.world_size().max(1.0);
-        viol.max <= self.fixed_violation.max(precision)
+        viol.max
+            <= self
+                .fixed_violation
+                .max(stopping_precision(self.problem.scenario))
     }
 
     /// Takes `step` from `at` when the exact-penalty merit on the true constraints (not the
@@ -1046,9 +1059,8 @@ mod tests {
             let planted: Vec<Vec3> = g.planted.concat();
             for x in [routes, planted] {
                 let viol = violations(&problem, &x, &ch, settings.reachability);
-                let threshold = 1e-5 * s.world_size().max(1.0);
                 let out = refine(&problem, &objective, &x, &ch, &settings).unwrap();
-                if viol.coupled > threshold {
+                if viol.coupled > coupled_break(&s) {
                     broken += 1;
                     assert_eq!(out.per_agent_solves, 0, "{family:?} {seed}: split tried");
                     assert!(out.whole_solves >= 1, "{family:?} {seed}: no solve");
