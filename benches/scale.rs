@@ -19,7 +19,7 @@
 mod cpu;
 #[path = "common/fleets.rs"]
 mod fleets;
-use cpu::cpu_seconds;
+use cpu::{cpu_seconds, peak_mb};
 
 use fleets::Fleet;
 use std::time::Instant;
@@ -40,19 +40,6 @@ const SIZES: &[(usize, usize)] = &[(10, 80), (30, 160), (100, 400)];
 
 /// `(agents, steps)` of the hall (issue 23's 12 robots × 150 steps first).
 const HALL_SIZES: &[(usize, usize)] = &[(12, 150), (30, 160), (100, 400)];
-
-/// The peak resident memory of this process, MB (`VmHWM`).
-fn peak_mb() -> f64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("VmHWM:"))
-                .and_then(|l| l.split_whitespace().nth(1))
-                .and_then(|v| v.parse::<f64>().ok())
-        })
-        .map_or(f64::NAN, |kb| kb / 1024.0)
-}
 
 /// One case, in this process: prints one tab-separated line.
 fn run_case(family: Fleet, agents: usize, steps: usize) {

@@ -16,6 +16,7 @@
 //! schedule), so a "found" here is a secure plan, not only a SAT model.
 
 #[path = "common/cpu.rs"]
+#[allow(dead_code)] // each includer uses its part
 mod cpu;
 use cpu::cpu_seconds;
 

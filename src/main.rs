@@ -592,6 +592,12 @@ fn run_plan(args: &PlanArgs) -> Result<ExitCode, ExitCode> {
     }
     let block = file.solver.as_ref().expect("written above");
     eprintln!("{}", plan_summary(&s, block, &planned.report, args));
+    if args.verbose {
+        // how each phase of each start ended (the plan's `solver.phases`)
+        for p in &block.phases {
+            eprintln!("  phase: {}", phase_line(p));
+        }
+    }
     if let (true, Some(t)) = (args.verbose, &block.phase_seconds) {
         // where the optimizer's time went (the plan's `solver.phase_seconds`)
         eprintln!(
@@ -609,6 +615,28 @@ fn run_plan(args: &PlanArgs) -> Result<ExitCode, ExitCode> {
         return Ok(Exit::NotSecure.into());
     }
     Ok(Exit::Success.into())
+}
+
+/// One line of `coplan plan -v` per phase: `timed admm stalled at iteration 350, violation
+/// 4.9e-4 m (velocity 4.9e-4)`.
+fn phase_line(p: &coplan::plan::PhaseEntry) -> String {
+    let at = match (p.iteration, p.rounds) {
+        (Some(i), _) => format!(" at iteration {i}"),
+        (None, Some(r)) => format!(" after {r} round(s)"),
+        (None, None) => String::new(),
+    };
+    let mut kinds: Vec<(&String, &f64)> = p.violation_by_kind.iter().collect();
+    kinds.sort_by(|a, b| b.1.total_cmp(a.1));
+    let kinds: Vec<String> = kinds.iter().map(|(k, v)| format!("{k} {v:.1e}")).collect();
+    let kinds = if kinds.is_empty() {
+        String::new()
+    } else {
+        format!(" ({})", kinds.join(", "))
+    };
+    format!(
+        "{} {} {}{at}, violation {:.1e} m{kinds}",
+        p.start, p.phase, p.stopped, p.violation
+    )
 }
 
 /// Every output path is checked before the optimization, not after.

@@ -8,7 +8,7 @@ use crate::plan::{
 };
 use crate::scenario::{Formulation, Scenario};
 use crate::solve::admm::{self, Progress};
-use crate::solve::outcome::{Outcome, PlanStatus};
+use crate::solve::outcome::{Outcome, PhaseRecord, PlanStatus};
 use crate::solve::problem::{with_endpoints, Problem};
 use crate::solve::OptimizeError;
 use crate::solve::Settings;
@@ -97,6 +97,21 @@ fn solver_block(s: &Scenario, sol: &Outcome, settings: &Settings, report: &Repor
             refinement: sol.times.refinement,
             other_starts: sol.times.other_starts,
         }),
+        phases: sol.phases.iter().map(phase_entry).collect(),
+    }
+}
+
+/// A phase record as the solver block writes it.
+fn phase_entry(p: &PhaseRecord) -> crate::plan::PhaseEntry {
+    let admm = p.phase != "refinement";
+    crate::plan::PhaseEntry {
+        start: p.start.into(),
+        phase: p.phase.into(),
+        stopped: p.reason.into(),
+        iteration: admm.then_some(p.count),
+        rounds: (!admm).then_some(p.count),
+        violation: p.violation,
+        violation_by_kind: p.kinds.iter().map(|(k, v)| ((*k).into(), *v)).collect(),
     }
 }
 
@@ -155,6 +170,17 @@ enum Start {
     Routes,
     /// [`crate::solve::guess::timed_initial_guess`] from the routes.
     Timed,
+}
+
+impl Start {
+    /// The solver block's word for it (`phases[].start`).
+    fn as_str(self) -> &'static str {
+        match self {
+            Start::Given => "given",
+            Start::Routes => "routes",
+            Start::Timed => "timed",
+        }
+    }
 }
 
 /// Appends to the plan's `observations` every observation the verifier counted that the list
@@ -339,6 +365,8 @@ fn optimize_together(
         (false, true, false) => vec![Start::Routes, Start::Timed],
     };
     let (mut best, mut deferred): (Option<Outcome>, Vec<Outcome>) = (None, Vec::new());
+    // every phase of every start, in the order they ran (the plan's `solver.phases`)
+    let mut phases = Vec::new();
     let n_starts = starts.len();
     for (i, start) in starts.into_iter().enumerate() {
         let mut sol = match admm_from(problem, settings, objective, start, init, &mut progress)? {
@@ -346,10 +374,13 @@ fn optimize_together(
                 // the timed guess is the global minimum: ADMM and the refinement could not
                 // improve on it
                 sol.seconds = t0.elapsed().as_secs_f64();
+                phases.append(&mut sol.phases);
+                sol.phases = phases;
                 return Ok(sol);
             }
             Attempt::Admm(sol) => sol,
         };
+        phases.extend(sol.phases.iter().cloned());
         // an ADMM run short of the tolerance is refined (and its windows repaired, the costly
         // part) only when no later start converges
         let short = !matches!(sol.status, PlanStatus::Converged | PlanStatus::TimeLimit);
@@ -358,6 +389,7 @@ fn optimize_together(
             continue;
         }
         refine_timed(problem, settings, objective, &mut sol)?;
+        phases.extend(sol.phases.last().cloned());
         if keep_better(&mut best, sol) {
             break;
         }
@@ -370,11 +402,13 @@ fn optimize_together(
             break;
         }
         refine_timed(problem, settings, objective, &mut sol)?;
+        phases.extend(sol.phases.last().cloned());
         if keep_better(&mut best, sol) {
             break;
         }
     }
     let mut sol = best.expect("at least one start");
+    sol.phases = phases;
     sol.seconds = t0.elapsed().as_secs_f64();
     let kept = sol.times.initial_guess + sol.times.admm + sol.times.refinement;
     sol.times.other_starts = (sol.seconds - kept).max(0.0);
@@ -412,6 +446,14 @@ fn certified_outcome(
         status: PlanStatus::Converged,
         objective: refined.objective,
         max_violation: refined.max_slack,
+        phases: vec![PhaseRecord {
+            start: Start::Timed.as_str(),
+            phase: "refinement",
+            reason: "certified",
+            count: refined.rounds,
+            violation: refined.max_slack,
+            kinds: Vec::new(),
+        }],
         refine_rounds: refined.rounds,
         seconds: 0.0,
         times,
@@ -462,7 +504,7 @@ fn admm_from(
         progress,
     )?;
     crate::solve::return_freed_memory();
-    let mut sol = Outcome::from_admm(sol);
+    let mut sol = Outcome::from_admm(sol, start.as_str());
     sol.times.initial_guess = initial_guess;
     Ok(Attempt::Admm(sol))
 }
@@ -529,6 +571,7 @@ fn warm_start(
         seconds: 0.0,
         times: Default::default(),
         admm: None,
+        phases: Vec::new(),
     };
     let initial_guess = t.elapsed().as_secs_f64();
     if n_moving == 0 {
@@ -644,6 +687,12 @@ fn refine_solution(
         sol.observations = crate::solve::choices::observations_of(s, &ch);
         sol.choices = ch;
     }
+    sol.phases.push(refinement_record(
+        sol.phases.last().map_or("given", |p| p.start),
+        &refined,
+        &refine_settings,
+        settings.admm.tolerance,
+    ));
     if refined.max_slack.is_finite() {
         sol.refine_decomposition = refined.decomposition();
         sol.positions = refined.positions;
@@ -659,6 +708,32 @@ fn refine_solution(
         measure_final(problem, settings, sol);
     }
     Ok(())
+}
+
+/// The record of a refinement (with its window repair) of the start `start`.
+fn refinement_record(
+    start: &'static str,
+    refined: &crate::solve::refine::Refined,
+    settings: &crate::solve::refine::RefineSettings,
+    tolerance: f64,
+) -> PhaseRecord {
+    let reason = if refined.certified {
+        "certified"
+    } else if refined.max_slack <= tolerance {
+        "converged"
+    } else if refined.rounds >= settings.max_rounds {
+        "round_limit"
+    } else {
+        "stalled"
+    };
+    PhaseRecord {
+        start,
+        phase: "refinement",
+        reason,
+        count: refined.rounds,
+        violation: refined.max_slack,
+        kinds: Vec::new(),
+    }
 }
 
 /// The final plan's own violation and status where the refinement did not measure them

@@ -135,6 +135,39 @@ pub struct SolverBlock {
     /// Where the optimizer's `seconds` went (added field): see [`PhaseSeconds`].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub phase_seconds: Option<PhaseSeconds>,
+    /// How each phase of each start the optimizer tried ended, in the order they ran, the
+    /// dropped starts' included (added field): see [`PhaseEntry`].
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub phases: Vec<PhaseEntry>,
+}
+
+/// One phase of one optimizer start (the solver block's `phases`).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Default)]
+pub struct PhaseEntry {
+    /// The start: `timed` (the routes timed at balanced window steps), `routes` (the plain
+    /// routes) or `given` (`--init`, a grid plan, or a retry's warm start).
+    pub start: String,
+    /// `admm`, `polish` (Gauss-Newton on the feasibility residual after ADMM) or
+    /// `refinement` (the SOCP rounds and their window repair).
+    pub phase: String,
+    /// Why it stopped: `converged`, `stalled` (its violation did not fall by the fixed fraction
+    /// over a window of iterations or rounds), `no_step` (polishing's step refused at every
+    /// damping), `iteration_limit`, `time_limit`; the refinement also `certified` (the global
+    /// optimum) and `round_limit`.
+    pub stopped: String,
+    /// ADMM and polishing: the run's iteration count when the phase stopped.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub iteration: Option<usize>,
+    /// The refinement: its SOCP rounds.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rounds: Option<usize>,
+    /// The largest violation of the phase's constraints where it stopped, metres.
+    pub violation: f64,
+    /// ADMM and polishing: the largest violation of each violated constraint kind there
+    /// (`velocity`, `boundary`, `obstacle`, `waypoints`, `schedule`, `sensors`, `separation`,
+    /// `reachability`), metres.
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub violation_by_kind: std::collections::BTreeMap<String, f64>,
 }
 
 /// The optimizer's wall clock by phase, seconds (the solver block's `phase_seconds`): the

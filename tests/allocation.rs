@@ -48,7 +48,8 @@ fn allocations_per_iteration(
     settings.admm.dual_tolerance = 1e-300;
     settings.admm.max_iterations = iterations;
     settings.admm.max_polish_iterations = 20;
-    settings.admm.stall_limit = iterations;
+    settings.admm.stall_window = iterations;
+    settings.admm.feasible_patience = iterations;
     let lock_after = settings.admm.lock_after;
     // room for every report, so that recording one does not allocate
     let mut counts = Vec::with_capacity(2 * (iterations + 20));

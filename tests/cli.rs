@@ -216,6 +216,30 @@ fn quiet_prints_only_the_summary_and_the_plan_on_stdout_stays_json() {
     assert_eq!(v["format"], "coplan-plan/1");
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("primal"), "progress went to stderr");
+    // how each phase of each start ended, in the solver block and one `phase:` line each
+    let phases = v["solver"]["phases"].as_array().expect("solver.phases");
+    assert!(!phases.is_empty(), "{v}");
+    let known = [
+        "converged",
+        "stalled",
+        "no_step",
+        "iteration_limit",
+        "time_limit",
+        "certified",
+        "round_limit",
+    ];
+    for p in phases {
+        let stopped = p["stopped"].as_str().unwrap_or_default();
+        assert!(known.contains(&stopped), "{p}");
+        assert!(["admm", "polish", "refinement"].contains(&p["phase"].as_str().unwrap()));
+        assert!(p["violation"].as_f64().is_some_and(|x| x >= 0.0), "{p}");
+    }
+    let phase_lines = err.lines().filter(|l| l.starts_with("  phase: ")).count();
+    assert_eq!(phase_lines, phases.len(), "{err}");
+    // the paper scenario's kept start ends with a refinement that meets every constraint
+    let last = phases.last().unwrap();
+    assert_eq!(last["phase"], "refinement", "{last}");
+    assert!(["converged", "certified"].contains(&last["stopped"].as_str().unwrap()));
     // the last line says where the time went, as the plan's solver.phase_seconds
     let time = err.lines().last().unwrap_or_default();
     assert!(time.starts_with("  time: initial guess "), "{err}");

@@ -13,6 +13,7 @@ pub mod constraints;
 pub mod guess;
 pub mod outcome;
 pub mod problem;
+pub mod progress;
 pub mod refine;
 pub mod socp;
 pub mod teams;

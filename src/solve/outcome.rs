@@ -8,6 +8,7 @@
 
 use super::admm::{Decomposition, PhaseTimes, Solution, SolverStatus, WorstConstraint};
 use super::choices::{Choices, Observation};
+use super::progress::PhaseStop;
 use crate::geometry::Vec3;
 
 /// How the final plan stands.
@@ -85,6 +86,42 @@ pub struct AdmmRun {
     pub constraint_rows: usize,
 }
 
+/// How one phase of one start ended (the solver block's `phases`, `coplan plan -v`): every
+/// start the optimizer tried, the dropped ones included, in the order they ran.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PhaseRecord {
+    /// The start: `timed`, `routes` or `given` (the caller's or the grid planner's).
+    pub start: &'static str,
+    /// `admm`, `polish` or `refinement`.
+    pub phase: &'static str,
+    /// Why it stopped: ADMM and polishing as [`super::progress::StopReason::as_str`]; the refinement
+    /// `certified`, `converged` (stationary with every constraint met), `round_limit` or
+    /// `stalled` (at a point that breaks a constraint, its violation not falling).
+    pub reason: &'static str,
+    /// ADMM and polishing: the run's iteration count when it stopped; the refinement: its
+    /// rounds (the window repair's included).
+    pub count: usize,
+    /// The largest violation of the phase's constraints where it stopped, metres.
+    pub violation: f64,
+    /// ADMM and polishing: the largest violation per constraint kind there, the violated
+    /// kinds only, largest first (empty for the refinement).
+    pub kinds: Vec<(&'static str, f64)>,
+}
+
+impl PhaseRecord {
+    /// The record of an ADMM phase's stop.
+    pub fn of_admm(start: &'static str, stop: &PhaseStop) -> Self {
+        PhaseRecord {
+            start,
+            phase: stop.phase,
+            reason: stop.reason.as_str(),
+            count: stop.iteration,
+            violation: stop.violation,
+            kinds: stop.kinds.violated(),
+        }
+    }
+}
+
 /// The optimizer's result.
 #[derive(Clone, Debug)]
 pub struct Outcome {
@@ -113,13 +150,21 @@ pub struct Outcome {
     /// The ADMM run the plan came from; `None` when no ADMM ran (a warm start the refinement
     /// finished, or a plan kept as it was).
     pub admm: Option<AdmmRun>,
+    /// How each phase of each start the optimizer tried ended, in order (the dropped starts'
+    /// included; empty when no phase ran).
+    pub phases: Vec<PhaseRecord>,
 }
 
 impl Outcome {
     /// An ADMM run's result as the optimizer's, before anything after ADMM ran: its point, and
     /// its own status as the plan's (`max_violation` ADMM's until the final one is measured).
-    pub fn from_admm(sol: Solution) -> Self {
+    pub fn from_admm(sol: Solution, start: &'static str) -> Self {
+        let phases = std::iter::once(&sol.admm_stop)
+            .chain(&sol.polish_stop)
+            .map(|stop| PhaseRecord::of_admm(start, stop))
+            .collect();
         Outcome {
+            phases,
             status: sol.status.into(),
             positions: sol.positions,
             observations: sol.observations,

@@ -186,6 +186,10 @@ pub fn merge(
         seconds: max(|p| p.seconds),
         times,
         admm: merge_admm(&parts),
+        phases: parts
+            .iter()
+            .flat_map(|p| p.phases.iter().cloned())
+            .collect(),
     }
 }
 

@@ -22,6 +22,9 @@ use crate::solve::constraints::{
     admm_base_constraints, coobservation::CoObservationForm, Constraint, Realized, Realizes,
 };
 use crate::solve::problem::{with_endpoints, Problem};
+use crate::solve::progress::{
+    KindViolations, PhaseStop, ProgressWindow, StopReason, NO_STEP_LIMIT,
+};
 use state::{build, Carried, State};
 use std::time::Instant;
 
@@ -77,9 +80,24 @@ pub struct Settings {
     /// Levenberg-Marquardt trials per x-update before the iteration counts as stalled
     /// (the damping grows ×4 per rejected trial). Default 8.
     pub lm_trials: usize,
-    /// Iterations without a 0.1 % lower violation before ADMM hands over to polishing.
-    /// Default 200.
-    pub stall_limit: usize,
+    /// The window of ADMM's stall test ([`crate::solve::progress`]): once the window choices are locked,
+    /// ADMM hands over to polishing when the violation has not fallen to `stall_fraction` of
+    /// its best before the last `stall_window` iterations. Default 50.
+    pub stall_window: usize,
+    /// The fall ADMM's stall test asks for over a window, as the fraction of the best violation
+    /// before it that the window must reach, in (0, 1). Default 0.5 (halved every 50
+    /// iterations: from 1e-2 m to the tolerance within 350).
+    pub stall_fraction: f64,
+    /// Iterations without a 0.1 % lower violation (a refused step counts twice) after which ADMM
+    /// hands over: converged when within the tolerance (its objective may still move: the
+    /// refinement takes it to a local optimum), else to polishing (a backstop behind the
+    /// window test). Default 200.
+    pub feasible_patience: usize,
+    /// The window of polishing's stall test, iterations. Default 10.
+    pub polish_window: usize,
+    /// The fall polishing's stall test asks for over a window, in (0, 1). Default 0.9 (its
+    /// Gauss-Newton steps converge quadratically where the constraints can be met).
+    pub polish_fraction: f64,
     /// Iterations between penalty updates (ρ doubles when the primal residual did not halve).
     /// Default 10.
     pub rho_update_period: usize,
@@ -186,7 +204,11 @@ impl Settings {
             reachability: s.security.reachability,
             formulation: s.security.formulation,
             lm_trials: 8,
-            stall_limit: 200,
+            stall_window: 50,
+            stall_fraction: 0.5,
+            feasible_patience: 200,
+            polish_window: 10,
+            polish_fraction: 0.9,
             rho_update_period: 10,
             rho_max: 1e5,
             polish_rho: 1e6,
@@ -229,6 +251,17 @@ impl Settings {
         }
         if self.lm_trials == 0 {
             return invalid("lm_trials", "at least 1", 0.0);
+        }
+        if self.stall_window == 0 || self.polish_window == 0 {
+            return invalid("stall_window and polish_window", "at least 1", 0.0);
+        }
+        for (field, v) in [
+            ("stall_fraction", self.stall_fraction),
+            ("polish_fraction", self.polish_fraction),
+        ] {
+            if !(v > 0.0 && v < 1.0) {
+                return invalid(field, "in (0, 1)", v);
+            }
         }
         if self.rho_update_period == 0 {
             return invalid("rho_update_period", "at least 1", 0.0);
@@ -382,6 +415,10 @@ pub struct Solution {
     pub objective_admm: f64,
     /// Where the time went.
     pub times: PhaseTimes,
+    /// Why ADMM's iterations stopped, with the violation per constraint kind there.
+    pub admm_stop: PhaseStop,
+    /// Why polishing stopped, when it ran.
+    pub polish_stop: Option<PhaseStop>,
 }
 
 /// The z-update's projections of `z` (holding `D + u`), in place, in parallel over the
@@ -561,9 +598,21 @@ struct Run<'a> {
     primal_at_update: f64,
     iterations: usize,
     polish_iterations: usize,
-    stall: usize,
+    /// ADMM's stall test, from the iteration its window choices lock.
+    admm_window: ProgressWindow,
+    /// Polishing's stall test.
+    polish_window: ProgressWindow,
+    /// Polishing iterations in a row whose step was refused.
+    refused_steps: usize,
+    /// ADMM's best violation so far, and the iterations since it last fell by 0.1 % (or
+    /// whose step was refused).
     best_violation: f64,
+    unimproved: usize,
     polishing: bool,
+    /// How ADMM's iterations ended (set when polishing starts or the run ends).
+    admm_stop: Option<PhaseStop>,
+    /// How polishing ended.
+    polish_stop: Option<PhaseStop>,
     times: PhaseTimes,
     /// The observations the windowed constraints realized when the reachability constraints
     /// were last built.
@@ -631,9 +680,14 @@ impl<'a> Run<'a> {
             primal_at_update: f64::INFINITY,
             iterations: 0,
             polish_iterations: 0,
-            stall: 0,
+            admm_window: ProgressWindow::new(settings.stall_window, settings.stall_fraction),
+            polish_window: ProgressWindow::new(settings.polish_window, settings.polish_fraction),
+            refused_steps: 0,
             best_violation: f64::INFINITY,
+            unimproved: 0,
             polishing: false,
+            admm_stop: None,
+            polish_stop: None,
             times,
         })
     }
@@ -650,18 +704,16 @@ impl<'a> Run<'a> {
             .is_some_and(|l| t0.elapsed().as_secs_f64() > l)
             || settings.stopped()
         {
-            return Ok(Some(SolverStatus::TimeLimit));
+            return Ok(Some(self.stop_here(StopReason::TimeLimit)));
         }
         if self.iterations >= settings.max_iterations + settings.max_polish_iterations {
-            return Ok(Some(SolverStatus::IterationLimit));
+            return Ok(Some(self.stop_here(StopReason::IterationLimit)));
         }
         self.iterations += 1;
         if self.polishing {
             self.polish_iterations += 1;
         }
-        if !self.x_update()? {
-            self.stall += 1;
-        }
+        let stepped = self.x_update()?;
         self.z_u_update();
         let (viol, _) = max_violation(&self.st);
         progress(&Progress {
@@ -678,33 +730,109 @@ impl<'a> Run<'a> {
             && (self.polishing || self.primal <= settings.tolerance)
             && (self.dual <= settings.dual_tolerance || settled)
         {
+            self.record_stop(StopReason::Converged, viol);
             return Ok(Some(SolverStatus::Converged));
-        }
-        if viol < self.best_violation * 0.999 {
-            self.best_violation = viol;
-            self.stall = 0;
-        } else {
-            self.stall += 1;
         }
         self.follow_window_choices()?;
         self.follow_screening()?;
-        if !self.polishing {
-            self.adapt_penalty();
-            if self.iterations >= settings.max_iterations || self.stall > settings.stall_limit {
-                if viol <= settings.tolerance {
-                    return Ok(Some(SolverStatus::Converged));
-                }
-                self.start_polishing();
-            }
+        if self.polishing {
+            return Ok(self.polishing_over(stepped, viol));
         }
-        if self.polishing && self.polish_iterations >= settings.max_polish_iterations {
-            return Ok(Some(if self.stall > 50 {
-                SolverStatus::Stalled
+        self.adapt_penalty();
+        // a new best violation (by 0.1 %) restarts the patience of `feasible_patience`
+        if !stepped {
+            self.unimproved += 1;
+        }
+        if viol < self.best_violation * 0.999 {
+            self.best_violation = viol;
+            self.unimproved = 0;
+        } else {
+            self.unimproved += 1;
+        }
+        let stalled = self.admm_stalled(viol);
+        let patience_over = self.unimproved > settings.feasible_patience;
+        if self.iterations >= settings.max_iterations || stalled || patience_over {
+            let reason = if self.iterations >= settings.max_iterations {
+                StopReason::IterationLimit
+            } else if viol <= settings.tolerance {
+                StopReason::Converged
             } else {
-                SolverStatus::IterationLimit
-            }));
+                StopReason::Stalled
+            };
+            self.record_stop(reason, viol);
+            if viol <= settings.tolerance {
+                return Ok(Some(SolverStatus::Converged));
+            }
+            self.start_polishing();
         }
         Ok(None)
+    }
+
+    /// ADMM's stall test ([`crate::solve::progress`]), from the iteration its window choices
+    /// lock, while the violation is above the tolerance (within it, the objective's own
+    /// settling test decides: ADMM is still lowering the objective there).
+    fn admm_stalled(&mut self, viol: f64) -> bool {
+        let settings = self.settings;
+        if viol <= settings.tolerance {
+            self.admm_window = ProgressWindow::new(settings.stall_window, settings.stall_fraction);
+            return false;
+        }
+        self.iterations > settings.lock_after && self.admm_window.record(viol)
+    }
+
+    /// Polishing's end, if this iteration is its last: its step refused [`NO_STEP_LIMIT`]
+    /// times in a row, its stall test, or its iteration limit.
+    fn polishing_over(&mut self, stepped: bool, viol: f64) -> Option<SolverStatus> {
+        self.refused_steps = if stepped { 0 } else { self.refused_steps + 1 };
+        let window_stalled = self.polish_window.record(viol);
+        let reason = if self.refused_steps >= NO_STEP_LIMIT {
+            StopReason::NoStep
+        } else if window_stalled {
+            StopReason::Stalled
+        } else if self.polish_iterations >= self.settings.max_polish_iterations {
+            StopReason::IterationLimit
+        } else {
+            return None;
+        };
+        self.record_stop(reason, viol);
+        Some(match reason {
+            StopReason::IterationLimit => SolverStatus::IterationLimit,
+            _ => SolverStatus::Stalled,
+        })
+    }
+
+    /// Records why the current phase (ADMM or polishing) stopped, at violation `viol`.
+    fn record_stop(&mut self, reason: StopReason, viol: f64) {
+        let mut kinds = KindViolations::default();
+        for (c, slot) in self.st.constraints.iter().zip(&self.st.ws.slots) {
+            kinds.record(
+                &c.label,
+                c.set.violation(&self.st.d[slot.offset..][..slot.rows]),
+            );
+        }
+        let stop = PhaseStop {
+            phase: if self.polishing { "polish" } else { "admm" },
+            reason,
+            iteration: self.iterations,
+            violation: viol,
+            rho: self.rho,
+            kinds,
+        };
+        if self.polishing {
+            self.polish_stop = Some(stop);
+        } else {
+            self.admm_stop = Some(stop);
+        }
+    }
+
+    /// [`Run::record_stop`] before an iteration (its violation measured now); the status.
+    fn stop_here(&mut self, reason: StopReason) -> SolverStatus {
+        let (viol, _) = max_violation(&self.st);
+        self.record_stop(reason, viol);
+        match reason {
+            StopReason::TimeLimit => SolverStatus::TimeLimit,
+            _ => SolverStatus::IterationLimit,
+        }
     }
 
     /// Whether the objective changed by less than `objective_tolerance` (relative) over the
@@ -903,8 +1031,6 @@ impl<'a> Run<'a> {
     /// constraints from where ADMM stalled.
     fn start_polishing(&mut self) {
         self.polishing = true;
-        self.stall = 0;
-        self.best_violation = f64::INFINITY;
         self.rho = self.rho.max(self.settings.polish_rho);
         self.objective_value = 0.0;
         self.grad.iter_mut().for_each(|g| *g = Vec3::zeros());
@@ -927,7 +1053,17 @@ impl<'a> Run<'a> {
             status = SolverStatus::Converged;
         }
         let agent_blocks = st.ws.blocks();
+        let admm_stop = self.admm_stop.unwrap_or(PhaseStop {
+            phase: "admm",
+            reason: StopReason::Converged,
+            iteration: self.iterations,
+            violation: v,
+            rho: self.rho,
+            kinds: KindViolations::default(),
+        });
         Solution {
+            admm_stop,
+            polish_stop: self.polish_stop,
             decomposition: if agent_blocks > 1 {
                 Decomposition::PerAgent
             } else {

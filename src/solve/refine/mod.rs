@@ -66,6 +66,7 @@ use crate::solve::admm::{Decomposition, PER_AGENT_MIN_VARIABLES};
 use crate::solve::choices::Choices;
 use crate::solve::constraints;
 use crate::solve::problem::{FreePoints, Problem};
+use crate::solve::progress::ProgressWindow;
 use crate::solve::socp::linearization::{quadratic_model, Forced, Linearization};
 use crate::solve::socp::split::{solve_split, split_program};
 use crate::solve::socp::{Affine, ClarabelSolver, ConicError, ConicSolver, ConicStatus, Socp};
@@ -228,6 +229,17 @@ impl Refined {
 /// Rounds in a row at a point that breaks constraints where the model promises no decrease,
 /// after which [`Refinement::rounds`] gives up.
 const STALE_ROUNDS: usize = 5;
+
+/// The window of the refinement's stall test ([`crate::solve::progress`]), rounds: at a point
+/// that breaks a constraint, rounds that do not bring the largest violation down to
+/// [`STALL_FRACTION`] of its best before the window end the refinement, however much they
+/// lower the objective (the structure it keeps fixed cannot be met: the window repair or the
+/// next start takes over). The counter-rotating rings of BENCHMARKS.md ran 28 rounds at a
+/// constant 1.3e-3 m before the repair moved one meeting and cleared it.
+pub const STALL_ROUNDS: usize = 5;
+
+/// The fall the refinement's stall test asks for over [`STALL_ROUNDS`] rounds.
+pub const STALL_FRACTION: f64 = 0.5;
 
 /// The stopping tests' precision on a violation or a slack in `s`, metres: `1e-7` of the
 /// world's size.
@@ -557,6 +569,7 @@ impl Refinement<'_> {
             whole_next: false,
             whole_from_now: self.blocks.is_none(),
         };
+        let mut progress = ProgressWindow::starting_at(STALL_ROUNDS, STALL_FRACTION, at.viol.max);
         while rounds < settings.max_rounds && failures < 3 && !stopped() {
             rounds += 1;
             let t_round = std::time::Instant::now();
@@ -612,6 +625,12 @@ impl Refinement<'_> {
                         return Ok(stop(rounds, true, false));
                     }
                 }
+            }
+            // the stall test (STALL_ROUNDS) at a broken point
+            if self.settled(&at.viol) {
+                progress = ProgressWindow::new(STALL_ROUNDS, STALL_FRACTION);
+            } else if progress.record(at.viol.max) {
+                return Ok(stop(rounds, false, false));
             }
         }
         Ok(stop(rounds, false, false))
