@@ -169,6 +169,7 @@ fn socp_violation(problem: &Problem, kind: Kind, x: &[Vec3], ch: &Choices) -> f6
         delta: 1e3 * s.world_size(),
         slack_weight: 1.0,
         near: f64::INFINITY,
+        agent_near: None,
         forced: &forced,
     };
     let mut socp = Socp::new(problem.points.n_vars());

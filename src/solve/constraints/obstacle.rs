@@ -232,7 +232,7 @@ fn row(lin: &Linearization, o: usize, a: usize, j: usize) -> Option<bool> {
     let (x, y) = (lin.x0[a * n + j], lin.x0[a * n + j + 1]);
     let zone = &lin.s().obstacles[o].zone;
     let m = lin.s().security.margin;
-    let (near, reach) = (lin.near + m + 1e-9, lin.reach() + m + 1e-9);
+    let (near, reach) = (lin.near_of(a) + m + 1e-9, lin.reach() + m + 1e-9);
     let half = 0.5 * (y - x).norm();
     let forced = || lin.forced.obstacles.contains(&(o, a, j));
     let decided = |far: f64| {
@@ -665,6 +665,7 @@ mod tests {
                     delta: fraction * s.world_size(),
                     slack_weight: 1.0,
                     near: 0.0,
+                    agent_near: None,
                     forced: &forced,
                 };
                 let mut indexed = Vec::new();

@@ -282,7 +282,8 @@ pub(crate) fn admm_constraints(
 /// focal sum `phi` needing `need`, is written (see [`Linearization::row_status`]; each end
 /// moves at most the trust region's reach, the focal sum by at most twice that).
 fn row(lin: &Linearization, key: (usize, usize, usize), phi: f64, need: f64) -> Option<bool> {
-    lin.row_status(phi - need, 2.0, lin.forced.reachability.contains(&key))
+    let forced = lin.forced.reachability.contains(&key);
+    lin.row_status_within(phi - need, 2.0, forced, lin.near_of(key.0))
 }
 
 /// The cheap lower bound `dist(x1, Z) + dist(x2, Z) ≤ φ` of the focal minimum (the focal point
@@ -304,8 +305,8 @@ fn out_of_reach(lin: &Linearization, bound: f64, need: f64) -> bool {
 /// skipped; the same rounding allowance as [`out_of_reach`]). With a world-wide trust region
 /// (the timed guess) every pair is in reach, and the pairs grow with intervals × zones,
 /// quadratic in a fleet whose zones grow with it.
-fn beyond_near(lin: &Linearization, bound: f64, need: f64) -> bool {
-    bound - need > 2.0 * lin.near + 1e-9 + 1e-9 * (1.0 + bound)
+fn beyond_near(lin: &Linearization, a: usize, bound: f64, need: f64) -> bool {
+    bound - need > 2.0 * lin.near_of(a) + 1e-9 + 1e-9 * (1.0 + bound)
 }
 
 /// Whether a left-out row cannot be broken by a trial that moves the interval's ends by `moved`
@@ -378,7 +379,7 @@ pub(crate) fn socp_rows(lin: &Linearization, socp: &mut Socp, ch: &Choices) {
                 let z = &s.forbidden[zi];
                 let bound = distance_bound(&z.zone, &x1, &x2);
                 if out_of_reach(lin, bound, need)
-                    || (beyond_near(lin, bound, need)
+                    || (beyond_near(lin, a, bound, need)
                         && !lin.forced.reachability.contains(&(a, w[0], zi)))
                 {
                     continue;
@@ -655,7 +656,7 @@ mod tests {
                                 })
                                 .fold(0.0, f64::max);
                             let bound = distance_bound(&z.zone, &x1, &x2);
-                            if beyond_near(&lin, bound, need) {
+                            if beyond_near(&lin, a, bound, need) {
                                 skipped_write += 1;
                                 assert_ne!(row(&lin, (a, j1, zi), f.phi, need), Some(true));
                             }

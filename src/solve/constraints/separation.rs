@@ -171,7 +171,8 @@ fn normal(lin: &Linearization, a: usize, b: usize, j: usize) -> (f64, Vec3) {
 fn row(lin: &Linearization, a: usize, b: usize, j: usize) -> Option<bool> {
     let (dist, _) = normal(lin, a, b, j);
     let forced = lin.forced.separations.contains(&(a, b, j));
-    lin.row_status(dist - lin.s().separation, 2.0, forced)
+    let near = lin.near_of(a).max(lin.near_of(b));
+    lin.row_status_within(dist - lin.s().separation, 2.0, forced, near)
 }
 
 /// `[motion] separation`: one halfspace per pair and segment, `nᵀ(x_a − x_b) ≥ d − σ` at both
@@ -267,6 +268,7 @@ mod tests {
             delta: 1.0,
             slack_weight: 1.0,
             near: 1.0,
+            agent_near: None,
             forced: &forced,
         };
         let (dist, normal) = normal(&model, 0, 1, 1);

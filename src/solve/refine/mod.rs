@@ -718,9 +718,10 @@ impl Refinement<'_> {
     }
 
     /// Solves one SOCP round from `x0`; returns the step, or `None` when the solver did not
-    /// solve it. Rows farther than a few steps of motion (or twice `shortfall`, the largest
-    /// violation at `x0`) from the current point are left out until a step breaks them
-    /// ([`Forced`]); after two such repairs every row the trust region can reach is written.
+    /// solve it. Rows farther than a few steps of motion (or, for an agent with a constraint
+    /// broken at `x0`, twice its largest violation there; `shortfall` is the largest of all)
+    /// from the current point are left out until a step breaks them ([`Forced`]); after two
+    /// such repairs every row the trust region can reach is written.
     fn round(
         &self,
         x0: &[Vec3],
@@ -735,7 +736,22 @@ impl Refinement<'_> {
         // twice that are written from the first attempt too: the timed guess breaks speed and
         // obstacles by metres, and its round needed a second solve for the rows its first step
         // broke (the hall at 30 × 160: two SOCPs of 62 ms a sub-team, now one of 66 ms)
-        let near = (4.0 * motion).max(2.0 * shortfall);
+        // (per agent: only the agents whose constraints are broken move that far; the others'
+        // rows within a few steps of motion, as in any round: at 100 × 400 in the warehouse
+        // aisles, whose racks put 20 rows a point within a band of 4.8 m, the guess's round
+        // had 1.07 M rows and took 739 MB, BENCHMARKS.md)
+        let base = 4.0 * motion;
+        let near = base.max(2.0 * shortfall);
+        let agent_near = (near > base).then(|| {
+            let mut by_agent = vec![base; s.agents.len()];
+            let reachability = settings.reachability;
+            constraints::for_each_violation(self.problem, x0, ch, reachability, |agents, e| {
+                for &a in agents {
+                    by_agent[a] = by_agent[a].max(2.0 * e);
+                }
+            });
+            by_agent
+        });
         let mut forced = Forced::default();
         let mut trial = x0.to_vec();
         let reach = delta * (s.dim as f64).sqrt();
@@ -747,6 +763,7 @@ impl Refinement<'_> {
                 delta,
                 slack_weight: settings.slack_weight,
                 near: if attempt < 2 { near.min(reach) } else { reach },
+                agent_near: agent_near.as_deref().filter(|_| attempt < 2),
                 forced: &forced,
             };
             let blocks = self.blocks.as_deref().filter(|_| split);
@@ -937,6 +954,7 @@ mod tests {
                 delta,
                 slack_weight: settings.slack_weight,
                 near: 0.0,
+                agent_near: None,
                 forced: &forced,
             };
             full.near = full.reach();
@@ -1021,6 +1039,7 @@ mod tests {
                     delta: settings.trust_fraction * s.world_size(),
                     slack_weight: settings.slack_weight,
                     near: 0.0,
+                    agent_near: None,
                     forced: &forced,
                 };
                 model.near = model.reach();

@@ -25,6 +25,9 @@ pub struct Linearization<'a> {
     /// them within this distance (at most [`Linearization::reach`]), or where they are
     /// [`Forced`].
     pub near: f64,
+    /// A nearer band per agent (each at most `near`), when the round knows which agents must
+    /// move far: an agent's rows are written within its own band ([`Linearization::near_of`]).
+    pub agent_near: Option<&'a [f64]>,
     /// The far rows a previous attempt of this round found broken.
     pub forced: &'a Forced,
 }
@@ -104,8 +107,17 @@ impl<'a> Linearization<'a> {
             delta: fraction * problem.scenario.world_size(),
             slack_weight: 1.0,
             near,
+            agent_near: None,
             forced,
         }
+    }
+
+    /// The band within which agent `a`'s rows are written: its own from `agent_near`, else
+    /// `near`.
+    pub fn near_of(&self, a: usize) -> f64 {
+        self.agent_near
+            .and_then(|v| v.get(a))
+            .map_or(self.near, |&v| v.min(self.near))
     }
 
     /// The scenario (the problem's).
@@ -211,10 +223,16 @@ impl<'a> Linearization<'a> {
     /// (scaled) or `forced`, `Some(false)` when left out though the trust region could reach
     /// it, `None` when it cannot.
     pub fn row_status(&self, gap: f64, scale: f64, forced: bool) -> Option<bool> {
+        self.row_status_within(gap, scale, forced, self.near)
+    }
+
+    /// [`Linearization::row_status`] within the band `near` (an agent's,
+    /// [`Linearization::near_of`]).
+    pub fn row_status_within(&self, gap: f64, scale: f64, forced: bool, near: f64) -> Option<bool> {
         if gap > scale * self.reach() + 1e-9 {
             None
         } else {
-            Some(gap <= scale * self.near + 1e-9 || forced)
+            Some(gap <= scale * near + 1e-9 || forced)
         }
     }
 }
