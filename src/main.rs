@@ -633,8 +633,12 @@ fn phase_line(p: &coplan::plan::PhaseEntry) -> String {
     } else {
         format!(" ({})", kinds.join(", "))
     };
+    let attempt = match p.attempt.as_str() {
+        "" | "optimizer" => String::new(),
+        a => format!("[{a}] "),
+    };
     format!(
-        "{} {} {}{at}, violation {:.1e} m{kinds}",
+        "{attempt}{} {} {}{at}, violation {:.1e} m{kinds}",
         p.start, p.phase, p.stopped, p.violation
     )
 }

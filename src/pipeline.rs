@@ -105,6 +105,7 @@ fn solver_block(s: &Scenario, sol: &Outcome, settings: &Settings, report: &Repor
 fn phase_entry(p: &PhaseRecord) -> crate::plan::PhaseEntry {
     let admm = p.phase != "refinement";
     crate::plan::PhaseEntry {
+        attempt: String::new(),
         start: p.start.into(),
         phase: p.phase.into(),
         stopped: p.reason.into(),
@@ -981,6 +982,7 @@ pub fn plan(
         start: first,
     }
     .started_at(first);
+    label_attempt(&mut planned, first.as_str());
     // ADMM from the grid plan may lose a meeting the grid plan keeps (ADMM's penalty trades
     // one constraint against another; the hospital floor's three robots ended violated): the
     // refinement from the grid plan itself, whose every segment already meets the schedule,
@@ -990,7 +992,18 @@ pub fn plan(
     };
     if let (Some(grid), false) = (&grid, done(&planned)) {
         let margin = s.security.margin;
-        if let Some(better) = replan_from(s, settings, tol, &planned, margin, grid, &mut on)? {
+        let attempt = ChainStart::GridPlan.as_str();
+        let replanned = replan_from(
+            s,
+            settings,
+            tol,
+            &mut planned,
+            margin,
+            grid,
+            attempt,
+            &mut on,
+        );
+        if let Some(better) = replanned? {
             planned = better.started_at(ChainStart::GridPlan);
         }
     }
@@ -1006,8 +1019,18 @@ pub fn plan(
     if cold_given && !done(&planned) && !attackable_is_the_answer {
         if let Some(start) = realized_schedule_start(s, settings.admm.time_limit) {
             let margin = s.security.margin;
-            if let Some(better) = replan_from(s, settings, tol, &planned, margin, &start, &mut on)?
-            {
+            let attempt = ChainStart::GridSchedule.as_str();
+            let replanned = replan_from(
+                s,
+                settings,
+                tol,
+                &mut planned,
+                margin,
+                &start,
+                attempt,
+                &mut on,
+            );
+            if let Some(better) = replanned? {
                 planned = better.started_at(ChainStart::GridSchedule);
             }
         }
@@ -1126,24 +1149,40 @@ fn with_smaller_margins(
         if stopped || hopeless || (converged && (planned.secure() || !settings.admm.reachability)) {
             break;
         }
-        let init = &planned.solution.positions;
-        if let Some(better) = replan_from(s, settings, tol, &planned, margin, init, on)? {
+        let init = planned.solution.positions.clone();
+        let attempt = format!("margin {margin:.2e}");
+        if let Some(better) =
+            replan_from(s, settings, tol, &mut planned, margin, &init, &attempt, on)?
+        {
             planned = better;
         }
     }
     Ok(planned)
 }
 
+/// Every phase entry of `planned`'s solver block labelled as of the chain's attempt `attempt`.
+fn label_attempt(planned: &mut Planned, attempt: &str) {
+    if let Some(block) = planned.file.solver.as_mut() {
+        for p in &mut block.phases {
+            p.attempt = attempt.into();
+        }
+    }
+}
+
 /// A re-plan warm-started from `init` (`planned`'s trajectories, or the grid plan's) with the
 /// optimizer's margin set to `margin`, judged on the scenario as written; `Some` when it is
-/// better than `planned` (secure and converged, or secure where `planned` was not).
+/// better than `planned` (secure and converged, or secure where `planned` was not). The phases
+/// of both, the re-plan's labelled `attempt`, end in the solver block of the one kept (the
+/// chain's whole history, in order).
+#[allow(clippy::too_many_arguments)]
 fn replan_from(
     s: &Scenario,
     settings: &Settings,
     tol: f64,
-    planned: &Planned,
+    planned: &mut Planned,
     margin: f64,
     init: &[Vec3],
+    attempt: &str,
     on: &mut (impl FnMut(PlanEvent) + Send),
 ) -> Result<Option<Planned>, OptimizeError> {
     let mut relaxed = s.clone();
@@ -1157,7 +1196,7 @@ fn replan_from(
     if let Some(block) = file.solver.as_mut() {
         block.security_margin = Some(margin);
     }
-    let candidate = Planned {
+    let mut candidate = Planned {
         schedule: planned.schedule.clone(),
         solution,
         file,
@@ -1166,6 +1205,21 @@ fn replan_from(
     }
     // a margin retry keeps the start of the plan it re-plans; the grid starts say their own
     .started_at(planned.start);
+    label_attempt(&mut candidate, attempt);
     let rank = |p: &Planned| (p.secure(), p.solution.status == PlanStatus::Converged);
-    Ok((rank(&candidate) > rank(planned)).then_some(candidate))
+    let better = rank(&candidate) > rank(planned);
+    let phases = |p: &mut Planned| {
+        p.file
+            .solver
+            .as_mut()
+            .map(|b| std::mem::take(&mut b.phases))
+            .unwrap_or_default()
+    };
+    let (mut before, mut after) = (phases(planned), phases(&mut candidate));
+    before.append(&mut after);
+    let kept = if better { &mut candidate } else { planned };
+    if let Some(block) = kept.file.solver.as_mut() {
+        block.phases = before;
+    }
+    Ok(better.then_some(candidate))
 }

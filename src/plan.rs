@@ -144,6 +144,11 @@ pub struct SolverBlock {
 /// One phase of one optimizer start (the solver block's `phases`).
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Default)]
 pub struct PhaseEntry {
+    /// The attempt of `coplan plan`'s chain it belongs to: `optimizer` (the optimizer's own
+    /// starts), `init`, `grid_plan`, `grid_schedule` (the starts of
+    /// [`SolverBlock::start`]), or `margin M` (a retry with the smaller margin `M` metres).
+    #[serde(default)]
+    pub attempt: String,
     /// The start: `timed` (the routes timed at balanced window steps), `routes` (the plain
     /// routes) or `given` (`--init`, a grid plan, or a retry's warm start).
     pub start: String,

@@ -232,6 +232,12 @@ fn quiet_prints_only_the_summary_and_the_plan_on_stdout_stays_json() {
         let stopped = p["stopped"].as_str().unwrap_or_default();
         assert!(known.contains(&stopped), "{p}");
         assert!(["admm", "polish", "refinement"].contains(&p["phase"].as_str().unwrap()));
+        let attempt = p["attempt"].as_str().unwrap_or_default();
+        let chain = ["optimizer", "init", "grid_plan", "grid_schedule"];
+        assert!(
+            chain.contains(&attempt) || attempt.starts_with("margin "),
+            "{p}"
+        );
         assert!(p["violation"].as_f64().is_some_and(|x| x >= 0.0), "{p}");
     }
     let phase_lines = err.lines().filter(|l| l.starts_with("  phase: ")).count();

@@ -64,3 +64,27 @@ fn every_phase_of_an_infeasible_run_stops_from_its_own_progress() {
         }
     }
 }
+
+/// The solver block lists every attempt of `coplan plan`'s chain, the plans not kept included:
+/// the optimizer's starts, then each smaller-margin retry, in order.
+#[test]
+fn the_solver_block_keeps_the_phases_of_every_attempt_of_the_chain() {
+    let mut s = Scenario::from_str(UNREACHABLE, "unreachable.toml", false).unwrap();
+    let settings = Settings::for_scenario(&s);
+    let planned = coplan::pipeline::plan(&mut s, &settings, None, 1e-4, |_| {}).unwrap();
+    assert!(!planned.secure());
+    let block = planned.file.solver.as_ref().unwrap();
+    let attempts: Vec<&str> = block.phases.iter().map(|p| p.attempt.as_str()).collect();
+    assert_eq!(attempts.first(), Some(&"optimizer"), "{attempts:?}");
+    let margins: Vec<&&str> = attempts
+        .iter()
+        .filter(|a| a.starts_with("margin "))
+        .collect();
+    assert!(!margins.is_empty(), "{attempts:?}");
+    // in the chain's order: no optimizer entry after a retry's
+    let first_retry = attempts
+        .iter()
+        .position(|a| a.starts_with("margin "))
+        .unwrap();
+    assert!(attempts[first_retry..].iter().all(|a| *a != "optimizer"));
+}
