@@ -9,12 +9,22 @@
 //! of each start ended (`solver.phases`). `COPLAN_SHAPES=rings-10x80,lanes-tight-30x160` runs
 //! some files only; `COPLAN_SHAPES_TIMEOUT=S` (default 600) kills a case after `S` seconds.
 //!
+//! `COPLAN_SHAPES_GENERATED=N` instead plans N seeds of the ring generator
+//! (`benches/common/rings.rs`: rings that turn opposite ways round a forbidden depot, partners
+//! that change at every pass, structure drawn per seed) at each size of
+//! `COPLAN_SHAPES_SIZES` (default `10x80,30x160`), and prints per size how many planted plans
+//! the verifier accepts (the feasible cases), how many of those coplan plans secure, and the
+//! median, 90th percentile and largest CPU and wall seconds; `COPLAN_SHAPES_FAILURES=1` lists
+//! each failure, `COPLAN_SHAPES_TOML=seed,10x80` prints one generated scenario.
+//!
 //! The files: `rings-*` (robots on counter-rotating rings round a forbidden depot, partners that
 //! change every window), `swarm3d-*` (drones between towers under a ceiling, chained meetings),
 //! `lanes-tight-30x160` (lanes 1.5 m apart), `aisles-100x400` (warehouse aisles between racks).
 
 #[path = "common/cpu.rs"]
 mod cpu;
+#[path = "common/rings.rs"]
+mod rings;
 use cpu::{cpu_seconds, peak_mb};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -24,16 +34,91 @@ fn folder() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/shapes")
 }
 
-/// The independent verifier's verdict on the witness of `name` (its trajectories alone: the
-/// file's own claims are not trusted), or `none` when it has no witness.
+/// The independent verifier's verdict on `trajectories` (a plan of them alone).
+fn secure(s: &coplan::scenario::Scenario, trajectories: Vec<Vec<coplan::geometry::Vec3>>) -> bool {
+    let plan = coplan::plan::LoadedPlan::of_trajectories(s, trajectories);
+    let report = coplan::verify::audit(s, &plan, 1e-4);
+    report.constraints_ok() && report.secure()
+}
+
+/// `agents x steps`.
+fn parse_size(v: &str) -> (usize, usize) {
+    let (a, st) = v.trim().split_once('x').expect("a size AxS");
+    (a.parse().expect("agents"), st.parse().expect("steps"))
+}
+
+/// The 50th and 90th percentiles and the largest of `v` (sorted in place).
+fn spread(v: &mut [f64]) -> (f64, f64, f64) {
+    v.sort_by(f64::total_cmp);
+    let at = |q: f64| {
+        v.get(((v.len() as f64 - 1.0) * q).round() as usize)
+            .copied()
+    };
+    (
+        at(0.5).unwrap_or(f64::NAN),
+        at(0.9).unwrap_or(f64::NAN),
+        v.last().copied().unwrap_or(f64::NAN),
+    )
+}
+
+/// The generator's sweep: `seeds` seeds at each size.
+fn sweep(seeds: u64, sizes: &[(usize, usize)]) {
+    let failures = std::env::var_os("COPLAN_SHAPES_FAILURES").is_some();
+    println!("size	seeds	planted secure	coplan secure	CPU s p50/p90/max	wall s p50/p90/max");
+    for &(agents, steps) in sizes {
+        let (mut feasible, mut ok) = (0, 0);
+        let (mut cpus, mut walls) = (Vec::new(), Vec::new());
+        for seed in 0..seeds {
+            let case = rings::ring_case(seed, agents, steps);
+            let mut s = coplan::scenario::Scenario::from_str(&case.toml, "rings.toml", false)
+                .expect("a generated scenario loads");
+            if !secure(&s, case.planted) {
+                continue;
+            }
+            feasible += 1;
+            let settings = coplan::solve::Settings::for_scenario(&s);
+            let (t0, c0) = (Instant::now(), cpu_seconds());
+            let planned = coplan::pipeline::plan(&mut s, &settings, None, 1e-4, |_| {});
+            walls.push(t0.elapsed().as_secs_f64());
+            cpus.push(cpu_seconds() - c0);
+            match planned {
+                Ok(p) if p.secure() => ok += 1,
+                Ok(p) if failures => {
+                    let status = p.file.solver.map(|b| b.status).unwrap_or_default();
+                    eprintln!("FAIL seed {seed} {agents}x{steps}: {status}");
+                }
+                Err(e) if failures => eprintln!("FAIL seed {seed} {agents}x{steps}: {e}"),
+                _ => {}
+            }
+        }
+        let (c, w) = (spread(&mut cpus), spread(&mut walls));
+        println!(
+            "{agents}x{steps}	{seeds}	{feasible}	{ok} ({:.1} %)	{:.2} / {:.2} / {:.2}	{:.2} / {:.2} / {:.2}",
+            100.0 * ok as f64 / feasible.max(1) as f64,
+            c.0,
+            c.1,
+            c.2,
+            w.0,
+            w.1,
+            w.2
+        );
+    }
+}
+
+/// The independent verifier's verdict on the witness of `name` (its trajectories and its
+/// observation claims, which the verifier checks; its other blocks are not read), or `none`
+/// when it has no witness.
 fn witness_verdict(name: &str, s: &coplan::scenario::Scenario) -> String {
     let path = folder().join(format!("{name}.witness.json"));
     let Ok(text) = std::fs::read_to_string(&path) else {
         return "none".into();
     };
     let mut value: serde_json::Value = serde_json::from_str(&text).expect("the witness is JSON");
-    let agents = value["agents"].take();
-    let trajectories = serde_json::json!({ "agents": agents }).to_string();
+    // its trajectories and its observations (claims the verifier checks against the
+    // trajectories); its reachability and solver blocks are left out
+    let (agents, observations) = (value["agents"].take(), value["observations"].take());
+    let trajectories = serde_json::json!({ "agents": agents, "observations": observations });
+    let trajectories = trajectories.to_string();
     let plan = coplan::plan::PlanFile::parse(&trajectories, &path.display().to_string(), s)
         .expect("the witness's trajectories fit the scenario");
     let report = coplan::verify::audit(s, &plan, 1e-4);
@@ -109,6 +194,21 @@ fn run_in_child(name: &str, timeout: Duration) {
 fn main() {
     if let Ok(name) = std::env::var("COPLAN_SHAPES_CASE") {
         run_case(&name);
+        return;
+    }
+    if let Ok(case) = std::env::var("COPLAN_SHAPES_TOML") {
+        let (seed, size) = case.split_once(',').expect("seed,AxS");
+        let (agents, steps) = parse_size(size);
+        print!(
+            "{}",
+            rings::ring_case(seed.parse().expect("a seed"), agents, steps).toml
+        );
+        return;
+    }
+    if let Ok(seeds) = std::env::var("COPLAN_SHAPES_GENERATED") {
+        let sizes = std::env::var("COPLAN_SHAPES_SIZES").unwrap_or_else(|_| "10x80,30x160".into());
+        let sizes: Vec<_> = sizes.split(',').map(parse_size).collect();
+        sweep(seeds.parse().expect("a number of seeds"), &sizes);
         return;
     }
     let timeout = Duration::from_secs(
