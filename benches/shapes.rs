@@ -15,7 +15,8 @@
 //! `COPLAN_SHAPES_SIZES` (default `10x80,30x160`), and prints per size how many planted plans
 //! the verifier accepts (the feasible cases), how many of those coplan plans secure, and the
 //! median, 90th percentile and largest CPU and wall seconds; `COPLAN_SHAPES_FAILURES=1` lists
-//! each failure, `COPLAN_SHAPES_TOML=seed,10x80` prints one generated scenario.
+//! each failure, `COPLAN_SHAPES_PLANTED_ONLY=1` only counts the planted plans the verifier
+//! accepts, `COPLAN_SHAPES_TOML=seed,10x80` prints one generated scenario.
 //!
 //! The files: `rings-*` (robots on counter-rotating rings round a forbidden depot, partners that
 //! change every window), `swarm3d-*` (drones between towers under a ceiling, chained meetings),
@@ -64,6 +65,7 @@ fn spread(v: &mut [f64]) -> (f64, f64, f64) {
 /// The generator's sweep: `seeds` seeds at each size.
 fn sweep(seeds: u64, sizes: &[(usize, usize)]) {
     let failures = std::env::var_os("COPLAN_SHAPES_FAILURES").is_some();
+    let planted_only = std::env::var_os("COPLAN_SHAPES_PLANTED_ONLY").is_some();
     println!("size	seeds	planted secure	coplan secure	CPU s p50/p90/max	wall s p50/p90/max");
     for &(agents, steps) in sizes {
         let (mut feasible, mut ok) = (0, 0);
@@ -76,6 +78,9 @@ fn sweep(seeds: u64, sizes: &[(usize, usize)]) {
                 continue;
             }
             feasible += 1;
+            if planted_only {
+                continue;
+            }
             let settings = coplan::solve::Settings::for_scenario(&s);
             let (t0, c0) = (Instant::now(), cpu_seconds());
             let planned = coplan::pipeline::plan(&mut s, &settings, None, 1e-4, |_| {});

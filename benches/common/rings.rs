@@ -7,7 +7,7 @@
 //! speeds (45-80 % of vmax), the agents shared unevenly among the rings with random phases, a
 //! co-observation at every pass of two agents on adjacent rings (their angles coincide; the
 //! rings are closer than the observation radius), windows of 0-2 steps either side of the
-//! planted step, cameras that see inner-ring agents at random times, and small posts (box
+//! planted step, cameras that see each agent every few seconds (at random times), and small posts (box
 //! obstacles) off the planted paths. The planted plan is every agent on its ring at constant
 //! angular speed; a case counts only when the independent verifier finds it secure (the rest
 //! are reported as rejected, not planned).
@@ -153,9 +153,14 @@ pub fn ring_case(seed: u64, agents: usize, steps: usize) -> RingCase {
             }
         }
     }
-    // cameras on the inner ring's agents every few seconds
-    for (i, a) in fleet.iter().enumerate().filter(|(_, a)| a.ring == 0) {
-        let every: f64 = rng.random_range(3.0..7.0);
+    // cameras on every agent every few seconds (the inner ring's more often: it passes nearest
+    // the depot)
+    for (i, a) in fleet.iter().enumerate() {
+        let every: f64 = if a.ring == 0 {
+            rng.random_range(3.0..6.0)
+        } else {
+            rng.random_range(4.0..8.0)
+        };
         let mut t: f64 = rng.random_range(1.0..every);
         while t < horizon - 1.0 {
             let j = (t / dt).round() as usize;
