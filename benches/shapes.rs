@@ -35,10 +35,9 @@ fn folder() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/shapes")
 }
 
-/// The independent verifier's verdict on `trajectories` (a plan of them alone).
-fn secure(s: &coplan::scenario::Scenario, trajectories: Vec<Vec<coplan::geometry::Vec3>>) -> bool {
-    let plan = coplan::plan::LoadedPlan::of_trajectories(s, trajectories);
-    let report = coplan::verify::audit(s, &plan, 1e-4);
+/// The independent verifier's verdict on `plan`: every constraint met and secure.
+fn secure(s: &coplan::scenario::Scenario, plan: &coplan::plan::LoadedPlan) -> bool {
+    let report = coplan::verify::audit(s, plan, 1e-4);
     report.constraints_ok() && report.secure()
 }
 
@@ -74,7 +73,8 @@ fn sweep(seeds: u64, sizes: &[(usize, usize)]) {
             let case = rings::ring_case(seed, agents, steps);
             let mut s = coplan::scenario::Scenario::from_str(&case.toml, "rings.toml", false)
                 .expect("a generated scenario loads");
-            if !secure(&s, case.planted) {
+            let planted = coplan::plan::LoadedPlan::of_trajectories(&s, case.planted);
+            if !secure(&s, &planted) {
                 continue;
             }
             feasible += 1;
@@ -126,8 +126,7 @@ fn witness_verdict(name: &str, s: &coplan::scenario::Scenario) -> String {
     let trajectories = trajectories.to_string();
     let plan = coplan::plan::PlanFile::parse(&trajectories, &path.display().to_string(), s)
         .expect("the witness's trajectories fit the scenario");
-    let report = coplan::verify::audit(s, &plan, 1e-4);
-    if report.constraints_ok() && report.secure() {
+    if secure(s, &plan) {
         "secure".into()
     } else {
         "NOT SECURE".into()

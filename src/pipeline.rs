@@ -927,6 +927,13 @@ impl Planned {
         self
     }
 
+    /// Whether `self`, a re-plan of `other`, replaces it: secure and converged, or secure where
+    /// `other` was not.
+    fn better_than(&self, other: &Planned) -> bool {
+        let rank = |p: &Planned| (p.secure(), p.solution.status == PlanStatus::Converged);
+        rank(self) > rank(other)
+    }
+
     /// Every constraint met and secure: the independent verifier's verdict on the plan. (The
     /// grid planner's proof that no schedule exists is about its grid, cell centres and whole
     /// ticks: a plan observed at start and goal only can still be secure, and then it is.)
@@ -982,7 +989,8 @@ pub fn plan(
         start: first,
     }
     .started_at(first);
-    label_attempt(&mut planned, first.as_str());
+    let mut phases = ChainPhases::default();
+    phases.record(&planned, first.as_str());
     // ADMM from the grid plan may lose a meeting the grid plan keeps (ADMM's penalty trades
     // one constraint against another; the hospital floor's three robots ended violated): the
     // refinement from the grid plan itself, whose every segment already meets the schedule,
@@ -992,19 +1000,10 @@ pub fn plan(
     };
     if let (Some(grid), false) = (&grid, done(&planned)) {
         let margin = s.security.margin;
-        let attempt = ChainStart::GridPlan.as_str();
-        let replanned = replan_from(
-            s,
-            settings,
-            tol,
-            &mut planned,
-            margin,
-            grid,
-            attempt,
-            &mut on,
-        );
-        if let Some(better) = replanned? {
-            planned = better.started_at(ChainStart::GridPlan);
+        let candidate = replan_from(s, settings, tol, &planned, margin, grid, &mut on)?;
+        phases.record(&candidate, ChainStart::GridPlan.as_str());
+        if candidate.better_than(&planned) {
+            planned = candidate.started_at(ChainStart::GridPlan);
         }
     }
     // the scenario's own schedule, and the start at its windows' balanced steps fell short: a
@@ -1019,27 +1018,19 @@ pub fn plan(
     if cold_given && !done(&planned) && !attackable_is_the_answer {
         if let Some(start) = realized_schedule_start(s, settings.admm.time_limit) {
             let margin = s.security.margin;
-            let attempt = ChainStart::GridSchedule.as_str();
-            let replanned = replan_from(
-                s,
-                settings,
-                tol,
-                &mut planned,
-                margin,
-                &start,
-                attempt,
-                &mut on,
-            );
-            if let Some(better) = replanned? {
-                planned = better.started_at(ChainStart::GridSchedule);
+            let candidate = replan_from(s, settings, tol, &planned, margin, &start, &mut on)?;
+            phases.record(&candidate, ChainStart::GridSchedule.as_str());
+            if candidate.better_than(&planned) {
+                planned = candidate.started_at(ChainStart::GridSchedule);
             }
         }
     }
-    let mut planned = with_smaller_margins(s, settings, tol, planned, &mut on)?;
+    let mut planned = with_smaller_margins(s, settings, tol, planned, &mut phases, &mut on)?;
     // the plan's time is the whole chain's, every attempt included (each attempt's own is
-    // its `Outcome::seconds`)
+    // its `Outcome::seconds`), and so are its phases
     if let Some(block) = planned.file.solver.as_mut() {
         block.seconds = t_optimizer.elapsed().as_secs_f64();
+        block.phases = phases.0;
     }
     Ok(planned)
 }
@@ -1140,6 +1131,7 @@ fn with_smaller_margins(
     settings: &Settings,
     tol: f64,
     mut planned: Planned,
+    phases: &mut ChainPhases,
     on: &mut (impl FnMut(PlanEvent) + Send),
 ) -> Result<Planned, OptimizeError> {
     for margin in smaller_margins(s.security.margin) {
@@ -1149,42 +1141,45 @@ fn with_smaller_margins(
         if stopped || hopeless || (converged && (planned.secure() || !settings.admm.reachability)) {
             break;
         }
-        let init = planned.solution.positions.clone();
-        let attempt = format!("margin {margin:.2e}");
-        if let Some(better) =
-            replan_from(s, settings, tol, &mut planned, margin, &init, &attempt, on)?
-        {
-            planned = better;
+        let init = &planned.solution.positions;
+        let candidate = replan_from(s, settings, tol, &planned, margin, init, on)?;
+        phases.record(&candidate, &format!("margin {margin:.2e}"));
+        if candidate.better_than(&planned) {
+            planned = candidate;
         }
     }
     Ok(planned)
 }
 
-/// Every phase entry of `planned`'s solver block labelled as of the chain's attempt `attempt`.
-fn label_attempt(planned: &mut Planned, attempt: &str) {
-    if let Some(block) = planned.file.solver.as_mut() {
-        for p in &mut block.phases {
-            p.attempt = attempt.into();
-        }
+/// The phases of every attempt of [`plan`]'s chain, in the order they ran, each labelled by
+/// its attempt (`PhaseEntry::attempt`): what the kept plan's `solver.phases` lists, the
+/// attempts not kept included.
+#[derive(Default)]
+struct ChainPhases(Vec<crate::plan::PhaseEntry>);
+
+impl ChainPhases {
+    /// Appends the phases of the attempt `planned`, labelled `attempt`.
+    fn record(&mut self, planned: &Planned, attempt: &str) {
+        let entries = planned.file.solver.iter().flat_map(|b| &b.phases);
+        self.0.extend(entries.map(|e| crate::plan::PhaseEntry {
+            attempt: attempt.into(),
+            ..e.clone()
+        }));
     }
 }
 
 /// A re-plan warm-started from `init` (`planned`'s trajectories, or the grid plan's) with the
-/// optimizer's margin set to `margin`, judged on the scenario as written; `Some` when it is
-/// better than `planned` (secure and converged, or secure where `planned` was not). The phases
-/// of both, the re-plan's labelled `attempt`, end in the solver block of the one kept (the
-/// chain's whole history, in order).
-#[allow(clippy::too_many_arguments)]
+/// optimizer's margin set to `margin`, judged on the scenario as written: the candidate, which
+/// replaces `planned` when [`Planned::better_than`] it.
 fn replan_from(
     s: &Scenario,
     settings: &Settings,
     tol: f64,
-    planned: &mut Planned,
+    planned: &Planned,
     margin: f64,
     init: &[Vec3],
-    attempt: &str,
     on: &mut (impl FnMut(PlanEvent) + Send),
-) -> Result<Option<Planned>, OptimizeError> {
+) -> Result<Planned, OptimizeError> {
     let mut relaxed = s.clone();
     relaxed.security.margin = margin;
     let warm = Settings {
@@ -1196,7 +1191,7 @@ fn replan_from(
     if let Some(block) = file.solver.as_mut() {
         block.security_margin = Some(margin);
     }
-    let mut candidate = Planned {
+    let candidate = Planned {
         schedule: planned.schedule.clone(),
         solution,
         file,
@@ -1205,21 +1200,5 @@ fn replan_from(
     }
     // a margin retry keeps the start of the plan it re-plans; the grid starts say their own
     .started_at(planned.start);
-    label_attempt(&mut candidate, attempt);
-    let rank = |p: &Planned| (p.secure(), p.solution.status == PlanStatus::Converged);
-    let better = rank(&candidate) > rank(planned);
-    let phases = |p: &mut Planned| {
-        p.file
-            .solver
-            .as_mut()
-            .map(|b| std::mem::take(&mut b.phases))
-            .unwrap_or_default()
-    };
-    let (mut before, mut after) = (phases(planned), phases(&mut candidate));
-    before.append(&mut after);
-    let kept = if better { &mut candidate } else { planned };
-    if let Some(block) = kept.file.solver.as_mut() {
-        block.phases = before;
-    }
-    Ok(better.then_some(candidate))
+    Ok(candidate)
 }

@@ -24,11 +24,71 @@ pub struct RingCase {
     pub planted: Vec<Vec<Vec3>>,
 }
 
+/// The step, s, and top speed, m/s, of every generated case.
+const DT: f64 = 0.5;
+const VMAX: f64 = 1.0;
+
+/// One agent on its ring: angle `theta0 + omega t`.
+struct Agent {
+    ring: usize,
+    theta0: f64,
+    omega: f64,
+}
+
+/// The drawn structure: rings round a depot at `centre`, the agents on them.
+struct Rings {
+    radii: Vec<f64>,
+    centre: Vec3,
+    depot_r: f64,
+    radius_obs: f64,
+    fleet: Vec<Agent>,
+}
+
+impl Rings {
+    /// Agent `a`'s planted position at time `t`.
+    fn at(&self, a: &Agent, t: f64) -> Vec3 {
+        let th = a.theta0 + a.omega * t;
+        self.centre + self.radii[a.ring] * Vec3::new(th.cos(), th.sin(), 0.0)
+    }
+}
+
 /// The ring fleet of `seed` with `agents` agents and `steps` steps (dt 0.5 s, vmax 1 m/s).
 pub fn ring_case(seed: u64, agents: usize, steps: usize) -> RingCase {
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5249_4e47);
-    let (dt, vmax) = (0.5, 1.0);
-    let horizon = dt * steps as f64;
+    let rings = draw_rings(&mut rng, agents);
+    let planted: Vec<Vec<Vec3>> = rings
+        .fleet
+        .iter()
+        .map(|a| (0..=steps).map(|j| rings.at(a, j as f64 * DT)).collect())
+        .collect();
+    let mut toml = String::new();
+    let n_rings = rings.radii.len();
+    let _ = writeln!(toml, "name = \"rings-gen-{seed}-{agents}x{steps}\"");
+    let _ = writeln!(
+        toml,
+        "description = \"{n_rings} counter-rotating rings round a depot (benches/common/rings.rs, seed {seed})\""
+    );
+    let horizon = DT * steps as f64;
+    let _ = writeln!(toml, "[time]\nhorizon = {horizon}\nsteps = {steps}");
+    let _ = writeln!(toml, "[motion]\nvmax = {VMAX}");
+    let _ = writeln!(toml, "[sensing]\nobservation_radius = {}", rings.radius_obs);
+    write_world(&mut toml, &mut rng, &rings, &planted);
+    for (i, tr) in planted.iter().enumerate() {
+        let (s, g) = (tr[0], tr[steps]);
+        let _ = writeln!(
+            toml,
+            "[[agents]]\nname = \"r{i}\"\nstart = [{}, {}]\ngoal = [{}, {}]",
+            s.x, s.y, g.x, g.y
+        );
+    }
+    write_meetings(&mut toml, &mut rng, &rings, &planted);
+    write_cameras(&mut toml, &mut rng, &rings, horizon);
+    RingCase { toml, planted }
+}
+
+/// The rings, the depot and the agents: 2 rings (3 from 6 agents, half the time), each turning
+/// against its neighbours at its own speed, the agents shared unevenly with random phases.
+fn draw_rings(rng: &mut ChaCha8Rng, agents: usize) -> Rings {
     let n_rings = if agents >= 6 && rng.random_bool(0.5) {
         3
     } else {
@@ -40,22 +100,16 @@ pub fn ring_case(seed: u64, agents: usize, steps: usize) -> RingCase {
     let inner: f64 = depot_r + rng.random_range(2.0..3.5);
     let radii: Vec<f64> = (0..n_rings).map(|k| inner + k as f64 * gap).collect();
     let half = radii[n_rings - 1] + 3.0;
-    let centre = Vec3::new(half, half, 0.0);
     // agents per ring: uneven shares, at least one each
     let mut per_ring = vec![1usize; n_rings];
     for _ in n_rings..agents {
         per_ring[rng.random_range(0..n_rings)] += 1;
     }
-    struct Agent {
-        ring: usize,
-        theta0: f64,
-        omega: f64,
-    }
     let speeds: Vec<f64> = (0..n_rings).map(|_| rng.random_range(0.45..0.8)).collect();
     let mut fleet = Vec::new();
     for (k, &m) in per_ring.iter().enumerate() {
         let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
-        let omega = sign * speeds[k] * vmax / radii[k];
+        let omega = sign * speeds[k] * VMAX / radii[k];
         let offset: f64 = rng.random_range(0.0..TAU);
         for i in 0..m {
             let jitter: f64 = rng.random_range(-0.3..0.3);
@@ -66,24 +120,19 @@ pub fn ring_case(seed: u64, agents: usize, steps: usize) -> RingCase {
             });
         }
     }
-    let at = |a: &Agent, t: f64| {
-        let th = a.theta0 + a.omega * t;
-        centre + radii[a.ring] * Vec3::new(th.cos(), th.sin(), 0.0)
-    };
-    let planted: Vec<Vec<Vec3>> = fleet
-        .iter()
-        .map(|a| (0..=steps).map(|j| at(a, j as f64 * dt)).collect())
-        .collect();
-    let mut toml = String::new();
-    let _ = writeln!(toml, "name = \"rings-gen-{seed}-{agents}x{steps}\"");
-    let _ = writeln!(
-        toml,
-        "description = \"{n_rings} counter-rotating rings round a depot (benches/common/rings.rs, seed {seed})\""
-    );
-    let _ = writeln!(toml, "[time]\nhorizon = {horizon}\nsteps = {steps}");
-    let _ = writeln!(toml, "[motion]\nvmax = {vmax}");
-    let _ = writeln!(toml, "[sensing]\nobservation_radius = {radius_obs}");
-    let w = 2.0 * half;
+    Rings {
+        radii,
+        centre: Vec3::new(half, half, 0.0),
+        depot_r,
+        radius_obs,
+        fleet,
+    }
+}
+
+/// `[world]`: the square boundary, posts off every planted path, and the forbidden depot.
+fn write_world(toml: &mut String, rng: &mut ChaCha8Rng, rings: &Rings, planted: &[Vec<Vec3>]) {
+    let (centre, depot_r) = (rings.centre, rings.depot_r);
+    let w = 2.0 * centre.x;
     let _ = writeln!(
         toml,
         "[world]\nboundary = [[0.0, 0.0], [{w}, 0.0], [{w}, {w}], [0.0, {w}]]"
@@ -125,15 +174,12 @@ pub fn ring_case(seed: u64, agents: usize, steps: usize) -> RingCase {
         "[[world.forbidden]]\nname = \"depot\"\npolygon = [{}]",
         depot.join(", ")
     );
-    for (i, tr) in planted.iter().enumerate() {
-        let (s, g) = (tr[0], tr[steps]);
-        let _ = writeln!(
-            toml,
-            "[[agents]]\nname = \"r{i}\"\nstart = [{}, {}]\ngoal = [{}, {}]",
-            s.x, s.y, g.x, g.y
-        );
-    }
-    // a meeting at every step where two agents of adjacent rings are closest, within range
+}
+
+/// A meeting at every step where two agents of adjacent rings are closest, within range, its
+/// window 0-2 steps either side.
+fn write_meetings(toml: &mut String, rng: &mut ChaCha8Rng, rings: &Rings, planted: &[Vec<Vec3>]) {
+    let (fleet, steps) = (&rings.fleet, planted[0].len() - 1);
     for a in 0..fleet.len() {
         for b in a + 1..fleet.len() {
             if fleet[a].ring.abs_diff(fleet[b].ring) != 1 {
@@ -141,10 +187,10 @@ pub fn ring_case(seed: u64, agents: usize, steps: usize) -> RingCase {
             }
             let d = |j: usize| (planted[a][j] - planted[b][j]).norm();
             for j in 1..steps {
-                if d(j) <= d(j - 1) && d(j) < d(j + 1) && d(j) < radius_obs - 0.2 {
+                if d(j) <= d(j - 1) && d(j) < d(j + 1) && d(j) < rings.radius_obs - 0.2 {
                     let (lo, hi) = (rng.random_range(0..3usize), rng.random_range(0..3usize));
-                    let t0 = (j.saturating_sub(lo)).max(1) as f64 * dt;
-                    let t1 = (j + hi).min(steps - 1) as f64 * dt;
+                    let t0 = (j.saturating_sub(lo)).max(1) as f64 * DT;
+                    let t1 = (j + hi).min(steps - 1) as f64 * DT;
                     let _ = writeln!(
                         toml,
                         "[[schedule]]\nagents = [\"r{a}\", \"r{b}\"]\nwindow = [{t0}, {t1}]"
@@ -153,9 +199,12 @@ pub fn ring_case(seed: u64, agents: usize, steps: usize) -> RingCase {
             }
         }
     }
-    // cameras on every agent every few seconds (the inner ring's more often: it passes nearest
-    // the depot)
-    for (i, a) in fleet.iter().enumerate() {
+}
+
+/// Cameras on every agent every few seconds (the inner ring's more often: it passes nearest
+/// the depot), each 0.3 m off the planted point, for a second.
+fn write_cameras(toml: &mut String, rng: &mut ChaCha8Rng, rings: &Rings, horizon: f64) {
+    for (i, a) in rings.fleet.iter().enumerate() {
         let every: f64 = if a.ring == 0 {
             rng.random_range(3.0..6.0)
         } else {
@@ -163,18 +212,17 @@ pub fn ring_case(seed: u64, agents: usize, steps: usize) -> RingCase {
         };
         let mut t: f64 = rng.random_range(1.0..every);
         while t < horizon - 1.0 {
-            let j = (t / dt).round() as usize;
-            let p = at(a, j as f64 * dt);
+            let j = (t / DT).round() as usize;
+            let p = rings.at(a, j as f64 * DT);
             let _ = writeln!(
                 toml,
                 "[[sensors]]\nposition = [{}, {}]\nradius = 1.5\nwindow = [{}, {}]\nagents = [\"r{i}\"]",
                 p.x + 0.3,
                 p.y,
-                j as f64 * dt - 0.5,
-                j as f64 * dt + 0.5
+                j as f64 * DT - 0.5,
+                j as f64 * DT + 0.5
             );
             t += every;
         }
     }
-    RingCase { toml, planted }
 }

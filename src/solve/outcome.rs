@@ -94,12 +94,12 @@ pub struct PhaseRecord {
     pub start: &'static str,
     /// `admm`, `polish` or `refinement`.
     pub phase: &'static str,
-    /// Why it stopped: ADMM and polishing as [`super::progress::StopReason::as_str`]; the refinement
-    /// `certified`, `converged` (stationary with every constraint met), `round_limit` or
-    /// `stalled` (at a point that breaks a constraint, its violation not falling).
+    /// Why it stopped: ADMM and polishing as [`super::progress::StopReason::as_str`]; the
+    /// refinement `certified`, `converged` (every constraint met to the tolerance),
+    /// `round_limit` or `stalled` (a constraint still broken before the round limit).
     pub reason: &'static str,
-    /// ADMM and polishing: the run's iteration count when it stopped; the refinement: its
-    /// rounds (the window repair's included).
+    /// ADMM and polishing: the run's iteration count when it stopped; the refinement: the
+    /// rounds of the refinement that gave its result (the window repair's last, when it ran).
     pub count: usize,
     /// The largest violation of the phase's constraints where it stopped, metres.
     pub violation: f64,

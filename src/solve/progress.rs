@@ -39,8 +39,8 @@ pub const CONSTRAINT_KINDS: [&str; 8] = [
 ];
 
 /// The largest violation of each constraint kind ([`CONSTRAINT_KINDS`]; a label of another
-/// kind counts as the last slot's neighbour `other`), metres. Fixed size: recording it
-/// allocates nothing.
+/// kind counts in `other`), metres. Fixed size: recording it allocates nothing (ADMM records it
+/// between two iterations when it hands over to polishing).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct KindViolations {
     /// Per kind, in [`CONSTRAINT_KINDS`] order.
@@ -114,8 +114,6 @@ pub struct PhaseStop {
     pub iteration: usize,
     /// The largest violation there, metres.
     pub violation: f64,
-    /// The penalty ρ there.
-    pub rho: f64,
     /// The largest violation per constraint kind there.
     pub kinds: KindViolations,
 }

@@ -815,7 +815,6 @@ impl<'a> Run<'a> {
             reason,
             iteration: self.iterations,
             violation: viol,
-            rho: self.rho,
             kinds,
         };
         if self.polishing {
@@ -1058,7 +1057,6 @@ impl<'a> Run<'a> {
             reason: StopReason::Converged,
             iteration: self.iterations,
             violation: v,
-            rho: self.rho,
             kinds: KindViolations::default(),
         });
         Solution {

@@ -283,7 +283,7 @@ pub(crate) fn admm_constraints(
 /// moves at most the trust region's reach, the focal sum by at most twice that).
 fn row(lin: &Linearization, key: (usize, usize, usize), phi: f64, need: f64) -> Option<bool> {
     let forced = lin.forced.reachability.contains(&key);
-    lin.row_status_within(phi - need, 2.0, forced, lin.near_of(key.0))
+    lin.row_status(phi - need, 2.0, forced, lin.near_of(key.0))
 }
 
 /// The cheap lower bound `dist(x1, Z) + dist(x2, Z) ≤ φ` of the focal minimum (the focal point

@@ -172,7 +172,7 @@ fn row(lin: &Linearization, a: usize, b: usize, j: usize) -> Option<bool> {
     let (dist, _) = normal(lin, a, b, j);
     let forced = lin.forced.separations.contains(&(a, b, j));
     let near = lin.near_of(a).max(lin.near_of(b));
-    lin.row_status_within(dist - lin.s().separation, 2.0, forced, near)
+    lin.row_status(dist - lin.s().separation, 2.0, forced, near)
 }
 
 /// `[motion] separation`: one halfspace per pair and segment, `nᵀ(x_a − x_b) ≥ d − σ` at both

@@ -219,16 +219,10 @@ impl<'a> Linearization<'a> {
     }
 
     /// Whether a row whose constraint is `gap` from binding, a gap that changes by at most
-    /// `scale` times a point's move, is written: `Some(true)` within [`Linearization::near`]
-    /// (scaled) or `forced`, `Some(false)` when left out though the trust region could reach
-    /// it, `None` when it cannot.
-    pub fn row_status(&self, gap: f64, scale: f64, forced: bool) -> Option<bool> {
-        self.row_status_within(gap, scale, forced, self.near)
-    }
-
-    /// [`Linearization::row_status`] within the band `near` (an agent's,
-    /// [`Linearization::near_of`]).
-    pub fn row_status_within(&self, gap: f64, scale: f64, forced: bool, near: f64) -> Option<bool> {
+    /// `scale` times a point's move, is written: `Some(true)` within the band `near` (scaled;
+    /// the row's agents' [`Linearization::near_of`]) or `forced`, `Some(false)` when left out
+    /// though the trust region could reach it, `None` when it cannot.
+    pub fn row_status(&self, gap: f64, scale: f64, forced: bool, near: f64) -> Option<bool> {
         if gap > scale * self.reach() + 1e-9 {
             None
         } else {
